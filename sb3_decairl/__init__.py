@@ -1,0 +1,18 @@
+"""sb3-decairl: decentralized adversarial inverse reinforcement learning (Dec-AIRL) for Stable-Baselines3."""
+
+from sb3_decairl.version import __version__
+
+__all__ = ["DecAIRL", "DecPPO", "__version__"]
+
+
+def __getattr__(name: str):
+    # Lazy imports keep `import sb3_decairl` light (the envs register without loading torch models).
+    if name == "DecPPO":
+        from sb3_decairl.dec_ppo import DecPPO
+
+        return DecPPO
+    if name == "DecAIRL":
+        from sb3_decairl.dec_airl import DecAIRL
+
+        return DecAIRL
+    raise AttributeError(f"module 'sb3_decairl' has no attribute {name!r}")

@@ -1,0 +1,1 @@
+"""Parts shared by every algorithm: agent layout, joint env, demonstrations, perception, metrics."""

@@ -1,0 +1,261 @@
+"""How a flat global observation and a joint action split into the agents of a Dec-MDP.
+
+The global state of a jointly fully observable Dec-MDP is the concatenation of the agents' local
+states; the joint action is the tuple of the agents' actions. :class:`AgentLayout` records, per agent
+in a fixed order, which slice of the global observation is its local observation and which part of
+the joint action is its own, and converts batched arrays or tensors in both directions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+
+ArrayOrTensor = TypeVar("ArrayOrTensor", np.ndarray, th.Tensor)
+
+
+def _box_from_dict(data: dict[str, Any]) -> spaces.Box:
+    return spaces.Box(
+        low=np.asarray(data["low"], dtype=np.float32),
+        high=np.asarray(data["high"], dtype=np.float32),
+        dtype=np.float32,
+    )
+
+
+def _box_to_dict(space: spaces.Box) -> dict[str, Any]:
+    return {"low": space.low.astype(float).tolist(), "high": space.high.astype(float).tolist()}
+
+
+class AgentLayout:
+    """Split and join global observations and joint actions, agent by agent.
+
+    :param agents: agent names in the fixed order used everywhere (global obs, joint action)
+    :param obs_spaces: each agent's local observation space, a flat ``Box``, in the order of ``agents``
+    :param action_spaces: each agent's action space, all ``Discrete`` or all ``Box``
+    """
+
+    def __init__(
+        self,
+        agents: Sequence[str],
+        obs_spaces: Sequence[spaces.Space],
+        action_spaces: Sequence[spaces.Space],
+    ) -> None:
+        agents = [str(a) for a in agents]
+        if len(agents) == 0:
+            raise ValueError("AgentLayout needs at least one agent, got agents=[]")
+        if len(set(agents)) != len(agents):
+            raise ValueError(f"agent names must be unique, got {agents}")
+        if len(obs_spaces) != len(agents) or len(action_spaces) != len(agents):
+            raise ValueError(
+                f"expected one observation and one action space per agent ({len(agents)} agents), "
+                f"got {len(obs_spaces)} observation spaces and {len(action_spaces)} action spaces"
+            )
+        for name, space in zip(agents, obs_spaces):
+            if not isinstance(space, spaces.Box) or len(space.shape) != 1:
+                raise TypeError(
+                    f"observation space of agent {name!r} must be a flat Box, got {space}; "
+                    "flatten it first (gymnasium.spaces.flatten_space)"
+                )
+        kinds = {type(space) for space in action_spaces}
+        if kinds == {spaces.Discrete}:
+            self.is_discrete = True
+        elif kinds == {spaces.Box}:
+            self.is_discrete = False
+            for name, space in zip(agents, action_spaces):
+                if len(space.shape) != 1:
+                    raise TypeError(f"action space of agent {name!r} must be a flat Box, got shape {space.shape}")
+        else:
+            described = {name: type(space).__name__ for name, space in zip(agents, action_spaces)}
+            raise TypeError(
+                "all agents' action spaces must be Discrete, or all must be Box; got " f"{described}"
+            )
+        for name, space in zip(agents, action_spaces):
+            if isinstance(space, spaces.Discrete) and int(space.start) != 0:
+                raise ValueError(f"Discrete action space of agent {name!r} must start at 0, got start={space.start}")
+
+        self.agents: list[str] = agents
+        self.obs_spaces: list[spaces.Box] = [
+            spaces.Box(low=s.low.astype(np.float32), high=s.high.astype(np.float32), dtype=np.float32)
+            for s in obs_spaces
+        ]
+        self.action_spaces: list[spaces.Space] = list(action_spaces)
+        self.obs_dims: list[int] = [int(s.shape[0]) for s in self.obs_spaces]
+        self.obs_slices: list[slice] = []
+        start = 0
+        for dim in self.obs_dims:
+            self.obs_slices.append(slice(start, start + dim))
+            start += dim
+        self.global_obs_dim = start
+        if self.is_discrete:
+            self.action_dims = [int(s.n) for s in self.action_spaces]
+            self.action_slices = [slice(i, i + 1) for i in range(self.n_agents)]
+            self.joint_action_dim = self.n_agents
+        else:
+            self.action_dims = [int(s.shape[0]) for s in self.action_spaces]
+            self.action_slices = []
+            start = 0
+            for dim in self.action_dims:
+                self.action_slices.append(slice(start, start + dim))
+                start += dim
+            self.joint_action_dim = start
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def n_agents(self) -> int:
+        """Number of agents."""
+        return len(self.agents)
+
+    @property
+    def observation_space(self) -> spaces.Box:
+        """The global observation space: the agents' local spaces concatenated."""
+        return spaces.Box(
+            low=np.concatenate([s.low for s in self.obs_spaces]),
+            high=np.concatenate([s.high for s in self.obs_spaces]),
+            dtype=np.float32,
+        )
+
+    @property
+    def action_space(self) -> spaces.Space:
+        """The joint action space: ``MultiDiscrete`` for discrete agents, a concatenated ``Box`` otherwise."""
+        if self.is_discrete:
+            return spaces.MultiDiscrete(np.array(self.action_dims, dtype=np.int64))
+        return spaces.Box(
+            low=np.concatenate([s.low for s in self.action_spaces]).astype(np.float32),
+            high=np.concatenate([s.high for s in self.action_spaces]).astype(np.float32),
+            dtype=np.float32,
+        )
+
+    @property
+    def one_hot_action_dim(self) -> int:
+        """Width of the joint action as a reward-net input (one-hot per discrete agent)."""
+        return int(sum(self.action_dims))
+
+    def index(self, agent: str | int) -> int:
+        """Position of ``agent`` (a name or an index) in the layout."""
+        if isinstance(agent, (int, np.integer)):
+            if not 0 <= int(agent) < self.n_agents:
+                raise ValueError(f"agent index {agent} out of range for {self.n_agents} agents {self.agents}")
+            return int(agent)
+        if agent not in self.agents:
+            raise ValueError(f"unknown agent {agent!r}; the layout has {self.agents}")
+        return self.agents.index(agent)
+
+    # ------------------------------------------------------------------ validation
+    def check_obs(self, obs: np.ndarray | th.Tensor, name: str = "obs") -> None:
+        """Raise ``ValueError`` unless ``obs`` is a (batch of) global observation(s)."""
+        if obs.shape[-1:] != (self.global_obs_dim,):
+            raise ValueError(
+                f"{name} must have last dimension {self.global_obs_dim} (global state of agents {self.agents} "
+                f"with local sizes {self.obs_dims}), got shape {tuple(obs.shape)}"
+            )
+
+    def check_actions(self, actions: np.ndarray | th.Tensor, name: str = "actions") -> None:
+        """Raise ``ValueError`` unless ``actions`` is a (batch of) joint action(s)."""
+        if actions.shape[-1:] != (self.joint_action_dim,):
+            raise ValueError(
+                f"{name} must have last dimension {self.joint_action_dim} (joint action of agents {self.agents}), "
+                f"got shape {tuple(actions.shape)}"
+            )
+
+    # ------------------------------------------------------------------ split / join
+    def split_obs(self, obs: ArrayOrTensor) -> list[ArrayOrTensor]:
+        """Global observation(s) ``[..., global_obs_dim]`` -> list of local observations per agent."""
+        self.check_obs(obs)
+        return [obs[..., s] for s in self.obs_slices]
+
+    def local_obs(self, obs: ArrayOrTensor, agent: str | int) -> ArrayOrTensor:
+        """The local observation(s) of one agent."""
+        self.check_obs(obs)
+        return obs[..., self.obs_slices[self.index(agent)]]
+
+    def join_obs(self, local_obs: Sequence[ArrayOrTensor]) -> ArrayOrTensor:
+        """List of local observations per agent -> global observation(s)."""
+        self._check_parts(local_obs, self.obs_dims, "local_obs")
+        if isinstance(local_obs[0], th.Tensor):
+            return th.cat(list(local_obs), dim=-1)
+        return np.concatenate([np.asarray(o, dtype=np.float32) for o in local_obs], axis=-1)
+
+    def split_actions(self, actions: ArrayOrTensor) -> list[ArrayOrTensor]:
+        """Joint action(s) ``[..., joint_action_dim]`` -> list of per-agent actions.
+
+        Discrete agents get integer actions of shape ``[...]``; Box agents get ``[..., action_dim]``.
+        """
+        self.check_actions(actions)
+        if self.is_discrete:
+            return [actions[..., i] for i in range(self.n_agents)]
+        return [actions[..., s] for s in self.action_slices]
+
+    def join_actions(self, agent_actions: Sequence[ArrayOrTensor]) -> ArrayOrTensor:
+        """List of per-agent actions -> joint action(s)."""
+        if len(agent_actions) != self.n_agents:
+            raise ValueError(f"expected actions of {self.n_agents} agents {self.agents}, got {len(agent_actions)}")
+        if self.is_discrete:
+            if isinstance(agent_actions[0], th.Tensor):
+                return th.stack(list(agent_actions), dim=-1)
+            return np.stack([np.asarray(a) for a in agent_actions], axis=-1)
+        self._check_parts(agent_actions, self.action_dims, "agent_actions")
+        if isinstance(agent_actions[0], th.Tensor):
+            return th.cat(list(agent_actions), dim=-1)
+        return np.concatenate([np.asarray(a, dtype=np.float32) for a in agent_actions], axis=-1)
+
+    def one_hot_actions(self, actions: th.Tensor) -> th.Tensor:
+        """Joint actions as reward-net input: one-hot per discrete agent, concatenated; Box actions unchanged."""
+        self.check_actions(actions)
+        if not self.is_discrete:
+            return actions.float()
+        parts = [
+            th.nn.functional.one_hot(actions[..., i].long(), num_classes=n).float()
+            for i, n in enumerate(self.action_dims)
+        ]
+        return th.cat(parts, dim=-1)
+
+    def _check_parts(self, parts: Sequence[Any], dims: Sequence[int], name: str) -> None:
+        if len(parts) != self.n_agents:
+            raise ValueError(f"{name} must have one entry per agent {self.agents}, got {len(parts)}")
+        for agent, part, dim in zip(self.agents, parts, dims):
+            if part.shape[-1:] != (dim,):
+                raise ValueError(f"{name} of agent {agent!r} must have last dimension {dim}, got {tuple(part.shape)}")
+
+    # ------------------------------------------------------------------ serialization
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-compatible description, enough to rebuild the layout with :meth:`from_dict`."""
+        if self.is_discrete:
+            acts: list[Any] = [{"n": int(s.n)} for s in self.action_spaces]
+        else:
+            acts = [_box_to_dict(s) for s in self.action_spaces]
+        return {
+            "agents": list(self.agents),
+            "obs_spaces": [_box_to_dict(s) for s in self.obs_spaces],
+            "action_spaces": acts,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> AgentLayout:
+        """Rebuild a layout written by :meth:`to_dict`."""
+        for key in ("agents", "obs_spaces", "action_spaces"):
+            if key not in data:
+                raise ValueError(f"agent layout description lacks the field {key!r}")
+        action_spaces: list[spaces.Space] = [
+            spaces.Discrete(int(a["n"])) if "n" in a else _box_from_dict(a) for a in data["action_spaces"]
+        ]
+        return cls(data["agents"], [_box_from_dict(o) for o in data["obs_spaces"]], action_spaces)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return self.to_dict()
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(AgentLayout.from_dict(state).__dict__)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, AgentLayout) and self.to_dict() == other.to_dict()
+
+    def __hash__(self) -> int:
+        return hash(tuple(self.agents))
+
+    def __repr__(self) -> str:
+        kind = "Discrete" if self.is_discrete else "Box"
+        return f"AgentLayout(agents={self.agents}, obs_dims={self.obs_dims}, {kind} action_dims={self.action_dims})"

@@ -1,0 +1,207 @@
+"""A PettingZoo parallel env (a Dec-MDP) seen by Stable-Baselines3 as one gymnasium env.
+
+The joint env's observation is the global state (the agents' flattened local observations
+concatenated), its action is the joint action, its reward the common team reward. Per-agent infos
+stay available under ``info["agents"]`` and, where the env defines invalid-action masks, the joint
+mask is offered through ``action_masks()`` as sb3-contrib expects.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from pettingzoo.utils.env import ParallelEnv
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+
+from sb3_decairl.common.agents import AgentLayout
+
+RewardReduction = str | Callable[[dict[str, float]], float] | None
+_REDUCTIONS: dict[str, Callable[[list[float]], float]] = {
+    "mean": lambda r: float(np.mean(r)),
+    "sum": lambda r: float(np.sum(r)),
+    "first": lambda r: float(r[0]),
+}
+
+
+def layout_of_parallel_env(env: ParallelEnv) -> AgentLayout:
+    """The :class:`AgentLayout` of a PettingZoo parallel env (local spaces flattened)."""
+    agents = list(env.possible_agents)
+    obs_spaces = [spaces.flatten_space(env.observation_space(a)) for a in agents]
+    return AgentLayout(agents, obs_spaces, [env.action_space(a) for a in agents])
+
+
+class JointEnv(gym.Env):
+    """Expose a PettingZoo ``ParallelEnv`` whose agents share one reward as a single gymnasium env.
+
+    :param parallel_env: the Dec-MDP; all agents ``Discrete`` or all ``Box``
+    :param reward_reduction: how to combine the agents' rewards when they differ: ``"mean"``,
+        ``"sum"``, ``"first"`` or a callable on the reward dict. ``None`` (default) requires a common
+        reward, as a Dec-MDP has, and raises when the agents' rewards differ.
+    """
+
+    def __init__(self, parallel_env: ParallelEnv, reward_reduction: RewardReduction = None) -> None:
+        super().__init__()
+        if not isinstance(parallel_env, ParallelEnv):
+            raise TypeError(f"JointEnv needs a PettingZoo ParallelEnv, got {type(parallel_env).__name__}")
+        if isinstance(reward_reduction, str) and reward_reduction not in _REDUCTIONS:
+            raise ValueError(f"reward_reduction must be one of {sorted(_REDUCTIONS)} or a callable, got {reward_reduction!r}")
+        self.parallel_env = parallel_env
+        self.reward_reduction = reward_reduction
+        self.agent_layout = layout_of_parallel_env(parallel_env)
+        self.observation_space = self.agent_layout.observation_space
+        self.action_space = self.agent_layout.action_space
+        self.metadata = dict(getattr(parallel_env, "metadata", {}))
+        self.render_mode = getattr(parallel_env, "render_mode", None)
+        self._last_obs: dict[str, np.ndarray] = {}
+        self._last_infos: dict[str, dict[str, Any]] = {}
+
+    @property
+    def agents(self) -> list[str]:
+        """Agent names in layout order."""
+        return self.agent_layout.agents
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        obs, infos = self.parallel_env.reset(seed=seed, options=options)
+        self._last_obs = {a: obs[a] for a in self.agents}
+        self._last_infos = {a: dict(infos.get(a, {})) for a in self.agents}
+        return self._global_obs(), {"agents": self._last_infos}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        action = np.asarray(action)
+        if action.shape != (self.agent_layout.joint_action_dim,):
+            raise ValueError(
+                f"joint action must have shape ({self.agent_layout.joint_action_dim},) for agents {self.agents}, "
+                f"got {action.shape}"
+            )
+        live = list(self.parallel_env.agents)
+        parts = self.agent_layout.split_actions(action)
+        actions = {
+            a: (int(part) if self.agent_layout.is_discrete else part.astype(np.float32))
+            for a, part in zip(self.agents, parts)
+            if a in live
+        }
+        obs, rewards, terminations, truncations, infos = self.parallel_env.step(actions)
+        for a in self.agents:
+            if a in obs:
+                self._last_obs[a] = obs[a]
+            if a in infos:
+                self._last_infos[a] = dict(infos[a])
+        reward = self._team_reward(rewards)
+        ended = {a: bool(terminations.get(a, False)) or bool(truncations.get(a, False)) for a in self.agents}
+        episode_over = not self.parallel_env.agents or all(ended.values())
+        terminated = episode_over and any(bool(terminations.get(a, False)) for a in self.agents)
+        truncated = episode_over and not terminated
+        return self._global_obs(), reward, terminated, truncated, {"agents": self._last_infos}
+
+    def action_masks(self) -> np.ndarray:
+        """The joint invalid-action mask (sb3-contrib format): the agents' masks concatenated.
+
+        Taken from the env's ``action_mask(agent)`` method when it has one, else from
+        ``info[agent]["action_mask"]`` of the last step. Box agents have no masks.
+        """
+        if not self.agent_layout.is_discrete:
+            raise AttributeError("action masks exist only for Discrete agents")
+        masks = []
+        mask_fn = getattr(self.parallel_env, "action_mask", None)
+        for agent, n in zip(self.agents, self.agent_layout.action_dims):
+            if callable(mask_fn):
+                mask = mask_fn(agent)
+            elif "action_mask" in self._last_infos.get(agent, {}):
+                mask = self._last_infos[agent]["action_mask"]
+            else:
+                mask = np.ones(n, dtype=bool)
+            masks.append(np.asarray(mask, dtype=bool).reshape(n))
+        return np.concatenate(masks)
+
+    def render(self) -> Any:
+        return self.parallel_env.render()
+
+    def close(self) -> None:
+        self.parallel_env.close()
+
+    # ------------------------------------------------------------------ helpers
+    def _global_obs(self) -> np.ndarray:
+        parts = [
+            spaces.flatten(self.parallel_env.observation_space(a), self._last_obs[a]).astype(np.float32)
+            for a in self.agents
+        ]
+        return np.concatenate(parts)
+
+    def _team_reward(self, rewards: dict[str, float]) -> float:
+        values = [float(rewards[a]) for a in self.agents if a in rewards]
+        if not values:
+            return 0.0
+        if self.reward_reduction is None:
+            if not np.allclose(values, values[0]):
+                raise ValueError(
+                    f"the agents' rewards differ ({dict(zip(self.agents, values))}) but a Dec-MDP has one common "
+                    "reward; pass reward_reduction='mean', 'sum', 'first' or a callable to combine them"
+                )
+            return values[0]
+        if callable(self.reward_reduction):
+            return float(self.reward_reduction(dict(rewards)))
+        return _REDUCTIONS[self.reward_reduction](values)
+
+
+def make_joint_vec_env(
+    env_id_or_factory: str | Callable[..., ParallelEnv | gym.Env],
+    n_envs: int = 1,
+    seed: int | None = None,
+    vec_env_cls: type[DummyVecEnv] | type[SubprocVecEnv] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    vec_env_kwargs: dict[str, Any] | None = None,
+    monitor_dir: str | None = None,
+    reward_reduction: RewardReduction = None,
+) -> VecEnv:
+    """Build a monitored SB3 ``VecEnv`` of joint envs, as ``stable_baselines3.common.env_util.make_vec_env`` does.
+
+    :param env_id_or_factory: a registered gymnasium id of a joint env, or a callable returning either a
+        PettingZoo ``ParallelEnv`` (wrapped in :class:`JointEnv`) or a gymnasium env
+    :param n_envs: number of copies
+    :param seed: seed of the first copy (copy ``i`` gets ``seed + i``)
+    :param vec_env_cls: ``DummyVecEnv`` (default) or ``SubprocVecEnv``
+    :param env_kwargs: keyword arguments for the env constructor
+    :param vec_env_kwargs: keyword arguments for the VecEnv constructor
+    :param monitor_dir: where ``Monitor`` writes its CSV files (none when ``None``)
+    :param reward_reduction: passed to :class:`JointEnv` for factories returning parallel envs
+    """
+    if n_envs < 1:
+        raise ValueError(f"n_envs must be at least 1, got {n_envs}")
+    env_kwargs = dict(env_kwargs or {})
+
+    if isinstance(env_id_or_factory, str):
+        factory: str | Callable[..., gym.Env] = env_id_or_factory
+    else:
+        factory = _JointFactory(env_id_or_factory, reward_reduction)
+    return make_vec_env(
+        factory,
+        n_envs=n_envs,
+        seed=seed,
+        env_kwargs=env_kwargs,
+        vec_env_cls=vec_env_cls,
+        vec_env_kwargs=vec_env_kwargs,
+        monitor_dir=monitor_dir,
+    )
+
+
+class _JointFactory:
+    """Picklable env factory (``SubprocVecEnv`` sends it to the workers)."""
+
+    def __init__(self, factory: Callable[..., ParallelEnv | gym.Env], reward_reduction: RewardReduction) -> None:
+        self.factory = factory
+        self.reward_reduction = reward_reduction
+
+    def __call__(self, **kwargs: Any) -> gym.Env:
+        env = self.factory(**kwargs)
+        if isinstance(env, ParallelEnv):
+            return JointEnv(env, reward_reduction=self.reward_reduction)
+        if isinstance(env, gym.Env):
+            return env
+        raise TypeError(f"the env factory must return a PettingZoo ParallelEnv or a gymnasium Env, got {type(env).__name__}")
