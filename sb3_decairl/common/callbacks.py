@@ -1,0 +1,79 @@
+"""SB3 callbacks that track the paper's learned behaviour accuracy (LBA) while training."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.metrics import lba
+
+
+class LBACallback(BaseCallback):
+    """Measure each agent's LBA on held-out states every ``eval_freq`` rollouts; optionally stop at a target.
+
+    :param obs: global observations to evaluate on (e.g. held-out demonstration states)
+    :param expert_actions: the expert's joint actions in those states
+    :param layout: the agent layout
+    :param eval_freq: evaluate after every this many rollouts
+    :param target: stop training once every agent's LBA reaches this value (``None``: never stop)
+    :param verbose: print each measurement when > 0
+    """
+
+    def __init__(
+        self,
+        obs: np.ndarray,
+        expert_actions: np.ndarray,
+        layout: AgentLayout,
+        eval_freq: int = 1,
+        target: float | None = None,
+        verbose: int = 0,
+    ) -> None:
+        super().__init__(verbose)
+        if eval_freq < 1:
+            raise ValueError(f"eval_freq must be >= 1, got {eval_freq}")
+        if len(obs) != len(expert_actions):
+            raise ValueError(f"obs ({len(obs)} rows) and expert_actions ({len(expert_actions)} rows) differ in length")
+        self.obs = np.asarray(obs, dtype=np.float32)
+        self.expert_actions = np.asarray(expert_actions)
+        self.layout = layout
+        self.eval_freq = eval_freq
+        self.target = target
+        self.history: list[dict[str, Any]] = []
+        self._n_rollouts = 0
+        self._start = 0.0
+
+    def _on_training_start(self) -> None:
+        self._start = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        # Returning False ends SB3's learn loop at the next env step once the target was reached.
+        return not (self.target is not None and self.reached(self.target) is not None)
+
+    def _on_rollout_end(self) -> None:
+        self._n_rollouts += 1
+        if self._n_rollouts % self.eval_freq:
+            return
+        self.evaluate()
+
+    def evaluate(self) -> dict[str, float]:
+        """Measure LBA now, log it under ``eval/lba_<agent>`` and append it to :attr:`history`."""
+        scores = lba(self.model, self.obs, expert_actions=self.expert_actions, layout=self.layout)
+        entry = {"timesteps": int(self.num_timesteps), "wall_time": time.perf_counter() - self._start, **scores}
+        self.history.append(entry)
+        for agent, value in scores.items():
+            self.logger.record(f"eval/lba_{agent}", value)
+        if self.verbose > 0:
+            shown = ", ".join(f"{a}={v:.3f}" for a, v in scores.items())
+            print(f"LBA at {self.num_timesteps} steps ({entry['wall_time']:.1f} s): {shown}")
+        return scores
+
+    def reached(self, target: float) -> dict[str, Any] | None:
+        """The first measurement at which every agent's LBA was at least ``target``, if any."""
+        for entry in self.history:
+            if all(entry[a] >= target for a in self.layout.agents):
+                return entry
+        return None

@@ -1,0 +1,6 @@
+"""Dec-AIRL: the adversarial trainer and its reward networks."""
+
+from sb3_decairl.dec_airl.dec_airl import DecAIRL
+from sb3_decairl.dec_airl.reward_nets import ShapedRewardNet, StateActionRewardNet, build_reward_net
+
+__all__ = ["DecAIRL", "ShapedRewardNet", "StateActionRewardNet", "build_reward_net"]

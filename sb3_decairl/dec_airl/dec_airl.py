@@ -1,0 +1,469 @@
+"""Dec-AIRL (the paper's Algorithm 1) as an ``imitation``-style adversarial trainer around DecPPO.
+
+One round: DecPPO collects a rollout with the current decentralized policies -> the discriminator
+``D = sigmoid(f - log pi)`` is trained on that rollout (label 0) and on expert demonstrations
+(label 1) -> the rollout is relabelled with the generator reward -> DecPPO updates its actors and
+centralized critic. The round runs inside DecPPO's own ``learn`` through its batched reward hook,
+so callbacks, progress bars, logging and ``VecNormalize`` behave exactly as in SB3.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import pathlib
+import tempfile
+import zipfile
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+import torch.nn.functional as F
+from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.type_aliases import MaybeCallback
+from stable_baselines3.common.utils import get_device, set_random_seed
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
+
+from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.common.joint_env import make_joint_vec_env
+from sb3_decairl.dec_airl.reward_nets import ShapedRewardNet, build_reward_net
+from sb3_decairl.dec_ppo import DecPPO
+from sb3_decairl.dec_ppo.policies import LocalPolicy
+
+GEN_REWARDS = ("airl", "softplus", "shaped")
+_FORMAT = "sb3_decairl.DecAIRL/1"
+
+#: Generator defaults that work on both domains (small nets, short rollouts, few epochs).
+DEFAULT_GEN_KWARGS: dict[str, Any] = {
+    "learning_rate": 3e-4,
+    "n_steps": 128,
+    "batch_size": 512,
+    "n_epochs": 5,
+    "gamma": 0.99,
+    "gae_lambda": 0.95,
+    "clip_range": 0.2,
+    "ent_coef": 0.0,
+    "vf_coef": 0.5,
+    "max_grad_norm": 0.5,
+}
+
+
+def _as_vec_env(env: gym.Env | VecEnv | str, n_envs: int, seed: int | None) -> VecEnv:
+    if isinstance(env, VecEnv):
+        return env
+    if isinstance(env, str):
+        return make_joint_vec_env(env, n_envs=n_envs, seed=seed)
+    if isinstance(env, gym.Env):
+        return DummyVecEnv([lambda: env])
+    raise TypeError(f"env must be a gymnasium env id, a gymnasium Env or an SB3 VecEnv, got {type(env).__name__}")
+
+
+def as_joint_demos(demos: JointDemos | str | os.PathLike | Sequence[Any], layout: AgentLayout) -> JointDemos:
+    """Accept demonstrations as :class:`JointDemos`, a path to a ``.npz`` or imitation-style trajectories."""
+    if isinstance(demos, JointDemos):
+        if demos.layout != layout:
+            raise ValueError(f"demos were recorded with layout {demos.layout}, but the env has layout {layout}")
+        return demos
+    if isinstance(demos, (str, os.PathLike)):
+        return JointDemos.load(demos, layout=layout)
+    if isinstance(demos, Sequence) and len(demos) > 0 and all(hasattr(t, "obs") and hasattr(t, "acts") for t in demos):
+        return JointDemos.from_trajectories(demos, layout)
+    raise TypeError(
+        "demos must be JointDemos, a path to a .npz written by JointDemos.save, or a non-empty sequence of "
+        f"imitation-style trajectories (with obs, acts, terminal), got {type(demos).__name__}"
+    )
+
+
+class DecAIRL:
+    """Decentralized adversarial inverse RL: a common reward and one local policy per agent from team demos.
+
+    :param env: the joint env (an SB3 ``VecEnv``, a gymnasium env, or a registered id such as
+        ``"sb3_decairl/OnionSorting-v0"``)
+    :param demos: expert demonstrations: :class:`JointDemos`, a ``.npz`` path or imitation-style trajectories
+    :param policy: DecPPO policy (``"DecMlpPolicy"``); used when ``gen_algo`` is ``None``
+    :param gen_algo: a ready :class:`DecPPO` generator; built with ``DEFAULT_GEN_KWARGS`` and ``gen_kwargs`` when ``None``
+    :param reward_net: a :class:`ShapedRewardNet`; built with ``reward_hid_sizes``/``potential_hid_sizes`` when ``None``
+    :param demo_batch_size: expert transitions (and as many generator transitions) per discriminator update
+    :param n_disc_updates_per_round: discriminator gradient steps after each rollout
+    :param disc_lr: Adam learning rate of the discriminator
+    :param gen_reward: generator reward: ``"airl"`` = ``log D - log(1 - D)`` = ``f - log pi`` (paper eq. 2),
+        ``"softplus"`` = ``-log(1 - D)`` (the authors' code), ``"shaped"`` = ``f`` (imitation's choice)
+    :param reward_hid_sizes: hidden sizes of ``g``
+    :param potential_hid_sizes: hidden sizes of ``h`` (default: those of ``g``)
+    :param reward_activation: activation of the reward nets
+    :param disc_gamma: discount of the shaping term (default: the generator's ``gamma``)
+    :param n_envs: copies when ``env`` is an id
+    :param policy_kwargs: DecPPO policy kwargs (default: ``net_arch=dict(pi=[64, 64], vf=[64, 64])``)
+    :param seed: seed of the generator, the discriminator and the demo sampling
+    :param verbose: SB3 verbosity
+    :param tensorboard_log: tensorboard folder of the generator's logger
+    :param device: torch device
+    :param gen_kwargs: further DecPPO arguments (``n_steps``, ``learning_rate``, ``use_sde``, ...); they
+        override ``DEFAULT_GEN_KWARGS``. rl-zoo3 passes them as keyword arguments.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env | VecEnv | str | None,
+        demos: JointDemos | str | os.PathLike | Sequence[Any] | None,
+        policy: str | type = "DecMlpPolicy",
+        gen_algo: DecPPO | None = None,
+        reward_net: ShapedRewardNet | None = None,
+        demo_batch_size: int = 1024,
+        n_disc_updates_per_round: int = 4,
+        disc_lr: float = 3e-4,
+        gen_reward: str = "airl",
+        reward_hid_sizes: Sequence[int] = (128, 128),
+        potential_hid_sizes: Sequence[int] | None = None,
+        reward_activation: str = "relu",
+        disc_gamma: float | None = None,
+        n_envs: int = 8,
+        policy_kwargs: dict[str, Any] | None = None,
+        seed: int | None = None,
+        verbose: int = 0,
+        tensorboard_log: str | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+        **gen_kwargs: Any,
+    ) -> None:
+        if gen_reward not in GEN_REWARDS:
+            raise ValueError(f"gen_reward must be one of {GEN_REWARDS}, got {gen_reward!r}")
+        if demo_batch_size < 1 or n_disc_updates_per_round < 0:
+            raise ValueError(
+                f"demo_batch_size must be >= 1 and n_disc_updates_per_round >= 0, got {demo_batch_size} "
+                f"and {n_disc_updates_per_round}"
+            )
+        self.demo_batch_size = int(demo_batch_size)
+        self.n_disc_updates_per_round = int(n_disc_updates_per_round)
+        self.disc_lr = float(disc_lr)
+        self.gen_reward = gen_reward
+        self.seed = seed
+        self.verbose = verbose
+        self._rng = np.random.default_rng(seed)
+        self._disc_stats: dict[str, float] = {}
+
+        if gen_algo is None:
+            if env is None:
+                raise ValueError("DecAIRL needs an env when no gen_algo is given")
+            if seed is not None:
+                set_random_seed(seed)
+            venv = _as_vec_env(env, n_envs, seed)
+            kwargs = {**DEFAULT_GEN_KWARGS, **gen_kwargs}
+            kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * venv.num_envs)
+            gen_algo = DecPPO(
+                policy,
+                venv,
+                policy_kwargs=policy_kwargs if policy_kwargs is not None else {"net_arch": {"pi": [64, 64], "vf": [64, 64]}},
+                seed=seed,
+                verbose=verbose,
+                tensorboard_log=tensorboard_log,
+                device=device,
+                **kwargs,
+            )
+        elif gen_kwargs:
+            raise TypeError(f"gen_kwargs {sorted(gen_kwargs)} are for building a generator; gen_algo was given")
+        if not isinstance(gen_algo, DecPPO):
+            raise TypeError(f"gen_algo must be a DecPPO, got {type(gen_algo).__name__}")
+        self.gen_algo = gen_algo
+        self.layout: AgentLayout = gen_algo.policy.agent_layout
+        self.device = gen_algo.device if device == "auto" else get_device(device)
+
+        if reward_net is None:
+            gamma = float(disc_gamma) if disc_gamma is not None else float(gen_algo.gamma)
+            reward_net = build_reward_net(
+                self.layout,
+                hid_sizes=reward_hid_sizes,
+                potential_hid_sizes=potential_hid_sizes,
+                activation=reward_activation,
+                gamma=gamma,
+            )
+        if not isinstance(reward_net, ShapedRewardNet):
+            raise TypeError(f"reward_net must be a ShapedRewardNet, got {type(reward_net).__name__}")
+        if reward_net.layout != self.layout:
+            raise ValueError(f"reward_net layout {reward_net.layout} differs from the env layout {self.layout}")
+        self.reward_net = reward_net.to(self.device)
+        self.disc_optimizer = th.optim.Adam(self.reward_net.parameters(), lr=self.disc_lr)
+
+        self.demos: JointDemos | None = None if demos is None else as_joint_demos(demos, self.layout)
+        self.gen_algo.reward_fn = self._train_disc_and_relabel
+
+    # ------------------------------------------------------------------ the round
+    def learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int | None = 1,
+        tb_log_name: str = "DecAIRL",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> DecAIRL:
+        """Run Algorithm 1 for ``total_timesteps`` env steps (rounds of one DecPPO rollout each).
+
+        :param total_timesteps: env steps to collect in total
+        :param callback: SB3 callback(s), called by the generator as in any SB3 ``learn``
+        :param log_interval: log every this many rounds
+        :param tb_log_name: tensorboard run name
+        :param reset_num_timesteps: start the step count from zero
+        :param progress_bar: show a progress bar (tqdm/rich)
+        """
+        if self.demos is None:
+            raise ValueError("this DecAIRL has no demonstrations; pass demos= to DecAIRL.load or set trainer.demos")
+        self.gen_algo.learn(
+            total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+        return self
+
+    def _train_disc_and_relabel(
+        self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray
+    ) -> np.ndarray:
+        """DecPPO's reward hook: discriminator updates on this rollout, then the generator reward for it."""
+        gen = self._to_tensors(obs, acts, next_obs, dones)
+        for _ in range(self.n_disc_updates_per_round):
+            self._disc_step(gen)
+        with th.no_grad():
+            self.reward_net.eval()
+            f = self.reward_net(*gen)
+            g = self.reward_net.base(gen[0], gen[1])
+            log_pi = self._log_policy(gen[0], gen[1])
+            self.reward_net.train()
+        rewards = self.generator_reward(f, log_pi)
+        logger = self.gen_algo.logger
+        for key, value in self._disc_stats.items():
+            logger.record(f"disc/{key}", value)
+        logger.record("disc/learned_reward_mean", float(g.mean()))
+        logger.record("disc/gen_reward_mean", float(rewards.mean()))
+        return rewards.cpu().numpy().astype(np.float32)
+
+    def generator_reward(self, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
+        """The generator's reward from the shaped reward ``f`` and the joint log-prob, per ``gen_reward``."""
+        logits = f - log_pi
+        if self.gen_reward == "airl":
+            return logits
+        if self.gen_reward == "softplus":
+            return F.softplus(logits)
+        return f
+
+    def discriminator_logits(
+        self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor, dones: th.Tensor
+    ) -> th.Tensor:
+        """Logit of ``D``: ``f(s, a, s', d) - sum_i log pi_i(a_i | s_i)`` (expert is high)."""
+        return self.reward_net(obs, acts, next_obs, dones) - self._log_policy(obs, acts)
+
+    def _disc_step(self, gen: tuple[th.Tensor, ...]) -> None:
+        n_gen = gen[0].shape[0]
+        n = min(self.demo_batch_size, n_gen)
+        gen_idx = th.as_tensor(self._rng.integers(0, n_gen, size=n), device=self.device)
+        expert = self.demos.sample(n, self._rng, replace=n > len(self.demos))
+        exp_batch = self._to_tensors(expert.obs, expert.acts, expert.next_obs, expert.dones)
+        batch = [th.cat([e, x[gen_idx]]) for e, x in zip(exp_batch, gen)]
+        labels = th.cat([th.ones(n, device=self.device), th.zeros(n, device=self.device)])
+        logits = self.discriminator_logits(*batch)
+        loss = F.binary_cross_entropy_with_logits(logits, labels)
+        self.disc_optimizer.zero_grad()
+        loss.backward()
+        self.disc_optimizer.step()
+        with th.no_grad():
+            correct = (logits > 0).float() == labels
+            self._disc_stats = {
+                "loss": float(loss),
+                "acc": float(correct.float().mean()),
+                "acc_expert": float(correct[:n].float().mean()),
+                "acc_gen": float(correct[n:].float().mean()),
+            }
+
+    def _log_policy(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
+        """Joint log-prob under the current policies, on the observations the policy sees (normalized if so)."""
+        policy_obs = obs
+        vec_normalize = self.gen_algo.get_vec_normalize_env()
+        if vec_normalize is not None and vec_normalize.norm_obs:
+            policy_obs = th.as_tensor(vec_normalize.normalize_obs(obs.cpu().numpy()), device=self.device).float()
+        with th.no_grad():
+            _, log_prob, _ = self.gen_algo.policy.evaluate_actions(policy_obs, acts)
+        return log_prob
+
+    def _to_tensors(self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray) -> tuple[th.Tensor, ...]:
+        act_dtype = th.long if self.layout.is_discrete else th.float32
+        return (
+            th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device),
+            th.as_tensor(np.asarray(acts), dtype=act_dtype, device=self.device),
+            th.as_tensor(np.asarray(next_obs), dtype=th.float32, device=self.device),
+            th.as_tensor(np.asarray(dones), dtype=th.float32, device=self.device),
+        )
+
+    # ------------------------------------------------------------------ what the user gets
+    def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
+        """The learned common reward ``g(s, a)`` for raw global observations and joint actions."""
+        obs_t = th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
+        acts_t = th.as_tensor(np.asarray(acts), dtype=th.long if self.layout.is_discrete else th.float32, device=self.device)
+        single = obs_t.dim() == 1
+        if single:
+            obs_t, acts_t = obs_t[None], acts_t[None]
+        self.reward_net.eval()
+        with th.no_grad():
+            g = self.reward_net.base(obs_t, acts_t).cpu().numpy()
+        self.reward_net.train()
+        return g[0] if single else g
+
+    @property
+    def policy(self):  # noqa: ANN201 - the DecActorCriticPolicy
+        """The generator's joint policy (actors + centralized critic)."""
+        return self.gen_algo.policy
+
+    @property
+    def policies(self) -> dict[str, LocalPolicy]:
+        """The learned vector of decentralized policies, one :class:`LocalPolicy` per agent."""
+        return {agent: self.agent_policy(agent) for agent in self.layout.agents}
+
+    def agent_policy(self, name: str) -> LocalPolicy:
+        """One agent's learned policy on its local observation (what a robot deploys)."""
+        return self.gen_algo.agent_policy(name)
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+        **kwargs: Any,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """Joint actions of the learned policies (SB3's ``predict``)."""
+        return self.gen_algo.predict(observation, state, episode_start, deterministic, **kwargs)
+
+    @property
+    def num_timesteps(self) -> int:
+        """Env steps collected so far."""
+        return self.gen_algo.num_timesteps
+
+    @property
+    def logger(self) -> Logger:
+        """The generator's logger (discriminator metrics are written to it under ``disc/``)."""
+        return self.gen_algo.logger
+
+    def set_logger(self, logger: Logger) -> None:
+        """Use ``logger`` for the generator and the discriminator."""
+        self.gen_algo.set_logger(logger)
+
+    def get_env(self) -> VecEnv | None:
+        """The generator's VecEnv."""
+        return self.gen_algo.get_env()
+
+    def get_vec_normalize_env(self) -> VecNormalize | None:
+        """The generator's ``VecNormalize`` wrapper, if any (rl-zoo3 saves its statistics)."""
+        return self.gen_algo.get_vec_normalize_env()
+
+    def set_env(self, env: VecEnv, force_reset: bool = True) -> None:
+        """Train on another (compatible) env."""
+        self.gen_algo.set_env(env, force_reset=force_reset)
+
+    # ------------------------------------------------------------------ persistence
+    def _config(self) -> dict[str, Any]:
+        return {
+            "format": _FORMAT,
+            "demo_batch_size": self.demo_batch_size,
+            "n_disc_updates_per_round": self.n_disc_updates_per_round,
+            "disc_lr": self.disc_lr,
+            "gen_reward": self.gen_reward,
+            "seed": self.seed,
+            "reward_net": self.reward_net.config(),
+            "layout": self.layout.to_dict(),
+        }
+
+    def save(self, path: str | pathlib.Path) -> None:
+        """Save generator, reward net and discriminator optimizer to one zip (written atomically).
+
+        Demonstrations are not stored (they are the user's data); pass them again to :meth:`load`.
+        """
+        path = pathlib.Path(path)
+        if path.suffix != ".zip":
+            path = path.with_suffix(path.suffix + ".zip") if path.suffix else path.with_suffix(".zip")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        gen_buffer = io.BytesIO()
+        reward_fn, self.gen_algo.reward_fn = self.gen_algo.reward_fn, None
+        try:
+            self.gen_algo.save(gen_buffer)
+        finally:
+            self.gen_algo.reward_fn = reward_fn
+        nets = io.BytesIO()
+        th.save({"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()}, nets)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+        os.close(fd)
+        try:
+            with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+                archive.writestr("dec_airl.json", json.dumps(self._config(), indent=2))
+                archive.writestr("generator.zip", gen_buffer.getvalue())
+                archive.writestr("reward_net.pth", nets.getvalue())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.remove(tmp)
+            raise
+
+    @classmethod
+    def load(
+        cls,
+        path: str | pathlib.Path,
+        env: VecEnv | gym.Env | str | None = None,
+        demos: JointDemos | str | os.PathLike | Sequence[Any] | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        **kwargs: Any,
+    ) -> DecAIRL:
+        """Load a trainer written by :meth:`save`.
+
+        :param path: the zip
+        :param env: env to continue training on (optional for prediction and rewards)
+        :param demos: demonstrations to continue training with (optional)
+        :param device: torch device
+        :param custom_objects: passed to ``DecPPO.load`` for the generator (as rl-zoo3 does)
+        :param kwargs: further ``DecPPO.load`` arguments
+        """
+        path = pathlib.Path(path)
+        if not path.exists() and path.with_suffix(".zip").exists():
+            path = path.with_suffix(".zip")
+        try:
+            with zipfile.ZipFile(path) as archive:
+                config = json.loads(archive.read("dec_airl.json"))
+                gen_bytes = archive.read("generator.zip")
+                nets = th.load(io.BytesIO(archive.read("reward_net.pth")), map_location="cpu", weights_only=True)
+        except (zipfile.BadZipFile, KeyError, json.JSONDecodeError) as error:
+            raise ValueError(f"{path} is not a DecAIRL file written by DecAIRL.save: {error}") from error
+        if config.get("format") != _FORMAT:
+            raise ValueError(f"{path} has format {config.get('format')!r}, expected {_FORMAT!r}")
+        if isinstance(env, str) or (env is not None and not isinstance(env, VecEnv)):
+            env = _as_vec_env(env, 1, None)
+        gen_algo = DecPPO.load(io.BytesIO(gen_bytes), env=env, device=device, custom_objects=custom_objects, **kwargs)
+        layout = AgentLayout.from_dict(config["layout"])
+        reward_cfg = config["reward_net"]
+        reward_net = build_reward_net(
+            layout,
+            hid_sizes=reward_cfg["hid_sizes"],
+            potential_hid_sizes=reward_cfg["potential_hid_sizes"],
+            activation=reward_cfg["activation"],
+            normalize_input=reward_cfg["normalize_input"],
+            gamma=reward_cfg["gamma"],
+        )
+        reward_net.load_state_dict(nets["reward_net"])
+        trainer = cls(
+            None,
+            demos,
+            gen_algo=gen_algo,
+            reward_net=reward_net,
+            demo_batch_size=config["demo_batch_size"],
+            n_disc_updates_per_round=config["n_disc_updates_per_round"],
+            disc_lr=config["disc_lr"],
+            gen_reward=config["gen_reward"],
+            seed=config["seed"],
+            device=device,
+        )
+        trainer.disc_optimizer.load_state_dict(nets["disc_optimizer"])
+        return trainer
+
