@@ -18,6 +18,7 @@ class LBACallback(BaseCallback):
     :param obs: global observations to evaluate on (e.g. held-out demonstration states)
     :param expert_actions: the expert's joint actions in those states
     :param layout: the agent layout
+    :param action_masks: joint action masks of those states (for envs with invalid-action masking)
     :param eval_freq: evaluate after every this many rollouts
     :param target: stop training once every agent's LBA reaches this value (``None``: never stop)
     :param verbose: print each measurement when > 0
@@ -28,6 +29,7 @@ class LBACallback(BaseCallback):
         obs: np.ndarray,
         expert_actions: np.ndarray,
         layout: AgentLayout,
+        action_masks: np.ndarray | None = None,
         eval_freq: int = 1,
         target: float | None = None,
         verbose: int = 0,
@@ -40,6 +42,7 @@ class LBACallback(BaseCallback):
         self.obs = np.asarray(obs, dtype=np.float32)
         self.expert_actions = np.asarray(expert_actions)
         self.layout = layout
+        self.action_masks = None if action_masks is None else np.asarray(action_masks, dtype=bool)
         self.eval_freq = eval_freq
         self.target = target
         self.history: list[dict[str, Any]] = []
@@ -61,7 +64,9 @@ class LBACallback(BaseCallback):
 
     def evaluate(self) -> dict[str, float]:
         """Measure LBA now, log it under ``eval/lba_<agent>`` and append it to :attr:`history`."""
-        scores = lba(self.model, self.obs, expert_actions=self.expert_actions, layout=self.layout)
+        scores = lba(
+            self.model, self.obs, expert_actions=self.expert_actions, layout=self.layout, action_masks=self.action_masks
+        )
         entry = {"timesteps": int(self.num_timesteps), "wall_time": time.perf_counter() - self._start, **scores}
         self.history.append(entry)
         for agent, value in scores.items():

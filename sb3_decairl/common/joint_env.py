@@ -71,7 +71,7 @@ class JointEnv(gym.Env):
         obs, infos = self.parallel_env.reset(seed=seed, options=options)
         self._last_obs = {a: obs[a] for a in self.agents}
         self._last_infos = {a: dict(infos.get(a, {})) for a in self.agents}
-        return self._global_obs(), {"agents": self._last_infos}
+        return self._global_obs(), self._info()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         action = np.asarray(action)
@@ -98,7 +98,7 @@ class JointEnv(gym.Env):
         episode_over = not self.parallel_env.agents or all(ended.values())
         terminated = episode_over and any(bool(terminations.get(a, False)) for a in self.agents)
         truncated = episode_over and not terminated
-        return self._global_obs(), reward, terminated, truncated, {"agents": self._last_infos}
+        return self._global_obs(), reward, terminated, truncated, self._info()
 
     def action_masks(self) -> np.ndarray:
         """The joint invalid-action mask (sb3-contrib format): the agents' masks concatenated.
@@ -127,6 +127,10 @@ class JointEnv(gym.Env):
         self.parallel_env.close()
 
     # ------------------------------------------------------------------ helpers
+    def _info(self) -> dict[str, Any]:
+        """A fresh info dict per step (callers may keep or mutate it)."""
+        return {"agents": {a: dict(info) for a, info in self._last_infos.items()}}
+
     def _global_obs(self) -> np.ndarray:
         parts = [
             spaces.flatten(self.parallel_env.observation_space(a), self._last_obs[a]).astype(np.float32)
