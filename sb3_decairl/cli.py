@@ -107,7 +107,7 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     import torch
 
     from sb3_decairl.common.callbacks import LBACallback
-    from sb3_decairl.tasks import evaluate_onion, record_onion_demos
+    from sb3_decairl.tasks import evaluate_onion, onion_action_masks, record_onion_demos
 
     torch.set_num_threads(1)
     out = pathlib.Path(args.output_dir)
@@ -118,7 +118,9 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     demos.save(demos_path)
     print(f"[1/3] recorded {len(demos)} expert pairs ({demos.n_episodes} episodes) -> {demos_path}")
     held_out = record_onion_demos(n_pairs=2000, seed=args.seed + 1000)
-    tracker = LBACallback(held_out.obs, held_out.acts, held_out.layout, eval_freq=2, target=args.target_lba)
+    tracker = LBACallback(
+        held_out.obs, held_out.acts, held_out.layout, onion_action_masks(held_out.obs), eval_freq=2, target=args.target_lba
+    )
     print(f"[2/3] training Dec-AIRL for up to {args.timesteps} env steps (stops at LBA {args.target_lba})")
     trainer = _train(str(demos_path), args, callback=tracker)
     trainer.save(out / "dec_airl_onion.zip")

@@ -75,6 +75,32 @@ def record_onion_demos(n_episodes: int = 40, n_pairs: int | None = None, seed: i
     return JointDemos.record(env, OnionSortingExpert(), n_pairs=n_pairs, n_episodes=n_episodes if n_pairs is None else None, seed=seed)
 
 
+def onion_action_masks(obs: np.ndarray) -> np.ndarray:
+    """Joint action masks ``bool [B, 12]`` from global observations, by the rules of DESIGN 5.1.
+
+    Each agent's valid actions follow from its own local state only, so a deployed robot can compute
+    its mask from what it sees. Works for any (onion, eef, prediction) code, valid combination or not.
+    """
+    obs = np.asarray(obs, dtype=np.float32).reshape(-1, 2, onion_model.LOCAL_OBS_DIM)
+    onion, eef, pred = obs[..., 0:4].argmax(-1), obs[..., 4:8].argmax(-1), obs[..., 8:11].argmax(-1)
+    known = (onion != 0) & (pred != 0)
+    in_hand = known & (eef != 1) & (
+        ((onion == 2) & (eef == 2)) | ((onion == 3) & (eef == 3))
+    )
+    masks = np.stack(
+        [
+            np.ones_like(known),
+            (onion == 0) | (pred == 0),
+            (onion == 1) & (eef != 1),
+            in_hand,
+            in_hand,
+            in_hand,
+        ],
+        axis=-1,
+    )
+    return masks.reshape(-1, 2 * onion_model.N_ACTIONS)
+
+
 def _is_interaction(obs: np.ndarray) -> np.ndarray:
     """The interaction flag of each joint state (both agents carry the same flag: read the robot's)."""
     return np.asarray(obs)[:, onion_model.LOCAL_OBS_DIM - 1] > 0.5
@@ -102,14 +128,20 @@ def onion_static_metrics(
         "valid": onion_model.valid_joint_states(),
     }
     for name, states in sets.items():
-        for agent, value in lba(acting, states, layout=layout, expert=expert).items():
+        masks = onion_action_masks(states)
+        for agent, value in lba(acting, states, layout=layout, expert=expert, action_masks=masks).items():
             out[f"lba_{name}_{agent}"] = value
     if demos is not None:
-        for agent, value in lba(acting, demos.obs, expert_actions=demos.acts, layout=layout).items():
+        masks = onion_action_masks(demos.obs)
+        for agent, value in lba(acting, demos.obs, expert_actions=demos.acts, layout=layout, action_masks=masks).items():
             out[f"lba_demo_{agent}"] = value
     combos = onion_model.all_joint_combinations()
-    out["adverse_combinations"] = adverse_interactions(acting, combos, layout, _is_interaction)
-    out["adverse_reachable"] = adverse_interactions(acting, sets["reachable"], layout, _is_interaction)
+    out["adverse_combinations"] = adverse_interactions(
+        acting, combos, layout, _is_interaction, action_masks=onion_action_masks(combos)
+    )
+    out["adverse_reachable"] = adverse_interactions(
+        acting, sets["reachable"], layout, _is_interaction, action_masks=onion_action_masks(sets["reachable"])
+    )
     return out
 
 
@@ -133,13 +165,19 @@ def evaluate_onion(
     for label, noise in (("clean", 0.0), ("noisy", eps)):
         team = onion_perceiving_team(policy, noise, seed) if noise > 0 else policy
         row = onion_static_metrics(policy, demos, eps=noise, seed=seed)
-        rollout = evaluate_team(OnionSortingVecEnv(n_envs, seed=seed), team, n_episodes=n_episodes, seed=seed)
+        rollout = evaluate_team(
+            OnionSortingVecEnv(n_envs, seed=seed), team, n_episodes=n_episodes, seed=seed, use_action_masks=True
+        )
         row.update({k: v for k, v in rollout.items() if not isinstance(v, np.ndarray)})
         row["episode_rewards"] = rollout["rewards"].tolist()
         robot = team["robot"] if isinstance(team, Mapping) else policy
         mixed = {"robot": robot, "human": expert}
         batch = evaluate_team(
-            OnionSortingVecEnv(n_envs, seed=seed + 1, mode="batch"), mixed, n_episodes=max(5, n_episodes // 10), seed=seed + 1
+            OnionSortingVecEnv(n_envs, seed=seed + 1, mode="batch"),
+            mixed,
+            n_episodes=max(5, n_episodes // 10),
+            seed=seed + 1,
+            use_action_masks=True,
         )
         row["team_precision"] = batch.get("precision", float("nan"))
         row["team_recall"] = batch.get("recall", float("nan"))

@@ -1,0 +1,447 @@
+"""Dec-PPO (paper section 3.2): PPO with decentralized actors, a centralized critic and per-agent clipping."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, ClassVar
+
+import numpy as np
+import torch as th
+from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported
+from stable_baselines3 import PPO
+from stable_baselines3.common.buffers import RolloutBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.common.utils import explained_variance, obs_as_tensor
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+from torch.nn import functional as F
+
+from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer
+from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy, LocalPolicy
+
+RewardFn = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], Any]
+
+
+def dec_ppo_policy_loss(
+    advantages: th.Tensor, log_probs: th.Tensor, old_log_probs: th.Tensor, clip_range: float
+) -> tuple[th.Tensor, th.Tensor]:
+    """Dec-PPO's clipped surrogate loss: each agent's ratio is clipped on its own, with the common advantage.
+
+    ``L_i = mean(min(ratio_i A, clip(ratio_i, 1 - eps, 1 + eps) A))`` and the loss is ``-sum_i L_i``.
+
+    :param advantages: centralized advantages ``[B]`` (already normalized if wanted)
+    :param log_probs: current per-agent log-probs ``[B, n_agents]``
+    :param old_log_probs: per-agent log-probs at collection ``[B, n_agents]``
+    :param clip_range: epsilon
+    :return: the policy loss (scalar) and the ratios ``[B, n_agents]``
+    """
+    ratio = th.exp(log_probs - old_log_probs)
+    surrogates = []
+    for i in range(ratio.shape[1]):
+        policy_loss_1 = advantages * ratio[:, i]
+        policy_loss_2 = advantages * th.clamp(ratio[:, i], 1 - clip_range, 1 + clip_range)
+        surrogates.append(th.min(policy_loss_1, policy_loss_2).mean())
+    return -th.stack(surrogates).sum(), ratio
+
+
+def dec_ppo_entropy_loss(entropies: th.Tensor | None, log_probs: th.Tensor) -> th.Tensor:
+    """``-sum_i mean(H_i)``; without analytical entropies SB3's estimate ``-mean(-log_prob)`` of the joint policy."""
+    if entropies is None:
+        return -th.mean(-log_probs.sum(dim=1))
+    return -th.stack([entropies[:, i].mean() for i in range(entropies.shape[1])]).sum()
+
+
+class DecPPO(PPO):
+    """Dec-PPO: decentralized actors with per-agent PPO clipping and one centralized critic.
+
+    Every argument of SB3's :class:`~stable_baselines3.PPO` keeps its name, default and meaning; the policy must be
+    a :class:`DecActorCriticPolicy` (``"DecMlpPolicy"``, also reachable as ``"MlpPolicy"``). The agent layout comes
+    from ``policy_kwargs["agent_layout"]`` or from the env (``agent_layout`` attribute of the VecEnv or its envs).
+
+    Differences from PPO, all in the policy update and the rollout:
+
+    - per agent i, ``ratio_i = exp(log pi_i - log pi_i_old)`` is clipped on its own with the common advantage;
+      the policy loss is ``-sum_i L_i``, the entropy loss ``-sum_i mean(H_i)``;
+    - ``target_kl`` early stopping uses the approximate KL of the joint policy (product of the agents'), which
+      is the sum of the agents' KLs; ``train/clip_fraction`` is the mean of the agents' clip fractions;
+    - invalid-action masks (sb3-contrib format, joint mask = agents' masks concatenated) are used whenever the
+      env offers them: a VecEnv with an ``action_masks()`` method (preferred) or envs with one;
+    - ``reward_fn(obs, actions, next_obs, dones) -> rewards`` (argument or attribute), when set, relabels the whole
+      rollout in one call before advantages are computed (see :meth:`collect_rollouts`).
+
+    :param reward_fn: optional reward hook; ``None`` learns from the env reward exactly as PPO does
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
+        "DecMlpPolicy": DecActorCriticPolicy,
+        "MlpPolicy": DecActorCriticPolicy,
+    }
+    policy: DecActorCriticPolicy
+    rollout_buffer: DecRolloutBuffer
+
+    def __init__(
+        self,
+        policy: str | type[DecActorCriticPolicy],
+        env: GymEnv | str,
+        learning_rate: float | Schedule = 3e-4,
+        n_steps: int = 2048,
+        batch_size: int = 64,
+        n_epochs: int = 10,
+        gamma: float = 0.99,
+        gae_lambda: float = 0.95,
+        clip_range: float | Schedule = 0.2,
+        clip_range_vf: float | Schedule | None = None,
+        normalize_advantage: bool = True,
+        ent_coef: float = 0.0,
+        vf_coef: float = 0.5,
+        max_grad_norm: float = 0.5,
+        use_sde: bool = False,
+        sde_sample_freq: int = -1,
+        rollout_buffer_class: type[RolloutBuffer] | None = None,
+        rollout_buffer_kwargs: dict[str, Any] | None = None,
+        target_kl: float | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        reward_fn: RewardFn | None = None,
+        _init_setup_model: bool = True,
+    ) -> None:
+        self.reward_fn = reward_fn
+        self.last_rollout_true_rewards: np.ndarray | None = None
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            batch_size=batch_size,
+            n_epochs=n_epochs,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            clip_range=clip_range,
+            clip_range_vf=clip_range_vf,
+            normalize_advantage=normalize_advantage,
+            ent_coef=ent_coef,
+            vf_coef=vf_coef,
+            max_grad_norm=max_grad_norm,
+            use_sde=use_sde,
+            sde_sample_freq=sde_sample_freq,
+            rollout_buffer_class=rollout_buffer_class,
+            rollout_buffer_kwargs=rollout_buffer_kwargs,
+            target_kl=target_kl,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=_init_setup_model,
+        )
+
+    # ------------------------------------------------------------------ setup
+    @property
+    def agent_layout(self) -> AgentLayout:
+        """The agents' layout (from ``policy_kwargs`` or the env)."""
+        return self.policy.agent_layout
+
+    def _layout_from_env(self) -> AgentLayout:
+        env = self.env
+        if env is None:
+            raise ValueError("DecPPO needs an agent layout: give an env with `agent_layout` or policy_kwargs['agent_layout']")
+        layout = getattr(env, "agent_layout", None)
+        if layout is None and env.has_attr("agent_layout"):
+            layout = env.get_attr("agent_layout")[0]
+        if layout is None:
+            raise ValueError(
+                "the env has no `agent_layout` attribute (wrap a PettingZoo ParallelEnv in "
+                "sb3_decairl.common.joint_env.JointEnv) and policy_kwargs gives no agent_layout"
+            )
+        return layout
+
+    def _setup_model(self) -> None:
+        layout = self.policy_kwargs.get("agent_layout")
+        if layout is None:
+            layout = self._layout_from_env()
+        elif isinstance(layout, dict):
+            layout = AgentLayout.from_dict(layout)
+        if not isinstance(layout, AgentLayout):
+            raise TypeError(f"agent_layout must be an AgentLayout, got {type(layout).__name__}")
+        self.policy_kwargs = {**self.policy_kwargs, "agent_layout": layout}
+        if self.rollout_buffer_class is None:
+            self.rollout_buffer_class = DecRolloutBuffer
+        elif not issubclass(self.rollout_buffer_class, DecRolloutBuffer):
+            raise TypeError(f"rollout_buffer_class must subclass DecRolloutBuffer, got {self.rollout_buffer_class.__name__}")
+        self.rollout_buffer_kwargs = {**self.rollout_buffer_kwargs, "agent_layout": layout}
+        super()._setup_model()
+        if not isinstance(self.policy, DecActorCriticPolicy):
+            raise TypeError(f"DecPPO needs a DecActorCriticPolicy, got {type(self.policy).__name__}")
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "reward_fn", "last_rollout_true_rewards"]
+
+    # ------------------------------------------------------------------ rollout
+    def _mask_getter(self, env: VecEnv) -> Callable[[], np.ndarray] | None:
+        """How to read the joint masks of all envs: a VecEnv's own ``action_masks()`` first, else the envs'."""
+        if not self.agent_layout.is_discrete:
+            return None
+        direct = getattr(env, "action_masks", None)
+        if callable(direct):
+            return lambda: np.asarray(direct())
+        if is_masking_supported(env):
+            return lambda: get_action_masks(env)
+        return None
+
+    def _env_actions(self, actions: np.ndarray) -> np.ndarray:
+        """Actions as sent to the env: unsquashed (gSDE ``squash_output``) or clipped to the bounds for Box."""
+        if self.agent_layout.is_discrete:
+            return actions
+        if self.policy.squash_output:
+            return self.policy.unscale_action(actions)
+        return np.clip(actions, self.action_space.low, self.action_space.high)  # type: ignore[union-attr]
+
+    def _step_extras(
+        self, new_obs: np.ndarray, dones: np.ndarray, infos: list[dict[str, Any]], vec_normalize: VecNormalize | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Next observations (true terminal ones at episode ends), their raw version and the timeout bootstraps."""
+        next_obs = np.array(new_obs, dtype=np.float32)
+        raw_next = next_obs.copy() if vec_normalize is None else vec_normalize.get_original_obs().astype(np.float32)
+        bootstraps = np.zeros(len(dones), dtype=np.float32)
+        truncated = []
+        for idx, done in enumerate(dones):
+            terminal = infos[idx].get("terminal_observation") if done else None
+            if terminal is None:
+                continue
+            next_obs[idx] = terminal
+            raw_next[idx] = terminal if vec_normalize is None else vec_normalize.unnormalize_obs(terminal)
+            if infos[idx].get("TimeLimit.truncated", False):
+                truncated.append(idx)
+        if truncated:
+            with th.no_grad():
+                values = self.policy.predict_values(obs_as_tensor(next_obs[truncated], self.device))
+            bootstraps[truncated] = self.gamma * values.cpu().numpy().flatten()
+        return next_obs, raw_next, bootstraps
+
+    def collect_rollouts(
+        self,
+        env: VecEnv,
+        callback: BaseCallback,
+        rollout_buffer: RolloutBuffer,
+        n_rollout_steps: int,
+    ) -> bool:
+        """Collect a rollout as SB3 does, keeping the Dec-PPO extras, then set the rewards and advantages.
+
+        After collection, and before returns/advantages: if ``reward_fn`` is set it is called once,
+        ``rewards = reward_fn(obs, actions, next_obs, dones)`` on arrays flattened step-major over
+        ``n_steps * n_envs`` (raw global obs and next obs, the actions sent to the env, episode-end flags; see
+        :meth:`DecRolloutBuffer.transitions`); its ``[N]`` rewards replace the env's. Then the timeout bootstrap
+        ``gamma * V(terminal_obs)`` of truncated episodes is added. Without a hook this is SB3's PPO rollout.
+
+        :param env: the training env
+        :param callback: called at every step and at rollout start and end
+        :param rollout_buffer: a :class:`DecRolloutBuffer`
+        :param n_rollout_steps: steps per env
+        :return: False if the callback stopped the rollout early
+        """
+        assert self._last_obs is not None, "No previous observation was provided"
+        if not isinstance(rollout_buffer, DecRolloutBuffer):
+            raise TypeError(f"DecPPO needs a DecRolloutBuffer, got {type(rollout_buffer).__name__}")
+        self.policy.set_training_mode(False)
+        n_steps = 0
+        rollout_buffer.reset()
+        if self.use_sde:
+            self.policy.reset_noise(env.num_envs)
+        get_masks = self._mask_getter(env)
+        vec_normalize = self.get_vec_normalize_env()
+
+        callback.on_rollout_start()
+
+        while n_steps < n_rollout_steps:
+            if self.use_sde and self.sde_sample_freq > 0 and n_steps % self.sde_sample_freq == 0:
+                self.policy.reset_noise(env.num_envs)
+
+            action_masks = get_masks() if get_masks is not None else None
+            raw_obs = None if vec_normalize is None else vec_normalize.get_original_obs()
+            with th.no_grad():
+                obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
+                actions, values, agent_log_probs = self.policy.forward_per_agent(obs_tensor, action_masks=action_masks)
+            actions = actions.cpu().numpy()
+            env_actions = self._env_actions(actions)
+
+            new_obs, rewards, dones, infos = env.step(env_actions)
+            self.num_timesteps += env.num_envs
+
+            callback.update_locals(locals())
+            if not callback.on_step():
+                return False
+
+            self._update_info_buffer(infos, dones)
+            n_steps += 1
+
+            next_obs, raw_next_obs, bootstraps = self._step_extras(new_obs, dones, infos, vec_normalize)
+            rollout_buffer.add(
+                self._last_obs,  # type: ignore[arg-type]
+                actions,
+                rewards,
+                self._last_episode_starts,  # type: ignore[arg-type]
+                values,
+                agent_log_probs.sum(dim=1),
+                agent_log_probs=agent_log_probs,
+                next_obs=next_obs,
+                dones=dones,
+                env_actions=env_actions,
+                raw_obs=raw_obs,
+                raw_next_obs=raw_next_obs,
+                true_rewards=None if vec_normalize is None else vec_normalize.get_original_reward(),
+                bootstraps=bootstraps,
+                action_masks=action_masks,
+            )
+            self._last_obs = new_obs  # type: ignore[assignment]
+            self._last_episode_starts = dones
+
+        with th.no_grad():
+            values = self.policy.predict_values(obs_as_tensor(new_obs, self.device))  # type: ignore[arg-type]
+
+        self._set_rollout_rewards(rollout_buffer)
+        rollout_buffer.compute_returns_and_advantage(last_values=values, dones=dones)
+
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
+    def _set_rollout_rewards(self, rollout_buffer: DecRolloutBuffer) -> None:
+        """Relabel with ``reward_fn`` (when set), add the timeout bootstraps, log true and relabelled rewards."""
+        data = rollout_buffer.transitions()
+        self.last_rollout_true_rewards = data["true_rewards"].copy()
+        self.logger.record("rollout/true_reward_mean", float(np.mean(data["true_rewards"])))
+        if self.reward_fn is None:
+            rollout_buffer.finalize_rewards(None)
+            return
+        rewards = self.reward_fn(data["obs"], data["actions"], data["next_obs"], data["dones"])
+        if isinstance(rewards, th.Tensor):
+            rewards = rewards.detach().cpu().numpy()
+        rewards = np.asarray(rewards, dtype=np.float32)
+        if rewards.shape not in ((len(data["dones"]),), (len(data["dones"]), 1)):
+            raise ValueError(f"reward_fn must return {len(data['dones'])} rewards (shape [N]), got shape {rewards.shape}")
+        rollout_buffer.finalize_rewards(rewards.reshape(-1))
+        self.logger.record("rollout/relabelled_reward_mean", float(np.mean(rewards)))
+
+    # ------------------------------------------------------------------ update
+    def train(self) -> None:
+        """Update the actors and the critic on the collected rollout (Dec-PPO loss, see :func:`dec_ppo_policy_loss`)."""
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+        clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
+        if self.clip_range_vf is not None:
+            clip_range_vf = self.clip_range_vf(self._current_progress_remaining)  # type: ignore[operator]
+        agents = self.agent_layout.agents
+
+        entropy_losses, pg_losses, value_losses, clip_fractions = [], [], [], []
+        agent_entropy, agent_clip, agent_kl = [], [], []
+        continue_training = True
+        for epoch in range(self.n_epochs):
+            approx_kl_divs = []
+            for rollout_data in self.rollout_buffer.get(self.batch_size):
+                values, log_probs, entropies = self.policy.evaluate_actions_per_agent(
+                    rollout_data.observations, rollout_data.actions, rollout_data.action_masks
+                )
+                values = values.flatten()
+                advantages = rollout_data.advantages
+                if self.normalize_advantage and len(advantages) > 1:
+                    advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+
+                policy_loss, ratio = dec_ppo_policy_loss(advantages, log_probs, rollout_data.old_agent_log_prob, clip_range)
+                pg_losses.append(policy_loss.item())
+                per_agent_clip = th.mean((th.abs(ratio - 1) > clip_range).float(), dim=0)
+                agent_clip.append(per_agent_clip.cpu().numpy())
+                clip_fractions.append(per_agent_clip.mean().item())
+
+                if self.clip_range_vf is None:
+                    values_pred = values
+                else:
+                    values_pred = rollout_data.old_values + th.clamp(
+                        values - rollout_data.old_values, -clip_range_vf, clip_range_vf
+                    )
+                value_loss = F.mse_loss(rollout_data.returns, values_pred)
+                value_losses.append(value_loss.item())
+
+                entropy_loss = dec_ppo_entropy_loss(entropies, log_probs)
+                entropy_losses.append(entropy_loss.item())
+                if entropies is not None:
+                    agent_entropy.append(entropies.detach().mean(dim=0).cpu().numpy())
+
+                loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
+
+                with th.no_grad():
+                    log_ratio = log_probs.sum(dim=1) - rollout_data.old_log_prob
+                    approx_kl_div = th.mean((th.exp(log_ratio) - 1) - log_ratio).cpu().numpy()
+                    approx_kl_divs.append(approx_kl_div)
+                    agent_log_ratio = log_probs - rollout_data.old_agent_log_prob
+                    agent_kl.append(th.mean((th.exp(agent_log_ratio) - 1) - agent_log_ratio, dim=0).cpu().numpy())
+
+                if self.target_kl is not None and approx_kl_div > 1.5 * self.target_kl:
+                    continue_training = False
+                    if self.verbose >= 1:
+                        print(f"Early stopping at step {epoch} due to reaching max kl: {approx_kl_div:.2f}")
+                    break
+
+                self.policy.optimizer.zero_grad()
+                loss.backward()
+                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                self.policy.optimizer.step()
+
+            self._n_updates += 1
+            if not continue_training:
+                break
+
+        explained_var = explained_variance(self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten())
+
+        self.logger.record("train/entropy_loss", np.mean(entropy_losses))
+        self.logger.record("train/policy_gradient_loss", np.mean(pg_losses))
+        self.logger.record("train/value_loss", np.mean(value_losses))
+        self.logger.record("train/approx_kl", np.mean(approx_kl_divs))
+        self.logger.record("train/clip_fraction", np.mean(clip_fractions))
+        self.logger.record("train/loss", loss.item())
+        self.logger.record("train/explained_variance", explained_var)
+        for i, agent in enumerate(agents):
+            if agent_entropy:
+                self.logger.record(f"train/{agent}/entropy", float(np.mean([e[i] for e in agent_entropy])))
+            self.logger.record(f"train/{agent}/clip_fraction", float(np.mean([c[i] for c in agent_clip])))
+            self.logger.record(f"train/{agent}/approx_kl", float(np.mean([k[i] for k in agent_kl])))
+        if not self.agent_layout.is_discrete:
+            stds = [self.policy.agent_std(a).mean().item() for a in agents]
+            self.logger.record("train/std", float(np.mean(stds)))
+            for agent, std in zip(agents, stds):
+                self.logger.record(f"train/{agent}/std", std)
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/clip_range", clip_range)
+        if self.clip_range_vf is not None:
+            self.logger.record("train/clip_range_vf", clip_range_vf)
+
+    # ------------------------------------------------------------------ inference
+    def predict(  # type: ignore[override]
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+        action_masks: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """Joint actions for global observations (SB3 semantics) with optional joint ``action_masks``.
+
+        ``EvalCallback``/``evaluate_policy`` pass no masks; on the onion-sorting env an invalid action ends the
+        episode, so evaluate with masks (or the expert's envs) when that matters.
+        """
+        return self.policy.predict(observation, state, episode_start, deterministic, action_masks=action_masks)
+
+    def agent_policy(self, agent: str | int) -> LocalPolicy:
+        """A standalone copy of one agent's actor, for decentralized execution."""
+        return self.policy.local_policy(agent)
+
+    @property
+    def policies(self) -> list[LocalPolicy]:
+        """The vector of decentralized policies, in layout order."""
+        return [self.agent_policy(a) for a in self.agent_layout.agents]

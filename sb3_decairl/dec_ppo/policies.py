@@ -1,0 +1,711 @@
+"""Decentralized actors and a centralized critic for Dec-PPO (CTDE).
+
+:class:`DecActorCriticPolicy` is an SB3 ``ActorCriticPolicy`` whose action distribution is the product of
+one distribution per agent. Each agent's actor is an MLP on that agent's slice of the flat global
+observation (``actor_obs="local"``) or on the whole global state (``actor_obs="global"``); the critic is one
+MLP on the global state. :class:`LocalPolicy` is one agent's actor alone, for deployment.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from functools import partial
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from sb3_contrib.common.maskable.distributions import MaskableCategorical
+from stable_baselines3.common.distributions import (
+    CategoricalDistribution,
+    DiagGaussianDistribution,
+    Distribution,
+    StateDependentNoiseDistribution,
+)
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor, create_mlp
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from torch import nn
+
+from sb3_decairl.common.agents import AgentLayout
+
+ACTOR_OBS_CHOICES = ("local", "global")
+MaybeMasks = th.Tensor | np.ndarray | None
+
+
+def _split_arch(net_arch: list[int] | dict[str, list[int]] | None) -> tuple[list[int], list[int]]:
+    """``net_arch`` in SB3 format -> (actor hidden sizes, critic hidden sizes)."""
+    if net_arch is None:
+        return [64, 64], [64, 64]
+    if isinstance(net_arch, dict):
+        unknown = set(net_arch) - {"pi", "vf"}
+        if unknown:
+            raise ValueError(f"net_arch dict may only have the keys 'pi' and 'vf', got {sorted(net_arch)}")
+        return list(net_arch.get("pi", [])), list(net_arch.get("vf", []))
+    if isinstance(net_arch, (list, tuple)) and all(isinstance(n, (int, np.integer)) for n in net_arch):
+        return [int(n) for n in net_arch], [int(n) for n in net_arch]
+    raise TypeError(f"net_arch must be a list of ints or dict(pi=[...], vf=[...]), got {net_arch!r}")
+
+
+def _same_action_space(a: spaces.Space, b: spaces.Space) -> bool:
+    if isinstance(a, spaces.Discrete) and isinstance(b, spaces.Discrete):
+        return int(a.n) == int(b.n)
+    if isinstance(a, spaces.Box) and isinstance(b, spaces.Box):
+        return a.shape == b.shape and np.array_equal(a.low, b.low) and np.array_equal(a.high, b.high)
+    return False
+
+
+def _split_masks(action_masks: MaybeMasks, action_dims: Sequence[int], device: th.device) -> list[th.Tensor | None]:
+    """Joint mask ``[..., sum_i n_i]`` (sb3-contrib format) -> one boolean mask ``[B, n_i]`` per agent."""
+    if action_masks is None:
+        return [None] * len(action_dims)
+    masks = th.as_tensor(action_masks, device=device).to(th.bool)
+    total = int(sum(action_dims))
+    if masks.shape[-1] != total:
+        raise ValueError(
+            f"action_masks must have last dimension {total} (the agents' masks {list(action_dims)} concatenated), "
+            f"got shape {tuple(masks.shape)}"
+        )
+    masks = masks.reshape(-1, total)
+    return list(th.split(masks, list(action_dims), dim=1))
+
+
+class MaskedCategoricalDistribution(CategoricalDistribution):
+    """SB3's categorical distribution, with sb3-contrib's invalid-action masking when masks are given.
+
+    Without masks it is exactly SB3's ``CategoricalDistribution``; with masks the underlying distribution is
+    sb3-contrib's ``MaskableCategorical`` (masked logits set to -1e8, masked entries excluded from the entropy).
+    """
+
+    def proba_distribution(  # type: ignore[override]
+        self, action_logits: th.Tensor, masks: th.Tensor | None = None
+    ) -> MaskedCategoricalDistribution:
+        if masks is None:
+            super().proba_distribution(action_logits)
+        else:
+            self.distribution = MaskableCategorical(logits=action_logits, masks=masks)
+        return self
+
+
+class DecMlpExtractor(nn.Module):
+    """The hidden layers of the actors (one MLP per actor group) and of the centralized critic.
+
+    :param actor_input_dims: input width of each actor group's MLP
+    :param critic_input_dim: width of the global state
+    :param pi_arch: hidden sizes of every actor
+    :param vf_arch: hidden sizes of the critic
+    :param activation_fn: activation after each hidden layer
+    """
+
+    def __init__(
+        self,
+        actor_input_dims: Sequence[int],
+        critic_input_dim: int,
+        pi_arch: list[int],
+        vf_arch: list[int],
+        activation_fn: type[nn.Module],
+    ) -> None:
+        super().__init__()
+        self.actor_nets = nn.ModuleList(
+            [nn.Sequential(*create_mlp(int(d), -1, pi_arch, activation_fn)) for d in actor_input_dims]
+        )
+        self.value_net = nn.Sequential(*create_mlp(int(critic_input_dim), -1, vf_arch, activation_fn))
+        self.latent_dims_pi = [pi_arch[-1] if pi_arch else int(d) for d in actor_input_dims]
+        self.latent_dim_vf = vf_arch[-1] if vf_arch else int(critic_input_dim)
+
+    def forward_actor(self, features: th.Tensor, group: int) -> th.Tensor:
+        """Latent code of actor group ``group``."""
+        return self.actor_nets[group](features)
+
+    def forward_critic(self, features: th.Tensor) -> th.Tensor:
+        """Latent code of the critic."""
+        return self.value_net(features)
+
+
+class DecActorCriticPolicy(ActorCriticPolicy):
+    """Decentralized actors, centralized critic: the policy of Dec-PPO.
+
+    Accepts every keyword argument of SB3's ``ActorCriticPolicy`` and in addition:
+
+    :param observation_space: the global observation space (a flat ``Box``)
+    :param action_space: the joint action space (``MultiDiscrete`` or ``Box``)
+    :param lr_schedule: learning rate schedule
+    :param agent_layout: how the global observation and joint action split into agents (required; DecPPO
+        takes it from the env when it is not in ``policy_kwargs``)
+    :param actor_obs: ``"local"`` (each actor sees only its agent's slice, Dec-AIRL) or ``"global"`` (each
+        actor sees the whole global state: the MMDP ablation)
+    :param share_parameters: agents with equal spaces share one actor, whose input gets the agent's one-hot
+        id within its group appended
+    :param net_arch: SB3 format; ``pi`` applies to each actor, ``vf`` to the critic. Default 64x64 each.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Space,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        activation_fn: type[nn.Module] = nn.Tanh,
+        ortho_init: bool = True,
+        use_sde: bool = False,
+        log_std_init: float = 0.0,
+        full_std: bool = True,
+        use_expln: bool = False,
+        squash_output: bool = False,
+        features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        share_features_extractor: bool = True,
+        normalize_images: bool = False,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+        agent_layout: AgentLayout | dict[str, Any] | None = None,
+        actor_obs: str = "local",
+        share_parameters: bool = False,
+    ) -> None:
+        if agent_layout is None:
+            raise ValueError(
+                "DecActorCriticPolicy needs an agent_layout: pass policy_kwargs=dict(agent_layout=...) or use an env "
+                "with an `agent_layout` attribute (e.g. sb3_decairl.common.joint_env.JointEnv)"
+            )
+        if isinstance(agent_layout, dict):
+            agent_layout = AgentLayout.from_dict(agent_layout)
+        if not isinstance(agent_layout, AgentLayout):
+            raise TypeError(f"agent_layout must be an AgentLayout, got {type(agent_layout).__name__}")
+        if actor_obs not in ACTOR_OBS_CHOICES:
+            raise ValueError(f"actor_obs must be one of {ACTOR_OBS_CHOICES}, got {actor_obs!r}")
+        if features_extractor_class is not FlattenExtractor:
+            raise ValueError(
+                "DecActorCriticPolicy slices the flat global observation per agent, so it needs "
+                f"features_extractor_class=FlattenExtractor, got {features_extractor_class.__name__}"
+            )
+        _check_spaces(agent_layout, observation_space, action_space)
+        if use_sde and agent_layout.is_discrete:
+            raise ValueError("use_sde=True needs Box agents; the agents of this layout are Discrete")
+        self._layout = agent_layout
+        self.actor_obs = actor_obs
+        self.share_parameters = bool(share_parameters)
+        super().__init__(
+            observation_space,
+            action_space,
+            lr_schedule,
+            net_arch=net_arch,
+            activation_fn=activation_fn,
+            ortho_init=ortho_init,
+            use_sde=use_sde,
+            log_std_init=log_std_init,
+            full_std=full_std,
+            use_expln=use_expln,
+            squash_output=squash_output,
+            features_extractor_class=features_extractor_class,
+            features_extractor_kwargs=features_extractor_kwargs,
+            share_features_extractor=share_features_extractor,
+            normalize_images=normalize_images,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+        )
+
+    # ------------------------------------------------------------------ construction
+    @property
+    def agent_layout(self) -> AgentLayout:
+        """The :class:`AgentLayout` the policy was built from."""
+        return self._layout
+
+    @property
+    def n_agents(self) -> int:
+        """Number of agents."""
+        return self._layout.n_agents
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            dict(
+                agent_layout=self._layout,
+                actor_obs=self.actor_obs,
+                share_parameters=self.share_parameters,
+                normalize_images=self.normalize_images,
+                share_features_extractor=self.share_features_extractor,
+            )
+        )
+        return data
+
+    def _make_groups(self) -> None:
+        """Assign each agent to an actor group (its own, or one shared with agents of equal spaces)."""
+        layout = self._layout
+        self.agent_groups: list[int] = []
+        self.agent_group_positions: list[int] = []
+        group_members: list[list[int]] = []
+        for i in range(layout.n_agents):
+            found = None
+            if self.share_parameters:
+                for g, members in enumerate(group_members):
+                    j = members[0]
+                    same_obs = self.actor_obs == "global" or layout.obs_dims[i] == layout.obs_dims[j]
+                    if same_obs and _same_action_space(layout.action_spaces[i], layout.action_spaces[j]):
+                        found = g
+                        break
+            if found is None:
+                group_members.append([i])
+                found = len(group_members) - 1
+            else:
+                group_members[found].append(i)
+            self.agent_groups.append(found)
+            self.agent_group_positions.append(len(group_members[found]) - 1)
+        self.group_members = group_members
+        self.group_sizes = [len(m) for m in group_members]
+
+    def _agent_input_dim(self, agent: int) -> int:
+        base = self._layout.global_obs_dim if self.actor_obs == "global" else self._layout.obs_dims[agent]
+        size = self.group_sizes[self.agent_groups[agent]]
+        return base + (size if size > 1 else 0)
+
+    def _make_agent_dist(self, agent: int) -> Distribution:
+        space = self._layout.action_spaces[agent]
+        if isinstance(space, spaces.Discrete):
+            return MaskedCategoricalDistribution(int(space.n))
+        dim = int(space.shape[0])
+        if self.use_sde:
+            return StateDependentNoiseDistribution(dim, **(self.dist_kwargs or {}))
+        return DiagGaussianDistribution(dim)
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        """Create the actors, the critic and the optimizer (creation and init order as SB3's ``_build``)."""
+        self._make_groups()
+        pi_arch, vf_arch = _split_arch(self.net_arch)
+        group_input_dims = [self._agent_input_dim(members[0]) for members in self.group_members]
+        self.mlp_extractor = DecMlpExtractor(
+            group_input_dims, self._layout.global_obs_dim, pi_arch, vf_arch, self.activation_fn
+        ).to(self.device)
+        self.agent_dists: list[Distribution] = [self._make_agent_dist(i) for i in range(self.n_agents)]
+
+        action_nets: list[nn.Module] = []
+        log_stds: list[nn.Parameter] = []
+        for g, members in enumerate(self.group_members):
+            dist = self.agent_dists[members[0]]
+            latent_dim = self.mlp_extractor.latent_dims_pi[g]
+            if isinstance(dist, MaskedCategoricalDistribution):
+                action_nets.append(dist.proba_distribution_net(latent_dim=latent_dim))
+            elif isinstance(dist, StateDependentNoiseDistribution):
+                net, log_std = dist.proba_distribution_net(
+                    latent_dim=latent_dim, latent_sde_dim=latent_dim, log_std_init=self.log_std_init
+                )
+                action_nets.append(net)
+                log_stds.append(log_std)
+                for other in members[1:]:
+                    self.agent_dists[other].sample_weights(log_std)  # type: ignore[union-attr]
+            else:
+                net, log_std = dist.proba_distribution_net(latent_dim=latent_dim, log_std_init=self.log_std_init)  # type: ignore[call-arg]
+                action_nets.append(net)
+                log_stds.append(log_std)
+        self.action_nets = nn.ModuleList(action_nets)
+        self.log_stds = nn.ParameterList(log_stds)
+        self.value_net = nn.Linear(self.mlp_extractor.latent_dim_vf, 1)
+
+        if self.ortho_init:
+            module_gains = {
+                self.features_extractor: np.sqrt(2),
+                self.mlp_extractor: np.sqrt(2),
+                self.action_nets: 0.01,
+                self.value_net: 1,
+            }
+            for module, gain in module_gains.items():
+                module.apply(partial(self.init_weights, gain=gain))
+
+        self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
+
+    # ------------------------------------------------------------------ per-agent pieces
+    def _features(self, obs: PyTorchObs) -> th.Tensor:
+        """Preprocessed flat global observation ``[B, global_obs_dim]``."""
+        features = super(ActorCriticPolicy, self).extract_features(obs, self.pi_features_extractor)
+        self._layout.check_obs(features, "obs")
+        return features  # type: ignore[return-value]
+
+    def agent_input(self, features: th.Tensor, agent: int) -> th.Tensor:
+        """The input of agent ``agent``'s actor: its local slice (or the global state), plus its id one-hot when shared."""
+        x = features if self.actor_obs == "global" else features[..., self._layout.obs_slices[agent]]
+        size = self.group_sizes[self.agent_groups[agent]]
+        if size > 1:
+            one_hot = th.zeros((*x.shape[:-1], size), dtype=x.dtype, device=x.device)
+            one_hot[..., self.agent_group_positions[agent]] = 1.0
+            x = th.cat([x, one_hot], dim=-1)
+        return x
+
+    def _agent_distribution(self, features: th.Tensor, agent: int, mask: th.Tensor | None) -> Distribution:
+        group = self.agent_groups[agent]
+        latent = self.mlp_extractor.forward_actor(self.agent_input(features, agent), group)
+        params = self.action_nets[group](latent)
+        dist = self.agent_dists[agent]
+        if isinstance(dist, MaskedCategoricalDistribution):
+            if mask is not None and bool(mask.all()):
+                mask = None
+            return dist.proba_distribution(action_logits=params, masks=mask)
+        log_std = self.log_stds[group]
+        if isinstance(dist, StateDependentNoiseDistribution):
+            return dist.proba_distribution(params, log_std, latent)
+        return dist.proba_distribution(params, log_std)  # type: ignore[union-attr]
+
+    def _distributions_from_features(self, features: th.Tensor, action_masks: MaybeMasks) -> list[Distribution]:
+        masks = (
+            _split_masks(action_masks, self._layout.action_dims, features.device)
+            if self._layout.is_discrete
+            else [None] * self.n_agents
+        )
+        return [self._agent_distribution(features, i, masks[i]) for i in range(self.n_agents)]
+
+    def agent_distributions(self, obs: PyTorchObs, action_masks: MaybeMasks = None) -> list[Distribution]:
+        """One SB3 ``Distribution`` per agent (in layout order) for the global observations ``obs``.
+
+        The returned objects are the policy's own distribution objects, updated in place: use them before
+        the next call.
+
+        :param obs: global observations ``[B, global_obs_dim]``
+        :param action_masks: optional joint masks ``[B, sum_i n_i]`` (Discrete agents only)
+        """
+        return self._distributions_from_features(self._features(obs), action_masks)
+
+    def _split_actions(self, actions: th.Tensor) -> list[th.Tensor]:
+        actions = actions.reshape(-1, self._layout.joint_action_dim)
+        parts = self._layout.split_actions(actions)
+        if self._layout.is_discrete:
+            return [p.long() for p in parts]
+        return list(parts)
+
+    def _join_actions(self, parts: list[th.Tensor]) -> th.Tensor:
+        if self._layout.is_discrete:
+            return th.stack([p.reshape(-1).long() for p in parts], dim=1)
+        return th.cat([p.reshape(p.shape[0], -1) for p in parts], dim=1)
+
+    # ------------------------------------------------------------------ SB3 interface
+    def forward_per_agent(
+        self, obs: th.Tensor, deterministic: bool = False, action_masks: MaybeMasks = None
+    ) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """Sample joint actions; return ``(joint_actions, values [B, 1], log_probs [B, n_agents])``."""
+        features = self._features(obs)
+        values = self.value_net(self.mlp_extractor.forward_critic(features))
+        parts, log_probs = [], []
+        for dist in self._distributions_from_features(features, action_masks):
+            action = dist.get_actions(deterministic=deterministic)
+            parts.append(action)
+            log_probs.append(dist.log_prob(action))
+        return self._join_actions(parts), values, th.stack(log_probs, dim=1)
+
+    def forward(  # type: ignore[override]
+        self, obs: th.Tensor, deterministic: bool = False, action_masks: MaybeMasks = None
+    ) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """Sample joint actions; return ``(joint_actions, values [B, 1], joint_log_prob [B])``."""
+        actions, values, log_probs = self.forward_per_agent(obs, deterministic, action_masks)
+        return actions, values, log_probs.sum(dim=1)
+
+    def evaluate_actions_per_agent(
+        self, obs: PyTorchObs, actions: th.Tensor, action_masks: MaybeMasks = None
+    ) -> tuple[th.Tensor, th.Tensor, th.Tensor | None]:
+        """Values ``[B, 1]``, per-agent log-probs ``[B, n_agents]`` and entropies ``[B, n_agents]``.
+
+        Entropies are ``None`` when a distribution has no analytical entropy (gSDE with ``squash_output``).
+        """
+        features = self._features(obs)
+        values = self.value_net(self.mlp_extractor.forward_critic(features))
+        log_probs, entropies = [], []
+        for dist, action in zip(self._distributions_from_features(features, action_masks), self._split_actions(actions)):
+            log_probs.append(dist.log_prob(action))
+            entropies.append(dist.entropy())
+        entropy = None if any(e is None for e in entropies) else th.stack(entropies, dim=1)  # type: ignore[arg-type]
+        return values, th.stack(log_probs, dim=1), entropy
+
+    def evaluate_actions(  # type: ignore[override]
+        self, obs: PyTorchObs, actions: th.Tensor, action_masks: MaybeMasks = None
+    ) -> tuple[th.Tensor, th.Tensor, th.Tensor | None]:
+        """SB3 contract: values ``[B, 1]``, joint log-prob ``[B]`` and joint entropy ``[B]`` (sums over agents)."""
+        values, log_probs, entropies = self.evaluate_actions_per_agent(obs, actions, action_masks)
+        return values, log_probs.sum(dim=1), None if entropies is None else entropies.sum(dim=1)
+
+    def get_distribution(self, obs: PyTorchObs) -> Distribution:
+        """Not available: the joint distribution is a product; use :meth:`agent_distributions`."""
+        raise NotImplementedError(
+            "DecActorCriticPolicy has one distribution per agent; use agent_distributions(obs, action_masks)"
+        )
+
+    def predict_values(self, obs: PyTorchObs) -> th.Tensor:
+        """Centralized critic's values ``[B, 1]`` of global observations."""
+        return self.value_net(self.mlp_extractor.forward_critic(self._features(obs)))
+
+    def _predict(  # type: ignore[override]
+        self, observation: PyTorchObs, deterministic: bool = False, action_masks: MaybeMasks = None
+    ) -> th.Tensor:
+        if action_masks is None:
+            action_masks = getattr(self, "_predict_masks", None)
+        dists = self.agent_distributions(observation, action_masks)
+        return self._join_actions([d.get_actions(deterministic=deterministic) for d in dists])
+
+    def predict(  # type: ignore[override]
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+        action_masks: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """SB3's ``predict`` (batched or single global observations) with optional joint ``action_masks``.
+
+        :return: joint actions (int64 ``[B, n_agents]`` for Discrete agents, float32 ``[B, joint_dim]`` clipped or
+            unsquashed to the bounds for Box agents) and ``state`` unchanged
+        """
+        self._predict_masks = action_masks
+        try:
+            return super().predict(observation, state, episode_start, deterministic)
+        finally:
+            self._predict_masks = None
+
+    def reset_noise(self, n_envs: int = 1) -> None:
+        """Sample new gSDE exploration matrices for every agent.
+
+        :param n_envs: number of parallel envs (one matrix each)
+        """
+        if not self.use_sde:
+            raise ValueError("reset_noise() is only available when using gSDE (use_sde=True)")
+        for agent, dist in enumerate(self.agent_dists):
+            dist.sample_weights(self.log_stds[self.agent_groups[agent]], batch_size=n_envs)  # type: ignore[union-attr]
+
+    def agent_std(self, agent: str | int) -> th.Tensor:
+        """Standard deviation parameters of a Box agent (``exp(log_std)``, or gSDE's ``get_std``)."""
+        i = self._layout.index(agent)
+        if self._layout.is_discrete:
+            raise ValueError("Discrete agents have no std")
+        log_std = self.log_stds[self.agent_groups[i]]
+        dist = self.agent_dists[i]
+        if isinstance(dist, StateDependentNoiseDistribution):
+            return dist.get_std(log_std)
+        return th.exp(log_std)
+
+    def local_policy(self, agent: str | int) -> LocalPolicy:
+        """A standalone copy of one agent's actor (see :class:`LocalPolicy`)."""
+        i = self._layout.index(agent)
+        group = self.agent_groups[i]
+        space = self._layout.action_spaces[i]
+        config: dict[str, Any] = {
+            "agent": self._layout.agents[i],
+            "input_dim": self._agent_input_dim(i) - (self.group_sizes[group] if self.group_sizes[group] > 1 else 0),
+            "actor_obs": self.actor_obs,
+            "agent_id": [self.agent_group_positions[i], self.group_sizes[group]] if self.group_sizes[group] > 1 else None,
+            "pi_arch": _split_arch(self.net_arch)[0],
+            "activation_fn": self.activation_fn.__name__,
+            "action_space": (
+                {"n": int(space.n)}
+                if isinstance(space, spaces.Discrete)
+                else {"low": space.low.astype(float).tolist(), "high": space.high.astype(float).tolist()}
+            ),
+            "use_sde": bool(self.use_sde),
+            "dist_kwargs": dict(self.dist_kwargs or {}),
+        }
+        local = LocalPolicy(config)
+        state = {f"latent_net.{k}": v for k, v in self.mlp_extractor.actor_nets[group].state_dict().items()}
+        state.update({f"action_net.{k}": v for k, v in self.action_nets[group].state_dict().items()})
+        if not self._layout.is_discrete:
+            state["log_std"] = self.log_stds[group].detach()
+        local.load_state_dict({k: v.detach().clone().cpu() for k, v in state.items()})
+        return local
+
+
+def _check_spaces(layout: AgentLayout, observation_space: spaces.Space, action_space: spaces.Space) -> None:
+    if not isinstance(observation_space, spaces.Box) or observation_space.shape != (layout.global_obs_dim,):
+        raise ValueError(
+            f"observation space must be a flat Box of shape ({layout.global_obs_dim},) for {layout}, got {observation_space}"
+        )
+    if layout.is_discrete:
+        ok = isinstance(action_space, spaces.MultiDiscrete) and list(action_space.nvec) == layout.action_dims
+        expected = f"MultiDiscrete({layout.action_dims})"
+    else:
+        ok = isinstance(action_space, spaces.Box) and action_space.shape == (layout.joint_action_dim,)
+        expected = f"Box of shape ({layout.joint_action_dim},)"
+    if not ok:
+        raise ValueError(f"joint action space must be {expected} for {layout}, got {action_space}")
+
+
+class LocalPolicy(nn.Module):
+    """One agent's actor alone: its MLP, action head and distribution, for decentralized execution.
+
+    Build it with ``DecActorCriticPolicy.local_policy(agent)`` or ``DecPPO.agent_policy(name)``. Its input is the
+    agent's local observation ``[B, d_i]``, or the global state when the policy was trained with
+    ``actor_obs="global"`` (``input_is_global`` is then True). An agent-id one-hot of a shared actor is appended
+    internally.
+
+    :param config: JSON-compatible description (see ``local_policy``)
+    """
+
+    def __init__(self, config: dict[str, Any]) -> None:
+        super().__init__()
+        self.config = json.loads(json.dumps(config))
+        with th.random.fork_rng(devices=[]):
+            self._build_from_config()
+
+    def _build_from_config(self) -> None:
+        activation = getattr(nn, self.config["activation_fn"], None)
+        if activation is None:
+            raise ValueError(f"activation_fn {self.config['activation_fn']!r} is not a torch.nn module name")
+        agent_id = self.config["agent_id"]
+        net_input = int(self.config["input_dim"]) + (int(agent_id[1]) if agent_id else 0)
+        pi_arch = [int(n) for n in self.config["pi_arch"]]
+        self.latent_net = nn.Sequential(*create_mlp(net_input, -1, pi_arch, activation))
+        latent_dim = pi_arch[-1] if pi_arch else net_input
+        space = self.config["action_space"]
+        self.is_discrete = "n" in space
+        if self.is_discrete:
+            self.action_space: spaces.Space = spaces.Discrete(int(space["n"]))
+            self.dist: Distribution = MaskedCategoricalDistribution(int(space["n"]))
+            self.action_net = nn.Linear(latent_dim, int(space["n"]))
+        else:
+            low = np.asarray(space["low"], dtype=np.float32)
+            high = np.asarray(space["high"], dtype=np.float32)
+            self.action_space = spaces.Box(low=low, high=high, dtype=np.float32)
+            dim = int(low.shape[0])
+            if self.config["use_sde"]:
+                self.dist = StateDependentNoiseDistribution(dim, **self.config["dist_kwargs"])
+                self.action_net, log_std = self.dist.proba_distribution_net(latent_dim, latent_sde_dim=latent_dim)
+            else:
+                self.dist = DiagGaussianDistribution(dim)
+                self.action_net, log_std = self.dist.proba_distribution_net(latent_dim)
+            self.log_std = log_std
+            self.register_buffer("low", th.as_tensor(low), persistent=False)
+            self.register_buffer("high", th.as_tensor(high), persistent=False)
+
+    @property
+    def agent(self) -> str:
+        """The agent's name."""
+        return str(self.config["agent"])
+
+    @property
+    def input_is_global(self) -> bool:
+        """True when the actor was trained on the global state (``actor_obs="global"``)."""
+        return self.config["actor_obs"] == "global"
+
+    @property
+    def squash_output(self) -> bool:
+        return bool(self.config["use_sde"] and self.config["dist_kwargs"].get("squash_output", False))
+
+    @property
+    def obs_dim(self) -> int:
+        """Width of the observation this policy reads."""
+        return int(self.config["input_dim"])
+
+    def _net_input(self, obs: th.Tensor) -> th.Tensor:
+        if obs.shape[-1] != self.obs_dim:
+            what = "global state" if self.input_is_global else f"local observation of agent {self.agent!r}"
+            raise ValueError(f"the input must be the {what} with last dimension {self.obs_dim}, got {tuple(obs.shape)}")
+        agent_id = self.config["agent_id"]
+        if agent_id:
+            one_hot = th.zeros((*obs.shape[:-1], int(agent_id[1])), dtype=obs.dtype, device=obs.device)
+            one_hot[..., int(agent_id[0])] = 1.0
+            obs = th.cat([obs, one_hot], dim=-1)
+        return obs
+
+    def distribution(self, obs: th.Tensor, action_mask: MaybeMasks = None) -> Distribution:
+        """The agent's action distribution for observations ``[B, obs_dim]``."""
+        latent = self.latent_net(self._net_input(obs.float()))
+        params = self.action_net(latent)
+        if self.is_discrete:
+            mask = None if action_mask is None else th.as_tensor(action_mask, device=params.device).reshape(params.shape)
+            return self.dist.proba_distribution(action_logits=params, masks=mask)  # type: ignore[call-arg]
+        if isinstance(self.dist, StateDependentNoiseDistribution):
+            if not hasattr(self.dist, "exploration_mat"):
+                self.dist.sample_weights(self.log_std)
+            return self.dist.proba_distribution(params, self.log_std, latent)
+        return self.dist.proba_distribution(params, self.log_std)  # type: ignore[union-attr]
+
+    def reset_noise(self, batch_size: int = 1) -> None:
+        """Sample a new gSDE exploration matrix (gSDE policies only)."""
+        if not isinstance(self.dist, StateDependentNoiseDistribution):
+            raise ValueError("reset_noise() is only available for gSDE policies")
+        self.dist.sample_weights(self.log_std, batch_size=batch_size)
+
+    def _postprocess(self, actions: th.Tensor) -> th.Tensor:
+        if self.is_discrete:
+            return actions.long()
+        if self.squash_output:
+            return self.low + 0.5 * (actions + 1.0) * (self.high - self.low)
+        return th.max(th.min(actions, self.high), self.low)
+
+    def forward(self, obs: th.Tensor, deterministic: bool = True, action_mask: MaybeMasks = None) -> th.Tensor:
+        """Actions (clipped or unsquashed to the bounds for Box) for observations ``[B, obs_dim]``."""
+        dist = self.distribution(obs, action_mask)
+        return self._postprocess(dist.get_actions(deterministic=deterministic))
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+        action_mask: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, None]:
+        """SB3-style ``predict`` on the agent's own observation (batched ``[B, d]`` or single ``[d]``).
+
+        :return: actions (int64 ``[B]`` / scalar for Discrete, float32 ``[B, a]`` / ``[a]`` for Box) and ``None``
+        """
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        device = next(self.parameters()).device
+        with th.no_grad():
+            actions = self.forward(th.as_tensor(obs.reshape(-1, obs.shape[-1]), device=device), deterministic, action_mask)
+        out = actions.cpu().numpy()
+        out = out.astype(np.int64) if self.is_discrete else out.astype(np.float32)
+        return (out[0] if single else out), None
+
+    def save(self, path: str) -> None:
+        """Write the weights and the config in one file (a torch file of plain tensors and dicts)."""
+        th.save({"config": self.config, "state_dict": {k: v.detach().cpu() for k, v in self.state_dict().items()}}, path)
+
+    @classmethod
+    def load(cls, path: str, device: th.device | str = "cpu") -> LocalPolicy:
+        """Read a file written by :meth:`save` (loaded with ``weights_only=True``)."""
+        data = th.load(path, map_location=device, weights_only=True)
+        if not isinstance(data, dict) or "config" not in data or "state_dict" not in data:
+            raise ValueError(f"{path} is not a LocalPolicy file (expected the keys 'config' and 'state_dict')")
+        policy = cls(data["config"])
+        policy.load_state_dict(data["state_dict"])
+        return policy.to(device)
+
+    def export_onnx(self, path: str, opset_version: int = 17, with_action_mask: bool = False) -> None:
+        """Export the deterministic policy as ONNX: ``obs [B, obs_dim]`` -> ``action`` and ``logits`` / ``mean``.
+
+        Discrete: outputs ``action`` (int64 ``[B]``, argmax of the masked logits) and ``logits`` ``[B, n]``; with
+        ``with_action_mask`` the graph takes a second input ``action_mask`` (bool ``[B, n]``). Box: outputs
+        ``action`` (float32 ``[B, a]``, clipped or unsquashed to the bounds) and ``mean`` ``[B, a]``.
+        """
+        module = _OnnxActor(self, with_action_mask).eval().cpu()
+        dummy = th.zeros((1, self.obs_dim), dtype=th.float32)
+        inputs: tuple[th.Tensor, ...] = (dummy,)
+        names = ["obs"]
+        if with_action_mask:
+            if not self.is_discrete:
+                raise ValueError("with_action_mask=True needs a Discrete agent")
+            inputs = (dummy, th.ones((1, int(self.action_space.n)), dtype=th.bool))  # type: ignore[attr-defined]
+            names.append("action_mask")
+        outputs = ["action", "logits" if self.is_discrete else "mean"]
+        th.onnx.export(
+            module,
+            inputs,
+            path,
+            input_names=names,
+            output_names=outputs,
+            dynamic_axes={n: {0: "batch"} for n in names + outputs},
+            opset_version=opset_version,
+            dynamo=False,
+        )
+
+
+class _OnnxActor(nn.Module):
+    """Deterministic forward of a :class:`LocalPolicy`, traceable for ONNX."""
+
+    def __init__(self, policy: LocalPolicy, with_action_mask: bool) -> None:
+        super().__init__()
+        self.policy = policy
+        self.with_action_mask = with_action_mask
+
+    def forward(self, obs: th.Tensor, action_mask: th.Tensor | None = None) -> tuple[th.Tensor, th.Tensor]:
+        params = self.policy.action_net(self.policy.latent_net(self.policy._net_input(obs)))
+        if self.policy.is_discrete:
+            if action_mask is not None:
+                params = th.where(action_mask, params, th.full_like(params, -1e8))
+            return th.argmax(params, dim=1), params
+        action = th.tanh(params) if self.policy.squash_output else params
+        return self.policy._postprocess(action), params

@@ -1,0 +1,732 @@
+"""The human-robot line-sorting Dec-MDP of the paper (section 4.2), DESIGN 5.1.
+
+- :class:`OnionSortingEnv`: the PettingZoo parallel env (agents ``["robot", "human"]``), in
+  ``"reference"`` mode (the rules of DESIGN 5.1) or ``"batch"`` mode (sessions of N onions with hidden
+  quality, for team precision and recall).
+- :func:`make_joint_onion_sorting_env`: its :class:`~sb3_decairl.common.joint_env.JointEnv`
+  (registered as ``sb3_decairl/OnionSorting-v0``).
+- :class:`OnionSortingVecEnv`: an SB3 ``VecEnv`` of the joint env, all copies stepped as numpy arrays.
+- :class:`~sb3_decairl.envs.onion_model.OnionSortingExpert` and the tabular model (re-exported from
+  :mod:`sb3_decairl.envs.onion_model`).
+- :func:`perceive_global_state`: the deployment perception noise on the other agent's variables.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable, Sequence
+from functools import partial
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from pettingzoo.utils.env import ParallelEnv
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
+
+from sb3_decairl.common.joint_env import JointEnv, layout_of_parallel_env
+from sb3_decairl.common.perception import as_generator, check_probability, mislabel_one_hot
+from sb3_decairl.envs.onion_model import (
+    ACTIONS,
+    AGENTS,
+    BAD,
+    BATCH_START_COMBOS,
+    COMBO_INDEX,
+    COMBOS,
+    DETECT,
+    E_BIN,
+    E_CONVEYOR,
+    E_FRONT,
+    E_HOME,
+    EEF_LOCATIONS,
+    GLOBAL_OBS_DIM,
+    GOOD,
+    INSPECT,
+    INTERACTION,
+    JOINT_MASK,
+    JOINT_OBS,
+    JOINT_REWARD,
+    LOCAL_FIRST,
+    LOCAL_OBS,
+    LOCAL_OBS_DIM,
+    LOCAL_P_FIRST,
+    LOCAL_SECOND,
+    LOCAL_VALID,
+    N_ACTIONS,
+    N_COMBOS,
+    NOOP,
+    O_CONVEYOR,
+    O_FRONT,
+    O_HOME,
+    O_UNKNOWN,
+    ONION_LOCATIONS,
+    P_BLEMISHED,
+    P_REPORT_BAD_GIVEN_BLEMISHED,
+    P_REPORT_BAD_GIVEN_GOOD,
+    PLACE_BIN,
+    PLACE_CONVEYOR,
+    PREDICTIONS,
+    SINK,
+    SINK_LOCAL_OBS,
+    START_COMBOS,
+    OnionSortingExpert,
+    all_joint_combinations,
+    counter_uniforms,
+    decode_global_obs,
+    decode_joint,
+    decode_local,
+    encode_joint,
+    encode_local,
+    episode_streams,
+    key_from_generator,
+    reachable_joint_state_indices,
+    reachable_joint_states,
+    valid_joint_states,
+    valid_local_states,
+    value_iteration,
+)
+
+__all__ = [
+    "OnionSortingEnv",
+    "OnionSortingVecEnv",
+    "OnionSortingExpert",
+    "make_joint_onion_sorting_env",
+    "perceive_global_state",
+    "render_rgb",
+    "all_joint_combinations",
+    "valid_local_states",
+    "valid_joint_states",
+    "reachable_joint_states",
+    "reachable_joint_state_indices",
+    "encode_local",
+    "decode_local",
+    "encode_joint",
+    "decode_joint",
+    "decode_global_obs",
+    "value_iteration",
+]
+
+MODES = ("reference", "batch")
+INVALID_ACTION_MODES = ("sink", "raise")
+RENDER_MODES = ("ansi", "rgb_array")
+#: default episode length: 100 steps in reference mode, ``BATCH_STEPS_PER_ONION * n_onions`` in batch mode
+DEFAULT_MAX_STEPS = 100
+BATCH_STEPS_PER_ONION = 20
+#: draw 0 of each step for the robot, draw 2 for the human (reference mode and start states)
+_AGENT_DRAWS = np.array([0, 2], dtype=np.uint64)
+_ALL_DRAWS = np.arange(4, dtype=np.uint64)
+_NO_DRAWS = np.zeros(4)
+
+
+def _check_env_kwargs(
+    max_steps: int | None, mode: str, n_onions: int, invalid_action: str, inspection_accuracy: float, render_mode: str | None
+) -> int:
+    """Validate the constructor arguments; return the effective ``max_steps``."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    if invalid_action not in INVALID_ACTION_MODES:
+        raise ValueError(f"invalid_action must be one of {INVALID_ACTION_MODES}, got {invalid_action!r}")
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ValueError(f"render_mode must be None or one of {RENDER_MODES}, got {render_mode!r}")
+    if int(n_onions) < 1:
+        raise ValueError(f"n_onions must be at least 1, got {n_onions}")
+    check_probability(inspection_accuracy, "inspection_accuracy")
+    if max_steps is None:
+        return DEFAULT_MAX_STEPS if mode == "reference" else BATCH_STEPS_PER_ONION * int(n_onions)
+    if int(max_steps) < 1:
+        raise ValueError(f"max_steps must be at least 1, got {max_steps}")
+    return int(max_steps)
+
+
+class OnionSortingEnv(ParallelEnv):
+    """Two sorters, ``"robot"`` and ``"human"``, sort onions on a conveyor (PettingZoo parallel API).
+
+    Each agent observes its own local state, one-hot coded: onion location (4), end-effector location
+    (4), prediction (3), interaction flag (2), ``Box(0, 1, (13,), float32)``; actions ``Discrete(6)``:
+    0 noop, 1 detect, 2 pick, 3 inspect, 4 place on conveyor, 5 place in bin. The rules (valid actions,
+    transitions, interaction flag, the common reward, episode end) are those of DESIGN 5.1 and live in
+    :mod:`sb3_decairl.envs.onion_model`.
+
+    Both agents get the same reward. The episode ends (all agents terminated) on a negative step reward
+    or an invalid action, the latter with the all-ones sink observation for both agents and reward 0; it
+    is truncated after ``max_steps``. Action masks are always available: :meth:`action_mask` and
+    ``infos[agent]["action_mask"]``. Infos also hold ``"interaction"`` (flag of the new state),
+    ``"adverse"`` (the previous state was an interaction state and both agents acted), ``"invalid"``
+    (the joint action was invalid) and ``"step"``; in batch mode ``"tp"``, ``"fp"``, ``"tn"``, ``"fn"``,
+    ``"onions_sorted"`` and ``"onions_left"`` (not yet taken from the conveyor).
+
+    Batch mode: an episode is a session of ``n_onions`` onions, each blemished with probability 0.54
+    (hidden). Detect takes the next onion and reports it bad with p=2/3 if blemished and 0.087 if good
+    (bad with p=0.40002 overall); inspection reveals its true quality with probability
+    ``inspection_accuracy``. Placing an onion counts it: blemished in bin TP, good in bin FP, good on
+    the conveyor TN, blemished on the conveyor FN. Both agents start with no onion (eef uniform over
+    bin, front, home); detect with no onion left leaves the state unchanged; the episode terminates
+    once all onions are sorted. Default ``max_steps`` there is ``20 * n_onions``.
+
+    Random draws come from ``self.np_random`` (seeded by ``reset(seed=...)``), through a counter-based
+    stream (:func:`~sb3_decairl.envs.onion_model.counter_uniforms`) so that :class:`OnionSortingVecEnv`
+    reproduces this env exactly.
+
+    :param max_steps: episode length (truncation); ``None``: 100 (reference) or ``20 * n_onions`` (batch)
+    :param mode: ``"reference"`` or ``"batch"``
+    :param n_onions: onions per session (batch mode)
+    :param invalid_action: ``"sink"`` (end the episode in the sink state, DESIGN 5.1) or ``"raise"``
+        (``ValueError``)
+    :param inspection_accuracy: probability that inspection reveals the true quality (batch mode)
+    :param terminate_on_negative_reward: end the episode on a negative step reward (DESIGN 5.1: yes)
+    :param render_mode: ``None``, ``"ansi"`` (a one-line string) or ``"rgb_array"`` (an HxWx3 picture)
+    """
+
+    metadata = {"name": "onion_sorting_v0", "render_modes": list(RENDER_MODES), "render_fps": 4, "is_parallelizable": True}
+
+    def __init__(
+        self,
+        max_steps: int | None = None,
+        mode: str = "reference",
+        n_onions: int = 10,
+        invalid_action: str = "sink",
+        inspection_accuracy: float = 1.0,
+        terminate_on_negative_reward: bool = True,
+        render_mode: str | None = None,
+    ) -> None:
+        self.max_steps = _check_env_kwargs(max_steps, mode, n_onions, invalid_action, inspection_accuracy, render_mode)
+        self.mode = mode
+        self.n_onions = int(n_onions)
+        self.invalid_action = invalid_action
+        self.inspection_accuracy = float(inspection_accuracy)
+        self.terminate_on_negative_reward = bool(terminate_on_negative_reward)
+        self.render_mode = render_mode
+        self.possible_agents = list(AGENTS)
+        self.agents: list[str] = []
+        self._obs_space = spaces.Box(0.0, 1.0, (LOCAL_OBS_DIM,), np.float32)
+        self._act_space = spaces.Discrete(N_ACTIONS)
+        self.np_random: np.random.Generator | None = None
+        self.np_random_seed: int | None = None
+        self._key: int | None = None
+        self._episode = 0
+        self._stream = np.zeros(1, dtype=np.uint64)
+        self._combos: list[int] | None = None
+        self._sink = False
+        self._t = 0
+        self._last_reward = 0.0
+        self._last_actions: tuple[int, int] | None = None
+        self._counts = {"tp": 0, "fp": 0, "tn": 0, "fn": 0}
+        self._onions_left = 0
+        self._blemished = [False, False]
+
+    # ------------------------------------------------------------------ spaces
+    def observation_space(self, agent: str) -> spaces.Box:
+        self._agent_index(agent)
+        return self._obs_space
+
+    def action_space(self, agent: str) -> spaces.Discrete:
+        self._agent_index(agent)
+        return self._act_space
+
+    def _agent_index(self, agent: str) -> int:
+        if agent not in AGENTS:
+            raise ValueError(f"agent must be one of {list(AGENTS)}, got {agent!r}")
+        return AGENTS.index(agent)
+
+    # ------------------------------------------------------------------ state views
+    @property
+    def joint_state_index(self) -> int:
+        """Index of the current joint state (256 for the sink); see :mod:`sb3_decairl.envs.onion_model`."""
+        if self._combos is None:
+            raise ValueError("the env has no state yet; call reset() first")
+        return SINK if self._sink else self._combos[0] * N_COMBOS + self._combos[1]
+
+    @property
+    def interaction(self) -> bool:
+        """The interaction flag of the current state (False in the sink)."""
+        s = self.joint_state_index
+        return False if s == SINK else bool(INTERACTION[divmod(s, N_COMBOS)])
+
+    def set_state(self, robot: Sequence[int], human: Sequence[int]) -> dict[str, np.ndarray]:
+        """Put the running episode in a chosen state (tests, evaluation from given states).
+
+        :param robot: the robot's ``(onion, eef, prediction)``
+        :param human: the human's ``(onion, eef, prediction)``
+        :return: the new local observations (in batch mode the hidden qualities are left as they are)
+        """
+        if not self.agents:
+            raise ValueError("set_state() needs a running episode; call reset() first")
+        self._combos = list(divmod(encode_joint(tuple(robot), tuple(human)), N_COMBOS))
+        self._sink = False
+        return {a: self._local_obs(k) for k, a in enumerate(AGENTS)}
+
+    def action_mask(self, agent: str) -> np.ndarray:
+        """Valid actions (bool ``[6]``) of ``agent`` in the current state; only noop in the sink."""
+        k = self._agent_index(agent)
+        s = self.joint_state_index
+        return JOINT_MASK[s, k * N_ACTIONS : (k + 1) * N_ACTIONS].copy()
+
+    def state(self) -> np.ndarray:
+        """The global state: both local observations concatenated, ``[26]`` float32."""
+        return JOINT_OBS[self.joint_state_index].copy()
+
+    def _local_obs(self, k: int) -> np.ndarray:
+        if self._sink:
+            return SINK_LOCAL_OBS.copy()
+        return LOCAL_OBS[self._combos[k], int(self.interaction)].copy()  # type: ignore[index]
+
+    def _infos(self, adverse: bool = False, invalid: bool = False) -> dict[str, dict[str, Any]]:
+        facts: dict[str, Any] = {"interaction": self.interaction, "adverse": adverse, "invalid": invalid, "step": self._t}
+        if self.mode == "batch":
+            facts.update(self._counts, onions_sorted=sum(self._counts.values()), onions_left=self._onions_left)
+        return {a: {**facts, "action_mask": self.action_mask(a)} for a in AGENTS}
+
+    # ------------------------------------------------------------------ API
+    def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        if seed is not None or self.np_random is None:
+            self.np_random, self.np_random_seed = seeding.np_random(seed)
+            self._key = key_from_generator(self.np_random)
+            self._episode = 0
+        else:
+            self._episode += 1
+        self._stream = episode_streams(np.array([self._key], dtype=np.uint64), np.array([self._episode]))
+        u = counter_uniforms(self._stream, np.zeros(1), _AGENT_DRAWS)[0]
+        starts = START_COMBOS if self.mode == "reference" else BATCH_START_COMBOS
+        self._combos = [int(starts[int(x * len(starts))]) for x in u]
+        self._sink = False
+        self._t = 0
+        self._last_reward = 0.0
+        self._last_actions = None
+        self._counts = {"tp": 0, "fp": 0, "tn": 0, "fn": 0}
+        self._onions_left = self.n_onions
+        self._blemished = [False, False]
+        self.agents = list(self.possible_agents)
+        return {a: self._local_obs(k) for k, a in enumerate(AGENTS)}, self._infos()
+
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        if not self.agents:
+            raise ValueError("the episode is over; call reset() before step()")
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"actions must hold an action for every live agent {self.agents}, missing {missing}")
+        acts = []
+        for agent in AGENTS:
+            a = actions[agent]
+            if not isinstance(a, (int, np.integer)) or not 0 <= a < N_ACTIONS:
+                raise ValueError(f"action of agent {agent!r} must be an integer in [0, {N_ACTIONS}), got {a!r}")
+            acts.append(int(a))
+        a_r, a_h = acts
+        c_r, c_h = self._combos  # type: ignore[misc]
+        self._t += 1
+        self._last_actions = (a_r, a_h)
+        valid = bool(LOCAL_VALID[c_r, a_r] and LOCAL_VALID[c_h, a_h])
+        if not valid:
+            if self.invalid_action == "raise":
+                bad = {a: ACTIONS[x] for a, x, c in zip(AGENTS, acts, self._combos) if not LOCAL_VALID[c, x]}  # type: ignore[arg-type]
+                raise ValueError(f"invalid actions {bad} in state {decode_joint(self.joint_state_index)}")
+            return self._end_in_sink()
+        was_interaction = bool(INTERACTION[c_r, c_h])
+        reward = float(JOINT_REWARD[c_r * N_COMBOS + c_h, a_r * N_ACTIONS + a_h])
+        stochastic = self.mode == "batch" or a_r in (DETECT, INSPECT) or a_h in (DETECT, INSPECT)
+        u = counter_uniforms(self._stream, np.array([self._t]), _ALL_DRAWS)[0] if stochastic else _NO_DRAWS
+        if self.mode == "reference":
+            self._combos = [self._reference_next(c, a, u[2 * k]) for k, (c, a) in enumerate(((c_r, a_r), (c_h, a_h)))]
+        else:
+            self._combos = [self._batch_next(k, c, a, u[2 * k : 2 * k + 2]) for k, (c, a) in enumerate(((c_r, a_r), (c_h, a_h)))]
+        self._last_reward = reward
+        terminated = self.terminate_on_negative_reward and reward < 0
+        if self.mode == "batch" and sum(self._counts.values()) >= self.n_onions:
+            terminated = True
+        truncated = not terminated and self._t >= self.max_steps
+        adverse = was_interaction and a_r != NOOP and a_h != NOOP
+        obs = {a: self._local_obs(k) for k, a in enumerate(AGENTS)}
+        infos = self._infos(adverse=adverse)
+        if terminated or truncated:
+            self.agents = []
+        return (
+            obs,
+            {a: reward for a in AGENTS},
+            {a: terminated for a in AGENTS},
+            {a: truncated for a in AGENTS},
+            infos,
+        )
+
+    def _end_in_sink(self) -> tuple[dict, dict, dict, dict, dict]:
+        self._sink = True
+        self._last_reward = 0.0
+        self.agents = []
+        infos = self._infos(invalid=True)
+        obs = {a: SINK_LOCAL_OBS.copy() for a in AGENTS}
+        return obs, {a: 0.0 for a in AGENTS}, {a: True for a in AGENTS}, {a: False for a in AGENTS}, infos
+
+    @staticmethod
+    def _reference_next(combo: int, action: int, u: float) -> int:
+        return int(LOCAL_FIRST[combo, action] if u < LOCAL_P_FIRST[combo, action] else LOCAL_SECOND[combo, action])
+
+    def _batch_next(self, k: int, combo: int, action: int, u: np.ndarray) -> int:
+        o, e, p = (int(v) for v in COMBOS[combo])
+        if action == DETECT:
+            if self._onions_left == 0:
+                return combo
+            self._onions_left -= 1
+            self._blemished[k] = bool(u[0] < P_BLEMISHED)
+            p_bad = P_REPORT_BAD_GIVEN_BLEMISHED if self._blemished[k] else P_REPORT_BAD_GIVEN_GOOD
+            return int(COMBO_INDEX[O_CONVEYOR, E_HOME, BAD if u[1] < p_bad else GOOD])
+        if action == INSPECT:
+            truth = BAD if self._blemished[k] else GOOD
+            seen = truth if u[0] < self.inspection_accuracy else BAD + GOOD - truth
+            return int(COMBO_INDEX[O_FRONT, E_FRONT, seen])
+        if action in (PLACE_CONVEYOR, PLACE_BIN):
+            in_bin = action == PLACE_BIN
+            key = ("tp" if in_bin else "fn") if self._blemished[k] else ("fp" if in_bin else "tn")
+            self._counts[key] += 1
+            self._blemished[k] = False
+        return self._reference_next(combo, action, 0.0)
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> str | np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called on OnionSortingEnv with render_mode=None")
+            return None
+        if self.render_mode == "ansi":
+            return self._render_ansi()
+        return render_rgb(self.joint_state_index)
+
+    def _render_ansi(self) -> str:
+        s = self.joint_state_index
+        if s == SINK:
+            return f"t={self._t} SINK (invalid action {self._action_names()})"
+        parts = []
+        for agent, (o, e, p, _) in zip(AGENTS, decode_joint(s)):
+            parts.append(f"{agent}: onion={ONION_LOCATIONS[o]} eef={EEF_LOCATIONS[e]} pred={PREDICTIONS[p]}")
+        text = f"t={self._t} " + " | ".join(parts) + f" | interaction={int(self.interaction)} last={self._action_names()} r={self._last_reward:+g}"
+        if self.mode == "batch":
+            text += " | " + " ".join(f"{k}={v}" for k, v in self._counts.items()) + f" left={self._onions_left}"
+        return text
+
+    def _action_names(self) -> str:
+        if self._last_actions is None:
+            return "-"
+        return "(" + ", ".join(ACTIONS[a] for a in self._last_actions) + ")"
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+# ---------------------------------------------------------------------------------- rgb picture
+_COLORS = {
+    "background": (235, 235, 225),
+    "conveyor": (90, 90, 90),
+    "bin": (120, 80, 40),
+    "robot": (40, 90, 200),
+    "human": (230, 140, 30),
+    PREDICTIONS[0]: (200, 200, 200),
+    PREDICTIONS[1]: (200, 30, 30),
+    PREDICTIONS[2]: (30, 170, 50),
+    "interaction": (250, 210, 0),
+    "sink": (20, 20, 20),
+}
+_HEIGHT, _WIDTH = 120, 160
+
+
+def _fill(img: np.ndarray, y: int, x: int, half: int, color: tuple[int, int, int]) -> None:
+    img[max(y - half, 0) : y + half + 1, max(x - half, 0) : x + half + 1] = color
+
+
+def _disc(img: np.ndarray, y: int, x: int, radius: int, color: tuple[int, int, int]) -> None:
+    yy, xx = np.ogrid[: img.shape[0], : img.shape[1]]
+    img[(yy - y) ** 2 + (xx - x) ** 2 <= radius**2] = color
+
+
+def render_rgb(state_index: int) -> np.ndarray:
+    """A ``[120, 160, 3]`` uint8 picture of a joint state (index 256: the sink).
+
+    The conveyor runs across the middle, the robot works above it, the human below, the bin is on the
+    right. Each sorter's hand is a square in its colour (robot blue, human orange) at its end-effector
+    location; its onion is a disc coloured by prediction (grey unknown, red bad, green good). A yellow
+    frame marks an interaction state; the sink is a dark picture with a red frame.
+    """
+    img = np.empty((_HEIGHT, _WIDTH, 3), dtype=np.uint8)
+    if state_index == SINK:
+        img[:] = _COLORS["sink"]
+        img[:3], img[-3:], img[:, :3], img[:, -3:] = (200, 30, 30), (200, 30, 30), (200, 30, 30), (200, 30, 30)
+        return img
+    img[:] = _COLORS["background"]
+    img[50:71, :130] = _COLORS["conveyor"]
+    img[40:81, 132:158] = _COLORS["bin"]
+    locals_ = decode_joint(int(state_index))
+    for side, (agent, (o, e, p, flag)) in enumerate(zip(AGENTS, locals_)):
+        sign = -1 if side == 0 else 1
+        mid = 60
+        eef_pos = {
+            E_BIN: (mid + sign * 12, 145),
+            E_CONVEYOR: (mid + sign * 6, 40 + 50 * side),
+            E_FRONT: (mid + sign * 48, 40 + 50 * side),
+            E_HOME: (mid + sign * 22, 40 + 50 * side),
+        }
+        onion_pos = {O_CONVEYOR: (mid + sign * 5, 20 + 50 * side), O_FRONT: eef_pos[E_FRONT], O_HOME: eef_pos[E_HOME]}
+        if o != O_UNKNOWN:
+            y, x = onion_pos[o]
+            _disc(img, y, x + (8 if o in (O_FRONT, O_HOME) else 0), 4, _COLORS[PREDICTIONS[p]])
+        y, x = eef_pos[e]
+        _fill(img, y, x, 4, _COLORS[agent])
+    if bool(INTERACTION[divmod(int(state_index), N_COMBOS)]):
+        c = _COLORS["interaction"]
+        img[:2], img[-2:], img[:, :2], img[:, -2:] = c, c, c, c
+    return img
+
+
+# ---------------------------------------------------------------------------------- factories and noise
+def make_joint_onion_sorting_env(**kwargs: Any) -> JointEnv:
+    """The joint (single-agent view) env of :class:`OnionSortingEnv`; ``kwargs`` go to its constructor."""
+    return JointEnv(OnionSortingEnv(**kwargs))
+
+
+def perceive_global_state(
+    obs: np.ndarray,
+    observer: str = "robot",
+    eps: float = 0.3,
+    rng: np.random.Generator | int | None = None,
+    also_onion_location: bool = False,
+) -> np.ndarray:
+    """The global state as ``observer`` perceives it: the other agent's prediction mislabelled w.p. ``eps``.
+
+    A known prediction (bad/good) flips to the other value; an unknown one stays (no onion seen). With
+    ``also_onion_location`` the other agent's onion location is, independently with probability ``eps``,
+    replaced by one of the other three locations (the result may be an invalid combination). The
+    observer's own slice and both interaction flags are untouched.
+
+    :param obs: global observations ``[..., 26]``
+    :param observer: ``"robot"`` or ``"human"``
+    :param eps: mislabelling probability
+    :param rng: random generator, seed or ``None``
+    :param also_onion_location: also corrupt the other agent's onion location
+    :return: a noisy float32 copy
+    """
+    if observer not in AGENTS:
+        raise ValueError(f"observer must be one of {list(AGENTS)}, got {observer!r}")
+    obs = np.asarray(obs, dtype=np.float32)
+    if obs.shape[-1:] != (GLOBAL_OBS_DIM,):
+        raise ValueError(f"obs must have last dimension {GLOBAL_OBS_DIM}, got shape {obs.shape}")
+    rng = as_generator(rng)
+    offset = LOCAL_OBS_DIM * (1 - AGENTS.index(observer))
+    noisy = mislabel_one_hot(obs, offset + 8, 3, eps, rng, among=(BAD, GOOD))
+    if also_onion_location:
+        noisy = mislabel_one_hot(noisy, offset, 4, eps, rng)
+    return noisy
+
+
+# ---------------------------------------------------------------------------------- batched VecEnv
+class OnionSortingVecEnv(VecEnv):
+    """``n_envs`` copies of the joint onion-sorting env (reference mode) stepped together as numpy arrays.
+
+    Behaves like ``DummyVecEnv([lambda: Monitor(make_joint_onion_sorting_env(**env_kwargs))] * n_envs)``:
+    copy ``i`` seeded ``s`` draws exactly the random numbers of the single env seeded ``s``, so given the
+    same actions the trajectories are identical. Done copies reset automatically; their infos hold
+    ``"terminal_observation"``, ``"episode"`` (``{"r", "l", "t"}`` as SB3's ``Monitor`` writes) and, for
+    every copy, ``"TimeLimit.truncated"``. Per-agent infos are not built (too slow); the facts of the
+    last step are arrays instead: :attr:`last_interaction`, :attr:`last_adverse`, :attr:`last_invalid`.
+    Joint action masks: :meth:`action_masks` (bool ``[n_envs, 12]``), also through
+    ``env_method("action_masks")`` as sb3-contrib's ``get_action_masks`` expects.
+
+    :param n_envs: number of copies
+    :param seed: seed of the first reset (copy ``i`` gets ``seed + i``); ``None``: fresh entropy
+    :param env_kwargs: :class:`OnionSortingEnv` arguments; ``mode`` must be ``"reference"``,
+        ``invalid_action`` ``"sink"``
+    """
+
+    def __init__(self, n_envs: int, seed: int | None = None, **env_kwargs: Any) -> None:
+        if int(n_envs) < 1:
+            raise ValueError(f"n_envs must be at least 1, got {n_envs}")
+        template = OnionSortingEnv(**env_kwargs)
+        if template.mode != "reference":
+            raise ValueError(f"OnionSortingVecEnv supports mode='reference' only, got mode={template.mode!r}")
+        if template.invalid_action != "sink":
+            raise ValueError(f"OnionSortingVecEnv supports invalid_action='sink' only, got {template.invalid_action!r}")
+        self.env_kwargs = dict(env_kwargs)
+        self.max_steps = template.max_steps
+        self.terminate_on_negative_reward = template.terminate_on_negative_reward
+        self.render_mode = template.render_mode
+        self.agent_layout = layout_of_parallel_env(template)
+        n = int(n_envs)
+        super().__init__(n, self.agent_layout.observation_space, self.agent_layout.action_space)
+        self._keys = np.zeros(n, dtype=np.uint64)
+        self._episodes = np.zeros(n, dtype=np.uint64)
+        self._streams = np.zeros(n, dtype=np.uint64)
+        self._keyed = np.zeros(n, dtype=bool)
+        self._cr = np.zeros(n, dtype=np.int64)
+        self._ch = np.zeros(n, dtype=np.int64)
+        self._sink = np.zeros(n, dtype=bool)
+        self._t = np.zeros(n, dtype=np.int64)
+        self._ep_ret = np.zeros(n)
+        self._ep_len = np.zeros(n, dtype=np.int64)
+        self._actions = np.zeros((n, 2), dtype=np.int64)
+        self.last_interaction = np.zeros(n, dtype=bool)
+        self.last_adverse = np.zeros(n, dtype=bool)
+        self.last_invalid = np.zeros(n, dtype=bool)
+        self.t_start = time.time()
+        self._flat_valid = LOCAL_VALID.reshape(-1)
+        self._flat_p = LOCAL_P_FIRST.reshape(-1)
+        self._flat_first = LOCAL_FIRST.reshape(-1)
+        self._flat_second = LOCAL_SECOND.reshape(-1)
+        self._flat_reward = JOINT_REWARD.reshape(-1).astype(np.float32)
+        self._flat_inter = INTERACTION.reshape(-1)
+        self._started = False
+        if seed is not None:
+            self.seed(seed)
+
+    # ------------------------------------------------------------------ core
+    def _new_episodes(self, idx: np.ndarray) -> None:
+        """Start new episodes in copies ``idx`` (keys and episode counters already set)."""
+        self._streams[idx] = episode_streams(self._keys[idx], self._episodes[idx])
+        u = counter_uniforms(self._streams[idx], np.zeros(idx.size), _AGENT_DRAWS)
+        starts = START_COMBOS[(u * len(START_COMBOS)).astype(np.int64)]
+        self._cr[idx], self._ch[idx] = starts[:, 0], starts[:, 1]
+        self._sink[idx] = False
+        self._t[idx] = 0
+        self._ep_ret[idx] = 0.0
+        self._ep_len[idx] = 0
+
+    def reset(self) -> np.ndarray:
+        for i, seed in enumerate(self._seeds):
+            if seed is not None or not self._keyed[i]:
+                self._keys[i] = key_from_generator(seeding.np_random(seed)[0])
+                self._episodes[i] = 0
+                self._keyed[i] = True
+            elif self._started:
+                self._episodes[i] += 1
+        self._started = True
+        self._new_episodes(np.arange(self.num_envs))
+        self._reset_seeds()
+        self._reset_options()
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        self.last_interaction[:] = self._flat_inter[self._cr * N_COMBOS + self._ch]
+        self.last_adverse[:] = False
+        self.last_invalid[:] = False
+        return JOINT_OBS[self._cr * N_COMBOS + self._ch]
+
+    def step_async(self, actions: np.ndarray) -> None:
+        actions = np.asarray(actions)
+        if actions.shape != (self.num_envs, 2):
+            raise ValueError(f"actions must have shape ({self.num_envs}, 2) (joint actions of {self.num_envs} copies), got {actions.shape}")
+        if actions.min(initial=0) < 0 or actions.max(initial=0) >= N_ACTIONS:
+            raise ValueError(f"actions must lie in [0, {N_ACTIONS}), got values in [{actions.min()}, {actions.max()}]")
+        self._actions = actions.astype(np.int64, copy=False)
+
+    def step_wait(self) -> VecEnvStepReturn:
+        if not self._started:
+            raise ValueError("call reset() before step()")
+        a_r, a_h = self._actions[:, 0], self._actions[:, 1]
+        ir, ih = self._cr * N_ACTIONS + a_r, self._ch * N_ACTIONS + a_h
+        s = self._cr * N_COMBOS + self._ch
+        valid = self._flat_valid[ir] & self._flat_valid[ih]
+        self._t += 1
+        u = counter_uniforms(self._streams, self._t, _AGENT_DRAWS)
+        self._cr = np.where(u[:, 0] < self._flat_p[ir], self._flat_first[ir], self._flat_second[ir])
+        self._ch = np.where(u[:, 1] < self._flat_p[ih], self._flat_first[ih], self._flat_second[ih])
+        rewards = self._flat_reward[s * (N_ACTIONS * N_ACTIONS) + a_r * N_ACTIONS + a_h]
+        was_inter = self._flat_inter[s]
+        self.last_adverse = was_inter & (a_r != NOOP) & (a_h != NOOP) & valid
+        self.last_invalid = ~valid
+        new_s = np.where(valid, self._cr * N_COMBOS + self._ch, SINK)
+        obs = JOINT_OBS[new_s]
+        self.last_interaction = self._flat_inter[np.minimum(new_s, SINK - 1)] & valid
+        terminated = ~valid
+        if self.terminate_on_negative_reward:
+            terminated |= rewards < 0
+        truncated = ~terminated & (self._t >= self.max_steps)
+        dones = terminated | truncated
+        self._ep_ret += rewards
+        self._ep_len += 1
+        infos: list[dict[str, Any]] = [{"TimeLimit.truncated": False} for _ in range(self.num_envs)]
+        done_idx = np.flatnonzero(dones)
+        if done_idx.size:
+            self._finish_episodes(done_idx, obs, truncated, infos)
+        return obs, rewards, dones, infos
+
+    def _finish_episodes(self, idx: np.ndarray, obs: np.ndarray, truncated: np.ndarray, infos: list[dict[str, Any]]) -> None:
+        elapsed = round(time.time() - self.t_start, 6)
+        terminal = obs[idx]
+        returns = np.round(self._ep_ret[idx], 6).tolist()
+        lengths = self._ep_len[idx].tolist()
+        truncs = truncated[idx].tolist()
+        for j, i in enumerate(idx.tolist()):
+            infos[i] = {
+                "TimeLimit.truncated": truncs[j],
+                "terminal_observation": terminal[j],
+                "episode": {"r": returns[j], "l": lengths[j], "t": elapsed},
+            }
+        self._episodes[idx] += 1
+        self._new_episodes(idx)
+        obs[idx] = JOINT_OBS[self._cr[idx] * N_COMBOS + self._ch[idx]]
+
+    # ------------------------------------------------------------------ masks, views
+    def joint_state_indices(self) -> np.ndarray:
+        """Current joint state index of every copy ``[n_envs]``."""
+        return self._cr * N_COMBOS + self._ch
+
+    def action_masks(self) -> np.ndarray:
+        """Joint action masks of all copies, bool ``[n_envs, 12]`` (robot's 6, then the human's 6)."""
+        return JOINT_MASK[self.joint_state_indices()]
+
+    def _copy_action_masks(self, index: int) -> np.ndarray:
+        return JOINT_MASK[self._cr[index] * N_COMBOS + self._ch[index]].copy()
+
+    def _copy_render(self, index: int) -> str | np.ndarray | None:
+        s = int(self._cr[index] * N_COMBOS + self._ch[index])
+        if self.render_mode == "ansi":
+            (ro, re, rp, flag), (ho, he, hp, _) = decode_joint(s)
+            return (
+                f"t={int(self._t[index])} robot: onion={ONION_LOCATIONS[ro]} eef={EEF_LOCATIONS[re]} pred={PREDICTIONS[rp]} | "
+                f"human: onion={ONION_LOCATIONS[ho]} eef={EEF_LOCATIONS[he]} pred={PREDICTIONS[hp]} | interaction={flag}"
+            )
+        if self.render_mode == "rgb_array":
+            return render_rgb(s)
+        return None
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        if self.render_mode != "rgb_array":
+            gym.logger.warn(f"get_images() needs render_mode='rgb_array', got {self.render_mode!r}")
+            return [None for _ in range(self.num_envs)]
+        return [render_rgb(int(s)) for s in self.joint_state_indices()]
+
+    # ------------------------------------------------------------------ VecEnv plumbing
+    _METHODS = {"action_masks": "_copy_action_masks", "render": "_copy_render"}
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """Attribute values per copy: the shared attributes of this VecEnv, or per-copy methods."""
+        idx = self._get_indices(indices)
+        if attr_name in self._METHODS:
+            method = getattr(self, self._METHODS[attr_name])
+            return [partial(method, i) for i in idx]
+        if attr_name.startswith("_") or not hasattr(self, attr_name):
+            raise AttributeError(f"OnionSortingVecEnv copies have no attribute {attr_name!r}")
+        value = getattr(self, attr_name)
+        return [value for _ in idx]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        """Set a shared attribute (all copies share it, so ``indices`` must cover every copy)."""
+        if len(self._get_indices(indices)) != self.num_envs:
+            raise ValueError(f"OnionSortingVecEnv attributes are shared by all copies; cannot set {attr_name!r} for indices={indices}")
+        if attr_name.startswith("_") or attr_name in self._METHODS:
+            raise AttributeError(f"attribute {attr_name!r} of OnionSortingVecEnv cannot be set")
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
+        """Call a per-copy method: ``"action_masks"`` or ``"render"``."""
+        if method_name not in self._METHODS:
+            raise AttributeError(f"OnionSortingVecEnv copies have no method {method_name!r}; available: {sorted(self._METHODS)}")
+        method = getattr(self, self._METHODS[method_name])
+        return [method(i, *method_args, **method_kwargs) for i in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
+        """True only for ``Monitor``: the copies record episode statistics as ``Monitor`` does."""
+        return [issubclass(Monitor, wrapper_class) for _ in self._get_indices(indices)]
+
+    def _get_indices(self, indices: VecEnvIndices) -> Iterable[int]:
+        if indices is None:
+            return range(self.num_envs)
+        if isinstance(indices, (int, np.integer)):
+            return [int(indices)]
+        return [int(i) for i in indices]
+
+    def close(self) -> None:
+        """Nothing to release."""

@@ -1,0 +1,341 @@
+"""DecAIRL (Algorithm 1): discriminator, generator rewards, raw observations, persistence, demo sources, learning."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+import torch.nn.functional as F
+from stable_baselines3.common.logger import KVWriter, Logger
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.callbacks import LBACallback
+from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.common.metrics import lba
+from sb3_decairl.dec_airl import DecAIRL
+from sb3_decairl.dec_ppo import DecPPO
+from sb3_decairl.envs.onion_model import JOINT_OBS, N_ACTIONS
+from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+from sb3_decairl.tasks import onion_action_masks, record_onion_demos
+
+#: DecPPO settings small enough for a 2-core CI machine
+SMALL = {"n_steps": 32, "batch_size": 256, "n_epochs": 2}
+SMALL_NET = {"reward_hid_sizes": (32, 32), "policy_kwargs": {"net_arch": {"pi": [32], "vf": [32]}}}
+
+
+@pytest.fixture(scope="module")
+def demos() -> JointDemos:
+    return record_onion_demos(n_pairs=2000, seed=0)
+
+
+def small_trainer(demos, n_envs=4, seed=0, env=None, **kwargs) -> DecAIRL:
+    params = {**SMALL, **SMALL_NET, "demo_batch_size": 256, **kwargs}
+    return DecAIRL(env if env is not None else OnionSortingVecEnv(n_envs, seed=seed), demos, seed=seed, **params)
+
+
+def collect_batch(trainer: DecAIRL) -> tuple[np.ndarray, ...]:
+    """One rollout of the trainer's current policy, as the reward hook receives it (nets untouched)."""
+    captured = []
+    before = {k: v.clone() for k, v in trainer.reward_net.state_dict().items()}
+
+    def capture(obs, acts, next_obs, dones):
+        captured.append(tuple(np.array(x) for x in (obs, acts, next_obs, dones)))
+        return np.zeros(len(dones), dtype=np.float32)
+
+    hook, trainer.gen_algo.reward_fn = trainer.gen_algo.reward_fn, capture
+    policy_state = {k: v.clone() for k, v in trainer.gen_algo.policy.state_dict().items()}
+    try:
+        # collect only: DecPPO.train would update the policy; restore it afterwards
+        trainer.gen_algo.learn(trainer.gen_algo.n_steps * trainer.gen_algo.n_envs)
+    finally:
+        trainer.gen_algo.reward_fn = hook
+        trainer.gen_algo.policy.load_state_dict(policy_state)
+    assert len(captured) == 1
+    after = trainer.reward_net.state_dict()
+    assert all(th.equal(before[k], after[k]) for k in before)
+    return captured[0]
+
+
+def tensors(trainer, batch):
+    return trainer._to_tensors(*batch)
+
+
+def shaped_by_hand(trainer: DecAIRL, obs, acts, next_obs, dones) -> th.Tensor:
+    """f = g(s, a) + gamma (1 - d) h(s') - h(s), built from the nets' layers (eval-mode normalization)."""
+    net = trainer.reward_net
+    one_hot = th.cat([F.one_hot(acts[:, i], N_ACTIONS).float() for i in range(acts.shape[1])], dim=1)
+    g = net.base.mlp(th.cat([net.base.obs_norm(obs), one_hot], dim=1)).squeeze(-1)
+    pot = net.potential
+    h = pot.mlp(pot.obs_norm(obs)).squeeze(-1)
+    h_next = pot.mlp(pot.obs_norm(next_obs)).squeeze(-1)
+    return g + net.gamma * (1.0 - dones) * h_next - h
+
+
+def joint_log_prob_by_hand(trainer: DecAIRL, obs, acts) -> th.Tensor:
+    with th.no_grad():
+        _, per_agent, _ = trainer.gen_algo.policy.evaluate_actions_per_agent(obs, acts)
+    assert per_agent.shape == (obs.shape[0], 2)
+    return per_agent.sum(dim=1)
+
+
+# ---------------------------------------------------------------------- 1. discriminator learns
+def test_discriminator_accuracy_rises_on_separable_data(demos):
+    # at the start logits ~ f + 2 log 6 > 0 for both classes (acc 0.5); a larger lr moves past that quickly
+    trainer = small_trainer(demos, n_disc_updates_per_round=1, disc_lr=3e-3)
+    batch = collect_batch(trainer)
+    accs, losses = [], []
+    for _ in range(200):
+        trainer._train_disc_and_relabel(*batch)
+        accs.append(trainer._disc_stats["acc"])
+        losses.append(trainer._disc_stats["loss"])
+    assert set(trainer._disc_stats) == {"loss", "acc", "acc_expert", "acc_gen"}
+    # an untrained discriminator cannot tell the two apart (its first logits are measured before the update)
+    assert 0.3 <= accs[0] <= 0.7, accs[:5]
+    assert np.mean(accs[-10:]) > 0.9, accs[-10:]
+    assert trainer._disc_stats["acc_expert"] > 0.8 and trainer._disc_stats["acc_gen"] > 0.8
+    assert np.mean(losses[-10:]) < 0.5 * losses[0], (losses[0], losses[-10:])
+
+
+# ---------------------------------------------------------------------- 2. logits by hand
+def test_logits_are_shaped_reward_minus_joint_log_prob(demos):
+    trainer = small_trainer(demos, n_disc_updates_per_round=3)
+    batch = collect_batch(trainer)
+    trainer._train_disc_and_relabel(*batch)  # non-trivial weights and running statistics
+    obs, acts, next_obs, dones = tensors(trainer, batch)
+    dones = dones.clone()
+    dones[::3] = 1.0  # exercise both branches of (1 - d)
+    assert trainer.reward_net.base.obs_norm.count > 0
+    trainer.reward_net.eval()
+    with th.no_grad():
+        logits = trainer.discriminator_logits(obs, acts, next_obs, dones)
+        expected = shaped_by_hand(trainer, obs, acts, next_obs, dones) - joint_log_prob_by_hand(trainer, obs, acts)
+    assert logits.shape == (obs.shape[0],)
+    th.testing.assert_close(logits, expected, rtol=1e-5, atol=1e-5)
+    # the log-prob term matters: it is not just f
+    assert not th.allclose(logits, shaped_by_hand(trainer, obs, acts, next_obs, dones).detach())
+
+
+# ---------------------------------------------------------------------- 3. generator rewards
+@pytest.mark.parametrize("gen_reward", ["airl", "softplus", "shaped"])
+def test_generator_reward_formulas(demos, gen_reward):
+    trainer = small_trainer(demos, gen_reward=gen_reward, n_disc_updates_per_round=0)
+    f = th.tensor([-2.0, 0.0, 0.5, 3.0])
+    log_pi = th.tensor([-1.0, -3.0, -0.1, -5.0])
+    logits = f - log_pi
+    formula = {
+        "airl": logits,
+        "softplus": -th.log(1.0 - th.sigmoid(logits)),  # -log(1 - D)
+        "shaped": f,
+    }[gen_reward]
+    th.testing.assert_close(trainer.generator_reward(f, log_pi), formula, rtol=1e-5, atol=1e-5)
+
+    batch = collect_batch(trainer)
+    before = {k: v.clone() for k, v in trainer.reward_net.state_dict().items()}
+    rewards = trainer._train_disc_and_relabel(*batch)
+    after = trainer.reward_net.state_dict()
+    assert all(th.equal(before[k], after[k]) for k in before), "no discriminator update was asked for"
+    assert trainer.reward_net.training, "the hook must leave the reward net in training mode"
+    assert rewards.shape == (len(batch[3]),) and rewards.dtype == np.float32
+    obs, acts, next_obs, dones = tensors(trainer, batch)
+    with th.no_grad():
+        f_hand = shaped_by_hand(trainer, obs, acts, next_obs, dones)
+        lp = joint_log_prob_by_hand(trainer, obs, acts)
+    expected = {"airl": f_hand - lp, "softplus": F.softplus(f_hand - lp), "shaped": f_hand}[gen_reward]
+    np.testing.assert_allclose(rewards, expected.numpy(), rtol=1e-4, atol=1e-5)
+
+
+# ---------------------------------------------------------------------- 4. raw observations under VecNormalize
+def test_reward_net_sees_raw_observations_under_vec_normalize(demos, monkeypatch):
+    env = VecNormalize(OnionSortingVecEnv(4, seed=0), norm_obs=True, norm_reward=False)
+    trainer = small_trainer(demos, env=env, n_disc_updates_per_round=2)
+    assert trainer.get_vec_normalize_env() is env
+    seen: list[np.ndarray] = []
+    forward = trainer.reward_net.forward
+
+    def recording_forward(obs, acts, next_obs, dones):
+        seen.append(obs.detach().cpu().numpy().copy())
+        seen.append(next_obs.detach().cpu().numpy().copy())
+        return forward(obs, acts, next_obs, dones)
+
+    monkeypatch.setattr(trainer.reward_net, "forward", recording_forward)
+    trainer.learn(3 * 32 * 4)
+    assert env.obs_rms.count > 100, "the policy trained on normalized observations"
+    rows = np.concatenate(seen)
+    assert len(seen) >= 2 * 3 * 3  # (2 disc steps + relabel) x 3 rounds, obs and next_obs each
+    assert np.all((rows == 0.0) | (rows == 1.0)), "reward net received normalized observations"
+    # every row is a real onion state (one of the 256 joint states or the all-ones sink)
+    assert np.all((rows[:, None, :] == JOINT_OBS[None]).all(-1).any(-1))
+
+    # and the policy's log-prob term is computed on what the policy sees (normalized)
+    obs = th.as_tensor(demos.obs[:64])
+    acts = th.as_tensor(demos.acts[:64])
+    normalized = th.as_tensor(env.normalize_obs(demos.obs[:64])).float()
+    with th.no_grad():
+        _, expected, _ = trainer.gen_algo.policy.evaluate_actions(normalized, acts)
+    th.testing.assert_close(trainer._log_policy(obs, acts), expected)
+
+
+# ---------------------------------------------------------------------- 5. persistence
+def test_save_load_round_trip(demos, tmp_path):
+    trainer = small_trainer(demos, gen_reward="softplus", demo_batch_size=200)
+    trainer.learn(3 * 32 * 4)
+    path = tmp_path / "model.zip"
+    trainer.save(path)
+    assert path.exists()
+
+    loaded = DecAIRL.load(path, env=OnionSortingVecEnv(4, seed=1))
+    assert loaded.gen_reward == "softplus" and loaded.demo_batch_size == 200
+    assert loaded.gen_algo.reward_fn == loaded._train_disc_and_relabel
+    obs, acts = demos.obs[:500], demos.acts[:500]
+    np.testing.assert_array_equal(
+        loaded.predict(obs, deterministic=True)[0], trainer.predict(obs, deterministic=True)[0]
+    )
+    np.testing.assert_array_equal(loaded.reward(obs, acts), trainer.reward(obs, acts))
+    assert loaded.reward(obs[0], acts[0]) == pytest.approx(float(trainer.reward(obs[:1], acts[:1])[0]))
+    opt_a, opt_b = trainer.disc_optimizer.state_dict(), loaded.disc_optimizer.state_dict()
+    assert opt_a["state"].keys() == opt_b["state"].keys() and len(opt_a["state"]) > 0
+    for k in opt_a["state"]:
+        th.testing.assert_close(opt_a["state"][k]["exp_avg"], opt_b["state"][k]["exp_avg"])
+
+    with pytest.raises(ValueError, match="demonstrations"):
+        loaded.learn(128)
+    loaded.demos = demos
+    loaded.learn(2 * 32 * 4)
+    assert loaded.num_timesteps >= 2 * 32 * 4
+    # the loaded trainer's discriminator was trained further (not just the policy)
+    assert not np.array_equal(loaded.reward(obs, acts), trainer.reward(obs, acts))
+
+    with_demos = DecAIRL.load(path, env=OnionSortingVecEnv(4, seed=2), demos=demos)
+    with_demos.learn(32 * 4)
+    assert with_demos.num_timesteps == 32 * 4
+
+
+def test_load_refuses_foreign_files(demos, tmp_path):
+    text = tmp_path / "not_a_model.zip"
+    text.write_text("hello")
+    with pytest.raises(ValueError, match="DecAIRL"):
+        DecAIRL.load(text)
+    ppo = DecPPO("DecMlpPolicy", OnionSortingVecEnv(2, seed=0), n_steps=16, batch_size=32)
+    ppo_path = tmp_path / "dec_ppo.zip"
+    ppo.save(ppo_path)
+    with pytest.raises(ValueError, match="DecAIRL"):
+        DecAIRL.load(ppo_path)
+
+
+# ---------------------------------------------------------------------- 6. demonstration sources
+@pytest.fixture(scope="module")
+def episode_demos() -> JointDemos:
+    return record_onion_demos(n_episodes=4, seed=3)
+
+
+def test_every_demo_source_gives_the_same_expert_data(episode_demos, tmp_path):
+    path = tmp_path / "demos.npz"
+    episode_demos.save(path)
+    sources = {
+        "JointDemos": episode_demos,
+        "str path": str(path),
+        "Path": path,
+        "trajectories": episode_demos.to_trajectories(),
+    }
+    env = OnionSortingVecEnv(2, seed=0)
+    for name, source in sources.items():
+        trainer = DecAIRL(env, source, seed=0, **SMALL, **SMALL_NET)
+        got = trainer.demos
+        assert isinstance(got, JointDemos), name
+        assert got.layout == env.agent_layout, name
+        for field in ("obs", "acts", "next_obs", "dones", "truncated"):
+            np.testing.assert_array_equal(getattr(got, field), getattr(episode_demos, field), err_msg=f"{name}: {field}")
+        assert got.n_episodes == episode_demos.n_episodes, name
+
+
+def test_bad_demo_sources_and_options_are_refused(episode_demos, tmp_path):
+    env = OnionSortingVecEnv(2, seed=0)
+    with pytest.raises(TypeError, match="demos must be"):
+        DecAIRL(env, 42, **SMALL)
+    with pytest.raises(TypeError, match="demos must be"):
+        DecAIRL(env, [], **SMALL)
+    layout = env.agent_layout
+    other = AgentLayout(["alice", "bob"], layout.obs_spaces, layout.action_spaces)
+    foreign = JointDemos(
+        episode_demos.obs, episode_demos.acts, episode_demos.next_obs, episode_demos.dones,
+        episode_demos.episode_index, other,
+    )
+    with pytest.raises(ValueError, match="layout"):
+        DecAIRL(env, foreign, **SMALL)
+    foreign_path = tmp_path / "foreign.npz"
+    foreign.save(foreign_path)
+    with pytest.raises(ValueError, match="layout"):
+        DecAIRL(env, foreign_path, **SMALL)
+    with pytest.raises((FileNotFoundError, ValueError), match="no_such"):
+        DecAIRL(env, tmp_path / "no_such.npz", **SMALL)
+    with pytest.raises(ValueError, match="gen_reward"):
+        DecAIRL(env, episode_demos, gen_reward="gail", **SMALL)
+    with pytest.raises(ValueError, match="demo_batch_size"):
+        DecAIRL(env, episode_demos, demo_batch_size=0, **SMALL)
+
+
+# ---------------------------------------------------------------------- 7. it learns
+def test_small_budget_beats_random_policy_lba():
+    demos = record_onion_demos(n_pairs=10_000, seed=0)
+    held_out = record_onion_demos(n_pairs=2000, seed=1000)
+    masks = onion_action_masks(held_out.obs)
+    trainer = DecAIRL(OnionSortingVecEnv(32, seed=0), demos, seed=0)
+    before = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout, action_masks=masks)
+    trainer.learn(LEARN_BUDGET)
+    after = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout, action_masks=masks)
+    for agent in ("robot", "human"):
+        assert after[agent] >= before[agent] + 0.3, (before, after)
+
+
+LEARN_BUDGET = 130_000
+
+
+# ---------------------------------------------------------------------- 8. LBACallback
+class _Capture(KVWriter):
+    def __init__(self) -> None:
+        self.dumps: list[dict] = []
+
+    def write(self, key_values, key_excluded, step=0) -> None:
+        self.dumps.append(dict(key_values))
+
+
+def test_lba_callback_logs_and_stops_at_target(demos):
+    held_out = record_onion_demos(n_pairs=300, seed=7)
+    masks = onion_action_masks(held_out.obs)
+    trainer = small_trainer(demos)
+    capture = _Capture()
+    trainer.set_logger(Logger(None, [capture]))
+    tracker = LBACallback(held_out.obs, held_out.acts, held_out.layout, masks, eval_freq=1, target=0.0)
+    rollout = 32 * 4
+    trainer.learn(20 * rollout, callback=tracker)
+    assert len(tracker.history) == 1, tracker.history
+    entry = tracker.history[0]
+    assert set(entry) == {"timesteps", "wall_time", "robot", "human"}
+    assert entry["timesteps"] == rollout
+    assert entry["wall_time"] >= 0.0
+    assert all(0.0 <= entry[a] <= 1.0 for a in ("robot", "human"))
+    assert trainer.num_timesteps < 3 * rollout, "training did not stop at the target"
+    assert tracker.reached(0.0) is entry and tracker.reached(1.01) is None
+    logged = {k: v for d in capture.dumps for k, v in d.items()}
+    assert logged["eval/lba_robot"] == entry["robot"] and logged["eval/lba_human"] == entry["human"]
+    assert "disc/acc" in logged and "disc/gen_reward_mean" in logged
+
+
+def test_lba_callback_without_target_tracks_every_eval_freq_rollouts(demos):
+    held_out = record_onion_demos(n_pairs=300, seed=7)
+    masks = onion_action_masks(held_out.obs)
+    trainer = small_trainer(demos)
+    tracker = LBACallback(held_out.obs, held_out.acts, held_out.layout, masks, eval_freq=2)
+    rollout = 32 * 4
+    trainer.learn(4 * rollout, callback=tracker)
+    assert trainer.num_timesteps == 4 * rollout
+    assert [h["timesteps"] for h in tracker.history] == [2 * rollout, 4 * rollout]
+    # evaluate() measures the current policy, exactly as metrics.lba does, and appends to the history
+    now = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout, action_masks=masks)
+    assert tracker.evaluate() == now
+    assert tracker.history[-1]["timesteps"] == 4 * rollout and len(tracker.history) == 3
+    with pytest.raises(ValueError, match="eval_freq"):
+        LBACallback(held_out.obs, held_out.acts, held_out.layout, eval_freq=0)
+    with pytest.raises(ValueError, match="differ in length"):
+        LBACallback(held_out.obs, held_out.acts[:-1], held_out.layout)
