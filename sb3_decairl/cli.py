@@ -57,11 +57,12 @@ def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
 def _train(demos_path: str, args: argparse.Namespace, callback: Any = None) -> Any:
     from sb3_decairl import DecAIRL
     from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+    from sb3_decairl.tasks import onion_action_masks
 
     env = OnionSortingVecEnv(args.n_envs, seed=args.seed)
     policy_kwargs = {"actor_obs": args.actor_obs, "net_arch": {"pi": [64, 64], "vf": [64, 64]}}
     trainer = DecAIRL(env, demos_path, seed=args.seed, policy_kwargs=policy_kwargs, gen_reward=args.gen_reward,
-                      verbose=args.verbose)
+                      action_mask_fn=onion_action_masks, verbose=args.verbose)
     trainer.learn(args.timesteps, callback=callback, progress_bar=not args.no_progress)
     return trainer
 
@@ -90,9 +91,9 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
     """Evaluate a trained model with the DESIGN 6 metrics, with and without perception noise."""
     from sb3_decairl import DecAIRL
     from sb3_decairl.common.demos import JointDemos
-    from sb3_decairl.tasks import evaluate_onion
+    from sb3_decairl.tasks import evaluate_onion, onion_action_masks
 
-    trainer = DecAIRL.load(args.model)
+    trainer = DecAIRL.load(args.model, action_mask_fn=onion_action_masks)
     demos = JointDemos.load(args.demos) if args.demos else None
     results = evaluate_onion(trainer, demos, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
     _print_evaluation(results)

@@ -12,9 +12,17 @@ from typing import Any
 import numpy as np
 
 from sb3_decairl.common.demos import JointDemos
-from sb3_decairl.common.metrics import adverse_interactions, evaluate_team, lba
+from sb3_decairl.common.metrics import accepts_action_masks, adverse_interactions, evaluate_team, lba
 from sb3_decairl.envs import onion_model
-from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv, perceive_global_state
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from sb3_decairl.envs.onion_sorting import (
+    OnionSortingExpert,
+    OnionSortingVecEnv,
+    make_joint_onion_sorting_env,
+    perceive_global_state,
+)
 
 PolicyLike = Any
 
@@ -43,10 +51,17 @@ class PerceivingPolicy:
         state: Any = None,
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,
-        **kwargs: Any,
+        action_masks: np.ndarray | None = None,
     ) -> tuple[np.ndarray, Any]:
+        """The wrapped policy's ``predict`` on the perceived observation (masks passed on where it takes them).
+
+        Masks stay those of the true state: each agent's valid actions follow from its own local state.
+        """
         seen = self.perceive(np.asarray(observation, dtype=np.float32), self.rng)
-        return self.policy.predict(seen, state=state, episode_start=episode_start, deterministic=deterministic, **kwargs)
+        kwargs: dict[str, Any] = {"state": state, "episode_start": episode_start, "deterministic": deterministic}
+        if action_masks is not None and accepts_action_masks(self.policy):
+            kwargs["action_masks"] = action_masks
+        return self.policy.predict(seen, **kwargs)
 
 
 # ---------------------------------------------------------------------- onion sorting
@@ -166,14 +181,19 @@ def evaluate_onion(
         team = onion_perceiving_team(policy, noise, seed) if noise > 0 else policy
         row = onion_static_metrics(policy, demos, eps=noise, seed=seed)
         rollout = evaluate_team(
-            OnionSortingVecEnv(n_envs, seed=seed), team, n_episodes=n_episodes, seed=seed, use_action_masks=True
+            OnionSortingVecEnv(n_envs, seed=seed),
+            team,
+            n_episodes=n_episodes,
+            seed=seed,
+            use_action_masks=True,
+            vec_adverse=lambda venv: venv.last_adverse,
         )
         row.update({k: v for k, v in rollout.items() if not isinstance(v, np.ndarray)})
         row["episode_rewards"] = rollout["rewards"].tolist()
         robot = team["robot"] if isinstance(team, Mapping) else policy
         mixed = {"robot": robot, "human": expert}
         batch = evaluate_team(
-            OnionSortingVecEnv(n_envs, seed=seed + 1, mode="batch"),
+            onion_batch_vec_env(n_envs),
             mixed,
             n_episodes=max(5, n_episodes // 10),
             seed=seed + 1,
@@ -183,6 +203,11 @@ def evaluate_onion(
         row["team_recall"] = batch.get("recall", float("nan"))
         results[label] = row
     return results
+
+
+def onion_batch_vec_env(n_envs: int = 4, n_onions: int = 10) -> DummyVecEnv:
+    """Batch-mode onion line (sessions of ``n_onions`` with hidden quality) as a monitored ``DummyVecEnv``."""
+    return DummyVecEnv([lambda: Monitor(make_joint_onion_sorting_env(mode="batch", n_onions=n_onions))] * n_envs)
 
 
 def _onion_layout():  # noqa: ANN202 - AgentLayout

@@ -27,7 +27,8 @@ COUNT_KEYS = ("tp", "fp", "tn", "fn")
 
 
 # ---------------------------------------------------------------------- prediction helpers
-def _accepts_masks(policy: Any) -> bool:
+def accepts_action_masks(policy: Any) -> bool:
+    """Whether ``policy.predict`` takes an ``action_masks`` argument."""
     try:
         params = inspect.signature(policy.predict).parameters
     except (TypeError, ValueError):
@@ -45,7 +46,7 @@ def _predict_one(
     action_masks: np.ndarray | None,
 ) -> tuple[np.ndarray, Any]:
     kwargs: dict[str, Any] = {"state": state, "episode_start": episode_start, "deterministic": deterministic}
-    if action_masks is not None and _accepts_masks(policy):
+    if action_masks is not None and accepts_action_masks(policy):
         kwargs["action_masks"] = action_masks
     actions, new_state = policy.predict(obs, **kwargs)
     arr = np.asarray(actions)

@@ -15,7 +15,7 @@ import os
 import pathlib
 import tempfile
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -39,7 +39,7 @@ _FORMAT = "sb3_decairl.DecAIRL/1"
 
 #: Generator defaults that work on both domains (small nets, short rollouts, few epochs).
 DEFAULT_GEN_KWARGS: dict[str, Any] = {
-    "learning_rate": 3e-4,
+    "learning_rate": 1e-3,
     "n_steps": 128,
     "batch_size": 512,
     "n_epochs": 5,
@@ -96,6 +96,9 @@ class DecAIRL:
     :param potential_hid_sizes: hidden sizes of ``h`` (default: those of ``g``)
     :param reward_activation: activation of the reward nets
     :param disc_gamma: discount of the shaping term (default: the generator's ``gamma``)
+    :param action_mask_fn: ``obs -> joint action masks`` for envs with invalid-action masking (e.g.
+        :func:`sb3_decairl.tasks.onion_action_masks`): ``log pi`` in the discriminator is then the masked
+        policy's, the one that generated the rollouts. Not saved; pass it again to :meth:`load`.
     :param n_envs: copies when ``env`` is an id
     :param policy_kwargs: DecPPO policy kwargs (default: ``net_arch=dict(pi=[64, 64], vf=[64, 64])``)
     :param seed: seed of the generator, the discriminator and the demo sampling
@@ -115,12 +118,13 @@ class DecAIRL:
         reward_net: ShapedRewardNet | None = None,
         demo_batch_size: int = 1024,
         n_disc_updates_per_round: int = 4,
-        disc_lr: float = 3e-4,
+        disc_lr: float = 1e-3,
         gen_reward: str = "airl",
         reward_hid_sizes: Sequence[int] = (128, 128),
         potential_hid_sizes: Sequence[int] | None = None,
         reward_activation: str = "relu",
         disc_gamma: float | None = None,
+        action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
         n_envs: int = 8,
         policy_kwargs: dict[str, Any] | None = None,
         seed: int | None = None,
@@ -143,6 +147,7 @@ class DecAIRL:
         self.gen_reward = gen_reward
         self.seed = seed
         self.verbose = verbose
+        self.action_mask_fn = action_mask_fn
         self._rng = np.random.default_rng(seed)
         self._disc_stats: dict[str, float] = {}
 
@@ -286,8 +291,9 @@ class DecAIRL:
         vec_normalize = self.gen_algo.get_vec_normalize_env()
         if vec_normalize is not None and vec_normalize.norm_obs:
             policy_obs = th.as_tensor(vec_normalize.normalize_obs(obs.cpu().numpy()), device=self.device).float()
+        masks = None if self.action_mask_fn is None else np.asarray(self.action_mask_fn(obs.cpu().numpy()), dtype=bool)
         with th.no_grad():
-            _, log_prob, _ = self.gen_algo.policy.evaluate_actions(policy_obs, acts)
+            _, log_prob, _ = self.gen_algo.policy.evaluate_actions(policy_obs, acts, action_masks=masks)
         return log_prob
 
     def _to_tensors(self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray) -> tuple[th.Tensor, ...]:
@@ -415,6 +421,7 @@ class DecAIRL:
         demos: JointDemos | str | os.PathLike | Sequence[Any] | None = None,
         device: th.device | str = "auto",
         custom_objects: dict[str, Any] | None = None,
+        action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
         **kwargs: Any,
     ) -> DecAIRL:
         """Load a trainer written by :meth:`save`.
@@ -424,6 +431,7 @@ class DecAIRL:
         :param demos: demonstrations to continue training with (optional)
         :param device: torch device
         :param custom_objects: passed to ``DecPPO.load`` for the generator (as rl-zoo3 does)
+        :param action_mask_fn: the masks function the trainer was built with, if any
         :param kwargs: further ``DecPPO.load`` arguments
         """
         path = pathlib.Path(path)
@@ -462,6 +470,7 @@ class DecAIRL:
             disc_lr=config["disc_lr"],
             gen_reward=config["gen_reward"],
             seed=config["seed"],
+            action_mask_fn=action_mask_fn,
             device=device,
         )
         trainer.disc_optimizer.load_state_dict(nets["disc_optimizer"])

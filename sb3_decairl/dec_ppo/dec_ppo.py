@@ -18,6 +18,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from torch.nn import functional as F
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.vec_env import RAW_TERMINAL_KEY, keep_raw_terminal_observations
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer
 from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy, LocalPolicy
 
@@ -216,7 +217,7 @@ class DecPPO(PPO):
             if terminal is None:
                 continue
             next_obs[idx] = terminal
-            raw_next[idx] = terminal if vec_normalize is None else vec_normalize.unnormalize_obs(terminal)
+            raw_next[idx] = terminal if vec_normalize is None else infos[idx][RAW_TERMINAL_KEY]
             if infos[idx].get("TimeLimit.truncated", False):
                 truncated.append(idx)
         if truncated:
@@ -256,6 +257,8 @@ class DecPPO(PPO):
             self.policy.reset_noise(env.num_envs)
         get_masks = self._mask_getter(env)
         vec_normalize = self.get_vec_normalize_env()
+        if vec_normalize is not None:
+            keep_raw_terminal_observations(vec_normalize)
 
         callback.on_rollout_start()
 

@@ -146,34 +146,59 @@ def test_generator_reward_formulas(demos, gen_reward):
 
 
 # ---------------------------------------------------------------------- 4. raw observations under VecNormalize
+def _is_onion_state(rows: np.ndarray) -> np.ndarray:
+    """Row is exactly one of the 256 joint states or the all-ones sink."""
+    return (rows[:, None, :] == JOINT_OBS[None]).all(-1).any(-1)
+
+
+def _record_reward_net_inputs(trainer, monkeypatch):
+    seen = {"obs": [], "next_obs": [], "dones": []}
+    forward = trainer.reward_net.forward
+
+    def recording_forward(obs, acts, next_obs, dones):
+        seen["obs"].append(obs.detach().cpu().numpy().copy())
+        seen["next_obs"].append(next_obs.detach().cpu().numpy().copy())
+        seen["dones"].append(dones.detach().cpu().numpy().copy())
+        return forward(obs, acts, next_obs, dones)
+
+    monkeypatch.setattr(trainer.reward_net, "forward", recording_forward)
+    return seen
+
+
 def test_reward_net_sees_raw_observations_under_vec_normalize(demos, monkeypatch):
     env = VecNormalize(OnionSortingVecEnv(4, seed=0), norm_obs=True, norm_reward=False)
     trainer = small_trainer(demos, env=env, n_disc_updates_per_round=2)
     assert trainer.get_vec_normalize_env() is env
-    seen: list[np.ndarray] = []
-    forward = trainer.reward_net.forward
-
-    def recording_forward(obs, acts, next_obs, dones):
-        seen.append(obs.detach().cpu().numpy().copy())
-        seen.append(next_obs.detach().cpu().numpy().copy())
-        return forward(obs, acts, next_obs, dones)
-
-    monkeypatch.setattr(trainer.reward_net, "forward", recording_forward)
+    seen = _record_reward_net_inputs(trainer, monkeypatch)
     trainer.learn(3 * 32 * 4)
     assert env.obs_rms.count > 100, "the policy trained on normalized observations"
-    rows = np.concatenate(seen)
-    assert len(seen) >= 2 * 3 * 3  # (2 disc steps + relabel) x 3 rounds, obs and next_obs each
-    assert np.all((rows == 0.0) | (rows == 1.0)), "reward net received normalized observations"
-    # every row is a real onion state (one of the 256 joint states or the all-ones sink)
-    assert np.all((rows[:, None, :] == JOINT_OBS[None]).all(-1).any(-1))
+    assert len(seen["obs"]) == 3 * 3  # (2 disc steps + relabel) x 3 rounds
+    obs = np.concatenate(seen["obs"])
+    next_obs = np.concatenate(seen["next_obs"])
+    dones = np.concatenate(seen["dones"]) > 0.5
+    assert np.all((obs == 0.0) | (obs == 1.0)), "reward net received normalized observations"
+    assert np.all(_is_onion_state(obs))
+    # next states inside episodes are the raw observations too
+    assert np.all(_is_onion_state(next_obs[~dones]))
 
     # and the policy's log-prob term is computed on what the policy sees (normalized)
-    obs = th.as_tensor(demos.obs[:64])
-    acts = th.as_tensor(demos.acts[:64])
+    obs_t = th.as_tensor(demos.obs[:64])
+    acts_t = th.as_tensor(demos.acts[:64])
     normalized = th.as_tensor(env.normalize_obs(demos.obs[:64])).float()
     with th.no_grad():
-        _, expected, _ = trainer.gen_algo.policy.evaluate_actions(normalized, acts)
-    th.testing.assert_close(trainer._log_policy(obs, acts), expected)
+        _, expected, _ = trainer.gen_algo.policy.evaluate_actions(normalized, acts_t)
+    th.testing.assert_close(trainer._log_policy(obs_t, acts_t), expected)
+
+
+def test_terminal_next_observations_are_raw_under_vec_normalize(demos, monkeypatch):
+    env = VecNormalize(OnionSortingVecEnv(4, seed=0), norm_obs=True, norm_reward=False)
+    trainer = small_trainer(demos, env=env, n_disc_updates_per_round=0)
+    seen = _record_reward_net_inputs(trainer, monkeypatch)
+    trainer.learn(3 * 32 * 4)
+    next_obs = np.concatenate(seen["next_obs"])
+    dones = np.concatenate(seen["dones"]) > 0.5
+    assert dones.any()
+    assert np.all(_is_onion_state(next_obs[dones])), np.abs(next_obs[dones] - np.round(next_obs[dones])).max()
 
 
 # ---------------------------------------------------------------------- 5. persistence
