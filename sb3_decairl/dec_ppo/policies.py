@@ -71,6 +71,22 @@ def _split_masks(action_masks: MaybeMasks, action_dims: Sequence[int], device: t
     return list(th.split(masks, list(action_dims), dim=1))
 
 
+class _MaskedCategorical(MaskableCategorical):
+    """sb3-contrib's ``MaskableCategorical`` built with one ``Categorical.__init__`` instead of two.
+
+    ``MaskableCategorical(logits=l, masks=m)`` normalizes ``l``, replaces the masked entries by -1e8 and
+    re-initializes (normalizing again). This does the same arithmetic in the same order (same values bit for
+    bit) but skips the first distribution construction and its argument validation: the masked update of
+    Dec-PPO builds one such distribution per agent per minibatch and per rollout step.
+    """
+
+    def __init__(self, logits: th.Tensor, masks: th.Tensor) -> None:  # noqa: D107
+        original = logits - logits.logsumexp(dim=-1, keepdim=True)
+        self.masks = masks.to(dtype=th.bool, device=logits.device).reshape(original.shape)
+        self._original_logits = original
+        th.distributions.Categorical.__init__(self, logits=th.where(self.masks, original, -1e8))
+
+
 class MaskedCategoricalDistribution(CategoricalDistribution):
     """SB3's categorical distribution, with sb3-contrib's invalid-action masking when masks are given.
 
@@ -84,7 +100,7 @@ class MaskedCategoricalDistribution(CategoricalDistribution):
         if masks is None:
             super().proba_distribution(action_logits)
         else:
-            self.distribution = MaskableCategorical(logits=action_logits, masks=masks)
+            self.distribution = _MaskedCategorical(logits=action_logits, masks=masks)
         return self
 
 
