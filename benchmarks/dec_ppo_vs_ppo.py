@@ -28,6 +28,7 @@ import json
 import os
 import platform
 import pstats
+import re
 import statistics
 import time
 from pathlib import Path
@@ -84,7 +85,8 @@ def profile_dec_ppo(steps: int, cfg: dict[str, int], top: int = 25) -> str:
     out = io.StringIO()
     stats = pstats.Stats(profiler, stream=out).sort_stats("tottime")
     stats.print_stats(top)
-    return out.getvalue()
+    # Keep paths relative (site-packages/..., sb3_decairl/...) so the committed output names no machine.
+    return re.sub(r"/\S*/(site-packages|sb3_decairl)/", r"\1/", out.getvalue())
 
 
 class CurveCallback(BaseCallback):
@@ -230,7 +232,7 @@ def main() -> None:
             "quick": args.quick,
             "note": "DecPPO uses the env's action masks; PPO does not; model construction not timed",
         },
-        "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count()},
+        "machine": {"python": platform.python_version(), "cpus": os.cpu_count()},
         "params": params,
         "throughput": {
             "seconds": times,

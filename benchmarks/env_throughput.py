@@ -111,7 +111,7 @@ def main() -> None:
         "raw": raw,
         "ratios": ratios,
         "targets": {"onion_vec_env_1024_min": 1_000_000, "ratio_vs_dummy_min": 50},
-        "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpu_count": os.cpu_count(),
+        "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(),
                     "loadavg_at_end": list(os.getloadavg())},
     }
     RESULTS.parent.mkdir(parents=True, exist_ok=True)

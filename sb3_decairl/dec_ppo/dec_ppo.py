@@ -12,6 +12,7 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.save_util import load_from_zip_file
 from stable_baselines3.common.type_aliases import GymEnv, Schedule
 from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
@@ -20,7 +21,7 @@ from torch.nn import functional as F
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.vec_env import RAW_TERMINAL_KEY, keep_raw_terminal_observations
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer
-from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy, LocalPolicy
+from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy, LocalPolicy, has_per_agent_actor_weights
 
 RewardFn = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], Any]
 
@@ -39,6 +40,11 @@ def dec_ppo_policy_loss(
     :return: the policy loss (scalar) and the ratios ``[B, n_agents]``
     """
     ratio = th.exp(log_probs - old_log_probs)
+    if ratio.shape[1] > 1:
+        # all agents at once (same values as the loop below up to rounding)
+        adv = advantages.unsqueeze(1)
+        surrogate = th.min(adv * ratio, adv * th.clamp(ratio, 1 - clip_range, 1 + clip_range))
+        return -surrogate.mean(dim=0).sum(), ratio
     surrogates = []
     for i in range(ratio.shape[1]):
         policy_loss_1 = advantages * ratio[:, i]
@@ -51,6 +57,8 @@ def dec_ppo_entropy_loss(entropies: th.Tensor | None, log_probs: th.Tensor) -> t
     """``-sum_i mean(H_i)``; without analytical entropies SB3's estimate ``-mean(-log_prob)`` of the joint policy."""
     if entropies is None:
         return -th.mean(-log_probs.sum(dim=1))
+    if entropies.shape[1] > 1:
+        return -entropies.mean(dim=0).sum()
     return -th.stack([entropies[:, i].mean() for i in range(entropies.shape[1])]).sum()
 
 
@@ -181,6 +189,20 @@ class DecPPO(PPO):
         if not isinstance(self.policy, DecActorCriticPolicy):
             raise TypeError(f"DecPPO needs a DecActorCriticPolicy, got {type(self.policy).__name__}")
 
+    def set_parameters(  # type: ignore[override]
+        self, load_path_or_dict: str | dict[str, Any], exact_match: bool = True, device: th.device | str = "auto"
+    ) -> None:
+        """SB3's ``set_parameters``; parameters with per-agent actor weights (saved with ``group_actors=False``, or
+        before grouped actors existed) rebuild the policy with ``group_actors=False`` first, so that the saved
+        optimizer state fits."""
+        params = load_path_or_dict
+        if not isinstance(params, dict):
+            _, params, _ = load_from_zip_file(params, device=device, load_data=False)
+        if self.policy.group_actors and has_per_agent_actor_weights(params.get("policy", {})):
+            self.policy_kwargs = {**self.policy_kwargs, "group_actors": False}
+            self._setup_model()
+        super().set_parameters(params, exact_match=exact_match, device=device)
+
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "reward_fn", "last_rollout_true_rewards"]
 
@@ -209,15 +231,17 @@ class DecPPO(PPO):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Next observations (true terminal ones at episode ends), their raw version and the timeout bootstraps."""
         next_obs = np.array(new_obs, dtype=np.float32)
-        raw_next = next_obs.copy() if vec_normalize is None else vec_normalize.get_original_obs().astype(np.float32)
+        # without VecNormalize the raw next observations are the same array (the buffer copies what it stores)
+        raw_next = next_obs if vec_normalize is None else vec_normalize.get_original_obs().astype(np.float32)
         bootstraps = np.zeros(len(dones), dtype=np.float32)
         truncated = []
-        for idx, done in enumerate(dones):
-            terminal = infos[idx].get("terminal_observation") if done else None
+        for idx in np.flatnonzero(dones):
+            terminal = infos[idx].get("terminal_observation")
             if terminal is None:
                 continue
             next_obs[idx] = terminal
-            raw_next[idx] = terminal if vec_normalize is None else infos[idx][RAW_TERMINAL_KEY]
+            if vec_normalize is not None:
+                raw_next[idx] = infos[idx][RAW_TERMINAL_KEY]
             if infos[idx].get("TimeLimit.truncated", False):
                 truncated.append(idx)
         if truncated:
@@ -342,9 +366,14 @@ class DecPPO(PPO):
             clip_range_vf = self.clip_range_vf(self._current_progress_remaining)  # type: ignore[operator]
         agents = self.agent_layout.agents
 
-        entropy_losses, pg_losses, value_losses, clip_fractions = [], [], [], []
-        agent_entropy, agent_clip, agent_kl = [], [], []
+        n_agents = self.agent_layout.n_agents
+
+        # Statistics stay tensors during the update and are converted once at the end: per minibatch one row
+        # [policy loss, value loss, entropy loss, clip fractions (n), approx KLs (n), entropies (n)].
+        stats: list[th.Tensor] = []
+        has_entropy = True
         continue_training = True
+        approx_kl_divs: list[th.Tensor] = []
         for epoch in range(self.n_epochs):
             approx_kl_divs = []
             for rollout_data in self.rollout_buffer.get(self.batch_size):
@@ -357,10 +386,6 @@ class DecPPO(PPO):
                     advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
 
                 policy_loss, ratio = dec_ppo_policy_loss(advantages, log_probs, rollout_data.old_agent_log_prob, clip_range)
-                pg_losses.append(policy_loss.item())
-                per_agent_clip = th.mean((th.abs(ratio - 1) > clip_range).float(), dim=0)
-                agent_clip.append(per_agent_clip.cpu().numpy())
-                clip_fractions.append(per_agent_clip.mean().item())
 
                 if self.clip_range_vf is None:
                     values_pred = values
@@ -369,26 +394,32 @@ class DecPPO(PPO):
                         values - rollout_data.old_values, -clip_range_vf, clip_range_vf
                     )
                 value_loss = F.mse_loss(rollout_data.returns, values_pred)
-                value_losses.append(value_loss.item())
 
                 entropy_loss = dec_ppo_entropy_loss(entropies, log_probs)
-                entropy_losses.append(entropy_loss.item())
-                if entropies is not None:
-                    agent_entropy.append(entropies.detach().mean(dim=0).cpu().numpy())
 
                 loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
 
                 with th.no_grad():
                     log_ratio = log_probs.sum(dim=1) - rollout_data.old_log_prob
-                    approx_kl_div = th.mean((th.exp(log_ratio) - 1) - log_ratio).cpu().numpy()
+                    approx_kl_div = th.mean((th.exp(log_ratio) - 1) - log_ratio)
                     approx_kl_divs.append(approx_kl_div)
                     agent_log_ratio = log_probs - rollout_data.old_agent_log_prob
-                    agent_kl.append(th.mean((th.exp(agent_log_ratio) - 1) - agent_log_ratio, dim=0).cpu().numpy())
+                    has_entropy = has_entropy and entropies is not None
+                    stats.append(
+                        th.cat(
+                            [
+                                th.stack([policy_loss, value_loss, entropy_loss]),
+                                th.mean((th.abs(ratio - 1) > clip_range).float(), dim=0),
+                                th.mean((th.exp(agent_log_ratio) - 1) - agent_log_ratio, dim=0),
+                                entropies.mean(dim=0) if entropies is not None else log_probs.new_zeros(n_agents),
+                            ]
+                        )
+                    )
 
-                if self.target_kl is not None and approx_kl_div > 1.5 * self.target_kl:
+                if self.target_kl is not None and approx_kl_div.item() > 1.5 * self.target_kl:
                     continue_training = False
                     if self.verbose >= 1:
-                        print(f"Early stopping at step {epoch} due to reaching max kl: {approx_kl_div:.2f}")
+                        print(f"Early stopping at step {epoch} due to reaching max kl: {approx_kl_div.item():.2f}")
                     break
 
                 self.policy.optimizer.zero_grad()
@@ -402,18 +433,22 @@ class DecPPO(PPO):
 
         explained_var = explained_variance(self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten())
 
-        self.logger.record("train/entropy_loss", np.mean(entropy_losses))
-        self.logger.record("train/policy_gradient_loss", np.mean(pg_losses))
-        self.logger.record("train/value_loss", np.mean(value_losses))
-        self.logger.record("train/approx_kl", np.mean(approx_kl_divs))
-        self.logger.record("train/clip_fraction", np.mean(clip_fractions))
+        table = th.stack(stats).cpu().numpy().astype(np.float64)
+        agent_clip = table[:, 3 : 3 + n_agents]
+        agent_kl = table[:, 3 + n_agents : 3 + 2 * n_agents]
+        agent_entropy = table[:, 3 + 2 * n_agents :]
+        self.logger.record("train/entropy_loss", float(np.mean(table[:, 2])))
+        self.logger.record("train/policy_gradient_loss", float(np.mean(table[:, 0])))
+        self.logger.record("train/value_loss", float(np.mean(table[:, 1])))
+        self.logger.record("train/approx_kl", float(th.stack(approx_kl_divs).mean().item()) if approx_kl_divs else float("nan"))
+        self.logger.record("train/clip_fraction", float(np.mean(agent_clip)))
         self.logger.record("train/loss", loss.item())
         self.logger.record("train/explained_variance", explained_var)
         for i, agent in enumerate(agents):
-            if agent_entropy:
-                self.logger.record(f"train/{agent}/entropy", float(np.mean([e[i] for e in agent_entropy])))
-            self.logger.record(f"train/{agent}/clip_fraction", float(np.mean([c[i] for c in agent_clip])))
-            self.logger.record(f"train/{agent}/approx_kl", float(np.mean([k[i] for k in agent_kl])))
+            if has_entropy:
+                self.logger.record(f"train/{agent}/entropy", float(np.mean(agent_entropy[:, i])))
+            self.logger.record(f"train/{agent}/clip_fraction", float(np.mean(agent_clip[:, i])))
+            self.logger.record(f"train/{agent}/approx_kl", float(np.mean(agent_kl[:, i])))
         if not self.agent_layout.is_discrete:
             stds = [self.policy.agent_std(a).mean().item() for a in agents]
             self.logger.record("train/std", float(np.mean(stds)))

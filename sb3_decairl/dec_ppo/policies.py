@@ -4,6 +4,11 @@
 one distribution per agent. Each agent's actor is an MLP on that agent's slice of the flat global
 observation (``actor_obs="local"``) or on the whole global state (``actor_obs="global"``); the critic is one
 MLP on the global state. :class:`LocalPolicy` is one agent's actor alone, for deployment.
+
+When all agents have equal local observation widths and equal Discrete action spaces (e.g. onion sorting) the
+actors run as one batched pass (``group_actors``): their weights are stacked in :class:`GroupedLinear` layers
+(agent k's weights are slice k, and slice k of the stacked input is agent k's own observation) and one masked
+categorical over logits ``[B, n_agents, n]`` gives all agents' log-probs and entropies at once.
 """
 
 from __future__ import annotations
@@ -104,8 +109,64 @@ class MaskedCategoricalDistribution(CategoricalDistribution):
         return self
 
 
+class GroupedLinear(nn.Module):
+    """``n`` independent linear layers applied in one batched matmul.
+
+    ``weight`` is ``[n, in, out]`` and ``bias`` ``[n, 1, out]``; the input is ``[n, B, in]`` (slice ``k`` goes
+    through layer ``k`` only) and the output ``[n, B, out]``.
+    """
+
+    def __init__(self, n: int, in_features: int, out_features: int) -> None:
+        super().__init__()
+        self.n, self.in_features, self.out_features = int(n), int(in_features), int(out_features)
+        self.weight = nn.Parameter(th.empty(self.n, self.in_features, self.out_features))
+        self.bias = nn.Parameter(th.zeros(self.n, 1, self.out_features))
+
+    @classmethod
+    def from_linears(cls, linears: Sequence[nn.Linear]) -> GroupedLinear:
+        """Stack equally shaped ``nn.Linear`` layers (their current weights) into one grouped layer."""
+        first = linears[0]
+        layer = cls(len(linears), first.in_features, first.out_features).to(first.weight.device)
+        with th.no_grad():
+            layer.weight.copy_(th.stack([lin.weight.detach().t() for lin in linears]))
+            layer.bias.copy_(th.stack([lin.bias.detach().unsqueeze(0) for lin in linears]))
+        return layer
+
+    def linear(self, k: int) -> nn.Linear:
+        """Layer ``k`` as a plain ``nn.Linear`` (a copy)."""
+        lin = nn.Linear(self.in_features, self.out_features)
+        with th.no_grad():
+            lin.weight.copy_(self.weight[k].t())
+            lin.bias.copy_(self.bias[k, 0])
+        return lin
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        return th.baddbmm(self.bias, x, self.weight)
+
+    def extra_repr(self) -> str:
+        return f"n={self.n}, in_features={self.in_features}, out_features={self.out_features}"
+
+
+def _group_sequential(nets: Sequence[nn.Sequential]) -> nn.Sequential:
+    """Equally built MLPs (``Linear``/activation stacks) -> one MLP of :class:`GroupedLinear` layers."""
+    layers: list[nn.Module] = []
+    for modules in zip(*[list(net) for net in nets]):
+        if isinstance(modules[0], nn.Linear):
+            layers.append(GroupedLinear.from_linears(modules))  # type: ignore[arg-type]
+        else:
+            layers.append(modules[0])
+    return nn.Sequential(*layers)
+
+
+def _ungroup_sequential(net: nn.Sequential, k: int) -> nn.Sequential:
+    """Member ``k`` of a grouped MLP as a plain ``nn.Sequential`` (same layout as ``create_mlp``)."""
+    return nn.Sequential(*[m.linear(k) if isinstance(m, GroupedLinear) else m for m in net])
+
+
 class DecMlpExtractor(nn.Module):
     """The hidden layers of the actors (one MLP per actor group) and of the centralized critic.
+
+    With grouped actors the policy replaces ``actor_nets`` by one MLP of :class:`GroupedLinear` layers.
 
     :param actor_input_dims: input width of each actor group's MLP
     :param critic_input_dim: width of the global state
@@ -154,6 +215,11 @@ class DecActorCriticPolicy(ActorCriticPolicy):
     :param share_parameters: agents with equal spaces share one actor, whose input gets the agent's one-hot
         id within its group appended
     :param net_arch: SB3 format; ``pi`` applies to each actor, ``vf`` to the critic. Default 64x64 each.
+    :param group_actors: compute all actors in one batched pass (stacked weights, one categorical over
+        ``[B, n_agents, n]``). Only possible for two or more Discrete agents with equal local observation widths
+        and equal action counts, ``actor_obs="local"`` and no parameter sharing. ``None`` (default): whenever
+        possible. Each agent still has its own weights and sees only its own slice; the results equal the
+        per-agent path's up to floating-point rounding.
     """
 
     def __init__(
@@ -178,6 +244,7 @@ class DecActorCriticPolicy(ActorCriticPolicy):
         agent_layout: AgentLayout | dict[str, Any] | None = None,
         actor_obs: str = "local",
         share_parameters: bool = False,
+        group_actors: bool | None = None,
     ) -> None:
         if agent_layout is None:
             raise ValueError(
@@ -201,6 +268,13 @@ class DecActorCriticPolicy(ActorCriticPolicy):
         self._layout = agent_layout
         self.actor_obs = actor_obs
         self.share_parameters = bool(share_parameters)
+        can_group = _can_group(agent_layout, actor_obs, self.share_parameters)
+        if group_actors and not can_group:
+            raise ValueError(
+                "group_actors=True needs two or more Discrete agents with equal local observation widths and action "
+                "counts, actor_obs='local' and share_parameters=False"
+            )
+        self.group_actors = can_group if group_actors is None else bool(group_actors)
         super().__init__(
             observation_space,
             action_space,
@@ -239,6 +313,7 @@ class DecActorCriticPolicy(ActorCriticPolicy):
                 agent_layout=self._layout,
                 actor_obs=self.actor_obs,
                 share_parameters=self.share_parameters,
+                group_actors=self.group_actors,
                 normalize_images=self.normalize_images,
                 share_features_extractor=self.share_features_extractor,
             )
@@ -327,6 +402,12 @@ class DecActorCriticPolicy(ActorCriticPolicy):
             for module, gain in module_gains.items():
                 module.apply(partial(self.init_weights, gain=gain))
 
+        if self.group_actors:
+            # Built and initialized per agent exactly as above (same RNG draws), then stacked: agent k's weights
+            # are slice k of every GroupedLinear.
+            self.mlp_extractor.actor_nets = nn.ModuleList([_group_sequential(list(self.mlp_extractor.actor_nets))])
+            self.action_nets = nn.ModuleList([GroupedLinear.from_linears(list(self.action_nets))])  # type: ignore[arg-type]
+
         self.optimizer = self.optimizer_class(self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs)  # type: ignore[call-arg]
 
     # ------------------------------------------------------------------ per-agent pieces
@@ -366,7 +447,47 @@ class DecActorCriticPolicy(ActorCriticPolicy):
             if self._layout.is_discrete
             else [None] * self.n_agents
         )
+        if self.group_actors:
+            logits = self._grouped_logits(features)
+            out = []
+            for i in range(self.n_agents):
+                mask = masks[i]
+                if mask is not None and bool(mask.all()):
+                    mask = None
+                out.append(self.agent_dists[i].proba_distribution(action_logits=logits[:, i], masks=mask))  # type: ignore[call-arg]
+            return out
         return [self._agent_distribution(features, i, masks[i]) for i in range(self.n_agents)]
+
+    # ------------------------------------------------------------------ grouped actors (one batched pass)
+    def _grouped_logits(self, features: th.Tensor) -> th.Tensor:
+        """Logits ``[B, n_agents, n]`` of all actors at once: agent k's slice of the input is its own local obs."""
+        n = self.n_agents
+        x = features.reshape(-1, n, self._layout.obs_dims[0]).transpose(0, 1)  # [n_agents, B, d], slices in order
+        latent = self.mlp_extractor.actor_nets[0](x)
+        return self.action_nets[0](latent).transpose(0, 1)  # [B, n_agents, n]
+
+    def _grouped_log_pi(self, features: th.Tensor, action_masks: MaybeMasks) -> tuple[th.Tensor, th.Tensor | None]:
+        """Normalized log-probabilities ``[B, n_agents, n]`` of every action (masked ones ~ -1e8: probability 0)."""
+        logits = self._grouped_logits(features)
+        masks = None
+        if action_masks is not None:
+            masks = th.as_tensor(action_masks, device=logits.device).to(th.bool)
+            total = int(sum(self._layout.action_dims))
+            if masks.shape[-1] != total:
+                raise ValueError(
+                    f"action_masks must have last dimension {total} (the agents' masks {list(self._layout.action_dims)} "
+                    f"concatenated), got shape {tuple(masks.shape)}"
+                )
+            masks = masks.reshape(logits.shape)
+            logits = th.where(masks, logits, -1e8)
+        return logits - logits.logsumexp(dim=-1, keepdim=True), masks
+
+    @staticmethod
+    def _grouped_entropy(log_pi: th.Tensor, masks: th.Tensor | None) -> th.Tensor:
+        p_log_p = log_pi * log_pi.exp()
+        if masks is not None:
+            p_log_p = th.where(masks, p_log_p, 0.0)
+        return -p_log_p.sum(-1)
 
     def agent_distributions(self, obs: PyTorchObs, action_masks: MaybeMasks = None) -> list[Distribution]:
         """One SB3 ``Distribution`` per agent (in layout order) for the global observations ``obs``.
@@ -398,6 +519,13 @@ class DecActorCriticPolicy(ActorCriticPolicy):
         """Sample joint actions; return ``(joint_actions, values [B, 1], log_probs [B, n_agents])``."""
         features = self._features(obs)
         values = self.value_net(self.mlp_extractor.forward_critic(features))
+        if self.group_actors:
+            log_pi, _ = self._grouped_log_pi(features, action_masks)
+            if deterministic:
+                actions = log_pi.argmax(dim=-1)
+            else:
+                actions = th.multinomial(log_pi.exp().reshape(-1, log_pi.shape[-1]), 1).reshape(log_pi.shape[:-1])
+            return actions, values, log_pi.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
         parts, log_probs = [], []
         for dist in self._distributions_from_features(features, action_masks):
             action = dist.get_actions(deterministic=deterministic)
@@ -421,6 +549,10 @@ class DecActorCriticPolicy(ActorCriticPolicy):
         """
         features = self._features(obs)
         values = self.value_net(self.mlp_extractor.forward_critic(features))
+        if self.group_actors:
+            log_pi, masks = self._grouped_log_pi(features, action_masks)
+            acts = actions.reshape(-1, self.n_agents).long().unsqueeze(-1)
+            return values, log_pi.gather(-1, acts).squeeze(-1), self._grouped_entropy(log_pi, masks)
         log_probs, entropies = [], []
         for dist, action in zip(self._distributions_from_features(features, action_masks), self._split_actions(actions)):
             log_probs.append(dist.log_prob(action))
@@ -450,6 +582,11 @@ class DecActorCriticPolicy(ActorCriticPolicy):
     ) -> th.Tensor:
         if action_masks is None:
             action_masks = getattr(self, "_predict_masks", None)
+        if self.group_actors:
+            log_pi, _ = self._grouped_log_pi(self._features(observation), action_masks)
+            if deterministic:
+                return log_pi.argmax(dim=-1)
+            return th.multinomial(log_pi.exp().reshape(-1, log_pi.shape[-1]), 1).reshape(log_pi.shape[:-1])
         dists = self.agent_distributions(observation, action_masks)
         return self._join_actions([d.get_actions(deterministic=deterministic) for d in dists])
 
@@ -481,6 +618,12 @@ class DecActorCriticPolicy(ActorCriticPolicy):
             raise ValueError("reset_noise() is only available when using gSDE (use_sde=True)")
         for agent, dist in enumerate(self.agent_dists):
             dist.sample_weights(self.log_stds[self.agent_groups[agent]], batch_size=n_envs)  # type: ignore[union-attr]
+
+    def load_state_dict(self, state_dict: Any, strict: bool = True, assign: bool = False) -> Any:  # type: ignore[override]
+        """``nn.Module.load_state_dict``; grouped actors also accept per-agent weights (``actor_nets.<agent>.*``)."""
+        if self.group_actors:
+            state_dict = _stack_per_agent_weights(state_dict, self.n_agents)
+        return super().load_state_dict(state_dict, strict=strict, assign=assign)
 
     def agent_std(self, agent: str | int) -> th.Tensor:
         """Standard deviation parameters of a Box agent (``exp(log_std)``, or gSDE's ``get_std``)."""
@@ -514,12 +657,55 @@ class DecActorCriticPolicy(ActorCriticPolicy):
             "dist_kwargs": dict(self.dist_kwargs or {}),
         }
         local = LocalPolicy(config)
-        state = {f"latent_net.{k}": v for k, v in self.mlp_extractor.actor_nets[group].state_dict().items()}
-        state.update({f"action_net.{k}": v for k, v in self.action_nets[group].state_dict().items()})
+        if self.group_actors:
+            latent_net: nn.Module = _ungroup_sequential(self.mlp_extractor.actor_nets[0], i)
+            action_net: nn.Module = self.action_nets[0].linear(i)  # type: ignore[operator]
+        else:
+            latent_net, action_net = self.mlp_extractor.actor_nets[group], self.action_nets[group]
+        state = {f"latent_net.{k}": v for k, v in latent_net.state_dict().items()}
+        state.update({f"action_net.{k}": v for k, v in action_net.state_dict().items()})
         if not self._layout.is_discrete:
             state["log_std"] = self.log_stds[group].detach()
         local.load_state_dict({k: v.detach().clone().cpu() for k, v in state.items()})
         return local
+
+
+def _can_group(layout: AgentLayout, actor_obs: str, share_parameters: bool) -> bool:
+    """Whether all actors can run as one grouped pass (see ``group_actors``)."""
+    return (
+        layout.n_agents > 1
+        and layout.is_discrete
+        and actor_obs == "local"
+        and not share_parameters
+        and len(set(layout.obs_dims)) == 1
+        and all(_same_action_space(space, layout.action_spaces[0]) for space in layout.action_spaces)
+    )
+
+
+def has_per_agent_actor_weights(state_dict: Any) -> bool:
+    """Whether a policy state dict holds per-agent actor weights (a policy saved with ``group_actors=False``)."""
+    return any(k.startswith(("mlp_extractor.actor_nets.1.", "action_nets.1.")) for k in state_dict)
+
+
+def _stack_per_agent_weights(state_dict: Any, n_agents: int) -> Any:
+    """Per-agent ``nn.Linear`` actor weights -> the stacked ``GroupedLinear`` layout (other entries unchanged)."""
+    if not has_per_agent_actor_weights(state_dict):
+        return state_dict
+    out = {}
+    for key, value in state_dict.items():
+        for prefix in ("mlp_extractor.actor_nets.", "action_nets."):
+            if key.startswith(prefix):
+                agent, _, rest = key[len(prefix):].partition(".")
+                if agent == "0":
+                    values = [state_dict[f"{prefix}{k}.{rest}"] for k in range(n_agents)]
+                    stacked = (
+                        th.stack([v.t() for v in values]) if rest.endswith("weight") else th.stack([v.unsqueeze(0) for v in values])
+                    )
+                    out[f"{prefix}0.{rest}"] = stacked
+                break
+        else:
+            out[key] = value
+    return out
 
 
 def _check_spaces(layout: AgentLayout, observation_space: spaces.Space, action_space: spaces.Space) -> None:

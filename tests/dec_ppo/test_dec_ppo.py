@@ -293,6 +293,23 @@ def test_save_load_keeps_layout_and_predictions(tmp_path):
     loaded.learn(32)
 
 
+def test_model_with_per_agent_actors_loads(tmp_path):
+    """A model saved with per-agent actor weights (group_actors=False, or saved before grouped actors existed)
+    loads with its layout and optimizer state, whatever the default."""
+    env = make_joint_vec_env(CounterEnv, n_envs=2, seed=0)
+    model = DecPPO("DecMlpPolicy", env, seed=0, policy_kwargs=dict(net_arch=[8], group_actors=False), n_steps=16, batch_size=16)
+    model.learn(32)
+    del model.policy_kwargs["group_actors"]  # as saved by a version without the option
+    model.save(tmp_path / "model.zip")
+    loaded = DecPPO.load(tmp_path / "model.zip", env=env)
+    assert not loaded.policy.group_actors
+    obs = np.random.default_rng(0).uniform(0, 5, (10, 2)).astype(np.float32)
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
+    loaded.learn(32)
+    grouped = DecPPO("DecMlpPolicy", env, seed=0, policy_kwargs=dict(net_arch=[8]), n_steps=16, batch_size=16)
+    assert grouped.policy.group_actors
+
+
 def test_env_without_layout_raises():
     env = DummyVecEnv([lambda: gym.make("CartPole-v1")])
     with pytest.raises(ValueError, match="agent_layout"):

@@ -25,6 +25,15 @@ def box_layout() -> AgentLayout:
     )
 
 
+def equal_layout() -> AgentLayout:
+    """Agents with equal local widths and action counts (as in onion sorting): the grouped-actor path."""
+    return AgentLayout(
+        ["robot", "human", "third"],
+        [spaces.Box(-1, 1, (4,)), spaces.Box(-1, 1, (4,)), spaces.Box(-1, 1, (4,))],
+        [spaces.Discrete(5), spaces.Discrete(5), spaces.Discrete(5)],
+    )
+
+
 def make_policy(layout: AgentLayout, **kwargs) -> DecActorCriticPolicy:
     th.manual_seed(0)
     kwargs.setdefault("net_arch", dict(pi=[16, 16], vf=[16]))
@@ -47,6 +56,8 @@ POLICY_CASES = [
     (box_layout, {}),
     (box_layout, {"use_sde": True}),
     (discrete_layout, {"share_parameters": True}),
+    (equal_layout, {}),
+    (equal_layout, {"group_actors": False}),
 ]
 
 
@@ -105,7 +116,8 @@ def test_joint_log_prob_and_entropy_are_sums(layout_fn, kwargs):
     actions, values, joint_log_prob = policy(obs)
     v, log_prob, entropy = policy.evaluate_actions(obs, actions)
     v2, log_probs, entropies = policy.evaluate_actions_per_agent(obs, actions)
-    assert log_probs.shape == (8, 2) and entropies.shape == (8, 2) and v.shape == (8, 1)
+    n = layout.n_agents
+    assert log_probs.shape == (8, n) and entropies.shape == (8, n) and v.shape == (8, 1)
     assert th.allclose(log_prob, log_probs.sum(1)) and th.allclose(entropy, entropies.sum(1))
     assert th.allclose(joint_log_prob, log_prob, atol=1e-5) and th.allclose(values, v)
     dists = policy.agent_distributions(obs)
@@ -188,7 +200,10 @@ def test_local_policy_masks():
     assert np.all(acts == 2)
 
 
-@pytest.mark.parametrize(("layout_fn", "kwargs"), [(discrete_layout, {}), (box_layout, {}), (box_layout, {"use_sde": True, "squash_output": True})])
+@pytest.mark.parametrize(
+    ("layout_fn", "kwargs"),
+    [(discrete_layout, {}), (equal_layout, {}), (box_layout, {}), (box_layout, {"use_sde": True, "squash_output": True})],
+)
 def test_onnx_export_matches_torch(layout_fn, kwargs, tmp_path):
     ort = pytest.importorskip("onnxruntime")
     layout = layout_fn()
@@ -261,3 +276,88 @@ def test_bad_arguments_raise():
         make_policy(layout).predict_values(th.zeros(2, 5))
     with pytest.raises(NotImplementedError, match="agent_distributions"):
         make_policy(layout).get_distribution(th.zeros(2, 8))
+
+
+# ---------------------------------------------------------------------- grouped actors
+def test_grouped_actors_only_when_possible():
+    assert make_policy(equal_layout()).group_actors
+    assert not make_policy(equal_layout(), share_parameters=True).group_actors
+    assert not make_policy(equal_layout(), actor_obs="global").group_actors
+    assert not make_policy(discrete_layout()).group_actors
+    assert not make_policy(box_layout()).group_actors
+    one = AgentLayout(["a"], [spaces.Box(-1, 1, (3,))], [spaces.Discrete(2)])
+    assert not make_policy(one).group_actors  # a single agent keeps SB3's exact path
+    with pytest.raises(ValueError, match="group_actors"):
+        make_policy(discrete_layout(), group_actors=True)
+
+
+def _masks(n: int, rng: np.random.Generator) -> np.ndarray:
+    masks = rng.random((n, 15)) < 0.6
+    for k in range(3):
+        masks[:, 5 * k] = True  # at least one valid action per agent
+    masks[: n // 2, 5:10] = True  # some rows fully valid for agent 1
+    return masks
+
+
+def test_grouped_actors_equal_the_per_agent_path():
+    layout = equal_layout()
+    grouped, separate = make_policy(layout), make_policy(layout, group_actors=False)
+    assert grouped.group_actors and not separate.group_actors
+    # same initial weights (built per agent with the same RNG draws, then stacked), fewer parameter tensors
+    assert sum(p.numel() for p in grouped.parameters()) == sum(p.numel() for p in separate.parameters())
+    assert len(list(grouped.parameters())) < len(list(separate.parameters()))
+    rng = np.random.default_rng(0)
+    obs = random_obs(layout, 32)
+    for masks in (None, _masks(32, rng)):
+        actions, _, _ = separate(obs, action_masks=masks)
+        vg, lg, eg = grouped.evaluate_actions_per_agent(obs, actions, masks)
+        vs, ls, es = separate.evaluate_actions_per_agent(obs, actions, masks)
+        assert th.equal(vg, vs)
+        assert th.allclose(lg, ls, atol=1e-5) and th.allclose(eg, es, atol=1e-5)
+        for dg, ds in zip(grouped.agent_distributions(obs, masks), separate.agent_distributions(obs, masks)):
+            assert th.allclose(dg.distribution.probs, ds.distribution.probs, atol=1e-6)
+        np.testing.assert_array_equal(
+            grouped.predict(obs.numpy(), deterministic=True, action_masks=masks)[0],
+            separate.predict(obs.numpy(), deterministic=True, action_masks=masks)[0],
+        )
+        ga, gv, glp = grouped.forward_per_agent(obs, deterministic=True, action_masks=masks)
+        sa, sv, slp = separate.forward_per_agent(obs, deterministic=True, action_masks=masks)
+        assert th.equal(ga, sa) and th.equal(gv, sv) and th.allclose(glp, slp, atol=1e-5)
+
+
+def test_grouped_actors_respect_masks():
+    layout = equal_layout()
+    policy = make_policy(layout)
+    obs = random_obs(layout, 256)
+    masks = _masks(256, np.random.default_rng(1))
+    actions, _, log_probs = policy.forward_per_agent(obs, action_masks=masks)
+    chosen = masks.reshape(256, 3, 5)[np.arange(256)[:, None], np.arange(3)[None], actions.numpy()]
+    assert chosen.all()
+    _, lp, ent = policy.evaluate_actions_per_agent(obs, actions, masks)
+    assert th.allclose(lp, log_probs) and th.isfinite(ent).all()
+    only = np.zeros((256, 15), dtype=bool)
+    only[:, [2, 5, 14]] = True  # one valid action each
+    actions, _, log_probs = policy.forward_per_agent(obs, action_masks=only)
+    assert th.all(actions == th.tensor([2, 0, 4]))
+    assert th.allclose(log_probs, th.zeros_like(log_probs), atol=1e-6)
+    _, _, ent = policy.evaluate_actions_per_agent(obs, actions, only)
+    assert th.allclose(ent, th.zeros_like(ent), atol=1e-6)
+    probs = th.stack([d.distribution.probs for d in policy.agent_distributions(obs, masks)], dim=1)
+    assert th.all(probs[~th.as_tensor(masks).reshape(256, 3, 5)] == 0)
+
+
+def test_grouped_policy_loads_per_agent_weights():
+    layout = equal_layout()
+    separate = make_policy(layout, group_actors=False)
+    for p in separate.parameters():
+        p.data.normal_()
+    grouped = make_policy(layout)
+    grouped.load_state_dict(separate.state_dict())
+    obs = random_obs(layout, 16)
+    np.testing.assert_array_equal(
+        grouped.predict(obs.numpy(), deterministic=True)[0], separate.predict(obs.numpy(), deterministic=True)[0]
+    )
+    for agent in layout.agents:
+        a, b = grouped.local_policy(agent), separate.local_policy(agent)
+        for (ka, va), (kb, vb) in zip(a.state_dict().items(), b.state_dict().items(), strict=True):
+            assert ka == kb and th.equal(va, vb)
