@@ -181,7 +181,7 @@ def make_joint_vec_env(
     env_kwargs = dict(env_kwargs or {})
 
     if isinstance(env_id_or_factory, str):
-        factory: str | Callable[..., gym.Env] = env_id_or_factory
+        factory: Callable[..., gym.Env] = _RegisteredEnvFactory(env_id_or_factory)
     else:
         factory = _JointFactory(env_id_or_factory, reward_reduction)
     return make_vec_env(
@@ -193,6 +193,19 @@ def make_joint_vec_env(
         vec_env_kwargs=vec_env_kwargs,
         monitor_dir=monitor_dir,
     )
+
+
+class _RegisteredEnvFactory:
+    """Picklable ``gymnasium.make`` of an id; imports ``sb3_decairl`` first, so that ``SubprocVecEnv``
+    workers started with ``forkserver`` or ``spawn`` know the package's registered ids."""
+
+    def __init__(self, env_id: str) -> None:
+        self.env_id = env_id
+
+    def __call__(self, **kwargs: Any) -> gym.Env:
+        import sb3_decairl  # noqa: F401  (registers the joint envs in this process)
+
+        return gym.make(self.env_id, **kwargs)
 
 
 class _JointFactory:

@@ -358,6 +358,11 @@ class DecAIRL:
         """Use ``logger`` for the generator and the discriminator."""
         self.gen_algo.set_logger(logger)
 
+    @property
+    def env(self) -> VecEnv | None:
+        """The generator's VecEnv (rl-zoo3 closes it after training)."""
+        return self.gen_algo.env
+
     def get_env(self) -> VecEnv | None:
         """The generator's VecEnv."""
         return self.gen_algo.get_env()

@@ -145,3 +145,21 @@ def test_render_modes(render_mode):
         assert isinstance(out, str)
     else:
         assert out.dtype == np.uint8 and out.shape[-1] == 3
+
+
+def test_registered_id_works_in_subprocess_workers():
+    """Workers started by forkserver/spawn must know the package's ids (they import sb3_decairl)."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from sb3_decairl.common.joint_env import make_joint_vec_env
+
+    venv = make_joint_vec_env(
+        "sb3_decairl/OnionSorting-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv,
+        vec_env_kwargs={"start_method": "spawn"},
+    )
+    try:
+        obs = venv.reset()
+        assert obs.shape == (2, 26)
+        assert venv.get_attr("agent_layout")[0].agents == ["robot", "human"]
+    finally:
+        venv.close()

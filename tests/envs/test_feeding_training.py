@@ -1,0 +1,105 @@
+"""The feeding expert's training config (``zoo_configs/dec_ppo.yml``) and ``benchmarks/train_feeding_expert.py``."""
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+ROOT = Path(__file__).resolve().parents[2]
+CONF = ROOT / "zoo_configs" / "dec_ppo.yml"
+SCRIPT = ROOT / "benchmarks" / "train_feeding_expert.py"
+
+#: rl-baselines3-zoo's gSDE PPO PyBullet settings (HalfCheetahBulletEnv-v0, "&pybullet-defaults")
+EXPECTED = {
+    "normalize": True,
+    "n_envs": 16,
+    "n_steps": 512,
+    "batch_size": 128,
+    "gamma": 0.99,
+    "gae_lambda": 0.9,
+    "n_epochs": 20,
+    "ent_coef": 0.0,
+    "learning_rate": 3e-5,
+    "clip_range": 0.4,
+    "use_sde": True,
+    "sde_sample_freq": 4,
+    "max_grad_norm": 0.5,
+    "vf_coef": 0.5,
+    "policy": "DecMlpPolicy",
+    "n_timesteps": 2e6,
+}
+EXPECTED_POLICY_KWARGS = {
+    "log_std_init": -2,
+    "ortho_init": False,
+    "activation_fn": torch.nn.ReLU,
+    "net_arch": {"pi": [256, 256], "vf": [256, 256]},
+}
+
+
+@pytest.fixture(scope="module")
+def script():
+    spec = importlib.util.spec_from_file_location("train_feeding_expert", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_yaml_has_the_documented_settings():
+    with open(CONF, encoding="utf-8") as f:
+        table = yaml.safe_load(f)
+    entry = table["sb3_decairl/Feeding-v0"]
+    for key, value in EXPECTED.items():
+        assert entry[key] == value, key
+        assert type(entry[key]) is type(value) or isinstance(value, float), key
+    assert set(entry) == set(EXPECTED) | {"policy_kwargs"}
+    assert isinstance(entry["policy_kwargs"], str)
+    assert "sb3_decairl/OnionSorting-v0" in table
+    assert "use_sde" not in table["sb3_decairl/OnionSorting-v0"]  # discrete actions: no gSDE
+
+
+def test_policy_kwargs_parser(script):
+    config = script.load_config(CONF)
+    assert config["policy_kwargs"] == EXPECTED_POLICY_KWARGS
+    assert script.parse_policy_kwargs("dict(a=[1, -2.5], b=(True, None), c={'x': 'y'})") == {
+        "a": [1, -2.5], "b": (True, None), "c": {"x": "y"}
+    }
+    for bad in ("__import__('os').system('true')", "dict(a=open('f'))", "nn.Linear", "[1, 2]", "dict(**x)", "lambda: 1"):
+        with pytest.raises(ValueError):
+            script.parse_policy_kwargs(bad)
+
+
+def test_build_learn_and_save(script, tmp_path):
+    config = script.load_config(CONF)
+    model = script.build_model(config, n_envs=2, seed=0, vec_env_cls=DummyVecEnv, n_steps=64)
+    assert type(model).__name__ == "DecPPO"
+    assert isinstance(model.get_env(), VecNormalize)
+    assert model.get_env().num_envs == 2
+    assert model.get_vec_normalize_env().gamma == pytest.approx(0.99)
+    assert model.use_sde and model.sde_sample_freq == 4
+    assert model.n_steps == 64 and model.batch_size == 128 and model.n_epochs == 20
+    assert model.gamma == pytest.approx(0.99) and model.gae_lambda == pytest.approx(0.9)
+    assert model.ent_coef == 0.0 and model.vf_coef == pytest.approx(0.5) and model.max_grad_norm == pytest.approx(0.5)
+    assert model.learning_rate == pytest.approx(3e-5)
+    assert model.clip_range(1.0) == pytest.approx(0.4)
+    params = model.policy._get_constructor_parameters()
+    assert params["use_sde"] is True
+    assert params["log_std_init"] == -2 and params["ortho_init"] is False
+    assert params["activation_fn"] is torch.nn.ReLU
+    assert params["net_arch"] == {"pi": [256, 256], "vf": [256, 256]}
+    model.learn(128)
+    assert model.num_timesteps == 128
+    zip_path, vec_path = script.save_expert(model, tmp_path / "feeding_expert")
+    assert zip_path == tmp_path / "feeding_expert.zip" and zip_path.is_file()
+    assert vec_path == tmp_path / "feeding_expert_vecnormalize.pkl" and vec_path.is_file()
+    assert not list(tmp_path.glob("*.tmp*"))
+    model.get_env().close()
+
+    from sb3_decairl.dec_ppo import DecPPO
+
+    loaded = DecPPO.load(zip_path)
+    assert loaded.use_sde and loaded.n_epochs == 20
+    stats = VecNormalize.load(str(vec_path), DummyVecEnv([lambda: model.get_env().unwrapped.envs[0]]))
+    assert stats.obs_rms.mean.shape == (48,)
