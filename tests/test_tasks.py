@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from sb3_decairl.envs import onion_model
 from sb3_decairl.envs.onion_sorting import OnionSortingExpert, perceive_global_state

@@ -13,7 +13,6 @@ categorical over logits ``[B, n_agents, n]`` gives all agents' log-probs and ent
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from functools import partial
 from typing import Any
@@ -21,9 +20,7 @@ from typing import Any
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from sb3_contrib.common.maskable.distributions import MaskableCategorical
 from stable_baselines3.common.distributions import (
-    CategoricalDistribution,
     DiagGaussianDistribution,
     Distribution,
     StateDependentNoiseDistribution,
@@ -34,6 +31,8 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution
+from sb3_decairl.dec_ppo.local_policy import LocalPolicy
 
 ACTOR_OBS_CHOICES = ("local", "global")
 MaybeMasks = th.Tensor | np.ndarray | None
@@ -74,39 +73,6 @@ def _split_masks(action_masks: MaybeMasks, action_dims: Sequence[int], device: t
         )
     masks = masks.reshape(-1, total)
     return list(th.split(masks, list(action_dims), dim=1))
-
-
-class _MaskedCategorical(MaskableCategorical):
-    """sb3-contrib's ``MaskableCategorical`` built with one ``Categorical.__init__`` instead of two.
-
-    ``MaskableCategorical(logits=l, masks=m)`` normalizes ``l``, replaces the masked entries by -1e8 and
-    re-initializes (normalizing again). This does the same arithmetic in the same order (same values bit for
-    bit) but skips the first distribution construction and its argument validation: the masked update of
-    Dec-PPO builds one such distribution per agent per minibatch and per rollout step.
-    """
-
-    def __init__(self, logits: th.Tensor, masks: th.Tensor) -> None:  # noqa: D107
-        original = logits - logits.logsumexp(dim=-1, keepdim=True)
-        self.masks = masks.to(dtype=th.bool, device=logits.device).reshape(original.shape)
-        self._original_logits = original
-        th.distributions.Categorical.__init__(self, logits=th.where(self.masks, original, -1e8))
-
-
-class MaskedCategoricalDistribution(CategoricalDistribution):
-    """SB3's categorical distribution, with sb3-contrib's invalid-action masking when masks are given.
-
-    Without masks it is exactly SB3's ``CategoricalDistribution``; with masks the underlying distribution is
-    sb3-contrib's ``MaskableCategorical`` (masked logits set to -1e8, masked entries excluded from the entropy).
-    """
-
-    def proba_distribution(  # type: ignore[override]
-        self, action_logits: th.Tensor, masks: th.Tensor | None = None
-    ) -> MaskedCategoricalDistribution:
-        if masks is None:
-            super().proba_distribution(action_logits)
-        else:
-            self.distribution = _MaskedCategorical(logits=action_logits, masks=masks)
-        return self
 
 
 class GroupedLinear(nn.Module):
@@ -721,193 +687,3 @@ def _check_spaces(layout: AgentLayout, observation_space: spaces.Space, action_s
         expected = f"Box of shape ({layout.joint_action_dim},)"
     if not ok:
         raise ValueError(f"joint action space must be {expected} for {layout}, got {action_space}")
-
-
-class LocalPolicy(nn.Module):
-    """One agent's actor alone: its MLP, action head and distribution, for decentralized execution.
-
-    Build it with ``DecActorCriticPolicy.local_policy(agent)`` or ``DecPPO.agent_policy(name)``. Its input is the
-    agent's local observation ``[B, d_i]``, or the global state when the policy was trained with
-    ``actor_obs="global"`` (``input_is_global`` is then True). An agent-id one-hot of a shared actor is appended
-    internally.
-
-    :param config: JSON-compatible description (see ``local_policy``)
-    """
-
-    def __init__(self, config: dict[str, Any]) -> None:
-        super().__init__()
-        self.config = json.loads(json.dumps(config))
-        with th.random.fork_rng(devices=[]):
-            self._build_from_config()
-
-    def _build_from_config(self) -> None:
-        activation = getattr(nn, self.config["activation_fn"], None)
-        if activation is None:
-            raise ValueError(f"activation_fn {self.config['activation_fn']!r} is not a torch.nn module name")
-        agent_id = self.config["agent_id"]
-        net_input = int(self.config["input_dim"]) + (int(agent_id[1]) if agent_id else 0)
-        pi_arch = [int(n) for n in self.config["pi_arch"]]
-        self.latent_net = nn.Sequential(*create_mlp(net_input, -1, pi_arch, activation))
-        latent_dim = pi_arch[-1] if pi_arch else net_input
-        space = self.config["action_space"]
-        self.is_discrete = "n" in space
-        if self.is_discrete:
-            self.action_space: spaces.Space = spaces.Discrete(int(space["n"]))
-            self.dist: Distribution = MaskedCategoricalDistribution(int(space["n"]))
-            self.action_net = nn.Linear(latent_dim, int(space["n"]))
-        else:
-            low = np.asarray(space["low"], dtype=np.float32)
-            high = np.asarray(space["high"], dtype=np.float32)
-            self.action_space = spaces.Box(low=low, high=high, dtype=np.float32)
-            dim = int(low.shape[0])
-            if self.config["use_sde"]:
-                self.dist = StateDependentNoiseDistribution(dim, **self.config["dist_kwargs"])
-                self.action_net, log_std = self.dist.proba_distribution_net(latent_dim, latent_sde_dim=latent_dim)
-            else:
-                self.dist = DiagGaussianDistribution(dim)
-                self.action_net, log_std = self.dist.proba_distribution_net(latent_dim)
-            self.log_std = log_std
-            self.register_buffer("low", th.as_tensor(low), persistent=False)
-            self.register_buffer("high", th.as_tensor(high), persistent=False)
-
-    @property
-    def agent(self) -> str:
-        """The agent's name."""
-        return str(self.config["agent"])
-
-    @property
-    def input_is_global(self) -> bool:
-        """True when the actor was trained on the global state (``actor_obs="global"``)."""
-        return self.config["actor_obs"] == "global"
-
-    @property
-    def squash_output(self) -> bool:
-        return bool(self.config["use_sde"] and self.config["dist_kwargs"].get("squash_output", False))
-
-    @property
-    def obs_dim(self) -> int:
-        """Width of the observation this policy reads."""
-        return int(self.config["input_dim"])
-
-    def _net_input(self, obs: th.Tensor) -> th.Tensor:
-        if obs.shape[-1] != self.obs_dim:
-            what = "global state" if self.input_is_global else f"local observation of agent {self.agent!r}"
-            raise ValueError(f"the input must be the {what} with last dimension {self.obs_dim}, got {tuple(obs.shape)}")
-        agent_id = self.config["agent_id"]
-        if agent_id:
-            one_hot = th.zeros((*obs.shape[:-1], int(agent_id[1])), dtype=obs.dtype, device=obs.device)
-            one_hot[..., int(agent_id[0])] = 1.0
-            obs = th.cat([obs, one_hot], dim=-1)
-        return obs
-
-    def distribution(self, obs: th.Tensor, action_mask: MaybeMasks = None) -> Distribution:
-        """The agent's action distribution for observations ``[B, obs_dim]``."""
-        latent = self.latent_net(self._net_input(obs.float()))
-        params = self.action_net(latent)
-        if self.is_discrete:
-            mask = None if action_mask is None else th.as_tensor(action_mask, device=params.device).reshape(params.shape)
-            return self.dist.proba_distribution(action_logits=params, masks=mask)  # type: ignore[call-arg]
-        if isinstance(self.dist, StateDependentNoiseDistribution):
-            if not hasattr(self.dist, "exploration_mat"):
-                self.dist.sample_weights(self.log_std)
-            return self.dist.proba_distribution(params, self.log_std, latent)
-        return self.dist.proba_distribution(params, self.log_std)  # type: ignore[union-attr]
-
-    def reset_noise(self, batch_size: int = 1) -> None:
-        """Sample a new gSDE exploration matrix (gSDE policies only)."""
-        if not isinstance(self.dist, StateDependentNoiseDistribution):
-            raise ValueError("reset_noise() is only available for gSDE policies")
-        self.dist.sample_weights(self.log_std, batch_size=batch_size)
-
-    def _postprocess(self, actions: th.Tensor) -> th.Tensor:
-        if self.is_discrete:
-            return actions.long()
-        if self.squash_output:
-            return self.low + 0.5 * (actions + 1.0) * (self.high - self.low)
-        return th.max(th.min(actions, self.high), self.low)
-
-    def forward(self, obs: th.Tensor, deterministic: bool = True, action_mask: MaybeMasks = None) -> th.Tensor:
-        """Actions (clipped or unsquashed to the bounds for Box) for observations ``[B, obs_dim]``."""
-        dist = self.distribution(obs, action_mask)
-        return self._postprocess(dist.get_actions(deterministic=deterministic))
-
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = False,
-        action_mask: np.ndarray | None = None,
-    ) -> tuple[np.ndarray, None]:
-        """SB3-style ``predict`` on the agent's own observation (batched ``[B, d]`` or single ``[d]``).
-
-        :return: actions (int64 ``[B]`` / scalar for Discrete, float32 ``[B, a]`` / ``[a]`` for Box) and ``None``
-        """
-        obs = np.asarray(observation, dtype=np.float32)
-        single = obs.ndim == 1
-        device = next(self.parameters()).device
-        with th.no_grad():
-            actions = self.forward(th.as_tensor(obs.reshape(-1, obs.shape[-1]), device=device), deterministic, action_mask)
-        out = actions.cpu().numpy()
-        out = out.astype(np.int64) if self.is_discrete else out.astype(np.float32)
-        return (out[0] if single else out), None
-
-    def save(self, path: str) -> None:
-        """Write the weights and the config in one file (a torch file of plain tensors and dicts)."""
-        th.save({"config": self.config, "state_dict": {k: v.detach().cpu() for k, v in self.state_dict().items()}}, path)
-
-    @classmethod
-    def load(cls, path: str, device: th.device | str = "cpu") -> LocalPolicy:
-        """Read a file written by :meth:`save` (loaded with ``weights_only=True``)."""
-        data = th.load(path, map_location=device, weights_only=True)
-        if not isinstance(data, dict) or "config" not in data or "state_dict" not in data:
-            raise ValueError(f"{path} is not a LocalPolicy file (expected the keys 'config' and 'state_dict')")
-        policy = cls(data["config"])
-        policy.load_state_dict(data["state_dict"])
-        return policy.to(device)
-
-    def export_onnx(self, path: str, opset_version: int = 17, with_action_mask: bool = False) -> None:
-        """Export the deterministic policy as ONNX: ``obs [B, obs_dim]`` -> ``action`` and ``logits`` / ``mean``.
-
-        Discrete: outputs ``action`` (int64 ``[B]``, argmax of the masked logits) and ``logits`` ``[B, n]``; with
-        ``with_action_mask`` the graph takes a second input ``action_mask`` (bool ``[B, n]``). Box: outputs
-        ``action`` (float32 ``[B, a]``, clipped or unsquashed to the bounds) and ``mean`` ``[B, a]``.
-        """
-        module = _OnnxActor(self, with_action_mask).eval().cpu()
-        dummy = th.zeros((1, self.obs_dim), dtype=th.float32)
-        inputs: tuple[th.Tensor, ...] = (dummy,)
-        names = ["obs"]
-        if with_action_mask:
-            if not self.is_discrete:
-                raise ValueError("with_action_mask=True needs a Discrete agent")
-            inputs = (dummy, th.ones((1, int(self.action_space.n)), dtype=th.bool))  # type: ignore[attr-defined]
-            names.append("action_mask")
-        outputs = ["action", "logits" if self.is_discrete else "mean"]
-        th.onnx.export(
-            module,
-            inputs,
-            path,
-            input_names=names,
-            output_names=outputs,
-            dynamic_axes={n: {0: "batch"} for n in names + outputs},
-            opset_version=opset_version,
-            dynamo=False,
-        )
-
-
-class _OnnxActor(nn.Module):
-    """Deterministic forward of a :class:`LocalPolicy`, traceable for ONNX."""
-
-    def __init__(self, policy: LocalPolicy, with_action_mask: bool) -> None:
-        super().__init__()
-        self.policy = policy
-        self.with_action_mask = with_action_mask
-
-    def forward(self, obs: th.Tensor, action_mask: th.Tensor | None = None) -> tuple[th.Tensor, th.Tensor]:
-        params = self.policy.action_net(self.policy.latent_net(self.policy._net_input(obs)))
-        if self.policy.is_discrete:
-            if action_mask is not None:
-                params = th.where(action_mask, params, th.full_like(params, -1e8))
-            return th.argmax(params, dim=1), params
-        action = th.tanh(params) if self.policy.squash_output else params
-        return self.policy._postprocess(action), params
