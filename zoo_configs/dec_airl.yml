@@ -36,3 +36,11 @@ sb3_decairl/Feeding-v0:
   vf_coef: 0.5
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]))"
+
+# The onion line with the package defaults (record demos with `sb3-decairl record --pairs 10000 --output onion_demos.npz`).
+sb3_decairl/OnionSorting-v0:
+  normalize: false
+  n_envs: 32
+  policy: 'DecMlpPolicy'
+  n_timesteps: !!float 3e5
+  demos: onion_demos.npz

@@ -39,7 +39,7 @@ sb3_decairl/OnionSorting-v0:
   gae_lambda: 0.95
   n_epochs: 10
   ent_coef: 0.01
-  learning_rate: !!float 3e-4
+  learning_rate: !!float 1e-3
   clip_range: 0.2
   max_grad_norm: 0.5
   vf_coef: 0.5
