@@ -13,13 +13,18 @@ from sb3_decairl.common.metrics import lba
 
 
 class LBACallback(BaseCallback):
-    """Measure each agent's LBA on held-out states every ``eval_freq`` rollouts; optionally stop at a target.
+    """Measure each agent's LBA on held-out states every ``eval_freq`` policy updates; optionally stop at a target.
+
+    Measurements happen at the start of a rollout, i.e. on the policy that the last update produced
+    (the first one on the untrained policy), and once more when training ends. Training stops at the
+    first env step after a measurement that reached ``target``, before any further update, so the
+    returned policy is the one that was measured.
 
     :param obs: global observations to evaluate on (e.g. held-out demonstration states)
     :param expert_actions: the expert's joint actions in those states
     :param layout: the agent layout
     :param action_masks: joint action masks of those states (for envs with invalid-action masking)
-    :param eval_freq: evaluate after every this many rollouts
+    :param eval_freq: evaluate before every this many rollouts
     :param target: stop training once every agent's LBA reaches this value (``None``: never stop)
     :param verbose: print each measurement when > 0
     """
@@ -47,6 +52,7 @@ class LBACallback(BaseCallback):
         self.target = target
         self.history: list[dict[str, Any]] = []
         self._n_rollouts = 0
+        self._updated_since_eval = False
         self._start = 0.0
 
     def _on_training_start(self) -> None:
@@ -56,17 +62,25 @@ class LBACallback(BaseCallback):
         # Returning False ends SB3's learn loop at the next env step once the target was reached.
         return not (self.target is not None and self.reached(self.target) is not None)
 
-    def _on_rollout_end(self) -> None:
+    def _on_rollout_start(self) -> None:
+        if self._n_rollouts % self.eval_freq == 0:
+            self.evaluate()
         self._n_rollouts += 1
-        if self._n_rollouts % self.eval_freq:
-            return
-        self.evaluate()
+
+    def _on_rollout_end(self) -> None:
+        # A completed rollout is always followed by a policy update.
+        self._updated_since_eval = True
+
+    def _on_training_end(self) -> None:
+        if self._updated_since_eval:
+            self.evaluate()
 
     def evaluate(self) -> dict[str, float]:
         """Measure LBA now, log it under ``eval/lba_<agent>`` and append it to :attr:`history`."""
         scores = lba(
             self.model, self.obs, expert_actions=self.expert_actions, layout=self.layout, action_masks=self.action_masks
         )
+        self._updated_since_eval = False
         entry = {"timesteps": int(self.num_timesteps), "wall_time": time.perf_counter() - self._start, **scores}
         self.history.append(entry)
         for agent, value in scores.items():

@@ -329,37 +329,38 @@ def test_lba_callback_logs_and_stops_at_target(demos):
     held_out = record_onion_demos(n_pairs=300, seed=7)
     masks = onion_action_masks(held_out.obs)
     trainer = small_trainer(demos)
-    capture = _Capture()
-    trainer.set_logger(Logger(None, [capture]))
     tracker = LBACallback(held_out.obs, held_out.acts, held_out.layout, masks, eval_freq=1, target=0.0)
     rollout = 32 * 4
     trainer.learn(20 * rollout, callback=tracker)
     assert len(tracker.history) == 1, tracker.history
     entry = tracker.history[0]
     assert set(entry) == {"timesteps", "wall_time", "robot", "human"}
-    assert entry["timesteps"] == rollout
+    assert entry["timesteps"] == 0, "the first measurement is of the untrained policy, at the first rollout start"
     assert entry["wall_time"] >= 0.0
     assert all(0.0 <= entry[a] <= 1.0 for a in ("robot", "human"))
-    assert trainer.num_timesteps < 3 * rollout, "training did not stop at the target"
+    assert trainer.num_timesteps < rollout, "training did not stop at the target before the first update"
     assert tracker.reached(0.0) is entry and tracker.reached(1.01) is None
-    logged = {k: v for d in capture.dumps for k, v in d.items()}
-    assert logged["eval/lba_robot"] == entry["robot"] and logged["eval/lba_human"] == entry["human"]
-    assert "disc/acc" in logged and "disc/gen_reward_mean" in logged
 
 
 def test_lba_callback_without_target_tracks_every_eval_freq_rollouts(demos):
     held_out = record_onion_demos(n_pairs=300, seed=7)
     masks = onion_action_masks(held_out.obs)
     trainer = small_trainer(demos)
+    capture = _Capture()
+    trainer.set_logger(Logger(None, [capture]))
     tracker = LBACallback(held_out.obs, held_out.acts, held_out.layout, masks, eval_freq=2)
     rollout = 32 * 4
     trainer.learn(4 * rollout, callback=tracker)
     assert trainer.num_timesteps == 4 * rollout
-    assert [h["timesteps"] for h in tracker.history] == [2 * rollout, 4 * rollout]
+    logged = {k: v for d in capture.dumps for k, v in d.items()}
+    assert logged["eval/lba_robot"] == tracker.history[1]["robot"], "the measurement before rollout 3 is logged"
+    assert "disc/acc" in logged and "disc/gen_reward_mean" in logged
+    # before rollouts 1 and 3 (after 0 and 2 updates), and after the last update when training ends
+    assert [h["timesteps"] for h in tracker.history] == [0, 2 * rollout, 4 * rollout]
     # evaluate() measures the current policy, exactly as metrics.lba does, and appends to the history
     now = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout, action_masks=masks)
     assert tracker.evaluate() == now
-    assert tracker.history[-1]["timesteps"] == 4 * rollout and len(tracker.history) == 3
+    assert tracker.history[-1]["timesteps"] == 4 * rollout and len(tracker.history) == 4
     with pytest.raises(ValueError, match="eval_freq"):
         LBACallback(held_out.obs, held_out.acts, held_out.layout, eval_freq=0)
     with pytest.raises(ValueError, match="differ in length"):
