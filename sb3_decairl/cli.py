@@ -108,7 +108,7 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     import torch
 
     from sb3_decairl.common.callbacks import LBACallback
-    from sb3_decairl.tasks import evaluate_onion, onion_action_masks, record_onion_demos
+    from sb3_decairl.tasks import evaluate_onion, onion_action_masks, onion_reachable_states, record_onion_demos
 
     torch.set_num_threads(1)
     out = pathlib.Path(args.output_dir)
@@ -119,39 +119,43 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     demos.save(demos_path)
     print(f"[1/3] recorded {len(demos)} expert pairs ({demos.n_episodes} episodes) -> {demos_path}")
     held_out = record_onion_demos(n_pairs=2000, seed=args.seed + 1000)
-    tracker = LBACallback(
-        held_out.obs, held_out.acts, held_out.layout, onion_action_masks(held_out.obs), eval_freq=2, target=args.target_lba
-    )
-    print(f"[2/3] training Dec-AIRL for up to {args.timesteps} env steps (stops at LBA {args.target_lba})")
-    trainer = _train(str(demos_path), args, callback=tracker)
+    tracker = LBACallback(held_out.obs, held_out.acts, held_out.layout, onion_action_masks(held_out.obs))
+    reachable, expert_actions = onion_reachable_states()
+    stopper = LBACallback(reachable, expert_actions, held_out.layout, onion_action_masks(reachable), target=args.target_lba)
+    print(f"[2/3] training Dec-AIRL for up to {args.timesteps} env steps "
+          f"(stops at LBA {args.target_lba} on every expert-reachable state)")
+    trainer = _train(str(demos_path), args, callback=[tracker, stopper])
     trainer.save(out / "dec_airl_onion.zip")
     train_time = time.perf_counter() - start
     print(f"[3/3] evaluating (training took {train_time:.1f} s, {trainer.num_timesteps} env steps)")
     results = evaluate_onion(trainer, held_out, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
     _print_evaluation(results)
-    summary = {"results": results, "lba_history": tracker.history, "train_seconds": train_time}
+    summary = {"results": results, "lba_history": tracker.history, "reachable_lba_history": stopper.history,
+               "train_seconds": train_time}
     _write_json(out / "quickstart.json", summary)
-    _plot_lba(tracker.history, held_out.layout.agents, out / "lba_curve.png")
+    curves = {"held-out expert states": tracker.history, "expert-reachable states": stopper.history}
+    _plot_lba(curves, held_out.layout.agents, out / "lba_curve.png")
     print(f"table -> {out / 'quickstart.json'}, plot -> {out / 'lba_curve.png'} "
           f"(total {time.perf_counter() - start:.1f} s)")
     return summary
 
 
-def _plot_lba(history: list[dict[str, Any]], agents: Sequence[str], path: pathlib.Path) -> None:
+def _plot_lba(curves: dict[str, list[dict[str, Any]]], agents: Sequence[str], path: pathlib.Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 3.5))
-    steps = [h["timesteps"] for h in history]
-    for agent in agents:
-        ax.plot(steps, [h[agent] for h in history], marker=".", label=agent)
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    for (label, history), style in zip(curves.items(), ("-", "--")):
+        steps = [h["timesteps"] for h in history]
+        for agent in agents:
+            ax.plot(steps, [h[agent] for h in history], style, marker=".", label=f"{agent}, {label}")
     ax.set_xlabel("env steps")
-    ax.set_ylabel("LBA (held-out expert states)")
+    ax.set_ylabel("LBA")
     ax.set_ylim(0, 1.02)
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8, loc="lower right")
     ax.set_title("Dec-AIRL on the onion line")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -207,7 +211,8 @@ def build_parser() -> argparse.ArgumentParser:
     qs.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
     qs.add_argument("--episodes", type=int, default=100, help="evaluation episodes (default: %(default)s)")
     qs.add_argument("--eps", type=float, default=0.3, help="perception noise (default: %(default)s)")
-    qs.add_argument("--target-lba", type=float, default=1.0, help="stop training at this LBA (default: %(default)s)")
+    qs.add_argument("--target-lba", type=float, default=1.0,
+                    help="stop training once the LBA on every expert-reachable state reaches this (default: %(default)s)")
     qs.add_argument("--output-dir", default="quickstart_output", help="where files go (default: %(default)s)")
     _add_train_options(qs, 400_000)
     qs.set_defaults(func=cmd_quickstart)

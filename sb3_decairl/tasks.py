@@ -116,6 +116,16 @@ def onion_action_masks(obs: np.ndarray) -> np.ndarray:
     return masks.reshape(-1, 2 * onion_model.N_ACTIONS)
 
 
+def onion_reachable_states() -> tuple[np.ndarray, np.ndarray]:
+    """Every joint state the expert team reaches (global obs) and the expert's joint actions there.
+
+    A decentralized policy with LBA 1.0 on these states acts as the expert on every reachable local state.
+    """
+    expert = OnionSortingExpert()
+    states = onion_model.JOINT_OBS[expert.reachable_state_indices()]
+    return states, expert.predict(states)[0]
+
+
 def _is_interaction(obs: np.ndarray) -> np.ndarray:
     """The interaction flag of each joint state (both agents carry the same flag: read the robot's)."""
     return np.asarray(obs)[:, onion_model.LOCAL_OBS_DIM - 1] > 0.5

@@ -109,3 +109,17 @@ def test_invalid_choice_is_a_usage_error(capsys):
         main(["train", "x.npz", "--gen-reward", "gail"])
     assert exit_info.value.code == 2
     assert "gail" in capsys.readouterr().err
+
+
+def test_quickstart_writes_table_json_and_plot(tmp_path, capsys):
+    out = tmp_path / "qs"
+    code = main(["quickstart", "--pairs", "600", "--timesteps", "1024", "--n-envs", "4", "--episodes", "4",
+                 "--no-progress", "--output-dir", str(out)])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "clean" in printed and "noisy" in printed and "lba_reachable_robot" in printed
+    summary = json.loads((out / "quickstart.json").read_text())
+    assert set(summary["results"]) == {"clean", "noisy"}
+    assert summary["reachable_lba_history"][0]["timesteps"] == 0
+    assert (out / "lba_curve.png").stat().st_size > 1000
+    assert (out / "dec_airl_onion.zip").exists() and (out / "onion_demos.npz").exists()
