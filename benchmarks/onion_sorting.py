@@ -120,27 +120,32 @@ def _summary(runs: list[dict[str, Any]], keys: list[str]) -> dict[str, Any]:
 
 
 def _plot(runs: list[dict[str, Any]], sizes: list[int], path: pathlib.Path) -> None:
+    """LBA on held-out demo states and on every expert-reachable state, and adverse interactions, vs data size."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), sharey=True)
-    for ax, label in zip(axes, ("clean", "noisy")):
-        for method, style in (("Dec-AIRL", "-o"), ("MMDP ablation", "--s")):
-            for agent in AGENTS:
-                means, stds = [], []
-                for n in sizes:
-                    vals = [r[label][f"lba_demo_{agent}"] for r in runs if r["method"] == method and r["pairs"] == n and not r["noisy_demos"]]
-                    means.append(np.mean(vals))
-                    stds.append(np.std(vals))
-                ax.errorbar(sizes, means, yerr=stds, fmt=style, capsize=3, label=f"{method} ({agent})")
+    panels = [
+        ("LBA, held-out demo states", lambda r, lab, agent: r[lab][f"lba_demo_{agent}"], AGENTS),
+        ("LBA, every expert-reachable state", lambda r, lab, agent: r[lab][f"lba_reachable_{agent}"], AGENTS),
+        ("adverse interactions, reachable states", lambda r, lab, agent: r[lab]["adverse_reachable"], ("team",)),
+    ]
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    for ax, (title, value, who) in zip(axes, panels):
+        for method, color in (("Dec-AIRL", "tab:blue"), ("MMDP ablation", "tab:red")):
+            for label, style in (("clean", "-o"), ("noisy", ":x")):
+                for agent, alpha in zip(who, (1.0, 0.5)):
+                    vals = [[value(r, label, agent) for r in runs
+                             if r["method"] == method and r["pairs"] == n and not r["noisy_demos"]] for n in sizes]
+                    ax.errorbar(sizes, [np.mean(v) for v in vals], yerr=[np.std(v) for v in vals], fmt=style,
+                                color=color, alpha=alpha, capsize=3,
+                                label=f"{method}, {agent}, {'eps=0' if label == 'clean' else 'perception noise'}")
         ax.set_xscale("log")
         ax.set_xlabel("demonstration pairs")
-        ax.set_title("without perception noise" if label == "clean" else "with perception noise")
+        ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3)
-    axes[0].set_ylabel("LBA on held-out expert states")
-    axes[1].legend(fontsize=7, loc="lower right")
+    axes[2].legend(fontsize=6, loc="upper right")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -159,7 +164,12 @@ def main() -> None:
     parser.add_argument("--timing-seeds", type=int, default=3, help="sequential timing runs at 10k pairs (default: %(default)s)")
     parser.add_argument("--timing-only", action="store_true",
                         help="only the sequential timing runs, to benchmarks/results/onion_sorting_timing.json")
+    parser.add_argument("--replot", action="store_true", help="redraw the PNG from the existing JSON and stop")
     args = parser.parse_args()
+    if args.replot:
+        saved = json.loads((RESULTS / "onion_sorting.json").read_text())
+        _plot(saved["runs"], saved["settings"]["sizes"], RESULTS / "onion_sorting.png")
+        return
     if args.quick:
         args.seeds, args.sizes, args.timesteps, args.episodes, args.timing_seeds = 2, [1000, 10000], 60_000, 10, 1
 
