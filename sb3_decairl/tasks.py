@@ -11,13 +11,16 @@ from typing import Any
 
 import numpy as np
 
+from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.common.joint_env import layout_of_parallel_env
 from sb3_decairl.common.metrics import accepts_action_masks, adverse_interactions, evaluate_team, lba
 from sb3_decairl.envs import onion_model
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_decairl.envs.onion_sorting import (
+    OnionSortingEnv,
     OnionSortingExpert,
     OnionSortingVecEnv,
     make_joint_onion_sorting_env,
@@ -91,29 +94,14 @@ def record_onion_demos(n_episodes: int = 40, n_pairs: int | None = None, seed: i
 
 
 def onion_action_masks(obs: np.ndarray) -> np.ndarray:
-    """Joint action masks ``bool [B, 12]`` from global observations, by the rules of DESIGN 5.1.
+    """Joint action masks ``bool [B, 12]`` from global observations, by the env's own rules (DESIGN 5.1).
 
     Each agent's valid actions follow from its own local state only, so a deployed robot can compute
     its mask from what it sees. Works for any (onion, eef, prediction) code, valid combination or not.
     """
     obs = np.asarray(obs, dtype=np.float32).reshape(-1, 2, onion_model.LOCAL_OBS_DIM)
     onion, eef, pred = obs[..., 0:4].argmax(-1), obs[..., 4:8].argmax(-1), obs[..., 8:11].argmax(-1)
-    known = (onion != 0) & (pred != 0)
-    in_hand = known & (eef != 1) & (
-        ((onion == 2) & (eef == 2)) | ((onion == 3) & (eef == 3))
-    )
-    masks = np.stack(
-        [
-            np.ones_like(known),
-            (onion == 0) | (pred == 0),
-            (onion == 1) & (eef != 1),
-            in_hand,
-            in_hand,
-            in_hand,
-        ],
-        axis=-1,
-    )
-    return masks.reshape(-1, 2 * onion_model.N_ACTIONS)
+    return onion_model.MASK_BY_CODE[onion, eef, pred].reshape(-1, 2 * onion_model.N_ACTIONS)
 
 
 def onion_reachable_states() -> tuple[np.ndarray, np.ndarray]:
@@ -220,5 +208,5 @@ def onion_batch_vec_env(n_envs: int = 4, n_onions: int = 10) -> DummyVecEnv:
     return DummyVecEnv([lambda: Monitor(make_joint_onion_sorting_env(mode="batch", n_onions=n_onions))] * n_envs)
 
 
-def _onion_layout():  # noqa: ANN202 - AgentLayout
-    return OnionSortingVecEnv(1).agent_layout
+def _onion_layout() -> AgentLayout:
+    return layout_of_parallel_env(OnionSortingEnv())

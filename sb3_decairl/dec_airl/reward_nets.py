@@ -186,12 +186,13 @@ class ShapedRewardNet(nn.Module):
 
     def forward(self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor, dones: th.Tensor) -> th.Tensor:
         """``f`` of shape ``[batch]``; ``dones`` zeroes the next state's potential at episode ends."""
-        g = self.base(obs, acts)
+        return self.base(obs, acts) + self.shaping(obs, next_obs, dones)
+
+    def shaping(self, obs: th.Tensor, next_obs: th.Tensor, dones: th.Tensor) -> th.Tensor:
+        """The potential-based term ``gamma (1 - d) h(s') - h(s)`` of ``f``."""
         if self.training:
             self.potential.update_stats(obs)
-        h = self.potential(obs)
-        h_next = self.potential(next_obs)
-        return g + self.gamma * (1.0 - dones.float()) * h_next - h
+        return self.gamma * (1.0 - dones.float()) * self.potential(next_obs) - self.potential(obs)
 
     def config(self) -> dict[str, Any]:
         """Constructor arguments (JSON-compatible) to rebuild this net with :func:`build_reward_net`."""

@@ -143,6 +143,10 @@ def _build_local_tables() -> dict[str, np.ndarray]:
 
 
 LOCAL = _build_local_tables()
+#: ``MASK_BY_CODE[onion, eef, prediction]``: valid local actions for every code, valid combination or not
+MASK_BY_CODE: np.ndarray = np.array(
+    [[[[_local_rules(o, e, p, a)[0] for a in range(N_ACTIONS)] for p in range(3)] for e in range(4)] for o in range(4)]
+)
 #: ``LOCAL_VALID[c, a]``: whether local action ``a`` is valid in combo ``c``
 LOCAL_VALID: np.ndarray = LOCAL["valid"]
 #: ``LOCAL_P_FIRST[c, a]``: probability of the first outcome (a uniform ``u < p`` picks it)
