@@ -56,13 +56,9 @@ def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
 
 def _train(demos_path: str, args: argparse.Namespace, callback: Any = None) -> Any:
     from sb3_decairl import DecAIRL
-    from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
-    from sb3_decairl.tasks import onion_action_masks
 
-    env = OnionSortingVecEnv(args.n_envs, seed=args.seed)
-    policy_kwargs = {"actor_obs": args.actor_obs, "net_arch": {"pi": [64, 64], "vf": [64, 64]}}
-    trainer = DecAIRL(env, demos_path, seed=args.seed, policy_kwargs=policy_kwargs, gen_reward=args.gen_reward,
-                      action_mask_fn=onion_action_masks, verbose=args.verbose)
+    trainer = DecAIRL("sb3_decairl/OnionSorting-v0", demos_path, n_envs=args.n_envs, seed=args.seed,
+                      policy_kwargs={"actor_obs": args.actor_obs}, gen_reward=args.gen_reward, verbose=args.verbose)
     trainer.learn(args.timesteps, callback=callback, progress_bar=not args.no_progress)
     return trainer
 
@@ -91,9 +87,9 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
     """Evaluate a trained model with the DESIGN 6 metrics, with and without perception noise."""
     from sb3_decairl import DecAIRL
     from sb3_decairl.common.demos import JointDemos
-    from sb3_decairl.tasks import evaluate_onion, onion_action_masks
+    from sb3_decairl.tasks import evaluate_onion
 
-    trainer = DecAIRL.load(args.model, action_mask_fn=onion_action_masks)
+    trainer = DecAIRL.load(args.model)
     demos = JointDemos.load(args.demos) if args.demos else None
     results = evaluate_onion(trainer, demos, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
     _print_evaluation(results)
@@ -104,10 +100,15 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
-    """Record demonstrations on the onion line, train Dec-AIRL, evaluate, print the table, save a plot."""
+    """Record demonstrations on the onion line, train Dec-AIRL, evaluate, print the table, save a plot.
+
+    Training runs for the whole budget; the policies kept are those that scored best on demonstration
+    episodes held out from training (what a user without the optimal policy can do). LBA against the optimal
+    policy on every expert-reachable state is tracked and reported, never used to stop or select.
+    """
     import torch
 
-    from sb3_decairl.common.callbacks import LBACallback
+    from sb3_decairl.common.callbacks import HeldOutDemoCallback, LBACallback
     from sb3_decairl.tasks import evaluate_onion, onion_action_masks, onion_reachable_states, record_onion_demos
 
     torch.set_num_threads(1)
@@ -117,30 +118,37 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     demos = record_onion_demos(n_pairs=args.pairs, seed=args.seed)
     demos_path = out / "onion_demos.npz"
     demos.save(demos_path)
-    print(f"[1/3] recorded {len(demos)} expert pairs ({demos.n_episodes} episodes) -> {demos_path}")
-    held_out = record_onion_demos(n_pairs=2000, seed=args.seed + 1000)
-    tracker = LBACallback(held_out.obs, held_out.acts, held_out.layout, onion_action_masks(held_out.obs))
+    train_demos, selection_demos = demos.split_episodes(args.held_out, seed=args.seed)
+    train_path = out / "onion_demos_train.npz"
+    train_demos.save(train_path)
+    print(f"[1/3] recorded {len(demos)} expert pairs ({demos.n_episodes} episodes) -> {demos_path}; "
+          f"{selection_demos.n_episodes} episodes held out for model selection")
+    selector = HeldOutDemoCallback(selection_demos)
     reachable, expert_actions = onion_reachable_states()
-    stopper = LBACallback(reachable, expert_actions, held_out.layout, onion_action_masks(reachable), target=args.target_lba)
-    print(f"[2/3] training Dec-AIRL for up to {args.timesteps} env steps "
-          f"(stops at LBA {args.target_lba} on every expert-reachable state)")
-    trainer = _train(str(demos_path), args, callback=[tracker, stopper])
+    reachable_tracker = LBACallback(reachable, expert_actions, demos.layout, onion_action_masks(reachable))
+    print(f"[2/3] training Dec-AIRL for {args.timesteps} env steps, keeping the policies best on the held-out episodes")
+    trainer = _train(str(train_path), args, callback=[selector, reachable_tracker])
     trainer.save(out / "dec_airl_onion.zip")
     train_time = time.perf_counter() - start
-    print(f"[3/3] evaluating (training took {train_time:.1f} s, {trainer.num_timesteps} env steps)")
-    results = evaluate_onion(trainer, held_out, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
+    print(f"[3/3] evaluating the policies of step {selector.best_timesteps} (held-out LBA {selector.best_score:.3f}; "
+          f"training took {train_time:.1f} s, {trainer.num_timesteps} env steps)")
+    evaluation_demos = record_onion_demos(n_pairs=2000, seed=args.seed + 1000)
+    results = evaluate_onion(trainer, evaluation_demos, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
     _print_evaluation(results)
-    summary = {"results": results, "lba_history": tracker.history, "reachable_lba_history": stopper.history,
-               "train_seconds": train_time}
+    summary = {"results": results, "selected_timesteps": selector.best_timesteps, "held_out_lba_history": selector.history,
+               "reachable_lba_history": reachable_tracker.history, "train_seconds": train_time}
     _write_json(out / "quickstart.json", summary)
-    curves = {"held-out expert states": tracker.history, "expert-reachable states": stopper.history}
-    _plot_lba(curves, held_out.layout.agents, out / "lba_curve.png")
+    curves = {"held-out demonstration episodes (selection)": selector.history,
+              "expert-reachable states (reported only)": reachable_tracker.history}
+    _plot_lba(curves, demos.layout.agents, out / "lba_curve.png", selected=selector.best_timesteps)
     print(f"table -> {out / 'quickstart.json'}, plot -> {out / 'lba_curve.png'} "
           f"(total {time.perf_counter() - start:.1f} s)")
     return summary
 
 
-def _plot_lba(curves: dict[str, list[dict[str, Any]]], agents: Sequence[str], path: pathlib.Path) -> None:
+def _plot_lba(
+    curves: dict[str, list[dict[str, Any]]], agents: Sequence[str], path: pathlib.Path, selected: int | None = None
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -151,6 +159,8 @@ def _plot_lba(curves: dict[str, list[dict[str, Any]]], agents: Sequence[str], pa
         steps = [h["timesteps"] for h in history]
         for agent in agents:
             ax.plot(steps, [h[agent] for h in history], style, marker=".", label=f"{agent}, {label}")
+    if selected is not None:
+        ax.axvline(selected, color="gray", lw=0.8, ls=":", label="kept policies")
     ax.set_xlabel("env steps")
     ax.set_ylabel("LBA")
     ax.set_ylim(0, 1.02)
@@ -211,10 +221,10 @@ def build_parser() -> argparse.ArgumentParser:
     qs.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
     qs.add_argument("--episodes", type=int, default=100, help="evaluation episodes (default: %(default)s)")
     qs.add_argument("--eps", type=float, default=0.3, help="perception noise (default: %(default)s)")
-    qs.add_argument("--target-lba", type=float, default=1.0,
-                    help="stop training once the LBA on every expert-reachable state reaches this (default: %(default)s)")
+    qs.add_argument("--held-out", type=float, default=0.1,
+                    help="fraction of the demonstration episodes held out for model selection (default: %(default)s)")
     qs.add_argument("--output-dir", default="quickstart_output", help="where files go (default: %(default)s)")
-    _add_train_options(qs, 400_000)
+    _add_train_options(qs, 300_000)
     qs.set_defaults(func=cmd_quickstart)
     return parser
 

@@ -16,6 +16,7 @@ from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.joint_env import layout_of_parallel_env
 from sb3_decairl.common.metrics import accepts_action_masks, adverse_interactions, evaluate_team, lba
 from sb3_decairl.envs import onion_model
+from sb3_decairl.envs.onion_model import joint_action_masks as onion_action_masks
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -91,17 +92,6 @@ def record_onion_demos(n_episodes: int = 40, n_pairs: int | None = None, seed: i
     """
     env = OnionSortingVecEnv(n_envs, seed=seed)
     return JointDemos.record(env, OnionSortingExpert(), n_pairs=n_pairs, n_episodes=n_episodes if n_pairs is None else None, seed=seed)
-
-
-def onion_action_masks(obs: np.ndarray) -> np.ndarray:
-    """Joint action masks ``bool [B, 12]`` from global observations, by the env's own rules (DESIGN 5.1).
-
-    Each agent's valid actions follow from its own local state only, so a deployed robot can compute
-    its mask from what it sees. Works for any (onion, eef, prediction) code, valid combination or not.
-    """
-    obs = np.asarray(obs, dtype=np.float32).reshape(-1, 2, onion_model.LOCAL_OBS_DIM)
-    onion, eef, pred = obs[..., 0:4].argmax(-1), obs[..., 4:8].argmax(-1), obs[..., 8:11].argmax(-1)
-    return onion_model.MASK_BY_CODE[onion, eef, pred].reshape(-1, 2 * onion_model.N_ACTIONS)
 
 
 def onion_reachable_states() -> tuple[np.ndarray, np.ndarray]:

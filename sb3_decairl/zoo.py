@@ -26,7 +26,12 @@ def register_zoo_algos() -> None:
         import rl_zoo3.exp_manager
         import rl_zoo3.train
     except ImportError as error:  # pragma: no cover - depends on the optional extra
-        raise ImportError("rl-zoo3 is not installed; install the extra: pip install 'sb3-decairl[zoo]'") from error
+        missing = error.name or str(error)
+        raise ImportError(
+            f"the rl-zoo3 route needs the module {missing!r}, which cannot be imported ({error}); "
+            "install the extra: pip install 'sb3-decairl[zoo]'",
+            name=error.name,
+        ) from error
     import sb3_decairl
 
     for key, name in ZOO_ALGOS.items():

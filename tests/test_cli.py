@@ -67,7 +67,7 @@ def test_evaluate_writes_json_with_clean_and_noisy(model_file, demos_file, workd
         ("record", ["--pairs", "--episodes", "--output", "--seed"]),
         ("train", ["--timesteps", "--n-envs", "--actor-obs", "--gen-reward", "--no-progress", "--output"]),
         ("evaluate", ["--demos", "--episodes", "--eps", "--json"]),
-        ("quickstart", ["--pairs", "--target-lba", "--output-dir", "--timesteps"]),
+        ("quickstart", ["--pairs", "--held-out", "--output-dir", "--timesteps"]),
     ],
 )
 def test_help_of_each_command(command, options, capsys):
@@ -121,5 +121,9 @@ def test_quickstart_writes_table_json_and_plot(tmp_path, capsys):
     summary = json.loads((out / "quickstart.json").read_text())
     assert set(summary["results"]) == {"clean", "noisy"}
     assert summary["reachable_lba_history"][0]["timesteps"] == 0
+    selected = summary["selected_timesteps"]
+    best = max(h["score"] for h in summary["held_out_lba_history"])
+    assert selected in [h["timesteps"] for h in summary["held_out_lba_history"] if h["score"] == best]
+    assert (out / "onion_demos_train.npz").exists()
     assert (out / "lba_curve.png").stat().st_size > 1000
     assert (out / "dec_airl_onion.zip").exists() and (out / "onion_demos.npz").exists()

@@ -1,14 +1,21 @@
-"""SB3 callbacks that track the paper's learned behaviour accuracy (LBA) while training."""
+"""SB3 callbacks that track the paper's learned behaviour accuracy (LBA) while training.
+
+:class:`LBACallback` measures LBA on any states with known expert actions (a reported measure, e.g. against
+the optimal policy); :class:`HeldOutDemoCallback` is model selection a user can do: it scores the policies on
+demonstrations held out from training and keeps the best ones.
+"""
 
 from __future__ import annotations
 
 import time
+import copy
 from typing import Any
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.metrics import lba
 
 
@@ -96,3 +103,57 @@ class LBACallback(BaseCallback):
             if all(entry[a] >= target for a in self.layout.agents):
                 return entry
         return None
+
+
+class HeldOutDemoCallback(LBACallback):
+    """Model selection without an oracle: LBA on held-out demonstrations, keeping the best policies.
+
+    Before every ``eval_freq``-th rollout (i.e. on the policy the last update produced) and at the end of
+    training it measures each agent's LBA on demonstrations that were kept out of training (split them off
+    with :meth:`JointDemos.split_episodes`), records the discriminator's accuracy of the last round where the
+    model logs one (``disc/acc``), and keeps a copy of the policy whose *worst* agent scores best (ties go to
+    the later policy, trained longer). With ``restore_best`` the model ends training with that policy.
+
+    :param held_out: demonstrations not used for training (their recorded action masks are used, if any)
+    :param eval_freq: evaluate before every this many rollouts
+    :param restore_best: load the best policy into the model when training ends
+    :param verbose: print each measurement when > 0
+    """
+
+    def __init__(self, held_out: JointDemos, eval_freq: int = 1, restore_best: bool = True, verbose: int = 0) -> None:
+        if not isinstance(held_out, JointDemos):
+            raise TypeError(f"held_out must be JointDemos, got {type(held_out).__name__}")
+        super().__init__(held_out.obs, held_out.acts, held_out.layout, held_out.action_masks, eval_freq=eval_freq,
+                         verbose=verbose)
+        self.restore_best = restore_best
+        self.best_score = -np.inf
+        self.best_timesteps: int | None = None
+        self.best_policy_state: dict[str, Any] | None = None
+        self._last_disc_acc: float | None = None
+
+    def _on_rollout_end(self) -> None:
+        super()._on_rollout_end()
+        # DecAIRL's round (discriminator steps, relabel) has just logged its accuracy; the logger is cleared at
+        # the next dump, before the next measurement
+        value = self.logger.name_to_value.get("disc/acc")
+        self._last_disc_acc = None if value is None else float(value)
+
+    def evaluate(self) -> dict[str, float]:
+        """Measure held-out LBA (and read ``disc/acc``), keeping the policy if it is the best so far."""
+        scores = super().evaluate()
+        if self._last_disc_acc is not None:
+            self.history[-1]["disc_acc"] = self._last_disc_acc
+        score = min(scores.values())
+        self.history[-1]["score"] = score
+        if score >= self.best_score:
+            self.best_score = score
+            self.best_timesteps = int(self.num_timesteps)
+            self.best_policy_state = copy.deepcopy(self.model.policy.state_dict())
+        return scores
+
+    def _on_training_end(self) -> None:
+        super()._on_training_end()
+        if self.restore_best and self.best_policy_state is not None:
+            self.model.policy.load_state_dict(self.best_policy_state)
+            if self.verbose > 0:
+                print(f"kept the policy of step {self.best_timesteps} (held-out LBA of the worst agent {self.best_score:.3f})")

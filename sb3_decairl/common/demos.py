@@ -41,12 +41,12 @@ from pettingzoo.utils.env import ParallelEnv
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.joint_env import JointEnv
+from sb3_decairl.common.joint_env import JointEnv, vec_env_mask_getter
 
 FORMAT_NAME = "sb3_decairl.JointDemos"
 FORMAT_VERSION = 1
 _REQUIRED_KEYS = ("format", "version", "layout", "obs", "acts", "next_obs", "dones", "episode_index")
-_OPTIONAL_KEYS = ("rewards", "truncated")
+_OPTIONAL_KEYS = ("rewards", "truncated", "action_masks")
 #: Tolerance on Box action bounds: ``low - tol <= a <= high + tol`` with ``tol = 1e-5 * max(1, |bound|)``.
 BOX_BOUND_RTOL = 1e-5
 
@@ -82,6 +82,7 @@ class TransitionBatch:
     :param dones: episode ended after this row ``[B]``
     :param terminals: episode reached a terminal state after this row (``dones & ~truncated``) ``[B]``
     :param indices: the rows drawn ``[B]``
+    :param action_masks: the joint action masks the demonstrator acted under ``[B, sum_i n_i]``, if recorded
     """
 
     obs: np.ndarray
@@ -90,6 +91,7 @@ class TransitionBatch:
     dones: np.ndarray
     terminals: np.ndarray
     indices: np.ndarray
+    action_masks: np.ndarray | None = None
 
 
 # ---------------------------------------------------------------------- env helpers
@@ -193,7 +195,11 @@ class JointDemos:
     :param layout: the agent layout the arrays follow
     :param rewards: optional env rewards ``[N]``
     :param truncated: optional ``[N]``: the episode ended here without a terminal state (implies
-        ``dones``); all ``False`` when not given
+        ``dones``, e.g. a time limit); all ``False`` when not given, i.e. every episode end is terminal (the
+        rule for files written before this field existed)
+    :param action_masks: optional bool ``[N, sum_i n_i]`` (Discrete agents): the joint invalid-action mask of
+        each row's state, as the demonstrator acted under it (:meth:`record` stores it when the env has masks);
+        the discriminator's ``log pi`` of expert rows uses it
     :param validate: check everything on construction (:meth:`validate`)
     """
 
@@ -207,6 +213,7 @@ class JointDemos:
         layout: AgentLayout,
         rewards: np.ndarray | None = None,
         truncated: np.ndarray | None = None,
+        action_masks: np.ndarray | None = None,
         validate: bool = True,
     ) -> None:
         if not isinstance(layout, AgentLayout):
@@ -221,6 +228,7 @@ class JointDemos:
         if truncated is None:
             truncated = np.zeros(self.dones.shape, dtype=bool)
         self.truncated = _field_array("truncated", truncated, "bool")
+        self.action_masks = None if action_masks is None else _field_array("action_masks", action_masks, "bool")
         if validate:
             self.validate()
 
@@ -236,9 +244,10 @@ class JointDemos:
             return False
         if (self.rewards is None) != (other.rewards is None):
             return False
+        if (self.action_masks is None) != (other.action_masks is None):
+            return False
         fields = ["obs", "acts", "next_obs", "dones", "episode_index", "truncated"]
-        if self.rewards is not None:
-            fields.append("rewards")
+        fields += [f for f in ("rewards", "action_masks") if getattr(self, f) is not None]
         return all(
             getattr(self, f).shape == getattr(other, f).shape and np.array_equal(getattr(self, f), getattr(other, f))
             for f in fields
@@ -277,6 +286,8 @@ class JointDemos:
         }
         if self.rewards is not None:
             out["rewards"] = self.rewards
+        if self.action_masks is not None:
+            out["action_masks"] = self.action_masks
         return out
 
     def _take(self, idx: np.ndarray) -> JointDemos:
@@ -289,6 +300,7 @@ class JointDemos:
             self.layout,
             rewards=None if self.rewards is None else self.rewards[idx],
             truncated=self.truncated[idx],
+            action_masks=None if self.action_masks is None else self.action_masks[idx],
         )
 
     # ------------------------------------------------------------------ validation
@@ -337,7 +349,32 @@ class JointDemos:
         for name in ("obs", "next_obs") + (("rewards",) if self.rewards is not None else ()):
             _check_finite(name, getattr(self, name))
         self._check_action_range()
+        self._check_masks()
         self._check_episodes()
+
+    def _check_masks(self) -> None:
+        masks = self.action_masks
+        if masks is None:
+            return
+        layout = self.layout
+        if not layout.is_discrete:
+            raise ValueError(f"action_masks exist only for Discrete agents; agents {layout.agents} have Box actions")
+        width = int(sum(layout.action_dims))
+        if masks.dtype != bool:
+            raise ValueError(f"action_masks must have dtype bool, got {masks.dtype}")
+        if masks.ndim != 2 or masks.shape != (len(self), width):
+            raise ValueError(
+                f"action_masks must have shape [N, {width}] = [{len(self)}, {width}] (agents' masks concatenated), "
+                f"got {masks.shape}"
+            )
+        offsets = np.concatenate([[0], np.cumsum(layout.action_dims)[:-1]]).astype(np.int64)
+        taken = np.take_along_axis(masks, self.acts + offsets, axis=1)
+        if not taken.all():
+            row, agent = (int(v) for v in np.argwhere(~taken)[0])
+            raise ValueError(
+                f"acts of agent {layout.agents[agent]!r} in row {row} is {int(self.acts[row, agent])}, which "
+                "action_masks marks invalid"
+            )
 
     def _check_action_range(self) -> None:
         layout = self.layout
@@ -412,7 +449,8 @@ class JointDemos:
         (as SB3's ``evaluate_policy``), so short episodes are not favoured. With ``n_pairs``, exactly
         ``n_pairs`` rows are kept: episodes in the order they end, then the running ones in env order;
         an episode cut short has its last row marked ``dones=True, truncated=True``.
-        Rewards come from the env. Episode ends of a ``VecEnv`` take ``next_obs`` from
+        Rewards come from the env; where the env has invalid-action masks, each row's joint mask is kept in
+        ``action_masks``. Episode ends of a ``VecEnv`` take ``next_obs`` from
         ``infos[i]["terminal_observation"]`` and ``truncated`` from ``infos[i]["TimeLimit.truncated"]``.
 
         :param env: a joint gymnasium env, a ``VecEnv`` of them, a PettingZoo ``ParallelEnv`` or a
@@ -458,7 +496,9 @@ class JointDemos:
                 return finished_rows + active >= n_pairs
             return False
 
+        get_masks = vec_env_mask_getter(vec_env, layout)
         while not enough():
+            masks = get_masks() if get_masks is not None else np.ones((n_envs, 0), dtype=bool)
             actions, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
             actions = _batched_actions(actions, n_envs, layout)
             step_actions = actions if layout.is_discrete else actions.astype(np.float32)
@@ -471,7 +511,9 @@ class JointDemos:
                 if dones[i]:
                     nxt = infos[i].get("terminal_observation", nxt)
                     trunc = bool(infos[i].get("TimeLimit.truncated", False))
-                running[i].append((obs[i].copy(), actions[i].copy(), np.asarray(nxt).copy(), float(rewards[i]), bool(dones[i]), trunc))
+                running[i].append(
+                    (obs[i].copy(), actions[i].copy(), np.asarray(nxt).copy(), float(rewards[i]), bool(dones[i]), trunc, masks[i].copy())
+                )
                 if bar is not None and n_pairs is not None:
                     bar.update(1)
                 if dones[i]:
@@ -507,7 +549,7 @@ class JointDemos:
             ep_ids.extend([k] * len(take))
             ends.extend([False] * (len(take) - 1) + [True])
             truncs.extend([False] * (len(take) - 1) + [cut or bool(take[-1][5])])
-        obs, acts, next_obs, rewards, _, _ = (np.asarray(col) for col in zip(*rows))
+        obs, acts, next_obs, rewards, _, _, masks = (np.asarray(col) for col in zip(*rows))
         return cls(
             obs,
             acts,
@@ -517,6 +559,7 @@ class JointDemos:
             layout,
             rewards=rewards,
             truncated=np.asarray(truncs),
+            action_masks=masks if masks.shape[1] > 0 else None,
         )
 
     # ------------------------------------------------------------------ files
@@ -540,8 +583,9 @@ class JointDemos:
             "episode_index": self.episode_index,
             "truncated": self.truncated,
         }
-        if self.rewards is not None:
-            arrays["rewards"] = self.rewards
+        for name in ("rewards", "action_masks"):
+            if getattr(self, name) is not None:
+                arrays[name] = getattr(self, name)
         _atomic_write(path, lambda f: np.savez_compressed(f, **arrays), binary=True)
 
     @classmethod
@@ -593,6 +637,7 @@ class JointDemos:
                 file_layout,
                 rewards=content.get("rewards"),
                 truncated=content.get("truncated"),
+                action_masks=content.get("action_masks"),
             )
         except ValueError as exc:
             raise ValueError(f"{path!r}: {exc}") from exc
@@ -604,12 +649,19 @@ class JointDemos:
 
         Each trajectory has ``obs`` (``T + 1`` global observations), ``acts`` (``T`` joint actions),
         ``terminal`` (bool) and optionally ``rews`` (``T``). Its last row gets ``dones=True`` and
-        ``truncated = not terminal``.
+        ``truncated = not terminal``. Where every step's info has an ``"action_mask"`` (as
+        :meth:`to_trajectories` writes them), they become ``action_masks``.
         """
         if len(trajectories) == 0:
             raise ValueError("trajectories is empty: the demonstrations are empty")
         obs, acts, next_obs, dones, truncs, ep, rews = [], [], [], [], [], [], []
         has_rews = all(getattr(t, "rews", None) is not None for t in trajectories)
+        has_masks = all(
+            getattr(t, "infos", None) is not None
+            and len(t.infos) == len(t.acts)
+            and all(isinstance(i, dict) and "action_mask" in i for i in t.infos)
+            for t in trajectories
+        )
         for k, traj in enumerate(trajectories):
             t_obs = _field_array(f"trajectories[{k}].obs", traj.obs, "float")
             t_acts = np.asarray(traj.acts)
@@ -640,6 +692,12 @@ class JointDemos:
             all_acts = np.concatenate(acts)
         except ValueError as exc:
             raise ValueError(f"acts of the trajectories have inconsistent shapes: {exc}") from exc
+        masks = None
+        if has_masks:
+            try:
+                masks = np.stack([np.asarray(i["action_mask"]) for t in trajectories for i in t.infos])
+            except ValueError as exc:
+                raise ValueError(f"the action_mask infos of the trajectories have inconsistent shapes: {exc}") from exc
         return cls(
             np.concatenate(obs),
             all_acts,
@@ -649,10 +707,12 @@ class JointDemos:
             layout,
             rewards=np.concatenate(rews) if has_rews else None,
             truncated=np.concatenate(truncs),
+            action_masks=masks,
         )
 
     def to_trajectories(self) -> list[Trajectory]:
-        """One :class:`Trajectory` per episode (``terminal`` from the last row's ``dones & ~truncated``).
+        """One :class:`Trajectory` per episode (``terminal`` from the last row's ``dones & ~truncated``); with
+        ``action_masks``, each step's info holds its ``"action_mask"``.
 
         :raises ValueError: when an episode's rows are not consecutive in time (``next_obs`` of a row
             differs from ``obs`` of the following row), as in a row subsample
@@ -670,7 +730,7 @@ class JointDemos:
                 Trajectory(
                     obs=np.concatenate([self.obs[idx], self.next_obs[last : last + 1]]),
                     acts=self.acts[idx].copy(),
-                    infos=None,
+                    infos=None if self.action_masks is None else [{"action_mask": m} for m in self.action_masks[idx]],
                     terminal=bool(self.dones[last] and not self.truncated[last]),
                     rews=None if self.rewards is None else self.rewards[idx].copy(),
                 )
@@ -923,6 +983,23 @@ class JointDemos:
         chosen = ids[:k] if seed is None else np.sort(np.random.default_rng(seed).choice(ids, size=k, replace=False))
         return self._take(np.flatnonzero(np.isin(self.episode_index, chosen)))
 
+    def split_episodes(self, held_out_fraction: float, seed: int | None = None) -> tuple[JointDemos, JointDemos]:
+        """Split by whole episodes into ``(train, held_out)``, ``held_out`` holding about ``held_out_fraction``
+        of the episodes (at least one, and at least one left to train on).
+
+        :param held_out_fraction: in ``(0, 1)``
+        :param seed: which episodes are held out (``None``: the last ones)
+        """
+        if not 0.0 < float(held_out_fraction) < 1.0:
+            raise ValueError(f"held_out_fraction must lie in (0, 1), got {held_out_fraction}")
+        ids = np.unique(self.episode_index)
+        if len(ids) < 2:
+            raise ValueError(f"splitting by episodes needs at least 2 episodes, the demonstrations have {len(ids)}")
+        k = int(min(len(ids) - 1, max(1, round(held_out_fraction * len(ids)))))
+        chosen = ids[-k:] if seed is None else np.random.default_rng(seed).choice(ids, size=k, replace=False)
+        held = np.isin(self.episode_index, chosen)
+        return self._take(np.flatnonzero(~held)), self._take(np.flatnonzero(held))
+
     def sample(
         self, batch_size: int, rng: np.random.Generator | int | None = None, replace: bool = False
     ) -> TransitionBatch:
@@ -945,6 +1022,7 @@ class JointDemos:
             dones=self.dones[idx],
             terminals=self.terminals[idx],
             indices=idx,
+            action_masks=None if self.action_masks is None else self.action_masks[idx],
         )
 
     # ------------------------------------------------------------------ label noise

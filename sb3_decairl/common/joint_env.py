@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from pettingzoo.utils.env import ParallelEnv
+from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
@@ -120,6 +121,14 @@ class JointEnv(gym.Env):
             masks.append(np.asarray(mask, dtype=bool).reshape(n))
         return np.concatenate(masks)
 
+    @property
+    def action_mask_rule(self) -> Callable[[np.ndarray], np.ndarray] | None:
+        """The env's rule ``global obs [B, obs_dim] -> joint masks [B, sum_i n_i]``, when the parallel env has one.
+
+        It lets the discriminator compute the masks of demonstrations recorded without them.
+        """
+        return getattr(self.parallel_env, "action_mask_rule", None)
+
     def render(self) -> Any:
         return self.parallel_env.render()
 
@@ -154,6 +163,57 @@ class JointEnv(gym.Env):
         return _REDUCTIONS[self.reward_reduction](values)
 
 
+#: ids whose joint env has a batched ``VecEnv`` (``factory(n_envs, seed=seed, **env_kwargs)``), see
+#: :func:`register_batched_vec_env`
+_BATCHED_VEC_ENVS: dict[str, Callable[..., VecEnv]] = {}
+
+
+def register_batched_vec_env(env_id: str, factory: Callable[..., VecEnv]) -> None:
+    """Declare that ``env_id`` has a batched ``VecEnv``: :func:`make_joint_vec_env` then builds it instead of a
+    ``DummyVecEnv`` of ``gymnasium.make`` copies (same transitions, much faster).
+
+    :param env_id: the registered gymnasium id of the joint env
+    :param factory: ``factory(n_envs, seed=seed, **env_kwargs) -> VecEnv``; it may raise ``ValueError`` for env
+        arguments it does not support, and the ``DummyVecEnv`` is built then
+    """
+    _BATCHED_VEC_ENVS[env_id] = factory
+
+
+def action_mask_rule(env: Any) -> Callable[[np.ndarray], np.ndarray] | None:
+    """An env's rule from global observations to joint action masks (``action_mask_rule`` attribute), if any.
+
+    :param env: a joint gymnasium env (through wrappers) or a ``VecEnv`` of them
+    """
+    rule = getattr(env, "action_mask_rule", None)
+    if rule is None and isinstance(env, VecEnv):
+        try:
+            rule = env.get_attr("action_mask_rule", indices=[0])[0]
+        except AttributeError:
+            rule = None
+    elif rule is None and isinstance(env, gym.Env):
+        try:
+            rule = env.get_wrapper_attr("action_mask_rule")
+        except AttributeError:
+            rule = None
+    return rule if callable(rule) else None
+
+
+def vec_env_mask_getter(env: VecEnv, layout: AgentLayout) -> Callable[[], np.ndarray] | None:
+    """How to read the joint action masks of all envs of ``env`` (``[n_envs, sum_i n_i]`` bool), or ``None``.
+
+    A VecEnv's own ``action_masks()`` method first (a batched env), else the envs' ``action_masks`` as
+    sb3-contrib's ``get_action_masks`` reads them. Box agents have no masks.
+    """
+    if not layout.is_discrete:
+        return None
+    direct = getattr(env, "action_masks", None)
+    if callable(direct):
+        return lambda: np.asarray(direct(), dtype=bool)
+    if is_masking_supported(env):
+        return lambda: np.asarray(get_action_masks(env), dtype=bool)
+    return None
+
+
 def make_joint_vec_env(
     env_id_or_factory: str | Callable[..., ParallelEnv | gym.Env],
     n_envs: int = 1,
@@ -167,7 +227,9 @@ def make_joint_vec_env(
     """Build a monitored SB3 ``VecEnv`` of joint envs, as ``stable_baselines3.common.env_util.make_vec_env`` does.
 
     :param env_id_or_factory: a registered gymnasium id of a joint env, or a callable returning either a
-        PettingZoo ``ParallelEnv`` (wrapped in :class:`JointEnv`) or a gymnasium env
+        PettingZoo ``ParallelEnv`` (wrapped in :class:`JointEnv`) or a gymnasium env. An id with a batched
+        ``VecEnv`` (:func:`register_batched_vec_env`) gets that one when no VecEnv class, VecEnv arguments or
+        monitor folder are asked for.
     :param n_envs: number of copies
     :param seed: seed of the first copy (copy ``i`` gets ``seed + i``)
     :param vec_env_cls: ``DummyVecEnv`` (default) or ``SubprocVecEnv``
@@ -180,6 +242,12 @@ def make_joint_vec_env(
         raise ValueError(f"n_envs must be at least 1, got {n_envs}")
     env_kwargs = dict(env_kwargs or {})
 
+    batched = _BATCHED_VEC_ENVS.get(env_id_or_factory) if isinstance(env_id_or_factory, str) else None
+    if batched is not None and vec_env_cls is None and not vec_env_kwargs and monitor_dir is None:
+        try:
+            return batched(n_envs, seed=seed, **env_kwargs)
+        except ValueError:
+            pass  # env arguments the batched env does not support: build the DummyVecEnv below
     if isinstance(env_id_or_factory, str):
         factory: Callable[..., gym.Env] = _RegisteredEnvFactory(env_id_or_factory)
     else:

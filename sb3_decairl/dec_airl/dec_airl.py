@@ -14,6 +14,7 @@ import json
 import os
 import pathlib
 import tempfile
+import warnings
 import zipfile
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -29,18 +30,22 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
-from sb3_decairl.common.joint_env import make_joint_vec_env
-from sb3_decairl.dec_airl.reward_nets import ShapedRewardNet, build_reward_net
+from sb3_decairl.common.joint_env import action_mask_rule, make_joint_vec_env, vec_env_mask_getter
+from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.policies import LocalPolicy
 
 GEN_REWARDS = ("airl", "softplus", "shaped")
 _FORMAT = "sb3_decairl.DecAIRL/1"
 
+#: Transitions per round (rollout) when ``n_steps`` is not given: ``n_steps = ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``,
+#: so a single env and 32 copies run the same number of rounds for the same budget.
+DEFAULT_ROLLOUT_SIZE = 4096
+#: Default DecPPO policy arguments of the generator (merged under the user's ``policy_kwargs``).
+DEFAULT_POLICY_KWARGS: dict[str, Any] = {"net_arch": {"pi": [64, 64], "vf": [64, 64]}}
 #: Generator defaults that work on both domains (small nets, short rollouts, few epochs).
 DEFAULT_GEN_KWARGS: dict[str, Any] = {
     "learning_rate": 1e-3,
-    "n_steps": 128,
     "batch_size": 512,
     "n_epochs": 5,
     "gamma": 0.99,
@@ -96,11 +101,14 @@ class DecAIRL:
     :param potential_hid_sizes: hidden sizes of ``h`` (default: those of ``g``)
     :param reward_activation: activation of the reward nets
     :param disc_gamma: discount of the shaping term (default: the generator's ``gamma``)
-    :param action_mask_fn: ``obs -> joint action masks`` for envs with invalid-action masking (e.g.
-        :func:`sb3_decairl.tasks.onion_action_masks`): ``log pi`` in the discriminator is then the masked
-        policy's, the one that generated the rollouts. Not saved; pass it again to :meth:`load`.
-    :param n_envs: copies when ``env`` is an id
-    :param policy_kwargs: DecPPO policy kwargs (default: ``net_arch=dict(pi=[64, 64], vf=[64, 64])``)
+    :param action_mask_fn: override of the masks under which ``log pi`` in the discriminator is computed:
+        ``global obs [B, obs_dim] -> joint masks [B, sum_i n_i]``, applied to generator and expert samples alike.
+        Not needed for the package's envs or any env with ``action_masks()``: without it, generator samples use
+        the masks the rollout acted under, and expert samples the masks recorded in the demonstrations or, for
+        demonstrations without them, the env's ``action_mask_rule``. Not saved; pass it again to :meth:`load`.
+    :param n_envs: copies when ``env`` is an id (an id with a batched VecEnv, such as the onion line, gets it)
+    :param policy_kwargs: DecPPO policy kwargs, merged over ``DEFAULT_POLICY_KWARGS``
+        (``net_arch=dict(pi=[64, 64], vf=[64, 64])``)
     :param seed: seed of the generator, the discriminator and the demo sampling
     :param verbose: SB3 verbosity
     :param tensorboard_log: tensorboard folder of the generator's logger
@@ -120,12 +128,12 @@ class DecAIRL:
         n_disc_updates_per_round: int = 4,
         disc_lr: float = 1e-3,
         gen_reward: str = "airl",
-        reward_hid_sizes: Sequence[int] = (128, 128),
+        reward_hid_sizes: Sequence[int] = DEFAULT_REWARD_HID_SIZES,
         potential_hid_sizes: Sequence[int] | None = None,
         reward_activation: str = "relu",
         disc_gamma: float | None = None,
         action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
-        n_envs: int = 8,
+        n_envs: int = 32,
         policy_kwargs: dict[str, Any] | None = None,
         seed: int | None = None,
         verbose: int = 0,
@@ -147,7 +155,6 @@ class DecAIRL:
         self.gen_reward = gen_reward
         self.seed = seed
         self.verbose = verbose
-        self.action_mask_fn = action_mask_fn
         self._rng = np.random.default_rng(seed)
         self._disc_stats: dict[str, float] = {}
 
@@ -158,11 +165,12 @@ class DecAIRL:
                 set_random_seed(seed)
             venv = _as_vec_env(env, n_envs, seed)
             kwargs = {**DEFAULT_GEN_KWARGS, **gen_kwargs}
+            kwargs.setdefault("n_steps", -(-DEFAULT_ROLLOUT_SIZE // venv.num_envs))
             kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * venv.num_envs)
             gen_algo = DecPPO(
                 policy,
                 venv,
-                policy_kwargs=policy_kwargs if policy_kwargs is not None else {"net_arch": {"pi": [64, 64], "vf": [64, 64]}},
+                policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
                 seed=seed,
                 verbose=verbose,
                 tensorboard_log=tensorboard_log,
@@ -193,8 +201,74 @@ class DecAIRL:
         self.reward_net = reward_net.to(self.device)
         self.disc_optimizer = th.optim.Adam(self.reward_net.parameters(), lr=self.disc_lr)
 
-        self.demos: JointDemos | None = None if demos is None else as_joint_demos(demos, self.layout)
+        self.action_mask_fn = action_mask_fn
+        self._env_mask_rule = None if gen_algo.env is None else action_mask_rule(gen_algo.env)
+        self._expert_masks: np.ndarray | None = None
+        self._demos: JointDemos | None = None
+        self.demos = None if demos is None else as_joint_demos(demos, self.layout)
         self.gen_algo.reward_fn = self._train_disc_and_relabel
+
+    @property
+    def demos(self) -> JointDemos | None:
+        """The expert demonstrations the discriminator trains on."""
+        return self._demos
+
+    @demos.setter
+    def demos(self, demos: JointDemos | None) -> None:
+        self._demos = demos
+        self._expert_masks = None if demos is None else self._masks_of_demos(demos)
+        self._expert_rows = None if demos is None else self._usable_rows(demos, self._expert_masks)
+
+    def _usable_rows(self, demos: JointDemos, masks: np.ndarray | None) -> np.ndarray:
+        """Rows whose demonstrated action is valid under its mask (all rows without masks).
+
+        A row whose action the mask forbids (a recogniser's label error, say) cannot come from the masked
+        policy: its ``log pi`` would be ``-inf``. Such rows are left out of the discriminator's expert
+        batches, with a warning that counts them.
+        """
+        if masks is None:
+            return np.arange(len(demos))
+        offsets = np.concatenate([[0], np.cumsum(self.layout.action_dims)[:-1]]).astype(np.int64)
+        valid = np.take_along_axis(masks, demos.acts + offsets, axis=1).all(axis=1)
+        if not valid.any():
+            raise ValueError("every demonstrated action is invalid under the action masks of its state")
+        if not valid.all():
+            warnings.warn(
+                f"{int((~valid).sum())} of {len(demos)} demonstration rows take an action that the action mask of "
+                "their state forbids; they are left out of the discriminator's expert batches",
+                stacklevel=3,
+            )
+        return np.flatnonzero(valid)
+
+    def _generator_masks(self, obs: np.ndarray, rollout_masks: np.ndarray | None) -> np.ndarray | None:
+        """The masks of generator samples: the override, else the rollout's, else the env's rule (else none)."""
+        if self.action_mask_fn is not None:
+            return np.asarray(self.action_mask_fn(obs), dtype=bool)
+        if rollout_masks is not None:
+            return np.asarray(rollout_masks, dtype=bool)
+        if self._env_mask_rule is not None:
+            return np.asarray(self._env_mask_rule(obs), dtype=bool)
+        return None
+
+    def _masks_of_demos(self, demos: JointDemos) -> np.ndarray | None:
+        """The joint masks the demonstrator acted under (``None``: unmasked), checked against its actions."""
+        if self.action_mask_fn is not None:
+            return np.asarray(self.action_mask_fn(demos.obs), dtype=bool)
+        if demos.action_masks is not None:
+            return demos.action_masks
+        if self._env_mask_rule is not None:
+            masks = np.asarray(self._env_mask_rule(demos.obs), dtype=bool)
+            width = int(sum(self.layout.action_dims))
+            if masks.shape != (len(demos), width):
+                raise ValueError(f"the env's action_mask_rule returned shape {masks.shape}, expected {(len(demos), width)}")
+            return masks
+        if self.gen_algo.env is not None and vec_env_mask_getter(self.gen_algo.env, self.layout) is not None:
+            raise ValueError(
+                "the env masks invalid actions but the demonstrations have no action_masks and the env no "
+                "action_mask_rule, so log pi of the expert's actions cannot be the masked policy's: record the "
+                "demonstrations with JointDemos.record (it stores the masks) or pass action_mask_fn"
+            )
+        return None
 
     # ------------------------------------------------------------------ the round
     def learn(
@@ -228,19 +302,36 @@ class DecAIRL:
         return self
 
     def _train_disc_and_relabel(
-        self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray
+        self,
+        obs: np.ndarray,
+        acts: np.ndarray,
+        next_obs: np.ndarray,
+        dones: np.ndarray,
+        *,
+        terminated: np.ndarray | None = None,
+        action_masks: np.ndarray | None = None,
+        agent_log_probs: np.ndarray | None = None,
     ) -> np.ndarray:
-        """DecPPO's reward hook: discriminator updates on this rollout, then the generator reward for it."""
-        gen = self._to_tensors(obs, acts, next_obs, dones)
+        """DecPPO's reward hook: discriminator updates on this rollout, then the generator reward for it.
+
+        ``log pi`` of the rollout's samples is the behaviour policy's, as the rollout computed it (under the
+        masks it acted with); the shaping term uses ``terminated`` (time-limit ends keep ``gamma h(s')``).
+        """
+        if terminated is None:
+            terminated = dones
+        gen = self._to_tensors(obs, acts, next_obs, terminated)
+        if self.action_mask_fn is not None or agent_log_probs is None:
+            gen_log_pi = self._log_policy(gen[0], gen[1], self._generator_masks(obs, action_masks))
+        else:
+            gen_log_pi = th.as_tensor(np.asarray(agent_log_probs).sum(axis=1), dtype=th.float32, device=self.device)
         for _ in range(self.n_disc_updates_per_round):
-            self._disc_step(gen)
+            self._disc_step(gen, gen_log_pi)
         with th.no_grad():
             self.reward_net.eval()
             f = self.reward_net(*gen)
             g = self.reward_net.base(gen[0], gen[1])
-            log_pi = self._log_policy(gen[0], gen[1])
             self.reward_net.train()
-        rewards = self.generator_reward(f, log_pi)
+        rewards = self.generator_reward(f, gen_log_pi)
         logger = self.gen_algo.logger
         for key, value in self._disc_stats.items():
             logger.record(f"disc/{key}", value)
@@ -258,20 +349,31 @@ class DecAIRL:
         return f
 
     def discriminator_logits(
-        self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor, dones: th.Tensor
+        self,
+        obs: th.Tensor,
+        acts: th.Tensor,
+        next_obs: th.Tensor,
+        terminated: th.Tensor,
+        action_masks: np.ndarray | None = None,
     ) -> th.Tensor:
-        """Logit of ``D``: ``f(s, a, s', d) - sum_i log pi_i(a_i | s_i)`` (expert is high)."""
-        return self.reward_net(obs, acts, next_obs, dones) - self._log_policy(obs, acts)
+        """Logit of ``D``: ``f(s, a, s', terminated) - sum_i log pi_i(a_i | s_i)`` (expert is high), with
+        ``log pi`` under ``action_masks`` (joint, ``[B, sum_i n_i]``; ``None``: unmasked)."""
+        return self.reward_net(obs, acts, next_obs, terminated) - self._log_policy(obs, acts, action_masks)
 
-    def _disc_step(self, gen: tuple[th.Tensor, ...]) -> None:
+    def _disc_step(self, gen: tuple[th.Tensor, ...], gen_log_pi: th.Tensor) -> None:
+        """One discriminator step on a batch of expert rows and as many rollout rows."""
         n_gen = gen[0].shape[0]
         n = min(self.demo_batch_size, n_gen)
         gen_idx = th.as_tensor(self._rng.integers(0, n_gen, size=n), device=self.device)
-        expert = self.demos.sample(n, self._rng, replace=n > len(self.demos))
-        exp_batch = self._to_tensors(expert.obs, expert.acts, expert.next_obs, expert.dones)
+        rows = self._expert_rows
+        idx = rows[self._rng.choice(len(rows), size=n, replace=n > len(rows))]
+        demos = self.demos
+        exp_batch = self._to_tensors(demos.obs[idx], demos.acts[idx], demos.next_obs[idx], demos.terminals[idx])
+        exp_masks = None if self._expert_masks is None else self._expert_masks[idx]
+        exp_log_pi = self._log_policy(exp_batch[0], exp_batch[1], exp_masks)
         batch = [th.cat([e, x[gen_idx]]) for e, x in zip(exp_batch, gen)]
         labels = th.cat([th.ones(n, device=self.device), th.zeros(n, device=self.device)])
-        logits = self.discriminator_logits(*batch)
+        logits = self.reward_net(*batch) - th.cat([exp_log_pi, gen_log_pi[gen_idx]])
         loss = F.binary_cross_entropy_with_logits(logits, labels)
         self.disc_optimizer.zero_grad()
         loss.backward()
@@ -285,24 +387,26 @@ class DecAIRL:
                 "acc_gen": float(correct[n:].float().mean()),
             }
 
-    def _log_policy(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
-        """Joint log-prob under the current policies, on the observations the policy sees (normalized if so)."""
+    def _log_policy(self, obs: th.Tensor, acts: th.Tensor, masks: np.ndarray | None) -> th.Tensor:
+        """Joint log-prob under the current policies and ``masks``, on the observations the policy sees
+        (normalized if so)."""
         policy_obs = obs
         vec_normalize = self.gen_algo.get_vec_normalize_env()
         if vec_normalize is not None and vec_normalize.norm_obs:
             policy_obs = th.as_tensor(vec_normalize.normalize_obs(obs.cpu().numpy()), device=self.device).float()
-        masks = None if self.action_mask_fn is None else np.asarray(self.action_mask_fn(obs.cpu().numpy()), dtype=bool)
         with th.no_grad():
             _, log_prob, _ = self.gen_algo.policy.evaluate_actions(policy_obs, acts, action_masks=masks)
         return log_prob
 
-    def _to_tensors(self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray) -> tuple[th.Tensor, ...]:
+    def _to_tensors(
+        self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, terminated: np.ndarray
+    ) -> tuple[th.Tensor, ...]:
         act_dtype = th.long if self.layout.is_discrete else th.float32
         return (
             th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device),
             th.as_tensor(np.asarray(acts), dtype=act_dtype, device=self.device),
             th.as_tensor(np.asarray(next_obs), dtype=th.float32, device=self.device),
-            th.as_tensor(np.asarray(dones), dtype=th.float32, device=self.device),
+            th.as_tensor(np.asarray(terminated), dtype=th.float32, device=self.device),
         )
 
     # ------------------------------------------------------------------ what the user gets
@@ -374,6 +478,8 @@ class DecAIRL:
     def set_env(self, env: VecEnv, force_reset: bool = True) -> None:
         """Train on another (compatible) env."""
         self.gen_algo.set_env(env, force_reset=force_reset)
+        self._env_mask_rule = action_mask_rule(self.gen_algo.env)
+        self.demos = self.demos
 
     # ------------------------------------------------------------------ persistence
     def _config(self) -> dict[str, Any]:

@@ -17,6 +17,11 @@ from torch import nn
 
 from sb3_decairl.common.agents import AgentLayout
 
+#: Hidden sizes of ``g`` and ``h`` by default: the paper's onion-sorting size (it used 256x2 for feeding, as
+#: ``zoo_configs/dec_airl.yml`` does). One default for :class:`StateActionRewardNet`, :func:`build_reward_net`
+#: and :class:`~sb3_decairl.DecAIRL`.
+DEFAULT_REWARD_HID_SIZES: tuple[int, ...] = (128, 128)
+
 _ACTIVATIONS: dict[str, type[nn.Module]] = {
     "relu": nn.ReLU,
     "tanh": nn.Tanh,
@@ -106,7 +111,7 @@ class StateActionRewardNet(nn.Module):
     def __init__(
         self,
         layout: AgentLayout,
-        hid_sizes: Sequence[int] = (256, 256),
+        hid_sizes: Sequence[int] = DEFAULT_REWARD_HID_SIZES,
         activation: str | type[nn.Module] = nn.ReLU,
         normalize_input: bool = True,
     ) -> None:
@@ -207,7 +212,7 @@ class ShapedRewardNet(nn.Module):
 
 def build_reward_net(
     layout: AgentLayout,
-    hid_sizes: Sequence[int] = (256, 256),
+    hid_sizes: Sequence[int] = DEFAULT_REWARD_HID_SIZES,
     potential_hid_sizes: Sequence[int] | None = None,
     activation: str | type[nn.Module] = "relu",
     normalize_input: bool = True,

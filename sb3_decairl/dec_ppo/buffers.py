@@ -34,7 +34,8 @@ class DecRolloutBuffer(RolloutBuffer):
     - ``raw_observations`` / ``raw_next_observations``: the same before ``VecNormalize`` (equal to the
       above without it),
     - ``env_actions``: the actions sent to the env (clipped or unsquashed for Box),
-    - ``dones`` (episode ended at this step), ``env_rewards`` (the reward the algorithm would learn from
+    - ``dones`` (episode ended at this step), ``truncations`` (it ended by a time limit, not in a terminal
+      state; from ``infos[i]["TimeLimit.truncated"]``), ``env_rewards`` (the reward the algorithm would learn from
       without a hook: the env's, normalized by ``VecNormalize`` if it normalizes rewards), ``true_rewards``
       (the env's original reward) and ``bootstraps`` (``gamma * V(terminal_obs)`` on truncation, else 0).
 
@@ -57,6 +58,7 @@ class DecRolloutBuffer(RolloutBuffer):
     raw_next_observations: np.ndarray
     env_actions: np.ndarray
     dones: np.ndarray
+    truncations: np.ndarray
     env_rewards: np.ndarray
     true_rewards: np.ndarray
     bootstraps: np.ndarray
@@ -89,6 +91,7 @@ class DecRolloutBuffer(RolloutBuffer):
         self.raw_next_observations = np.zeros(obs_shape, dtype=np.float32)
         self.env_actions = np.zeros((*shape, self.agent_layout.joint_action_dim), dtype=self.action_space.dtype)
         self.dones = np.zeros(shape, dtype=bool)
+        self.truncations = np.zeros(shape, dtype=bool)
         self.env_rewards = np.zeros(shape, dtype=np.float32)
         self.true_rewards = np.zeros(shape, dtype=np.float32)
         self.bootstraps = np.zeros(shape, dtype=np.float32)
@@ -106,6 +109,7 @@ class DecRolloutBuffer(RolloutBuffer):
         agent_log_probs: th.Tensor,
         next_obs: np.ndarray,
         dones: np.ndarray,
+        truncations: np.ndarray | None = None,
         env_actions: np.ndarray | None = None,
         raw_obs: np.ndarray | None = None,
         raw_next_obs: np.ndarray | None = None,
@@ -130,6 +134,7 @@ class DecRolloutBuffer(RolloutBuffer):
         )
         self.env_actions[pos] = np.asarray(action if env_actions is None else env_actions).reshape(self.n_envs, -1)
         self.dones[pos] = np.asarray(dones, dtype=bool).reshape(self.n_envs)
+        self.truncations[pos] = False if truncations is None else np.asarray(truncations, dtype=bool).reshape(self.n_envs)
         self.env_rewards[pos] = np.asarray(reward, dtype=np.float32).reshape(self.n_envs)
         self.true_rewards[pos] = np.asarray(reward if true_rewards is None else true_rewards, dtype=np.float32).reshape(
             self.n_envs
@@ -142,7 +147,8 @@ class DecRolloutBuffer(RolloutBuffer):
         """The rollout flattened over ``n_steps * n_envs`` in step-major order (row = ``step * n_envs + env``).
 
         Keys: ``obs`` and ``next_obs`` (raw, float32 ``[N, obs_dim]``), ``actions`` (sent to the env; int64
-        ``[N, n_agents]`` for Discrete agents), ``dones`` (bool ``[N]``), ``true_rewards``, ``env_rewards``,
+        ``[N, n_agents]`` for Discrete agents), ``dones``, ``terminated`` (ended in a terminal state) and
+        ``truncated`` (ended by a time limit) (bool ``[N]``, ``dones = terminated | truncated``), ``true_rewards``, ``env_rewards``,
         ``bootstraps`` (float32 ``[N]``), ``agent_log_probs`` (``[N, n_agents]``) and, with masks, ``action_masks``.
         Call before :meth:`get` (which reorders the arrays).
         """
@@ -154,6 +160,8 @@ class DecRolloutBuffer(RolloutBuffer):
             "actions": self.env_actions.reshape(n, -1),
             "next_obs": self.raw_next_observations.reshape(n, -1),
             "dones": self.dones.reshape(n),
+            "terminated": (self.dones & ~self.truncations).reshape(n),
+            "truncated": self.truncations.reshape(n),
             "true_rewards": self.true_rewards.reshape(n),
             "env_rewards": self.env_rewards.reshape(n),
             "bootstraps": self.bootstraps.reshape(n),

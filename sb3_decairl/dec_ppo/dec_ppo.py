@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
-from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported
 from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
@@ -19,11 +19,25 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from torch.nn import functional as F
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.joint_env import vec_env_mask_getter
 from sb3_decairl.common.vec_env import RAW_TERMINAL_KEY, keep_raw_terminal_observations
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer
 from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy, LocalPolicy, has_per_agent_actor_weights
 
-RewardFn = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], Any]
+RewardFn = Callable[..., Any]
+#: rollout arrays passed to ``reward_fn`` by keyword when it names them (or takes ``**kwargs``)
+_REWARD_FN_EXTRAS = ("terminated", "truncated", "action_masks", "agent_log_probs")
+
+
+def _accepts_keyword(fn: Callable[..., Any], name: str) -> bool:
+    """Whether ``fn`` takes the keyword argument ``name`` (by name or through ``**kwargs``)."""
+    try:
+        params = inspect.signature(fn).parameters
+    except (TypeError, ValueError):
+        return False
+    if name in params and params[name].kind in (inspect.Parameter.KEYWORD_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD):
+        return True
+    return any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
 
 
 def dec_ppo_policy_loss(
@@ -78,7 +92,8 @@ class DecPPO(PPO):
     - invalid-action masks (sb3-contrib format, joint mask = agents' masks concatenated) are used whenever the
       env offers them: a VecEnv with an ``action_masks()`` method (preferred) or envs with one;
     - ``reward_fn(obs, actions, next_obs, dones) -> rewards`` (argument or attribute), when set, relabels the whole
-      rollout in one call before advantages are computed (see :meth:`collect_rollouts`).
+      rollout in one call before advantages are computed; it may also take ``terminated``, ``truncated``,
+      ``action_masks`` and ``agent_log_probs`` by keyword (see :meth:`collect_rollouts`).
 
     :param reward_fn: optional reward hook; ``None`` learns from the env reward exactly as PPO does
     """
@@ -207,17 +222,6 @@ class DecPPO(PPO):
         return [*super()._excluded_save_params(), "reward_fn", "last_rollout_true_rewards"]
 
     # ------------------------------------------------------------------ rollout
-    def _mask_getter(self, env: VecEnv) -> Callable[[], np.ndarray] | None:
-        """How to read the joint masks of all envs: a VecEnv's own ``action_masks()`` first, else the envs'."""
-        if not self.agent_layout.is_discrete:
-            return None
-        direct = getattr(env, "action_masks", None)
-        if callable(direct):
-            return lambda: np.asarray(direct())
-        if is_masking_supported(env):
-            return lambda: get_action_masks(env)
-        return None
-
     def _env_actions(self, actions: np.ndarray) -> np.ndarray:
         """Actions as sent to the env: unsquashed (gSDE ``squash_output``) or clipped to the bounds for Box."""
         if self.agent_layout.is_discrete:
@@ -228,27 +232,28 @@ class DecPPO(PPO):
 
     def _step_extras(
         self, new_obs: np.ndarray, dones: np.ndarray, infos: list[dict[str, Any]], vec_normalize: VecNormalize | None
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Next observations (true terminal ones at episode ends), their raw version and the timeout bootstraps."""
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Next observations (true terminal ones at episode ends), their raw version, the timeout bootstraps and
+        which envs were truncated (ended by a time limit rather than in a terminal state)."""
         next_obs = np.array(new_obs, dtype=np.float32)
         # without VecNormalize the raw next observations are the same array (the buffer copies what it stores)
         raw_next = next_obs if vec_normalize is None else vec_normalize.get_original_obs().astype(np.float32)
         bootstraps = np.zeros(len(dones), dtype=np.float32)
-        truncated = []
+        truncations = np.zeros(len(dones), dtype=bool)
         for idx in np.flatnonzero(dones):
+            truncations[idx] = bool(infos[idx].get("TimeLimit.truncated", False))
             terminal = infos[idx].get("terminal_observation")
             if terminal is None:
                 continue
             next_obs[idx] = terminal
             if vec_normalize is not None:
                 raw_next[idx] = infos[idx][RAW_TERMINAL_KEY]
-            if infos[idx].get("TimeLimit.truncated", False):
-                truncated.append(idx)
-        if truncated:
+        bootstrapped = [i for i in np.flatnonzero(truncations) if infos[i].get("terminal_observation") is not None]
+        if bootstrapped:
             with th.no_grad():
-                values = self.policy.predict_values(obs_as_tensor(next_obs[truncated], self.device))
-            bootstraps[truncated] = self.gamma * values.cpu().numpy().flatten()
-        return next_obs, raw_next, bootstraps
+                values = self.policy.predict_values(obs_as_tensor(next_obs[bootstrapped], self.device))
+            bootstraps[bootstrapped] = self.gamma * values.cpu().numpy().flatten()
+        return next_obs, raw_next, bootstraps, truncations
 
     def collect_rollouts(
         self,
@@ -262,7 +267,10 @@ class DecPPO(PPO):
         After collection, and before returns/advantages: if ``reward_fn`` is set it is called once,
         ``rewards = reward_fn(obs, actions, next_obs, dones)`` on arrays flattened step-major over
         ``n_steps * n_envs`` (raw global obs and next obs, the actions sent to the env, episode-end flags; see
-        :meth:`DecRolloutBuffer.transitions`); its ``[N]`` rewards replace the env's. Then the timeout bootstrap
+        :meth:`DecRolloutBuffer.transitions`); its ``[N]`` rewards replace the env's. A hook that names them (or
+        takes ``**kwargs``) also gets, by keyword, ``terminated`` and ``truncated`` (``[N]`` bool), ``action_masks``
+        (``[N, sum_i n_i]`` bool, or ``None`` without masks) and ``agent_log_probs`` (``[N, n_agents]``: the
+        behaviour policy's log-probs of the actions taken, under those masks). Then the timeout bootstrap
         ``gamma * V(terminal_obs)`` of truncated episodes is added. Without a hook this is SB3's PPO rollout.
 
         :param env: the training env
@@ -279,7 +287,7 @@ class DecPPO(PPO):
         rollout_buffer.reset()
         if self.use_sde:
             self.policy.reset_noise(env.num_envs)
-        get_masks = self._mask_getter(env)
+        get_masks = vec_env_mask_getter(env, self.agent_layout)
         vec_normalize = self.get_vec_normalize_env()
         if vec_normalize is not None:
             keep_raw_terminal_observations(vec_normalize)
@@ -308,7 +316,7 @@ class DecPPO(PPO):
             self._update_info_buffer(infos, dones)
             n_steps += 1
 
-            next_obs, raw_next_obs, bootstraps = self._step_extras(new_obs, dones, infos, vec_normalize)
+            next_obs, raw_next_obs, bootstraps, truncations = self._step_extras(new_obs, dones, infos, vec_normalize)
             rollout_buffer.add(
                 self._last_obs,  # type: ignore[arg-type]
                 actions,
@@ -319,6 +327,7 @@ class DecPPO(PPO):
                 agent_log_probs=agent_log_probs,
                 next_obs=next_obs,
                 dones=dones,
+                truncations=truncations,
                 env_actions=env_actions,
                 raw_obs=raw_obs,
                 raw_next_obs=raw_next_obs,
@@ -347,7 +356,8 @@ class DecPPO(PPO):
         if self.reward_fn is None:
             rollout_buffer.finalize_rewards(None)
             return
-        rewards = self.reward_fn(data["obs"], data["actions"], data["next_obs"], data["dones"])
+        extras = {key: data.get(key) for key in _REWARD_FN_EXTRAS if _accepts_keyword(self.reward_fn, key)}
+        rewards = self.reward_fn(data["obs"], data["actions"], data["next_obs"], data["dones"], **extras)
         if isinstance(rewards, th.Tensor):
             rewards = rewards.detach().cpu().numpy()
         rewards = np.asarray(rewards, dtype=np.float32)

@@ -2,15 +2,34 @@
 
 ``gymnasium.make("sb3_decairl/OnionSorting-v0")`` and ``gymnasium.make("sb3_decairl/Feeding-v0")``
 give the joint (single-agent view) envs; the PettingZoo parallel envs are importable classes.
+``make_joint_vec_env("sb3_decairl/OnionSorting-v0", n_envs)`` builds the batched
+:class:`~sb3_decairl.envs.onion_sorting.OnionSortingVecEnv` (same transitions as copies of the id).
 """
 
+from typing import Any
+
 from gymnasium.envs.registration import register, registry
+from stable_baselines3.common.vec_env import VecEnv
+
+from sb3_decairl.common.joint_env import register_batched_vec_env
+
+ONION_SORTING_ID = "sb3_decairl/OnionSorting-v0"
+FEEDING_ID = "sb3_decairl/Feeding-v0"
 
 _JOINT_ENVS = {
-    "sb3_decairl/OnionSorting-v0": "sb3_decairl.envs.onion_sorting:make_joint_onion_sorting_env",
-    "sb3_decairl/Feeding-v0": "sb3_decairl.envs.feeding:make_joint_feeding_env",
+    ONION_SORTING_ID: "sb3_decairl.envs.onion_sorting:make_joint_onion_sorting_env",
+    FEEDING_ID: "sb3_decairl.envs.feeding:make_joint_feeding_env",
 }
 
 for _env_id, _entry_point in _JOINT_ENVS.items():
     if _env_id not in registry:
         register(id=_env_id, entry_point=_entry_point, disable_env_checker=True)
+
+
+def _onion_sorting_vec_env(n_envs: int, seed: int | None = None, **env_kwargs: Any) -> VecEnv:
+    from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+
+    return OnionSortingVecEnv(n_envs, seed=seed, **env_kwargs)
+
+
+register_batched_vec_env(ONION_SORTING_ID, _onion_sorting_vec_env)

@@ -162,6 +162,17 @@ INTERACTION: np.ndarray = interaction_rule(
 ).astype(bool)
 
 
+def joint_action_masks(obs: np.ndarray) -> np.ndarray:
+    """Joint action masks ``bool [B, 12]`` from global observations ``[B, 26]`` (or one ``[26]``), by the rules.
+
+    Each agent's valid actions follow from its own local state only, so a deployed robot can compute
+    its mask from what it sees. Works for any (onion, eef, prediction) code, valid combination or not.
+    """
+    obs = np.asarray(obs, dtype=np.float32).reshape(-1, 2, LOCAL_OBS_DIM)
+    onion, eef, pred = obs[..., 0:4].argmax(-1), obs[..., 4:8].argmax(-1), obs[..., 8:11].argmax(-1)
+    return MASK_BY_CODE[onion, eef, pred].reshape(-1, 2 * N_ACTIONS)
+
+
 def local_obs_vector(onion: int, eef: int, pred: int, interaction: int) -> np.ndarray:
     """The 13-feature one-hot local observation."""
     obs = np.zeros(LOCAL_OBS_DIM, dtype=np.float32)

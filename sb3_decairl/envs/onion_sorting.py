@@ -47,6 +47,7 @@ from sb3_decairl.envs.onion_model import (
     INSPECT,
     INTERACTION,
     JOINT_MASK,
+    joint_action_masks,
     JOINT_OBS,
     JOINT_REWARD,
     LOCAL_FIRST,
@@ -181,6 +182,8 @@ class OnionSortingEnv(ParallelEnv):
     """
 
     metadata = {"name": "onion_sorting_v0", "render_modes": list(RENDER_MODES), "render_fps": 4, "is_parallelizable": True}
+    #: global obs -> joint masks (the discriminator uses it for demonstrations recorded without masks)
+    action_mask_rule = staticmethod(joint_action_masks)
 
     def __init__(
         self,
@@ -659,6 +662,9 @@ class OnionSortingVecEnv(VecEnv):
         obs[idx] = JOINT_OBS[self._cr[idx] * N_COMBOS + self._ch[idx]]
 
     # ------------------------------------------------------------------ masks, views
+    #: global obs -> joint masks, as :attr:`OnionSortingEnv.action_mask_rule`
+    action_mask_rule = staticmethod(joint_action_masks)
+
     def joint_state_indices(self) -> np.ndarray:
         """Current joint state index of every copy ``[n_envs]``."""
         return self._cr * N_COMBOS + self._ch

@@ -408,9 +408,31 @@ def test_trajectories_round_trip():
     assert all(isinstance(t, Trajectory) for t in trajs)
     assert all(t.obs.shape[0] == len(t.acts) + 1 for t in trajs)
     assert [t.terminal for t in trajs] == [False, False, False]
-    assert JointDemos.from_trajectories(trajs, demos.layout) == demos
+    assert demos.action_masks is not None and demos.action_masks.shape == (12, 6)
+    assert JointDemos.from_trajectories(trajs, demos.layout) == demos  # masks travel in the step infos
     duck = [ImitationLikeTrajectory(t.obs, t.acts, None, t.terminal, t.rews) for t in trajs]
-    assert JointDemos.from_trajectories(duck, demos.layout) == demos
+    without_masks = JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout,
+                               rewards=demos.rewards, truncated=demos.truncated)
+    assert JointDemos.from_trajectories(duck, demos.layout) == without_masks
+    assert without_masks != demos
+
+
+def test_recorded_masks_are_the_env_masks_and_survive_a_file(tmp_path):
+    from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
+
+    env = OnionSortingVecEnv(4, seed=3)
+    demos = JointDemos.record(env, OnionSortingExpert(), n_pairs=300, seed=3)
+    assert demos.action_masks is not None
+    np.testing.assert_array_equal(demos.action_masks, OnionSortingVecEnv.action_mask_rule(demos.obs))
+    demos.save(tmp_path / "d.npz")
+    assert JointDemos.load(tmp_path / "d.npz") == demos
+    bad = demos.action_masks.copy()
+    bad[0, demos.acts[0, 0]] = False  # the robot's demonstrated action marked invalid
+    with pytest.raises(ValueError, match="action_masks marks invalid"):
+        JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout, action_masks=bad)
+    with pytest.raises(ValueError, match=r"action_masks must have shape \[N, 12\]"):
+        JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout,
+                   action_masks=bad[:, :6])
 
 
 def test_from_trajectories_terminal_flag_and_errors():

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch as th
 import torch.nn.functional as F
 from stable_baselines3.common.logger import KVWriter, Logger
-from stable_baselines3.common.vec_env import VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.callbacks import LBACallback
@@ -16,7 +17,7 @@ from sb3_decairl.common.metrics import lba
 from sb3_decairl.dec_airl import DecAIRL
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.envs.onion_model import JOINT_OBS, N_ACTIONS
-from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
 from sb3_decairl.tasks import onion_action_masks, record_onion_demos
 
 #: DecPPO settings small enough for a 2-core CI machine
@@ -72,9 +73,9 @@ def shaped_by_hand(trainer: DecAIRL, obs, acts, next_obs, dones) -> th.Tensor:
     return g + net.gamma * (1.0 - dones) * h_next - h
 
 
-def joint_log_prob_by_hand(trainer: DecAIRL, obs, acts) -> th.Tensor:
+def joint_log_prob_by_hand(trainer: DecAIRL, obs, acts, masks=None) -> th.Tensor:
     with th.no_grad():
-        _, per_agent, _ = trainer.gen_algo.policy.evaluate_actions_per_agent(obs, acts)
+        _, per_agent, _ = trainer.gen_algo.policy.evaluate_actions_per_agent(obs, acts, masks)
     assert per_agent.shape == (obs.shape[0], 2)
     return per_agent.sum(dim=1)
 
@@ -140,7 +141,9 @@ def test_generator_reward_formulas(demos, gen_reward):
     obs, acts, next_obs, dones = tensors(trainer, batch)
     with th.no_grad():
         f_hand = shaped_by_hand(trainer, obs, acts, next_obs, dones)
-        lp = joint_log_prob_by_hand(trainer, obs, acts)
+        # the onion env masks actions: log pi is the masked policy's, found by the env's own rule
+        lp = joint_log_prob_by_hand(trainer, obs, acts, onion_action_masks(batch[0]))
+        assert not th.allclose(lp, joint_log_prob_by_hand(trainer, obs, acts))
     expected = {"airl": f_hand - lp, "softplus": F.softplus(f_hand - lp), "shaped": f_hand}[gen_reward]
     np.testing.assert_allclose(rewards, expected.numpy(), rtol=1e-4, atol=1e-5)
 
@@ -187,7 +190,7 @@ def test_reward_net_sees_raw_observations_under_vec_normalize(demos, monkeypatch
     normalized = th.as_tensor(env.normalize_obs(demos.obs[:64])).float()
     with th.no_grad():
         _, expected, _ = trainer.gen_algo.policy.evaluate_actions(normalized, acts_t)
-    th.testing.assert_close(trainer._log_policy(obs_t, acts_t), expected)
+    th.testing.assert_close(trainer._log_policy(obs_t, acts_t, None), expected)
 
 
 def test_terminal_next_observations_are_raw_under_vec_normalize(demos, monkeypatch):
@@ -365,3 +368,174 @@ def test_lba_callback_without_target_tracks_every_eval_freq_rollouts(demos):
         LBACallback(held_out.obs, held_out.acts, held_out.layout, eval_freq=0)
     with pytest.raises(ValueError, match="differ in length"):
         LBACallback(held_out.obs, held_out.acts[:-1], held_out.layout)
+
+
+# ---------------------------------------------------------------------- 9. masks on every entry point
+def _record_hook_calls(monkeypatch) -> list[dict]:
+    """Wrap DecAIRL's reward hook on the class, so trainers built anywhere (CLI, rl-zoo3) are observed."""
+    calls: list[dict] = []
+    original = DecAIRL._train_disc_and_relabel
+
+    def observed(self, obs, acts, next_obs, dones, **extras):
+        gen = self._to_tensors(obs, acts, next_obs, dones)
+        # log pi as the discriminator computes it for samples without rollout masks (the expert's path)
+        rule_log_pi = self._log_policy(gen[0], gen[1], self._generator_masks(obs, None)).numpy()
+        unmasked = self._log_policy(gen[0], gen[1], None).numpy()
+        calls.append({"rule": rule_log_pi, "unmasked": unmasked, "expert_masks": self._expert_masks,
+                      "demo_obs": self.demos.obs, **extras})
+        return original(self, obs, acts, next_obs, dones, **_hook_extras(extras))
+
+    monkeypatch.setattr(DecAIRL, "_train_disc_and_relabel", observed)
+    return calls
+
+
+def _hook_extras(extras: dict) -> dict:
+    """The rollout arrays DecAIRL's hook takes (a spy taking ``**extras`` receives them all)."""
+    return {k: extras[k] for k in ("terminated", "action_masks", "agent_log_probs")}
+
+
+def _check_masked_log_pi(calls: list[dict]) -> None:
+    assert calls, "the reward hook never ran"
+    for call in calls:
+        rollout = call["agent_log_probs"].sum(axis=1)
+        assert call["action_masks"] is not None, "the rollout kept its action masks"
+        np.testing.assert_allclose(call["rule"], rollout, rtol=1e-5, atol=1e-5)
+        assert not np.allclose(call["unmasked"], rollout, atol=1e-3), "masking must matter here"
+        np.testing.assert_array_equal(call["expert_masks"], onion_action_masks(call["demo_obs"]))
+
+
+@pytest.mark.parametrize("path", ["id", "gym", "vec_env"])
+def test_discriminator_log_pi_is_the_rollouts_on_python_paths(demos, path, monkeypatch):
+    calls = _record_hook_calls(monkeypatch)
+    env = {"id": "sb3_decairl/OnionSorting-v0", "gym": gym.make("sb3_decairl/OnionSorting-v0"),
+           "vec_env": OnionSortingVecEnv(4, seed=0)}[path]
+    trainer = DecAIRL(env, demos, seed=0, n_envs=4, **SMALL, **SMALL_NET, demo_batch_size=256)
+    trainer.learn(2 * trainer.gen_algo.n_steps * trainer.gen_algo.n_envs)
+    _check_masked_log_pi(calls)
+
+
+def test_discriminator_log_pi_is_the_rollouts_on_the_cli_path(demos, tmp_path, monkeypatch):
+    from sb3_decairl.cli import main
+
+    calls = _record_hook_calls(monkeypatch)
+    demos.save(tmp_path / "d.npz")
+    assert main(["train", str(tmp_path / "d.npz"), "--timesteps", "256", "--n-envs", "2", "--no-progress",
+                 "--output", str(tmp_path / "m.zip")]) == 0
+    _check_masked_log_pi(calls)
+
+
+def test_discriminator_log_pi_is_the_rollouts_on_the_zoo_path(demos, tmp_path, monkeypatch):
+    pytest.importorskip("rl_zoo3")
+    import pathlib
+
+    from sb3_decairl.zoo import main
+
+    calls = _record_hook_calls(monkeypatch)
+    monkeypatch.chdir(tmp_path)
+    demos.save(tmp_path / "onion_demos.npz")
+    conf = pathlib.Path(__file__).resolve().parents[2] / "zoo_configs" / "dec_airl.yml"
+    main(["train", "--algo", "dec_airl", "--env", "sb3_decairl/OnionSorting-v0", "--conf-file", str(conf),
+          "-n", "256", "--eval-freq", "-1", "-f", str(tmp_path / "logs"), "--seed", "0",
+          "-params", "n_envs:2", "n_steps:64", "batch_size:64", "n_epochs:1", "demo_batch_size:64"])
+    _check_masked_log_pi(calls)
+
+
+def test_demos_without_masks_on_a_masked_env_without_a_rule_are_refused(demos):
+    from sb3_decairl.envs.onion_sorting import make_joint_onion_sorting_env
+
+    plain = JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout,
+                       truncated=demos.truncated)
+    env = DummyVecEnv([lambda: _MasksWithoutRule(make_joint_onion_sorting_env())])
+    with pytest.raises(ValueError, match="no action_masks and the env no action_mask_rule"):
+        DecAIRL(env, plain, **SMALL)
+    trainer = DecAIRL(env, demos, **SMALL)  # recorded masks: fine
+    np.testing.assert_array_equal(trainer._expert_masks, demos.action_masks)
+    overridden = DecAIRL(env, plain, action_mask_fn=onion_action_masks, **SMALL)
+    np.testing.assert_array_equal(overridden._expert_masks, demos.action_masks)
+
+
+class _MasksWithoutRule(gym.Wrapper):
+    """An env with action masks but no rule from observations to masks."""
+
+    action_mask_rule = None
+
+    def action_masks(self):
+        return self.env.unwrapped.action_masks()
+
+
+def test_demo_rows_with_forbidden_actions_are_left_out_of_expert_batches(demos):
+    bad = demos.acts.copy()
+    masks = onion_action_masks(demos.obs)
+    forbidden = np.flatnonzero(~masks[:, :6].all(axis=1))[:7]
+    for row in forbidden:
+        bad[row, 0] = int(np.flatnonzero(~masks[row, :6])[0])
+    noisy = JointDemos(demos.obs, bad, demos.next_obs, demos.dones, demos.episode_index, demos.layout)
+    with pytest.warns(UserWarning, match="7 of 2000 demonstration rows"):
+        trainer = small_trainer(noisy)
+    assert len(trainer._expert_rows) == len(demos) - 7
+    assert not np.isin(forbidden, trainer._expert_rows).any()
+
+
+# ---------------------------------------------------------------------- 10. terminated, not done
+def test_time_limit_ends_keep_the_potential_on_both_sides(monkeypatch):
+    env = OnionSortingVecEnv(4, seed=0, max_steps=5)
+    expert_demos = JointDemos.record(OnionSortingVecEnv(4, seed=1, max_steps=5), OnionSortingExpert(), n_episodes=8, seed=1)
+    assert expert_demos.truncated.sum() == 8 and not expert_demos.terminals.any(), "the expert never fails"
+    trainer = DecAIRL(env, expert_demos, seed=0, n_steps=20, batch_size=80, n_epochs=1, demo_batch_size=40,
+                      n_disc_updates_per_round=1, **SMALL_NET)
+    seen = _record_reward_net_inputs(trainer, monkeypatch)
+    hook_args = []
+    original = trainer._train_disc_and_relabel
+
+    def spy(obs, acts, next_obs, dones, **extras):
+        hook_args.append((dones.copy(), extras["terminated"].copy(), extras["truncated"].copy()))
+        return original(obs, acts, next_obs, dones, **_hook_extras(extras))
+
+    trainer.gen_algo.reward_fn = spy
+    trainer.learn(80)
+    dones, terminated, truncated = hook_args[0]
+    assert truncated.sum() > 0, "some rollout episodes were cut by the time limit"
+    np.testing.assert_array_equal(dones, terminated | truncated)
+    # disc step: 40 expert rows (never terminal) then 40 rollout rows; relabel: the rollout's terminated flags
+    disc_flags, relabel_flags = seen["dones"]
+    assert not disc_flags[:40].any()
+    np.testing.assert_array_equal(relabel_flags, terminated.astype(np.float32))
+    assert relabel_flags.sum() < dones.sum(), "truncated rows are not passed as terminal"
+
+
+# ---------------------------------------------------------------------- 11. defaults and entry points
+def test_defaults_are_one_set_across_entry_points(demos):
+    from sb3_decairl.dec_airl.dec_airl import DEFAULT_ROLLOUT_SIZE
+
+    by_id = DecAIRL("sb3_decairl/OnionSorting-v0", demos, seed=0)
+    assert isinstance(by_id.get_env(), OnionSortingVecEnv), "an id with a batched VecEnv gets it"
+    assert by_id.get_env().num_envs == 32 and by_id.gen_algo.n_steps * 32 == DEFAULT_ROLLOUT_SIZE
+    single = DecAIRL(gym.make("sb3_decairl/OnionSorting-v0"), demos, seed=0)
+    assert single.gen_algo.n_steps == DEFAULT_ROLLOUT_SIZE, "one env runs as many rounds per budget as 32 copies"
+    snippet = DecAIRL(OnionSortingVecEnv(n_envs=32, seed=0), demos, seed=0, policy_kwargs={"actor_obs": "global"})
+    assert snippet.policy.actor_obs == "global"
+    for trainer in (by_id, single, snippet):
+        assert trainer.policy.net_arch == by_id.policy.net_arch, "user policy_kwargs merge over the defaults"
+        assert trainer.reward_net.config() == by_id.reward_net.config()
+        assert trainer.gen_algo.learning_rate == by_id.gen_algo.learning_rate
+
+
+# ---------------------------------------------------------------------- 12. model selection without an oracle
+def test_held_out_demo_callback_keeps_and_restores_the_best_policy(demos):
+    from sb3_decairl.common.callbacks import HeldOutDemoCallback
+
+    train, held_out = demos.split_episodes(0.25, seed=0)
+    assert len(train) + len(held_out) == len(demos)
+    assert not np.isin(np.unique(held_out.episode_index), train.episode_index).any()
+    trainer = small_trainer(train)
+    selector = HeldOutDemoCallback(held_out)
+    rollout = 32 * 4
+    trainer.learn(6 * rollout, callback=selector)
+    scores = [h["score"] for h in selector.history]
+    assert len(scores) == 7 and selector.best_score == max(scores)
+    best = max(i for i, s in enumerate(scores) if s == max(scores))
+    assert selector.best_timesteps == selector.history[best]["timesteps"]
+    assert all("disc_acc" in h for h in selector.history[1:]), "discriminator accuracy of the last round"
+    now = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout,
+              action_masks=held_out.action_masks)
+    assert min(now.values()) == selector.best_score, "training ended with the best held-out policy"

@@ -1,0 +1,191 @@
+"""Dec-AIRL on the onion line at the END of a fixed budget, through each entry point a user has.
+
+Per seed: record ``--pairs`` expert pairs (seeded), train with the package defaults for exactly
+``--timesteps`` env steps (no early stop, no model selection), then measure on the returned policies:
+LBA per agent on every expert-reachable joint state, adverse interactions there and over the 2,304
+combinations, LBA on held-out demonstration states. Entry points (``--entry``):
+
+- ``snippet``: the README's Python example, ``DecAIRL(OnionSortingVecEnv(n_envs=32, seed=s), demos, seed=s)``
+- ``id``: ``DecAIRL("sb3_decairl/OnionSorting-v0", demos, seed=s)``
+- ``gym``: ``DecAIRL(gymnasium.make("sb3_decairl/OnionSorting-v0"), demos, seed=s)`` (one env, slower)
+- ``cli``: ``sb3-decairl train demos.npz --seed s --timesteps T`` in a subprocess, then ``DecAIRL.load``
+
+``--set key=value`` passes extra DecAIRL arguments (for experiments; the headline rows use none).
+``--noisy`` trains on demonstrations with 5% of state labels and 5% of action labels corrupted.
+
+    python benchmarks/onion_end_of_budget.py --entry snippet id cli --seeds 10
+
+Writes ``benchmarks/results/onion_end_of_budget.json`` (``--output`` to change) and a PNG of the
+per-seed robot LBA and adverse counts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import multiprocessing as mp
+import pathlib
+import subprocess
+import sys
+import tempfile
+import time
+from typing import Any
+
+import numpy as np
+
+RESULTS = pathlib.Path(__file__).resolve().parent / "results"
+AGENTS = ("robot", "human")
+ENTRIES = ("snippet", "id", "gym", "cli")
+
+
+def _demos(pairs: int, seed: int, noisy: bool) -> Any:
+    from sb3_decairl.common.demos import JointDemos
+    from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
+
+    demos = JointDemos.record(OnionSortingVecEnv(32, seed=seed), OnionSortingExpert(), n_pairs=pairs, seed=seed)
+    if noisy:
+        demos = demos.corrupt(0.05, 0.05, seed=seed, onehot_blocks={agent: [4, 4, 3, 2] for agent in AGENTS})
+    return demos
+
+
+def _train(job: dict[str, Any], demos: Any, workdir: pathlib.Path) -> Any:
+    import gymnasium as gym
+
+    from sb3_decairl import DecAIRL
+    from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+
+    seed, steps, extra = job["seed"], job["timesteps"], job["set"]
+    if job["entry"] == "cli":
+        path = workdir / "demos.npz"
+        demos.save(path)
+        model = workdir / "model.zip"
+        cmd = [sys.executable, "-m", "sb3_decairl.cli", "train", str(path), "--seed", str(seed),
+               "--timesteps", str(steps), "--output", str(model), "--no-progress"]
+        subprocess.run(cmd, check=True, capture_output=True)
+        return DecAIRL.load(model)
+    if job["entry"] == "snippet":
+        env: Any = OnionSortingVecEnv(n_envs=32, seed=seed)
+    elif job["entry"] == "id":
+        env = "sb3_decairl/OnionSorting-v0"
+    else:
+        env = gym.make("sb3_decairl/OnionSorting-v0")
+    return DecAIRL(env, demos, seed=seed, **extra).learn(steps)
+
+
+def run_one(job: dict[str, Any]) -> dict[str, Any]:
+    """One seed of one entry point: train to the end of the budget, then measure (in a worker process)."""
+    import torch
+
+    torch.set_num_threads(1)
+    from sb3_decairl.tasks import onion_static_metrics, record_onion_demos
+
+    demos = _demos(job["pairs"], job["seed"], job["noisy"])
+    held_out = record_onion_demos(n_pairs=2000, seed=10_000 + job["seed"])
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = _train(job, demos, pathlib.Path(tmp))
+    seconds = time.perf_counter() - start
+    row = onion_static_metrics(trainer, held_out)
+    keep = [f"lba_reachable_{a}" for a in AGENTS] + [f"lba_demo_{a}" for a in AGENTS]
+    keep += ["adverse_reachable", "adverse_combinations"]
+    out = {k: float(row[k]) for k in keep}
+    out.update(entry=job["entry"], seed=job["seed"], seconds=seconds, timesteps=int(trainer.num_timesteps))
+    print(json.dumps(out), flush=True)
+    return out
+
+
+def summarize(rows: list[dict[str, Any]], threshold: float = 0.99) -> dict[str, Any]:
+    """Median and worst seed per measure, and the seeds meeting LBA >= threshold for both agents and 0 adverse."""
+    out: dict[str, Any] = {}
+    for key in ("lba_reachable_robot", "lba_reachable_human", "lba_demo_robot", "lba_demo_human"):
+        vals = np.array([r[key] for r in rows])
+        out[key] = {"median": float(np.median(vals)), "worst": float(vals.min())}
+    for key in ("adverse_reachable", "adverse_combinations", "seconds"):
+        vals = np.array([r[key] for r in rows])
+        out[key] = {"median": float(np.median(vals)), "worst": float(vals.max())}
+    good = [r for r in rows if min(r["lba_reachable_robot"], r["lba_reachable_human"]) >= threshold and r["adverse_reachable"] == 0]
+    out["seeds_meeting_goal"] = f"{len(good)}/{len(rows)}"
+    return out
+
+
+def _parse_set(items: list[str]) -> dict[str, Any]:
+    extra = {}
+    for item in items:
+        key, _, value = item.partition("=")
+        try:
+            extra[key] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            extra[key] = value
+    return extra
+
+
+def _plot(results: dict[str, Any], path: pathlib.Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    entries = list(results["runs"])
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    for k, entry in enumerate(entries):
+        rows = results["runs"][entry]
+        x = np.full(len(rows), k) + np.linspace(-0.15, 0.15, len(rows))
+        axes[0].scatter(x, [r["lba_reachable_robot"] for r in rows], label="robot", color="C0", s=18)
+        axes[0].scatter(x, [r["lba_reachable_human"] for r in rows], label="human", color="C1", s=18, marker="x")
+        axes[1].scatter(x, [r["adverse_reachable"] for r in rows], color="C3", s=18)
+    for ax, title in zip(axes, ("LBA on every expert-reachable joint state", "adverse interactions (reachable states)")):
+        ax.set_xticks(range(len(entries)), entries)
+        ax.set_title(title, fontsize=10)
+    axes[0].axhline(0.99, color="gray", lw=0.8, ls="--")
+    handles, labels = axes[0].get_legend_handles_labels()
+    axes[0].legend(handles[:2], labels[:2], fontsize=8)
+    fig.suptitle(f"Dec-AIRL, end of a {results['timesteps']:,}-step budget, {results['pairs']:,} demo pairs, one dot per seed",
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--entry", nargs="+", choices=ENTRIES, default=["snippet", "id", "cli"])
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--pairs", type=int, default=10_000)
+    parser.add_argument("--timesteps", type=int, default=300_000)
+    parser.add_argument("--noisy", action="store_true")
+    parser.add_argument("--set", nargs="*", default=[], help="extra DecAIRL arguments key=value (experiments)")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--output", default=str(RESULTS / "onion_end_of_budget.json"))
+    parser.add_argument("--no-plot", action="store_true")
+    args = parser.parse_args()
+    extra = _parse_set(args.set)
+    jobs = [
+        {"entry": e, "seed": s, "pairs": args.pairs, "timesteps": args.timesteps, "noisy": args.noisy, "set": extra}
+        for e in args.entry
+        for s in range(args.first_seed, args.first_seed + args.seeds)
+    ]
+    start = time.perf_counter()
+    with mp.get_context("spawn").Pool(args.workers) as pool:
+        rows = pool.map(run_one, jobs, chunksize=1)
+    runs = {e: [r for r in rows if r["entry"] == e] for e in args.entry}
+    results = {
+        "what": "Dec-AIRL with the package defaults, measured at the end of the budget (no early stop, no selection)",
+        "pairs": args.pairs,
+        "timesteps": args.timesteps,
+        "noisy_demos": args.noisy,
+        "extra_arguments": extra,
+        "summary": {e: summarize(r) for e, r in runs.items()},
+        "runs": runs,
+        "wall_seconds": time.perf_counter() - start,
+    }
+    out = pathlib.Path(args.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(results, indent=2))
+    print(json.dumps(results["summary"], indent=2))
+    if not args.no_plot:
+        _plot(results, out.with_suffix(".png"))
+
+
+if __name__ == "__main__":
+    main()
