@@ -9,6 +9,11 @@ combinations, LBA on held-out demonstration states. Entry points (``--entry``):
 - ``id``: ``DecAIRL("sb3_decairl/OnionSorting-v0", demos, seed=s)``
 - ``gym``: ``DecAIRL(gymnasium.make("sb3_decairl/OnionSorting-v0"), demos, seed=s)`` (one env, slower)
 - ``cli``: ``sb3-decairl train demos.npz --seed s --timesteps T`` in a subprocess, then ``DecAIRL.load``
+- ``ablation``: the snippet with ``policy_kwargs={"actor_obs": "global"}`` (each actor reads the global state:
+  the MMDP version of the method)
+
+Also the mean episode reward of the learned team (100 episodes, masks, deterministic; the expert's exact mean
+return is 86.44) and Wilcoxon rank-sum tests of Dec-AIRL (``snippet``) against the ablation over seeds.
 
 ``--set key=value`` passes extra DecAIRL arguments (for experiments; the headline rows use none).
 ``--noisy`` trains on demonstrations with 5% of state labels and 5% of action labels corrupted.
@@ -36,7 +41,7 @@ import numpy as np
 
 RESULTS = pathlib.Path(__file__).resolve().parent / "results"
 AGENTS = ("robot", "human")
-ENTRIES = ("snippet", "id", "gym", "cli")
+ENTRIES = ("snippet", "id", "gym", "cli", "ablation")
 
 
 def _demos(pairs: int, seed: int, noisy: bool) -> Any:
@@ -64,7 +69,9 @@ def _train(job: dict[str, Any], demos: Any, workdir: pathlib.Path) -> Any:
                "--timesteps", str(steps), "--output", str(model), "--no-progress"]
         subprocess.run(cmd, check=True, capture_output=True)
         return DecAIRL.load(model)
-    if job["entry"] == "snippet":
+    if job["entry"] == "ablation":
+        extra = {**extra, "policy_kwargs": {**extra.get("policy_kwargs", {}), "actor_obs": "global"}}
+    if job["entry"] in ("snippet", "ablation"):
         env: Any = OnionSortingVecEnv(n_envs=32, seed=seed)
     elif job["entry"] == "id":
         env = "sb3_decairl/OnionSorting-v0"
@@ -78,6 +85,8 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     import torch
 
     torch.set_num_threads(1)
+    from sb3_decairl.common.metrics import evaluate_team
+    from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
     from sb3_decairl.tasks import onion_static_metrics, record_onion_demos
 
     demos = _demos(job["pairs"], job["seed"], job["noisy"])
@@ -90,6 +99,9 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     keep = [f"lba_reachable_{a}" for a in AGENTS] + [f"lba_demo_{a}" for a in AGENTS]
     keep += ["adverse_reachable", "adverse_combinations"]
     out = {k: float(row[k]) for k in keep}
+    rollout = evaluate_team(OnionSortingVecEnv(16, seed=job["seed"]), trainer, n_episodes=100, seed=job["seed"],
+                            use_action_masks=True, vec_adverse=lambda venv: venv.last_adverse)
+    out["mean_reward"] = float(rollout["mean_reward"])
     out.update(entry=job["entry"], seed=job["seed"], seconds=seconds, timesteps=int(trainer.num_timesteps))
     print(json.dumps(out), flush=True)
     return out
@@ -101,12 +113,24 @@ def summarize(rows: list[dict[str, Any]], threshold: float = 0.99) -> dict[str, 
     for key in ("lba_reachable_robot", "lba_reachable_human", "lba_demo_robot", "lba_demo_human"):
         vals = np.array([r[key] for r in rows])
         out[key] = {"median": float(np.median(vals)), "worst": float(vals.min())}
+    rewards = np.array([r["mean_reward"] for r in rows])
+    out["mean_reward"] = {"median": float(np.median(rewards)), "worst": float(rewards.min())}
     for key in ("adverse_reachable", "adverse_combinations", "seconds"):
         vals = np.array([r[key] for r in rows])
         out[key] = {"median": float(np.median(vals)), "worst": float(vals.max())}
     good = [r for r in rows if min(r["lba_reachable_robot"], r["lba_reachable_human"]) >= threshold and r["adverse_reachable"] == 0]
     out["seeds_meeting_goal"] = f"{len(good)}/{len(rows)}"
     return out
+
+
+def _wilcoxon(runs: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
+    """Rank-sum tests of Dec-AIRL (the snippet) against the MMDP ablation, per measure, over seeds."""
+    if "snippet" not in runs or "ablation" not in runs:
+        return {}
+    from sb3_decairl.common.metrics import wilcoxon_rank_sum
+
+    keys = ("lba_reachable_robot", "lba_reachable_human", "adverse_reachable", "adverse_combinations", "mean_reward")
+    return {k: wilcoxon_rank_sum([r[k] for r in runs["snippet"]], [r[k] for r in runs["ablation"]]) for k in keys}
 
 
 def _parse_set(items: list[str]) -> dict[str, Any]:
@@ -176,6 +200,7 @@ def main() -> None:
         "noisy_demos": args.noisy,
         "extra_arguments": extra,
         "summary": {e: summarize(r) for e, r in runs.items()},
+        "wilcoxon_dec_airl_vs_ablation": _wilcoxon(runs),
         "runs": runs,
         "wall_seconds": time.perf_counter() - start,
     }

@@ -1,13 +1,17 @@
 """Dec-AIRL against its MMDP ablation on the onion line (the paper's Figure 6 and adverse-interaction counts).
 
 For each number of demonstration pairs, method (``local`` = Dec-AIRL, ``global`` = the MMDP ablation
-whose actors read the global state) and seed: train DecAIRL with its default settings for at most
-``--timesteps`` env steps (stopping once the LBA on every expert-reachable joint state is 1.0), then measure
-LBA per agent (held-out demonstration states, expert-reachable joint states), adverse interactions
-(over the 2,304 combinations and the reachable joint states) and rollout reward, each without and
-with perception noise (``--eps``). Also: training from noisy demonstrations (5% of state labels and 5%
-of action labels corrupted), and the wall-clock time to LBA 0.95 and 1.0 of the default settings at
-10k pairs, measured one run at a time (``--timing-seeds`` runs, nothing else started by this script).
+whose actors read the global state) and seed: train DecAIRL with its default settings for exactly
+``--timesteps`` env steps, then measure, on the policies training returned (end of budget): LBA per agent
+(held-out demonstration states, expert-reachable joint states), adverse interactions (over the 2,304
+combinations and the reachable joint states) and rollout reward, each without and with perception noise
+(``--eps``). Also: training from noisy demonstrations (5% of state labels and 5% of action labels
+corrupted), and the wall-clock time to LBA 0.95 and 1.0 of the default settings at 10k pairs, measured
+one run at a time (``--timing-seeds`` runs, nothing else started by this script).
+
+Best-moment figures (the highest reachable-state LBA seen during training, and when LBA 1.0 was first
+reached) need the optimal policy, which no user has: they are reported apart, under ``best_moment``, and
+never used to stop or select.
 
     python benchmarks/onion_sorting.py            # full run
     python benchmarks/onion_sorting.py --quick    # small smoke version
@@ -71,13 +75,7 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
         reachable, expert.predict(reachable)[0], held_out.layout, onion_action_masks(reachable), eval_freq=1,
         target=1.0 if job["stop_at_reachable_lba"] else None,
     )
-    trainer = DecAIRL(
-        OnionSortingVecEnv(32, seed=seed),
-        demos,
-        seed=seed,
-        policy_kwargs={"actor_obs": job["actor_obs"], "net_arch": {"pi": [64, 64], "vf": [64, 64]}},
-        action_mask_fn=onion_action_masks,
-    )
+    trainer = DecAIRL(OnionSortingVecEnv(32, seed=seed), demos, seed=seed, policy_kwargs={"actor_obs": job["actor_obs"]})
     start = time.perf_counter()
     trainer.learn(job["timesteps"], callback=[tracker, reach_tracker, WallClockLimit(job["max_seconds"])])
     wall = time.perf_counter() - start
@@ -89,6 +87,9 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
             out[f"steps_to_{name}_{target}"] = None if hit is None else hit["timesteps"]
     out["lba_curve"] = tracker.history
     out["reachable_lba_curve"] = reach_tracker.history
+    out["best_moment"] = {
+        f"max_reachable_lba_{a}": max(h[a] for h in reach_tracker.history) for a in AGENTS
+    } | {"first_step_at_reachable_lba_1.0": out["steps_to_reachable_lba_1.0"]}
     out["steps_per_second"] = trainer.num_timesteps / wall
     for label, eps in (("clean", 0.0), ("noisy", job["eps"])):
         row = onion_static_metrics(trainer, held_out, eps=eps, seed=seed)
@@ -114,7 +115,14 @@ def _summary(runs: list[dict[str, Any]], keys: list[str]) -> dict[str, Any]:
         for label in ("clean", "noisy"):
             for key in keys:
                 values = np.array([g[label][key] for g in group], dtype=float)
-                entry[f"{label}/{key}"] = {"mean": float(values.mean()), "std": float(values.std())}
+                worst = values.max() if key.startswith("adverse") else values.min()
+                entry[f"{label}/{key}"] = {"median": float(np.median(values)), "worst_seed": float(worst),
+                                           "mean": float(values.mean()), "std": float(values.std())}
+        entry["best_moment (oracle, not what training returns)"] = {
+            k: float(np.median([g["best_moment"][k] for g in group])) for k in group[0]["best_moment"]
+            if all(g["best_moment"][k] is not None for g in group)
+        }
+        entry["runs_cut_by_wall_clock"] = sum(g["env_steps"] < g["timesteps"] for g in group)
         out[name] = entry
     return out
 
@@ -156,8 +164,9 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="2 sizes, 2 seeds, small budgets")
     parser.add_argument("--seeds", type=int, default=5, help="seeds per configuration (default: %(default)s)")
     parser.add_argument("--sizes", type=int, nargs="+", default=[500, 1000, 5000, 25000], help="demonstration pairs")
-    parser.add_argument("--timesteps", type=int, default=200_000, help="env-step budget per run (default: %(default)s)")
-    parser.add_argument("--max-seconds", type=float, default=90.0, help="wall-clock cap per run (default: %(default)s)")
+    parser.add_argument("--timesteps", type=int, default=300_000, help="env-step budget per run (default: %(default)s)")
+    parser.add_argument("--max-seconds", type=float, default=600.0,
+                        help="wall-clock safety cap per run; a run that hits it is marked (default: %(default)s)")
     parser.add_argument("--eps", type=float, default=0.3, help="perception noise (default: %(default)s)")
     parser.add_argument("--episodes", type=int, default=50, help="rollout episodes per evaluation (default: %(default)s)")
     parser.add_argument("--workers", type=int, default=2, help="parallel processes for the sweep (default: %(default)s)")
@@ -176,7 +185,7 @@ def main() -> None:
     from sb3_decairl.common.metrics import wilcoxon_rank_sum
 
     base = {"timesteps": args.timesteps, "max_seconds": args.max_seconds, "eps": args.eps, "episodes": args.episodes,
-            "stop_at_reachable_lba": True}
+            "stop_at_reachable_lba": False}
     methods = {"Dec-AIRL": "local", "MMDP ablation": "global"}
     jobs = [
         {**base, "method": m, "actor_obs": a, "pairs": n, "seed": s, "noisy_demos": False}

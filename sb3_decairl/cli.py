@@ -55,8 +55,11 @@ def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _train(demos_path: str, args: argparse.Namespace, callback: Any = None) -> Any:
+    import torch
+
     from sb3_decairl import DecAIRL
 
+    torch.set_num_threads(1)  # small nets: one thread is fastest (DESIGN 8), and two runs side by side don't thrash
     trainer = DecAIRL("sb3_decairl/OnionSorting-v0", demos_path, n_envs=args.n_envs, seed=args.seed,
                       policy_kwargs={"actor_obs": args.actor_obs}, gen_reward=args.gen_reward, verbose=args.verbose)
     trainer.learn(args.timesteps, callback=callback, progress_bar=not args.no_progress)

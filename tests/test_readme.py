@@ -1,0 +1,24 @@
+"""The README's Python example runs as written (with a smaller training budget; the benchmark measures the real one)."""
+
+from __future__ import annotations
+
+import pathlib
+import re
+
+README = pathlib.Path(__file__).resolve().parents[1] / "README.md"
+
+
+def _python_example() -> str:
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    assert len(blocks) >= 1, "the README has a Python example"
+    return blocks[0]
+
+
+def test_readme_python_example_runs(tmp_path, monkeypatch, capsys):
+    code = _python_example()
+    assert "trainer.learn(300_000" in code, "the budget the README's claim is about"
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code.replace("trainer.learn(300_000", "trainer.learn(8_192"), "README.md", "exec"), {})
+    printed = capsys.readouterr().out
+    assert "lba_reachable_robot" in printed and "adverse_reachable" in printed
+    assert (tmp_path / "onion_demos.npz").exists() and (tmp_path / "robot.onnx").stat().st_size > 0
