@@ -1,4 +1,8 @@
-"""Joint demonstrations of a Dec-MDP team: record, load, save, convert, validate, subsample, corrupt.
+"""Joint demonstrations of a Dec-MDP team: the container, its validation and sampling.
+
+Recording lives in :mod:`~sb3_decairl.common.demo_recording`, file formats and converters in
+:mod:`~sb3_decairl.common.demo_io`, the label noise used by experiments in
+:mod:`~sb3_decairl.common.demo_corruption`; :class:`JointDemos` offers each as a method.
 
 A :class:`JointDemos` holds ``N`` transitions of the team, row by row, in episode order:
 
@@ -25,23 +29,14 @@ JSON.
 
 from __future__ import annotations
 
-import csv
-import json
 import os
-import tempfile
-import zipfile
-import zlib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
-from pettingzoo.utils.env import ParallelEnv
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.joint_env import JointEnv, vec_env_mask_getter
 
 FORMAT_NAME = "sb3_decairl.JointDemos"
 FORMAT_VERSION = 1
@@ -92,61 +87,6 @@ class TransitionBatch:
     terminals: np.ndarray
     indices: np.ndarray
     action_masks: np.ndarray | None = None
-
-
-# ---------------------------------------------------------------------- env helpers
-def get_agent_layout(env: Any) -> AgentLayout:
-    """The :class:`AgentLayout` of a joint gymnasium env (through wrappers) or of a ``VecEnv`` of them."""
-    layout = getattr(env, "agent_layout", None)
-    if isinstance(layout, AgentLayout):
-        return layout
-    if isinstance(env, VecEnv):
-        try:
-            layout = env.get_attr("agent_layout")[0]
-        except (AttributeError, IndexError) as exc:
-            raise ValueError(f"the VecEnv {type(env).__name__} does not expose an agent_layout") from exc
-    elif isinstance(env, gym.Env):
-        try:
-            layout = env.get_wrapper_attr("agent_layout")
-        except AttributeError as exc:
-            raise ValueError(
-                f"the env {env} has no agent_layout; wrap a PettingZoo ParallelEnv in JointEnv"
-            ) from exc
-    if not isinstance(layout, AgentLayout):
-        raise ValueError(f"the env {type(env).__name__} has no AgentLayout (agent_layout={layout!r})")
-    return layout
-
-
-def as_joint_vec_env(env: Any) -> tuple[VecEnv, AgentLayout]:
-    """A ``VecEnv`` view of ``env`` and its agent layout.
-
-    :param env: a ``VecEnv`` of joint envs (returned as is), a joint gymnasium env (wrapped in a
-        one-env ``DummyVecEnv``; the env itself is not copied), a PettingZoo ``ParallelEnv`` (wrapped in
-        :class:`JointEnv` first) or a registered gymnasium id (``gymnasium.make``)
-    :return: the VecEnv and the layout
-    """
-    if isinstance(env, str):
-        env = gym.make(env)
-    if isinstance(env, ParallelEnv):
-        env = JointEnv(env)
-    if isinstance(env, VecEnv):
-        return env, get_agent_layout(env)
-    if isinstance(env, gym.Env):
-        layout = get_agent_layout(env)
-        single = env
-        return DummyVecEnv([lambda: single]), layout
-    raise TypeError(f"expected a gymnasium env, a VecEnv, a ParallelEnv or an env id, got {type(env).__name__}")
-
-
-def _batched_actions(actions: Any, n: int, layout: AgentLayout) -> np.ndarray:
-    arr = np.asarray(actions)
-    try:
-        return arr.reshape(n, layout.joint_action_dim)
-    except ValueError as exc:
-        raise ValueError(
-            f"policy.predict returned actions of shape {arr.shape}; expected {n} joint actions of size "
-            f"{layout.joint_action_dim} for agents {layout.agents}"
-        ) from exc
 
 
 # ---------------------------------------------------------------------- coercion / validation
@@ -430,7 +370,7 @@ class JointDemos:
         if layout != self.layout:
             raise ValueError(f"the demonstrations' layout {self.layout} does not match the expected layout {layout}")
 
-    # ------------------------------------------------------------------ recording
+    # ------------------------------------------------------------------ recording (demo_recording.py)
     @classmethod
     def record(
         cls,
@@ -442,302 +382,42 @@ class JointDemos:
         deterministic: bool = True,
         progress_bar: bool = False,
     ) -> JointDemos:
-        """Roll out ``policy`` on a joint env and record the team's transitions.
+        """Roll out ``policy`` on a joint env and record the team's transitions (with the env's action masks).
 
-        Recording stops as soon as either limit is reached. With ``n_episodes``, only complete episodes
-        are kept; a ``VecEnv`` with ``k`` envs records ``(n_episodes + i) // k`` episodes in env ``i``
-        (as SB3's ``evaluate_policy``), so short episodes are not favoured. With ``n_pairs``, exactly
-        ``n_pairs`` rows are kept: episodes in the order they end, then the running ones in env order;
-        an episode cut short has its last row marked ``dones=True, truncated=True``.
-        Rewards come from the env; where the env has invalid-action masks, each row's joint mask is kept in
-        ``action_masks``. Episode ends of a ``VecEnv`` take ``next_obs`` from
-        ``infos[i]["terminal_observation"]`` and ``truncated`` from ``infos[i]["TimeLimit.truncated"]``.
-
-        :param env: a joint gymnasium env, a ``VecEnv`` of them, a PettingZoo ``ParallelEnv`` or a
-            registered env id (see :func:`as_joint_vec_env`)
-        :param policy: anything with SB3's ``predict(obs, state=None, episode_start=None, deterministic=...)``
-            on batched global observations (an expert, a model, a policy)
-        :param n_pairs: number of state-action pairs to record
-        :param n_episodes: number of complete episodes to record
-        :param seed: seeds the env's first reset (``VecEnv.seed``); the same seed, env and policy give the
-            same demonstrations. A stochastic policy must be seeded by the caller.
-        :param deterministic: passed to ``predict``
-        :param progress_bar: show a tqdm progress bar
+        See :func:`~sb3_decairl.common.demo_recording.record_demos` for the arguments.
         """
-        if n_pairs is None and n_episodes is None:
-            raise ValueError("record needs n_pairs or n_episodes (or both)")
-        if n_pairs is not None and n_pairs < 1:
-            raise ValueError(f"n_pairs must be at least 1, got {n_pairs}")
-        if n_episodes is not None and n_episodes < 1:
-            raise ValueError(f"n_episodes must be at least 1, got {n_episodes}")
-        vec_env, layout = as_joint_vec_env(env)
-        n_envs = vec_env.num_envs
-        quota = None if n_episodes is None else np.array([(n_episodes + i) // n_envs for i in range(n_envs)])
-        done_counts = np.zeros(n_envs, dtype=int)
-        running: list[list[tuple[Any, ...]]] = [[] for _ in range(n_envs)]
-        finished: list[list[tuple[Any, ...]]] = []
-        finished_rows = 0
-        bar = None
-        if progress_bar:
-            from tqdm.auto import tqdm
+        from sb3_decairl.common.demo_recording import record_demos
 
-            bar = tqdm(total=n_pairs if n_pairs is not None else n_episodes, unit="pairs" if n_pairs else "episodes")
-        if seed is not None:
-            vec_env.seed(seed)
-        obs = vec_env.reset()
-        state = None
-        episode_start = np.ones(n_envs, dtype=bool)
+        return record_demos(env, policy, n_pairs=n_pairs, n_episodes=n_episodes, seed=seed,
+                            deterministic=deterministic, progress_bar=progress_bar)
 
-        def enough() -> bool:
-            if quota is not None and np.all(done_counts >= quota):
-                return True
-            if n_pairs is not None:
-                active = sum(len(r) for i, r in enumerate(running) if quota is None or done_counts[i] < quota[i])
-                return finished_rows + active >= n_pairs
-            return False
-
-        get_masks = vec_env_mask_getter(vec_env, layout)
-        while not enough():
-            masks = get_masks() if get_masks is not None else np.ones((n_envs, 0), dtype=bool)
-            actions, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
-            actions = _batched_actions(actions, n_envs, layout)
-            step_actions = actions if layout.is_discrete else actions.astype(np.float32)
-            new_obs, rewards, dones, infos = vec_env.step(step_actions)
-            for i in range(n_envs):
-                if quota is not None and done_counts[i] >= quota[i]:
-                    continue
-                nxt = new_obs[i]
-                trunc = False
-                if dones[i]:
-                    nxt = infos[i].get("terminal_observation", nxt)
-                    trunc = bool(infos[i].get("TimeLimit.truncated", False))
-                running[i].append(
-                    (obs[i].copy(), actions[i].copy(), np.asarray(nxt).copy(), float(rewards[i]), bool(dones[i]), trunc, masks[i].copy())
-                )
-                if bar is not None and n_pairs is not None:
-                    bar.update(1)
-                if dones[i]:
-                    finished.append(running[i])
-                    finished_rows += len(running[i])
-                    running[i] = []
-                    done_counts[i] += 1
-                    if bar is not None and n_pairs is None:
-                        bar.update(1)
-            obs = new_obs
-            episode_start = np.asarray(dones, dtype=bool)
-        if bar is not None:
-            bar.close()
-        episodes = list(finished)
-        if n_pairs is not None:
-            episodes += [r for i, r in enumerate(running) if r and (quota is None or done_counts[i] < quota[i])]
-        return cls._from_episode_rows(episodes, layout, n_pairs)
-
-    @classmethod
-    def _from_episode_rows(
-        cls, episodes: list[list[tuple[Any, ...]]], layout: AgentLayout, n_pairs: int | None
-    ) -> JointDemos:
-        rows: list[tuple[Any, ...]] = []
-        ep_ids: list[int] = []
-        ends: list[bool] = []
-        truncs: list[bool] = []
-        for k, episode in enumerate(episodes):
-            if n_pairs is not None and len(rows) >= n_pairs:
-                break
-            take = episode if n_pairs is None else episode[: n_pairs - len(rows)]
-            cut = len(take) < len(episode) or not take[-1][4]
-            rows.extend(take)
-            ep_ids.extend([k] * len(take))
-            ends.extend([False] * (len(take) - 1) + [True])
-            truncs.extend([False] * (len(take) - 1) + [cut or bool(take[-1][5])])
-        obs, acts, next_obs, rewards, _, _, masks = (np.asarray(col) for col in zip(*rows))
-        return cls(
-            obs,
-            acts,
-            next_obs,
-            np.asarray(ends),
-            np.asarray(ep_ids, dtype=np.int64),
-            layout,
-            rewards=rewards,
-            truncated=np.asarray(truncs),
-            action_masks=masks if masks.shape[1] > 0 else None,
-        )
-
-    # ------------------------------------------------------------------ files
+    # ------------------------------------------------------------------ files and converters (demo_io.py)
     def save(self, path: str | os.PathLike[str]) -> None:
-        """Write the demonstrations to ``path`` (the exact name given) as a compressed ``.npz``.
+        """Write a compressed ``.npz`` without pickled objects, atomically (:func:`~sb3_decairl.common.demo_io.save_npz`)."""
+        from sb3_decairl.common.demo_io import save_npz
 
-        The archive holds a format marker and version, the layout as a JSON string and the arrays; no
-        pickled objects. It is written to a temporary file in the same directory and renamed, so a crash
-        never leaves a half-written file.
-        """
-        self.validate()
-        path = os.fspath(path)
-        arrays: dict[str, np.ndarray] = {
-            "format": np.array(FORMAT_NAME),
-            "version": np.array(FORMAT_VERSION, dtype=np.int64),
-            "layout": np.array(json.dumps(self.layout.to_dict())),
-            "obs": self.obs,
-            "acts": self.acts,
-            "next_obs": self.next_obs,
-            "dones": self.dones,
-            "episode_index": self.episode_index,
-            "truncated": self.truncated,
-        }
-        for name in ("rewards", "action_masks"):
-            if getattr(self, name) is not None:
-                arrays[name] = getattr(self, name)
-        _atomic_write(path, lambda f: np.savez_compressed(f, **arrays), binary=True)
+        save_npz(self, path)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], layout: AgentLayout | None = None) -> JointDemos:
-        """Read demonstrations written by :meth:`save` and validate them.
+        """Read and validate a file written by :meth:`save` (:func:`~sb3_decairl.common.demo_io.load_npz`)."""
+        from sb3_decairl.common.demo_io import load_npz
 
-        :param path: the ``.npz`` file
-        :param layout: when given, the file's layout must equal it
-        :raises FileNotFoundError: when ``path`` does not exist
-        :raises ValueError: naming the file, for a foreign, truncated or malformed file, or invalid content
-        """
-        path = os.fspath(path)
-        if not os.path.exists(path):
-            raise FileNotFoundError(f"no demonstrations file at {path!r}")
-        try:
-            data = np.load(path, allow_pickle=False)
-            if not isinstance(data, np.lib.npyio.NpzFile):
-                raise ValueError("it is a single .npy array, not an .npz archive")
-            try:
-                keys = set(data.files)
-                missing = [k for k in _REQUIRED_KEYS if k not in keys]
-                if missing:
-                    raise ValueError(f"not a JointDemos archive: it lacks the fields {missing}")
-                content = {k: data[k] for k in _REQUIRED_KEYS + _OPTIONAL_KEYS if k in keys}
-            finally:
-                data.close()
-        except ValueError as exc:
-            raise ValueError(f"cannot read demonstrations from {path!r}: {exc}") from exc
-        except (zipfile.BadZipFile, EOFError, OSError, zlib.error, KeyError) as exc:
-            raise ValueError(f"cannot read demonstrations from {path!r}: truncated or not an .npz file ({exc})") from exc
-        if content["format"].shape != () or str(content["format"]) != FORMAT_NAME:
-            raise ValueError(f"{path!r} is not a JointDemos archive: format marker is {content['format']!r}")
-        version = int(content["version"]) if content["version"].dtype.kind in "iu" and content["version"].shape == () else None
-        if version != FORMAT_VERSION:
-            raise ValueError(f"{path!r}: unsupported JointDemos format version {content['version']!r}, expected {FORMAT_VERSION}")
-        try:
-            file_layout = AgentLayout.from_dict(json.loads(str(content["layout"])))
-        except (ValueError, TypeError, KeyError, json.JSONDecodeError) as exc:
-            raise ValueError(f"{path!r}: the field layout is not a valid agent layout ({exc})") from exc
-        if layout is not None and layout != file_layout:
-            raise ValueError(f"{path!r}: the file's layout {file_layout} does not match the expected layout {layout}")
-        try:
-            return cls(
-                content["obs"],
-                content["acts"],
-                content["next_obs"],
-                content["dones"],
-                content["episode_index"],
-                file_layout,
-                rewards=content.get("rewards"),
-                truncated=content.get("truncated"),
-                action_masks=content.get("action_masks"),
-            )
-        except ValueError as exc:
-            raise ValueError(f"{path!r}: {exc}") from exc
+        return load_npz(path, layout=layout)
 
-    # ------------------------------------------------------------------ trajectories
     @classmethod
     def from_trajectories(cls, trajectories: Sequence[Any], layout: AgentLayout) -> JointDemos:
-        """Build demonstrations from imitation-style trajectories (duck typed; imitation is not needed).
+        """From imitation-style trajectories (:func:`~sb3_decairl.common.demo_io.from_trajectories`)."""
+        from sb3_decairl.common.demo_io import from_trajectories
 
-        Each trajectory has ``obs`` (``T + 1`` global observations), ``acts`` (``T`` joint actions),
-        ``terminal`` (bool) and optionally ``rews`` (``T``). Its last row gets ``dones=True`` and
-        ``truncated = not terminal``. Where every step's info has an ``"action_mask"`` (as
-        :meth:`to_trajectories` writes them), they become ``action_masks``.
-        """
-        if len(trajectories) == 0:
-            raise ValueError("trajectories is empty: the demonstrations are empty")
-        obs, acts, next_obs, dones, truncs, ep, rews = [], [], [], [], [], [], []
-        has_rews = all(getattr(t, "rews", None) is not None for t in trajectories)
-        has_masks = all(
-            getattr(t, "infos", None) is not None
-            and len(t.infos) == len(t.acts)
-            and all(isinstance(i, dict) and "action_mask" in i for i in t.infos)
-            for t in trajectories
-        )
-        for k, traj in enumerate(trajectories):
-            t_obs = _field_array(f"trajectories[{k}].obs", traj.obs, "float")
-            t_acts = np.asarray(traj.acts)
-            n_t = len(t_acts)
-            if n_t == 0:
-                raise ValueError(f"trajectories[{k}].acts is empty: a trajectory needs at least one action")
-            if t_obs.ndim != 2 or t_obs.shape[0] != n_t + 1:
-                raise ValueError(
-                    f"trajectories[{k}].obs must have shape [T + 1, {layout.global_obs_dim}] = [{n_t + 1}, "
-                    f"{layout.global_obs_dim}] for T = {n_t} actions, got {t_obs.shape}"
-                )
-            obs.append(t_obs[:-1])
-            next_obs.append(t_obs[1:])
-            acts.append(t_acts.reshape(n_t, -1) if t_acts.ndim == 1 else t_acts)
-            d = np.zeros(n_t, dtype=bool)
-            d[-1] = True
-            dones.append(d)
-            tr = np.zeros(n_t, dtype=bool)
-            tr[-1] = not bool(traj.terminal)
-            truncs.append(tr)
-            ep.append(np.full(n_t, k, dtype=np.int64))
-            if has_rews:
-                r = np.asarray(traj.rews).reshape(-1)
-                if r.shape[0] != n_t:
-                    raise ValueError(f"trajectories[{k}].rews has {r.shape[0]} entries, expected T = {n_t}")
-                rews.append(r)
-        try:
-            all_acts = np.concatenate(acts)
-        except ValueError as exc:
-            raise ValueError(f"acts of the trajectories have inconsistent shapes: {exc}") from exc
-        masks = None
-        if has_masks:
-            try:
-                masks = np.stack([np.asarray(i["action_mask"]) for t in trajectories for i in t.infos])
-            except ValueError as exc:
-                raise ValueError(f"the action_mask infos of the trajectories have inconsistent shapes: {exc}") from exc
-        return cls(
-            np.concatenate(obs),
-            all_acts,
-            np.concatenate(next_obs),
-            np.concatenate(dones),
-            np.concatenate(ep),
-            layout,
-            rewards=np.concatenate(rews) if has_rews else None,
-            truncated=np.concatenate(truncs),
-            action_masks=masks,
-        )
+        return from_trajectories(trajectories, layout)
 
     def to_trajectories(self) -> list[Trajectory]:
-        """One :class:`Trajectory` per episode (``terminal`` from the last row's ``dones & ~truncated``); with
-        ``action_masks``, each step's info holds its ``"action_mask"``.
+        """One trajectory per episode (:func:`~sb3_decairl.common.demo_io.to_trajectories`)."""
+        from sb3_decairl.common.demo_io import to_trajectories
 
-        :raises ValueError: when an episode's rows are not consecutive in time (``next_obs`` of a row
-            differs from ``obs`` of the following row), as in a row subsample
-        """
-        out = []
-        for ep in np.unique(self.episode_index):
-            idx = np.flatnonzero(self.episode_index == ep)
-            if not np.array_equal(self.next_obs[idx[:-1]], self.obs[idx[1:]]):
-                raise ValueError(
-                    f"episode {int(ep)} is not a consecutive sequence (next_obs differs from the following obs); "
-                    "a row subsample cannot be turned into trajectories"
-                )
-            last = idx[-1]
-            out.append(
-                Trajectory(
-                    obs=np.concatenate([self.obs[idx], self.next_obs[last : last + 1]]),
-                    acts=self.acts[idx].copy(),
-                    infos=None if self.action_masks is None else [{"action_mask": m} for m in self.action_masks[idx]],
-                    terminal=bool(self.dones[last] and not self.truncated[last]),
-                    rews=None if self.rewards is None else self.rewards[idx].copy(),
-                )
-            )
-        return out
+        return to_trajectories(self)
 
-    # ------------------------------------------------------------------ per-agent arrays and CSV
     @classmethod
     def from_agent_arrays(
         cls,
@@ -748,219 +428,30 @@ class JointDemos:
         dones: np.ndarray | None = None,
         rewards: np.ndarray | None = None,
     ) -> JointDemos:
-        """Build demonstrations from per-agent state and action columns (a state/action recogniser's output).
+        """From per-agent state and action columns (:func:`~sb3_decairl.common.demo_io.from_agent_arrays`)."""
+        from sb3_decairl.common.demo_io import from_agent_arrays
 
-        Rows are time steps in order. ``next_obs`` of a row is the ``obs`` of the following row of the
-        same episode; the final row of each episode is terminal (``dones=True``, ``truncated=False``)
-        and its ``next_obs`` is its own ``obs``, since no later state was observed.
-
-        :param layout: the agent layout
-        :param agent_obs: ``{agent: [N, d_i]}`` local states, exactly one entry per agent of the layout
-        :param agent_acts: ``{agent: [N]}`` (Discrete, integers) or ``{agent: [N, a_i]}`` (Box)
-        :param episode_index: ``[N]`` episode ids (non-decreasing); derived from ``dones`` when not given
-            (one episode when neither is given)
-        :param dones: ``[N]`` episode ends; derived from ``episode_index`` when not given; when both are
-            given they must agree
-        :param rewards: optional ``[N]``
-        """
-        for name, mapping in (("agent_obs", agent_obs), ("agent_acts", agent_acts)):
-            keys = list(mapping.keys())
-            missing = [a for a in layout.agents if a not in mapping]
-            extra = [a for a in keys if a not in layout.agents]
-            if missing or extra:
-                raise ValueError(
-                    f"{name} must have one entry per agent {layout.agents}; missing {missing}, unexpected {extra}"
-                )
-        obs_parts = []
-        for agent, dim in zip(layout.agents, layout.obs_dims):
-            arr = _field_array(f"agent_obs[{agent!r}]", agent_obs[agent], "float")
-            if arr.ndim != 2 or arr.shape[1] != dim:
-                raise ValueError(f"agent_obs[{agent!r}] must have shape [N, {dim}], got {arr.shape}")
-            obs_parts.append(arr)
-        n = obs_parts[0].shape[0]
-        act_parts = []
-        for agent, dim in zip(layout.agents, layout.action_dims):
-            name = f"agent_acts[{agent!r}]"
-            arr = _field_array(name, agent_acts[agent], "int" if layout.is_discrete else "float")
-            if layout.is_discrete:
-                if arr.ndim == 2 and arr.shape[1] == 1:
-                    arr = arr[:, 0]
-                if arr.ndim != 1:
-                    raise ValueError(f"{name} must have shape [N] (one Discrete action per row), got {arr.shape}")
-                arr = arr[:, None]
-            elif arr.ndim != 2 or arr.shape[1] != dim:
-                raise ValueError(f"{name} must have shape [N, {dim}], got {arr.shape}")
-            act_parts.append(arr)
-        for agent, part in zip(layout.agents, obs_parts):
-            if part.shape[0] != n:
-                raise ValueError(f"agent_obs[{agent!r}] has {part.shape[0]} rows, agent_obs[{layout.agents[0]!r}] has {n}")
-        for agent, part in zip(layout.agents, act_parts):
-            if part.shape[0] != n:
-                raise ValueError(f"agent_acts[{agent!r}] has {part.shape[0]} rows but agent_obs has {n}")
-        if n == 0:
-            raise ValueError("agent_obs has 0 rows: the demonstrations are empty")
-        if episode_index is None and dones is None:
-            episode_index = np.zeros(n, dtype=np.int64)
-        if episode_index is None:
-            d = _field_array("dones", dones, "bool")
-            if d.shape != (n,):
-                raise ValueError(f"dones must have shape [{n}], got {d.shape}")
-            episode_index = np.concatenate([[0], np.cumsum(d[:-1])]).astype(np.int64)
-        ep = _field_array("episode_index", episode_index, "int")
-        if ep.shape != (n,):
-            raise ValueError(f"episode_index must have shape [{n}], got {ep.shape}")
-        if (np.diff(ep) < 0).any():
-            row = int(np.argmax(np.diff(ep) < 0)) + 1
-            raise ValueError(f"episode_index must be non-decreasing, got {int(ep[row - 1])} then {int(ep[row])} at row {row}")
-        ends = _episode_ends(ep)
-        if dones is not None:
-            d = _field_array("dones", dones, "bool")
-            if d.shape != (n,):
-                raise ValueError(f"dones must have shape [{n}], got {d.shape}")
-            if not np.array_equal(d, ends):
-                row = int(np.argmax(d != ends))
-                raise ValueError(
-                    f"dones disagrees with the episode boundaries of episode_index at row {row} "
-                    f"(dones={bool(d[row])}, episode ends={bool(ends[row])})"
-                )
-        obs = np.concatenate(obs_parts, axis=1)
-        next_obs = obs.copy()
-        next_obs[:-1][~ends[:-1]] = obs[1:][~ends[:-1]]
-        return cls(obs, np.concatenate(act_parts, axis=1), next_obs, ends, ep, layout, rewards=rewards)
+        return from_agent_arrays(layout, agent_obs, agent_acts, episode_index=episode_index, dones=dones, rewards=rewards)
 
     @staticmethod
     def csv_columns(layout: AgentLayout) -> list[str]:
-        """The column names of the per-agent CSV format (see :meth:`from_agent_csv`)."""
-        cols = ["episode"]
-        for agent, dim, adim in zip(layout.agents, layout.obs_dims, layout.action_dims):
-            cols += [f"{agent}_obs_{k}" for k in range(dim)]
-            cols += [f"{agent}_act"] if layout.is_discrete else [f"{agent}_act_{j}" for j in range(adim)]
-        return cols
+        """The column names of the per-agent CSV format (:func:`~sb3_decairl.common.demo_io.csv_columns`)."""
+        from sb3_decairl.common.demo_io import csv_columns
+
+        return csv_columns(layout)
 
     @classmethod
     def from_agent_csv(cls, layout: AgentLayout, paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]) -> JointDemos:
-        """Read per-agent state/action columns from CSV files.
+        """Read per-agent CSV files (:func:`~sb3_decairl.common.demo_io.from_agent_csv`)."""
+        from sb3_decairl.common.demo_io import from_agent_csv
 
-        Format: a header row, then one row per time step in order, with the columns (any order)
-
-        - ``episode``: integer episode id, non-decreasing within a file;
-        - ``<agent>_obs_<k>`` for ``k = 0 .. d_i - 1``: the agent's local state;
-        - ``<agent>_act`` (Discrete, an integer) or ``<agent>_act_<j>`` for ``j = 0 .. a_i - 1`` (Box);
-        - optional ``reward``.
-
-        Any other column is an error. Several files are concatenated, each file's episodes after the
-        previous file's (ids renumbered 0, 1, ...). Episode structure as in :meth:`from_agent_arrays`
-        (the last row of an episode is terminal with ``next_obs = obs``). :meth:`to_agent_csv` writes it.
-
-        :param layout: the agent layout
-        :param paths: one CSV path or a sequence of them
-        """
-        if isinstance(paths, (str, os.PathLike)):
-            paths = [paths]
-        if len(paths) == 0:
-            raise ValueError("from_agent_csv needs at least one CSV path")
-        expected = cls.csv_columns(layout)
-        all_rows: list[np.ndarray] = []
-        all_eps: list[np.ndarray] = []
-        rewards: list[np.ndarray] = []
-        offset = 0
-        has_reward: bool | None = None
-        for path in paths:
-            path = os.fspath(path)
-            with open(path, newline="") as f:
-                reader = csv.reader(f)
-                try:
-                    header = [h.strip() for h in next(reader)]
-                except StopIteration:
-                    raise ValueError(f"{path!r} is empty: the demonstrations are empty") from None
-                missing = [c for c in expected if c not in header]
-                extra = [c for c in header if c not in expected and c != "reward"]
-                if missing or extra:
-                    raise ValueError(
-                        f"{path!r}: CSV columns do not match the layout's agents {layout.agents}: "
-                        f"missing {missing}, unexpected {extra}"
-                    )
-                if len(set(header)) != len(header):
-                    raise ValueError(f"{path!r}: duplicated CSV columns in {header}")
-                file_reward = "reward" in header
-                if has_reward is not None and has_reward != file_reward:
-                    raise ValueError(f"{path!r}: the column reward must be in all CSV files or in none")
-                has_reward = file_reward
-                order = [header.index(c) for c in expected]
-                values = []
-                for line_no, row in enumerate(reader, start=2):
-                    if not row:
-                        continue
-                    if len(row) != len(header):
-                        raise ValueError(f"{path!r} line {line_no}: {len(row)} values, expected {len(header)}")
-                    try:
-                        values.append([float(v) for v in row])
-                    except ValueError as exc:
-                        raise ValueError(f"{path!r} line {line_no}: {exc}") from exc
-            if not values:
-                raise ValueError(f"{path!r} has no data rows: the demonstrations are empty")
-            table = np.asarray(values, dtype=np.float64)
-            eps = table[:, header.index("episode")]
-            if not np.all(eps == np.round(eps)):
-                raise ValueError(f"{path!r}: the column episode must hold integers")
-            eps = eps.astype(np.int64)
-            if (np.diff(eps) < 0).any():
-                row = int(np.argmax(np.diff(eps) < 0)) + 1
-                raise ValueError(f"{path!r}: the column episode must be non-decreasing (row {row + 1} goes back)")
-            _, renumbered = np.unique(eps, return_inverse=True)
-            all_eps.append(renumbered.astype(np.int64) + offset)
-            offset += int(renumbered.max()) + 1
-            all_rows.append(table[:, order])
-            if file_reward:
-                rewards.append(table[:, header.index("reward")])
-        table = np.concatenate(all_rows)
-        agent_obs: dict[str, np.ndarray] = {}
-        agent_acts: dict[str, np.ndarray] = {}
-        col = 1
-        for agent, dim, adim in zip(layout.agents, layout.obs_dims, layout.action_dims):
-            agent_obs[agent] = table[:, col : col + dim]
-            col += dim
-            if layout.is_discrete:
-                a = table[:, col]
-                if not np.all(a == np.round(a)):
-                    raise ValueError(f"the column {agent}_act must hold integer actions")
-                agent_acts[agent] = a.astype(np.int64)
-                col += 1
-            else:
-                agent_acts[agent] = table[:, col : col + adim]
-                col += adim
-        return cls.from_agent_arrays(
-            layout,
-            agent_obs,
-            agent_acts,
-            episode_index=np.concatenate(all_eps),
-            rewards=np.concatenate(rewards) if has_reward else None,
-        )
+        return from_agent_csv(layout, paths)
 
     def to_agent_csv(self, path: str | os.PathLike[str]) -> None:
-        """Write the per-agent CSV format read by :meth:`from_agent_csv` (atomically).
+        """Write the per-agent CSV format, atomically (:func:`~sb3_decairl.common.demo_io.to_agent_csv`)."""
+        from sb3_decairl.common.demo_io import to_agent_csv
 
-        ``next_obs`` and ``truncated`` are not stored: the reader rebuilds them from the row order.
-        Floats are written with ``repr``, so float32 values read back exactly.
-        """
-        layout = self.layout
-        header = self.csv_columns(layout) + (["reward"] if self.rewards is not None else [])
-        obs_parts = layout.split_obs(self.obs)
-        act_parts = layout.split_actions(self.acts)
-
-        def write(f: Any) -> None:
-            writer = csv.writer(f)
-            writer.writerow(header)
-            for i in range(len(self)):
-                row: list[str] = [str(int(self.episode_index[i]))]
-                for o, a in zip(obs_parts, act_parts):
-                    row += [repr(float(v)) for v in o[i]]
-                    row += [str(int(a[i]))] if layout.is_discrete else [repr(float(v)) for v in a[i]]
-                if self.rewards is not None:
-                    row.append(repr(float(self.rewards[i])))
-                writer.writerow(row)
-
-        _atomic_write(os.fspath(path), write, binary=False)
+        to_agent_csv(self, path)
 
     # ------------------------------------------------------------------ data-size studies
     def subsample(self, n_pairs: int, seed: int | None = None) -> JointDemos:
@@ -1025,7 +516,7 @@ class JointDemos:
             action_masks=None if self.action_masks is None else self.action_masks[idx],
         )
 
-    # ------------------------------------------------------------------ label noise
+    # ------------------------------------------------------------------ label noise (demo_corruption.py, experiments)
     def corrupt(
         self,
         state_frac: float = 0.0,
@@ -1036,126 +527,12 @@ class JointDemos:
         action_noise_std: float = 0.1,
         return_indices: bool = False,
     ) -> JointDemos | tuple[JointDemos, np.ndarray, np.ndarray]:
-        """Relabel a fraction of the state labels and of the action labels at random (recogniser errors).
+        """Relabel a fraction of the states and actions at random (:func:`~sb3_decairl.common.demo_corruption.corrupt_demos`)."""
+        from sb3_decairl.common.demo_corruption import corrupt_demos
 
-        ``round(state_frac * N)`` distinct rows get a corrupted state and, independently,
-        ``round(action_frac * N)`` distinct rows a corrupted action; each corrupted row changes one
-        agent, drawn uniformly.
-
-        - State: if the agent has ``onehot_blocks`` (sizes of the categorical one-hot blocks that make
-          up its local observation, summing to its size), one block with at least two categories is
-          drawn and set to a different category, drawn uniformly. Otherwise Gaussian noise of std
-          ``state_noise_std`` is added to the agent's local observation, clipped to its observation
-          bounds. The same state appears as ``next_obs`` of the previous row of its episode; that copy is
-          changed too, so the sequence stays consistent.
-        - Action: Discrete, a different valid action drawn uniformly (agents with a single action are
-          never drawn); Box, Gaussian noise of std ``action_noise_std`` clipped to the bounds.
-
-        :param state_frac: fraction of rows with a corrupted state, in [0, 1]
-        :param action_frac: fraction of rows with a corrupted action, in [0, 1]
-        :param seed: the same seed gives the same corruption
-        :param onehot_blocks: ``{agent: [block sizes]}`` for one-hot encoded local observations
-        :param state_noise_std: std of the state noise for agents without one-hot blocks
-        :param action_noise_std: std of the action noise for Box agents
-        :param return_indices: also return the corrupted state rows and action rows
-        :return: new demonstrations (and, with ``return_indices``, the two sorted row index arrays)
-        """
-        for name, frac in (("state_frac", state_frac), ("action_frac", action_frac)):
-            if not 0.0 <= frac <= 1.0:
-                raise ValueError(f"{name} must be in [0, 1], got {frac}")
-        layout = self.layout
-        blocks = dict(onehot_blocks or {})
-        for agent, sizes in blocks.items():
-            i = layout.index(agent)
-            if sum(sizes) != layout.obs_dims[i] or any(int(s) < 1 for s in sizes):
-                raise ValueError(
-                    f"onehot_blocks[{agent!r}] = {list(sizes)} must be positive sizes summing to the agent's "
-                    f"observation size {layout.obs_dims[i]}"
-                )
-        rng = np.random.default_rng(seed)
-        n = len(self)
-        obs, next_obs, acts = self.obs.copy(), self.next_obs.copy(), self.acts.copy()
-        state_rows = np.sort(rng.choice(n, size=int(round(state_frac * n)), replace=False))
-        for row in state_rows:
-            agent_i = int(rng.integers(layout.n_agents))
-            agent = layout.agents[agent_i]
-            sl = layout.obs_slices[agent_i]
-            local = obs[row, sl].copy()
-            sizes = [int(s) for s in blocks.get(agent, [])]
-            multi = [b for b, s in enumerate(sizes) if s > 1]
-            if multi:
-                b = multi[int(rng.integers(len(multi)))]
-                start = sum(sizes[:b])
-                current = int(np.argmax(local[start : start + sizes[b]]))
-                others = [c for c in range(sizes[b]) if c != current]
-                local[start : start + sizes[b]] = 0.0
-                local[start + others[int(rng.integers(len(others)))]] = 1.0
-            else:
-                space = layout.obs_spaces[agent_i]
-                local = np.clip(local + rng.normal(0.0, state_noise_std, size=local.shape), space.low, space.high)
-            original = obs[row].copy()
-            obs[row, sl] = local
-            if row > 0 and self.episode_index[row - 1] == self.episode_index[row] and np.array_equal(next_obs[row - 1], original):
-                next_obs[row - 1] = obs[row]
-        discrete_agents = [i for i, d in enumerate(layout.action_dims) if not layout.is_discrete or d > 1]
-        n_act = int(round(action_frac * n))
-        if n_act and not discrete_agents:
-            raise ValueError("action corruption needs an agent with at least two Discrete actions")
-        action_rows = np.sort(rng.choice(n, size=n_act, replace=False))
-        for row in action_rows:
-            agent_i = discrete_agents[int(rng.integers(len(discrete_agents)))]
-            if layout.is_discrete:
-                current = int(acts[row, agent_i])
-                others = [a for a in range(layout.action_dims[agent_i]) if a != current]
-                acts[row, agent_i] = others[int(rng.integers(len(others)))]
-            else:
-                sl = layout.action_slices[agent_i]
-                space = layout.action_spaces[agent_i]
-                noisy = acts[row, sl] + rng.normal(0.0, action_noise_std, size=acts[row, sl].shape)
-                acts[row, sl] = np.clip(noisy, space.low, space.high)
-        out = JointDemos(
-            obs, acts, next_obs, self.dones.copy(), self.episode_index.copy(), layout,
-            rewards=None if self.rewards is None else self.rewards.copy(),
-            truncated=self.truncated.copy(),
-        )
-        if return_indices:
-            return out, state_rows, action_rows
-        return out
+        return corrupt_demos(self, state_frac, action_frac, seed=seed, onehot_blocks=onehot_blocks,
+                             state_noise_std=state_noise_std, action_noise_std=action_noise_std,
+                             return_indices=return_indices)
 
 
-def corrupt_demos(demos: JointDemos, state_frac: float, action_frac: float, seed: int | None = None, **kwargs: Any) -> JointDemos:
-    """Function form of :meth:`JointDemos.corrupt` (returns only the corrupted demonstrations)."""
-    out = demos.corrupt(state_frac, action_frac, seed=seed, return_indices=False, **kwargs)
-    if not isinstance(out, JointDemos):
-        raise TypeError("corrupt_demos does not accept return_indices")
-    return out
-
-
-def _atomic_write(path: str, write: Callable[[Any], None], binary: bool) -> None:
-    """Write through ``write(file)`` into a temporary file beside ``path``, then rename it onto ``path``."""
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-" + os.path.basename(path) + "-")
-    try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"newline": ""})) as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
-__all__ = [
-    "BOX_BOUND_RTOL",
-    "FORMAT_NAME",
-    "FORMAT_VERSION",
-    "JointDemos",
-    "Trajectory",
-    "TransitionBatch",
-    "as_joint_vec_env",
-    "corrupt_demos",
-    "get_agent_layout",
-]
+__all__ = ["BOX_BOUND_RTOL", "FORMAT_NAME", "FORMAT_VERSION", "JointDemos", "Trajectory", "TransitionBatch"]

@@ -179,6 +179,65 @@ def register_batched_vec_env(env_id: str, factory: Callable[..., VecEnv]) -> Non
     _BATCHED_VEC_ENVS[env_id] = factory
 
 
+def agent_layout_of(obj: Any) -> AgentLayout:
+    """The :class:`AgentLayout` of an env, a ``VecEnv``, or anything that carries one (a policy, a model).
+
+    Looked up, in order: ``obj.agent_layout`` (or ``obj.layout``); for a ``VecEnv`` its first env's ``agent_layout`` (through
+    wrappers); for a gymnasium env its wrapped ``agent_layout``; for a PettingZoo ``ParallelEnv`` the layout of
+    its spaces; for a model, its ``policy.agent_layout``. This is the only place that knows where layouts live.
+
+    :raises ValueError: when ``obj`` has no layout (wrap a PettingZoo ParallelEnv in :class:`JointEnv`)
+    """
+    candidates = [getattr(obj, "agent_layout", None), getattr(obj, "layout", None),
+                  getattr(getattr(obj, "policy", None), "agent_layout", None)]
+    for found in candidates:
+        if isinstance(found, AgentLayout):
+            return found
+    found = None
+    if isinstance(obj, ParallelEnv):
+        return layout_of_parallel_env(obj)
+    if isinstance(obj, VecEnv):
+        try:
+            found = obj.get_attr("agent_layout", indices=[0])[0]
+        except (AttributeError, IndexError):
+            found = None
+    elif isinstance(obj, gym.Env):
+        try:
+            found = obj.get_wrapper_attr("agent_layout")
+        except AttributeError:
+            found = None
+    if not isinstance(found, AgentLayout):
+        raise ValueError(
+            f"{type(obj).__name__} has no agent_layout: wrap a PettingZoo ParallelEnv in "
+            "sb3_decairl.common.joint_env.JointEnv, or pass the layout explicitly"
+        )
+    return found
+
+
+def as_vec_env(env: Any, n_envs: int = 1, seed: int | None = None) -> VecEnv:
+    """An SB3 ``VecEnv`` of joint envs from what a user hands over.
+
+    :param env: a ``VecEnv`` (returned as is), a registered gymnasium id (:func:`make_joint_vec_env` with
+        ``n_envs`` copies: the batched VecEnv where the id has one), a joint gymnasium env (wrapped in a one-env
+        ``DummyVecEnv``; the env itself is not copied) or a PettingZoo ``ParallelEnv`` (wrapped in
+        :class:`JointEnv` first)
+    :param n_envs: copies when ``env`` is an id
+    :param seed: seed of the copies when ``env`` is an id
+    """
+    if isinstance(env, VecEnv):
+        return env
+    if isinstance(env, str):
+        return make_joint_vec_env(env, n_envs=n_envs, seed=seed)
+    if isinstance(env, ParallelEnv):
+        env = JointEnv(env)
+    if isinstance(env, gym.Env):
+        single = env
+        return DummyVecEnv([lambda: single])
+    raise TypeError(
+        f"env must be a gymnasium env id, a gymnasium Env, a PettingZoo ParallelEnv or an SB3 VecEnv, got {type(env).__name__}"
+    )
+
+
 def action_mask_rule(env: Any) -> Callable[[np.ndarray], np.ndarray] | None:
     """An env's rule from global observations to joint action masks (``action_mask_rule`` attribute), if any.
 

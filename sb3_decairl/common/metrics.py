@@ -19,7 +19,7 @@ import numpy as np
 from scipy import stats
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.demos import as_joint_vec_env
+from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env
 
 PolicyLike = Any
 #: Keys of the batch-mode counts read from the env's infos by :func:`evaluate_team`.
@@ -110,11 +110,10 @@ def joint_predict(
 def _resolve_layout(policy: Any, layout: AgentLayout | None) -> AgentLayout:
     if layout is not None:
         return layout
-    for holder in (policy, getattr(policy, "policy", None)):
-        found = getattr(holder, "agent_layout", None) or getattr(holder, "layout", None)
-        if isinstance(found, AgentLayout):
-            return found
-    raise TypeError("pass layout= (the policy does not expose an agent_layout)")
+    try:
+        return agent_layout_of(policy)
+    except ValueError as error:
+        raise TypeError("pass layout= (the policy does not expose an agent_layout)") from error
 
 
 # ---------------------------------------------------------------------- LBA
@@ -356,7 +355,8 @@ def evaluate_team(
         raise ValueError(f"n_episodes must be at least 1, got {n_episodes}")
     if count_mode not in ("last", "sum"):
         raise ValueError(f"count_mode must be 'last' or 'sum', got {count_mode!r}")
-    vec_env, layout = as_joint_vec_env(env)
+    vec_env = as_vec_env(env)
+    layout = agent_layout_of(vec_env)
     n_envs = vec_env.num_envs
     quota = np.array([(n_episodes + i) // n_envs for i in range(n_envs)])
     done_counts = np.zeros(n_envs, dtype=int)

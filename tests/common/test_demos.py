@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 from pettingzoo.utils.env import ParallelEnv
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.demos import FORMAT_NAME, JointDemos, Trajectory, corrupt_demos
+from sb3_decairl.common.demo_corruption import corrupt_demos
+from sb3_decairl.common.demos import FORMAT_NAME, JointDemos, Trajectory
 from sb3_decairl.common.joint_env import JointEnv, make_joint_vec_env
 
 

@@ -1,0 +1,426 @@
+"""Demonstration file formats and converters: ``.npz`` (no pickle), imitation-style trajectories, per-agent
+arrays and CSV. :class:`~sb3_decairl.common.demos.JointDemos` exposes each as a method (``save``, ``load``,
+``from_trajectories``, ...); the functions here do the work.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import zipfile
+import zlib
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.demos import (
+    _OPTIONAL_KEYS,
+    _REQUIRED_KEYS,
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    JointDemos,
+    Trajectory,
+    _episode_ends,
+    _field_array,
+)
+from sb3_decairl.common.files import atomic_write
+
+
+# ---------------------------------------------------------------------- .npz
+def save_npz(demos: JointDemos, path: str | os.PathLike[str]) -> None:
+    """Write the demonstrations to ``path`` (the exact name given) as a compressed ``.npz``.
+
+    The archive holds a format marker and version, the layout as a JSON string and the arrays; no
+    pickled objects. It is written to a temporary file in the same directory and renamed, so a crash
+    never leaves a half-written file.
+    """
+    demos.validate()
+    path = os.fspath(path)
+    arrays: dict[str, np.ndarray] = {
+        "format": np.array(FORMAT_NAME),
+        "version": np.array(FORMAT_VERSION, dtype=np.int64),
+        "layout": np.array(json.dumps(demos.layout.to_dict())),
+        "obs": demos.obs,
+        "acts": demos.acts,
+        "next_obs": demos.next_obs,
+        "dones": demos.dones,
+        "episode_index": demos.episode_index,
+        "truncated": demos.truncated,
+    }
+    for name in ("rewards", "action_masks"):
+        if getattr(demos, name) is not None:
+            arrays[name] = getattr(demos, name)
+    atomic_write(path, lambda f: np.savez_compressed(f, **arrays), binary=True)
+
+def load_npz(path: str | os.PathLike[str], layout: AgentLayout | None = None) -> JointDemos:
+    """Read demonstrations written by :meth:`save` and validate them.
+
+    :param path: the ``.npz`` file
+    :param layout: when given, the file's layout must equal it
+    :raises FileNotFoundError: when ``path`` does not exist
+    :raises ValueError: naming the file, for a foreign, truncated or malformed file, or invalid content
+    """
+    path = os.fspath(path)
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"no demonstrations file at {path!r}")
+    try:
+        data = np.load(path, allow_pickle=False)
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise ValueError("it is a single .npy array, not an .npz archive")
+        try:
+            keys = set(data.files)
+            missing = [k for k in _REQUIRED_KEYS if k not in keys]
+            if missing:
+                raise ValueError(f"not a JointDemos archive: it lacks the fields {missing}")
+            content = {k: data[k] for k in _REQUIRED_KEYS + _OPTIONAL_KEYS if k in keys}
+        finally:
+            data.close()
+    except ValueError as exc:
+        raise ValueError(f"cannot read demonstrations from {path!r}: {exc}") from exc
+    except (zipfile.BadZipFile, EOFError, OSError, zlib.error, KeyError) as exc:
+        raise ValueError(f"cannot read demonstrations from {path!r}: truncated or not an .npz file ({exc})") from exc
+    if content["format"].shape != () or str(content["format"]) != FORMAT_NAME:
+        raise ValueError(f"{path!r} is not a JointDemos archive: format marker is {content['format']!r}")
+    version = int(content["version"]) if content["version"].dtype.kind in "iu" and content["version"].shape == () else None
+    if version != FORMAT_VERSION:
+        raise ValueError(f"{path!r}: unsupported JointDemos format version {content['version']!r}, expected {FORMAT_VERSION}")
+    try:
+        file_layout = AgentLayout.from_dict(json.loads(str(content["layout"])))
+    except (ValueError, TypeError, KeyError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path!r}: the field layout is not a valid agent layout ({exc})") from exc
+    if layout is not None and layout != file_layout:
+        raise ValueError(f"{path!r}: the file's layout {file_layout} does not match the expected layout {layout}")
+    try:
+        return JointDemos(
+            content["obs"],
+            content["acts"],
+            content["next_obs"],
+            content["dones"],
+            content["episode_index"],
+            file_layout,
+            rewards=content.get("rewards"),
+            truncated=content.get("truncated"),
+            action_masks=content.get("action_masks"),
+        )
+    except ValueError as exc:
+        raise ValueError(f"{path!r}: {exc}") from exc
+
+
+# ---------------------------------------------------------------------- trajectories
+def from_trajectories(trajectories: Sequence[Any], layout: AgentLayout) -> JointDemos:
+    """Build demonstrations from imitation-style trajectories (duck typed; imitation is not needed).
+
+    Each trajectory has ``obs`` (``T + 1`` global observations), ``acts`` (``T`` joint actions),
+    ``terminal`` (bool) and optionally ``rews`` (``T``). Its last row gets ``dones=True`` and
+    ``truncated = not terminal``. Where every step's info has an ``"action_mask"`` (as
+    :meth:`to_trajectories` writes them), they become ``action_masks``.
+    """
+    if len(trajectories) == 0:
+        raise ValueError("trajectories is empty: the demonstrations are empty")
+    obs, acts, next_obs, dones, truncs, ep, rews = [], [], [], [], [], [], []
+    has_rews = all(getattr(t, "rews", None) is not None for t in trajectories)
+    has_masks = all(
+        getattr(t, "infos", None) is not None
+        and len(t.infos) == len(t.acts)
+        and all(isinstance(i, dict) and "action_mask" in i for i in t.infos)
+        for t in trajectories
+    )
+    for k, traj in enumerate(trajectories):
+        t_obs = _field_array(f"trajectories[{k}].obs", traj.obs, "float")
+        t_acts = np.asarray(traj.acts)
+        n_t = len(t_acts)
+        if n_t == 0:
+            raise ValueError(f"trajectories[{k}].acts is empty: a trajectory needs at least one action")
+        if t_obs.ndim != 2 or t_obs.shape[0] != n_t + 1:
+            raise ValueError(
+                f"trajectories[{k}].obs must have shape [T + 1, {layout.global_obs_dim}] = [{n_t + 1}, "
+                f"{layout.global_obs_dim}] for T = {n_t} actions, got {t_obs.shape}"
+            )
+        obs.append(t_obs[:-1])
+        next_obs.append(t_obs[1:])
+        acts.append(t_acts.reshape(n_t, -1) if t_acts.ndim == 1 else t_acts)
+        d = np.zeros(n_t, dtype=bool)
+        d[-1] = True
+        dones.append(d)
+        tr = np.zeros(n_t, dtype=bool)
+        tr[-1] = not bool(traj.terminal)
+        truncs.append(tr)
+        ep.append(np.full(n_t, k, dtype=np.int64))
+        if has_rews:
+            r = np.asarray(traj.rews).reshape(-1)
+            if r.shape[0] != n_t:
+                raise ValueError(f"trajectories[{k}].rews has {r.shape[0]} entries, expected T = {n_t}")
+            rews.append(r)
+    try:
+        all_acts = np.concatenate(acts)
+    except ValueError as exc:
+        raise ValueError(f"acts of the trajectories have inconsistent shapes: {exc}") from exc
+    masks = None
+    if has_masks:
+        try:
+            masks = np.stack([np.asarray(i["action_mask"]) for t in trajectories for i in t.infos])
+        except ValueError as exc:
+            raise ValueError(f"the action_mask infos of the trajectories have inconsistent shapes: {exc}") from exc
+    return JointDemos(
+        np.concatenate(obs),
+        all_acts,
+        np.concatenate(next_obs),
+        np.concatenate(dones),
+        np.concatenate(ep),
+        layout,
+        rewards=np.concatenate(rews) if has_rews else None,
+        truncated=np.concatenate(truncs),
+        action_masks=masks,
+    )
+
+def to_trajectories(demos: JointDemos) -> list[Trajectory]:
+    """One :class:`Trajectory` per episode (``terminal`` from the last row's ``dones & ~truncated``); with
+    ``action_masks``, each step's info holds its ``"action_mask"``.
+
+    :raises ValueError: when an episode's rows are not consecutive in time (``next_obs`` of a row
+        differs from ``obs`` of the following row), as in a row subsample
+    """
+    out = []
+    for ep in np.unique(demos.episode_index):
+        idx = np.flatnonzero(demos.episode_index == ep)
+        if not np.array_equal(demos.next_obs[idx[:-1]], demos.obs[idx[1:]]):
+            raise ValueError(
+                f"episode {int(ep)} is not a consecutive sequence (next_obs differs from the following obs); "
+                "a row subsample cannot be turned into trajectories"
+            )
+        last = idx[-1]
+        out.append(
+            Trajectory(
+                obs=np.concatenate([demos.obs[idx], demos.next_obs[last : last + 1]]),
+                acts=demos.acts[idx].copy(),
+                infos=None if demos.action_masks is None else [{"action_mask": m} for m in demos.action_masks[idx]],
+                terminal=bool(demos.dones[last] and not demos.truncated[last]),
+                rews=None if demos.rewards is None else demos.rewards[idx].copy(),
+            )
+        )
+    return out
+
+
+# ---------------------------------------------------------------------- per-agent arrays and CSV
+def from_agent_arrays(
+    layout: AgentLayout,
+    agent_obs: Mapping[str, np.ndarray],
+    agent_acts: Mapping[str, np.ndarray],
+    episode_index: np.ndarray | None = None,
+    dones: np.ndarray | None = None,
+    rewards: np.ndarray | None = None,
+) -> JointDemos:
+    """Build demonstrations from per-agent state and action columns (a state/action recogniser's output).
+
+    Rows are time steps in order. ``next_obs`` of a row is the ``obs`` of the following row of the
+    same episode; the final row of each episode is terminal (``dones=True``, ``truncated=False``)
+    and its ``next_obs`` is its own ``obs``, since no later state was observed.
+
+    :param layout: the agent layout
+    :param agent_obs: ``{agent: [N, d_i]}`` local states, exactly one entry per agent of the layout
+    :param agent_acts: ``{agent: [N]}`` (Discrete, integers) or ``{agent: [N, a_i]}`` (Box)
+    :param episode_index: ``[N]`` episode ids (non-decreasing); derived from ``dones`` when not given
+        (one episode when neither is given)
+    :param dones: ``[N]`` episode ends; derived from ``episode_index`` when not given; when both are
+        given they must agree
+    :param rewards: optional ``[N]``
+    """
+    for name, mapping in (("agent_obs", agent_obs), ("agent_acts", agent_acts)):
+        keys = list(mapping.keys())
+        missing = [a for a in layout.agents if a not in mapping]
+        extra = [a for a in keys if a not in layout.agents]
+        if missing or extra:
+            raise ValueError(
+                f"{name} must have one entry per agent {layout.agents}; missing {missing}, unexpected {extra}"
+            )
+    obs_parts = []
+    for agent, dim in zip(layout.agents, layout.obs_dims):
+        arr = _field_array(f"agent_obs[{agent!r}]", agent_obs[agent], "float")
+        if arr.ndim != 2 or arr.shape[1] != dim:
+            raise ValueError(f"agent_obs[{agent!r}] must have shape [N, {dim}], got {arr.shape}")
+        obs_parts.append(arr)
+    n = obs_parts[0].shape[0]
+    act_parts = []
+    for agent, dim in zip(layout.agents, layout.action_dims):
+        name = f"agent_acts[{agent!r}]"
+        arr = _field_array(name, agent_acts[agent], "int" if layout.is_discrete else "float")
+        if layout.is_discrete:
+            if arr.ndim == 2 and arr.shape[1] == 1:
+                arr = arr[:, 0]
+            if arr.ndim != 1:
+                raise ValueError(f"{name} must have shape [N] (one Discrete action per row), got {arr.shape}")
+            arr = arr[:, None]
+        elif arr.ndim != 2 or arr.shape[1] != dim:
+            raise ValueError(f"{name} must have shape [N, {dim}], got {arr.shape}")
+        act_parts.append(arr)
+    for agent, part in zip(layout.agents, obs_parts):
+        if part.shape[0] != n:
+            raise ValueError(f"agent_obs[{agent!r}] has {part.shape[0]} rows, agent_obs[{layout.agents[0]!r}] has {n}")
+    for agent, part in zip(layout.agents, act_parts):
+        if part.shape[0] != n:
+            raise ValueError(f"agent_acts[{agent!r}] has {part.shape[0]} rows but agent_obs has {n}")
+    if n == 0:
+        raise ValueError("agent_obs has 0 rows: the demonstrations are empty")
+    if episode_index is None and dones is None:
+        episode_index = np.zeros(n, dtype=np.int64)
+    if episode_index is None:
+        d = _field_array("dones", dones, "bool")
+        if d.shape != (n,):
+            raise ValueError(f"dones must have shape [{n}], got {d.shape}")
+        episode_index = np.concatenate([[0], np.cumsum(d[:-1])]).astype(np.int64)
+    ep = _field_array("episode_index", episode_index, "int")
+    if ep.shape != (n,):
+        raise ValueError(f"episode_index must have shape [{n}], got {ep.shape}")
+    if (np.diff(ep) < 0).any():
+        row = int(np.argmax(np.diff(ep) < 0)) + 1
+        raise ValueError(f"episode_index must be non-decreasing, got {int(ep[row - 1])} then {int(ep[row])} at row {row}")
+    ends = _episode_ends(ep)
+    if dones is not None:
+        d = _field_array("dones", dones, "bool")
+        if d.shape != (n,):
+            raise ValueError(f"dones must have shape [{n}], got {d.shape}")
+        if not np.array_equal(d, ends):
+            row = int(np.argmax(d != ends))
+            raise ValueError(
+                f"dones disagrees with the episode boundaries of episode_index at row {row} "
+                f"(dones={bool(d[row])}, episode ends={bool(ends[row])})"
+            )
+    obs = np.concatenate(obs_parts, axis=1)
+    next_obs = obs.copy()
+    next_obs[:-1][~ends[:-1]] = obs[1:][~ends[:-1]]
+    return JointDemos(obs, np.concatenate(act_parts, axis=1), next_obs, ends, ep, layout, rewards=rewards)
+
+def csv_columns(layout: AgentLayout) -> list[str]:
+    """The column names of the per-agent CSV format (see :meth:`from_agent_csv`)."""
+    cols = ["episode"]
+    for agent, dim, adim in zip(layout.agents, layout.obs_dims, layout.action_dims):
+        cols += [f"{agent}_obs_{k}" for k in range(dim)]
+        cols += [f"{agent}_act"] if layout.is_discrete else [f"{agent}_act_{j}" for j in range(adim)]
+    return cols
+
+def from_agent_csv(layout: AgentLayout, paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]) -> JointDemos:
+    """Read per-agent state/action columns from CSV files.
+
+    Format: a header row, then one row per time step in order, with the columns (any order)
+
+    - ``episode``: integer episode id, non-decreasing within a file;
+    - ``<agent>_obs_<k>`` for ``k = 0 .. d_i - 1``: the agent's local state;
+    - ``<agent>_act`` (Discrete, an integer) or ``<agent>_act_<j>`` for ``j = 0 .. a_i - 1`` (Box);
+    - optional ``reward``.
+
+    Any other column is an error. Several files are concatenated, each file's episodes after the
+    previous file's (ids renumbered 0, 1, ...). Episode structure as in :meth:`from_agent_arrays`
+    (the last row of an episode is terminal with ``next_obs = obs``). :meth:`to_agent_csv` writes it.
+
+    :param layout: the agent layout
+    :param paths: one CSV path or a sequence of them
+    """
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    if len(paths) == 0:
+        raise ValueError("from_agent_csv needs at least one CSV path")
+    expected = csv_columns(layout)
+    all_rows: list[np.ndarray] = []
+    all_eps: list[np.ndarray] = []
+    rewards: list[np.ndarray] = []
+    offset = 0
+    has_reward: bool | None = None
+    for path in paths:
+        path = os.fspath(path)
+        with open(path, newline="") as f:
+            reader = csv.reader(f)
+            try:
+                header = [h.strip() for h in next(reader)]
+            except StopIteration:
+                raise ValueError(f"{path!r} is empty: the demonstrations are empty") from None
+            missing = [c for c in expected if c not in header]
+            extra = [c for c in header if c not in expected and c != "reward"]
+            if missing or extra:
+                raise ValueError(
+                    f"{path!r}: CSV columns do not match the layout's agents {layout.agents}: "
+                    f"missing {missing}, unexpected {extra}"
+                )
+            if len(set(header)) != len(header):
+                raise ValueError(f"{path!r}: duplicated CSV columns in {header}")
+            file_reward = "reward" in header
+            if has_reward is not None and has_reward != file_reward:
+                raise ValueError(f"{path!r}: the column reward must be in all CSV files or in none")
+            has_reward = file_reward
+            order = [header.index(c) for c in expected]
+            values = []
+            for line_no, row in enumerate(reader, start=2):
+                if not row:
+                    continue
+                if len(row) != len(header):
+                    raise ValueError(f"{path!r} line {line_no}: {len(row)} values, expected {len(header)}")
+                try:
+                    values.append([float(v) for v in row])
+                except ValueError as exc:
+                    raise ValueError(f"{path!r} line {line_no}: {exc}") from exc
+        if not values:
+            raise ValueError(f"{path!r} has no data rows: the demonstrations are empty")
+        table = np.asarray(values, dtype=np.float64)
+        eps = table[:, header.index("episode")]
+        if not np.all(eps == np.round(eps)):
+            raise ValueError(f"{path!r}: the column episode must hold integers")
+        eps = eps.astype(np.int64)
+        if (np.diff(eps) < 0).any():
+            row = int(np.argmax(np.diff(eps) < 0)) + 1
+            raise ValueError(f"{path!r}: the column episode must be non-decreasing (row {row + 1} goes back)")
+        _, renumbered = np.unique(eps, return_inverse=True)
+        all_eps.append(renumbered.astype(np.int64) + offset)
+        offset += int(renumbered.max()) + 1
+        all_rows.append(table[:, order])
+        if file_reward:
+            rewards.append(table[:, header.index("reward")])
+    table = np.concatenate(all_rows)
+    agent_obs: dict[str, np.ndarray] = {}
+    agent_acts: dict[str, np.ndarray] = {}
+    col = 1
+    for agent, dim, adim in zip(layout.agents, layout.obs_dims, layout.action_dims):
+        agent_obs[agent] = table[:, col : col + dim]
+        col += dim
+        if layout.is_discrete:
+            a = table[:, col]
+            if not np.all(a == np.round(a)):
+                raise ValueError(f"the column {agent}_act must hold integer actions")
+            agent_acts[agent] = a.astype(np.int64)
+            col += 1
+        else:
+            agent_acts[agent] = table[:, col : col + adim]
+            col += adim
+    return from_agent_arrays(
+        layout,
+        agent_obs,
+        agent_acts,
+        episode_index=np.concatenate(all_eps),
+        rewards=np.concatenate(rewards) if has_reward else None,
+    )
+
+def to_agent_csv(demos: JointDemos, path: str | os.PathLike[str]) -> None:
+    """Write the per-agent CSV format read by :meth:`from_agent_csv` (atomically).
+
+    ``next_obs`` and ``truncated`` are not stored: the reader rebuilds them from the row order.
+    Floats are written with ``repr``, so float32 values read back exactly.
+    """
+    layout = demos.layout
+    header = csv_columns(layout) + (["reward"] if demos.rewards is not None else [])
+    obs_parts = layout.split_obs(demos.obs)
+    act_parts = layout.split_actions(demos.acts)
+
+    def write(f: Any) -> None:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        for i in range(len(demos)):
+            row: list[str] = [str(int(demos.episode_index[i]))]
+            for o, a in zip(obs_parts, act_parts):
+                row += [repr(float(v)) for v in o[i]]
+                row += [str(int(a[i]))] if layout.is_discrete else [repr(float(v)) for v in a[i]]
+            if demos.rewards is not None:
+                row.append(repr(float(demos.rewards[i])))
+            writer.writerow(row)
+
+    atomic_write(os.fspath(path), write, binary=False)
