@@ -9,9 +9,13 @@ own slice and are untouched by such noise.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
+
+from sb3_decairl.common.joint_env import agent_layout_of
+from sb3_decairl.common.metrics import accepts_action_masks
 
 
 def as_generator(rng: np.random.Generator | int | None) -> np.random.Generator:
@@ -76,3 +80,43 @@ def mislabel_one_hot(
     group[rows, new[rows]] = 1.0
     flat[:, start : start + size] = group
     return flat.reshape(obs.shape)
+
+
+class PerceivingPolicy:
+    """A policy that sees the global state through an agent's imperfect perception.
+
+    At deployment each agent perceives the global state itself; the true state stays with the env.
+    A decentralized actor reads only its own (exactly known) slice and is untouched; an actor that
+    reads the global state (the MMDP ablation) acts on the noisy view of the other agent.
+
+    :param policy: anything with SB3's ``predict``
+    :param perceive: ``(obs, rng) -> perceived obs``
+    :param seed: seed of the perception noise
+    """
+
+    def __init__(self, policy: Any, perceive: Callable[[np.ndarray, np.random.Generator], np.ndarray], seed: int | None = None) -> None:
+        self.policy = policy
+        self.perceive = perceive
+        self.rng = np.random.default_rng(seed)
+        try:
+            self.agent_layout = agent_layout_of(policy)
+        except ValueError:
+            self.agent_layout = None
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+        action_masks: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, Any]:
+        """The wrapped policy's ``predict`` on the perceived observation (masks passed on where it takes them).
+
+        Masks stay those of the true state: each agent's valid actions follow from its own local state.
+        """
+        seen = self.perceive(np.asarray(observation, dtype=np.float32), self.rng)
+        kwargs: dict[str, Any] = {"state": state, "episode_start": episode_start, "deterministic": deterministic}
+        if action_masks is not None and accepts_action_masks(self.policy):
+            kwargs["action_masks"] = action_masks
+        return self.policy.predict(seen, **kwargs)

@@ -16,7 +16,7 @@ from stable_baselines3.common.distributions import (
 from stable_baselines3.common.torch_layers import create_mlp
 from torch import nn
 
-from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution
+from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution, apply_action_mask
 
 MaybeMasks = th.Tensor | np.ndarray | None
 
@@ -205,7 +205,7 @@ class _OnnxActor(nn.Module):
         params = self.policy.action_net(self.policy.latent_net(self.policy._net_input(obs)))
         if self.policy.is_discrete:
             if action_mask is not None:
-                params = th.where(action_mask, params, th.full_like(params, -1e8))
+                params = apply_action_mask(params, action_mask)
             return th.argmax(params, dim=1), params
         action = th.tanh(params) if self.policy.squash_output else params
         return self.policy._postprocess(action), params

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import torch as th
 from gymnasium import spaces
+from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
 from stable_baselines3.common.distributions import (
     DiagGaussianDistribution,
     Distribution,
@@ -31,7 +32,7 @@ from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution
+from sb3_decairl.dec_ppo.distributions import GroupedMaskedCategorical, MaskedCategoricalDistribution, joint_masks_tensor
 from sb3_decairl.dec_ppo.local_policy import LocalPolicy
 
 ACTOR_OBS_CHOICES = ("local", "global")
@@ -62,16 +63,9 @@ def _same_action_space(a: spaces.Space, b: spaces.Space) -> bool:
 
 def _split_masks(action_masks: MaybeMasks, action_dims: Sequence[int], device: th.device) -> list[th.Tensor | None]:
     """Joint mask ``[..., sum_i n_i]`` (sb3-contrib format) -> one boolean mask ``[B, n_i]`` per agent."""
-    if action_masks is None:
+    masks = joint_masks_tensor(action_masks, action_dims, device)
+    if masks is None:
         return [None] * len(action_dims)
-    masks = th.as_tensor(action_masks, device=device).to(th.bool)
-    total = int(sum(action_dims))
-    if masks.shape[-1] != total:
-        raise ValueError(
-            f"action_masks must have last dimension {total} (the agents' masks {list(action_dims)} concatenated), "
-            f"got shape {tuple(masks.shape)}"
-        )
-    masks = masks.reshape(-1, total)
     return list(th.split(masks, list(action_dims), dim=1))
 
 
@@ -432,28 +426,10 @@ class DecActorCriticPolicy(ActorCriticPolicy):
         latent = self.mlp_extractor.actor_nets[0](x)
         return self.action_nets[0](latent).transpose(0, 1)  # [B, n_agents, n]
 
-    def _grouped_log_pi(self, features: th.Tensor, action_masks: MaybeMasks) -> tuple[th.Tensor, th.Tensor | None]:
-        """Normalized log-probabilities ``[B, n_agents, n]`` of every action (masked ones ~ -1e8: probability 0)."""
-        logits = self._grouped_logits(features)
-        masks = None
-        if action_masks is not None:
-            masks = th.as_tensor(action_masks, device=logits.device).to(th.bool)
-            total = int(sum(self._layout.action_dims))
-            if masks.shape[-1] != total:
-                raise ValueError(
-                    f"action_masks must have last dimension {total} (the agents' masks {list(self._layout.action_dims)} "
-                    f"concatenated), got shape {tuple(masks.shape)}"
-                )
-            masks = masks.reshape(logits.shape)
-            logits = th.where(masks, logits, -1e8)
-        return logits - logits.logsumexp(dim=-1, keepdim=True), masks
-
-    @staticmethod
-    def _grouped_entropy(log_pi: th.Tensor, masks: th.Tensor | None) -> th.Tensor:
-        p_log_p = log_pi * log_pi.exp()
-        if masks is not None:
-            p_log_p = th.where(masks, p_log_p, 0.0)
-        return -p_log_p.sum(-1)
+    def _grouped_distribution(self, features: th.Tensor, action_masks: MaybeMasks) -> GroupedMaskedCategorical:
+        """All agents' (masked) categoricals over ``[B, n_agents, n]`` from one batched actor pass."""
+        masks = joint_masks_tensor(action_masks, self._layout.action_dims, features.device)
+        return GroupedMaskedCategorical(self._grouped_logits(features), masks)
 
     def agent_distributions(self, obs: PyTorchObs, action_masks: MaybeMasks = None) -> list[Distribution]:
         """One SB3 ``Distribution`` per agent (in layout order) for the global observations ``obs``.
@@ -486,12 +462,9 @@ class DecActorCriticPolicy(ActorCriticPolicy):
         features = self._features(obs)
         values = self.value_net(self.mlp_extractor.forward_critic(features))
         if self.group_actors:
-            log_pi, _ = self._grouped_log_pi(features, action_masks)
-            if deterministic:
-                actions = log_pi.argmax(dim=-1)
-            else:
-                actions = th.multinomial(log_pi.exp().reshape(-1, log_pi.shape[-1]), 1).reshape(log_pi.shape[:-1])
-            return actions, values, log_pi.gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+            grouped = self._grouped_distribution(features, action_masks)
+            actions = grouped.get_actions(deterministic)
+            return actions, values, grouped.log_prob(actions)
         parts, log_probs = [], []
         for dist in self._distributions_from_features(features, action_masks):
             action = dist.get_actions(deterministic=deterministic)
@@ -516,9 +489,8 @@ class DecActorCriticPolicy(ActorCriticPolicy):
         features = self._features(obs)
         values = self.value_net(self.mlp_extractor.forward_critic(features))
         if self.group_actors:
-            log_pi, masks = self._grouped_log_pi(features, action_masks)
-            acts = actions.reshape(-1, self.n_agents).long().unsqueeze(-1)
-            return values, log_pi.gather(-1, acts).squeeze(-1), self._grouped_entropy(log_pi, masks)
+            grouped = self._grouped_distribution(features, action_masks)
+            return values, grouped.log_prob(actions), grouped.entropy()
         log_probs, entropies = [], []
         for dist, action in zip(self._distributions_from_features(features, action_masks), self._split_actions(actions)):
             log_probs.append(dist.log_prob(action))
@@ -546,13 +518,8 @@ class DecActorCriticPolicy(ActorCriticPolicy):
     def _predict(  # type: ignore[override]
         self, observation: PyTorchObs, deterministic: bool = False, action_masks: MaybeMasks = None
     ) -> th.Tensor:
-        if action_masks is None:
-            action_masks = getattr(self, "_predict_masks", None)
         if self.group_actors:
-            log_pi, _ = self._grouped_log_pi(self._features(observation), action_masks)
-            if deterministic:
-                return log_pi.argmax(dim=-1)
-            return th.multinomial(log_pi.exp().reshape(-1, log_pi.shape[-1]), 1).reshape(log_pi.shape[:-1])
+            return self._grouped_distribution(self._features(observation), action_masks).get_actions(deterministic)
         dists = self.agent_distributions(observation, action_masks)
         return self._join_actions([d.get_actions(deterministic=deterministic) for d in dists])
 
@@ -566,14 +533,13 @@ class DecActorCriticPolicy(ActorCriticPolicy):
     ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
         """SB3's ``predict`` (batched or single global observations) with optional joint ``action_masks``.
 
+        This is sb3-contrib's ``MaskableActorCriticPolicy.predict`` (SB3's ``predict`` passing the masks to
+        ``_predict``), called on this policy rather than copied: it uses only ``BasePolicy`` methods.
+
         :return: joint actions (int64 ``[B, n_agents]`` for Discrete agents, float32 ``[B, joint_dim]`` clipped or
             unsquashed to the bounds for Box agents) and ``state`` unchanged
         """
-        self._predict_masks = action_masks
-        try:
-            return super().predict(observation, state, episode_start, deterministic)
-        finally:
-            self._predict_masks = None
+        return MaskableActorCriticPolicy.predict(self, observation, state, episode_start, deterministic, action_masks)  # type: ignore[arg-type]
 
     def reset_noise(self, n_envs: int = 1) -> None:
         """Sample new gSDE exploration matrices for every agent.
