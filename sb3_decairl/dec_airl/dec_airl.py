@@ -363,6 +363,11 @@ class DecAIRL:
         """The generator's VecEnv (rl-zoo3 closes it after training)."""
         return self.gen_algo.env
 
+    @env.deleter
+    def env(self) -> None:
+        """Drop the generator's env reference (rl-zoo3's ``-optimize`` does ``del model.env`` after a trial)."""
+        self.gen_algo.env = None
+
     def get_env(self) -> VecEnv | None:
         """The generator's VecEnv."""
         return self.gen_algo.get_env()
