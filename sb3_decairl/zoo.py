@@ -1,58 +1,306 @@
-"""rl-zoo3 hook-up: register DecPPO and DecAIRL as zoo algorithms and run the zoo's train/enjoy.
+"""rl-zoo3 hook-up: register DecPPO and DecAIRL as zoo algorithms and run the zoo's train/enjoy/record-video.
 
 rl-zoo3 keeps its algorithms in the module dict ``rl_zoo3.ALGOS`` shared by its ``train``,
-``exp_manager`` and ``enjoy`` modules; adding entries before ``train()`` parses ``--algo`` is the
-documented plug-in route (as SBX does). Use::
+``exp_manager``, ``enjoy`` and ``record_video`` modules, and its hyperparameter samplers in
+``rl_zoo3.hyperparams_opt.HYPERPARAMS_SAMPLER`` (looked up by ``exp_manager``); adding entries before
+``train()`` parses ``--algo`` is the documented plug-in route (as SBX does). Use::
 
     python -m sb3_decairl.zoo train --algo dec_ppo --env sb3_decairl/Feeding-v0 \
-        --conf-file zoo_configs/dec_ppo.yml --gym-packages sb3_decairl
+        --conf-file zoo_configs/dec_ppo.yml
+    python -m sb3_decairl.zoo train --algo dec_ppo --env sb3_decairl/OnionSorting-v0 \
+        --conf-file zoo_configs/dec_ppo.yml -optimize --n-trials 20 \
+        --storage sqlite:///dec_ppo_onion.db --study-name dec_ppo_onion
     python -m sb3_decairl.zoo enjoy --algo dec_ppo --env sb3_decairl/Feeding-v0 -f logs/
+    python -m sb3_decairl.zoo record-video --algo dec_ppo --env sb3_decairl/OnionSorting-v0 -f logs/ -n 200
 
-``--gym-packages sb3_decairl`` registers the joint envs in every (sub)process.
+``--gym-packages sb3_decairl`` (added for ``train`` and ``enjoy`` when missing) registers the joint
+envs in every (sub)process. ``train`` also takes ``--search-space name:value ...`` (our option, not
+the zoo's) to narrow the ``-optimize`` search space (:mod:`sb3_decairl.zoo_samplers`).
+
+Invalid-action masks: DecPPO reads the training env's masks itself, but the zoo's evaluation
+(``EvalCallback``, the ``-optimize`` objective), ``enjoy`` and ``record_video`` call ``predict``
+without them, and the onion line ends an episode on an invalid action. The zoo's evaluation callbacks
+are therefore replaced by mask-aware ones (sb3-contrib's masked evaluation, used when the eval env
+offers ``action_masks()`` and the model's ``predict`` takes them), and ``enjoy``/``record-video`` give
+the loaded model the masks of the env it is run on.
 """
 
 from __future__ import annotations
 
+import contextlib
+import runpy
 import sys
+from collections.abc import Callable, Iterator
+from types import ModuleType
+from typing import Any
+
+from sb3_decairl.zoo_samplers import (
+    convert_dec_airl_params,
+    convert_dec_ppo_params,
+    parse_search_space,
+    sample_dec_airl_params,
+    sample_dec_ppo_params,
+    set_search_space,
+)
 
 ZOO_ALGOS = {"dec_ppo": "DecPPO", "dec_airl": "DecAIRL"}
+ZOO_SAMPLERS: dict[str, Callable[..., dict[str, Any]]] = {"dec_ppo": sample_dec_ppo_params, "dec_airl": sample_dec_airl_params}
+ZOO_CONVERTERS: dict[str, Callable[..., dict[str, Any]]] = {"dec_ppo": convert_dec_ppo_params, "dec_airl": convert_dec_airl_params}
+COMMANDS = ("train", "enjoy", "record-video")
+_ZOO_MODULES = ("rl_zoo3", "rl_zoo3.utils", "rl_zoo3.hyperparams_opt", "rl_zoo3.exp_manager", "rl_zoo3.train", "rl_zoo3.enjoy")
+
+
+def _import_zoo() -> dict[str, ModuleType]:
+    """Import the rl-zoo3 modules that hold the tables; name the module that is missing if that fails."""
+    import importlib
+
+    modules = {}
+    for name in _ZOO_MODULES:
+        try:
+            modules[name] = importlib.import_module(name)
+        except ImportError as error:
+            missing = error.name or "?"
+            hint = (
+                "rl-zoo3 is not installed"
+                if missing.split(".")[0] == "rl_zoo3" and name == _ZOO_MODULES[0]
+                else f"importing {name} failed because module {missing!r} could not be imported"
+            )
+            raise ImportError(
+                f"{hint} ({error}); install the extra: pip install 'sb3-decairl[zoo]'", name=missing
+            ) from error
+    return modules
 
 
 def register_zoo_algos() -> None:
-    """Add ``dec_ppo`` and ``dec_airl`` to rl-zoo3's algorithm table (idempotent)."""
-    try:
-        import rl_zoo3
-        import rl_zoo3.enjoy
-        import rl_zoo3.exp_manager
-        import rl_zoo3.train
-    except ImportError as error:  # pragma: no cover - depends on the optional extra
-        raise ImportError("rl-zoo3 is not installed; install the extra: pip install 'sb3-decairl[zoo]'") from error
+    """Add ``dec_ppo`` and ``dec_airl`` to rl-zoo3's tables (idempotent).
+
+    Algorithms go to ``ALGOS`` (shared by the zoo's modules), samplers and converters to
+    ``HYPERPARAMS_SAMPLER``/``HYPERPARAMS_CONVERTER`` in every module that holds them, and the zoo's
+    evaluation callbacks in ``exp_manager`` become the mask-aware ones of this module.
+
+    :raises ImportError: when rl-zoo3 or one of its own imports is missing (the error's ``name`` is the
+        missing module, e.g. ``"requests"``)
+    """
+    modules = _import_zoo()
     import sb3_decairl
 
+    zoo = modules["rl_zoo3"]
     for key, name in ZOO_ALGOS.items():
-        rl_zoo3.ALGOS[key] = getattr(sb3_decairl, name)
-    for module in (rl_zoo3.train, rl_zoo3.exp_manager, rl_zoo3.enjoy):
-        module.ALGOS = rl_zoo3.ALGOS
+        zoo.ALGOS[key] = getattr(sb3_decairl, name)
+    for module in modules.values():
+        if hasattr(module, "ALGOS"):
+            module.ALGOS = zoo.ALGOS
+    for module in (modules["rl_zoo3.hyperparams_opt"], modules["rl_zoo3.exp_manager"]):
+        module.HYPERPARAMS_SAMPLER.update(ZOO_SAMPLERS)
+        module.HYPERPARAMS_CONVERTER.update(ZOO_CONVERTERS)
+    exp_manager = modules["rl_zoo3.exp_manager"]
+    exp_manager.EvalCallback = mask_aware_eval_callback()
+    exp_manager.TrialEvalCallback = mask_aware_trial_eval_callback()
+
+
+# ---------------------------------------------------------------------- masks at evaluation time
+def _env_has_masks(env: Any) -> bool:
+    """Whether ``env`` (a VecEnv) has discrete actions and offers ``action_masks()``."""
+    from gymnasium import spaces
+    from sb3_contrib.common.maskable.utils import is_masking_supported
+
+    if env is None or not isinstance(getattr(env, "action_space", None), (spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)):
+        return False
+    if callable(getattr(env, "action_masks", None)):
+        return True
+    try:
+        return bool(is_masking_supported(env))
+    except Exception:  # noqa: BLE001 - an env that cannot answer has no masks
+        return False
+
+
+def env_action_masks(env: Any) -> Any:
+    """The joint action masks of a VecEnv (its own ``action_masks()`` first, else its envs')."""
+    from sb3_contrib.common.maskable.utils import get_action_masks
+
+    direct = getattr(env, "action_masks", None)
+    if callable(direct):
+        return direct()
+    return get_action_masks(env)
+
+
+def _model_takes_masks(model: Any) -> bool:
+    from sb3_decairl.common.metrics import accepts_action_masks
+
+    return model is not None and accepts_action_masks(model)
+
+
+_CALLBACK_CLASSES: dict[str, type] = {}
+
+
+def mask_aware_eval_callback() -> type:
+    """An ``EvalCallback`` that evaluates with the eval env's action masks when it has them.
+
+    It is sb3-contrib's ``MaskableEvalCallback`` with masking switched on only when the eval env offers
+    ``action_masks()`` and the model's ``predict`` takes ``action_masks`` (DecPPO, DecAIRL, MaskablePPO);
+    otherwise it evaluates exactly as SB3's ``EvalCallback``.
+    """
+    if "eval" not in _CALLBACK_CLASSES:
+        from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback
+
+        class MaskAwareEvalCallback(MaskableEvalCallback):
+            """``EvalCallback`` that passes the eval env's action masks to ``predict`` where both support them."""
+
+            def __init__(self, *args: Any, **kwargs: Any) -> None:
+                kwargs.setdefault("use_masking", False)
+                super().__init__(*args, **kwargs)
+
+            def _init_callback(self) -> None:
+                super()._init_callback()
+                self.use_masking = _env_has_masks(self.eval_env) and _model_takes_masks(self.model)
+
+        _CALLBACK_CLASSES["eval"] = MaskAwareEvalCallback
+    return _CALLBACK_CLASSES["eval"]
+
+
+def mask_aware_trial_eval_callback() -> type:
+    """rl-zoo3's ``TrialEvalCallback`` (the ``-optimize`` objective) on top of :func:`mask_aware_eval_callback`."""
+    if "trial" not in _CALLBACK_CLASSES:
+        from rl_zoo3.callbacks import TrialEvalCallback
+
+        class MaskAwareTrialEvalCallback(TrialEvalCallback, mask_aware_eval_callback()):  # type: ignore[misc]
+            """The zoo's trial evaluation and pruning, with masked evaluation where supported."""
+
+        _CALLBACK_CLASSES["trial"] = MaskAwareTrialEvalCallback
+    return _CALLBACK_CLASSES["trial"]
+
+
+def with_env_action_masks(model: Any, env: Any) -> Any:
+    """Make ``model.predict`` pass ``env``'s current action masks when called without masks.
+
+    For loops that step ``env`` and call ``model.predict(obs, ...)`` without masks (the zoo's ``enjoy``
+    and ``record_video``). Returns ``model`` unchanged when the env has no masks or the model's
+    ``predict`` does not take them.
+
+    :param model: a loaded model (DecPPO, DecAIRL)
+    :param env: the VecEnv the loop steps
+    """
+    if not (_env_has_masks(env) and _model_takes_masks(model)):
+        return model
+    predict = model.predict
+
+    def predict_with_masks(observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = False,
+                           action_masks: Any = None, **kwargs: Any) -> Any:
+        if action_masks is None:
+            action_masks = env_action_masks(env)
+        return predict(observation, state, episode_start, deterministic, action_masks=action_masks, **kwargs)
+
+    model.predict = predict_with_masks
+    return model
+
+
+class _MaskingLoader:
+    """Stands for an algorithm class in the zoo's ``ALGOS`` during ``enjoy``/``record_video``: ``load``
+    loads the model and gives it the masks of the test env (the ``env`` argument or the last env that
+    ``create_test_env`` made)."""
+
+    def __init__(self, cls: type, test_envs: list[Any]) -> None:
+        self.cls = cls
+        self.test_envs = test_envs
+
+    def load(self, path: Any, *args: Any, **kwargs: Any) -> Any:
+        model = self.cls.load(path, *args, **kwargs)
+        env = kwargs.get("env") or (self.test_envs[-1] if self.test_envs else None)
+        return with_env_action_masks(model, env)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.cls, name)
+
+
+@contextlib.contextmanager
+def _test_time_masks(modules: list[ModuleType]) -> Iterator[None]:
+    """Within the block, ``create_test_env`` and ``ALGOS`` of ``modules`` give loaded Dec models the test env's masks."""
+    import rl_zoo3
+
+    test_envs: list[Any] = []
+    saved = [(m, m.__dict__.get("create_test_env"), m.__dict__.get("ALGOS")) for m in modules]
+
+    def recording_create_test_env(*args: Any, **kwargs: Any) -> Any:
+        env = original(*args, **kwargs)
+        test_envs.append(env)
+        return env
+
+    original = rl_zoo3.utils.__dict__["create_test_env"]
+    algos = dict(rl_zoo3.ALGOS)
+    for key in ZOO_ALGOS:
+        algos[key] = _MaskingLoader(rl_zoo3.ALGOS[key], test_envs)  # type: ignore[assignment]
+    try:
+        for module, _, _ in saved:
+            module.create_test_env = recording_create_test_env
+            module.ALGOS = algos
+        yield
+    finally:
+        for module, create, table in saved:
+            if create is not None:
+                module.create_test_env = create
+            if table is not None:
+                module.ALGOS = table
+
+
+# ---------------------------------------------------------------------- command line
+def _pop_search_space(args: list[str]) -> tuple[list[str], list[str]]:
+    """Split ``--search-space a:b c:d`` (until the next option) off the zoo's arguments."""
+    rest: list[str] = []
+    items: list[str] = []
+    i = 0
+    while i < len(args):
+        if args[i] == "--search-space":
+            i += 1
+            start = i
+            while i < len(args) and not args[i].startswith("-"):
+                items.append(args[i])
+                i += 1
+            if i == start:
+                raise ValueError("--search-space needs at least one name:value entry")
+            continue
+        rest.append(args[i])
+        i += 1
+    return rest, items
 
 
 def main(argv: list[str] | None = None) -> None:
-    """``python -m sb3_decairl.zoo train|enjoy [zoo arguments]``."""
+    """``python -m sb3_decairl.zoo train|enjoy|record-video [zoo arguments]``.
+
+    :param argv: the arguments (default ``sys.argv[1:]``); the first is the command
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or argv[0] not in ("train", "enjoy"):
-        raise SystemExit("usage: python -m sb3_decairl.zoo {train,enjoy} [rl-zoo3 arguments]")
+    if not argv or argv[0] not in COMMANDS:
+        raise SystemExit(f"usage: python -m sb3_decairl.zoo {{{','.join(COMMANDS)}}} [rl-zoo3 arguments]")
     register_zoo_algos()
     command, rest = argv[0], argv[1:]
-    if "--gym-packages" not in rest:
+    rest, search_items = _pop_search_space(rest)
+    if search_items:
+        if command != "train":
+            raise ValueError("--search-space applies to `train ... -optimize` only")
+        set_search_space(**parse_search_space(search_items))
+    if command in ("train", "enjoy") and "--gym-packages" not in rest:
         rest += ["--gym-packages", "sb3_decairl"]
+    saved_argv = sys.argv
     sys.argv = [f"rl_zoo3 {command}", *rest]
-    if command == "train":
-        from rl_zoo3.train import train
+    try:
+        if command == "train":
+            from rl_zoo3.train import train
 
-        train()
-    else:
-        from rl_zoo3.enjoy import enjoy
+            train()
+        elif command == "enjoy":
+            import rl_zoo3.enjoy
 
-        enjoy()
+            with _test_time_masks([rl_zoo3.enjoy]):
+                rl_zoo3.enjoy.enjoy()
+        else:
+            import rl_zoo3.utils
+
+            # record_video is a script: it runs on import as __main__ and takes ALGOS and
+            # create_test_env from rl_zoo3.utils at that moment
+            with _test_time_masks([rl_zoo3.utils]):
+                runpy.run_module("rl_zoo3.record_video", run_name="__main__", alter_sys=False)
+    finally:
+        sys.argv = saved_argv
 
 
 if __name__ == "__main__":
