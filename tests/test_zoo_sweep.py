@@ -1,0 +1,54 @@
+"""benchmarks/zoo_sweep.py: a (tiny) 2-trial sweep exports the study to CSV and plots the best trial's curve."""
+
+import importlib.util
+import json
+import pathlib
+
+import pytest
+
+pytest.importorskip("rl_zoo3")
+optuna = pytest.importorskip("optuna")
+pd = pytest.importorskip("pandas")
+
+from sb3_decairl.zoo_samplers import reset_search_space  # noqa: E402
+
+SCRIPT = pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / "zoo_sweep.py"
+
+
+@pytest.fixture()
+def zoo_sweep():
+    spec = importlib.util.spec_from_file_location("zoo_sweep", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    yield module
+    reset_search_space()
+
+
+def test_two_trial_dec_airl_sweep_on_the_onion_line(zoo_sweep, tmp_path):
+    result = zoo_sweep.main(["--algo", "dec_airl", "--domain", "onion", "--n-trials", "2", "--timesteps", "128",
+                             "--n-evaluations", "2", "--eval-episodes", "1", "--n-envs", "2", "--demo-pairs", "300",
+                             "--pruner", "none", "--output-dir", str(tmp_path), "--log-folder", str(tmp_path / "logs"), "--search-space", "n_steps:[16]",
+                             "batch_size:[32]", "n_epochs:[1]", "net_arch:['64']", "demo_batch_size:[64]",
+                             "reward_hid_sizes:['64']"])
+    stem = tmp_path / "zoo_sweep_dec_airl_onion"
+    table = pd.read_csv(f"{stem}.csv")
+    assert len(table) == 2 and set(table["state"]) == {"COMPLETE"}
+    assert {"params_disc_lr", "params_gen_reward", "params_learning_rate"} <= set(table.columns)
+    assert pathlib.Path(f"{stem}_best.png").stat().st_size > 0
+    assert (tmp_path / "zoo_sweep_onion_demos.npz").exists()
+    saved = json.loads(pathlib.Path(f"{stem}.json").read_text())
+    study = optuna.load_study(study_name="dec_airl_onion", storage=f"sqlite:///{stem}.db")
+    assert saved["best"]["value"] == pytest.approx(study.best_value) == pytest.approx(table["value"].max())
+    assert saved["best"]["params"] == study.best_params
+    assert saved["best"]["curve"]["steps"] == [64, 128]  # evaluations every 128 / 2 env steps
+    assert saved["trials"] == {"COMPLETE": 2} and result["env_id"] == "sb3_decairl/OnionSorting-v0"
+    assert saved["storage"].startswith("sqlite:///") and saved["files"]["png"].endswith("_best.png")
+
+
+def test_bad_budgets_are_refused(zoo_sweep):
+    with pytest.raises(ValueError, match="--n-trials must be >= 1"):
+        zoo_sweep.parse_args(["--n-trials", "0"])
+    with pytest.raises(ValueError, match="cannot exceed --timesteps"):
+        zoo_sweep.parse_args(["--timesteps", "4", "--n-evaluations", "8"])
+    with pytest.raises(ValueError, match="domain must be one of"):
+        zoo_sweep.record_demos("kitchen", 10, pathlib.Path("x.npz"))
