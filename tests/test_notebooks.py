@@ -13,8 +13,12 @@ NOTEBOOKS = sorted((pathlib.Path(__file__).resolve().parents[1] / "notebooks").g
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("TUTORIAL_BUDGET", os.environ.get("TUTORIAL_BUDGET", "40000"))
+    monkeypatch.setenv("FEEDING_TUTORIAL_BUDGET", os.environ.get("FEEDING_TUTORIAL_BUDGET", "2048"))
     notebook = nbformat.read(path, as_version=4)
     NotebookClient(notebook, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
     outputs = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.get("outputs", [])]
     assert not [o for o in outputs if o.get("output_type") == "error"]
     assert (tmp_path / "robot_policy.onnx").exists() or "onion" not in path.stem
+    if "feeding" in path.stem:
+        assert (tmp_path / "feeding_demos.npz").exists() and (tmp_path / "feeding_episode.png").stat().st_size > 0
+        assert any(o.get("output_type") == "display_data" for o in outputs), "the episode frames are shown"
