@@ -263,6 +263,28 @@ def _pop_search_space(args: list[str]) -> tuple[list[str], list[str]]:
     return rest, items
 
 
+def _check_enjoy_rendering(args: list[str]) -> None:
+    """``enjoy`` shows ``rgb_array`` frames with OpenCV: say what to do when it is missing."""
+    if "--no-render" in args or "--env-kwargs" not in args:
+        return
+    start = args.index("--env-kwargs") + 1
+    items = []
+    for item in args[start:]:
+        if item.startswith("-"):
+            break
+        items.append(item)
+    if not any(item.startswith("render_mode:") and "rgb_array" in item for item in items):
+        return
+    try:
+        import cv2  # noqa: F401
+    except ImportError:
+        raise SystemExit(
+            "enjoy shows render_mode 'rgb_array' frames in an OpenCV window (pip install opencv-python, and a display); "
+            "on a headless machine add --no-render, or write an MP4 with "
+            "`python -m sb3_decairl.zoo record-video --algo ... --env ... -f LOG_FOLDER`"
+        ) from None
+
+
 def main(argv: list[str] | None = None) -> None:
     """``python -m sb3_decairl.zoo train|enjoy|record-video [zoo arguments]``.
 
@@ -278,6 +300,8 @@ def main(argv: list[str] | None = None) -> None:
         if command != "train":
             raise ValueError("--search-space applies to `train ... -optimize` only")
         set_search_space(**parse_search_space(search_items))
+    if command == "enjoy":
+        _check_enjoy_rendering(rest)
     if command in ("train", "enjoy") and "--gym-packages" not in rest:
         rest += ["--gym-packages", "sb3_decairl"]
     saved_argv = sys.argv

@@ -255,7 +255,10 @@ def test_record_video_of_the_feeding_team(tmp_path):
     assert len(frames) >= 8 and frames[0].std() > 5  # a picture of the scene, not a blank frame
 
 
-def test_command_line_errors():
+def test_command_line_errors(monkeypatch):
+    monkeypatch.setitem(sys.modules, "cv2", None)  # no OpenCV: enjoy cannot show rgb_array frames
+    with pytest.raises(SystemExit, match="--no-render, or write an MP4 with"):
+        main(["enjoy", "--algo", "dec_ppo", "--env", ONION, "--env-kwargs", "render_mode:'rgb_array'"])
     with pytest.raises(SystemExit, match="usage"):
         main(["fly"])
     with pytest.raises(ValueError, match="unknown search-space parameter 'n_step'"):
