@@ -133,12 +133,38 @@ def _model_takes_masks(model: Any) -> bool:
 _CALLBACK_CLASSES: dict[str, type] = {}
 
 
+def match_normalization_wrappers(training_env: Any, eval_env: Any) -> None:
+    """Give ``eval_env`` the :class:`~sb3_decairl.common.vec_env.KeepRawTerminalObservation` layer that
+    DecPPO puts beneath the training env's ``VecNormalize``.
+
+    SB3's ``sync_envs_normalization`` (run by ``EvalCallback`` before each evaluation) walks both
+    wrapper chains in step and fails when they differ; the zoo builds its eval env as
+    ``VecNormalize(DummyVecEnv)``. The layer only copies terminal observations in the infos.
+
+    :param training_env: the model's VecEnv
+    :param eval_env: the evaluation VecEnv (changed in place)
+    """
+    from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
+
+    from sb3_decairl.common.vec_env import KeepRawTerminalObservation, keep_raw_terminal_observations
+
+    train, evaluation = training_env, eval_env
+    while isinstance(train, VecEnvWrapper) and isinstance(evaluation, VecEnvWrapper):
+        if (isinstance(train, VecNormalize) and isinstance(evaluation, VecNormalize)
+                and isinstance(train.venv, KeepRawTerminalObservation)
+                and not isinstance(evaluation.venv, KeepRawTerminalObservation)):
+            keep_raw_terminal_observations(evaluation)
+        train, evaluation = train.venv, evaluation.venv
+
+
 def mask_aware_eval_callback() -> type:
     """An ``EvalCallback`` that evaluates with the eval env's action masks when it has them.
 
     It is sb3-contrib's ``MaskableEvalCallback`` with masking switched on only when the eval env offers
     ``action_masks()`` and the model's ``predict`` takes ``action_masks`` (DecPPO, DecAIRL, MaskablePPO);
-    otherwise it evaluates exactly as SB3's ``EvalCallback``.
+    otherwise it evaluates exactly as SB3's ``EvalCallback``. Before each evaluation it also matches the
+    eval env's wrappers to DecPPO's training env (:func:`match_normalization_wrappers`), so the
+    ``VecNormalize`` statistics sync (``normalize: true``, the feeding configs).
     """
     if "eval" not in _CALLBACK_CLASSES:
         from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback
@@ -153,6 +179,11 @@ def mask_aware_eval_callback() -> type:
             def _init_callback(self) -> None:
                 super()._init_callback()
                 self.use_masking = _env_has_masks(self.eval_env) and _model_takes_masks(self.model)
+
+            def _on_step(self) -> bool:
+                if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                    match_normalization_wrappers(self.training_env, self.eval_env)
+                return super()._on_step()
 
         _CALLBACK_CLASSES["eval"] = MaskAwareEvalCallback
     return _CALLBACK_CLASSES["eval"]

@@ -141,6 +141,21 @@ def test_optimize_dec_airl_on_the_onion_line(tmp_path, monkeypatch):
         assert trial.params["n_disc_updates_per_round"] in (1, 2)
 
 
+def test_optimize_dec_ppo_on_feeding_searches_gsde(tmp_path):
+    """Box actions: gSDE is searched; the zoo's VecNormalize eval env syncs with DecPPO's training env."""
+    pytest.importorskip("pybullet")
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    main(["train", "--algo", "dec_ppo", "--env", FEEDING, "--conf-file", str(CONFIGS / "dec_ppo.yml"), "-optimize",
+          "--n-trials", "2", "-n", "64", "--eval-episodes", "1", "--pruner", "none", "--no-optim-plots",
+          "--storage", storage, "--study-name", "feeding", "-f", str(tmp_path / "logs"), "--seed", "0",
+          "-params", "n_envs:1", *TINY_SPACE, "n_steps:[32]", "use_sde:[True]"])
+    study = optuna.load_study(study_name="feeding", storage=storage)
+    assert [t.state for t in study.trials] == [optuna.trial.TrialState.COMPLETE] * 2
+    for trial in study.trials:
+        assert trial.params["use_sde"] is True and trial.params["sde_sample_freq"] in (-1, 4, 8, 16)
+        assert -4.0 <= trial.params["log_std_init"] <= 1.0 and np.isfinite(trial.value)
+
+
 def test_a_stored_trial_trains_again_with_its_parameters(tmp_path):
     """`--storage --study-name --trial-id` goes through our converter (HYPERPARAMS_CONVERTER)."""
     study = _optimize(tmp_path, "dec_ppo", [*TINY_SPACE, "activation_fn:['relu']"], "replay")
