@@ -82,9 +82,30 @@ def test_perceiving_policy_changes_what_a_global_state_policy_sees():
     np.testing.assert_array_equal(inner.seen[-1], states)
 
 
-def test_static_metrics_with_perception_noise_on_a_mask_free_policy():
-    out = onion_static_metrics(OnionSortingExpert(), eps=0.3)
-    assert all(0.0 <= v <= 1.0 for k, v in out.items() if k.startswith("lba_"))
+class ReadsTheOther:
+    """A global-state policy that perception noise must affect: each agent acts as the expert unless the OTHER
+    agent's prediction reads "good", where it waits."""
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(observation, dtype=np.float32).reshape(-1, onion_model.GLOBAL_OBS_DIM)
+        other_good = obs.reshape(-1, 2, onion_model.LOCAL_OBS_DIM)[..., 10][:, ::-1] > 0.5
+        actions = OnionSortingExpert().predict(obs)[0]
+        return np.where(other_good, 0, actions).astype(np.int64), state
+
+
+def test_static_metrics_with_perception_noise_match_a_hand_computation():
+    # eps=1 flips every known prediction of the other agent, so each agent's noisy view is deterministic
+    expert = OnionSortingExpert()
+    states = onion_model.JOINT_OBS[expert.reachable_state_indices()]
+    truth = expert.predict(states)[0]
+    policy = ReadsTheOther()
+    clean, noisy = onion_static_metrics(policy, eps=0.0), onion_static_metrics(policy, eps=1.0)
+    for i, agent in enumerate(("robot", "human")):
+        seen = perceive_global_state(states, agent, eps=1.0, rng=np.random.default_rng(0))
+        assert noisy[f"lba_reachable_{agent}"] == float(np.mean(policy.predict(seen)[0][:, i] == truth[:, i]))
+        assert clean[f"lba_reachable_{agent}"] == float(np.mean(policy.predict(states)[0][:, i] == truth[:, i]))
+    assert noisy["lba_reachable_robot"] != clean["lba_reachable_robot"], "the noise reached the policy"
+    assert all(v == 1.0 for k, v in onion_static_metrics(expert, eps=0.0).items() if k.startswith("lba_"))
 
 
 def test_evaluate_onion_reports_clean_and_noisy_rows():

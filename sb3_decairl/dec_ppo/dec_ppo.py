@@ -13,7 +13,7 @@ from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.save_util import load_from_zip_file
-from stable_baselines3.common.type_aliases import GymEnv, Schedule
+from stable_baselines3.common.type_aliases import GymEnv
 from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from torch.nn import functional as F
@@ -21,7 +21,7 @@ from torch.nn import functional as F
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.joint_env import vec_env_mask_getter
 from sb3_decairl.common.vec_env import RAW_TERMINAL_KEY, keep_raw_terminal_observations
-from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer
+from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer, DecRolloutBufferSamples
 from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy, LocalPolicy, has_per_agent_actor_weights
 
 RewardFn = Callable[..., Any]
@@ -54,26 +54,16 @@ def dec_ppo_policy_loss(
     :return: the policy loss (scalar) and the ratios ``[B, n_agents]``
     """
     ratio = th.exp(log_probs - old_log_probs)
-    if ratio.shape[1] > 1:
-        # all agents at once (same values as the loop below up to rounding)
-        adv = advantages.unsqueeze(1)
-        surrogate = th.min(adv * ratio, adv * th.clamp(ratio, 1 - clip_range, 1 + clip_range))
-        return -surrogate.mean(dim=0).sum(), ratio
-    surrogates = []
-    for i in range(ratio.shape[1]):
-        policy_loss_1 = advantages * ratio[:, i]
-        policy_loss_2 = advantages * th.clamp(ratio[:, i], 1 - clip_range, 1 + clip_range)
-        surrogates.append(th.min(policy_loss_1, policy_loss_2).mean())
-    return -th.stack(surrogates).sum(), ratio
+    adv = advantages.unsqueeze(1)
+    surrogate = th.min(adv * ratio, adv * th.clamp(ratio, 1 - clip_range, 1 + clip_range))
+    return -surrogate.mean(dim=0).sum(), ratio
 
 
 def dec_ppo_entropy_loss(entropies: th.Tensor | None, log_probs: th.Tensor) -> th.Tensor:
     """``-sum_i mean(H_i)``; without analytical entropies SB3's estimate ``-mean(-log_prob)`` of the joint policy."""
     if entropies is None:
         return -th.mean(-log_probs.sum(dim=1))
-    if entropies.shape[1] > 1:
-        return -entropies.mean(dim=0).sum()
-    return -th.stack([entropies[:, i].mean() for i in range(entropies.shape[1])]).sum()
+    return -entropies.mean(dim=0).sum()
 
 
 class DecPPO(PPO):
@@ -95,7 +85,11 @@ class DecPPO(PPO):
       rollout in one call before advantages are computed; it may also take ``terminated``, ``truncated``,
       ``action_masks`` and ``agent_log_probs`` by keyword (see :meth:`collect_rollouts`).
 
-    :param reward_fn: optional reward hook; ``None`` learns from the env reward exactly as PPO does
+    :param policy: ``"DecMlpPolicy"`` or a :class:`DecActorCriticPolicy` subclass
+    :param env: the joint env (an SB3 ``VecEnv``, a gymnasium env or a registered id)
+    :param args: PPO's further positional arguments, in PPO's order (``learning_rate``, ``n_steps``, ...)
+    :param reward_fn: optional reward hook (keyword only); ``None`` learns from the env reward exactly as PPO does
+    :param kwargs: PPO's keyword arguments, with PPO's names, defaults and meaning
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {
@@ -109,62 +103,13 @@ class DecPPO(PPO):
         self,
         policy: str | type[DecActorCriticPolicy],
         env: GymEnv | str,
-        learning_rate: float | Schedule = 3e-4,
-        n_steps: int = 2048,
-        batch_size: int = 64,
-        n_epochs: int = 10,
-        gamma: float = 0.99,
-        gae_lambda: float = 0.95,
-        clip_range: float | Schedule = 0.2,
-        clip_range_vf: float | Schedule | None = None,
-        normalize_advantage: bool = True,
-        ent_coef: float = 0.0,
-        vf_coef: float = 0.5,
-        max_grad_norm: float = 0.5,
-        use_sde: bool = False,
-        sde_sample_freq: int = -1,
-        rollout_buffer_class: type[RolloutBuffer] | None = None,
-        rollout_buffer_kwargs: dict[str, Any] | None = None,
-        target_kl: float | None = None,
-        stats_window_size: int = 100,
-        tensorboard_log: str | None = None,
-        policy_kwargs: dict[str, Any] | None = None,
-        verbose: int = 0,
-        seed: int | None = None,
-        device: th.device | str = "auto",
+        *args: Any,
         reward_fn: RewardFn | None = None,
-        _init_setup_model: bool = True,
+        **kwargs: Any,
     ) -> None:
         self.reward_fn = reward_fn
         self.last_rollout_true_rewards: np.ndarray | None = None
-        super().__init__(
-            policy,
-            env,
-            learning_rate=learning_rate,
-            n_steps=n_steps,
-            batch_size=batch_size,
-            n_epochs=n_epochs,
-            gamma=gamma,
-            gae_lambda=gae_lambda,
-            clip_range=clip_range,
-            clip_range_vf=clip_range_vf,
-            normalize_advantage=normalize_advantage,
-            ent_coef=ent_coef,
-            vf_coef=vf_coef,
-            max_grad_norm=max_grad_norm,
-            use_sde=use_sde,
-            sde_sample_freq=sde_sample_freq,
-            rollout_buffer_class=rollout_buffer_class,
-            rollout_buffer_kwargs=rollout_buffer_kwargs,
-            target_kl=target_kl,
-            stats_window_size=stats_window_size,
-            tensorboard_log=tensorboard_log,
-            policy_kwargs=policy_kwargs,
-            verbose=verbose,
-            seed=seed,
-            device=device,
-            _init_setup_model=_init_setup_model,
-        )
+        super().__init__(policy, env, *args, **kwargs)
 
     # ------------------------------------------------------------------ setup
     @property
@@ -367,106 +312,105 @@ class DecPPO(PPO):
         self.logger.record("rollout/relabelled_reward_mean", float(np.mean(rewards)))
 
     # ------------------------------------------------------------------ update
+    def _minibatch_loss(
+        self, batch: DecRolloutBufferSamples, clip_range: float, clip_range_vf: float | None
+    ) -> tuple[th.Tensor, dict[str, th.Tensor]]:
+        """The paper's loss on one minibatch: ``-sum_i L_i + ent_coef * (-sum_i H_i) + vf_coef * (V - V_targ)^2``.
+
+        :return: the loss and its statistics (tensors; per-agent ones ``[n_agents]``)
+        """
+        values, log_probs, entropies = self.policy.evaluate_actions_per_agent(
+            batch.observations, batch.actions, batch.action_masks
+        )
+        values = values.flatten()
+        advantages = batch.advantages
+        if self.normalize_advantage and len(advantages) > 1:
+            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+        policy_loss, ratio = dec_ppo_policy_loss(advantages, log_probs, batch.old_agent_log_prob, clip_range)
+        if clip_range_vf is not None:
+            values = batch.old_values + th.clamp(values - batch.old_values, -clip_range_vf, clip_range_vf)
+        value_loss = F.mse_loss(batch.returns, values)
+        entropy_loss = dec_ppo_entropy_loss(entropies, log_probs)
+        loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
+        with th.no_grad():
+            joint_log_ratio = log_probs.sum(dim=1) - batch.old_log_prob
+            agent_log_ratio = log_probs - batch.old_agent_log_prob
+            stats = {
+                "policy_gradient_loss": policy_loss.detach(),
+                "value_loss": value_loss.detach(),
+                "entropy_loss": entropy_loss.detach(),
+                "approx_kl": th.mean((th.exp(joint_log_ratio) - 1) - joint_log_ratio),
+                "agent_clip_fraction": th.mean((th.abs(ratio - 1) > clip_range).float(), dim=0),
+                "agent_approx_kl": th.mean((th.exp(agent_log_ratio) - 1) - agent_log_ratio, dim=0),
+            }
+            if entropies is not None:
+                stats["agent_entropy"] = entropies.mean(dim=0)
+        return loss, stats
+
     def train(self) -> None:
-        """Update the actors and the critic on the collected rollout (Dec-PPO loss, see :func:`dec_ppo_policy_loss`)."""
+        """Update the actors and the critic on the collected rollout (:meth:`_minibatch_loss` per minibatch).
+
+        As SB3's PPO: ``n_epochs`` passes over minibatches of ``batch_size``, gradient clipping, and ``target_kl``
+        early stopping on the approximate KL of the joint policy (the sum of the agents' KLs).
+        """
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
         clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
-        if self.clip_range_vf is not None:
-            clip_range_vf = self.clip_range_vf(self._current_progress_remaining)  # type: ignore[operator]
-        agents = self.agent_layout.agents
-
-        n_agents = self.agent_layout.n_agents
-
-        # Statistics stay tensors during the update and are converted once at the end: per minibatch one row
-        # [policy loss, value loss, entropy loss, clip fractions (n), approx KLs (n), entropies (n)].
-        stats: list[th.Tensor] = []
-        has_entropy = True
-        continue_training = True
-        approx_kl_divs: list[th.Tensor] = []
+        clip_range_vf = None if self.clip_range_vf is None else self.clip_range_vf(self._current_progress_remaining)  # type: ignore[operator]
+        history: list[dict[str, th.Tensor]] = []
+        epoch_kls: list[th.Tensor] = []
+        loss = th.zeros(())
         for epoch in range(self.n_epochs):
-            approx_kl_divs = []
-            for rollout_data in self.rollout_buffer.get(self.batch_size):
-                values, log_probs, entropies = self.policy.evaluate_actions_per_agent(
-                    rollout_data.observations, rollout_data.actions, rollout_data.action_masks
-                )
-                values = values.flatten()
-                advantages = rollout_data.advantages
-                if self.normalize_advantage and len(advantages) > 1:
-                    advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-
-                policy_loss, ratio = dec_ppo_policy_loss(advantages, log_probs, rollout_data.old_agent_log_prob, clip_range)
-
-                if self.clip_range_vf is None:
-                    values_pred = values
-                else:
-                    values_pred = rollout_data.old_values + th.clamp(
-                        values - rollout_data.old_values, -clip_range_vf, clip_range_vf
-                    )
-                value_loss = F.mse_loss(rollout_data.returns, values_pred)
-
-                entropy_loss = dec_ppo_entropy_loss(entropies, log_probs)
-
-                loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
-
-                with th.no_grad():
-                    log_ratio = log_probs.sum(dim=1) - rollout_data.old_log_prob
-                    approx_kl_div = th.mean((th.exp(log_ratio) - 1) - log_ratio)
-                    approx_kl_divs.append(approx_kl_div)
-                    agent_log_ratio = log_probs - rollout_data.old_agent_log_prob
-                    has_entropy = has_entropy and entropies is not None
-                    stats.append(
-                        th.cat(
-                            [
-                                th.stack([policy_loss, value_loss, entropy_loss]),
-                                th.mean((th.abs(ratio - 1) > clip_range).float(), dim=0),
-                                th.mean((th.exp(agent_log_ratio) - 1) - agent_log_ratio, dim=0),
-                                entropies.mean(dim=0) if entropies is not None else log_probs.new_zeros(n_agents),
-                            ]
-                        )
-                    )
-
-                if self.target_kl is not None and approx_kl_div.item() > 1.5 * self.target_kl:
-                    continue_training = False
+            epoch_kls = []
+            stop = False
+            for batch in self.rollout_buffer.get(self.batch_size):
+                loss, stats = self._minibatch_loss(batch, clip_range, clip_range_vf)
+                history.append(stats)
+                epoch_kls.append(stats["approx_kl"])
+                if self.target_kl is not None and stats["approx_kl"].item() > 1.5 * self.target_kl:
+                    stop = True
                     if self.verbose >= 1:
-                        print(f"Early stopping at step {epoch} due to reaching max kl: {approx_kl_div.item():.2f}")
+                        print(f"Early stopping at step {epoch} due to reaching max kl: {stats['approx_kl'].item():.2f}")
                     break
-
                 self.policy.optimizer.zero_grad()
                 loss.backward()
                 th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
                 self.policy.optimizer.step()
-
             self._n_updates += 1
-            if not continue_training:
+            if stop:
                 break
+        self._log_training(history, epoch_kls, loss, clip_range, clip_range_vf)
 
+    def _log_training(
+        self,
+        history: list[dict[str, th.Tensor]],
+        last_epoch_kls: list[th.Tensor],
+        loss: th.Tensor,
+        clip_range: float,
+        clip_range_vf: float | None,
+    ) -> None:
+        """SB3 PPO's ``train/*`` records, plus each agent's entropy, clip fraction, approximate KL (and std)."""
+        means = {key: th.stack([h[key] for h in history]).mean(dim=0).cpu().numpy() for key in history[0]}
         explained_var = explained_variance(self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten())
-
-        table = th.stack(stats).cpu().numpy().astype(np.float64)
-        agent_clip = table[:, 3 : 3 + n_agents]
-        agent_kl = table[:, 3 + n_agents : 3 + 2 * n_agents]
-        agent_entropy = table[:, 3 + 2 * n_agents :]
-        self.logger.record("train/entropy_loss", float(np.mean(table[:, 2])))
-        self.logger.record("train/policy_gradient_loss", float(np.mean(table[:, 0])))
-        self.logger.record("train/value_loss", float(np.mean(table[:, 1])))
-        self.logger.record("train/approx_kl", float(th.stack(approx_kl_divs).mean().item()) if approx_kl_divs else float("nan"))
-        self.logger.record("train/clip_fraction", float(np.mean(agent_clip)))
+        for key in ("entropy_loss", "policy_gradient_loss", "value_loss"):
+            self.logger.record(f"train/{key}", float(means[key]))
+        self.logger.record("train/approx_kl", float(th.stack(last_epoch_kls).mean()) if last_epoch_kls else float("nan"))
+        self.logger.record("train/clip_fraction", float(np.mean(means["agent_clip_fraction"])))
         self.logger.record("train/loss", loss.item())
         self.logger.record("train/explained_variance", explained_var)
-        for i, agent in enumerate(agents):
-            if has_entropy:
-                self.logger.record(f"train/{agent}/entropy", float(np.mean(agent_entropy[:, i])))
-            self.logger.record(f"train/{agent}/clip_fraction", float(np.mean(agent_clip[:, i])))
-            self.logger.record(f"train/{agent}/approx_kl", float(np.mean(agent_kl[:, i])))
+        for i, agent in enumerate(self.agent_layout.agents):
+            if "agent_entropy" in means:
+                self.logger.record(f"train/{agent}/entropy", float(means["agent_entropy"][i]))
+            self.logger.record(f"train/{agent}/clip_fraction", float(means["agent_clip_fraction"][i]))
+            self.logger.record(f"train/{agent}/approx_kl", float(means["agent_approx_kl"][i]))
         if not self.agent_layout.is_discrete:
-            stds = [self.policy.agent_std(a).mean().item() for a in agents]
+            stds = [self.policy.agent_std(a).mean().item() for a in self.agent_layout.agents]
             self.logger.record("train/std", float(np.mean(stds)))
-            for agent, std in zip(agents, stds):
+            for agent, std in zip(self.agent_layout.agents, stds):
                 self.logger.record(f"train/{agent}/std", std)
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/clip_range", clip_range)
-        if self.clip_range_vf is not None:
+        if clip_range_vf is not None:
             self.logger.record("train/clip_range_vf", clip_range_vf)
 
     # ------------------------------------------------------------------ inference

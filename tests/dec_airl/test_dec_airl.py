@@ -229,9 +229,13 @@ def test_save_load_round_trip(demos, tmp_path):
     with pytest.raises(ValueError, match="demonstrations"):
         loaded.learn(128)
     loaded.demos = demos
+    steps_before = {k: float(v["step"]) for k, v in loaded.disc_optimizer.state_dict()["state"].items()}
     loaded.learn(2 * 32 * 4)
     assert loaded.num_timesteps >= 2 * 32 * 4
-    # the loaded trainer's discriminator was trained further (not just the policy)
+    # the loaded discriminator went on from the saved optimizer state: exactly 2 rounds x its updates more
+    steps_after = {k: float(v["step"]) for k, v in loaded.disc_optimizer.state_dict()["state"].items()}
+    expected = 2 * loaded.n_disc_updates_per_round
+    assert all(steps_after[k] == steps_before[k] + expected for k in steps_before), (steps_before, steps_after)
     assert not np.array_equal(loaded.reward(obs, acts), trainer.reward(obs, acts))
 
     with_demos = DecAIRL.load(path, env=OnionSortingVecEnv(4, seed=2), demos=demos)

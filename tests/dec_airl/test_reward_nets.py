@@ -96,4 +96,4 @@ def test_unknown_activation_and_gamma_are_refused(box_layout):
         build_reward_net(box_layout, activation="swishy")
     with pytest.raises(ValueError, match="gamma"):
         build_reward_net(box_layout, gamma=1.5)
-    assert np.isfinite(build_reward_net(box_layout).gamma)
+    assert build_reward_net(box_layout).gamma == 0.99  # the default discount of the shaping term

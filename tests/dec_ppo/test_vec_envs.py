@@ -17,7 +17,9 @@ def test_dec_ppo_learns_on_subprocess_workers():
         model.learn(64)
         assert model.num_timesteps == 64
         assert any(not np.allclose(a.numpy(), b.detach().numpy()) for a, b in zip(before, model.policy.parameters()))
-        assert model.rollout_buffer.action_masks is not None, "masks come through env_method from the workers"
+        buffer = model.rollout_buffer
+        assert buffer.has_masks, "masks come through env_method from the workers"
+        assert not buffer.action_masks.all(), "the workers' masks forbid some actions"
     finally:
         venv.close()
 
