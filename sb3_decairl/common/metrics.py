@@ -19,7 +19,7 @@ import numpy as np
 from scipy import stats
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env
+from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env, vec_env_mask_getter
 
 PolicyLike = Any
 #: Keys of the batch-mode counts read from the env's infos by :func:`evaluate_team`.
@@ -357,18 +357,11 @@ def evaluate_team(
         raise ValueError(f"count_mode must be 'last' or 'sum', got {count_mode!r}")
     vec_env = as_vec_env(env)
     layout = agent_layout_of(vec_env)
-    n_envs = vec_env.num_envs
-    quota = np.array([(n_episodes + i) // n_envs for i in range(n_envs)])
-    done_counts = np.zeros(n_envs, dtype=int)
+    get_masks = vec_env_mask_getter(vec_env, layout) if use_action_masks else None
+    if use_action_masks and get_masks is None:
+        raise ValueError("use_action_masks=True but the env offers no action masks")
+    tally = _EpisodeTally(vec_env.num_envs, n_episodes, count_keys, count_mode)
     rng = np.random.default_rng(seed)
-    cur_reward = np.zeros(n_envs)
-    cur_steps = np.zeros(n_envs, dtype=int)
-    cur_adverse = np.zeros(n_envs, dtype=int)
-    cur_counts: list[dict[str, float]] = [{} for _ in range(n_envs)]
-    ep_rewards: list[float] = []
-    ep_steps: list[int] = []
-    ep_adverse: list[int] = []
-    ep_counts: list[dict[str, float]] = []
     bar = None
     if progress_bar:
         from tqdm.auto import tqdm
@@ -378,57 +371,103 @@ def evaluate_team(
         vec_env.seed(seed)
     obs = vec_env.reset()
     state = None
-    episode_start = np.ones(n_envs, dtype=bool)
-    while np.any(done_counts < quota):
-        seen = obs
-        if perception is not None:
-            seen = np.asarray(perception(np.array(obs, dtype=np.float32, copy=True), rng), dtype=np.float32)
-            if seen.shape != obs.shape:
-                raise ValueError(f"perception must keep the observation shape {obs.shape}, got {seen.shape}")
-        masks = np.asarray(vec_env.env_method("action_masks"), dtype=bool) if use_action_masks else None
+    episode_start = np.ones(vec_env.num_envs, dtype=bool)
+    while not tally.complete:
         actions, state = joint_predict(
-            policy, seen, layout, state=state, episode_start=episode_start, deterministic=deterministic, action_masks=masks
+            policy, _perceived(obs, perception, rng), layout, state=state, episode_start=episode_start,
+            deterministic=deterministic, action_masks=None if get_masks is None else get_masks(),
         )
         obs, rewards, dones, infos = vec_env.step(actions if layout.is_discrete else actions.astype(np.float32))
         step_adverse = None
         if vec_adverse is not None:
-            step_adverse = np.asarray(vec_adverse(vec_env)).reshape(n_envs).astype(np.int64)
-        for i in range(n_envs):
-            if done_counts[i] >= quota[i]:
-                continue
-            cur_reward[i] += float(rewards[i])
-            cur_steps[i] += 1
-            cur_adverse[i] += int(step_adverse[i]) if step_adverse is not None else count_adverse(infos[i], adverse_key)
-            for key, value in _read_counts(infos[i], count_keys).items():
-                cur_counts[i][key] = value + (cur_counts[i].get(key, 0.0) if count_mode == "sum" else 0.0)
-            if dones[i]:
-                ep_rewards.append(float(cur_reward[i]))
-                ep_steps.append(int(cur_steps[i]))
-                ep_adverse.append(int(cur_adverse[i]))
-                ep_counts.append(cur_counts[i])
-                cur_reward[i], cur_steps[i], cur_adverse[i], cur_counts[i] = 0.0, 0, 0, {}
-                done_counts[i] += 1
-                if bar is not None:
-                    bar.update(1)
+            step_adverse = np.asarray(vec_adverse(vec_env)).reshape(vec_env.num_envs).astype(np.int64)
+        finished = tally.add_step(rewards, dones, infos, step_adverse, adverse_key)
+        if bar is not None:
+            bar.update(finished)
         episode_start = np.asarray(dones, dtype=bool)
     if bar is not None:
         bar.close()
-    result: dict[str, Any] = {
-        "rewards": np.asarray(ep_rewards),
-        "steps": np.asarray(ep_steps),
-        "adverse": np.asarray(ep_adverse),
-        "n_episodes": len(ep_rewards),
-    }
-    for name, key in (("reward", "rewards"), ("steps", "steps"), ("adverse", "adverse")):
-        result[f"mean_{name}"] = float(np.mean(result[key]))
-        result[f"std_{name}"] = float(np.std(result[key]))
-    present = [k for k in count_keys if any(k in c for c in ep_counts)]
-    for key in present:
-        result[key] = np.asarray([c.get(key, 0.0) for c in ep_counts])
-    if all(k in present for k in COUNT_KEYS):
-        pr = team_precision_recall(*(float(result[k].sum()) for k in COUNT_KEYS))
-        result["precision"], result["recall"] = pr["precision"], pr["recall"]
-    return result
+    return tally.summary()
+
+
+def _perceived(
+    obs: np.ndarray, perception: Callable[[np.ndarray, np.random.Generator], np.ndarray] | None, rng: np.random.Generator
+) -> np.ndarray:
+    """What the policies see: the observations through ``perception`` (the env keeps the true state)."""
+    if perception is None:
+        return obs
+    seen = np.asarray(perception(np.array(obs, dtype=np.float32, copy=True), rng), dtype=np.float32)
+    if seen.shape != obs.shape:
+        raise ValueError(f"perception must keep the observation shape {obs.shape}, got {seen.shape}")
+    return seen
+
+
+class _EpisodeTally:
+    """Running per-env totals (reward, steps, adverse interactions, batch counts) and the finished episodes.
+
+    Env ``i`` contributes exactly ``(n_episodes + i) // n_envs`` episodes, as SB3's ``evaluate_policy``.
+    """
+
+    def __init__(self, n_envs: int, n_episodes: int, count_keys: Sequence[str], count_mode: str) -> None:
+        self.quota = np.array([(n_episodes + i) // n_envs for i in range(n_envs)])
+        self.done_counts = np.zeros(n_envs, dtype=int)
+        self.count_keys = count_keys
+        self.count_mode = count_mode
+        self.current = [self._fresh() for _ in range(n_envs)]
+        self.episodes: list[dict[str, Any]] = []
+
+    @staticmethod
+    def _fresh() -> dict[str, Any]:
+        return {"reward": 0.0, "steps": 0, "adverse": 0, "counts": {}}
+
+    @property
+    def complete(self) -> bool:
+        return bool(np.all(self.done_counts >= self.quota))
+
+    def add_step(
+        self,
+        rewards: np.ndarray,
+        dones: np.ndarray,
+        infos: Sequence[Mapping[str, Any]],
+        step_adverse: np.ndarray | None,
+        adverse_key: str | Callable[[Mapping[str, Any]], Any] | None,
+    ) -> int:
+        """Add one step of every env still short of its quota; return how many episodes it finished."""
+        finished = 0
+        for i, cur in enumerate(self.current):
+            if self.done_counts[i] >= self.quota[i]:
+                continue
+            cur["reward"] += float(rewards[i])
+            cur["steps"] += 1
+            cur["adverse"] += int(step_adverse[i]) if step_adverse is not None else count_adverse(infos[i], adverse_key)
+            for key, value in _read_counts(infos[i], self.count_keys).items():
+                cur["counts"][key] = value + (cur["counts"].get(key, 0.0) if self.count_mode == "sum" else 0.0)
+            if dones[i]:
+                self.episodes.append(cur)
+                self.current[i] = self._fresh()
+                self.done_counts[i] += 1
+                finished += 1
+        return finished
+
+    def summary(self) -> dict[str, Any]:
+        """Per-episode arrays, their means and standard deviations, and precision/recall when counted."""
+        result: dict[str, Any] = {
+            "rewards": np.asarray([e["reward"] for e in self.episodes]),
+            "steps": np.asarray([e["steps"] for e in self.episodes]),
+            "adverse": np.asarray([e["adverse"] for e in self.episodes]),
+            "n_episodes": len(self.episodes),
+        }
+        for name, key in (("reward", "rewards"), ("steps", "steps"), ("adverse", "adverse")):
+            result[f"mean_{name}"] = float(np.mean(result[key]))
+            result[f"std_{name}"] = float(np.std(result[key]))
+        counts = [e["counts"] for e in self.episodes]
+        present = [k for k in self.count_keys if any(k in c for c in counts)]
+        for key in present:
+            result[key] = np.asarray([c.get(key, 0.0) for c in counts])
+        if all(k in present for k in COUNT_KEYS):
+            pr = team_precision_recall(*(float(result[k].sum()) for k in COUNT_KEYS))
+            result["precision"], result["recall"] = pr["precision"], pr["recall"]
+        return result
 
 
 # ---------------------------------------------------------------------- significance and reporting
