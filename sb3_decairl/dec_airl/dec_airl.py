@@ -324,8 +324,7 @@ class DecAIRL:
             gen_log_pi = self._log_policy(gen[0], gen[1], self._generator_masks(obs, action_masks))
         else:
             gen_log_pi = th.as_tensor(np.asarray(agent_log_probs).sum(axis=1), dtype=th.float32, device=self.device)
-        for _ in range(self.n_disc_updates_per_round):
-            self._disc_step(gen, gen_log_pi)
+        self._disc_steps(gen, gen_log_pi)
         with th.no_grad():
             self.reward_net.eval()
             f = self.reward_net(*gen)
@@ -360,20 +359,37 @@ class DecAIRL:
         ``log pi`` under ``action_masks`` (joint, ``[B, sum_i n_i]``; ``None``: unmasked)."""
         return self.reward_net(obs, acts, next_obs, terminated) - self._log_policy(obs, acts, action_masks)
 
-    def _disc_step(self, gen: tuple[th.Tensor, ...], gen_log_pi: th.Tensor) -> None:
-        """One discriminator step on a batch of expert rows and as many rollout rows."""
+    def _disc_steps(self, gen: tuple[th.Tensor, ...], gen_log_pi: th.Tensor) -> None:
+        """``n_disc_updates_per_round`` discriminator steps, each on ``demo_batch_size`` expert rows and as many
+        rollout rows. The policy does not change during them, so the expert rows' ``log pi`` of all steps is
+        computed in one pass."""
+        k = self.n_disc_updates_per_round
+        if k == 0:
+            return
         n_gen = gen[0].shape[0]
         n = min(self.demo_batch_size, n_gen)
-        gen_idx = th.as_tensor(self._rng.integers(0, n_gen, size=n), device=self.device)
         rows = self._expert_rows
-        idx = rows[self._rng.choice(len(rows), size=n, replace=n > len(rows))]
+        draws = []
+        for _ in range(k):
+            gen_idx = th.as_tensor(self._rng.integers(0, n_gen, size=n), device=self.device)
+            draws.append((gen_idx, rows[self._rng.choice(len(rows), size=n, replace=n > len(rows))]))
         demos = self.demos
-        exp_batch = self._to_tensors(demos.obs[idx], demos.acts[idx], demos.next_obs[idx], demos.terminals[idx])
-        exp_masks = None if self._expert_masks is None else self._expert_masks[idx]
-        exp_log_pi = self._log_policy(exp_batch[0], exp_batch[1], exp_masks)
-        batch = [th.cat([e, x[gen_idx]]) for e, x in zip(exp_batch, gen)]
-        labels = th.cat([th.ones(n, device=self.device), th.zeros(n, device=self.device)])
-        logits = self.reward_net(*batch) - th.cat([exp_log_pi, gen_log_pi[gen_idx]])
+        all_idx = np.concatenate([idx for _, idx in draws])
+        expert = self._to_tensors(demos.obs[all_idx], demos.acts[all_idx], demos.next_obs[all_idx], demos.terminals[all_idx])
+        masks = None if self._expert_masks is None else self._expert_masks[all_idx]
+        expert_log_pi = self._log_policy(expert[0], expert[1], masks)
+        for step, (gen_idx, _) in enumerate(draws):
+            part = slice(step * n, (step + 1) * n)
+            self._disc_step([x[part] for x in expert], expert_log_pi[part], [x[gen_idx] for x in gen], gen_log_pi[gen_idx])
+
+    def _disc_step(
+        self, expert: list[th.Tensor], expert_log_pi: th.Tensor, gen: list[th.Tensor], gen_log_pi: th.Tensor
+    ) -> None:
+        """One discriminator step: binary cross-entropy, expert rows labelled 1, rollout rows 0."""
+        n = expert[0].shape[0]
+        batch = [th.cat([e, x]) for e, x in zip(expert, gen)]
+        labels = th.cat([th.ones(n, device=self.device), th.zeros(gen[0].shape[0], device=self.device)])
+        logits = self.reward_net(*batch) - th.cat([expert_log_pi, gen_log_pi])
         loss = F.binary_cross_entropy_with_logits(logits, labels)
         self.disc_optimizer.zero_grad()
         loss.backward()
