@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import inspect
-from collections.abc import Callable
+import io
+import os
+import pathlib
+from collections.abc import Callable, Iterable
 from typing import Any, ClassVar
 
 import numpy as np
@@ -19,6 +22,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from torch.nn import functional as F
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import vec_env_mask_getter
 from sb3_decairl.common.vec_env import RAW_TERMINAL_KEY, keep_raw_terminal_observations
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer, DecRolloutBufferSamples
@@ -162,6 +166,30 @@ class DecPPO(PPO):
             self.policy_kwargs = {**self.policy_kwargs, "group_actors": False}
             self._setup_model()
         super().set_parameters(params, exact_match=exact_match, device=device)
+
+    def save(
+        self,
+        path: str | os.PathLike[str] | io.BufferedIOBase,
+        exclude: Iterable[str] | None = None,
+        include: Iterable[str] | None = None,
+    ) -> None:
+        """SB3's ``save``, written atomically to a path: serialized in memory, written to a temporary file beside
+        ``path`` and renamed onto it, so a crash (or a ``CheckpointCallback`` killed mid-save) never leaves a
+        half-written model and the previous file stays loadable. As SB3, a path without suffix gets ``.zip``.
+
+        Loading SB3's format (:meth:`load`) unpickles its ``data`` entry with cloudpickle, as SB3 does: load
+        only models you trust.
+        """
+        if not isinstance(path, (str, os.PathLike)):
+            super().save(path, exclude=exclude, include=include)
+            return
+        target = pathlib.Path(path)
+        if not target.suffix:
+            target = target.with_suffix(".zip")
+        buffer = io.BytesIO()
+        super().save(buffer, exclude=exclude, include=include)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(str(target), lambda f: f.write(buffer.getvalue()), binary=True)
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "reward_fn", "last_rollout_true_rewards"]

@@ -368,3 +368,28 @@ def test_one_agent_cartpole_learns_like_ppo():
         eval_env = make_joint_vec_env(OneAgentCartPole, n_envs=1, seed=100)
         results[cls.__name__], _ = evaluate_policy(model, eval_env, n_eval_episodes=10)
     assert results["DecPPO"] > 400 and results["PPO"] > 400
+
+
+def test_save_is_atomic_and_keeps_the_previous_file_on_failure(tmp_path, monkeypatch):
+    env = make_joint_vec_env(CounterEnv, n_envs=2, seed=1)
+    model = DecPPO("DecMlpPolicy", env, seed=5, **SMALL)
+    model.save(tmp_path / "model")
+    path = tmp_path / "model.zip"
+    assert path.exists(), "a path without suffix gets .zip, as in SB3"
+    before = path.read_bytes()
+    model.learn(128)
+
+    def broken_write(*args, **kwargs):
+        raise OSError("disk full")
+
+    import stable_baselines3.common.save_util as save_util
+
+    monkeypatch.setattr(save_util.zipfile.ZipFile, "writestr", broken_write)
+    with pytest.raises(OSError, match="disk full"):
+        model.save(path)
+    monkeypatch.undo()
+    assert path.read_bytes() == before, "the previous model is untouched"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model.zip"], "no temporary file is left behind"
+    DecPPO.load(path)
+    model.save(path)
+    assert path.read_bytes() != before
