@@ -327,8 +327,7 @@ class DecAIRL:
         self._disc_steps(gen, gen_log_pi)
         with th.no_grad():
             self.reward_net.eval()
-            f = self.reward_net(*gen)
-            g = self.reward_net.base(gen[0], gen[1])
+            f, g = self.reward_net.forward_parts(*gen)
             self.reward_net.train()
         rewards = self.generator_reward(f, gen_log_pi)
         logger = self.gen_algo.logger

@@ -155,16 +155,17 @@ def _is_onion_state(rows: np.ndarray) -> np.ndarray:
 
 
 def _record_reward_net_inputs(trainer, monkeypatch):
+    """Record every (obs, next_obs, terminal flags) batch the shaped reward net evaluates (disc steps, relabel)."""
     seen = {"obs": [], "next_obs": [], "dones": []}
-    forward = trainer.reward_net.forward
+    forward_parts = trainer.reward_net.forward_parts
 
-    def recording_forward(obs, acts, next_obs, dones):
+    def recording_forward_parts(obs, acts, next_obs, dones):
         seen["obs"].append(obs.detach().cpu().numpy().copy())
         seen["next_obs"].append(next_obs.detach().cpu().numpy().copy())
         seen["dones"].append(dones.detach().cpu().numpy().copy())
-        return forward(obs, acts, next_obs, dones)
+        return forward_parts(obs, acts, next_obs, dones)
 
-    monkeypatch.setattr(trainer.reward_net, "forward", recording_forward)
+    monkeypatch.setattr(trainer.reward_net, "forward_parts", recording_forward_parts)
     return seen
 
 
