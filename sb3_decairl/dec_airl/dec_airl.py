@@ -43,7 +43,12 @@ _FORMAT = "sb3_decairl.DecAIRL/1"
 DEFAULT_ROLLOUT_SIZE = 4096
 #: Default DecPPO policy arguments of the generator (merged under the user's ``policy_kwargs``).
 DEFAULT_POLICY_KWARGS: dict[str, Any] = {"net_arch": {"pi": [64, 64], "vf": [64, 64]}}
-#: Generator defaults that work on both domains (small nets, short rollouts, few epochs).
+#: Generator defaults (DecPPO arguments). They differ from the paper's (learning rate 3e-4, batch 128,
+#: gamma = lambda = 0.95, about 1e5 iterations): lr 1e-3 with batches of 512 and 5 epochs per round of 4,096
+#: transitions take larger, fewer steps, which fits a 300k-step budget on 2 CPU cores (with them Dec-AIRL ends
+#: at LBA 1.0 on every expert-reachable onion state in 10 of 10 seeds, benchmarks/onion_end_of_budget.py);
+#: gamma 0.99 is the discount of the onion expert (value iteration at 0.99) and of SB3's PPO. The paper's
+#: settings were not measured at this budget.
 DEFAULT_GEN_KWARGS: dict[str, Any] = {
     "learning_rate": 1e-3,
     "batch_size": 512,
@@ -114,7 +119,8 @@ class DecAIRL:
     :param tensorboard_log: tensorboard folder of the generator's logger
     :param device: torch device
     :param gen_kwargs: further DecPPO arguments (``n_steps``, ``learning_rate``, ``use_sde``, ...); they
-        override ``DEFAULT_GEN_KWARGS``. rl-zoo3 passes them as keyword arguments.
+        override ``DEFAULT_GEN_KWARGS`` (which differ from the paper's settings, see there for why).
+        ``n_steps`` defaults to ``ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``. rl-zoo3 passes them as keyword arguments.
     """
 
     def __init__(
