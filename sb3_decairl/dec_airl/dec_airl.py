@@ -98,7 +98,8 @@ class DecAIRL:
     :param gen_algo: a ready :class:`DecPPO` generator; built with ``DEFAULT_GEN_KWARGS`` and ``gen_kwargs`` when ``None``
     :param reward_net: a :class:`ShapedRewardNet`; built with ``reward_hid_sizes``/``potential_hid_sizes`` when ``None``
     :param demo_batch_size: expert transitions (and as many generator transitions) per discriminator update
-    :param n_disc_updates_per_round: discriminator gradient steps after each rollout
+    :param n_disc_updates_per_round: discriminator gradient steps after each rollout (2: with 4 the onion results
+        were the same, 10/10 seeds, at 0.71x of DecPPO's throughput instead of 0.84x)
     :param disc_lr: Adam learning rate of the discriminator
     :param gen_reward: generator reward: ``"airl"`` = ``log D - log(1 - D)`` = ``f - log pi`` (paper eq. 2),
         ``"softplus"`` = ``-log(1 - D)`` (the authors' code), ``"shaped"`` = ``f`` (imitation's choice)
@@ -131,7 +132,7 @@ class DecAIRL:
         gen_algo: DecPPO | None = None,
         reward_net: ShapedRewardNet | None = None,
         demo_batch_size: int = 1024,
-        n_disc_updates_per_round: int = 4,
+        n_disc_updates_per_round: int = 2,
         disc_lr: float = 1e-3,
         gen_reward: str = "airl",
         reward_hid_sizes: Sequence[int] = DEFAULT_REWARD_HID_SIZES,
