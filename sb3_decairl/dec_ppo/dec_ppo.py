@@ -19,6 +19,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from torch.nn import functional as F
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.compat import vec_env_has_attr
 from sb3_decairl.common.joint_env import vec_env_mask_getter
 from sb3_decairl.common.vec_env import RAW_TERMINAL_KEY, keep_raw_terminal_observations
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer
@@ -177,7 +178,7 @@ class DecPPO(PPO):
         if env is None:
             raise ValueError("DecPPO needs an agent layout: give an env with `agent_layout` or policy_kwargs['agent_layout']")
         layout = getattr(env, "agent_layout", None)
-        if layout is None and env.has_attr("agent_layout"):
+        if layout is None and vec_env_has_attr(env, "agent_layout"):
             layout = env.get_attr("agent_layout")[0]
         if layout is None:
             raise ValueError(

@@ -30,6 +30,7 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, Flatten
 from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
 from torch import nn
 
+from sb3_decairl.common import compat
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution
 from sb3_decairl.dec_ppo.local_policy import LocalPolicy
@@ -584,6 +585,13 @@ class DecActorCriticPolicy(ActorCriticPolicy):
             raise ValueError("reset_noise() is only available when using gSDE (use_sde=True)")
         for agent, dist in enumerate(self.agent_dists):
             dist.sample_weights(self.log_stds[self.agent_groups[agent]], batch_size=n_envs)  # type: ignore[union-attr]
+
+    @classmethod
+    def load(cls, path: str, device: th.device | str = "auto") -> DecActorCriticPolicy:  # type: ignore[override]
+        """SB3's ``BasePolicy.load`` (a file written by ``policy.save``), on both supported SB3 stacks."""
+        if compat.POLICY_LOAD_NEEDS_WEIGHTS_ONLY_FALSE:
+            return compat.sb3_policy_load(cls, path, device)
+        return super().load(path, device=device)
 
     def load_state_dict(self, state_dict: Any, strict: bool = True, assign: bool = False) -> Any:  # type: ignore[override]
         """``nn.Module.load_state_dict``; grouped actors also accept per-agent weights (``actor_nets.<agent>.*``)."""

@@ -10,6 +10,7 @@ from pettingzoo.test import parallel_api_test
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import sb3_decairl  # noqa: F401  (registers the gymnasium ids)
+from sb3_decairl.common.compat import gymnasium_check_env_kwargs
 from sb3_decairl.common.joint_env import JointEnv
 from sb3_decairl.envs import feeding_scene as fs
 from sb3_decairl.envs.feeding import ROBOT_PERCEIVED_HUMAN, FeedingEnv, make_joint_feeding_env
@@ -77,7 +78,7 @@ def test_gymnasium_and_sb3_check_env():
     sb3_check_env(joint, warn=True)
     env.close()
     checked = _FreshInfoJointEnv(FeedingEnv())
-    gymnasium.utils.env_checker.check_env(checked, skip_close_check=True)
+    gymnasium.utils.env_checker.check_env(checked, **gymnasium_check_env_kwargs(skip_close_check=True))
     checked.close()
 
 
