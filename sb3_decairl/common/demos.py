@@ -40,6 +40,7 @@ import numpy as np
 from pettingzoo.utils.env import ParallelEnv
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
+from sb3_decairl.common import compat
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.joint_env import JointEnv, vec_env_mask_getter
 
@@ -176,6 +177,13 @@ def _check_finite(name: str, arr: np.ndarray) -> None:
     if bad.any():
         row = int(np.argwhere(bad)[0][0])
         raise ValueError(f"{name} contains NaN or inf ({int(bad.sum())} values, first in row {row})")
+
+
+def _last_info_truncated(infos: Sequence[Any] | None) -> bool:
+    """Whether the last step's info of a trajectory says the episode hit a time limit (SB3's VecEnv flag)."""
+    if infos is None or len(infos) == 0 or not isinstance(infos[-1], Mapping):
+        return False
+    return bool(infos[-1].get("TimeLimit.truncated", False))
 
 
 def _episode_ends(episode_index: np.ndarray) -> np.ndarray:
@@ -649,7 +657,9 @@ class JointDemos:
 
         Each trajectory has ``obs`` (``T + 1`` global observations), ``acts`` (``T`` joint actions),
         ``terminal`` (bool) and optionally ``rews`` (``T``). Its last row gets ``dones=True`` and
-        ``truncated = not terminal``. Where every step's info has an ``"action_mask"`` (as
+        ``truncated = not terminal or infos[-1]["TimeLimit.truncated"]`` (imitation's ``rollout`` marks every
+        finished episode ``terminal``; the time-limit flag its VecEnv wrote, kept with ``exclude_infos=False``,
+        tells a time limit apart). Where every step's info has an ``"action_mask"`` (as
         :meth:`to_trajectories` writes them), they become ``action_masks``.
         """
         if len(trajectories) == 0:
@@ -680,7 +690,7 @@ class JointDemos:
             d[-1] = True
             dones.append(d)
             tr = np.zeros(n_t, dtype=bool)
-            tr[-1] = not bool(traj.terminal)
+            tr[-1] = not bool(traj.terminal) or _last_info_truncated(getattr(traj, "infos", None))
             truncs.append(tr)
             ep.append(np.full(n_t, k, dtype=np.int64))
             if has_rews:
@@ -710,14 +720,19 @@ class JointDemos:
             action_masks=masks,
         )
 
-    def to_trajectories(self) -> list[Trajectory]:
-        """One :class:`Trajectory` per episode (``terminal`` from the last row's ``dones & ~truncated``); with
+    def to_trajectories(self) -> list[Any]:
+        """One trajectory per episode (``terminal`` from the last row's ``dones & ~truncated``); with
         ``action_masks``, each step's info holds its ``"action_mask"``.
+
+        Where imitation is installed these are imitation's ``types.TrajectoryWithRew`` (with rewards) or
+        ``types.Trajectory`` (infos as an object array), which its algorithms take directly; otherwise this
+        module's :class:`Trajectory`.
 
         :raises ValueError: when an episode's rows are not consecutive in time (``next_obs`` of a row
             differs from ``obs`` of the following row), as in a row subsample
         """
         out = []
+        imitation_types = compat.imitation_trajectory_types()
         for ep in np.unique(self.episode_index):
             idx = np.flatnonzero(self.episode_index == ep)
             if not np.array_equal(self.next_obs[idx[:-1]], self.obs[idx[1:]]):
@@ -726,15 +741,22 @@ class JointDemos:
                     "a row subsample cannot be turned into trajectories"
                 )
             last = idx[-1]
-            out.append(
-                Trajectory(
-                    obs=np.concatenate([self.obs[idx], self.next_obs[last : last + 1]]),
-                    acts=self.acts[idx].copy(),
-                    infos=None if self.action_masks is None else [{"action_mask": m} for m in self.action_masks[idx]],
-                    terminal=bool(self.dones[last] and not self.truncated[last]),
-                    rews=None if self.rewards is None else self.rewards[idx].copy(),
-                )
-            )
+            fields: dict[str, Any] = {
+                "obs": np.concatenate([self.obs[idx], self.next_obs[last : last + 1]]),
+                "acts": self.acts[idx].copy(),
+                "infos": None if self.action_masks is None else [{"action_mask": m} for m in self.action_masks[idx]],
+                "terminal": bool(self.dones[last] and not self.truncated[last]),
+            }
+            rews = None if self.rewards is None else self.rewards[idx].copy()
+            if imitation_types is None:
+                out.append(Trajectory(**fields, rews=rews))
+                continue
+            if fields["infos"] is not None:
+                infos = np.empty(len(idx), dtype=object)
+                infos[:] = fields["infos"]
+                fields["infos"] = infos
+            plain, with_rew = imitation_types
+            out.append(plain(**fields) if rews is None else with_rew(**fields, rews=rews))
         return out
 
     # ------------------------------------------------------------------ per-agent arrays and CSV

@@ -16,7 +16,7 @@ import pathlib
 import tempfile
 import warnings
 import zipfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -30,6 +30,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.common.imitation_interop import joint_demos_from_imitation, make_imitation_reward_net
 from sb3_decairl.common.joint_env import action_mask_rule, make_joint_vec_env, vec_env_mask_getter
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
@@ -67,20 +68,26 @@ def _as_vec_env(env: gym.Env | VecEnv | str, n_envs: int, seed: int | None) -> V
     raise TypeError(f"env must be a gymnasium env id, a gymnasium Env or an SB3 VecEnv, got {type(env).__name__}")
 
 
-def as_joint_demos(demos: JointDemos | str | os.PathLike | Sequence[Any], layout: AgentLayout) -> JointDemos:
-    """Accept demonstrations as :class:`JointDemos`, a path to a ``.npz`` or imitation-style trajectories."""
+def as_joint_demos(demos: JointDemos | str | os.PathLike | Iterable[Any] | Any, layout: AgentLayout) -> JointDemos:
+    """Accept demonstrations as :class:`JointDemos`, a path to a ``.npz``, imitation's ``Transitions`` /
+    ``TransitionsWithRew``, or a sequence or iterable (generator) of imitation-style trajectories (``Trajectory`` /
+    ``TrajectoryWithRew``); the conversion rules are in :mod:`sb3_decairl.common.imitation_interop`."""
     if isinstance(demos, JointDemos):
         if demos.layout != layout:
             raise ValueError(f"demos were recorded with layout {demos.layout}, but the env has layout {layout}")
         return demos
     if isinstance(demos, (str, os.PathLike)):
         return JointDemos.load(demos, layout=layout)
-    if isinstance(demos, Sequence) and len(demos) > 0 and all(hasattr(t, "obs") and hasattr(t, "acts") for t in demos):
-        return JointDemos.from_trajectories(demos, layout)
-    raise TypeError(
-        "demos must be JointDemos, a path to a .npz written by JointDemos.save, or a non-empty sequence of "
-        f"imitation-style trajectories (with obs, acts, terminal), got {type(demos).__name__}"
-    )
+    if isinstance(demos, Sequence) and len(demos) == 0:
+        raise TypeError("demos must be non-empty demonstrations, got an empty sequence")
+    try:
+        return joint_demos_from_imitation(demos, layout)
+    except TypeError as exc:
+        raise TypeError(
+            "demos must be JointDemos, a path to a .npz written by JointDemos.save, imitation Transitions, or a "
+            f"non-empty sequence or iterable of imitation-style trajectories (with obs, acts, terminal), got "
+            f"{type(demos).__name__} ({exc})"
+        ) from exc
 
 
 class DecAIRL:
@@ -88,7 +95,8 @@ class DecAIRL:
 
     :param env: the joint env (an SB3 ``VecEnv``, a gymnasium env, or a registered id such as
         ``"sb3_decairl/OnionSorting-v0"``)
-    :param demos: expert demonstrations: :class:`JointDemos`, a ``.npz`` path or imitation-style trajectories
+    :param demos: expert demonstrations: :class:`JointDemos`, a ``.npz`` path, imitation's ``Transitions`` /
+        ``TransitionsWithRew`` or trajectories (a sequence or a generator of ``Trajectory`` / ``TrajectoryWithRew``)
     :param policy: DecPPO policy (``"DecMlpPolicy"``); used when ``gen_algo`` is ``None``
     :param gen_algo: a ready :class:`DecPPO` generator; built with ``DEFAULT_GEN_KWARGS`` and ``gen_kwargs`` when ``None``
     :param reward_net: a :class:`ShapedRewardNet`; built with ``reward_hid_sizes``/``potential_hid_sizes`` when ``None``
@@ -120,7 +128,7 @@ class DecAIRL:
     def __init__(
         self,
         env: gym.Env | VecEnv | str | None,
-        demos: JointDemos | str | os.PathLike | Sequence[Any] | None,
+        demos: JointDemos | str | os.PathLike | Iterable[Any] | Any | None,
         policy: str | type = "DecMlpPolicy",
         gen_algo: DecPPO | None = None,
         reward_net: ShapedRewardNet | None = None,
@@ -422,6 +430,15 @@ class DecAIRL:
             g = self.reward_net.base(obs_t, acts_t).cpu().numpy()
         self.reward_net.train()
         return g[0] if single else g
+
+    def imitation_reward_net(self, shaped: bool = False) -> Any:
+        """The learned reward as an imitation ``RewardNet`` (needs imitation), e.g. for ``RewardVecEnvWrapper``:
+        ``g(s, a)`` as :meth:`reward` gives it, or with ``shaped=True`` the shaped ``f``. It shares this trainer's
+        parameters. See :func:`~sb3_decairl.common.imitation_interop.make_imitation_reward_net`.
+
+        :param shaped: expose ``f = g + gamma (1 - done) h(s') - h(s)`` instead of ``g``
+        """
+        return make_imitation_reward_net(self.reward_net, shaped=shaped)
 
     @property
     def policy(self):  # noqa: ANN201 - the DecActorCriticPolicy

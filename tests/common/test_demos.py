@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 from pettingzoo.utils.env import ParallelEnv
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common import compat
 from sb3_decairl.common.demos import FORMAT_NAME, JointDemos, Trajectory, corrupt_demos
 from sb3_decairl.common.joint_env import JointEnv, make_joint_vec_env
 
@@ -405,7 +406,9 @@ def test_trajectories_round_trip():
     demos = record_discrete(n_pairs=12)
     trajs = demos.to_trajectories()
     assert [len(t) for t in trajs] == [5, 5, 2]
-    assert all(isinstance(t, Trajectory) for t in trajs)
+    # imitation's own types where imitation is installed (its algorithms take them), else the package's
+    expected = compat.imitation_trajectory_types() or (Trajectory,)
+    assert all(isinstance(t, expected) for t in trajs)
     assert all(t.obs.shape[0] == len(t.acts) + 1 for t in trajs)
     assert [t.terminal for t in trajs] == [False, False, False]
     assert demos.action_masks is not None and demos.action_masks.shape == (12, 6)

@@ -1,0 +1,444 @@
+"""imitation's types in and out: demonstrations, rollouts, policies and the learned reward as a ``RewardNet``.
+
+imitation (``pip install "sb3-decairl[imitation]"``) is optional: the conversions into :class:`JointDemos`
+work on anything shaped like imitation's types (duck typed); the ones that build imitation objects need it.
+
+Rules of the conversions (imitation has no truncation flag of its own):
+
+- **Trajectories** (``Trajectory`` / ``TrajectoryWithRew``, or anything with ``obs``, ``acts``, ``terminal``):
+  one episode each; the last step is truncated (a time limit, no terminal state) when ``terminal`` is ``False``
+  or the last step's info has ``"TimeLimit.truncated": True`` (imitation's ``rollout`` marks every finished
+  episode ``terminal`` and keeps the infos only with ``exclude_infos=False``).
+- **Transitions** (``Transitions`` / ``TransitionsWithRew``: ``obs``, ``acts``, ``next_obs``, ``dones``, ``infos``),
+  rows in time order: an episode ends at row ``i`` when ``dones[i]`` is set, when ``next_obs[i]`` differs from
+  ``obs[i + 1]`` (the next row starts another episode) or at the last row. An episode end is truncated when
+  ``infos[i]["TimeLimit.truncated"]`` is ``True`` or ``dones[i]`` is ``False`` (the data stopped before a
+  terminal state: ``flatten_trajectories`` of a non-terminal trajectory). :func:`to_imitation_transitions`
+  writes ``dones`` at every episode end and the flag in the infos, so a round trip is exact.
+- **Action masks** travel in the step infos as ``"action_mask"`` (joint, ``[sum_i n_i]`` bool), both ways; without
+  them DecAIRL takes the env's ``action_mask_rule`` for the expert's ``log pi``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
+
+from sb3_decairl.common import compat
+from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.demos import JointDemos
+
+TIME_LIMIT_KEY = "TimeLimit.truncated"
+MASK_KEY = "action_mask"
+
+
+def require_imitation() -> Any:
+    """Import and return the ``imitation`` package, with an install hint when it is missing."""
+    try:
+        import imitation
+    except ImportError as exc:  # pragma: no cover - depends on the lane
+        raise ImportError(
+            "this needs imitation (pip install 'sb3-decairl[imitation]'; it brings imitation 1.0.1 with "
+            "stable-baselines3 2.2.1 and gymnasium 0.29)"
+        ) from exc
+    return imitation
+
+
+# ---------------------------------------------------------------------- into JointDemos
+def is_transitions_like(data: Any) -> bool:
+    """Whether ``data`` looks like imitation's ``Transitions`` (flat arrays ``obs``, ``acts``, ``next_obs``, ``dones``).
+
+    :param data: any object
+    """
+    return all(hasattr(data, name) for name in ("obs", "acts", "next_obs", "dones")) and not hasattr(data, "terminal")
+
+
+def is_trajectory_like(item: Any) -> bool:
+    """Whether ``item`` looks like one imitation ``Trajectory`` (``obs``, ``acts`` and ``terminal``).
+
+    :param item: any object
+    """
+    return all(hasattr(item, name) for name in ("obs", "acts", "terminal"))
+
+
+def _info_list(infos: Any, n: int, name: str) -> list[Mapping[str, Any]] | None:
+    if infos is None:
+        return None
+    if len(infos) != n:
+        raise ValueError(f"{name} has {len(infos)} entries, expected one per row ({n})")
+    out = [info if isinstance(info, Mapping) else {} for info in infos]
+    return out
+
+
+def _masks_from_infos(infos: list[Mapping[str, Any]] | None, name: str) -> np.ndarray | None:
+    if infos is None or not infos or not all(MASK_KEY in info for info in infos):
+        return None
+    try:
+        return np.stack([np.asarray(info[MASK_KEY], dtype=bool) for info in infos])
+    except ValueError as exc:
+        raise ValueError(f"the {MASK_KEY!r} entries of {name} have inconsistent shapes: {exc}") from exc
+
+
+def joint_demos_from_transitions(transitions: Any, layout: AgentLayout) -> JointDemos:
+    """:class:`JointDemos` from imitation's ``Transitions`` / ``TransitionsWithRew`` (rules in the module doc).
+
+    :param transitions: rows in time order with ``obs``, ``acts``, ``next_obs``, ``dones``, optional ``infos`` and
+        ``rews``
+    :param layout: the agent layout of the joint env
+    :raises ValueError: naming the field, for shapes that do not fit the layout or an empty batch
+    """
+    obs = np.asarray(transitions.obs)
+    next_obs = np.asarray(transitions.next_obs)
+    n = len(obs)
+    if n == 0:
+        raise ValueError("transitions.obs has 0 rows: the demonstrations are empty")
+    if obs.ndim != 2 or obs.shape[1] != layout.global_obs_dim:
+        raise ValueError(f"transitions.obs must have shape [N, {layout.global_obs_dim}], got {obs.shape}")
+    if next_obs.shape != obs.shape:
+        raise ValueError(f"transitions.next_obs must have the shape of obs {obs.shape}, got {next_obs.shape}")
+    dones = np.asarray(transitions.dones)
+    if dones.shape != (n,):
+        raise ValueError(f"transitions.dones must have shape [{n}], got {dones.shape}")
+    dones = dones.astype(bool)
+    acts = np.asarray(transitions.acts)
+    if acts.ndim == 1:
+        acts = acts.reshape(n, -1)
+    infos = _info_list(getattr(transitions, "infos", None), n, "transitions.infos")
+    ends = dones.copy()
+    ends[-1] = True
+    ends[:-1] |= ~np.all(next_obs[:-1] == obs[1:], axis=1)
+    flagged = np.zeros(n, dtype=bool) if infos is None else np.array([bool(i.get(TIME_LIMIT_KEY, False)) for i in infos])
+    truncated = ends & (flagged | ~dones)
+    rews = getattr(transitions, "rews", None)
+    return JointDemos(
+        obs,
+        acts,
+        next_obs,
+        ends,
+        np.concatenate([[0], np.cumsum(ends[:-1])]).astype(np.int64),
+        layout,
+        rewards=None if rews is None else np.asarray(rews),
+        truncated=truncated,
+        action_masks=_masks_from_infos(infos, "transitions.infos"),
+    )
+
+
+def joint_demos_from_imitation(demos: Any, layout: AgentLayout) -> JointDemos:
+    """:class:`JointDemos` from imitation's demonstration types.
+
+    :param demos: ``Transitions`` / ``TransitionsWithRew``, a sequence of ``Trajectory`` / ``TrajectoryWithRew``
+        (imitation's or any with ``obs``, ``acts``, ``terminal``), or an iterable (a generator) of them, read once
+    :param layout: the agent layout of the joint env
+    :raises TypeError: for anything else
+    :raises ValueError: naming the field, for malformed content
+    """
+    if is_transitions_like(demos):
+        return joint_demos_from_transitions(demos, layout)
+    if isinstance(demos, (str, bytes, Mapping, np.ndarray)) or not isinstance(demos, Iterable):
+        raise TypeError(
+            "expected imitation Transitions or an iterable of imitation-style trajectories (obs, acts, terminal), "
+            f"got {type(demos).__name__}"
+        )
+    items = list(demos)
+    if not items:
+        raise ValueError("the trajectories are empty: the demonstrations are empty")
+    bad = [k for k, item in enumerate(items) if not is_trajectory_like(item)]
+    if bad:
+        raise TypeError(
+            f"trajectories[{bad[0]}] is a {type(items[bad[0]]).__name__}, not a trajectory (with obs, acts, terminal)"
+        )
+    return JointDemos.from_trajectories(items, layout)
+
+
+# ---------------------------------------------------------------------- out of JointDemos
+def _object_array(values: Sequence[Any]) -> np.ndarray:
+    out = np.empty(len(values), dtype=object)
+    out[:] = list(values)
+    return out
+
+
+def to_imitation_transitions(demos: JointDemos) -> Any:
+    """imitation's ``TransitionsWithRew`` (with rewards) or ``Transitions`` from :class:`JointDemos`.
+
+    ``dones`` is set at every episode end (imitation's ``rollout`` convention: a time limit ends the episode as
+    well); time-limit ends carry ``"TimeLimit.truncated": True`` in their info, recorded masks ``"action_mask"``.
+
+    :param demos: the demonstrations (any rows, also a row subsample)
+    """
+    require_imitation()
+    from imitation.data import types
+
+    infos: list[dict[str, Any]] = [{} for _ in range(len(demos))]
+    for row in np.flatnonzero(demos.truncated):
+        infos[row][TIME_LIMIT_KEY] = True
+    if demos.action_masks is not None:
+        for row, mask in enumerate(demos.action_masks):
+            infos[row][MASK_KEY] = mask
+    fields = {
+        "obs": demos.obs.copy(),
+        "acts": demos.acts.copy(),
+        "infos": _object_array(infos),
+        "next_obs": demos.next_obs.copy(),
+        "dones": demos.dones.copy(),
+    }
+    if demos.rewards is None:
+        return types.Transitions(**fields)
+    return types.TransitionsWithRew(**fields, rews=demos.rewards.copy())
+
+
+# ---------------------------------------------------------------------- rollouts with imitation
+def accepts_action_masks(policy: Any) -> bool:
+    """Whether ``policy.predict`` takes ``action_masks`` (DecPPO, an expert, a ``LocalPolicy`` team)."""
+    import inspect
+
+    try:
+        return "action_masks" in inspect.signature(policy.predict).parameters
+    except (TypeError, ValueError, AttributeError):
+        return False
+
+
+def as_imitation_policy(
+    policy: Any, venv: VecEnv | None = None, deterministic: bool = True
+) -> Callable[[np.ndarray, Any, np.ndarray | None], tuple[np.ndarray, Any]]:
+    """A callable for imitation's ``rollout.rollout`` / ``generate_trajectories`` from anything with SB3's ``predict``.
+
+    imitation calls ``policy(obs, state, episode_start)`` for a callable and ``predict`` without masks for SB3
+    objects; on a masked env (the onion line: an invalid action ends the episode) pass ``venv`` so that the
+    current masks reach a ``predict`` that takes ``action_masks``.
+
+    :param policy: an expert (``OnionSortingExpert``), a DecPPO / DecAIRL model, any object with ``predict``
+    :param venv: the VecEnv the rollout steps (its ``action_masks()`` are read before each step)
+    :param deterministic: passed to ``predict``
+    """
+    if not callable(getattr(policy, "predict", None)):
+        raise TypeError(f"policy must have SB3's predict(obs, state, episode_start, deterministic), got {type(policy).__name__}")
+    masks = getattr(venv, "action_masks", None) if venv is not None and accepts_action_masks(policy) else None
+
+    def act(obs: np.ndarray, state: Any, episode_start: np.ndarray | None) -> tuple[np.ndarray, Any]:
+        kwargs: dict[str, Any] = {"state": state, "episode_start": episode_start, "deterministic": deterministic}
+        if callable(masks):
+            kwargs["action_masks"] = np.asarray(masks(), dtype=bool)
+        return policy.predict(obs, **kwargs)
+
+    return act
+
+
+class RolloutInfoVecWrapper(VecEnvWrapper):
+    """imitation's ``RolloutInfoWrapper`` for a whole VecEnv (a batched one such as ``OnionSortingVecEnv`` has no
+    per-env gymnasium envs to wrap).
+
+    At each episode end, ``info["rollout"]`` holds ``{"obs": [T + 1, obs_dim], "rews": [T]}`` of that episode, the
+    observations and rewards seen beneath this wrapper, which is what ``rollout.rollout(..., unwrap=True)`` (its
+    default) reads. Put it directly around the env, beneath wrappers that change observations or rewards.
+
+    :param venv: the VecEnv
+    """
+
+    def __init__(self, venv: VecEnv) -> None:
+        super().__init__(venv)
+        self._obs: list[list[np.ndarray]] = [[] for _ in range(venv.num_envs)]
+        self._rews: list[list[float]] = [[] for _ in range(venv.num_envs)]
+
+    def reset(self) -> VecEnvObs:
+        obs = self.venv.reset()
+        self._obs = [[np.array(o, copy=True)] for o in obs]  # type: ignore[union-attr]
+        self._rews = [[] for _ in range(self.num_envs)]
+        return obs
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rews, dones, infos = self.venv.step_wait()
+        for i in range(self.num_envs):
+            self._rews[i].append(float(rews[i]))
+            if dones[i]:
+                self._obs[i].append(np.array(infos[i].get("terminal_observation", obs[i]), copy=True))
+                if "rollout" in infos[i]:
+                    raise ValueError("info['rollout'] is already set: wrap the env in RolloutInfoVecWrapper only once")
+                infos[i]["rollout"] = {"obs": np.stack(self._obs[i]), "rews": np.asarray(self._rews[i], dtype=np.float32)}
+                self._obs[i] = [np.array(obs[i], copy=True)]
+                self._rews[i] = []
+            else:
+                self._obs[i].append(np.array(obs[i], copy=True))
+        return obs, rews, dones, infos
+
+
+def rollout_joint_demos(
+    policy: Any,
+    venv: VecEnv,
+    layout: AgentLayout,
+    min_episodes: int | None = None,
+    min_timesteps: int | None = None,
+    seed: int | None = None,
+    deterministic: bool = True,
+) -> JointDemos:
+    """Record demonstrations with imitation's ``rollout.rollout`` (keeping the infos, so time limits and masks are
+    known) and convert them: the imitation route to what :meth:`JointDemos.record` does natively.
+
+    :param policy: anything with SB3's ``predict`` (see :func:`as_imitation_policy`)
+    :param venv: the joint VecEnv (not wrapped in :class:`RolloutInfoVecWrapper`: its own obs are the raw ones)
+    :param layout: the agent layout
+    :param min_episodes: imitation's ``make_sample_until(min_episodes=...)``
+    :param min_timesteps: imitation's ``make_sample_until(min_timesteps=...)``
+    :param seed: seeds imitation's shuffling of the episodes
+    :param deterministic: passed to ``predict``
+    """
+    require_imitation()
+    from imitation.data import rollout
+
+    trajectories = rollout.rollout(
+        as_imitation_policy(policy, venv, deterministic=deterministic),
+        venv,
+        rollout.make_sample_until(min_timesteps=min_timesteps, min_episodes=min_episodes),
+        rng=np.random.default_rng(seed),
+        unwrap=False,
+        exclude_infos=False,
+        verbose=False,
+    )
+    return joint_demos_from_imitation(trajectories, layout)
+
+
+# ---------------------------------------------------------------------- the learned reward as a RewardNet
+def _reward_net_base() -> type:
+    require_imitation()
+    from imitation.rewards.reward_nets import RewardNet
+
+    return RewardNet
+
+
+def _one_hot_to_indices(action: th.Tensor, layout: AgentLayout) -> th.Tensor:
+    """Joint action indices ``[B, n_agents]`` from one-hot blocks ``[B, sum_i n_i]`` (imitation's preprocessing)."""
+    blocks = th.split(action, list(layout.action_dims), dim=-1)
+    return th.stack([block.argmax(dim=-1) for block in blocks], dim=-1)
+
+
+def make_imitation_reward_net(reward_net: Any, shaped: bool = False) -> Any:
+    """The learned reward as an imitation ``RewardNet``, e.g. for ``RewardVecEnvWrapper`` or imitation's trainers.
+
+    ``forward(state, action, next_state, done)`` returns ``g(s, a)`` (``shaped=False``: the learned common reward,
+    ``DecAIRL.reward``) or ``f = g + gamma (1 - done) h(s') - h(s)`` (``shaped=True``). It wraps the net itself
+    (no copy): its parameters are those of the trainer. Discrete joint actions are read as integer indices
+    ``[B, n_agents]`` (its ``preprocess`` keeps them so) or as imitation's one-hot blocks ``[B, sum_i n_i]``.
+
+    :param reward_net: a ``DecAIRL`` trainer (its ``reward_net``) or a :class:`ShapedRewardNet`
+    :param shaped: expose ``f`` instead of ``g``
+    """
+    net = getattr(reward_net, "reward_net", reward_net)
+    if not (hasattr(net, "base") and hasattr(net, "potential") and isinstance(getattr(net, "layout", None), AgentLayout)):
+        raise TypeError(f"reward_net must be a DecAIRL trainer or a ShapedRewardNet, got {type(reward_net).__name__}")
+    return _imitation_reward_net_class()(net, shaped=shaped)
+
+
+_CLASS_CACHE: dict[str, type] = {}
+
+
+def _imitation_reward_net_class() -> type:
+    """The ``DecAIRLRewardNet`` class (built on first use, since its base class is imitation's)."""
+    if "cls" in _CLASS_CACHE:
+        return _CLASS_CACHE["cls"]
+    base_class = _reward_net_base()
+
+    class DecAIRLRewardNet(base_class):  # type: ignore[valid-type, misc]
+        """Dec-AIRL's reward net seen through imitation's ``RewardNet`` interface (see :func:`make_imitation_reward_net`).
+
+        :param reward_net: the :class:`ShapedRewardNet`
+        :param shaped: expose ``f`` (``True``) or ``g`` (``False``)
+        """
+
+        def __init__(self, reward_net: Any, shaped: bool = False) -> None:
+            layout: AgentLayout = reward_net.layout
+            super().__init__(layout.observation_space, layout.action_space, normalize_images=False)
+            self.net = reward_net
+            self.layout = layout
+            self.shaped = bool(shaped)
+
+        def _actions(self, action: th.Tensor) -> th.Tensor:
+            if not self.layout.is_discrete:
+                return action.float()
+            width = int(sum(self.layout.action_dims))
+            if action.dim() == 2 and action.shape[1] == width and width != self.layout.n_agents:
+                return _one_hot_to_indices(action, self.layout)
+            return action.long().reshape(action.shape[0], self.layout.n_agents)
+
+        def forward(self, state: th.Tensor, action: th.Tensor, next_state: th.Tensor, done: th.Tensor) -> th.Tensor:
+            acts = self._actions(action)
+            g = self.net.base(state.float(), acts)
+            if not self.shaped:
+                return g
+            return g + self.net.shaping(state.float(), next_state.float(), done.float())
+
+        def preprocess(
+            self, state: np.ndarray, action: np.ndarray, next_state: np.ndarray, done: np.ndarray
+        ) -> tuple[th.Tensor, th.Tensor, th.Tensor, th.Tensor]:
+            """Tensors on the net's device: raw float observations, joint actions as given (integer indices for
+            Discrete agents, not one-hot), ``done`` as float."""
+            device = self.device
+            act_dtype = th.long if self.layout.is_discrete else th.float32
+            state_th = th.as_tensor(np.asarray(state), dtype=th.float32, device=device)
+            next_th = th.as_tensor(np.asarray(next_state), dtype=th.float32, device=device)
+            if state_th.shape != next_th.shape:
+                raise ValueError(f"next_state must have the shape of state {tuple(state_th.shape)}, got {tuple(next_th.shape)}")
+            action_th = th.as_tensor(np.asarray(action), dtype=act_dtype, device=device)
+            done_th = th.as_tensor(np.asarray(done), dtype=th.float32, device=device)
+            return state_th, action_th, next_th, done_th
+
+    _CLASS_CACHE["cls"] = DecAIRLRewardNet
+    return DecAIRLRewardNet
+
+
+def reward_fn_of(reward_net: Any, shaped: bool = False) -> Callable[..., np.ndarray]:
+    """A ``reward_fn(obs, acts, next_obs, dones) -> rewards`` of the learned reward, for DecPPO's ``reward_fn`` hook or
+    imitation's ``RewardVecEnvWrapper`` (it does not need imitation).
+
+    :param reward_net: a ``DecAIRL`` trainer or a :class:`ShapedRewardNet`
+    :param shaped: ``f`` instead of ``g``; the shaping term uses the hook's ``terminated`` where it is given
+        (DecPPO passes it), else ``dones``
+    """
+    net = getattr(reward_net, "reward_net", reward_net)
+    if not (hasattr(net, "base") and isinstance(getattr(net, "layout", None), AgentLayout)):
+        raise TypeError(f"reward_net must be a DecAIRL trainer or a ShapedRewardNet, got {type(reward_net).__name__}")
+    layout: AgentLayout = net.layout
+
+    def reward_fn(
+        obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray, terminated: np.ndarray | None = None
+    ) -> np.ndarray:
+        device = next(net.parameters()).device
+        act_dtype = th.long if layout.is_discrete else th.float32
+        obs_t = th.as_tensor(np.asarray(obs), dtype=th.float32, device=device)
+        acts_t = th.as_tensor(np.asarray(acts), dtype=act_dtype, device=device).reshape(len(obs_t), -1)
+        was_training = net.training
+        net.eval()
+        try:
+            with th.no_grad():
+                out = net.base(obs_t, acts_t)
+                if shaped:
+                    ends = dones if terminated is None else terminated
+                    next_t = th.as_tensor(np.asarray(next_obs), dtype=th.float32, device=device)
+                    out = out + net.shaping(obs_t, next_t, th.as_tensor(np.asarray(ends), dtype=th.float32, device=device))
+        finally:
+            net.train(was_training)
+        return out.cpu().numpy().astype(np.float32)
+
+    return reward_fn
+
+
+__all__ = [
+    "MASK_KEY",
+    "TIME_LIMIT_KEY",
+    "RolloutInfoVecWrapper",
+    "accepts_action_masks",
+    "as_imitation_policy",
+    "is_trajectory_like",
+    "is_transitions_like",
+    "joint_demos_from_imitation",
+    "joint_demos_from_transitions",
+    "make_imitation_reward_net",
+    "require_imitation",
+    "reward_fn_of",
+    "rollout_joint_demos",
+    "to_imitation_transitions",
+]
