@@ -390,13 +390,21 @@ def _imitation_reward_net_class() -> type:
     return DecAIRLRewardNet
 
 
-def reward_fn_of(reward_net: Any, shaped: bool = False) -> Callable[..., np.ndarray]:
-    """A ``reward_fn(obs, acts, next_obs, dones) -> rewards`` of the learned reward, for DecPPO's ``reward_fn`` hook or
-    imitation's ``RewardVecEnvWrapper`` (it does not need imitation).
+def reward_fn_of(reward_net: Any, shaped: bool = False, entropy_bonus: bool = False) -> Callable[..., np.ndarray]:
+    """A ``reward_fn(obs, acts, next_obs, dones, ...) -> rewards`` of the learned reward, for DecPPO's ``reward_fn``
+    hook or imitation's ``RewardVecEnvWrapper`` (it does not need imitation).
+
+    AIRL's reward is a maximum-entropy reward: at the optimum ``f(s, a) = log pi_E(a | s)`` (up to shaping), which
+    is never positive, so a learner that maximises it without an entropy term on an env whose episodes can end
+    early learns to end them. ``entropy_bonus=True`` gives the learner the max-ent objective the reward was learned
+    for, ``r = reward - sum_i log pi_i(a_i | s_i)`` with the learner's OWN log-probs of its actions (DecPPO passes
+    them to the hook as ``agent_log_probs``); no env reward or expert information is involved.
 
     :param reward_net: a ``DecAIRL`` trainer or a :class:`ShapedRewardNet`
     :param shaped: ``f`` instead of ``g``; the shaping term uses the hook's ``terminated`` where it is given
         (DecPPO passes it), else ``dones``
+    :param entropy_bonus: add the learner's ``-log pi`` (needs ``agent_log_probs``: DecPPO's hook, not imitation's
+        ``RewardVecEnvWrapper``)
     """
     net = getattr(reward_net, "reward_net", reward_net)
     if not (hasattr(net, "base") and isinstance(getattr(net, "layout", None), AgentLayout)):
@@ -404,7 +412,12 @@ def reward_fn_of(reward_net: Any, shaped: bool = False) -> Callable[..., np.ndar
     layout: AgentLayout = net.layout
 
     def reward_fn(
-        obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray, terminated: np.ndarray | None = None
+        obs: np.ndarray,
+        acts: np.ndarray,
+        next_obs: np.ndarray,
+        dones: np.ndarray,
+        terminated: np.ndarray | None = None,
+        agent_log_probs: np.ndarray | None = None,
     ) -> np.ndarray:
         device = next(net.parameters()).device
         act_dtype = th.long if layout.is_discrete else th.float32
@@ -421,7 +434,15 @@ def reward_fn_of(reward_net: Any, shaped: bool = False) -> Callable[..., np.ndar
                     out = out + net.shaping(obs_t, next_t, th.as_tensor(np.asarray(ends), dtype=th.float32, device=device))
         finally:
             net.train(was_training)
-        return out.cpu().numpy().astype(np.float32)
+        rewards = out.cpu().numpy().astype(np.float32)
+        if entropy_bonus:
+            if agent_log_probs is None:
+                raise ValueError(
+                    "entropy_bonus needs agent_log_probs (the learner's log-probs of its actions): use it as DecPPO's "
+                    "reward_fn, which passes them"
+                )
+            rewards = rewards - np.asarray(agent_log_probs, dtype=np.float32).reshape(len(rewards), -1).sum(axis=1)
+        return rewards
 
     return reward_fn
 
