@@ -14,6 +14,8 @@ NOTEBOOKS = sorted((pathlib.Path(__file__).resolve().parents[1] / "notebooks").g
 def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("TUTORIAL_BUDGET", os.environ.get("TUTORIAL_BUDGET", "40000"))
     notebook = nbformat.read(path, as_version=4)
+    for module in notebook.metadata.get("sb3_decairl", {}).get("requires", []):
+        pytest.importorskip(module)  # e.g. the imitation notebook runs in the imitation lane only
     NotebookClient(notebook, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
     outputs = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.get("outputs", [])]
     assert not [o for o in outputs if o.get("output_type") == "error"]

@@ -24,13 +24,11 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import torch as th
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
-from sb3_decairl.common import compat
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
 
@@ -447,6 +445,33 @@ def reward_fn_of(reward_net: Any, shaped: bool = False, entropy_bonus: bool = Fa
     return reward_fn
 
 
+# ---------------------------------------------------------------------- imitation's AIRL on a masked env
+def masked_airl(mask_rule: Callable[[np.ndarray], np.ndarray]) -> type:
+    """imitation's ``AIRL`` whose discriminator ``log pi`` is computed under the env's action masks.
+
+    imitation's ``AdversarialTrainer`` computes ``log pi`` with ``policy.evaluate_actions(obs, acts)``, with no
+    masks, for the expert's and the generator's rows; a generator that acts under masks (DecPPO reads them from the
+    env) then has a different behaviour policy from the one in ``D = sigmoid(f - log pi)``. This subclass passes
+    ``action_masks=mask_rule(obs)`` (joint masks from global observations, e.g. ``OnionSortingVecEnv.action_mask_rule``)
+    to a policy that takes them. Everything else is imitation's AIRL; ``benchmarks/imitation_airl.py`` measures it.
+    DecAIRL does this (and uses the rollout's own log-probs) by default.
+
+    :param mask_rule: ``global obs [B, obs_dim] -> joint masks [B, sum_i n_i]``
+    """
+    require_imitation()
+    from imitation.algorithms.adversarial.airl import AIRL
+
+    class MaskedAIRL(AIRL):
+        """imitation's AIRL with ``log pi`` under the env's action masks (see :func:`masked_airl`)."""
+
+        def _get_log_policy_act_prob(self, obs_th: th.Tensor, acts_th: th.Tensor) -> th.Tensor | None:
+            masks = np.asarray(mask_rule(obs_th.detach().cpu().numpy()), dtype=bool)
+            _, log_prob, _ = self.policy.evaluate_actions(obs_th, acts_th, action_masks=masks)
+            return log_prob
+
+    return MaskedAIRL
+
+
 __all__ = [
     "MASK_KEY",
     "TIME_LIMIT_KEY",
@@ -458,6 +483,7 @@ __all__ = [
     "joint_demos_from_imitation",
     "joint_demos_from_transitions",
     "make_imitation_reward_net",
+    "masked_airl",
     "require_imitation",
     "reward_fn_of",
     "rollout_joint_demos",
