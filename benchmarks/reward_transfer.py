@@ -22,7 +22,8 @@ Per seed ``s``:
    masks), against the expert's exact mean return (86.44), and the untrained learner's return as the floor.
 
 ``--sb3-ppo`` adds SB3's PPO over SuperSuit's PettingZoo-to-VecEnv conversion (one shared network, each agent a
-VecEnv entry on its local observation), trained on ``g`` of the pair's joint state and action.
+VecEnv entry on its local observation; no action masks), trained on ``g`` of the pair's joint state and action
+(``g_maxent``: minus the learner's joint log-prob, the two entries' summed).
 
     python benchmarks/reward_transfer.py --seeds 0 1 2
 
@@ -93,7 +94,7 @@ class _PairRewardVecEnv:
     and action (entries ``2k`` and ``2k + 1`` are the robot and the human of copy ``k``)."""
 
     @staticmethod
-    def make(trainer: Any, n_copies: int, seed: int) -> Any:
+    def make(trainer: Any, n_copies: int, seed: int, learner: list[Any]) -> Any:
         import supersuit as ss
         from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
 
@@ -118,6 +119,14 @@ class _PairRewardVecEnv:
                 joint_obs = self._obs.reshape(-1, 2 * self._obs.shape[1])
                 joint_acts = self._acts.reshape(-1, 2)
                 g = trainer.reward(joint_obs, joint_acts).astype(np.float32)
+                if learner:  # max-ent: minus the learner's own joint log-prob (the two entries' log-probs summed)
+                    import torch as th
+
+                    policy = learner[0].policy
+                    with th.no_grad():
+                        dist = policy.get_distribution(th.as_tensor(self._obs, dtype=th.float32, device=policy.device))
+                        log_prob = dist.log_prob(th.as_tensor(self._acts, device=policy.device)).cpu().numpy()
+                    g = g - log_prob.reshape(-1, 2).sum(axis=1).astype(np.float32)
                 for i, info in enumerate(infos):
                     info["true_reward"] = float(rews[i])
                 self._obs = obs
@@ -131,14 +140,17 @@ class _PairRewardVecEnv:
         return wrapped
 
 
-def _sb3_ppo_transfer(trainer: Any, seed: int, steps: int, episodes: int) -> dict[str, Any]:
+def _sb3_ppo_transfer(trainer: Any, seed: int, steps: int, episodes: int, maxent: bool) -> dict[str, Any]:
     from stable_baselines3 import PPO
 
     from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS
 
-    env = _PairRewardVecEnv.make(trainer, 16, 1_000 + seed)
+    learner: list[Any] = []
+    env = _PairRewardVecEnv.make(trainer, 16, 1_000 + seed, learner)
     kwargs = {**DEFAULT_GEN_KWARGS, "n_steps": 128}
     model = PPO("MlpPolicy", env, policy_kwargs={"net_arch": {"pi": [64, 64], "vf": [64, 64]}}, seed=1_000 + seed, **kwargs)
+    if maxent:
+        learner.append(model)
 
     class Team:
         """The shared PPO network acting for each agent on its own local slice (no masks: SB3's PPO has none)."""
@@ -153,7 +165,7 @@ def _sb3_ppo_transfer(trainer: Any, seed: int, steps: int, episodes: int) -> dic
     untrained = _evaluate(Team(), seed, episodes)
     start = time.perf_counter()
     model.learn(steps)
-    return {"reward": "g", "route": "sb3_ppo_supersuit", "steps": steps, "train_seconds": round(time.perf_counter() - start, 1),
+    return {"reward": "g_maxent" if maxent else "g", "route": "sb3_ppo_supersuit", "steps": steps, "train_seconds": round(time.perf_counter() - start, 1),
             "untrained": untrained, **_evaluate(Team(), seed, episodes)}
 
 
@@ -193,8 +205,8 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict[str, Any]:
             result["fraction_of_expert"] = result["mean_return"] / args.expert_return
             row["transfer"].append(result)
             print(json.dumps({"seed": seed, **result}), flush=True)
-    if args.sb3_ppo:
-        result = _sb3_ppo_transfer(trainer, seed, args.transfer_steps, args.episodes)
+    for reward in args.sb3_ppo or []:
+        result = _sb3_ppo_transfer(trainer, seed, args.transfer_steps, args.episodes, maxent=reward == "g_maxent")
         result["fraction_of_expert"] = result["mean_return"] / args.expert_return
         row["transfer"].append(result)
         print(json.dumps({"seed": seed, **result}), flush=True)
@@ -225,13 +237,16 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--rewards", nargs="+", choices=REWARDS, default=list(REWARDS))
     parser.add_argument("--routes", nargs="+", choices=("hook", "wrapper"), default=["hook"],
                         help="hook: DecPPO's reward_fn; wrapper: imitation's RewardVecEnvWrapper (needs imitation)")
-    parser.add_argument("--sb3-ppo", action="store_true", help="also SB3 PPO over SuperSuit's VecEnv conversion, on g")
+    parser.add_argument("--sb3-ppo", nargs="*", choices=("g_maxent", "g"), default=None,
+                        help="also SB3 PPO over SuperSuit's VecEnv conversion on these rewards (no value: g_maxent)")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--expert-return", type=float, default=None, help="default: the expert's exact mean return")
     parser.add_argument("--goal", type=float, default=0.9, help="fraction of the expert's return counted as a success")
     parser.add_argument("--trainer-cache", default=None, help="folder to save the trained DecAIRL per seed in and reuse it from")
     parser.add_argument("--output", default=str(RESULTS / "reward_transfer.json"))
     args = parser.parse_args(argv)
+    if args.sb3_ppo == []:
+        args.sb3_ppo = ["g_maxent"]
     if args.expert_return is None:
         from sb3_decairl.envs.onion_sorting import OnionSortingExpert
 

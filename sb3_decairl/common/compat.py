@@ -4,7 +4,8 @@
   PettingZoo 1.25+, rl-zoo3 2.x.
 - **imitation's stack** (``pip install "sb3-decairl[imitation]"``): imitation 1.0.1 pins
   ``stable-baselines3~=2.2.1`` and ``gymnasium~=0.29``, which brings SB3 / sb3-contrib 2.2.1, gymnasium 0.29.1,
-  PettingZoo 1.24.3, SuperSuit 3.9.3 and rl-zoo3 2.2.1.
+  PettingZoo 1.24.3, SuperSuit 3.9.3 and rl-zoo3 2.2.1 (whose ``ExperimentManager`` the rl-zoo3 hook-up drives
+  unchanged: the zoo tests pass there too).
 
 Everything else in the package is written once, against the functions here; a difference between the stacks
 that shows up elsewhere belongs here.
@@ -138,19 +139,6 @@ def gymnasium_check_env_kwargs(**kwargs: bool) -> dict[str, bool]:
     return {key: value for key, value in kwargs.items() if key in known}
 
 
-# ---------------------------------------------------------------------- rl-zoo3
-def zoo_unsupported_reason() -> str | None:
-    """Why this package's rl-zoo3 hook-up cannot run here (``None``: it can).
-
-    rl-zoo3 is an optional extra; the hook-up is tested on the current stack. In imitation's stack pip resolves
-    rl-zoo3 2.2.1, whose ``ExperimentManager`` is kept as is there.
-    """
-    version = installed_version("rl-zoo3")
-    if version is None:
-        return "rl-zoo3 is not installed (pip install 'sb3-decairl[zoo]')"
-    return None
-
-
 __all__ = [
     "GYMNASIUM_VERSION",
     "IMITATION_AVAILABLE",
@@ -163,5 +151,4 @@ __all__ = [
     "sb3_policy_load",
     "stack_description",
     "vec_env_has_attr",
-    "zoo_unsupported_reason",
 ]

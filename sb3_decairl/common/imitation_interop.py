@@ -14,7 +14,9 @@ Rules of the conversions (imitation has no truncation flag of its own):
   ``obs[i + 1]`` (the next row starts another episode) or at the last row. An episode end is truncated when
   ``infos[i]["TimeLimit.truncated"]`` is ``True`` or ``dones[i]`` is ``False`` (the data stopped before a
   terminal state: ``flatten_trajectories`` of a non-terminal trajectory). :func:`to_imitation_transitions`
-  writes ``dones`` at every episode end and the flag in the infos, so a round trip is exact.
+  writes ``dones`` at every episode end and the flag in the infos, so a round trip is exact. (Two episodes with
+  no ``done`` between them, the second starting exactly where the first stopped, read as one; shuffled rows read
+  as one-row episodes, which changes nothing the discriminator uses.)
 - **Action masks** travel in the step infos as ``"action_mask"`` (joint, ``[sum_i n_i]`` bool), both ways; without
   them DecAIRL takes the env's ``action_mask_rule`` for the expert's ``log pi``.
 """
