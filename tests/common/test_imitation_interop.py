@@ -256,3 +256,20 @@ def test_imitation_reward_net_adapter(demos):
     assert "original_env_rew" in infos[0]
     learner = DecPPO("DecMlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=1).learn(64)
     assert learner.num_timesteps >= 64
+
+
+def test_imitation_make_vec_env_of_the_registered_id():
+    pytest.importorskip("imitation")
+    from imitation.data import rollout
+    from imitation.data.wrappers import RolloutInfoWrapper
+    from imitation.util.util import make_vec_env
+
+    import sb3_decairl  # noqa: F401  (registers the ids)
+
+    venv = make_vec_env("sb3_decairl/OnionSorting-v0", rng=np.random.default_rng(0), n_envs=2,
+                        post_wrappers=[lambda env, _: RolloutInfoWrapper(env)])
+    trajs = rollout.rollout(as_imitation_policy(OnionSortingExpert(), venv), venv, rollout.make_sample_until(min_episodes=2),
+                            rng=np.random.default_rng(0), exclude_infos=False)
+    got = joint_demos_from_imitation(trajs, venv.get_attr("agent_layout")[0])
+    assert got.n_episodes == len(trajs) and got.truncated[got.dones].all()
+    np.testing.assert_array_equal(got.rewards, np.concatenate([t.rews for t in trajs]))
