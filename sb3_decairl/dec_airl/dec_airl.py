@@ -546,7 +546,7 @@ class DecAIRL:
         cls,
         path: str | pathlib.Path,
         env: VecEnv | gym.Env | str | None = None,
-        demos: JointDemos | str | os.PathLike | Sequence[Any] | None = None,
+        demos: JointDemos | str | os.PathLike | Iterable[Any] | Any | None = None,
         device: th.device | str = "auto",
         custom_objects: dict[str, Any] | None = None,
         action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
