@@ -13,7 +13,9 @@ end early. Variants (``--variants``):
   (:func:`sb3_decairl.common.imitation_interop.masked_airl`);
 - ``masked_fixed_horizon``: ``masked`` on the onion line without its early end on a wrong placement
   (``terminate_on_negative_reward=False``: every episode lasts 100 steps, which is what imitation's AIRL assumes
-  without ``allow_variable_horizon``); the expert's demonstrations are the same (it never places wrongly).
+  without ``allow_variable_horizon``); the expert's demonstrations are the same (it never places wrongly);
+- ``masked_logit``: ``masked`` on the normal onion line, with the generator rewarded by the AIRL logit
+  ``f - log pi`` (the paper's eq. 2, DecAIRL's default ``gen_reward="airl"``) instead of imitation's ``f``;
 - ``dec_airl``: DecAIRL with its defaults on the same data and budget (the reference).
 
 Reported at the end of the budget: LBA of each agent on every expert-reachable state, adverse interactions there,
@@ -38,7 +40,7 @@ import numpy as np
 
 RESULTS = pathlib.Path(__file__).resolve().parent / "results"
 AGENTS = ("robot", "human")
-VARIANTS = ("as_is", "masked", "masked_fixed_horizon", "dec_airl")
+VARIANTS = ("as_is", "masked", "masked_fixed_horizon", "masked_logit", "dec_airl")
 
 
 def _measure(policy_owner: Any, seed: int, episode_lengths: list[float]) -> dict[str, Any]:
@@ -86,7 +88,7 @@ def run(variant: str, seed: int, args: argparse.Namespace) -> dict[str, Any]:
     gen_kwargs = {**DEFAULT_GEN_KWARGS, "n_steps": -(-DEFAULT_ROLLOUT_SIZE // venv.num_envs)}
     gen_algo = DecPPO("DecMlpPolicy", venv, policy_kwargs=dict(DEFAULT_POLICY_KWARGS), seed=seed, **gen_kwargs)
     reward_net = BasicShapedRewardNet(venv.observation_space, venv.action_space, normalize_input_layer=RunningNorm)
-    cls = AIRL if variant == "as_is" else masked_airl(venv.action_mask_rule)
+    cls = AIRL if variant == "as_is" else masked_airl(venv.action_mask_rule, "logit" if variant == "masked_logit" else "f")
     import tempfile
 
     from imitation.util import logger as imitation_logger

@@ -448,28 +448,46 @@ def reward_fn_of(reward_net: Any, shaped: bool = False, entropy_bonus: bool = Fa
 
 
 # ---------------------------------------------------------------------- imitation's AIRL on a masked env
-def masked_airl(mask_rule: Callable[[np.ndarray], np.ndarray]) -> type:
+def masked_airl(mask_rule: Callable[[np.ndarray], np.ndarray], generator_reward: str = "f") -> type:
     """imitation's ``AIRL`` whose discriminator ``log pi`` is computed under the env's action masks.
 
     imitation's ``AdversarialTrainer`` computes ``log pi`` with ``policy.evaluate_actions(obs, acts)``, with no
     masks, for the expert's and the generator's rows; a generator that acts under masks (DecPPO reads them from the
     env) then has a different behaviour policy from the one in ``D = sigmoid(f - log pi)``. This subclass passes
     ``action_masks=mask_rule(obs)`` (joint masks from global observations, e.g. ``OnionSortingVecEnv.action_mask_rule``)
-    to a policy that takes them. Everything else is imitation's AIRL; ``benchmarks/imitation_airl.py`` measures it.
-    DecAIRL does this (and uses the rollout's own log-probs) by default.
+    to a policy that takes them. ``generator_reward="logit"`` also gives the generator the AIRL logit
+    ``f - log pi`` (the paper's ``log D - log(1 - D)``, with the masked ``log pi`` of the current policy) instead of
+    imitation's ``f``. Everything else is imitation's AIRL; ``benchmarks/imitation_airl.py`` measures it. DecAIRL
+    does both (and uses the rollout's own log-probs) by default.
 
     :param mask_rule: ``global obs [B, obs_dim] -> joint masks [B, sum_i n_i]``
+    :param generator_reward: ``"f"`` (imitation's) or ``"logit"`` (``f - log pi``)
     """
+    if generator_reward not in ("f", "logit"):
+        raise ValueError(f"generator_reward must be 'f' or 'logit', got {generator_reward!r}")
     require_imitation()
     from imitation.algorithms.adversarial.airl import AIRL
 
     class MaskedAIRL(AIRL):
         """imitation's AIRL with ``log pi`` under the env's action masks (see :func:`masked_airl`)."""
 
+        def __init__(self, **kwargs: Any) -> None:
+            super().__init__(**kwargs)
+            if generator_reward == "logit":
+                self.venv_wrapped.reward_fn = self._logit_reward  # type: ignore[attr-defined]
+
         def _get_log_policy_act_prob(self, obs_th: th.Tensor, acts_th: th.Tensor) -> th.Tensor | None:
             masks = np.asarray(mask_rule(obs_th.detach().cpu().numpy()), dtype=bool)
             _, log_prob, _ = self.policy.evaluate_actions(obs_th, acts_th, action_masks=masks)
             return log_prob
+
+        def _logit_reward(self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray) -> np.ndarray:
+            f = self.reward_train.predict_processed(obs, acts, next_obs, dones)
+            with th.no_grad():
+                obs_th = th.as_tensor(obs, device=self.gen_algo.device)
+                acts_th = th.as_tensor(acts, device=self.gen_algo.device)
+                log_pi = self._get_log_policy_act_prob(obs_th, acts_th)
+            return f - log_pi.cpu().numpy().reshape(-1)  # type: ignore[union-attr]
 
     return MaskedAIRL
 
