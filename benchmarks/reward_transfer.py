@@ -23,7 +23,7 @@ Per seed ``s``:
 
 ``--sb3-ppo`` adds SB3's PPO over SuperSuit's PettingZoo-to-VecEnv conversion (one shared network, each agent a
 VecEnv entry on its local observation; no action masks), trained on ``g`` of the pair's joint state and action
-(``g_maxent``: minus the learner's joint log-prob, the two entries' summed).
+(``g_maxent``: minus the learner's joint log-prob, the two entries' summed; ``env``: the control on the env's reward).
 
     python benchmarks/reward_transfer.py --seeds 0 1 2
 
@@ -94,7 +94,7 @@ class _PairRewardVecEnv:
     and action (entries ``2k`` and ``2k + 1`` are the robot and the human of copy ``k``)."""
 
     @staticmethod
-    def make(trainer: Any, n_copies: int, seed: int, learner: list[Any]) -> Any:
+    def make(trainer: Any, n_copies: int, seed: int, learner: list[Any], env_reward: bool = False) -> Any:
         import supersuit as ss
         from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
 
@@ -116,6 +116,9 @@ class _PairRewardVecEnv:
 
             def step_wait(self) -> Any:
                 obs, rews, dones, infos = self.venv.step_wait()
+                if env_reward:  # the control: the env's own (common) reward
+                    self._obs = obs
+                    return obs, rews, dones, infos
                 joint_obs = self._obs.reshape(-1, 2 * self._obs.shape[1])
                 joint_acts = self._acts.reshape(-1, 2)
                 g = trainer.reward(joint_obs, joint_acts).astype(np.float32)
@@ -140,16 +143,16 @@ class _PairRewardVecEnv:
         return wrapped
 
 
-def _sb3_ppo_transfer(trainer: Any, seed: int, steps: int, episodes: int, maxent: bool) -> dict[str, Any]:
+def _sb3_ppo_transfer(trainer: Any, seed: int, steps: int, episodes: int, reward: str) -> dict[str, Any]:
     from stable_baselines3 import PPO
 
     from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS
 
     learner: list[Any] = []
-    env = _PairRewardVecEnv.make(trainer, 16, 1_000 + seed, learner)
+    env = _PairRewardVecEnv.make(trainer, 16, 1_000 + seed, learner, env_reward=reward == "env")
     kwargs = {**DEFAULT_GEN_KWARGS, "n_steps": 128}
     model = PPO("MlpPolicy", env, policy_kwargs={"net_arch": {"pi": [64, 64], "vf": [64, 64]}}, seed=1_000 + seed, **kwargs)
-    if maxent:
+    if reward == "g_maxent":
         learner.append(model)
 
     class Team:
@@ -165,7 +168,7 @@ def _sb3_ppo_transfer(trainer: Any, seed: int, steps: int, episodes: int, maxent
     untrained = _evaluate(Team(), seed, episodes)
     start = time.perf_counter()
     model.learn(steps)
-    return {"reward": "g_maxent" if maxent else "g", "route": "sb3_ppo_supersuit", "steps": steps, "train_seconds": round(time.perf_counter() - start, 1),
+    return {"reward": reward, "route": "sb3_ppo_supersuit", "steps": steps, "train_seconds": round(time.perf_counter() - start, 1),
             "untrained": untrained, **_evaluate(Team(), seed, episodes)}
 
 
@@ -206,7 +209,7 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict[str, Any]:
             row["transfer"].append(result)
             print(json.dumps({"seed": seed, **result}), flush=True)
     for reward in args.sb3_ppo or []:
-        result = _sb3_ppo_transfer(trainer, seed, args.transfer_steps, args.episodes, maxent=reward == "g_maxent")
+        result = _sb3_ppo_transfer(trainer, seed, args.transfer_steps, args.episodes, reward)
         result["fraction_of_expert"] = result["mean_return"] / args.expert_return
         row["transfer"].append(result)
         print(json.dumps({"seed": seed, **result}), flush=True)
@@ -234,11 +237,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--pairs", type=int, default=10_000)
     parser.add_argument("--timesteps", type=int, default=300_000, help="DecAIRL's budget")
     parser.add_argument("--transfer-steps", type=int, default=200_000, help="the fresh learner's budget")
-    parser.add_argument("--rewards", nargs="+", choices=REWARDS, default=list(REWARDS))
+    parser.add_argument("--rewards", nargs="*", choices=REWARDS, default=list(REWARDS))
     parser.add_argument("--routes", nargs="+", choices=("hook", "wrapper"), default=["hook"],
                         help="hook: DecPPO's reward_fn; wrapper: imitation's RewardVecEnvWrapper (needs imitation)")
-    parser.add_argument("--sb3-ppo", nargs="*", choices=("g_maxent", "g"), default=None,
-                        help="also SB3 PPO over SuperSuit's VecEnv conversion on these rewards (no value: g_maxent)")
+    parser.add_argument("--sb3-ppo", nargs="*", choices=("g_maxent", "g", "env"), default=None,
+                        help="also SB3 PPO over SuperSuit's VecEnv conversion on these rewards (no value: g_maxent; "
+                             "env: the control on the env's reward)")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--expert-return", type=float, default=None, help="default: the expert's exact mean return")
     parser.add_argument("--goal", type=float, default=0.9, help="fraction of the expert's return counted as a success")
