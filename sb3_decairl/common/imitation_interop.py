@@ -365,6 +365,14 @@ def _imitation_reward_net_class() -> type:
             return action.long().reshape(action.shape[0], self.layout.n_agents)
 
         def forward(self, state: th.Tensor, action: th.Tensor, next_state: th.Tensor, done: th.Tensor) -> th.Tensor:
+            """``g(s, a)`` (or ``f``) of shape ``[B]``; in training mode the net's input normalization is updated,
+            as in the trainer's own discriminator steps (imitation's ``predict*`` run it in eval mode).
+
+            :param state: raw global observations ``[B, obs_dim]``
+            :param action: joint actions, integer indices ``[B, n_agents]`` or one-hot blocks ``[B, sum_i n_i]``
+            :param next_state: next global observations (used by ``f`` only)
+            :param done: ``1`` where the shaping term drops ``h(s')`` (a terminal state)
+            """
             acts = self._actions(action)
             g = self.net.base(state.float(), acts)
             if not self.shaped:
