@@ -33,6 +33,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepR
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.common.metrics import accepts_action_masks
 
 TIME_LIMIT_KEY = "TimeLimit.truncated"
 MASK_KEY = "action_mask"
@@ -193,16 +194,6 @@ def to_imitation_transitions(demos: JointDemos) -> Any:
 
 
 # ---------------------------------------------------------------------- rollouts with imitation
-def accepts_action_masks(policy: Any) -> bool:
-    """Whether ``policy.predict`` takes ``action_masks`` (DecPPO, an expert, a ``LocalPolicy`` team)."""
-    import inspect
-
-    try:
-        return "action_masks" in inspect.signature(policy.predict).parameters
-    except (TypeError, ValueError, AttributeError):
-        return False
-
-
 def as_imitation_policy(
     policy: Any, venv: VecEnv | None = None, deterministic: bool = True
 ) -> Callable[[np.ndarray, Any, np.ndarray | None], tuple[np.ndarray, Any]]:
@@ -504,7 +495,6 @@ __all__ = [
     "MASK_KEY",
     "TIME_LIMIT_KEY",
     "RolloutInfoVecWrapper",
-    "accepts_action_masks",
     "as_imitation_policy",
     "is_trajectory_like",
     "is_transitions_like",

@@ -273,3 +273,23 @@ def test_imitation_make_vec_env_of_the_registered_id():
     got = joint_demos_from_imitation(trajs, venv.get_attr("agent_layout")[0])
     assert got.n_episodes == len(trajs) and got.truncated[got.dones].all()
     np.testing.assert_array_equal(got.rewards, np.concatenate([t.rews for t in trajs]))
+
+
+def test_as_imitation_policy_passes_the_env_masks_where_predict_takes_them():
+    venv = OnionSortingVecEnv(2, seed=0)
+    venv.reset()
+    seen = {}
+
+    class Masked:
+        def predict(self, obs, state=None, episode_start=None, deterministic=False, **kwargs):
+            seen.update(kwargs, deterministic=deterministic)
+            return np.zeros((len(obs), 2), dtype=np.int64), None
+
+    acts, _ = as_imitation_policy(Masked(), venv)(venv.reset(), None, None)
+    assert acts.shape == (2, 2) and seen["deterministic"] is True
+    np.testing.assert_array_equal(seen["action_masks"], venv.action_masks())
+    trainer = DecAIRL(venv, JointDemos.record(OnionSortingVecEnv(2, seed=1), OnionSortingExpert(), n_pairs=64, seed=1), seed=0, **SMALL)
+    acts, _ = as_imitation_policy(trainer, venv)(venv.reset(), None, None)
+    assert np.take_along_axis(venv.action_masks(), acts + np.array([0, 6]), axis=1).all()  # masked: valid actions only
+    with pytest.raises(TypeError, match="predict"):
+        as_imitation_policy(object())
