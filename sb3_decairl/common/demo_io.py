@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from sb3_decairl.common import compat
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import (
     _OPTIONAL_KEYS,
@@ -110,12 +111,21 @@ def load_npz(path: str | os.PathLike[str], layout: AgentLayout | None = None) ->
 
 
 # ---------------------------------------------------------------------- trajectories
+def _last_info_truncated(infos: Sequence[Any] | None) -> bool:
+    """Whether the last step's info of a trajectory says the episode hit a time limit (SB3's VecEnv flag)."""
+    if infos is None or len(infos) == 0 or not isinstance(infos[-1], Mapping):
+        return False
+    return bool(infos[-1].get("TimeLimit.truncated", False))
+
+
 def from_trajectories(trajectories: Sequence[Any], layout: AgentLayout) -> JointDemos:
     """Build demonstrations from imitation-style trajectories (duck typed; imitation is not needed).
 
     Each trajectory has ``obs`` (``T + 1`` global observations), ``acts`` (``T`` joint actions),
     ``terminal`` (bool) and optionally ``rews`` (``T``). Its last row gets ``dones=True`` and
-    ``truncated = not terminal``. Where every step's info has an ``"action_mask"`` (as
+    ``truncated = not terminal or infos[-1]["TimeLimit.truncated"]`` (imitation's ``rollout`` marks every
+    finished episode ``terminal``; the time-limit flag its VecEnv wrote, kept with ``exclude_infos=False``,
+    tells a time limit apart). Where every step's info has an ``"action_mask"`` (as
     :meth:`to_trajectories` writes them), they become ``action_masks``.
     """
     if len(trajectories) == 0:
@@ -146,7 +156,7 @@ def from_trajectories(trajectories: Sequence[Any], layout: AgentLayout) -> Joint
         d[-1] = True
         dones.append(d)
         tr = np.zeros(n_t, dtype=bool)
-        tr[-1] = not bool(traj.terminal)
+        tr[-1] = not bool(traj.terminal) or _last_info_truncated(getattr(traj, "infos", None))
         truncs.append(tr)
         ep.append(np.full(n_t, k, dtype=np.int64))
         if has_rews:
@@ -176,14 +186,19 @@ def from_trajectories(trajectories: Sequence[Any], layout: AgentLayout) -> Joint
         action_masks=masks,
     )
 
-def to_trajectories(demos: JointDemos) -> list[Trajectory]:
-    """One :class:`Trajectory` per episode (``terminal`` from the last row's ``dones & ~truncated``); with
+def to_trajectories(demos: JointDemos) -> list[Any]:
+    """One trajectory per episode (``terminal`` from the last row's ``dones & ~truncated``); with
     ``action_masks``, each step's info holds its ``"action_mask"``.
+
+    Where imitation is installed these are imitation's ``types.TrajectoryWithRew`` (with rewards) or
+    ``types.Trajectory`` (infos as an object array), which its algorithms take directly; otherwise
+    :class:`~sb3_decairl.common.demos.Trajectory`.
 
     :raises ValueError: when an episode's rows are not consecutive in time (``next_obs`` of a row
         differs from ``obs`` of the following row), as in a row subsample
     """
     out = []
+    imitation_types = compat.imitation_trajectory_types()
     for ep in np.unique(demos.episode_index):
         idx = np.flatnonzero(demos.episode_index == ep)
         if not np.array_equal(demos.next_obs[idx[:-1]], demos.obs[idx[1:]]):
@@ -192,15 +207,22 @@ def to_trajectories(demos: JointDemos) -> list[Trajectory]:
                 "a row subsample cannot be turned into trajectories"
             )
         last = idx[-1]
-        out.append(
-            Trajectory(
-                obs=np.concatenate([demos.obs[idx], demos.next_obs[last : last + 1]]),
-                acts=demos.acts[idx].copy(),
-                infos=None if demos.action_masks is None else [{"action_mask": m} for m in demos.action_masks[idx]],
-                terminal=bool(demos.dones[last] and not demos.truncated[last]),
-                rews=None if demos.rewards is None else demos.rewards[idx].copy(),
-            )
-        )
+        fields: dict[str, Any] = {
+            "obs": np.concatenate([demos.obs[idx], demos.next_obs[last : last + 1]]),
+            "acts": demos.acts[idx].copy(),
+            "infos": None if demos.action_masks is None else [{"action_mask": m} for m in demos.action_masks[idx]],
+            "terminal": bool(demos.dones[last] and not demos.truncated[last]),
+        }
+        rews = None if demos.rewards is None else demos.rewards[idx].copy()
+        if imitation_types is None:
+            out.append(Trajectory(**fields, rews=rews))
+            continue
+        if fields["infos"] is not None:
+            infos = np.empty(len(idx), dtype=object)
+            infos[:] = fields["infos"]
+            fields["infos"] = infos
+        plain, with_rew = imitation_types
+        out.append(plain(**fields) if rews is None else with_rew(**fields, rews=rews))
     return out
 
 

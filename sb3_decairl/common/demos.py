@@ -412,8 +412,8 @@ class JointDemos:
 
         return from_trajectories(trajectories, layout)
 
-    def to_trajectories(self) -> list[Trajectory]:
-        """One trajectory per episode (:func:`~sb3_decairl.common.demo_io.to_trajectories`)."""
+    def to_trajectories(self) -> list[Any]:
+        """One trajectory per episode, imitation's types where installed (:func:`~sb3_decairl.common.demo_io.to_trajectories`)."""
         from sb3_decairl.common.demo_io import to_trajectories
 
         return to_trajectories(self)

@@ -23,7 +23,7 @@ from torch.nn import functional as F
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.files import atomic_write
-from sb3_decairl.common.joint_env import vec_env_mask_getter
+from sb3_decairl.common.joint_env import agent_layout_of, vec_env_mask_getter
 from sb3_decairl.common.vec_env import RAW_TERMINAL_KEY, keep_raw_terminal_observations
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer, DecRolloutBufferSamples
 from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy, LocalPolicy, has_per_agent_actor_weights
@@ -122,18 +122,12 @@ class DecPPO(PPO):
         return self.policy.agent_layout
 
     def _layout_from_env(self) -> AgentLayout:
-        env = self.env
-        if env is None:
+        if self.env is None:
             raise ValueError("DecPPO needs an agent layout: give an env with `agent_layout` or policy_kwargs['agent_layout']")
-        layout = getattr(env, "agent_layout", None)
-        if layout is None and env.has_attr("agent_layout"):
-            layout = env.get_attr("agent_layout")[0]
-        if layout is None:
-            raise ValueError(
-                "the env has no `agent_layout` attribute (wrap a PettingZoo ParallelEnv in "
-                "sb3_decairl.common.joint_env.JointEnv) and policy_kwargs gives no agent_layout"
-            )
-        return layout
+        try:
+            return agent_layout_of(self.env)
+        except ValueError as error:
+            raise ValueError(f"{error}; or give policy_kwargs['agent_layout']") from error
 
     def _setup_model(self) -> None:
         layout = self.policy_kwargs.get("agent_layout")
