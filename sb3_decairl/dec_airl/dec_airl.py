@@ -113,6 +113,13 @@ class DecAIRL:
     :param verbose: SB3 verbosity
     :param tensorboard_log: tensorboard folder of the generator's logger
     :param device: torch device
+    :param bc_epochs: behaviour-cloning warm start: epochs over the demonstrations that fit each agent's actor to
+        its demonstrated actions (maximum likelihood on its own observation: the Gaussian log-prob for Box agents,
+        the masked categorical for Discrete ones) before the first adversarial round. ``0`` (default) is the
+        paper's method. Only actor parameters change (the critic and the reward net do not), and each actor
+        still reads only its agent's slice, so decentralization is kept. See :meth:`pretrain_bc`.
+    :param bc_batch_size: demonstration rows per behaviour-cloning gradient step
+    :param bc_lr: Adam learning rate of behaviour cloning
     :param gen_kwargs: further DecPPO arguments (``n_steps``, ``learning_rate``, ``use_sde``, ...); they
         override ``DEFAULT_GEN_KWARGS``. rl-zoo3 passes them as keyword arguments.
     """
@@ -139,6 +146,9 @@ class DecAIRL:
         verbose: int = 0,
         tensorboard_log: str | None = None,
         device: th.device | str = "auto",
+        bc_epochs: int = 0,
+        bc_batch_size: int = 256,
+        bc_lr: float = 1e-3,
         _init_setup_model: bool = True,
         **gen_kwargs: Any,
     ) -> None:
@@ -149,6 +159,17 @@ class DecAIRL:
                 f"demo_batch_size must be >= 1 and n_disc_updates_per_round >= 0, got {demo_batch_size} "
                 f"and {n_disc_updates_per_round}"
             )
+        if int(bc_epochs) < 0 or int(bc_batch_size) < 1 or not float(bc_lr) > 0:
+            raise ValueError(
+                f"bc_epochs must be >= 0, bc_batch_size >= 1 and bc_lr > 0, got {bc_epochs}, {bc_batch_size} and {bc_lr}"
+            )
+        self.bc_epochs = int(bc_epochs)
+        self.bc_batch_size = int(bc_batch_size)
+        self.bc_lr = float(bc_lr)
+        #: whether the behaviour-cloning warm start has run (it runs once, before the first round)
+        self.bc_done = False
+        #: mean behaviour-cloning loss (negative joint log-likelihood per row) of each epoch of the last warm start
+        self.bc_losses: list[float] = []
         self.demo_batch_size = int(demo_batch_size)
         self.n_disc_updates_per_round = int(n_disc_updates_per_round)
         self.disc_lr = float(disc_lr)
@@ -291,6 +312,8 @@ class DecAIRL:
         """
         if self.demos is None:
             raise ValueError("this DecAIRL has no demonstrations; pass demos= to DecAIRL.load or set trainer.demos")
+        if self.bc_epochs > 0 and not self.bc_done:
+            self.pretrain_bc()
         self.gen_algo.learn(
             total_timesteps,
             callback=callback,
@@ -338,6 +361,73 @@ class DecAIRL:
         logger.record("disc/learned_reward_mean", float(g.mean()))
         logger.record("disc/gen_reward_mean", float(rewards.mean()))
         return rewards.cpu().numpy().astype(np.float32)
+
+    def actor_parameters(self) -> list[th.nn.Parameter]:
+        """The parameters of the agents' actors (hidden layers, action heads, log-stds), without the critic's."""
+        policy = self.gen_algo.policy
+        params = [*policy.mlp_extractor.actor_nets.parameters(), *policy.action_nets.parameters()]
+        params += list(policy.log_stds.parameters())
+        return params
+
+    def pretrain_bc(self, n_epochs: int | None = None) -> list[float]:
+        """Behaviour-cloning warm start: maximize each agent's log-likelihood of its demonstrated actions.
+
+        Loss per row: ``-sum_i log pi_i(a_i | s_i)`` from ``policy.evaluate_actions_per_agent`` (the Gaussian
+        log-prob of Box agents, the categorical of Discrete agents under the demonstrations' action masks), on
+        the observations the policy sees (normalized with the current ``VecNormalize`` statistics, if any).
+        Only :meth:`actor_parameters` are stepped, with their own Adam optimizer; the critic, the reward net and
+        the generator's optimizer state are untouched. Rows whose action the mask forbids are left out, as in the
+        discriminator. Seeded by ``seed``.
+
+        :param n_epochs: passes over the demonstrations (default ``bc_epochs``)
+        :return: the mean loss of each epoch (also in ``bc_losses``; logged as ``bc/loss`` once a logger is set)
+        """
+        if self.demos is None:
+            raise ValueError("pretrain_bc needs demonstrations; pass demos= or set trainer.demos")
+        n_epochs = self.bc_epochs if n_epochs is None else int(n_epochs)
+        if n_epochs < 0:
+            raise ValueError(f"n_epochs must be >= 0, got {n_epochs}")
+        policy = self.gen_algo.policy
+        params = self.actor_parameters()
+        optimizer = th.optim.Adam(params, lr=self.bc_lr)
+        rng = np.random.default_rng(None if self.seed is None else self.seed + 104_729)
+        rows = self._expert_rows
+        demos = self.demos
+        obs = demos.obs
+        vec_normalize = self.gen_algo.get_vec_normalize_env()
+        if vec_normalize is not None and vec_normalize.norm_obs:
+            obs = vec_normalize.normalize_obs(obs)
+        obs_t = th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
+        acts_t = th.as_tensor(
+            np.asarray(demos.acts), dtype=th.long if self.layout.is_discrete else th.float32, device=self.device
+        )
+        masks = self._expert_masks
+        policy.set_training_mode(True)
+        losses: list[float] = []
+        for _ in range(n_epochs):
+            order = rows[rng.permutation(len(rows))]
+            total, count = 0.0, 0
+            for start in range(0, len(order), self.bc_batch_size):
+                idx = order[start : start + self.bc_batch_size]
+                idx_t = th.as_tensor(idx, device=self.device)
+                _, log_probs, _ = policy.evaluate_actions_per_agent(
+                    obs_t[idx_t], acts_t[idx_t], None if masks is None else masks[idx]
+                )
+                loss = -log_probs.sum(dim=1).mean()
+                policy.zero_grad(set_to_none=True)
+                loss.backward()
+                th.nn.utils.clip_grad_norm_(params, self.gen_algo.max_grad_norm)
+                optimizer.step()
+                total += loss.item() * len(idx)
+                count += len(idx)
+            losses.append(total / max(count, 1))
+        policy.zero_grad(set_to_none=True)
+        policy.set_training_mode(False)
+        self.bc_losses = losses
+        self.bc_done = True
+        if losses and getattr(self.gen_algo, "_logger", None) is not None:
+            self.gen_algo.logger.record("bc/loss", losses[-1])
+        return losses
 
     def generator_reward(self, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
         """The generator's reward from the shaped reward ``f`` and the joint log-prob, per ``gen_reward``."""
@@ -490,6 +580,10 @@ class DecAIRL:
             "disc_lr": self.disc_lr,
             "gen_reward": self.gen_reward,
             "seed": self.seed,
+            "bc_epochs": self.bc_epochs,
+            "bc_batch_size": self.bc_batch_size,
+            "bc_lr": self.bc_lr,
+            "bc_done": self.bc_done,
             "reward_net": self.reward_net.config(),
             "layout": self.layout.to_dict(),
         }
@@ -583,7 +677,11 @@ class DecAIRL:
             seed=config["seed"],
             action_mask_fn=action_mask_fn,
             device=device,
+            bc_epochs=config.get("bc_epochs", 0),
+            bc_batch_size=config.get("bc_batch_size", 256),
+            bc_lr=config.get("bc_lr", 1e-3),
         )
+        trainer.bc_done = bool(config.get("bc_done", False))
         trainer.disc_optimizer.load_state_dict(nets["disc_optimizer"])
         return trainer
 

@@ -539,3 +539,85 @@ def test_held_out_demo_callback_keeps_and_restores_the_best_policy(demos):
     now = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout,
               action_masks=held_out.action_masks)
     assert min(now.values()) == selector.best_score, "training ended with the best held-out policy"
+
+
+# ---------------------------------------------------------------------- 9. behaviour-cloning warm start
+def _actor_and_other_params(trainer: DecAIRL) -> tuple[dict[int, th.Tensor], dict[str, th.Tensor]]:
+    actor_ids = {id(p) for p in trainer.actor_parameters()}
+    policy = trainer.gen_algo.policy
+    actor = {id(p): p.detach().clone() for p in trainer.actor_parameters()}
+    other = {n: p.detach().clone() for n, p in policy.named_parameters() if id(p) not in actor_ids}
+    other.update({f"reward_net.{n}": p.detach().clone() for n, p in trainer.reward_net.named_parameters()})
+    return actor, other
+
+
+def test_bc_warm_start_raises_lba_and_touches_only_the_actors(demos):
+    held_out = record_onion_demos(n_pairs=500, seed=11)
+    masks = onion_action_masks(held_out.obs)
+    trainer = small_trainer(demos, bc_epochs=5, bc_batch_size=128)
+    before = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout, action_masks=masks)
+    actor_before, other_before = _actor_and_other_params(trainer)
+    losses = trainer.pretrain_bc()
+    after = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout, action_masks=masks)
+    assert len(losses) == 5 and losses[-1] < losses[0]
+    for agent in ("robot", "human"):
+        assert after[agent] >= before[agent] + 0.3, (before, after)
+    actor_after, other_after = _actor_and_other_params(trainer)
+    assert any(not th.equal(actor_before[k], actor_after[k]) for k in actor_before)
+    assert all(th.equal(other_before[k], other_after[k]) for k in other_before)
+    assert trainer.bc_done
+
+
+def test_bc_warm_start_is_seeded_and_runs_once_in_learn(demos):
+    a = small_trainer(demos, bc_epochs=2, bc_batch_size=256)
+    a.learn(128)  # the global torch RNG is seeded at construction: build and run one after the other
+    b = small_trainer(demos, bc_epochs=2, bc_batch_size=256)
+    b.learn(128)
+    assert a.bc_losses == b.bc_losses and len(a.bc_losses) == 2
+    state_a, state_b = a.gen_algo.policy.state_dict(), b.gen_algo.policy.state_dict()
+    assert all(th.equal(state_a[k], state_b[k]) for k in state_a)
+    calls = []
+    a.pretrain_bc = lambda *args, **kw: calls.append(1)  # type: ignore[method-assign]
+    a.learn(128, reset_num_timesteps=False)
+    assert not calls  # the warm start ran before the first round only
+
+
+def test_bc_on_box_agents_fits_the_demonstrated_actions():
+    """Gaussian max-likelihood on the feeding domain (Box agents): the mean actions move to the expert's."""
+    from sb3_decairl.common.joint_env import make_joint_vec_env
+    from sb3_decairl.envs.feeding import FeedingEnv
+    from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+
+    venv = make_joint_vec_env(FeedingEnv, n_envs=2, seed=0)
+    feeding_demos = JointDemos.record(venv, FeedingScriptedExpert(venv.envs), n_pairs=400, seed=0)
+    trainer = DecAIRL(venv, feeding_demos, seed=0, n_steps=16, batch_size=32, n_epochs=1, demo_batch_size=32,
+                      reward_hid_sizes=(16,), policy_kwargs={"net_arch": {"pi": [64], "vf": [16]}},
+                      bc_epochs=30, bc_batch_size=64, bc_lr=3e-3)
+
+    def mse() -> float:
+        actions, _ = trainer.predict(feeding_demos.obs, deterministic=True)
+        return float(np.mean((actions - feeding_demos.acts) ** 2))
+
+    std_before = trainer.policy.agent_std("robot").mean().item()
+    before = mse()
+    losses = trainer.pretrain_bc()
+    after = mse()
+    venv.close()
+    assert losses[-1] < losses[0] - 1.0
+    assert after < 0.5 * before, (before, after)
+    assert trainer.policy.agent_std("robot").mean().item() < std_before  # the likelihood fits the spread too
+
+
+def test_bc_options_are_checked(demos):
+    with pytest.raises(ValueError, match="bc_epochs"):
+        small_trainer(demos, bc_epochs=-1)
+    with pytest.raises(ValueError, match="bc_batch_size"):
+        small_trainer(demos, bc_batch_size=0)
+
+
+def test_bc_flag_survives_save_and_load(demos, tmp_path):
+    trainer = small_trainer(demos, bc_epochs=1)
+    trainer.pretrain_bc()
+    trainer.save(tmp_path / "t.zip")
+    loaded = DecAIRL.load(tmp_path / "t.zip", env=OnionSortingVecEnv(4, seed=0), demos=demos)
+    assert loaded.bc_done and loaded.bc_epochs == 1
