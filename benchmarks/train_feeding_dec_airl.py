@@ -1,0 +1,205 @@
+"""Train DecAIRL (or its MMDP ablation) on the cooperative feeding domain from scripted-expert demonstrations.
+
+Run::
+
+    python benchmarks/train_feeding_dec_airl.py [--demos runs/feeding_demos.npz] [--demo-pairs 100000] \
+        [--bc-epochs 0] [--timesteps 1000000] [--minutes 60] [--actor-obs local] \
+        [--output runs/feeding_dec_airl] [--resume]
+
+Stages, each skipped when its output exists:
+
+1. demonstrations: ``--demo-pairs`` state-action pairs of :class:`FeedingScriptedExpert` recorded with
+   ``JointDemos.record`` on a ``DummyVecEnv`` of the feeding env (``--record-envs`` copies), saved to
+   ``--demos`` (``.npz``);
+2. DecAIRL: optional behaviour-cloning warm start (``--bc-epochs``), then adversarial rounds until
+   ``--timesteps`` env steps or ``--minutes`` of training wall-clock, whichever comes first. Every
+   ``--checkpoint-freq`` env steps the trainer is saved (atomically) to ``<output>_checkpoint.zip``;
+   ``--resume`` continues from it (the step count and the BC flag are in the file). The final trainer is
+   ``<output>.zip`` and a small ``<output>.json`` records the budget reached, wall-clock and steps/s.
+
+The generator runs its envs in one process (``DummyVecEnv``): on 2 cores, subprocess workers cost more
+in IPC and context switches than they gain (see ``benchmarks/feeding_throughput.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.common.joint_env import make_joint_vec_env
+from sb3_decairl.envs.feeding import FeedingEnv
+from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: DecAIRL settings for feeding (paper 4.1: 256x2 reward nets, lr 3e-4, gamma = lambda = 0.95, grad norm 0.5)
+FEEDING_DEC_AIRL_KWARGS: dict[str, Any] = {
+    "demo_batch_size": 1024,
+    "n_disc_updates_per_round": 4,
+    "disc_lr": 3e-4,
+    "gen_reward": "airl",
+    "reward_hid_sizes": (256, 256),
+    "n_steps": 256,
+    "batch_size": 512,
+    "n_epochs": 5,
+    "gamma": 0.95,
+    "gae_lambda": 0.95,
+    "learning_rate": 3e-4,
+    "clip_range": 0.2,
+    "ent_coef": 0.0,
+    "max_grad_norm": 0.5,
+}
+
+
+def record_demos(path: Path, n_pairs: int, n_envs: int, seed: int) -> JointDemos:
+    """Record ``n_pairs`` scripted-expert pairs on ``n_envs`` feeding envs and save them to ``path``.
+
+    :param path: ``.npz`` output
+    :param n_pairs: state-action pairs
+    :param n_envs: envs of the recording ``DummyVecEnv``
+    :param seed: seed of the first reset
+    """
+    venv = make_joint_vec_env(FeedingEnv, n_envs=n_envs, seed=seed)
+    demos = JointDemos.record(venv, FeedingScriptedExpert(venv.envs), n_pairs=n_pairs, seed=seed)
+    venv.close()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    demos.save(path)
+    return demos
+
+
+class SaveAndStopCallback(BaseCallback):
+    """Save the trainer every ``save_freq`` env steps and stop after ``max_seconds`` of training.
+
+    :param trainer: the DecAIRL trainer to save
+    :param path: checkpoint path (``.zip``, written atomically by ``DecAIRL.save``)
+    :param save_freq: env steps between checkpoints
+    :param max_seconds: wall-clock budget of this ``learn`` call (``None``: no limit)
+    """
+
+    def __init__(self, trainer: Any, path: Path, save_freq: int, max_seconds: float | None) -> None:
+        super().__init__()
+        self.trainer = trainer
+        self.path = path
+        self.save_freq = int(save_freq)
+        self.max_seconds = max_seconds
+        self._start = time.perf_counter()
+        self._last_save = 0
+        self.stopped_by_time = False
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self._last_save >= self.save_freq:
+            self._last_save = self.num_timesteps
+            self.trainer.save(self.path)
+        if self.max_seconds is not None and time.perf_counter() - self._start > self.max_seconds:
+            self.stopped_by_time = True
+            return False
+        return True
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    parser = argparse.ArgumentParser(description="DecAIRL on cooperative feeding from scripted-expert demos")
+    parser.add_argument("--demos", default=str(ROOT / "runs" / "feeding_demos.npz"))
+    parser.add_argument("--demo-pairs", type=int, default=100_000)
+    parser.add_argument("--record-envs", type=int, default=4)
+    parser.add_argument("--record-only", action="store_true", help="record the demonstrations and stop")
+    parser.add_argument("--bc-epochs", type=int, default=0, help="behaviour-cloning warm start epochs (0: off)")
+    parser.add_argument("--bc-lr", type=float, default=1e-3)
+    parser.add_argument("--timesteps", type=int, default=1_000_000)
+    parser.add_argument("--minutes", type=float, default=60.0, help="training wall-clock budget (this call)")
+    parser.add_argument("--n-envs", type=int, default=8)
+    parser.add_argument("--actor-obs", choices=("local", "global"), default="local")
+    parser.add_argument("--learning-rate", type=float, default=None, help="generator learning rate override")
+    parser.add_argument("--checkpoint-freq", type=int, default=20_000)
+    parser.add_argument("--output", default=str(ROOT / "runs" / "feeding_dec_airl"))
+    parser.add_argument("--resume", action="store_true", help="continue from <output>_checkpoint.zip")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+
+    demos_path = Path(args.demos)
+    if demos_path.exists():
+        demos = JointDemos.load(demos_path)
+        print(f"loaded {len(demos)} pairs ({demos.n_episodes} episodes) from {demos_path}")
+    else:
+        t = time.perf_counter()
+        demos = record_demos(demos_path, args.demo_pairs, args.record_envs, args.seed + 2)
+        print(f"recorded {len(demos)} pairs ({demos.n_episodes} episodes) in {time.perf_counter() - t:.0f}s")
+    if args.record_only:
+        return {}
+
+    from sb3_decairl.dec_airl import DecAIRL
+
+    output = Path(args.output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    checkpoint = output.with_name(output.name + "_checkpoint.zip")
+    train_env = make_joint_vec_env(FeedingEnv, n_envs=args.n_envs, seed=args.seed + 10)
+    if args.resume and checkpoint.exists():
+        trainer = DecAIRL.load(checkpoint, env=train_env, demos=demos)
+        print(f"resumed from {checkpoint} at {trainer.num_timesteps} steps")
+    else:
+        kwargs = dict(FEEDING_DEC_AIRL_KWARGS)
+        if args.learning_rate is not None:
+            kwargs["learning_rate"] = args.learning_rate
+        trainer = DecAIRL(
+            train_env,
+            demos,
+            seed=args.seed,
+            policy_kwargs={"net_arch": {"pi": [256, 256], "vf": [256, 256]}, "actor_obs": args.actor_obs},
+            bc_epochs=args.bc_epochs,
+            bc_lr=args.bc_lr,
+            verbose=1,
+            **kwargs,
+        )
+    start_steps = trainer.num_timesteps
+    t = time.perf_counter()
+    if args.bc_epochs > 0 and not trainer.bc_done:
+        losses = trainer.pretrain_bc()
+        print(f"behaviour cloning: {len(losses)} epochs, loss {losses[0]:.3f} -> {losses[-1]:.3f} "
+              f"in {time.perf_counter() - t:.0f}s")
+        trainer.save(checkpoint)
+    bc_s = time.perf_counter() - t
+    max_seconds = None if args.minutes <= 0 else args.minutes * 60 - bc_s
+    callback = SaveAndStopCallback(trainer, checkpoint, args.checkpoint_freq, max_seconds)
+    t = time.perf_counter()
+    remaining = max(args.timesteps - trainer.num_timesteps, 0)
+    if remaining > 0:
+        trainer.learn(remaining, callback=callback, reset_num_timesteps=False, log_interval=5)
+    train_s = time.perf_counter() - t
+    trainer.save(output.with_suffix(".zip"))
+    trainer.save(checkpoint)
+    train_env.close()
+    steps = trainer.num_timesteps - start_steps
+    info = {
+        "actor_obs": args.actor_obs,
+        "bc_epochs": args.bc_epochs,
+        "bc_losses": trainer.bc_losses,
+        "timesteps_reached": trainer.num_timesteps,
+        "timesteps_requested": args.timesteps,
+        "stopped_by_time": callback.stopped_by_time,
+        "minutes_budget": args.minutes,
+        "bc_s": bc_s,
+        "train_s_this_call": train_s,
+        "train_steps_per_s": steps / train_s if train_s > 0 else float("nan"),
+        "n_envs": args.n_envs,
+        "demo_pairs": len(demos),
+        "seed": args.seed,
+        "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in FEEDING_DEC_AIRL_KWARGS.items()},
+        "loadavg_at_end": list(os.getloadavg()),
+    }
+    with open(output.with_suffix(".json"), "w", encoding="utf-8") as f:
+        json.dump(info, f, indent=2, default=float)
+    print(json.dumps(info, indent=2, default=float))
+    return info
+
+
+if __name__ == "__main__":
+    main()
