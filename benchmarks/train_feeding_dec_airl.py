@@ -15,7 +15,8 @@ Stages, each skipped when its output exists:
    ``--timesteps`` env steps or ``--minutes`` of training wall-clock, whichever comes first. Every
    ``--checkpoint-freq`` env steps the trainer is saved (atomically) to ``<output>_checkpoint.zip``;
    ``--resume`` continues from it (the step count and the BC flag are in the file). The final trainer is
-   ``<output>.zip`` and a small ``<output>.json`` records the budget reached, wall-clock and steps/s.
+   ``<output>.zip`` (with a warm start, ``<output>_bc.zip`` holds the trainer right after it) and a small
+   ``<output>.json`` records the budget reached, wall-clock and steps/s.
 
 The generator runs its envs in one process (``DummyVecEnv``): on 2 cores, subprocess workers cost more
 in IPC and context switches than they gain (see ``benchmarks/feeding_throughput.py``).
@@ -165,6 +166,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         losses = trainer.pretrain_bc()
         print(f"behaviour cloning: {len(losses)} epochs, loss {losses[0]:.3f} -> {losses[-1]:.3f} "
               f"in {time.perf_counter() - t:.0f}s")
+        trainer.save(output.with_name(output.name + "_bc.zip"))  # the warm start alone, for comparison
         trainer.save(checkpoint)
     bc_s = time.perf_counter() - t
     max_seconds = None if args.minutes <= 0 else args.minutes * 60 - bc_s

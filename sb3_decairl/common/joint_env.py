@@ -152,7 +152,8 @@ class JointEnv(gym.Env):
         if not values:
             return 0.0
         if self.reward_reduction is None:
-            if not np.allclose(values, values[0]):
+            # np.allclose's test (rtol 1e-5, atol 1e-8) in plain Python: it runs every env step
+            if not all(abs(v - values[0]) <= 1e-8 + 1e-5 * abs(values[0]) for v in values):
                 raise ValueError(
                     f"the agents' rewards differ ({dict(zip(self.agents, values))}) but a Dec-MDP has one common "
                     "reward; pass reward_reduction='mean', 'sum', 'first' or a callable to combine them"
