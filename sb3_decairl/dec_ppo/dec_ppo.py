@@ -486,8 +486,24 @@ class DecPPO(PPO):
         return self.policy.predict(observation, state, episode_start, deterministic, action_masks=action_masks)
 
     def agent_policy(self, agent: str | int) -> LocalPolicy:
-        """A standalone copy of one agent's actor, for decentralized execution."""
-        return self.policy.local_policy(agent)
+        """A standalone copy of one agent's actor, for decentralized execution.
+
+        When the model trains under ``VecNormalize`` (with ``norm_obs``), the copy carries the agent's slice of the
+        observation statistics and ``clip_obs`` (the whole state for ``actor_obs="global"``), so it reads raw
+        observations and acts as the joint policy did on the normalized ones.
+        """
+        local = self.policy.local_policy(agent)
+        vec_normalize = self.get_vec_normalize_env()
+        if vec_normalize is not None and vec_normalize.norm_obs:
+            rms = vec_normalize.obs_rms
+            if isinstance(rms, dict):
+                raise ValueError("agent_policy supports VecNormalize of a flat (Box) observation only")
+            mean, var = np.asarray(rms.mean), np.asarray(rms.var)
+            if not local.input_is_global:
+                part = self.agent_layout.obs_slices[self.agent_layout.index(agent)]
+                mean, var = mean[part], var[part]
+            local.set_obs_normalization(mean, var, vec_normalize.clip_obs, vec_normalize.epsilon)
+        return local
 
     @property
     def policies(self) -> list[LocalPolicy]:

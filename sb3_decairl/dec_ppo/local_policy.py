@@ -29,6 +29,11 @@ class LocalPolicy(nn.Module):
     ``actor_obs="global"`` (``input_is_global`` is then True). An agent-id one-hot of a shared actor is appended
     internally.
 
+    A policy trained under ``VecNormalize`` carries the agent's slice of the observation statistics (see
+    :meth:`set_obs_normalization`; ``DecPPO.agent_policy`` sets them), so it reads **raw** observations and acts
+    exactly as the joint policy did on the normalized ones; the statistics travel in :meth:`save` and in the
+    ONNX graph.
+
     :param config: JSON-compatible description (see ``local_policy``)
     """
 
@@ -67,6 +72,52 @@ class LocalPolicy(nn.Module):
             self.log_std = log_std
             self.register_buffer("low", th.as_tensor(low), persistent=False)
             self.register_buffer("high", th.as_tensor(high), persistent=False)
+        norm = self.config.get("obs_norm")
+        if norm is not None:
+            width = int(self.config["input_dim"])
+            self.register_buffer("obs_mean", th.zeros(width, dtype=th.float32))
+            self.register_buffer("obs_var", th.ones(width, dtype=th.float32))
+
+    @property
+    def normalizes_obs(self) -> bool:
+        """Whether raw observations are normalized inside the policy (trained under ``VecNormalize``)."""
+        return self.config.get("obs_norm") is not None
+
+    def set_obs_normalization(self, mean: np.ndarray, var: np.ndarray, clip_obs: float, epsilon: float = 1e-8) -> None:
+        """Normalize raw observations inside the policy as ``VecNormalize`` does:
+        ``clip((obs - mean) / sqrt(var + epsilon), -clip_obs, clip_obs)``.
+
+        :param mean: running mean of this policy's input (the agent's slice, or the whole state for global actors)
+        :param var: running variance, same shape
+        :param clip_obs: ``VecNormalize.clip_obs``
+        :param epsilon: ``VecNormalize.epsilon``
+        """
+        mean = np.asarray(mean, dtype=np.float32).reshape(-1)
+        var = np.asarray(var, dtype=np.float32).reshape(-1)
+        if mean.shape != (self.obs_dim,) or var.shape != (self.obs_dim,):
+            raise ValueError(
+                f"mean and var must have shape ({self.obs_dim},) (this policy's input), got {mean.shape} and {var.shape}"
+            )
+        if not (np.all(np.isfinite(mean)) and np.all(np.isfinite(var)) and np.all(var >= 0)):
+            raise ValueError("mean must be finite and var finite and non-negative")
+        if not float(clip_obs) > 0:
+            raise ValueError(f"clip_obs must be positive, got {clip_obs}")
+        device = next(self.parameters()).device
+        self.config["obs_norm"] = {"clip_obs": float(clip_obs), "epsilon": float(epsilon)}
+        if not hasattr(self, "obs_mean"):
+            self.register_buffer("obs_mean", th.zeros(self.obs_dim, dtype=th.float32, device=device))
+            self.register_buffer("obs_var", th.ones(self.obs_dim, dtype=th.float32, device=device))
+        with th.no_grad():
+            self.obs_mean.copy_(th.as_tensor(mean))
+            self.obs_var.copy_(th.as_tensor(var))
+
+    def normalize_obs(self, obs: th.Tensor) -> th.Tensor:
+        """Raw observations as the actor saw them in training (identity without normalization)."""
+        norm = self.config.get("obs_norm")
+        if norm is None:
+            return obs
+        scaled = (obs - self.obs_mean) / th.sqrt(self.obs_var + norm["epsilon"])
+        return th.clamp(scaled, -norm["clip_obs"], norm["clip_obs"])
 
     @property
     def agent(self) -> str:
@@ -99,8 +150,8 @@ class LocalPolicy(nn.Module):
         return obs
 
     def distribution(self, obs: th.Tensor, action_mask: MaybeMasks = None) -> Distribution:
-        """The agent's action distribution for observations ``[B, obs_dim]``."""
-        latent = self.latent_net(self._net_input(obs.float()))
+        """The agent's action distribution for (raw) observations ``[B, obs_dim]``."""
+        latent = self.latent_net(self._net_input(self.normalize_obs(obs.float())))
         params = self.action_net(latent)
         if self.is_discrete:
             mask = None if action_mask is None else th.as_tensor(action_mask, device=params.device).reshape(params.shape)
@@ -167,6 +218,8 @@ class LocalPolicy(nn.Module):
     def export_onnx(self, path: str, opset_version: int = 17, with_action_mask: bool = False) -> None:
         """Export the deterministic policy as ONNX: ``obs [B, obs_dim]`` -> ``action`` and ``logits`` / ``mean``.
 
+        ``obs`` is the raw observation: the observation normalization, if set, is part of the graph.
+
         Discrete: outputs ``action`` (int64 ``[B]``, argmax of the masked logits) and ``logits`` ``[B, n]``; with
         ``with_action_mask`` the graph takes a second input ``action_mask`` (bool ``[B, n]``). Box: outputs
         ``action`` (float32 ``[B, a]``, clipped or unsquashed to the bounds) and ``mean`` ``[B, a]``.
@@ -202,7 +255,7 @@ class _OnnxActor(nn.Module):
         self.with_action_mask = with_action_mask
 
     def forward(self, obs: th.Tensor, action_mask: th.Tensor | None = None) -> tuple[th.Tensor, th.Tensor]:
-        params = self.policy.action_net(self.policy.latent_net(self.policy._net_input(obs)))
+        params = self.policy.action_net(self.policy.latent_net(self.policy._net_input(self.policy.normalize_obs(obs))))
         if self.policy.is_discrete:
             if action_mask is not None:
                 params = th.where(action_mask, params, th.full_like(params, -1e8))
