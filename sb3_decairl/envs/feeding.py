@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import os
+import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -69,6 +70,16 @@ class ContactSummary:
     adverse: bool = False
 
 
+def has_display() -> bool:
+    """Whether pybullet's GUI can open here (an X display on Linux; always on Windows and macOS)."""
+    return bool(os.environ.get("DISPLAY")) or os.name == "nt" or sys.platform == "darwin"
+
+
+def available_render_modes() -> list[str]:
+    """The render modes that work on this machine: ``"rgb_array"`` always, ``"human"`` with a display."""
+    return ["rgb_array", "human"] if has_display() else ["rgb_array"]
+
+
 def _box(low: list[float], high: list[float]) -> spaces.Box:
     return spaces.Box(np.array(low, dtype=np.float32), np.array(high, dtype=np.float32), dtype=np.float32)
 
@@ -114,7 +125,9 @@ class FeedingEnv(ParallelEnv):
     uniform +-0.1 rad yaw jitter; the food settles in the spoon for 15 substeps.
 
     :param render_mode: ``None``, ``"rgb_array"`` (``(render_height, render_width, 3)`` uint8 from the
-        headless TinyRenderer, ``(240, 320, 3)`` by default) or ``"human"`` (pybullet GUI; needs a display)
+        headless TinyRenderer, ``(240, 320, 3)`` by default) or ``"human"`` (pybullet GUI; needs a display).
+        An instance's ``metadata["render_modes"]`` lists ``"human"`` only where a display is available, so
+        gymnasium's ``check_env`` (which tries every declared mode) passes on a headless machine.
     :param perception_offset: added to what the robot perceives of the human: entries 17-24 of the
         robot's observation (head position, head orientation, spoon force). 0.1 in the paper's
         deployment test. The human's observation and the reward are unaffected.
@@ -141,6 +154,7 @@ class FeedingEnv(ParallelEnv):
         if max_steps < 1:
             raise ValueError(f"max_steps must be at least 1, got {max_steps}")
         self.render_mode = render_mode
+        self.metadata = {**type(self).metadata, "render_modes": available_render_modes()}
         self.perception_offset = float(perception_offset)
         self.max_steps = int(max_steps)
         self.render_width = int(render_width)
@@ -329,7 +343,7 @@ class FeedingEnv(ParallelEnv):
     @staticmethod
     def _connect(render_mode: str | None) -> int:
         if render_mode == "human":
-            if not os.environ.get("DISPLAY") and os.name != "nt":
+            if not has_display():
                 raise RuntimeError('render_mode="human" needs a display (DISPLAY is not set); use "rgb_array" instead')
             client = p.connect(p.GUI)
         else:

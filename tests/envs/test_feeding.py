@@ -158,6 +158,28 @@ def test_render_rgb_array():
     env.close()
 
 
+@pytest.mark.parametrize("unwrapped", [True, False])
+def test_gymnasium_check_env_passes_without_a_display(monkeypatch, unwrapped):
+    """check_env tries every declared render mode: a headless machine must not declare "human"."""
+    import gymnasium.utils.env_checker
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.setattr("sb3_decairl.envs.feeding.os.name", "posix")
+    monkeypatch.setattr("sb3_decairl.envs.feeding.sys.platform", "linux")
+    env = gymnasium.make("sb3_decairl/Feeding-v0")
+    assert env.metadata["render_modes"] == ["rgb_array"]
+    gymnasium.utils.env_checker.check_env(env.unwrapped if unwrapped else env)
+    env.close()
+
+
+def test_human_render_mode_is_declared_with_a_display(monkeypatch):
+    monkeypatch.setenv("DISPLAY", ":0")
+    env = FeedingEnv()  # DIRECT: nothing opens
+    assert env.metadata["render_modes"] == ["rgb_array", "human"]
+    assert FeedingEnv.metadata["render_modes"] == ["rgb_array", "human"]  # the class keeps both
+    env.close()
+
+
 def test_human_render_needs_display(monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     with pytest.raises(RuntimeError, match="display"):
