@@ -191,6 +191,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--eval-envs", type=int, default=4, help="envs per evaluation VecEnv")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--frames", type=int, default=6)
+    parser.add_argument("--dec-airl-model", default=None,
+                        help="evaluate this trained DecAIRL (.zip, e.g. from train_feeding_dec_airl.py) instead of training")
+    parser.add_argument("--ablation-model", default=None, help="the same for the MMDP ablation (actor_obs='global')")
+    parser.add_argument("--skip-ablation", action="store_true", help="no MMDP ablation row (no model, no training)")
+    parser.add_argument("--extra-model", action="append", default=[], metavar="NAME=PATH",
+                        help="more trained DecAIRL models to evaluate as rows (e.g. bc_only=runs/x_bc.zip)")
+    parser.add_argument("--train-info", action="append", default=[], metavar="NAME=PATH",
+                        help="JSON written by train_feeding_dec_airl.py for a method, stored with its row")
+    parser.add_argument("--skip-throughput", action="store_true", help="no env throughput measurement")
     parser.add_argument("--output", default=str(RESULTS / "feeding.json"))
     parser.add_argument("--png", default=str(RESULTS / "feeding_episodes.png"))
     args = parser.parse_args(argv)
@@ -216,10 +225,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         ],
     }
 
-    t = time.perf_counter()
-    result["throughput"] = bench_throughput(tp_steps, args.seed)
-    timings["throughput_s"] = time.perf_counter() - t
-    print("throughput", json.dumps(result["throughput"]))
+    if not args.skip_throughput:
+        t = time.perf_counter()
+        result["throughput"] = bench_throughput(tp_steps, args.seed)
+        timings["throughput_s"] = time.perf_counter() - t
+        print("throughput", json.dumps(result["throughput"]))
 
     t = time.perf_counter()
     expert_factory = lambda venv: FeedingScriptedExpert(venv.envs)  # noqa: E731
@@ -228,48 +238,77 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     result["expert"] = {k: summary(v) for k, v in expert.items()}
     print("expert", {k: {m: v[m] for m in SUMMARY_KEYS} for k, v in expert.items()})
 
-    t = time.perf_counter()
-    demo_env = make_joint_vec_env(FeedingEnv, n_envs=args.eval_envs, seed=args.seed + 2)
-    demos = JointDemos.record(demo_env, FeedingScriptedExpert(demo_env.envs), n_pairs=demo_pairs, seed=args.seed + 2)
-    demo_env.close()
-    timings["demo_recording_s"] = time.perf_counter() - t
-    result["demos"] = {"n_pairs": len(demos), "n_episodes": demos.n_episodes}
-    print("demos", result["demos"], f"{timings['demo_recording_s']:.1f}s")
-
     from sb3_decairl.dec_airl import DecAIRL
 
+    pretrained = {"dec_airl": args.dec_airl_model, "mmdp_ablation": args.ablation_model}
+    to_train = [("dec_airl", "local"), ("mmdp_ablation", "global")]
+    if args.skip_ablation:
+        to_train = to_train[:1]
+    demos = None
+    if any(pretrained[name] is None for name, _ in to_train):
+        t = time.perf_counter()
+        demo_env = make_joint_vec_env(FeedingEnv, n_envs=args.eval_envs, seed=args.seed + 2)
+        demos = JointDemos.record(demo_env, FeedingScriptedExpert(demo_env.envs), n_pairs=demo_pairs,
+                                  seed=args.seed + 2)
+        demo_env.close()
+        timings["demo_recording_s"] = time.perf_counter() - t
+        result["demos"] = {"n_pairs": len(demos), "n_episodes": demos.n_episodes}
+        print("demos", result["demos"], f"{timings['demo_recording_s']:.1f}s")
+
     methods: dict[str, Any] = {}
-    for name, actor_obs in (("dec_airl", "local"), ("mmdp_ablation", "global")):
+    train_infos = dict(item.split("=", 1) for item in args.train_info)
+    for name, actor_obs in to_train:
         t = time.perf_counter()
-        train_env = make_joint_vec_env(FeedingEnv, n_envs=args.n_envs, seed=args.seed + 10)
-        trainer = DecAIRL(
-            train_env,
-            demos,
-            seed=args.seed,
-            policy_kwargs={"net_arch": {"pi": [256, 256], "vf": [256, 256]}, "actor_obs": actor_obs},
-            reward_hid_sizes=(256, 256),
-        )
-        trainer.learn(timesteps)
-        train_env.close()
-        timings[f"{name}_train_s"] = time.perf_counter() - t
+        if pretrained[name] is not None:
+            trainer = DecAIRL.load(pretrained[name])
+            methods[name] = {"trainer": trainer, "model": _display_path(Path(pretrained[name])),
+                             "timesteps": int(trainer.num_timesteps)}
+        else:
+            train_env = make_joint_vec_env(FeedingEnv, n_envs=args.n_envs, seed=args.seed + 10)
+            trainer = DecAIRL(
+                train_env,
+                demos,
+                seed=args.seed,
+                policy_kwargs={"net_arch": {"pi": [256, 256], "vf": [256, 256]}, "actor_obs": actor_obs},
+                reward_hid_sizes=(256, 256),
+            )
+            trainer.learn(timesteps)
+            train_env.close()
+            timings[f"{name}_train_s"] = time.perf_counter() - t
+            methods[name] = {"trainer": trainer, "timesteps": timesteps}
+    for item in args.extra_model:
+        name, path = item.split("=", 1)
+        trainer = DecAIRL.load(path)
+        methods[name] = {"trainer": trainer, "model": _display_path(Path(path)), "timesteps": int(trainer.num_timesteps)}
+    for name, m in methods.items():
         t = time.perf_counter()
-        methods[name] = {"trainer": trainer, "eval": evaluate(lambda venv, m=trainer: m, episodes, args.seed + 1,
-                                                               args.eval_envs)}
+        m["eval"] = evaluate(lambda venv, tr=m["trainer"]: tr, episodes, args.seed + 1, args.eval_envs)
         timings[f"{name}_eval_s"] = time.perf_counter() - t
-        print(name, {k: {m: v[m] for m in SUMMARY_KEYS} for k, v in methods[name]["eval"].items()},
-              f"train {timings[f'{name}_train_s']:.1f}s")
+        print(name, {k: {q: v[q] for q in SUMMARY_KEYS} for k, v in m["eval"].items()}, flush=True)
 
     for name, m in methods.items():
         result[name] = {k: summary(v) for k, v in m["eval"].items()}
-        result[name]["train_steps_per_s"] = timesteps / timings[f"{name}_train_s"]
+        result[name]["timesteps"] = m["timesteps"]
+        result[name]["actor_obs"] = m["trainer"].policy.actor_obs
+        if "model" in m:
+            result[name]["model"] = m["model"]
+        if f"{name}_train_s" in timings:
+            result[name]["train_steps_per_s"] = timesteps / timings[f"{name}_train_s"]
+        if name in train_infos:
+            with open(train_infos[name], encoding="utf-8") as f:
+                result[name]["training"] = json.load(f)
         result[name]["goals"] = {k: goals(m["eval"][k], expert[k]) for k in OFFSETS}
     result["wilcoxon"] = {
         cond: {
-            "dec_airl_vs_expert": tests(methods["dec_airl"]["eval"][cond], expert[cond]),
-            "dec_airl_vs_mmdp_ablation": tests(methods["dec_airl"]["eval"][cond], methods["mmdp_ablation"]["eval"][cond]),
+            f"{name}_vs_expert": tests(m["eval"][cond], expert[cond]) for name, m in methods.items()
         }
         for cond in OFFSETS
     }
+    if "mmdp_ablation" in methods:
+        for cond in OFFSETS:
+            result["wilcoxon"][cond]["dec_airl_vs_mmdp_ablation"] = tests(
+                methods["dec_airl"]["eval"][cond], methods["mmdp_ablation"]["eval"][cond]
+            )
 
     t = time.perf_counter()
     strips = {"expert": episode_frames(expert_factory, args.seed + 3, args.frames)}
@@ -304,7 +343,7 @@ def _display_path(path: Path) -> str:
 
 def print_table(result: dict[str, Any]) -> None:
     print(f"\n{'method':<16}{'cond':<12}{'reward':>16}{'steps':>14}{'adverse':>12}{'food':>8}")
-    for method in ("expert", "dec_airl", "mmdp_ablation"):
+    for method in [m for m in result if isinstance(result[m], dict) and "no_offset" in result[m]]:
         for cond in OFFSETS:
             r = result[method][cond]
             print(f"{method:<16}{cond:<12}{r['mean_reward']:>9.1f}+-{r['std_reward']:<5.1f}"

@@ -18,7 +18,9 @@ Stages, each skipped when its output exists:
    ``<output>.zip`` (with a warm start, ``<output>_bc.zip`` holds the trainer right after it) and a small
    ``<output>.json`` records the budget reached, wall-clock and steps/s.
 
-The generator runs its envs in one process (``DummyVecEnv``): on 2 cores, subprocess workers cost more
+The generator's observations are normalized by ``VecNormalize`` (observations only; the warm start feeds
+the demonstration states into its statistics first); the statistics are saved beside every trainer as
+``<name>_vecnormalize.pkl`` (see :func:`load_for_evaluation`). The generator runs its envs in one process (``DummyVecEnv``): on 2 cores, subprocess workers cost more
 in IPC and context switches than they gain (see ``benchmarks/feeding_throughput.py``).
 """
 
@@ -34,6 +36,7 @@ from typing import Any
 import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.joint_env import make_joint_vec_env
@@ -77,29 +80,88 @@ def record_demos(path: Path, n_pairs: int, n_envs: int, seed: int) -> JointDemos
     return demos
 
 
+def vec_normalize_path(model_path: str | os.PathLike) -> Path:
+    """Where the ``VecNormalize`` statistics of a saved trainer ``<name>.zip`` live: ``<name>_vecnormalize.pkl``."""
+    path = Path(model_path)
+    return path.with_name(path.name.removesuffix(".zip") + "_vecnormalize.pkl")
+
+
+def save_trainer(trainer: Any, path: Path) -> None:
+    """``trainer.save(path)`` and, under ``VecNormalize``, its statistics beside it (both written atomically)."""
+    trainer.save(path)
+    vec_normalize = trainer.get_vec_normalize_env()
+    if vec_normalize is not None:
+        target = vec_normalize_path(path)
+        tmp = target.with_name(target.name + ".tmp")
+        vec_normalize.save(str(tmp))
+        os.replace(tmp, target)
+
+
+class NormalizedTrainer:
+    """``predict`` on raw observations for a trainer that acted under ``VecNormalize`` (for evaluation).
+
+    :param trainer: a DecAIRL (or any model with SB3's ``predict``)
+    :param vec_normalize: its ``VecNormalize`` (statistics frozen here)
+    """
+
+    def __init__(self, trainer: Any, vec_normalize: VecNormalize) -> None:
+        self.trainer = trainer
+        self.vec_normalize = vec_normalize
+        self.vec_normalize.training = False
+
+    @property
+    def policy(self) -> Any:
+        return self.trainer.policy
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        obs = self.vec_normalize.normalize_obs(np.asarray(observation, dtype=np.float32))
+        return self.trainer.predict(obs, state, episode_start, deterministic)
+
+
+def load_for_evaluation(path: str | os.PathLike) -> Any:
+    """A saved trainer ready to act on raw observations (normalizing them when it trained under VecNormalize)."""
+    from sb3_decairl.dec_airl import DecAIRL
+
+    trainer = DecAIRL.load(path)
+    stats = vec_normalize_path(path)
+    if not stats.exists():
+        return trainer
+    dummy = make_joint_vec_env(FeedingEnv, n_envs=1, seed=0)
+    return NormalizedTrainer(trainer, VecNormalize.load(str(stats), dummy))
+
+
 class SaveAndStopCallback(BaseCallback):
-    """Save the trainer every ``save_freq`` env steps and stop after ``max_seconds`` of training.
+    """Save the trainer every ``save_freq`` env steps (and a numbered snapshot), stop after ``max_seconds``.
 
     :param trainer: the DecAIRL trainer to save
     :param path: checkpoint path (``.zip``, written atomically by ``DecAIRL.save``)
     :param save_freq: env steps between checkpoints
     :param max_seconds: wall-clock budget of this ``learn`` call (``None``: no limit)
+    :param snapshots: also keep ``<path stem>_<steps>.zip`` at every checkpoint
     """
 
-    def __init__(self, trainer: Any, path: Path, save_freq: int, max_seconds: float | None) -> None:
+    def __init__(self, trainer: Any, path: Path, save_freq: int, max_seconds: float | None,
+                 snapshots: bool = True) -> None:
         super().__init__()
         self.trainer = trainer
         self.path = path
         self.save_freq = int(save_freq)
         self.max_seconds = max_seconds
+        self.snapshots = snapshots
         self._start = time.perf_counter()
         self._last_save = 0
         self.stopped_by_time = False
 
+    def _on_training_start(self) -> None:
+        self._last_save = self.num_timesteps
+
     def _on_step(self) -> bool:
         if self.num_timesteps - self._last_save >= self.save_freq:
             self._last_save = self.num_timesteps
-            self.trainer.save(self.path)
+            save_trainer(self.trainer, self.path)
+            if self.snapshots:
+                save_trainer(self.trainer, self.path.with_name(f"{self.path.stem}_{self.num_timesteps}.zip"))
         if self.max_seconds is not None and time.perf_counter() - self._start > self.max_seconds:
             self.stopped_by_time = True
             return False
@@ -119,7 +181,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--n-envs", type=int, default=8)
     parser.add_argument("--actor-obs", choices=("local", "global"), default="local")
     parser.add_argument("--learning-rate", type=float, default=None, help="generator learning rate override")
-    parser.add_argument("--checkpoint-freq", type=int, default=20_000)
+    parser.add_argument("--checkpoint-freq", type=int, default=50_000)
+    parser.add_argument("--no-normalize", action="store_true",
+                        help="no VecNormalize of the generator's observations (default: normalized, rewards not)")
     parser.add_argument("--output", default=str(ROOT / "runs" / "feeding_dec_airl"))
     parser.add_argument("--resume", action="store_true", help="continue from <output>_checkpoint.zip")
     parser.add_argument("--seed", type=int, default=0)
@@ -143,6 +207,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     output.parent.mkdir(parents=True, exist_ok=True)
     checkpoint = output.with_name(output.name + "_checkpoint.zip")
     train_env = make_joint_vec_env(FeedingEnv, n_envs=args.n_envs, seed=args.seed + 10)
+    if not args.no_normalize:
+        stats = vec_normalize_path(checkpoint)
+        if args.resume and checkpoint.exists() and stats.exists():
+            train_env = VecNormalize.load(str(stats), train_env)
+        else:
+            # observations only: DecAIRL relabels the rewards (the discriminator reads raw observations)
+            train_env = VecNormalize(train_env, norm_obs=True, norm_reward=False)
     if args.resume and checkpoint.exists():
         trainer = DecAIRL.load(checkpoint, env=train_env, demos=demos)
         print(f"resumed from {checkpoint} at {trainer.num_timesteps} steps")
@@ -166,8 +237,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         losses = trainer.pretrain_bc()
         print(f"behaviour cloning: {len(losses)} epochs, loss {losses[0]:.3f} -> {losses[-1]:.3f} "
               f"in {time.perf_counter() - t:.0f}s")
-        trainer.save(output.with_name(output.name + "_bc.zip"))  # the warm start alone, for comparison
-        trainer.save(checkpoint)
+        save_trainer(trainer, output.with_name(output.name + "_bc.zip"))  # the warm start alone, for comparison
+        save_trainer(trainer, checkpoint)
     bc_s = time.perf_counter() - t
     max_seconds = None if args.minutes <= 0 else args.minutes * 60 - bc_s
     callback = SaveAndStopCallback(trainer, checkpoint, args.checkpoint_freq, max_seconds)
@@ -176,8 +247,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if remaining > 0:
         trainer.learn(remaining, callback=callback, reset_num_timesteps=False, log_interval=5)
     train_s = time.perf_counter() - t
-    trainer.save(output.with_suffix(".zip"))
-    trainer.save(checkpoint)
+    save_trainer(trainer, output.with_name(output.name + ".zip"))
+    save_trainer(trainer, checkpoint)
     train_env.close()
     steps = trainer.num_timesteps - start_steps
     info = {
@@ -192,6 +263,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "train_s_this_call": train_s,
         "train_steps_per_s": steps / train_s if train_s > 0 else float("nan"),
         "n_envs": args.n_envs,
+        "vec_normalize_obs": not args.no_normalize,
+        "learning_rate": trainer.gen_algo.learning_rate,
         "demo_pairs": len(demos),
         "seed": args.seed,
         "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in FEEDING_DEC_AIRL_KWARGS.items()},

@@ -374,7 +374,8 @@ class DecAIRL:
 
         Loss per row: ``-sum_i log pi_i(a_i | s_i)`` from ``policy.evaluate_actions_per_agent`` (the Gaussian
         log-prob of Box agents, the categorical of Discrete agents under the demonstrations' action masks), on
-        the observations the policy sees (normalized with the current ``VecNormalize`` statistics, if any).
+        the observations the policy sees: under a ``VecNormalize`` that normalizes observations and is training,
+        the demonstration states are first added to its running statistics, then normalized with them.
         Only :meth:`actor_parameters` are stepped, with their own Adam optimizer; the critic, the reward net and
         the generator's optimizer state are untouched. Rows whose action the mask forbids are left out, as in the
         discriminator. Seeded by ``seed``.
@@ -396,6 +397,10 @@ class DecAIRL:
         obs = demos.obs
         vec_normalize = self.gen_algo.get_vec_normalize_env()
         if vec_normalize is not None and vec_normalize.norm_obs:
+            if vec_normalize.training:
+                # the demonstration states enter the running statistics first, so that the scaling the actors
+                # are fitted under is (close to) the one they act under in the rounds that follow
+                vec_normalize.obs_rms.update(np.asarray(obs, dtype=np.float64)[rows])
             obs = vec_normalize.normalize_obs(obs)
         obs_t = th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
         acts_t = th.as_tensor(
