@@ -238,6 +238,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     result["expert"] = {k: summary(v) for k, v in expert.items()}
     print("expert", {k: {m: v[m] for m in SUMMARY_KEYS} for k, v in expert.items()})
 
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from train_feeding_dec_airl import load_for_evaluation
+
     from sb3_decairl.dec_airl import DecAIRL
 
     pretrained = {"dec_airl": args.dec_airl_model, "mmdp_ablation": args.ablation_model}
@@ -260,7 +265,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     for name, actor_obs in to_train:
         t = time.perf_counter()
         if pretrained[name] is not None:
-            trainer = DecAIRL.load(pretrained[name])
+            trainer = load_for_evaluation(pretrained[name])
             methods[name] = {"trainer": trainer, "model": _display_path(Path(pretrained[name])),
                              "timesteps": int(trainer.num_timesteps)}
         else:
@@ -278,7 +283,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             methods[name] = {"trainer": trainer, "timesteps": timesteps}
     for item in args.extra_model:
         name, path = item.split("=", 1)
-        trainer = DecAIRL.load(path)
+        trainer = load_for_evaluation(path)
         methods[name] = {"trainer": trainer, "model": _display_path(Path(path)), "timesteps": int(trainer.num_timesteps)}
     for name, m in methods.items():
         t = time.perf_counter()
@@ -343,7 +348,7 @@ def _display_path(path: Path) -> str:
 
 def print_table(result: dict[str, Any]) -> None:
     print(f"\n{'method':<16}{'cond':<12}{'reward':>16}{'steps':>14}{'adverse':>12}{'food':>8}")
-    for method in [m for m in result if isinstance(result[m], dict) and "no_offset" in result[m]]:
+    for method in [m for m in result if m != "wilcoxon" and isinstance(result[m], dict) and "no_offset" in result[m]]:
         for cond in OFFSETS:
             r = result[method][cond]
             print(f"{method:<16}{cond:<12}{r['mean_reward']:>9.1f}+-{r['std_reward']:<5.1f}"

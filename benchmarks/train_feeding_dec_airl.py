@@ -109,9 +109,10 @@ class NormalizedTrainer:
         self.vec_normalize = vec_normalize
         self.vec_normalize.training = False
 
-    @property
-    def policy(self) -> Any:
-        return self.trainer.policy
+    def __getattr__(self, name: str) -> Any:  # policy, num_timesteps, ... of the trainer
+        if name in ("trainer", "vec_normalize"):
+            raise AttributeError(name)
+        return getattr(self.trainer, name)
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
@@ -186,6 +187,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                         help="no VecNormalize of the generator's observations (default: normalized, rewards not)")
     parser.add_argument("--output", default=str(ROOT / "runs" / "feeding_dec_airl"))
     parser.add_argument("--resume", action="store_true", help="continue from <output>_checkpoint.zip")
+    parser.add_argument("--warm-start", default=None,
+                        help="start from this saved trainer (e.g. <other output>_bc.zip, after its BC) and its "
+                             "VecNormalize statistics, with --learning-rate / --target-kl applied")
+    parser.add_argument("--target-kl", type=float, default=None, help="generator target_kl (PPO early stopping)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
@@ -207,20 +212,26 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     output.parent.mkdir(parents=True, exist_ok=True)
     checkpoint = output.with_name(output.name + "_checkpoint.zip")
     train_env = make_joint_vec_env(FeedingEnv, n_envs=args.n_envs, seed=args.seed + 10)
+    resume = args.resume and checkpoint.exists()
+    source = checkpoint if resume else (Path(args.warm_start) if args.warm_start else None)
     if not args.no_normalize:
-        stats = vec_normalize_path(checkpoint)
-        if args.resume and checkpoint.exists() and stats.exists():
+        stats = None if source is None else vec_normalize_path(source)
+        if stats is not None and stats.exists():
             train_env = VecNormalize.load(str(stats), train_env)
+            train_env.training = True
         else:
             # observations only: DecAIRL relabels the rewards (the discriminator reads raw observations)
             train_env = VecNormalize(train_env, norm_obs=True, norm_reward=False)
-    if args.resume and checkpoint.exists():
-        trainer = DecAIRL.load(checkpoint, env=train_env, demos=demos)
-        print(f"resumed from {checkpoint} at {trainer.num_timesteps} steps")
+    overrides: dict[str, Any] = {}
+    if args.learning_rate is not None:
+        overrides["learning_rate"] = args.learning_rate
+    if args.target_kl is not None:
+        overrides["target_kl"] = args.target_kl
+    if source is not None:
+        trainer = DecAIRL.load(source, env=train_env, demos=demos, custom_objects=overrides if not resume else None)
+        print(f"{'resumed' if resume else 'warm start'} from {source} at {trainer.num_timesteps} steps")
     else:
-        kwargs = dict(FEEDING_DEC_AIRL_KWARGS)
-        if args.learning_rate is not None:
-            kwargs["learning_rate"] = args.learning_rate
+        kwargs = {**FEEDING_DEC_AIRL_KWARGS, **overrides}
         trainer = DecAIRL(
             train_env,
             demos,
@@ -265,6 +276,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "n_envs": args.n_envs,
         "vec_normalize_obs": not args.no_normalize,
         "learning_rate": trainer.gen_algo.learning_rate,
+        "target_kl": trainer.gen_algo.target_kl,
+        "warm_start": args.warm_start and Path(args.warm_start).name,
         "demo_pairs": len(demos),
         "seed": args.seed,
         "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in FEEDING_DEC_AIRL_KWARGS.items()},

@@ -12,17 +12,18 @@ ROOT = Path(__file__).resolve().parents[2]
 CONF = ROOT / "zoo_configs" / "dec_ppo.yml"
 SCRIPT = ROOT / "benchmarks" / "train_feeding_expert.py"
 
-#: rl-baselines3-zoo's gSDE PPO PyBullet settings (HalfCheetahBulletEnv-v0, "&pybullet-defaults")
+#: rl-baselines3-zoo's gSDE PPO PyBullet settings (HalfCheetahBulletEnv-v0, "&pybullet-defaults") with the
+#: update sized for 2 cores (8 envs, batch 512, 5 epochs, lr 1e-4; see the YAML's comment)
 EXPECTED = {
     "normalize": True,
-    "n_envs": 16,
+    "n_envs": 8,
     "n_steps": 512,
-    "batch_size": 128,
+    "batch_size": 512,
     "gamma": 0.99,
     "gae_lambda": 0.9,
-    "n_epochs": 20,
+    "n_epochs": 5,
     "ent_coef": 0.0,
-    "learning_rate": 3e-5,
+    "learning_rate": 1e-4,
     "clip_range": 0.4,
     "use_sde": True,
     "sde_sample_freq": 4,
@@ -79,10 +80,10 @@ def test_build_learn_and_save(script, tmp_path):
     assert model.get_env().num_envs == 2
     assert model.get_vec_normalize_env().gamma == pytest.approx(0.99)
     assert model.use_sde and model.sde_sample_freq == 4
-    assert model.n_steps == 64 and model.batch_size == 128 and model.n_epochs == 20
+    assert model.n_steps == 64 and model.batch_size == 128 and model.n_epochs == 5  # batch capped at 2 x 64
     assert model.gamma == pytest.approx(0.99) and model.gae_lambda == pytest.approx(0.9)
     assert model.ent_coef == 0.0 and model.vf_coef == pytest.approx(0.5) and model.max_grad_norm == pytest.approx(0.5)
-    assert model.learning_rate == pytest.approx(3e-5)
+    assert model.learning_rate == pytest.approx(1e-4)
     assert model.clip_range(1.0) == pytest.approx(0.4)
     params = model.policy._get_constructor_parameters()
     assert params["use_sde"] is True
@@ -100,6 +101,6 @@ def test_build_learn_and_save(script, tmp_path):
     from sb3_decairl.dec_ppo import DecPPO
 
     loaded = DecPPO.load(zip_path)
-    assert loaded.use_sde and loaded.n_epochs == 20
+    assert loaded.use_sde and loaded.n_epochs == 5
     stats = VecNormalize.load(str(vec_path), DummyVecEnv([lambda: model.get_env().unwrapped.envs[0]]))
     assert stats.obs_rms.mean.shape == (48,)
