@@ -169,6 +169,39 @@ class SaveAndStopCallback(BaseCallback):
         return True
 
 
+class ActorWarmupCallback(BaseCallback):
+    """Keep the actors fixed for the first ``warmup_steps`` env steps of training (critic and discriminator learn).
+
+    After a behaviour-cloning warm start the critic is untrained: its advantages are noise, and PPO steps on
+    them walk the narrow warm-started policies away from the demonstrations. Freezing the actor parameters
+    (``requires_grad=False``: the generator's Adam skips them) for a while lets the centralized critic fit the
+    discriminator's reward first.
+
+    :param trainer: the DecAIRL trainer
+    :param warmup_steps: env steps (counted from the trainer's ``num_timesteps`` at zero) with frozen actors
+    """
+
+    def __init__(self, trainer: Any, warmup_steps: int) -> None:
+        super().__init__()
+        self.trainer = trainer
+        self.warmup_steps = int(warmup_steps)
+        self.frozen = False
+
+    def _set(self, frozen: bool) -> None:
+        for param in self.trainer.actor_parameters():
+            param.requires_grad_(not frozen)
+        self.frozen = frozen
+
+    def _on_rollout_end(self) -> None:  # the update that follows uses this setting
+        self._set(self.num_timesteps < self.warmup_steps)
+
+    def _on_training_end(self) -> None:
+        self._set(False)
+
+    def _on_step(self) -> bool:
+        return True
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description="DecAIRL on cooperative feeding from scripted-expert demos")
     parser.add_argument("--demos", default=str(ROOT / "runs" / "feeding_demos.npz"))
@@ -191,6 +224,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                         help="start from this saved trainer (e.g. <other output>_bc.zip, after its BC) and its "
                              "VecNormalize statistics, with --learning-rate / --target-kl applied")
     parser.add_argument("--target-kl", type=float, default=None, help="generator target_kl (PPO early stopping)")
+    parser.add_argument("--freeze-obs-stats", action="store_true",
+                        help="with --warm-start/--resume: keep the loaded VecNormalize statistics fixed")
+    parser.add_argument("--actor-warmup-steps", type=int, default=0,
+                        help="env steps (from 0) during which only the critic and discriminator learn")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
@@ -218,7 +255,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         stats = None if source is None else vec_normalize_path(source)
         if stats is not None and stats.exists():
             train_env = VecNormalize.load(str(stats), train_env)
-            train_env.training = True
+            train_env.training = not args.freeze_obs_stats
         else:
             # observations only: DecAIRL relabels the rewards (the discriminator reads raw observations)
             train_env = VecNormalize(train_env, norm_obs=True, norm_reward=False)
@@ -253,10 +290,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     bc_s = time.perf_counter() - t
     max_seconds = None if args.minutes <= 0 else args.minutes * 60 - bc_s
     callback = SaveAndStopCallback(trainer, checkpoint, args.checkpoint_freq, max_seconds)
+    callbacks: list[BaseCallback] = [callback]
+    if args.actor_warmup_steps > 0:
+        callbacks.append(ActorWarmupCallback(trainer, args.actor_warmup_steps))
     t = time.perf_counter()
     remaining = max(args.timesteps - trainer.num_timesteps, 0)
     if remaining > 0:
-        trainer.learn(remaining, callback=callback, reset_num_timesteps=False, log_interval=5)
+        trainer.learn(remaining, callback=callbacks, reset_num_timesteps=False, log_interval=5)
     train_s = time.perf_counter() - t
     save_trainer(trainer, output.with_name(output.name + ".zip"))
     save_trainer(trainer, checkpoint)
@@ -277,6 +317,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "vec_normalize_obs": not args.no_normalize,
         "learning_rate": trainer.gen_algo.learning_rate,
         "target_kl": trainer.gen_algo.target_kl,
+        "actor_warmup_steps": args.actor_warmup_steps,
+        "freeze_obs_stats": args.freeze_obs_stats,
         "warm_start": args.warm_start and Path(args.warm_start).name,
         "demo_pairs": len(demos),
         "seed": args.seed,
