@@ -193,7 +193,7 @@ class ActorWarmupCallback(BaseCallback):
         self.frozen = frozen
 
     def _on_rollout_end(self) -> None:  # the update that follows uses this setting
-        self._set(self.num_timesteps < self.warmup_steps)
+        self._set(self.num_timesteps <= self.warmup_steps)  # this round was collected within the warm-up
 
     def _on_training_end(self) -> None:
         self._set(False)
@@ -225,7 +225,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                              "VecNormalize statistics, with --learning-rate / --target-kl applied")
     parser.add_argument("--target-kl", type=float, default=None, help="generator target_kl (PPO early stopping)")
     parser.add_argument("--freeze-obs-stats", action="store_true",
-                        help="with --warm-start/--resume: keep the loaded VecNormalize statistics fixed")
+                        help="keep the VecNormalize statistics fixed after the warm start (or as loaded)")
     parser.add_argument("--actor-warmup-steps", type=int, default=0,
                         help="env steps (from 0) during which only the critic and discriminator learn")
     parser.add_argument("--seed", type=int, default=0)
@@ -288,6 +288,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         save_trainer(trainer, output.with_name(output.name + "_bc.zip"))  # the warm start alone, for comparison
         save_trainer(trainer, checkpoint)
     bc_s = time.perf_counter() - t
+    if args.freeze_obs_stats and trainer.get_vec_normalize_env() is not None:
+        trainer.get_vec_normalize_env().training = False  # the scaling the warm start was fitted under
     max_seconds = None if args.minutes <= 0 else args.minutes * 60 - bc_s
     callback = SaveAndStopCallback(trainer, checkpoint, args.checkpoint_freq, max_seconds)
     callbacks: list[BaseCallback] = [callback]
