@@ -124,7 +124,7 @@ def model_kwargs(config: dict[str, Any], **overrides: Any) -> dict[str, Any]:
     return kwargs
 
 
-def make_env(config: dict[str, Any], n_envs: int, seed: int, vec_env_cls: type[VecEnv] = SubprocVecEnv) -> VecEnv:
+def make_env(config: dict[str, Any], n_envs: int, seed: int, vec_env_cls: type[VecEnv] = DummyVecEnv) -> VecEnv:
     """``VecNormalize(make_joint_vec_env(<Feeding-v0>, n_envs, seed, vec_env_cls), gamma=...)`` (when ``normalize``)."""
     from sb3_decairl.common.joint_env import make_joint_vec_env
     from sb3_decairl.envs.feeding import FeedingEnv
@@ -144,7 +144,7 @@ def build_model(
     config: dict[str, Any],
     n_envs: int | None = None,
     seed: int = 0,
-    vec_env_cls: type[VecEnv] = SubprocVecEnv,
+    vec_env_cls: type[VecEnv] = DummyVecEnv,
     verbose: int = 0,
     **overrides: Any,
 ):
@@ -225,7 +225,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--output", default=str(DEFAULT_OUTPUT))
     parser.add_argument("--checkpoint-freq", type=int, default=50_000, help="checkpoint every N env steps (total)")
     parser.add_argument("--eval-episodes", type=int, default=10)
-    parser.add_argument("--dummy", action="store_true", help="DummyVecEnv instead of SubprocVecEnv")
+    parser.add_argument("--subproc", action="store_true",
+                        help="SubprocVecEnv workers instead of one process (DummyVecEnv, the default: on 2 cores, 16 "
+                             "workers ran at 127 steps/s against 468 in one process)")
+    parser.add_argument("--dummy", action="store_true", help="one process (the default; kept for old command lines)")
     parser.add_argument("--no-progress-bar", action="store_true")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
@@ -233,7 +236,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     config = load_config(args.conf_file)
     timesteps = int(args.timesteps if args.timesteps is not None else config["n_timesteps"])
     n_envs = int(args.n_envs if args.n_envs is not None else config["n_envs"])
-    model = build_model(config, n_envs=n_envs, seed=args.seed, vec_env_cls=DummyVecEnv if args.dummy else SubprocVecEnv,
+    model = build_model(config, n_envs=n_envs, seed=args.seed, vec_env_cls=SubprocVecEnv if args.subproc else DummyVecEnv,
                         verbose=1)
     output = Path(args.output)
     checkpoint = CheckpointCallback(
