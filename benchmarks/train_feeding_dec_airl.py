@@ -27,6 +27,7 @@ in IPC and context switches than they gain (see ``benchmarks/feeding_throughput.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import time
@@ -36,6 +37,7 @@ from typing import Any
 import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_decairl.common.demos import JointDemos
@@ -179,17 +181,23 @@ class ActorWarmupCallback(BaseCallback):
 
     :param trainer: the DecAIRL trainer
     :param warmup_steps: env steps (counted from the trainer's ``num_timesteps`` at zero) with frozen actors
+    :param warmup_learning_rate: learning rate during the warm-up (only the critic steps then); ``None``: unchanged
     """
 
-    def __init__(self, trainer: Any, warmup_steps: int) -> None:
+    def __init__(self, trainer: Any, warmup_steps: int, warmup_learning_rate: float | None = None) -> None:
         super().__init__()
         self.trainer = trainer
         self.warmup_steps = int(warmup_steps)
+        self.warmup_learning_rate = warmup_learning_rate
+        self._schedule = trainer.gen_algo.lr_schedule
         self.frozen = False
 
     def _set(self, frozen: bool) -> None:
         for param in self.trainer.actor_parameters():
             param.requires_grad_(not frozen)
+        if self.warmup_learning_rate is not None:
+            rate = self.warmup_learning_rate
+            self.trainer.gen_algo.lr_schedule = (lambda _: rate) if frozen else self._schedule
         self.frozen = frozen
 
     def _on_rollout_end(self) -> None:  # the update that follows uses this setting
@@ -200,6 +208,31 @@ class ActorWarmupCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+def normalize_generator_reward(trainer: Any, clip: float = 10.0) -> RunningMeanStd:
+    """Standardize the generator's rewards with running statistics (as imitation's ``NormalizedRewardNet`` does).
+
+    The learned reward's scale is large and moves with the discriminator; the critic fits standardized returns
+    much better. Wraps ``trainer.gen_algo.reward_fn`` (keeping its signature, so DecPPO passes the same
+    keywords); the statistics are updated with every rollout before it is normalized.
+
+    :param trainer: the DecAIRL trainer
+    :param clip: clip the standardized rewards to ``[-clip, clip]``
+    :return: the running statistics
+    """
+    stats = RunningMeanStd(shape=())
+    hook = trainer.gen_algo.reward_fn
+
+    @functools.wraps(hook)
+    def normalized(*args: Any, **kwargs: Any) -> np.ndarray:
+        rewards = np.asarray(hook(*args, **kwargs), dtype=np.float64)
+        stats.update(rewards.reshape(-1))
+        out = np.clip((rewards - stats.mean) / np.sqrt(stats.var + 1e-8), -clip, clip)
+        return out.astype(np.float32)
+
+    trainer.gen_algo.reward_fn = normalized
+    return stats
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
@@ -228,6 +261,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                         help="keep the VecNormalize statistics fixed after the warm start (or as loaded)")
     parser.add_argument("--actor-warmup-steps", type=int, default=0,
                         help="env steps (from 0) during which only the critic and discriminator learn")
+    parser.add_argument("--warmup-learning-rate", type=float, default=None,
+                        help="generator learning rate during the actor warm-up (the critic's only)")
+    parser.add_argument("--normalize-gen-reward", action="store_true",
+                        help="standardize the generator's rewards with running statistics (as imitation does)")
+    parser.add_argument("--gen-reward", choices=("airl", "softplus", "shaped"), default=None,
+                        help="generator reward (default: the trainer's, 'airl' = f - log pi, paper eq. 2)")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
@@ -279,6 +318,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             verbose=1,
             **kwargs,
         )
+    if args.gen_reward is not None:
+        trainer.gen_reward = args.gen_reward
+    if args.normalize_gen_reward:
+        normalize_generator_reward(trainer)
     start_steps = trainer.num_timesteps
     t = time.perf_counter()
     if args.bc_epochs > 0 and not trainer.bc_done:
@@ -294,7 +337,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     callback = SaveAndStopCallback(trainer, checkpoint, args.checkpoint_freq, max_seconds)
     callbacks: list[BaseCallback] = [callback]
     if args.actor_warmup_steps > 0:
-        callbacks.append(ActorWarmupCallback(trainer, args.actor_warmup_steps))
+        callbacks.append(ActorWarmupCallback(trainer, args.actor_warmup_steps, args.warmup_learning_rate))
     t = time.perf_counter()
     remaining = max(args.timesteps - trainer.num_timesteps, 0)
     if remaining > 0:
@@ -321,6 +364,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "target_kl": trainer.gen_algo.target_kl,
         "actor_warmup_steps": args.actor_warmup_steps,
         "freeze_obs_stats": args.freeze_obs_stats,
+        "warmup_learning_rate": args.warmup_learning_rate,
+        "gen_reward": trainer.gen_reward,
+        "normalize_gen_reward": args.normalize_gen_reward,
         "warm_start": args.warm_start and Path(args.warm_start).name,
         "demo_pairs": len(demos),
         "seed": args.seed,
