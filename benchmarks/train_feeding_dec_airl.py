@@ -6,6 +6,13 @@ Run::
         [--bc-epochs 0] [--timesteps 1000000] [--minutes 60] [--actor-obs local] \
         [--output runs/feeding_dec_airl] [--resume]
 
+The recipe behind ``benchmarks/results/feeding_dec_airl.zip`` (see ``feeding_dec_airl_training.json``):
+a behaviour-cloning warm start (``--bc-epochs 20``; the deterministic BC policy alone already feeds), then
+``--warm-start <output>_bc.zip --actor-warmup-steps 60000 --warmup-learning-rate 3e-4 --learning-rate 3e-5
+--target-kl 0.02 --gen-reward shaped --normalize-gen-reward --freeze-obs-stats``: the critic first fits the
+(standardized) learned reward with the actors frozen, then small PPO steps. Without the warm-up and the
+reward standardization the adversarial rounds wreck the narrow warm-started policies within a few rounds.
+
 Stages, each skipped when its output exists:
 
 1. demonstrations: ``--demo-pairs`` state-action pairs of :class:`FeedingScriptedExpert` recorded with
