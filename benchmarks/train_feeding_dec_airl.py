@@ -1,0 +1,390 @@
+"""Train DecAIRL (or its MMDP ablation) on the cooperative feeding domain from scripted-expert demonstrations.
+
+Run::
+
+    python benchmarks/train_feeding_dec_airl.py [--demos runs/feeding_demos.npz] [--demo-pairs 100000] \
+        [--bc-epochs 0] [--timesteps 1000000] [--minutes 60] [--actor-obs local] \
+        [--output runs/feeding_dec_airl] [--resume]
+
+The recipe behind ``benchmarks/results/feeding_dec_airl.zip`` (see ``feeding_dec_airl_training.json``):
+a behaviour-cloning warm start (``--bc-epochs 20``; the deterministic BC policy alone already feeds), then
+``--warm-start <output>_bc.zip --actor-warmup-steps 60000 --warmup-learning-rate 3e-4 --learning-rate 3e-5
+--target-kl 0.02 --gen-reward shaped --normalize-gen-reward --freeze-obs-stats``: the critic first fits the
+(standardized) learned reward with the actors frozen, then small PPO steps. Without the warm-up and the
+reward standardization the adversarial rounds wreck the narrow warm-started policies within a few rounds.
+
+Stages, each skipped when its output exists:
+
+1. demonstrations: ``--demo-pairs`` state-action pairs of :class:`FeedingScriptedExpert` recorded with
+   ``JointDemos.record`` on a ``DummyVecEnv`` of the feeding env (``--record-envs`` copies), saved to
+   ``--demos`` (``.npz``);
+2. DecAIRL: optional behaviour-cloning warm start (``--bc-epochs``), then adversarial rounds until
+   ``--timesteps`` env steps or ``--minutes`` of training wall-clock, whichever comes first. Every
+   ``--checkpoint-freq`` env steps the trainer is saved (atomically) to ``<output>_checkpoint.zip``;
+   ``--resume`` continues from it (the step count and the BC flag are in the file). The final trainer is
+   ``<output>.zip`` (with a warm start, ``<output>_bc.zip`` holds the trainer right after it) and a small
+   ``<output>.json`` records the budget reached, wall-clock and steps/s.
+
+The generator's observations are normalized by ``VecNormalize`` (observations only; the warm start feeds
+the demonstration states into its statistics first); the statistics are saved beside every trainer as
+``<name>_vecnormalize.pkl`` (see :func:`load_for_evaluation`). The generator runs its envs in one process (``DummyVecEnv``): on 2 cores, subprocess workers cost more
+in IPC and context switches than they gain (see ``benchmarks/feeding_throughput.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.running_mean_std import RunningMeanStd
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.common.joint_env import make_joint_vec_env
+from sb3_decairl.envs.feeding import FeedingEnv
+from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: DecAIRL settings for feeding (paper 4.1: 256x2 reward nets, lr 3e-4, gamma = lambda = 0.95, grad norm 0.5)
+FEEDING_DEC_AIRL_KWARGS: dict[str, Any] = {
+    "demo_batch_size": 1024,
+    "n_disc_updates_per_round": 4,
+    "disc_lr": 3e-4,
+    "gen_reward": "airl",
+    "reward_hid_sizes": (256, 256),
+    "n_steps": 256,
+    "batch_size": 512,
+    "n_epochs": 5,
+    "gamma": 0.95,
+    "gae_lambda": 0.95,
+    "learning_rate": 3e-4,
+    "clip_range": 0.2,
+    "ent_coef": 0.0,
+    "max_grad_norm": 0.5,
+}
+
+
+def record_demos(path: Path, n_pairs: int, n_envs: int, seed: int) -> JointDemos:
+    """Record ``n_pairs`` scripted-expert pairs on ``n_envs`` feeding envs and save them to ``path``.
+
+    :param path: ``.npz`` output
+    :param n_pairs: state-action pairs
+    :param n_envs: envs of the recording ``DummyVecEnv``
+    :param seed: seed of the first reset
+    """
+    venv = make_joint_vec_env(FeedingEnv, n_envs=n_envs, seed=seed)
+    demos = JointDemos.record(venv, FeedingScriptedExpert(venv.envs), n_pairs=n_pairs, seed=seed)
+    venv.close()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    demos.save(path)
+    return demos
+
+
+def vec_normalize_path(model_path: str | os.PathLike) -> Path:
+    """Where the ``VecNormalize`` statistics of a saved trainer ``<name>.zip`` live: ``<name>_vecnormalize.pkl``."""
+    path = Path(model_path)
+    return path.with_name(path.name.removesuffix(".zip") + "_vecnormalize.pkl")
+
+
+def save_trainer(trainer: Any, path: Path) -> None:
+    """``trainer.save(path)`` and, under ``VecNormalize``, its statistics beside it (both written atomically)."""
+    trainer.save(path)
+    vec_normalize = trainer.get_vec_normalize_env()
+    if vec_normalize is not None:
+        target = vec_normalize_path(path)
+        tmp = target.with_name(target.name + ".tmp")
+        vec_normalize.save(str(tmp))
+        os.replace(tmp, target)
+
+
+class NormalizedTrainer:
+    """``predict`` on raw observations for a trainer that acted under ``VecNormalize`` (for evaluation).
+
+    :param trainer: a DecAIRL (or any model with SB3's ``predict``)
+    :param vec_normalize: its ``VecNormalize`` (statistics frozen here)
+    """
+
+    def __init__(self, trainer: Any, vec_normalize: VecNormalize) -> None:
+        self.trainer = trainer
+        self.vec_normalize = vec_normalize
+        self.vec_normalize.training = False
+
+    def __getattr__(self, name: str) -> Any:  # policy, num_timesteps, ... of the trainer
+        if name in ("trainer", "vec_normalize"):
+            raise AttributeError(name)
+        return getattr(self.trainer, name)
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        obs = self.vec_normalize.normalize_obs(np.asarray(observation, dtype=np.float32))
+        return self.trainer.predict(obs, state, episode_start, deterministic)
+
+
+def load_for_evaluation(path: str | os.PathLike) -> Any:
+    """A saved trainer ready to act on raw observations (normalizing them when it trained under VecNormalize)."""
+    from sb3_decairl.dec_airl import DecAIRL
+
+    trainer = DecAIRL.load(path)
+    stats = vec_normalize_path(path)
+    if not stats.exists():
+        return trainer
+    dummy = make_joint_vec_env(FeedingEnv, n_envs=1, seed=0)
+    return NormalizedTrainer(trainer, VecNormalize.load(str(stats), dummy))
+
+
+class SaveAndStopCallback(BaseCallback):
+    """Save the trainer every ``save_freq`` env steps (and a numbered snapshot), stop after ``max_seconds``.
+
+    :param trainer: the DecAIRL trainer to save
+    :param path: checkpoint path (``.zip``, written atomically by ``DecAIRL.save``)
+    :param save_freq: env steps between checkpoints
+    :param max_seconds: wall-clock budget of this ``learn`` call (``None``: no limit)
+    :param snapshots: also keep ``<path stem>_<steps>.zip`` at every checkpoint
+    """
+
+    def __init__(self, trainer: Any, path: Path, save_freq: int, max_seconds: float | None,
+                 snapshots: bool = True) -> None:
+        super().__init__()
+        self.trainer = trainer
+        self.path = path
+        self.save_freq = int(save_freq)
+        self.max_seconds = max_seconds
+        self.snapshots = snapshots
+        self._start = time.perf_counter()
+        self._last_save = 0
+        self.stopped_by_time = False
+
+    def _on_training_start(self) -> None:
+        self._last_save = self.num_timesteps
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self._last_save >= self.save_freq:
+            self._last_save = self.num_timesteps
+            save_trainer(self.trainer, self.path)
+            if self.snapshots:
+                save_trainer(self.trainer, self.path.with_name(f"{self.path.stem}_{self.num_timesteps}.zip"))
+        if self.max_seconds is not None and time.perf_counter() - self._start > self.max_seconds:
+            self.stopped_by_time = True
+            return False
+        return True
+
+
+class ActorWarmupCallback(BaseCallback):
+    """Keep the actors fixed for the first ``warmup_steps`` env steps of training (critic and discriminator learn).
+
+    After a behaviour-cloning warm start the critic is untrained: its advantages are noise, and PPO steps on
+    them walk the narrow warm-started policies away from the demonstrations. Freezing the actor parameters
+    (``requires_grad=False``: the generator's Adam skips them) for a while lets the centralized critic fit the
+    discriminator's reward first.
+
+    :param trainer: the DecAIRL trainer
+    :param warmup_steps: env steps (counted from the trainer's ``num_timesteps`` at zero) with frozen actors
+    :param warmup_learning_rate: learning rate during the warm-up (only the critic steps then); ``None``: unchanged
+    """
+
+    def __init__(self, trainer: Any, warmup_steps: int, warmup_learning_rate: float | None = None) -> None:
+        super().__init__()
+        self.trainer = trainer
+        self.warmup_steps = int(warmup_steps)
+        self.warmup_learning_rate = warmup_learning_rate
+        self._schedule = trainer.gen_algo.lr_schedule
+        self.frozen = False
+
+    def _set(self, frozen: bool) -> None:
+        for param in self.trainer.actor_parameters():
+            param.requires_grad_(not frozen)
+        if self.warmup_learning_rate is not None:
+            rate = self.warmup_learning_rate
+            self.trainer.gen_algo.lr_schedule = (lambda _: rate) if frozen else self._schedule
+        self.frozen = frozen
+
+    def _on_rollout_end(self) -> None:  # the update that follows uses this setting
+        self._set(self.num_timesteps <= self.warmup_steps)  # this round was collected within the warm-up
+
+    def _on_training_end(self) -> None:
+        self._set(False)
+
+    def _on_step(self) -> bool:
+        return True
+
+
+def normalize_generator_reward(trainer: Any, clip: float = 10.0) -> RunningMeanStd:
+    """Standardize the generator's rewards with running statistics (as imitation's ``NormalizedRewardNet`` does).
+
+    The learned reward's scale is large and moves with the discriminator; the critic fits standardized returns
+    much better. Wraps ``trainer.gen_algo.reward_fn`` (keeping its signature, so DecPPO passes the same
+    keywords); the statistics are updated with every rollout before it is normalized.
+
+    :param trainer: the DecAIRL trainer
+    :param clip: clip the standardized rewards to ``[-clip, clip]``
+    :return: the running statistics
+    """
+    stats = RunningMeanStd(shape=())
+    hook = trainer.gen_algo.reward_fn
+
+    @functools.wraps(hook)
+    def normalized(*args: Any, **kwargs: Any) -> np.ndarray:
+        rewards = np.asarray(hook(*args, **kwargs), dtype=np.float64)
+        stats.update(rewards.reshape(-1))
+        out = np.clip((rewards - stats.mean) / np.sqrt(stats.var + 1e-8), -clip, clip)
+        return out.astype(np.float32)
+
+    trainer.gen_algo.reward_fn = normalized
+    return stats
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    parser = argparse.ArgumentParser(description="DecAIRL on cooperative feeding from scripted-expert demos")
+    parser.add_argument("--demos", default=str(ROOT / "runs" / "feeding_demos.npz"))
+    parser.add_argument("--demo-pairs", type=int, default=100_000)
+    parser.add_argument("--record-envs", type=int, default=4)
+    parser.add_argument("--record-only", action="store_true", help="record the demonstrations and stop")
+    parser.add_argument("--bc-epochs", type=int, default=0, help="behaviour-cloning warm start epochs (0: off)")
+    parser.add_argument("--bc-lr", type=float, default=1e-3)
+    parser.add_argument("--timesteps", type=int, default=1_000_000)
+    parser.add_argument("--minutes", type=float, default=60.0, help="training wall-clock budget (this call)")
+    parser.add_argument("--n-envs", type=int, default=8)
+    parser.add_argument("--actor-obs", choices=("local", "global"), default="local")
+    parser.add_argument("--learning-rate", type=float, default=None, help="generator learning rate override")
+    parser.add_argument("--checkpoint-freq", type=int, default=50_000)
+    parser.add_argument("--no-normalize", action="store_true",
+                        help="no VecNormalize of the generator's observations (default: normalized, rewards not)")
+    parser.add_argument("--output", default=str(ROOT / "runs" / "feeding_dec_airl"))
+    parser.add_argument("--resume", action="store_true", help="continue from <output>_checkpoint.zip")
+    parser.add_argument("--warm-start", default=None,
+                        help="start from this saved trainer (e.g. <other output>_bc.zip, after its BC) and its "
+                             "VecNormalize statistics, with --learning-rate / --target-kl applied")
+    parser.add_argument("--target-kl", type=float, default=None, help="generator target_kl (PPO early stopping)")
+    parser.add_argument("--freeze-obs-stats", action="store_true",
+                        help="keep the VecNormalize statistics fixed after the warm start (or as loaded)")
+    parser.add_argument("--actor-warmup-steps", type=int, default=0,
+                        help="env steps (from 0) during which only the critic and discriminator learn")
+    parser.add_argument("--warmup-learning-rate", type=float, default=None,
+                        help="generator learning rate during the actor warm-up (the critic's only)")
+    parser.add_argument("--normalize-gen-reward", action="store_true",
+                        help="standardize the generator's rewards with running statistics (as imitation does)")
+    parser.add_argument("--gen-reward", choices=("airl", "softplus", "shaped"), default=None,
+                        help="generator reward (default: the trainer's, 'airl' = f - log pi, paper eq. 2)")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+
+    demos_path = Path(args.demos)
+    if demos_path.exists():
+        demos = JointDemos.load(demos_path)
+        print(f"loaded {len(demos)} pairs ({demos.n_episodes} episodes) from {demos_path}")
+    else:
+        t = time.perf_counter()
+        demos = record_demos(demos_path, args.demo_pairs, args.record_envs, args.seed + 2)
+        print(f"recorded {len(demos)} pairs ({demos.n_episodes} episodes) in {time.perf_counter() - t:.0f}s")
+    if args.record_only:
+        return {}
+
+    from sb3_decairl.dec_airl import DecAIRL
+
+    output = Path(args.output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    checkpoint = output.with_name(output.name + "_checkpoint.zip")
+    train_env = make_joint_vec_env(FeedingEnv, n_envs=args.n_envs, seed=args.seed + 10)
+    resume = args.resume and checkpoint.exists()
+    source = checkpoint if resume else (Path(args.warm_start) if args.warm_start else None)
+    if not args.no_normalize:
+        stats = None if source is None else vec_normalize_path(source)
+        if stats is not None and stats.exists():
+            train_env = VecNormalize.load(str(stats), train_env)
+            train_env.training = not args.freeze_obs_stats
+        else:
+            # observations only: DecAIRL relabels the rewards (the discriminator reads raw observations)
+            train_env = VecNormalize(train_env, norm_obs=True, norm_reward=False)
+    overrides: dict[str, Any] = {}
+    if args.learning_rate is not None:
+        overrides["learning_rate"] = args.learning_rate
+    if args.target_kl is not None:
+        overrides["target_kl"] = args.target_kl
+    if source is not None:
+        trainer = DecAIRL.load(source, env=train_env, demos=demos, custom_objects=overrides if not resume else None)
+        print(f"{'resumed' if resume else 'warm start'} from {source} at {trainer.num_timesteps} steps")
+    else:
+        kwargs = {**FEEDING_DEC_AIRL_KWARGS, **overrides}
+        trainer = DecAIRL(
+            train_env,
+            demos,
+            seed=args.seed,
+            policy_kwargs={"net_arch": {"pi": [256, 256], "vf": [256, 256]}, "actor_obs": args.actor_obs},
+            bc_epochs=args.bc_epochs,
+            bc_lr=args.bc_lr,
+            verbose=1,
+            **kwargs,
+        )
+    if args.gen_reward is not None:
+        trainer.gen_reward = args.gen_reward
+    if args.normalize_gen_reward:
+        normalize_generator_reward(trainer)
+    start_steps = trainer.num_timesteps
+    t = time.perf_counter()
+    if args.bc_epochs > 0 and not trainer.bc_done:
+        losses = trainer.pretrain_bc()
+        print(f"behaviour cloning: {len(losses)} epochs, loss {losses[0]:.3f} -> {losses[-1]:.3f} "
+              f"in {time.perf_counter() - t:.0f}s")
+        save_trainer(trainer, output.with_name(output.name + "_bc.zip"))  # the warm start alone, for comparison
+        save_trainer(trainer, checkpoint)
+    bc_s = time.perf_counter() - t
+    if args.freeze_obs_stats and trainer.get_vec_normalize_env() is not None:
+        trainer.get_vec_normalize_env().training = False  # the scaling the warm start was fitted under
+    max_seconds = None if args.minutes <= 0 else args.minutes * 60 - bc_s
+    callback = SaveAndStopCallback(trainer, checkpoint, args.checkpoint_freq, max_seconds)
+    callbacks: list[BaseCallback] = [callback]
+    if args.actor_warmup_steps > 0:
+        callbacks.append(ActorWarmupCallback(trainer, args.actor_warmup_steps, args.warmup_learning_rate))
+    t = time.perf_counter()
+    remaining = max(args.timesteps - trainer.num_timesteps, 0)
+    if remaining > 0:
+        trainer.learn(remaining, callback=callbacks, reset_num_timesteps=False, log_interval=5)
+    train_s = time.perf_counter() - t
+    save_trainer(trainer, output.with_name(output.name + ".zip"))
+    save_trainer(trainer, checkpoint)
+    train_env.close()
+    steps = trainer.num_timesteps - start_steps
+    info = {
+        "actor_obs": args.actor_obs,
+        "bc_epochs": args.bc_epochs,
+        "bc_losses": trainer.bc_losses,
+        "timesteps_reached": trainer.num_timesteps,
+        "timesteps_requested": args.timesteps,
+        "stopped_by_time": callback.stopped_by_time,
+        "minutes_budget": args.minutes,
+        "bc_s": bc_s,
+        "train_s_this_call": train_s,
+        "train_steps_per_s": steps / train_s if train_s > 0 else float("nan"),
+        "n_envs": args.n_envs,
+        "vec_normalize_obs": not args.no_normalize,
+        "learning_rate": trainer.gen_algo.learning_rate,
+        "target_kl": trainer.gen_algo.target_kl,
+        "actor_warmup_steps": args.actor_warmup_steps,
+        "freeze_obs_stats": args.freeze_obs_stats,
+        "warmup_learning_rate": args.warmup_learning_rate,
+        "gen_reward": trainer.gen_reward,
+        "normalize_gen_reward": args.normalize_gen_reward,
+        "warm_start": args.warm_start and Path(args.warm_start).name,
+        "demo_pairs": len(demos),
+        "seed": args.seed,
+        "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in FEEDING_DEC_AIRL_KWARGS.items()},
+        "loadavg_at_end": list(os.getloadavg()),
+    }
+    with open(output.with_suffix(".json"), "w", encoding="utf-8") as f:
+        json.dump(info, f, indent=2, default=float)
+    print(json.dumps(info, indent=2, default=float))
+    return info
+
+
+if __name__ == "__main__":
+    main()
