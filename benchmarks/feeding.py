@@ -35,6 +35,7 @@ import numpy as np
 import torch
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
+from sb3_decairl.common.files import write_json
 from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.joint_env import make_joint_vec_env
 from sb3_decairl.common.metrics import evaluate_team, wilcoxon_rank_sum
@@ -328,11 +329,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     result["png"] = _display_path(png)
 
     out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.stem + ".tmp.json")
-    with open(tmp, "w", encoding="utf-8") as f:
-        json.dump(result, f, indent=2, default=float)
-    os.replace(tmp, out)
+    write_json(out, result)
     print_table(result)
     print(f"wrote {out} and {png} in {timings['total_s']:.1f}s")
     return result

@@ -41,6 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from train_feeding_dec_airl import FEEDING_DEC_AIRL_KWARGS  # noqa: E402
 from train_feeding_expert import load_config, model_kwargs  # noqa: E402
 
+from sb3_decairl.common.files import write_json
 from sb3_decairl.common.demos import JointDemos  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
 from sb3_decairl.envs.feeding import FeedingEnv  # noqa: E402
@@ -201,11 +202,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     }
     result["goals_met"] = {k: result["ratio_to_env_alone"][k] >= g for k, g in result["goals"].items()}
     out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.stem + ".tmp.json")
-    with open(tmp, "w", encoding="utf-8") as f:
-        json.dump(result, f, indent=2, default=float)
-    os.replace(tmp, out)
+    write_json(out, result)
     print(json.dumps({k: result[k] for k in ("steps_per_s", "ratio_to_env_alone", "ratio_to_env_alone_food_held",
                                              "time_fractions")}, indent=1))
     return result

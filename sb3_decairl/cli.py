@@ -6,11 +6,8 @@ Run ``sb3-decairl COMMAND --help`` for the options of each command.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import pathlib
 import sys
-import tempfile
 import time
 from collections.abc import Sequence
 from typing import Any
@@ -21,12 +18,10 @@ DOMAINS = ("onion",)
 
 
 def _write_json(path: pathlib.Path, data: Any) -> None:
-    """Write JSON atomically (temporary file, then rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(data, f, indent=2, default=_json_default)
-    os.replace(tmp, path)
+    """Write JSON atomically (temporary file, then rename), numpy values converted."""
+    from sb3_decairl.common.files import write_json
+
+    write_json(path, data, default=_json_default)
 
 
 def _json_default(value: Any) -> Any:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import os
+import pathlib
 import tempfile
 from collections.abc import Callable
 from typing import Any
@@ -23,3 +25,13 @@ def atomic_write(path: str, write: Callable[[Any], None], binary: bool) -> None:
         if os.path.exists(tmp):
             os.remove(tmp)
         raise
+
+
+def write_json(path: str | os.PathLike[str], data: Any, default: Callable[[Any], Any] | None = float) -> None:
+    """Write ``data`` as indented JSON to ``path`` atomically, creating its folder.
+
+    :param default: how values JSON cannot encode are converted (``float`` by default, for numpy scalars)
+    """
+    target = pathlib.Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(str(target), lambda f: json.dump(data, f, indent=2, default=default), binary=False)
