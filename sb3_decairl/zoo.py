@@ -83,6 +83,7 @@ def register_zoo_algos() -> None:
     """
     modules = _import_zoo()
     import sb3_decairl
+    from sb3_decairl.common import compat
 
     zoo = modules["rl_zoo3"]
     for key, name in ZOO_ALGOS.items():
@@ -91,8 +92,8 @@ def register_zoo_algos() -> None:
         if hasattr(module, "ALGOS"):
             module.ALGOS = zoo.ALGOS
     for module in (modules["rl_zoo3.hyperparams_opt"], modules["rl_zoo3.exp_manager"]):
-        module.HYPERPARAMS_SAMPLER.update(ZOO_SAMPLERS)
-        module.HYPERPARAMS_CONVERTER.update(ZOO_CONVERTERS)
+        for table, entries in zip(compat.zoo_hyperparameter_tables(module), (ZOO_SAMPLERS, ZOO_CONVERTERS)):
+            table.update(entries)
     exp_manager = modules["rl_zoo3.exp_manager"]
     exp_manager.EvalCallback = mask_aware_eval_callback()
     exp_manager.TrialEvalCallback = mask_aware_trial_eval_callback()

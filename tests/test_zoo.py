@@ -10,7 +10,8 @@ import pytest
 pytest.importorskip("rl_zoo3")
 optuna = pytest.importorskip("optuna")
 
-from sb3_decairl import DecAIRL, DecPPO  # noqa: E402
+from sb3_decairl import DecAIRL, DecPPO
+from sb3_decairl.common import compat  # noqa: E402
 from sb3_decairl.tasks import record_onion_demos  # noqa: E402
 from sb3_decairl.zoo import (  # noqa: E402
     _import_zoo,
@@ -49,8 +50,8 @@ def test_algorithms_samplers_and_callbacks_are_registered():
     assert rl_zoo3.exp_manager.ALGOS["dec_airl"] is DecAIRL
     assert rl_zoo3.enjoy.ALGOS["dec_airl"] is DecAIRL
     for module in (rl_zoo3.hyperparams_opt, rl_zoo3.exp_manager):
-        assert {"dec_ppo", "dec_airl"} <= set(module.HYPERPARAMS_SAMPLER)
-        assert {"dec_ppo", "dec_airl"} <= set(module.HYPERPARAMS_CONVERTER)
+        tables = compat.zoo_hyperparameter_tables(module)  # samplers, and converters from rl-zoo3 2.3 on
+        assert tables and all({"dec_ppo", "dec_airl"} <= set(table) for table in tables)
         assert "ppo" in module.HYPERPARAMS_SAMPLER  # the zoo's own stay
     assert rl_zoo3.exp_manager.TrialEvalCallback is mask_aware_trial_eval_callback()
     assert rl_zoo3.exp_manager.EvalCallback is mask_aware_eval_callback()
@@ -141,6 +142,7 @@ def test_optimize_dec_airl_on_the_onion_line(tmp_path, monkeypatch):
         assert trial.params["n_disc_updates_per_round"] in (1, 2)
 
 
+@pytest.mark.skipif(compat.ZOO_BEFORE_2_3, reason="rl-zoo3 < 2.3 (imitation lane): on-policy samplers get n_actions=0, so no gSDE search")
 def test_optimize_dec_ppo_on_feeding_searches_gsde(tmp_path):
     """Box actions: gSDE is searched; the zoo's VecNormalize eval env syncs with DecPPO's training env."""
     pytest.importorskip("pybullet")
@@ -156,6 +158,7 @@ def test_optimize_dec_ppo_on_feeding_searches_gsde(tmp_path):
         assert -4.0 <= trial.params["log_std_init"] <= 1.0 and np.isfinite(trial.value)
 
 
+@pytest.mark.skipif(compat.ZOO_BEFORE_2_3, reason="rl-zoo3 < 2.3 (imitation lane): no --trial-id")
 def test_a_stored_trial_trains_again_with_its_parameters(tmp_path):
     """`--storage --study-name --trial-id` goes through our converter (HYPERPARAMS_CONVERTER)."""
     study = _optimize(tmp_path, "dec_ppo", [*TINY_SPACE, "activation_fn:['relu']"], "replay")

@@ -152,3 +152,15 @@ __all__ = [
     "stack_description",
     "vec_env_has_attr",
 ]
+
+
+def zoo_hyperparameter_tables(module: Any) -> list[dict[str, Any]]:
+    """The hyperparameter tables of one rl-zoo3 module: ``HYPERPARAMS_SAMPLER`` and, from rl-zoo3 2.3 on (where
+    ``--trial-id`` converts stored trial parameters back), ``HYPERPARAMS_CONVERTER``; rl-zoo3 2.2.1 has no
+    converters. Returned in that order, those the module holds."""
+    return [getattr(module, name) for name in ("HYPERPARAMS_SAMPLER", "HYPERPARAMS_CONVERTER") if hasattr(module, name)]
+
+
+#: rl-zoo3 before 2.3 (the imitation lane's 2.2.1) has no ``--trial-id`` and passes ``n_actions = 0`` to on-policy
+#: samplers, so ``-optimize`` cannot tell Box actions apart there and searches no gSDE settings
+ZOO_BEFORE_2_3 = (installed_version("rl-zoo3") or (0,)) < (2, 3)
