@@ -202,6 +202,15 @@ class AgentLayout:
             return th.cat(list(agent_actions), dim=-1)
         return np.concatenate([np.asarray(a, dtype=np.float32) for a in agent_actions], axis=-1)
 
+    def actions_allowed(self, masks: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """Whether each agent's Discrete action is allowed by its joint mask: bool ``[B, n_agents]``.
+
+        :param masks: joint masks ``[B, sum_i n_i]`` (the agents' masks concatenated)
+        :param actions: joint actions ``[B, n_agents]``, each within its agent's range
+        """
+        offsets = np.concatenate([[0], np.cumsum(self.action_dims)[:-1]]).astype(np.int64)
+        return np.take_along_axis(np.asarray(masks, dtype=bool), np.asarray(actions, dtype=np.int64) + offsets, axis=1)
+
     def one_hot_actions(self, actions: th.Tensor) -> th.Tensor:
         """Joint actions as reward-net input: one-hot per discrete agent, concatenated; Box actions unchanged."""
         self.check_actions(actions)

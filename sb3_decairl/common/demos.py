@@ -307,8 +307,7 @@ class JointDemos:
                 f"action_masks must have shape [N, {width}] = [{len(self)}, {width}] (agents' masks concatenated), "
                 f"got {masks.shape}"
             )
-        offsets = np.concatenate([[0], np.cumsum(layout.action_dims)[:-1]]).astype(np.int64)
-        taken = np.take_along_axis(masks, self.acts + offsets, axis=1)
+        taken = layout.actions_allowed(masks, self.acts)
         if not taken.all():
             row, agent = (int(v) for v in np.argwhere(~taken)[0])
             raise ValueError(

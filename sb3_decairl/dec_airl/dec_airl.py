@@ -264,8 +264,7 @@ class DecAIRL:
         """
         if masks is None:
             return np.arange(len(demos))
-        offsets = np.concatenate([[0], np.cumsum(self.layout.action_dims)[:-1]]).astype(np.int64)
-        valid = np.take_along_axis(masks, demos.acts + offsets, axis=1).all(axis=1)
+        valid = self.layout.actions_allowed(masks, demos.acts).all(axis=1)
         if not valid.any():
             raise ValueError("every demonstrated action is invalid under the action masks of its state")
         if not valid.all():
