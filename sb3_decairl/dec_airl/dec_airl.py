@@ -17,12 +17,13 @@ import tempfile
 import warnings
 import zipfile
 from collections.abc import Callable, Iterable, Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 import torch as th
 import torch.nn.functional as F
+from torch import nn
 from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.utils import get_device, set_random_seed
@@ -139,6 +140,9 @@ class DecAIRL:
         ``n_steps`` defaults to ``ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``. rl-zoo3 passes them as keyword arguments.
     """
 
+    #: the generator's algorithm (baselines swap in their own DecPPO subclass)
+    generator_class: ClassVar[type[DecPPO]] = DecPPO
+
     def __init__(
         self,
         env: gym.Env | VecEnv | str | None,
@@ -203,7 +207,7 @@ class DecAIRL:
             kwargs = {**DEFAULT_GEN_KWARGS, **gen_kwargs}
             kwargs.setdefault("n_steps", -(-DEFAULT_ROLLOUT_SIZE // venv.num_envs))
             kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * venv.num_envs)
-            gen_algo = DecPPO(
+            gen_algo = self.generator_class(
                 policy,
                 venv,
                 policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
@@ -215,23 +219,22 @@ class DecAIRL:
             )
         elif gen_kwargs:
             raise TypeError(f"gen_kwargs {sorted(gen_kwargs)} are for building a generator; gen_algo was given")
-        if not isinstance(gen_algo, DecPPO):
-            raise TypeError(f"gen_algo must be a DecPPO, got {type(gen_algo).__name__}")
+        if not isinstance(gen_algo, self.generator_class):
+            raise TypeError(f"gen_algo must be a {self.generator_class.__name__}, got {type(gen_algo).__name__}")
         self.gen_algo = gen_algo
         self.layout: AgentLayout = gen_algo.policy.agent_layout
         self.device = gen_algo.device if device == "auto" else get_device(device)
 
         if reward_net is None:
             gamma = float(disc_gamma) if disc_gamma is not None else float(gen_algo.gamma)
-            reward_net = build_reward_net(
+            reward_net = self._build_reward_net(
                 self.layout,
                 hid_sizes=reward_hid_sizes,
                 potential_hid_sizes=potential_hid_sizes,
                 activation=reward_activation,
                 gamma=gamma,
             )
-        if not isinstance(reward_net, ShapedRewardNet):
-            raise TypeError(f"reward_net must be a ShapedRewardNet, got {type(reward_net).__name__}")
+        self._check_reward_net(reward_net)
         if reward_net.layout != self.layout:
             raise ValueError(f"reward_net layout {reward_net.layout} differs from the env layout {self.layout}")
         self.reward_net = reward_net.to(self.device)
@@ -243,6 +246,15 @@ class DecAIRL:
         self._demos: JointDemos | None = None
         self.demos = None if demos is None else as_joint_demos(demos, self.layout)
         self.gen_algo.reward_fn = self._train_disc_and_relabel
+
+    @classmethod
+    def _build_reward_net(cls, layout: AgentLayout, **config: Any) -> nn.Module:
+        """The discriminator's reward net from its configuration (:meth:`ShapedRewardNet.config`'s keys)."""
+        return build_reward_net(layout, **config)
+
+    def _check_reward_net(self, reward_net: Any) -> None:
+        if not isinstance(reward_net, ShapedRewardNet):
+            raise TypeError(f"reward_net must be a ShapedRewardNet, got {type(reward_net).__name__}")
 
     @property
     def demos(self) -> JointDemos | None:
@@ -360,7 +372,7 @@ class DecAIRL:
         if self.action_mask_fn is not None or agent_log_probs is None:
             gen_log_pi = self._log_policy(gen[0], gen[1], self._generator_masks(obs, action_masks))
         else:
-            gen_log_pi = th.as_tensor(np.asarray(agent_log_probs).sum(axis=1), dtype=th.float32, device=self.device)
+            gen_log_pi = self._combine_log_probs(th.as_tensor(np.asarray(agent_log_probs), dtype=th.float32, device=self.device))
         self._disc_steps(gen, gen_log_pi)
         with th.no_grad():
             self.reward_net.eval()
@@ -381,7 +393,9 @@ class DecAIRL:
         params += list(policy.log_stds.parameters())
         return params
 
-    def pretrain_bc(self, n_epochs: int | None = None) -> list[float]:
+    def pretrain_bc(
+        self, n_epochs: int | None = None, on_epoch: Callable[[int, float], bool] | None = None
+    ) -> list[float]:
         """Behaviour-cloning warm start: maximize each agent's log-likelihood of its demonstrated actions.
 
         Loss per row: ``-sum_i log pi_i(a_i | s_i)`` from ``policy.evaluate_actions_per_agent`` (the Gaussian
@@ -393,6 +407,7 @@ class DecAIRL:
         discriminator. Seeded by ``seed``.
 
         :param n_epochs: passes over the demonstrations (default ``bc_epochs``)
+        :param on_epoch: called after each epoch with its index and mean loss; returning ``False`` stops
         :return: the mean loss of each epoch (also in ``bc_losses``; logged as ``bc/loss`` once a logger is set)
         """
         if self.demos is None:
@@ -438,6 +453,8 @@ class DecAIRL:
                 total += loss.item() * len(idx)
                 count += len(idx)
             losses.append(total / max(count, 1))
+            if on_epoch is not None and on_epoch(len(losses) - 1, losses[-1]) is False:
+                break
         policy.zero_grad(set_to_none=True)
         policy.set_training_mode(False)
         self.bc_losses = losses
@@ -496,8 +513,9 @@ class DecAIRL:
         """One discriminator step: binary cross-entropy, expert rows labelled 1, rollout rows 0."""
         n = expert[0].shape[0]
         batch = [th.cat([e, x]) for e, x in zip(expert, gen)]
-        labels = th.cat([th.ones(n, device=self.device), th.zeros(gen[0].shape[0], device=self.device)])
         logits = self.reward_net(*batch) - th.cat([expert_log_pi, gen_log_pi])
+        labels = th.cat([th.ones(n, device=self.device), th.zeros(gen[0].shape[0], device=self.device)])
+        labels = labels.reshape(-1, *([1] * (logits.dim() - 1))).expand_as(logits)  # one column per discriminator
         loss = F.binary_cross_entropy_with_logits(logits, labels)
         self.disc_optimizer.zero_grad()
         loss.backward()
@@ -511,16 +529,20 @@ class DecAIRL:
                 "acc_gen": float(correct[n:].float().mean()),
             }
 
+    def _combine_log_probs(self, agent_log_probs: th.Tensor) -> th.Tensor:
+        """The ``log pi`` of the discriminator from per-agent log-probs ``[B, n_agents]``: the joint one (their sum)."""
+        return agent_log_probs.sum(dim=1)
+
     def _log_policy(self, obs: th.Tensor, acts: th.Tensor, masks: np.ndarray | None) -> th.Tensor:
-        """Joint log-prob under the current policies and ``masks``, on the observations the policy sees
-        (normalized if so)."""
+        """``log pi`` of the discriminator (:meth:`_combine_log_probs`) under the current policies and ``masks``,
+        on the observations the policy sees (normalized if so)."""
         policy_obs = obs
         vec_normalize = self.gen_algo.get_vec_normalize_env()
         if vec_normalize is not None and vec_normalize.norm_obs:
             policy_obs = th.as_tensor(vec_normalize.normalize_obs(obs.cpu().numpy()), device=self.device).float()
         with th.no_grad():
-            _, log_prob, _ = self.gen_algo.policy.evaluate_actions(policy_obs, acts, action_masks=masks)
-        return log_prob
+            _, log_probs, _ = self.gen_algo.policy.evaluate_actions_per_agent(policy_obs, acts, action_masks=masks)
+        return self._combine_log_probs(log_probs)
 
     def _to_tensors(
         self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, terminated: np.ndarray
@@ -701,10 +723,10 @@ class DecAIRL:
             raise ValueError(f"{path} has format {config.get('format')!r}, expected {_FORMAT!r}")
         if isinstance(env, str) or (env is not None and not isinstance(env, VecEnv)):
             env = _as_vec_env(env, 1, None)
-        gen_algo = DecPPO.load(io.BytesIO(gen_bytes), env=env, device=device, custom_objects=custom_objects, **kwargs)
+        gen_algo = cls.generator_class.load(io.BytesIO(gen_bytes), env=env, device=device, custom_objects=custom_objects, **kwargs)
         layout = AgentLayout.from_dict(config["layout"])
         reward_cfg = config["reward_net"]
-        reward_net = build_reward_net(
+        reward_net = cls._build_reward_net(
             layout,
             hid_sizes=reward_cfg["hid_sizes"],
             potential_hid_sizes=reward_cfg["potential_hid_sizes"],

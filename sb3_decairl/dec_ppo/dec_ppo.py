@@ -51,14 +51,16 @@ def dec_ppo_policy_loss(
 
     ``L_i = mean(min(ratio_i A, clip(ratio_i, 1 - eps, 1 + eps) A))`` and the loss is ``-sum_i L_i``.
 
-    :param advantages: centralized advantages ``[B]`` (already normalized if wanted)
+    :param advantages: centralized advantages ``[B]`` (already normalized if wanted), or one advantage per agent
+        ``[B, n_agents]`` (per-agent critics, as the MA-AIRL baseline's generator has): agent i's ratio then
+        multiplies its own advantage
     :param log_probs: current per-agent log-probs ``[B, n_agents]``
     :param old_log_probs: per-agent log-probs at collection ``[B, n_agents]``
     :param clip_range: epsilon
     :return: the policy loss (scalar) and the ratios ``[B, n_agents]``
     """
     ratio = th.exp(log_probs - old_log_probs)
-    adv = advantages.unsqueeze(1)
+    adv = advantages.unsqueeze(1) if advantages.dim() == 1 else advantages
     surrogate = th.min(adv * ratio, adv * th.clamp(ratio, 1 - clip_range, 1 + clip_range))
     return -surrogate.mean(dim=0).sum(), ratio
 
@@ -205,7 +207,8 @@ class DecPPO(PPO):
         next_obs = np.array(new_obs, dtype=np.float32)
         # without VecNormalize the raw next observations are the same array (the buffer copies what it stores)
         raw_next = next_obs if vec_normalize is None else vec_normalize.get_original_obs().astype(np.float32)
-        bootstraps = np.zeros(len(dones), dtype=np.float32)
+        value_dim = self.policy.value_dim
+        bootstraps = np.zeros((len(dones), value_dim) if value_dim > 1 else len(dones), dtype=np.float32)
         truncations = np.zeros(len(dones), dtype=bool)
         for idx in np.flatnonzero(dones):
             truncations[idx] = bool(infos[idx].get("TimeLimit.truncated", False))
@@ -219,7 +222,7 @@ class DecPPO(PPO):
         if bootstrapped:
             with th.no_grad():
                 values = self.policy.predict_values(obs_as_tensor(next_obs[bootstrapped], self.device))
-            bootstraps[bootstrapped] = self.gamma * values.cpu().numpy().flatten()
+            bootstraps[bootstrapped] = self.gamma * values.cpu().numpy().reshape(bootstraps[bootstrapped].shape)
         return next_obs, raw_next, bootstraps, truncations
 
     def collect_rollouts(
@@ -328,9 +331,15 @@ class DecPPO(PPO):
         if isinstance(rewards, th.Tensor):
             rewards = rewards.detach().cpu().numpy()
         rewards = np.asarray(rewards, dtype=np.float32)
-        if rewards.shape not in ((len(data["dones"]),), (len(data["dones"]), 1)):
-            raise ValueError(f"reward_fn must return {len(data['dones'])} rewards (shape [N]), got shape {rewards.shape}")
-        rollout_buffer.finalize_rewards(rewards.reshape(-1))
+        n, value_dim = len(data["dones"]), self.policy.value_dim
+        if value_dim > 1:
+            if rewards.shape != (n, value_dim):
+                raise ValueError(f"reward_fn must return one reward per agent critic (shape {(n, value_dim)}), got shape {rewards.shape}")
+        elif rewards.shape not in ((n,), (n, 1)):
+            raise ValueError(f"reward_fn must return {n} rewards (shape [N]), got shape {rewards.shape}")
+        else:
+            rewards = rewards.reshape(-1)
+        rollout_buffer.finalize_rewards(rewards)
         self.logger.record("rollout/relabelled_reward_mean", float(np.mean(rewards)))
 
     # ------------------------------------------------------------------ update
@@ -344,10 +353,11 @@ class DecPPO(PPO):
         values, log_probs, entropies = self.policy.evaluate_actions_per_agent(
             batch.observations, batch.actions, batch.action_masks
         )
-        values = values.flatten()
+        values = values.reshape(batch.returns.shape)
         advantages = batch.advantages
         if self.normalize_advantage and len(advantages) > 1:
-            advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+            # per column: the one centralized advantage, or each agent's own (per-agent critics)
+            advantages = (advantages - advantages.mean(dim=0)) / (advantages.std(dim=0) + 1e-8)
         policy_loss, ratio = dec_ppo_policy_loss(advantages, log_probs, batch.old_agent_log_prob, clip_range)
         if clip_range_vf is not None:
             values = batch.old_values + th.clamp(values - batch.old_values, -clip_range_vf, clip_range_vf)

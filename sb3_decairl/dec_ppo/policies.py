@@ -262,6 +262,9 @@ class DecActorCriticPolicy(ActorCriticPolicy):
         """The :class:`AgentLayout` the policy was built from."""
         return self._layout
 
+    #: values per state the critic gives: 1, the centralized team value (subclasses may give one per agent)
+    value_dim: int = 1
+
     @property
     def n_agents(self) -> int:
         """Number of agents."""

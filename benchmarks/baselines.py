@@ -1,0 +1,203 @@
+"""Dec-AIRL against the paper's baselines on the onion line, at the END of the same fixed budget.
+
+Per seed, every method gets the same demonstrations (``--pairs`` expert pairs recorded with that seed, as in
+``onion_end_of_budget.py``) and the same budget (``--timesteps`` env steps; BC, which takes no env steps, fits
+on as many demonstration rows), is built with its package defaults through its public API
+(``Method(OnionSortingVecEnv(32, seed=s), demos, seed=s).learn(T)``), and is measured on what it returns (no
+early stop, no selection) with ``evaluate_onion``: LBA per agent on the held-out demonstration states and on every
+expert-reachable joint state, adverse interactions over the 2,304 combinations and over the reachable states,
+episode reward (100 episodes), team precision/recall (the human following the expert, the robot the learned
+policy), each without and with perception noise (``--eps``: each agent sees the other's prediction mislabelled
+with that probability). Wilcoxon rank-sum tests of Dec-AIRL against each method over seeds.
+
+Methods (``--methods``): ``dec_airl`` (:class:`sb3_decairl.DecAIRL`), ``ma_airl`` (:class:`MAAIRL`),
+``co_gail`` (:class:`CoGAIL`), ``bc`` (:class:`BC`), ``supersuit_ppo`` (SB3 PPO over SuperSuit on the AIRL
+reward), each run only if the package has it.
+
+    python benchmarks/baselines.py --seeds 10
+
+Rows are appended to ``<output>.jsonl`` as they finish, so a cut run resumes (``--resume``) where it stopped.
+Writes ``benchmarks/results/baselines.json`` and a PNG of the per-seed robot LBA and adverse counts.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import pathlib
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from onion_end_of_budget import _demos  # noqa: E402 - the headline rows' demonstrations, one definition
+
+RESULTS = pathlib.Path(__file__).resolve().parent / "results"
+METHODS = ("dec_airl", "ma_airl", "co_gail", "bc", "supersuit_ppo")
+MEASURES = (
+    "lba_reachable_robot", "lba_reachable_human", "lba_demo_robot", "lba_demo_human",
+    "adverse_combinations", "adverse_reachable", "mean_reward", "mean_adverse", "team_precision", "team_recall",
+)
+LOWER_IS_BETTER = ("adverse_combinations", "adverse_reachable", "mean_adverse")
+
+
+def method_class(name: str) -> Any:
+    """The public class of a method (ImportError if this version of the package lacks it)."""
+    import sb3_decairl
+    from sb3_decairl import baselines
+
+    classes = {"dec_airl": "DecAIRL", "ma_airl": "MAAIRL", "co_gail": "CoGAIL", "bc": "BC", "supersuit_ppo": "SuperSuitPPO"}
+    source = sb3_decairl if name == "dec_airl" else baselines
+    if not hasattr(source, classes[name]):
+        raise ImportError(f"this package has no {classes[name]}")
+    return getattr(source, classes[name])
+
+
+def run_one(job: dict[str, Any]) -> dict[str, Any]:
+    """One seed of one method: train to the end of the budget, then measure (in a worker process)."""
+    import torch
+
+    torch.set_num_threads(1)
+    from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+    from sb3_decairl.tasks import evaluate_onion, record_onion_demos
+
+    seed = job["seed"]
+    demos = _demos(job["pairs"], seed, False)
+    held_out = record_onion_demos(n_pairs=2000, seed=10_000 + seed)
+    start = time.perf_counter()
+    cls = method_class(job["method"])
+    model = cls(OnionSortingVecEnv(32, seed=seed), demos, seed=seed).learn(job["timesteps"])
+    seconds = time.perf_counter() - start
+    results = evaluate_onion(model, held_out, n_episodes=100, eps=job["eps"], seed=seed)
+    out: dict[str, Any] = {"method": job["method"], "seed": seed, "seconds": seconds, "timesteps": int(model.num_timesteps)}
+    for condition, row in results.items():
+        out[condition] = {k: float(row[k]) for k in MEASURES}
+    print(json.dumps(out), flush=True)
+    return out
+
+
+def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Median and worst seed of every measure, per condition."""
+    out: dict[str, Any] = {"seeds": len(rows), "seconds_median": float(np.median([r["seconds"] for r in rows]))}
+    for condition in ("clean", "noisy"):
+        out[condition] = {}
+        for key in MEASURES:
+            vals = np.array([r[condition][key] for r in rows])
+            worst = vals.max() if key in LOWER_IS_BETTER else vals.min()
+            out[condition][key] = {"median": float(np.median(vals)), "worst": float(worst)}
+    return out
+
+
+def wilcoxon_against_dec_airl(runs: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
+    """Rank-sum p-values of Dec-AIRL against each other method, per condition and measure, over seeds."""
+    from sb3_decairl.common.metrics import wilcoxon_rank_sum
+
+    if "dec_airl" not in runs:
+        return {}
+    out: dict[str, Any] = {}
+    for method, rows in runs.items():
+        if method == "dec_airl":
+            continue
+        out[method] = {}
+        for condition in ("clean", "noisy"):
+            out[method][condition] = {}
+            for key in MEASURES:
+                ours, theirs = [r[condition][key] for r in runs["dec_airl"]], [r[condition][key] for r in rows]
+                try:
+                    out[method][condition][key] = wilcoxon_rank_sum(ours, theirs)
+                except ValueError as error:  # e.g. precision undefined (NaN) on some seed
+                    out[method][condition][key] = {"not_tested": str(error)}
+    return out
+
+
+def _plot(results: dict[str, Any], path: pathlib.Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    methods = list(results["runs"])
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    panels = (("lba_reachable_robot", "robot LBA, expert-reachable states"), ("adverse_combinations", "adverse interactions, 2,304 combinations"),
+              ("mean_reward", "episode reward"))
+    for ax, (key, title) in zip(axes, panels):
+        for k, method in enumerate(methods):
+            rows = results["runs"][method]
+            x = np.full(len(rows), k) + np.linspace(-0.12, 0.12, len(rows))
+            ax.scatter(x - 0.18, [r["clean"][key] for r in rows], s=14, color="C0", label="no noise" if k == 0 else None)
+            ax.scatter(x + 0.18, [r["noisy"][key] for r in rows], s=14, color="C3", marker="x",
+                       label=f"perception noise {results['eps']}" if k == 0 else None)
+        ax.set_xticks(range(len(methods)), methods, fontsize=8)
+        ax.set_title(title, fontsize=10)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"onion line, end of a {results['timesteps']:,}-step budget, {results['pairs']:,} demo pairs, one dot per seed",
+                 fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS))
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--pairs", type=int, default=10_000)
+    parser.add_argument("--timesteps", type=int, default=300_000)
+    parser.add_argument("--eps", type=float, default=0.3, help="perception noise of the noisy condition")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--output", default=str(RESULTS / "baselines.json"))
+    parser.add_argument("--resume", action="store_true", help="keep the rows already in <output>.jsonl")
+    parser.add_argument("--no-plot", action="store_true")
+    args = parser.parse_args(argv)
+    methods = []
+    for name in args.methods:
+        try:
+            method_class(name)
+            methods.append(name)
+        except ImportError as error:
+            print(f"skipping {name}: {error}", flush=True)
+    out = pathlib.Path(args.output)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    log = out.with_suffix(".jsonl")
+    done = [json.loads(line) for line in log.read_text().splitlines() if line.strip()] if args.resume and log.exists() else []
+    if not args.resume:
+        log.write_text("")
+    have = {(r["method"], r["seed"]) for r in done}
+    jobs = [
+        {"method": m, "seed": s, "pairs": args.pairs, "timesteps": args.timesteps, "eps": args.eps}
+        for s in range(args.first_seed, args.first_seed + args.seeds)
+        for m in methods
+        if (m, s) not in have
+    ]
+    start = time.perf_counter()
+    rows = list(done)
+    with mp.get_context("spawn").Pool(args.workers) as pool, log.open("a") as sink:
+        for row in pool.imap_unordered(run_one, jobs):
+            rows.append(row)
+            sink.write(json.dumps(row) + "\n")
+            sink.flush()
+    runs = {m: sorted((r for r in rows if r["method"] == m), key=lambda r: r["seed"]) for m in methods}
+    results = {
+        "what": "each method with its package defaults, measured at the end of the budget (no early stop, no selection)",
+        "pairs": args.pairs,
+        "timesteps": args.timesteps,
+        "eps": args.eps,
+        "summary": {m: summarize(r) for m, r in runs.items() if r},
+        "wilcoxon_dec_airl_vs": wilcoxon_against_dec_airl(runs),
+        "runs": runs,
+        "wall_seconds_this_call": time.perf_counter() - start,
+    }
+    from sb3_decairl.common.files import write_json
+
+    write_json(out, results)
+    print(json.dumps(results["summary"], indent=2))
+    if not args.no_plot:
+        _plot(results, out.with_suffix(".png"))
+    return results
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,7 @@
+"""The paper's baselines, built from the package's parts: MA-AIRL, Co-GAIL, behaviour cloning, and SB3 PPO over
+SuperSuit (the comparator SB3 users run today)."""
+
+from sb3_decairl.baselines.bc import BC
+from sb3_decairl.baselines.ma_airl import MAAIRL
+
+__all__ = ["BC", "MAAIRL"]
