@@ -1,0 +1,72 @@
+"""BC: per-agent behaviour cloning on local observations, with DecAIRL's face."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_decairl.baselines import BC
+from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+from sb3_decairl.tasks import onion_static_metrics, record_onion_demos
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return record_onion_demos(n_pairs=2000, seed=0)
+
+
+class CountEpochs(BaseCallback):
+    def __init__(self, stop_after: int | None = None) -> None:
+        super().__init__()
+        self.epochs: list[int] = []
+        self.stop_after = stop_after
+
+    def _on_step(self) -> bool:
+        self.epochs.append(self.locals["epoch"])
+        return self.stop_after is None or len(self.epochs) < self.stop_after
+
+
+def test_budget_is_demonstration_rows_in_whole_epochs(demos):
+    callback = CountEpochs()
+    model = BC(OnionSortingVecEnv(4, seed=0), demos, seed=0).learn(2 * len(demos) + 1, callback=callback)
+    assert callback.epochs == [0, 1, 2]
+    assert model.num_timesteps == 3 * len(demos)
+    assert len(model.bc_losses) == 3 and model.bc_losses[-1] < model.bc_losses[0]
+    stopped = CountEpochs(stop_after=2)
+    BC(OnionSortingVecEnv(4, seed=0), demos, seed=0).learn(10 * len(demos), callback=stopped)
+    assert stopped.epochs == [0, 1]
+
+
+def test_fits_the_demonstrations_on_local_observations(demos):
+    model = BC(OnionSortingVecEnv(4, seed=0), demos, seed=0).learn(10 * len(demos))
+    assert model.gen_algo.policy.actor_obs == "local"
+    metrics = onion_static_metrics(model, demos)
+    assert metrics["lba_demo_robot"] > 0.95 and metrics["lba_demo_human"] > 0.95
+    actions, _ = model.predict(demos.obs, deterministic=True, action_masks=model._expert_masks)
+    assert model.layout.actions_allowed(model._expert_masks, actions).all()
+    # the robot's policy reads only its own slice: changing the human's slice leaves its action unchanged
+    obs = demos.obs[:200].copy()
+    before, _ = model.predict(obs, deterministic=True)
+    shuffled = obs.copy()
+    human = model.layout.obs_slices[1]
+    shuffled[:, human] = obs[np.random.default_rng(0).permutation(len(obs)), human]
+    after, _ = model.predict(shuffled, deterministic=True)
+    np.testing.assert_array_equal(after[:, 0], before[:, 0])
+    assert (after[:, 1] != before[:, 1]).any()  # the human's own observation changed, and with it its actions
+
+
+def test_seeded_save_load_and_no_reward(demos, tmp_path):
+    a = BC(OnionSortingVecEnv(4, seed=0), demos, seed=3).learn(len(demos))
+    b = BC(OnionSortingVecEnv(4, seed=0), demos, seed=3).learn(len(demos))
+    for x, y in zip(a.gen_algo.policy.state_dict().values(), b.gen_algo.policy.state_dict().values()):
+        assert th.equal(x, y)
+    a.save(tmp_path / "bc.zip")
+    loaded = BC.load(tmp_path / "bc.zip")
+    assert type(loaded) is BC
+    np.testing.assert_array_equal(loaded.predict(demos.obs[:30], deterministic=True)[0], a.predict(demos.obs[:30], deterministic=True)[0])
+    with pytest.raises(NotImplementedError, match="no reward"):
+        a.reward(demos.obs[:2], demos.acts[:2])
+    with pytest.raises(ValueError, match="total_timesteps"):
+        a.learn(0)
