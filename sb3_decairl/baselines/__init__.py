@@ -3,5 +3,6 @@ SuperSuit (the comparator SB3 users run today)."""
 
 from sb3_decairl.baselines.bc import BC
 from sb3_decairl.baselines.ma_airl import MAAIRL
+from sb3_decairl.baselines.supersuit_ppo import SuperSuitPPO
 
-__all__ = ["BC", "MAAIRL"]
+__all__ = ["BC", "MAAIRL", "SuperSuitPPO"]

@@ -96,6 +96,44 @@ def as_joint_demos(demos: JointDemos | str | os.PathLike | Iterable[Any] | Any, 
         ) from exc
 
 
+def airl_discriminator_step(
+    reward_net: nn.Module,
+    optimizer: th.optim.Optimizer,
+    expert: Sequence[th.Tensor],
+    expert_log_pi: th.Tensor,
+    gen: Sequence[th.Tensor],
+    gen_log_pi: th.Tensor,
+) -> dict[str, float]:
+    """One AIRL discriminator step: binary cross-entropy on the logits ``f - log pi``, expert rows labelled 1,
+    generator rows 0 (with per-agent discriminators, ``[B, n_agents]`` logits, every column alike).
+
+    :param reward_net: ``f(s, a, s', terminated)``
+    :param optimizer: the reward net's optimizer
+    :param expert: expert ``(obs, acts, next_obs, terminated)`` tensors
+    :param expert_log_pi: the generator policy's ``log pi`` of the expert rows
+    :param gen: generator ``(obs, acts, next_obs, terminated)`` tensors
+    :param gen_log_pi: the behaviour policy's ``log pi`` of the generator rows
+    :return: loss and accuracies (overall, on expert rows, on generator rows)
+    """
+    n = expert[0].shape[0]
+    batch = [th.cat([e, x]) for e, x in zip(expert, gen)]
+    logits = reward_net(*batch) - th.cat([expert_log_pi, gen_log_pi])
+    labels = th.cat([th.ones(n, device=logits.device), th.zeros(gen[0].shape[0], device=logits.device)])
+    labels = labels.reshape(-1, *([1] * (logits.dim() - 1))).expand_as(logits)  # one column per discriminator
+    loss = F.binary_cross_entropy_with_logits(logits, labels)
+    optimizer.zero_grad()
+    loss.backward()
+    optimizer.step()
+    with th.no_grad():
+        correct = (logits > 0).float() == labels
+        return {
+            "loss": float(loss),
+            "acc": float(correct.float().mean()),
+            "acc_expert": float(correct[:n].float().mean()),
+            "acc_gen": float(correct[n:].float().mean()),
+        }
+
+
 class DecAIRL:
     """Decentralized adversarial inverse RL: a common reward and one local policy per agent from team demos.
 
@@ -510,24 +548,8 @@ class DecAIRL:
     def _disc_step(
         self, expert: list[th.Tensor], expert_log_pi: th.Tensor, gen: list[th.Tensor], gen_log_pi: th.Tensor
     ) -> None:
-        """One discriminator step: binary cross-entropy, expert rows labelled 1, rollout rows 0."""
-        n = expert[0].shape[0]
-        batch = [th.cat([e, x]) for e, x in zip(expert, gen)]
-        logits = self.reward_net(*batch) - th.cat([expert_log_pi, gen_log_pi])
-        labels = th.cat([th.ones(n, device=self.device), th.zeros(gen[0].shape[0], device=self.device)])
-        labels = labels.reshape(-1, *([1] * (logits.dim() - 1))).expand_as(logits)  # one column per discriminator
-        loss = F.binary_cross_entropy_with_logits(logits, labels)
-        self.disc_optimizer.zero_grad()
-        loss.backward()
-        self.disc_optimizer.step()
-        with th.no_grad():
-            correct = (logits > 0).float() == labels
-            self._disc_stats = {
-                "loss": float(loss),
-                "acc": float(correct.float().mean()),
-                "acc_expert": float(correct[:n].float().mean()),
-                "acc_gen": float(correct[n:].float().mean()),
-            }
+        """One discriminator step (:func:`airl_discriminator_step`)."""
+        self._disc_stats = airl_discriminator_step(self.reward_net, self.disc_optimizer, expert, expert_log_pi, gen, gen_log_pi)
 
     def _combine_log_probs(self, agent_log_probs: th.Tensor) -> th.Tensor:
         """The ``log pi`` of the discriminator from per-agent log-probs ``[B, n_agents]``: the joint one (their sum)."""

@@ -1,0 +1,470 @@
+"""The comparator SB3 users run today: SB3's ``PPO`` over SuperSuit's PettingZoo-to-VecEnv conversion, trained on
+the same AIRL reward as Dec-AIRL.
+
+SuperSuit turns each copy of the parallel env into ``n_agents`` VecEnv entries (entry ``c * n_agents + i`` is agent
+``i`` of copy ``c``), so one PPO network is shared by all agents and each agent learns on its own local observation
+as an independent learner: decentralized execution, but no centralized critic. Agents of different observation
+or action widths are padded with SuperSuit's ``pad_observations_v0`` / ``pad_action_space_v0``.
+
+The AIRL parts are Dec-AIRL's: the shaped reward net ``f = g(s, a) + gamma (1 - d) h(s') - h(s)`` on the global
+state and joint action, the discriminator step (:func:`~sb3_decairl.dec_airl.dec_airl.airl_discriminator_step`)
+with ``log pi`` the joint log-prob of the shared network (the sum of the agents' entries), and the generator reward
+``f - log pi`` given to every agent of the team. After each PPO rollout the discriminator is trained on it, the
+rollout is relabelled and its returns and advantages recomputed, before PPO updates (as DecAIRL does in DecPPO's
+reward hook). What SB3's PPO cannot do here, and the comparison therefore includes: no action masks (PPO has none;
+on the onion line the env treats a forbidden action as it does), and SuperSuit's SB3 conversion merges
+truncation into ``done``, so episode ends are all treated as terminal.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import pathlib
+import zipfile
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+from pettingzoo.utils.env import ParallelEnv
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.logger import Logger
+from stable_baselines3.common.type_aliases import MaybeCallback
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
+
+from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.files import atomic_write
+from sb3_decairl.common.joint_env import layout_of_parallel_env
+from sb3_decairl.dec_airl.dec_airl import (
+    DEFAULT_GEN_KWARGS,
+    DEFAULT_POLICY_KWARGS,
+    DEFAULT_ROLLOUT_SIZE,
+    GEN_REWARDS,
+    airl_discriminator_step,
+    as_joint_demos,
+)
+from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, build_reward_net
+
+_FORMAT = "sb3_decairl.SuperSuitPPO/1"
+
+
+def parallel_env_factory(env: str | ParallelEnv | Callable[[], ParallelEnv]) -> Callable[[], ParallelEnv]:
+    """A factory of the PettingZoo parallel env behind ``env``: a joint env id (its ``JointEnv``'s parallel env
+    class, rebuilt with no arguments), a ``ParallelEnv`` class or factory, or a ``ParallelEnv`` (used as the
+    template: SuperSuit copies it)."""
+    if isinstance(env, str):
+        joint = gym.make(env).unwrapped
+        parallel = getattr(joint, "parallel_env", None)
+        if not isinstance(parallel, ParallelEnv):
+            raise TypeError(f"{env!r} is not a joint env over a PettingZoo parallel env; pass the ParallelEnv factory")
+        return type(parallel)
+    if isinstance(env, ParallelEnv):
+        return lambda: env
+    if callable(env):
+        return env
+    raise TypeError(f"env must be a joint env id, a PettingZoo ParallelEnv or a factory of one, got {type(env).__name__}")
+
+
+class _TeamTransitions(VecEnvWrapper):
+    """Records what the reward relabelling needs of every step: the observations before it, the actions the env
+    received, the next observations (the true terminal ones at episode ends) and the env rewards. Seeds SuperSuit's
+    vector env through its ``reset(seed=...)`` (it has no ``seed()``)."""
+
+    def __init__(self, venv: VecEnv) -> None:
+        super().__init__(venv)
+        self._seed: int | None = None
+        self._obs: np.ndarray | None = None
+        self.records: list[tuple[np.ndarray, ...]] = []
+
+    def seed(self, seed: int | None = None) -> list[int | None]:
+        self._seed = seed
+        return [seed] * self.num_envs
+
+    def reset(self) -> np.ndarray:
+        if self._seed is not None:
+            # SuperSuit's SB3 wrapper seeds through a seed() its vector env lacks: seed that env's reset itself
+            self._obs, self.venv.reset_infos = self.venv.venv.reset(seed=self._seed)  # type: ignore[attr-defined]
+            self._seed = None
+        else:
+            self._obs = self.venv.reset()
+        return self._obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.array(actions)
+        self.venv.step_async(actions)
+
+    def step_wait(self) -> Any:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        next_obs = np.array(obs, dtype=np.float32)
+        for i in np.flatnonzero(dones):
+            if "terminal_observation" in infos[i]:
+                next_obs[i] = infos[i]["terminal_observation"]
+        self.records.append((np.array(self._obs, dtype=np.float32), self._actions, next_obs, np.array(dones, dtype=bool),
+                             np.array(rewards, dtype=np.float32)))
+        self._obs = obs
+        return obs, rewards, dones, infos
+
+
+class _RelabelCallback(BaseCallback):
+    """At each rollout's end: discriminator steps on it, then the AIRL reward and fresh returns and advantages."""
+
+    def __init__(self, trainer: SuperSuitPPO) -> None:
+        super().__init__()
+        self.trainer = trainer
+
+    def _on_rollout_start(self) -> None:
+        self.trainer._recorder.records.clear()
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        self.trainer._relabel(self.model.rollout_buffer, self.locals["values"], self.locals["dones"])
+
+
+class SuperSuitPPO:
+    """SB3 PPO, one network shared by the agents over SuperSuit's conversion, on the AIRL reward.
+
+    Same face as :class:`~sb3_decairl.DecAIRL`: ``SuperSuitPPO(env, demos).learn(T)``, ``predict`` (joint observations
+    -> joint actions), ``save``/``load``, ``agent_policy``, ``reward``, callbacks, progress bar, tensorboard.
+    ``T`` counts joint env steps, as for DecAIRL (PPO itself counts ``n_agents`` entries per joint step).
+
+    :param env: a joint env id (``"sb3_decairl/OnionSorting-v0"``), a PettingZoo ``ParallelEnv`` or its factory
+    :param demos: the expert demonstrations (as :class:`~sb3_decairl.DecAIRL` takes them)
+    :param n_copies: env copies (``n_copies * n_agents`` PPO entries)
+    :param demo_batch_size: expert rows (and as many rollout rows) per discriminator step
+    :param n_disc_updates_per_round: discriminator steps per rollout
+    :param disc_lr: Adam learning rate of the discriminator
+    :param gen_reward: ``"airl"`` (``f - log pi``), ``"softplus"`` or ``"shaped"`` (``f``), as DecAIRL's
+    :param reward_hid_sizes: hidden sizes of ``g`` (and ``h``)
+    :param policy_kwargs: SB3 PPO policy kwargs, merged over DecAIRL's ``DEFAULT_POLICY_KWARGS``
+    :param seed: seed of PPO, the env copies, the discriminator and the demo sampling
+    :param verbose: SB3 verbosity
+    :param tensorboard_log: tensorboard folder
+    :param device: torch device
+    :param ppo_kwargs: further PPO arguments, over DecAIRL's ``DEFAULT_GEN_KWARGS``; ``n_steps`` defaults to
+        ``ceil(DEFAULT_ROLLOUT_SIZE / n_copies)``, so a round holds as many joint transitions as DecAIRL's
+    """
+
+    def __init__(
+        self,
+        env: str | ParallelEnv | Callable[[], ParallelEnv],
+        demos: Any,
+        n_copies: int = 32,
+        demo_batch_size: int = 1024,
+        n_disc_updates_per_round: int = 2,
+        disc_lr: float = 1e-3,
+        gen_reward: str = "airl",
+        reward_hid_sizes: tuple[int, ...] = DEFAULT_REWARD_HID_SIZES,
+        policy_kwargs: dict[str, Any] | None = None,
+        seed: int | None = None,
+        verbose: int = 0,
+        tensorboard_log: str | None = None,
+        device: th.device | str = "auto",
+        _ppo: PPO | None = None,
+        **ppo_kwargs: Any,
+    ) -> None:
+        import supersuit as ss
+
+        if gen_reward not in GEN_REWARDS:
+            raise ValueError(f"gen_reward must be one of {GEN_REWARDS}, got {gen_reward!r}")
+        if int(n_copies) < 1 or int(demo_batch_size) < 1 or int(n_disc_updates_per_round) < 0:
+            raise ValueError(
+                f"n_copies and demo_batch_size must be >= 1 and n_disc_updates_per_round >= 0, got {n_copies}, "
+                f"{demo_batch_size} and {n_disc_updates_per_round}"
+            )
+        self.env_factory = parallel_env_factory(env)
+        template = self.env_factory()
+        self.layout: AgentLayout = layout_of_parallel_env(template)
+        if self.layout.is_discrete and len(set(self.layout.action_dims)) > 1:
+            raise ValueError(f"one shared network needs equal discrete action counts, got {self.layout.action_dims}")
+        self.n_copies = int(n_copies)
+        self.demo_batch_size = int(demo_batch_size)
+        self.n_disc_updates_per_round = int(n_disc_updates_per_round)
+        self.disc_lr = float(disc_lr)
+        self.gen_reward = gen_reward
+        self.reward_hid_sizes = tuple(int(h) for h in reward_hid_sizes)
+        self.seed = seed
+        self._rng = np.random.default_rng(seed)
+        self._disc_stats: dict[str, float] = {}
+
+        padded = ss.pad_action_space_v0(ss.pad_observations_v0(template))
+        venv = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(padded), self.n_copies, num_cpus=0,
+                                     base_class="stable_baselines3")
+        self._recorder = _TeamTransitions(venv)
+        self.venv = VecMonitor(self._recorder)
+        self.obs_width = int(self._recorder.observation_space.shape[0])  # type: ignore[index]
+        if _ppo is None:
+            kwargs = {**DEFAULT_GEN_KWARGS, **ppo_kwargs}
+            kwargs.setdefault("n_steps", -(-DEFAULT_ROLLOUT_SIZE // self.n_copies))
+            kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * self.venv.num_envs)
+            _ppo = PPO("MlpPolicy", self.venv, policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
+                       seed=seed, verbose=verbose, tensorboard_log=tensorboard_log, device=device, **kwargs)
+        else:
+            _ppo.set_env(self.venv)
+        self.ppo = _ppo
+        self.device = self.ppo.device
+        self.reward_net = build_reward_net(self.layout, hid_sizes=self.reward_hid_sizes, gamma=float(self.ppo.gamma)).to(self.device)
+        self.disc_optimizer = th.optim.Adam(self.reward_net.parameters(), lr=self.disc_lr)
+        self.demos = None if demos is None else as_joint_demos(demos, self.layout)
+
+    # ------------------------------------------------------------------ between the joint and the per-agent view
+    def _local_batch(self, obs: np.ndarray) -> np.ndarray:
+        """Global observations ``[B, global]`` -> the entries' padded local observations ``[B * n_agents, width]``."""
+        parts = self.layout.split_obs(np.asarray(obs, dtype=np.float32))
+        out = np.zeros((len(obs), self.layout.n_agents, self.obs_width), dtype=np.float32)
+        for i, part in enumerate(parts):
+            out[:, i, : part.shape[-1]] = part
+        return out.reshape(-1, self.obs_width)
+
+    def _joint_actions(self, entry_actions: np.ndarray) -> np.ndarray:
+        """The entries' (padded) actions ``[B * n_agents, ...]`` -> joint actions ``[B, joint_dim]``."""
+        n = self.layout.n_agents
+        if self.layout.is_discrete:
+            return np.asarray(entry_actions).reshape(-1, n).astype(np.int64)
+        acts = np.asarray(entry_actions, dtype=np.float32).reshape(-1, n, entry_actions.shape[-1])
+        return self.layout.join_actions([acts[:, i, :d] for i, d in enumerate(self.layout.action_dims)])
+
+    def _entry_actions(self, joint_actions: np.ndarray) -> np.ndarray:
+        """Joint actions ``[B, joint_dim]`` -> the entries' padded actions ``[B * n_agents, ...]``."""
+        parts = self.layout.split_actions(np.asarray(joint_actions))
+        if self.layout.is_discrete:
+            return np.stack(parts, axis=1).reshape(-1)
+        width = int(self.ppo.action_space.shape[0])  # type: ignore[index]
+        out = np.zeros((len(joint_actions), self.layout.n_agents, width), dtype=np.float32)
+        for i, part in enumerate(parts):
+            out[:, i, : part.shape[-1]] = part
+        return out.reshape(-1, width)
+
+    def _joint_log_pi(self, obs: np.ndarray, joint_actions: np.ndarray) -> th.Tensor:
+        """``log pi`` of joint actions under the shared network: the sum of the agents' log-probs, each over its own
+        action dims only (padded dims are not the agent's choice)."""
+        local = th.as_tensor(self._local_batch(obs), device=self.device)
+        acts = th.as_tensor(self._entry_actions(joint_actions), device=self.device)
+        with th.no_grad():
+            dist = self.ppo.policy.get_distribution(local)
+            if self.layout.is_discrete:
+                per_entry = dist.log_prob(acts)
+            else:
+                per_dim = dist.distribution.log_prob(acts)  # type: ignore[union-attr]
+                own = th.zeros_like(per_dim, dtype=th.bool).reshape(-1, self.layout.n_agents, per_dim.shape[-1])
+                for i, d in enumerate(self.layout.action_dims):
+                    own[:, i, :d] = True
+                per_entry = (per_dim * own.reshape(per_dim.shape)).sum(dim=-1)
+        return per_entry.reshape(-1, self.layout.n_agents).sum(dim=1)
+
+    def _tensors(self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, terminated: np.ndarray) -> list[th.Tensor]:
+        act_dtype = th.long if self.layout.is_discrete else th.float32
+        return [
+            th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device),
+            th.as_tensor(np.asarray(acts), dtype=act_dtype, device=self.device),
+            th.as_tensor(np.asarray(next_obs), dtype=th.float32, device=self.device),
+            th.as_tensor(np.asarray(terminated), dtype=th.float32, device=self.device),
+        ]
+
+    # ------------------------------------------------------------------ the round
+    def _team_rollout(self) -> dict[str, np.ndarray]:
+        """The recorded rollout as joint transitions, step-major over ``n_steps * n_copies``."""
+        obs, acts, next_obs, dones, rewards = (np.stack(x) for x in zip(*self._recorder.records))
+        steps, n = obs.shape[0], self.layout.n_agents
+
+        def joint_obs(x: np.ndarray) -> np.ndarray:
+            x = x.reshape(steps, self.n_copies, n, self.obs_width)
+            return np.concatenate([x[:, :, i, :d] for i, d in enumerate(self.layout.obs_dims)], axis=-1).reshape(
+                steps * self.n_copies, -1
+            )
+
+        entry_acts = acts.reshape(steps * self.n_copies * n, *acts.shape[2:])
+        return {
+            "obs": joint_obs(obs),
+            "acts": self._joint_actions(entry_acts),
+            "next_obs": joint_obs(next_obs),
+            "dones": dones.reshape(steps, self.n_copies, n)[:, :, 0].reshape(-1),
+            "env_rewards": rewards,
+        }
+
+    def _relabel(self, buffer: Any, last_values: th.Tensor, last_dones: np.ndarray) -> None:
+        """Discriminator steps on the rollout, then its AIRL rewards, returns and advantages."""
+        team = self._team_rollout()
+        gen = self._tensors(team["obs"], team["acts"], team["next_obs"], team["dones"])
+        log_probs = th.as_tensor(buffer.log_probs, device=self.device).reshape(-1, self.layout.n_agents)
+        if self.layout.is_discrete:
+            gen_log_pi = log_probs.sum(dim=1)  # the behaviour policy's, as the rollout computed it
+        else:
+            gen_log_pi = self._joint_log_pi(team["obs"], team["acts"])
+        for _ in range(self.n_disc_updates_per_round):
+            n = min(self.demo_batch_size, len(team["dones"]))
+            gen_idx = self._rng.integers(0, len(team["dones"]), size=n)
+            demo_idx = self._rng.choice(len(self.demos), size=n, replace=n > len(self.demos))
+            d = self.demos
+            expert = self._tensors(d.obs[demo_idx], d.acts[demo_idx], d.next_obs[demo_idx], d.terminals[demo_idx])
+            expert_log_pi = self._joint_log_pi(d.obs[demo_idx], d.acts[demo_idx])
+            self._disc_stats = airl_discriminator_step(self.reward_net, self.disc_optimizer, expert, expert_log_pi,
+                                                       [x[gen_idx] for x in gen], gen_log_pi[gen_idx])
+        with th.no_grad():
+            self.reward_net.eval()
+            f = self.reward_net(*gen)
+            self.reward_net.train()
+        logits = f - gen_log_pi
+        rewards = {"airl": logits, "softplus": th.nn.functional.softplus(logits), "shaped": f}[self.gen_reward]
+        team_rewards = rewards.cpu().numpy().reshape(buffer.buffer_size, self.n_copies, 1)
+        entry_rewards = np.repeat(team_rewards, self.layout.n_agents, axis=2).reshape(buffer.buffer_size, -1)
+        bootstraps = buffer.rewards - team["env_rewards"]  # PPO's timeout bootstraps, if any
+        buffer.rewards = (entry_rewards + bootstraps).astype(np.float32)
+        buffer.compute_returns_and_advantage(last_values=last_values, dones=last_dones)
+        for key, value in self._disc_stats.items():
+            self.ppo.logger.record(f"disc/{key}", value)
+        self.ppo.logger.record("disc/gen_reward_mean", float(rewards.mean()))
+        self.ppo.logger.record("rollout/true_reward_mean", float(team["env_rewards"].mean()))
+
+    def learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 1,
+        tb_log_name: str = "SuperSuitPPO",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SuperSuitPPO:
+        """Train for ``total_timesteps`` joint env steps (``n_agents`` PPO entries each).
+
+        :param total_timesteps: joint env steps
+        :param callback: SB3 callback(s), called by PPO
+        :param log_interval: log every this many rounds
+        :param tb_log_name: tensorboard run name
+        :param reset_num_timesteps: start the step count from zero
+        :param progress_bar: show a progress bar
+        """
+        if self.demos is None:
+            raise ValueError("this SuperSuitPPO has no demonstrations; pass demos= to SuperSuitPPO.load")
+        callbacks: list[BaseCallback] = [_RelabelCallback(self)]
+        if callback is not None:
+            callbacks += callback if isinstance(callback, list) else [callback]  # type: ignore[list-item]
+        self.ppo.learn(int(total_timesteps) * self.layout.n_agents, callback=CallbackList(callbacks),
+                       log_interval=log_interval, tb_log_name=tb_log_name, reset_num_timesteps=reset_num_timesteps,
+                       progress_bar=progress_bar)
+        return self
+
+    # ------------------------------------------------------------------ what the user gets
+    @property
+    def num_timesteps(self) -> int:
+        """Joint env steps collected so far."""
+        return self.ppo.num_timesteps // self.layout.n_agents
+
+    @property
+    def logger(self) -> Logger:
+        """PPO's logger (discriminator metrics under ``disc/``)."""
+        return self.ppo.logger
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: Any = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, None]:
+        """Joint actions for global observations (batched or one): each agent's entry acts on its local slice."""
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        entry_actions, _ = self.ppo.predict(self._local_batch(obs.reshape(-1, self.layout.global_obs_dim)),
+                                            deterministic=deterministic)
+        joint = self._joint_actions(entry_actions)
+        return (joint[0] if single else joint), None
+
+    def agent_policy(self, name: str) -> _SharedNetworkAgent:
+        """One agent's policy on its local observation: the shared network, as SuperSuit trains it."""
+        return _SharedNetworkAgent(self, self.layout.index(name))
+
+    @property
+    def policies(self) -> dict[str, _SharedNetworkAgent]:
+        """Every agent's policy (all the same network)."""
+        return {a: self.agent_policy(a) for a in self.layout.agents}
+
+    def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
+        """The learned common reward ``g(s, a)``."""
+        obs_t, acts_t = self._tensors(obs, acts, obs, np.zeros(len(np.atleast_2d(obs))))[:2]
+        single = obs_t.dim() == 1
+        if single:
+            obs_t, acts_t = obs_t[None], acts_t[None]
+        self.reward_net.eval()
+        with th.no_grad():
+            g = self.reward_net.base(obs_t, acts_t).cpu().numpy()
+        self.reward_net.train()
+        return g[0] if single else g
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """One zip (written atomically): ``supersuit_ppo.json`` (settings), ``ppo.zip`` (SB3's PPO format; loading it
+        unpickles SB3's ``data``, as SB3 does: load only files you trust) and ``reward_net.pth`` (tensors)."""
+        target = pathlib.Path(path)
+        if target.suffix != ".zip":
+            target = target.with_suffix(".zip")
+        ppo = io.BytesIO()
+        self.ppo.save(ppo)
+        nets = io.BytesIO()
+        th.save({"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()}, nets)
+        config = {"format": _FORMAT, "n_copies": self.n_copies, "demo_batch_size": self.demo_batch_size,
+                  "n_disc_updates_per_round": self.n_disc_updates_per_round, "disc_lr": self.disc_lr,
+                  "gen_reward": self.gen_reward, "reward_hid_sizes": list(self.reward_hid_sizes), "seed": self.seed,
+                  "layout": self.layout.to_dict()}
+        archive = io.BytesIO()
+        with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("supersuit_ppo.json", json.dumps(config, indent=2))
+            zf.writestr("ppo.zip", ppo.getvalue())
+            zf.writestr("reward_net.pth", nets.getvalue())
+        target.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(str(target), lambda f: f.write(archive.getvalue()), binary=True)
+
+    @classmethod
+    def load(
+        cls,
+        path: str | os.PathLike[str],
+        env: str | ParallelEnv | Callable[[], ParallelEnv],
+        demos: Any = None,
+        device: th.device | str = "auto",
+    ) -> SuperSuitPPO:
+        """Load a model written by :meth:`save` onto ``env`` (the parallel env it was trained on, or its id)."""
+        try:
+            with zipfile.ZipFile(path) as zf:
+                config = json.loads(zf.read("supersuit_ppo.json"))
+                ppo_bytes = zf.read("ppo.zip")
+                nets = th.load(io.BytesIO(zf.read("reward_net.pth")), map_location="cpu", weights_only=True)
+        except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, OSError) as error:
+            raise ValueError(f"{path} is not a SuperSuitPPO file written by SuperSuitPPO.save: {error}") from error
+        if config.get("format") != _FORMAT:
+            raise ValueError(f"{path} has format {config.get('format')!r}, expected {_FORMAT!r}")
+        ppo = PPO.load(io.BytesIO(ppo_bytes), device=device)
+        model = cls(env, demos, n_copies=config["n_copies"], demo_batch_size=config["demo_batch_size"],
+                    n_disc_updates_per_round=config["n_disc_updates_per_round"], disc_lr=config["disc_lr"],
+                    gen_reward=config["gen_reward"], reward_hid_sizes=tuple(config["reward_hid_sizes"]),
+                    seed=config["seed"], device=device, _ppo=ppo)
+        if model.layout != AgentLayout.from_dict(config["layout"]):
+            raise ValueError(f"{path} was trained on agents {config['layout'].get('agents')}, not on this env's layout")
+        model.reward_net.load_state_dict(nets["reward_net"])
+        model.disc_optimizer.load_state_dict(nets["disc_optimizer"])
+        return model
+
+
+class _SharedNetworkAgent:
+    """One agent's view of the shared PPO network: SB3's ``predict`` on that agent's local observation."""
+
+    def __init__(self, trainer: SuperSuitPPO, agent: int) -> None:
+        self.trainer = trainer
+        self.agent = agent
+
+    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
+                deterministic: bool = False) -> tuple[np.ndarray, None]:
+        layout, t = self.trainer.layout, self.trainer
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        obs = obs.reshape(-1, layout.obs_dims[self.agent])
+        padded = np.zeros((len(obs), t.obs_width), dtype=np.float32)
+        padded[:, : obs.shape[1]] = obs
+        actions, _ = t.ppo.predict(padded, deterministic=deterministic)
+        if not layout.is_discrete:
+            actions = np.asarray(actions)[:, : layout.action_dims[self.agent]]
+        return (actions[0] if single else actions), None
