@@ -1,4 +1,13 @@
-"""Writing files so that a crash never leaves a half-written one."""
+"""Writing files so that a crash never leaves a half-written one: the package's one way to write a file.
+
+Every file the package writes (models, policies, ONNX graphs, demonstrations, CSV, JSON results) goes through
+:func:`atomic_write`: the content is written to a temporary file in the target's folder, named
+``.<name>.<random>.tmp``, flushed and ``fsync``-ed, then renamed onto the target with ``os.replace`` (atomic on
+POSIX and Windows). The target is therefore always either the previous complete file or the new complete one.
+On any failure, ``KeyboardInterrupt`` and other ``BaseException`` included, the temporary file is removed. A
+process killed with ``SIGKILL`` (``kill -9``, the out-of-memory killer, a power cut) runs no cleanup: it can leave
+one ``.<name>.<random>.tmp`` beside the target, which is safe to delete, but it never damages the target.
+"""
 
 from __future__ import annotations
 
@@ -7,31 +16,79 @@ import os
 import pathlib
 import tempfile
 from collections.abc import Callable
-from typing import Any
+from typing import IO, Any
+
+#: suffix of the temporary files written by :func:`atomic_write`
+TEMP_SUFFIX = ".tmp"
 
 
-def atomic_write(path: str, write: Callable[[Any], None], binary: bool) -> None:
-    """Write through ``write(file)`` into a temporary file beside ``path``, then rename it onto ``path``."""
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".tmp-" + os.path.basename(path) + "-")
+def temp_prefix(path: str | os.PathLike[str]) -> str:
+    """The name prefix of the temporary files that :func:`atomic_write` writes for ``path`` (``.<name>.``).
+
+    :param path: the target file
+    """
+    return "." + os.path.basename(os.fspath(path)) + "."
+
+
+def atomic_write(
+    path: str | os.PathLike[str], write: Callable[[IO[Any]], Any] | bytes, binary: bool = True
+) -> None:
+    """Write ``path`` atomically: into ``.<name>.<random>.tmp`` beside it, ``fsync``, then ``os.replace``.
+
+    The temporary file is removed on any failure (``BaseException`` included); see the module docstring for
+    what a ``SIGKILL`` can leave. The folder of ``path`` must exist.
+
+    :param path: the target file
+    :param write: called with the open temporary file to write the content, or the content itself as bytes
+    :param binary: open the temporary file in binary mode (text mode writes with ``newline=""``)
+    """
+    target = os.path.abspath(os.fspath(path))
+    directory = os.path.dirname(target)
+    if os.path.isdir(target):
+        raise IsADirectoryError(f"{os.fspath(path)!r} is a directory, not a file path")
+    if isinstance(write, (bytes, bytearray, memoryview)):
+        content = bytes(write)
+        binary = True
+
+        def write(f: IO[Any]) -> None:
+            f.write(content)
+
+    fd, tmp = tempfile.mkstemp(dir=directory, prefix=temp_prefix(target), suffix=TEMP_SUFFIX)
     try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"newline": ""})) as f:
+        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"newline": "", "encoding": "utf-8"})) as f:
             write(f)
             f.flush()
             os.fsync(f.fileno())
         os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
+        os.replace(tmp, target)
     except BaseException:
         if os.path.exists(tmp):
             os.remove(tmp)
         raise
+    _fsync_directory(directory)
+
+
+def _fsync_directory(directory: str) -> None:
+    """Make the rename durable where the platform allows it (POSIX); a no-op elsewhere."""
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
 
 
 def write_json(path: str | os.PathLike[str], data: Any, default: Callable[[Any], Any] | None = float) -> None:
     """Write ``data`` as indented JSON to ``path`` atomically, creating its folder.
 
+    :param path: the target file
+    :param data: JSON-compatible data
     :param default: how values JSON cannot encode are converted (``float`` by default, for numpy scalars)
     """
     target = pathlib.Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write(str(target), lambda f: json.dump(data, f, indent=2, default=default), binary=False)
+    atomic_write(target, lambda f: json.dump(data, f, indent=2, default=default), binary=False)

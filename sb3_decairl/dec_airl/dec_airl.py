@@ -13,7 +13,7 @@ import io
 import json
 import os
 import pathlib
-import tempfile
+import random
 import warnings
 import zipfile
 from collections.abc import Callable, Iterable, Sequence
@@ -30,14 +30,22 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.imitation_interop import joint_demos_from_imitation, make_imitation_reward_net
 from sb3_decairl.common.joint_env import action_mask_rule, make_joint_vec_env, vec_env_mask_getter
+from sb3_decairl.common.model_io import read_json_member, read_tensor_member
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
+from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
 from sb3_decairl.dec_ppo.policies import LocalPolicy
 
 GEN_REWARDS = ("airl", "softplus", "shaped")
-_FORMAT = "sb3_decairl.DecAIRL/1"
+_FORMAT = "sb3_decairl.DecAIRL/2"
+_LEGACY_FORMAT = "sb3_decairl.DecAIRL/1"
+_CONFIG_MEMBER = "dec_airl.json"
+_GENERATOR_MEMBER = "generator.pth"
+_LEGACY_GENERATOR_MEMBER = "generator.zip"
+_NETS_MEMBER = "reward_net.pth"
 
 #: Transitions per round (rollout) when ``n_steps`` is not given: ``n_steps = ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``,
 #: so a single env and 32 copies run the same number of rounds for the same budget.
@@ -636,40 +644,52 @@ class DecAIRL:
             "layout": self.layout.to_dict(),
         }
 
-    def save(self, path: str | pathlib.Path) -> None:
-        """Save generator, reward net and discriminator optimizer to one zip (written atomically).
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Save the trainer to one zip, written atomically (:func:`~sb3_decairl.common.files.atomic_write`), in a
+        format that :meth:`load` reads without unpickling anything.
 
-        Demonstrations are not stored (they are the user's data); pass them again to :meth:`load`.
+        Members: ``dec_airl.json`` (the trainer's settings, the reward net's config, the agent layout, the
+        generator's constructor hyperparameters, spaces and training counters, and the random states: demo
+        sampling, numpy's and Python's global generators), ``generator.pth`` (the generator's policy and
+        optimizer state dicts and torch's CPU random state) and ``reward_net.pth`` (the reward net and the
+        discriminator optimizer state dicts); the ``.pth`` members hold tensors and plain containers only and
+        are read with ``torch.load(weights_only=True)``. A generator learning-rate or clip-range schedule is
+        stored as its current value (see :func:`~sb3_decairl.dec_ppo.json_state.dec_ppo_to_json`).
+
+        Demonstrations, the env (and its ``VecNormalize`` statistics) and ``action_mask_fn`` are not stored; pass
+        them again to :meth:`load`.
+
+        :param path: the file (``.zip`` is appended when missing); its folder is created
         """
         path = pathlib.Path(path)
         if path.suffix != ".zip":
             path = path.with_suffix(path.suffix + ".zip") if path.suffix else path.with_suffix(".zip")
-        path.parent.mkdir(parents=True, exist_ok=True)
+        generator, gen_tensors = dec_ppo_to_json(self.gen_algo)
+        config = {
+            **self._config(),
+            "generator": generator,
+            "random_state": {
+                "demo_sampling": _json_ready(self._rng.bit_generator.state),
+                "numpy_global": _numpy_state_to_json(np.random.get_state()),
+                "python_global": _json_ready(random.getstate()),
+            },
+        }
         gen_buffer = io.BytesIO()
-        reward_fn, self.gen_algo.reward_fn = self.gen_algo.reward_fn, None
-        try:
-            self.gen_algo.save(gen_buffer)
-        finally:
-            self.gen_algo.reward_fn = reward_fn
+        th.save({**gen_tensors, "torch_rng_state": th.get_rng_state()}, gen_buffer)
         nets = io.BytesIO()
         th.save({"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()}, nets)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        os.close(fd)
-        try:
-            with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-                archive.writestr("dec_airl.json", json.dumps(self._config(), indent=2))
-                archive.writestr("generator.zip", gen_buffer.getvalue())
-                archive.writestr("reward_net.pth", nets.getvalue())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.remove(tmp)
-            raise
+        archive = io.BytesIO()
+        with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as z:
+            z.writestr(_CONFIG_MEMBER, json.dumps(config, indent=2))
+            z.writestr(_GENERATOR_MEMBER, gen_buffer.getvalue())
+            z.writestr(_NETS_MEMBER, nets.getvalue())
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(path, archive.getvalue())
 
     @classmethod
     def load(
         cls,
-        path: str | pathlib.Path,
+        path: str | os.PathLike[str],
         env: VecEnv | gym.Env | str | None = None,
         demos: JointDemos | str | os.PathLike | Iterable[Any] | Any | None = None,
         device: th.device | str = "auto",
@@ -677,31 +697,85 @@ class DecAIRL:
         action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
         **kwargs: Any,
     ) -> DecAIRL:
-        """Load a trainer written by :meth:`save`.
+        """Load a trainer written by :meth:`save`, without unpickling anything.
+
+        The settings are read as JSON, the tensors with ``torch.load(weights_only=True)``, and the generator is
+        rebuilt from its hyperparameters on ``env``. A member that is not what it should be (a pickle in place of
+        the JSON, objects other than tensors in a ``.pth``) is refused with a ``ValueError`` naming the file and
+        the member, before anything runs. Files of the earlier format (format 1, whose generator is SB3's
+        pickled data) are refused with a message pointing to :meth:`load_legacy_format`.
+
+        Resuming: the generator's weights, optimizer state and counters (``num_timesteps``, updates, progress),
+        the discriminator and its optimizer, the demo-sampling generator and, for a seeded trainer, the global
+        random states (torch, numpy, Python) are restored, so two processes that load the same file with the
+        same arguments and continue ``learn(n)`` end bit-identical (CPU). The env is not in the file: training
+        goes on from a reset env (seeded with the trainer's seed), so it matches an uninterrupted run only when
+        that run, too, goes on from a fresh env seeded the same way (the tests check both).
 
         :param path: the zip
         :param env: env to continue training on (optional for prediction and rewards)
         :param demos: demonstrations to continue training with (optional)
         :param device: torch device
-        :param custom_objects: passed to ``DecPPO.load`` for the generator (as rl-zoo3 does)
+        :param custom_objects: values replacing saved generator hyperparameters (``learning_rate``, ``target_kl``,
+            a schedule, ...), as SB3's ``custom_objects``
         :param action_mask_fn: the masks function the trainer was built with, if any
-        :param kwargs: further ``DecPPO.load`` arguments
+        :param kwargs: further replacements, as for ``DecPPO.load`` (``seed``, ...)
         """
-        path = pathlib.Path(path)
-        if not path.exists() and path.with_suffix(".zip").exists():
-            path = path.with_suffix(".zip")
+        path = _model_path(path)
         try:
             with zipfile.ZipFile(path) as archive:
-                config = json.loads(archive.read("dec_airl.json"))
-                gen_bytes = archive.read("generator.zip")
-                nets = th.load(io.BytesIO(archive.read("reward_net.pth")), map_location="cpu", weights_only=True)
-        except (zipfile.BadZipFile, KeyError, json.JSONDecodeError) as error:
-            raise ValueError(f"{path} is not a DecAIRL file written by DecAIRL.save: {error}") from error
-        if config.get("format") != _FORMAT:
-            raise ValueError(f"{path} has format {config.get('format')!r}, expected {_FORMAT!r}")
+                members = set(archive.namelist())
+                if _CONFIG_MEMBER not in members:
+                    raise ValueError(f"{str(path)!r} is not a DecAIRL file written by DecAIRL.save (no {_CONFIG_MEMBER!r})")
+                config = read_json_member(archive, _CONFIG_MEMBER, str(path))
+                if isinstance(config, dict) and config.get("format") == _LEGACY_FORMAT:
+                    raise ValueError(
+                        f"{str(path)!r} is a DecAIRL file of the earlier format ({_LEGACY_FORMAT}), whose generator is "
+                        "SB3's pickled data (loading it can run code from the file), so DecAIRL.load refuses it. If "
+                        "you made this file yourself, load it once with DecAIRL.load_legacy_format(path, ...) and "
+                        "save it again with DecAIRL.save"
+                    )
+                if not isinstance(config, dict) or config.get("format") != _FORMAT:
+                    found = config.get("format") if isinstance(config, dict) else type(config).__name__
+                    raise ValueError(f"{str(path)!r} has format {found!r}, expected {_FORMAT!r} (a DecAIRL file)")
+                gen_tensors = read_tensor_member(archive, _GENERATOR_MEMBER, str(path))
+                nets = read_tensor_member(archive, _NETS_MEMBER, str(path))
+        except zipfile.BadZipFile as error:
+            raise ValueError(f"{str(path)!r} is not a DecAIRL file written by DecAIRL.save: {error}") from error
+        for member, data, keys in ((_GENERATOR_MEMBER, gen_tensors, ("policy", "policy.optimizer", "torch_rng_state")),
+                                   (_NETS_MEMBER, nets, ("reward_net", "disc_optimizer"))):
+            if not isinstance(data, dict) or any(k not in data for k in keys):
+                raise ValueError(f"{str(path)!r}: member {member!r} must be a dict with the keys {list(keys)}")
         if isinstance(env, str) or (env is not None and not isinstance(env, VecEnv)):
             env = _as_vec_env(env, 1, None)
-        gen_algo = DecPPO.load(io.BytesIO(gen_bytes), env=env, device=device, custom_objects=custom_objects, **kwargs)
+        overrides = {**(custom_objects or {}), **kwargs}
+        gen_algo = dec_ppo_from_json(
+            config["generator"],
+            {"policy": gen_tensors["policy"], "policy.optimizer": gen_tensors["policy.optimizer"]},
+            env,
+            device=device,
+            overrides=overrides,
+        )
+        trainer = cls._from_config(config, nets, gen_algo, demos, device, action_mask_fn)
+        state = config["random_state"]
+        trainer._rng.bit_generator.state = state["demo_sampling"]
+        if gen_algo.seed is not None:
+            th.set_rng_state(gen_tensors["torch_rng_state"])
+            np.random.set_state(_numpy_state_from_json(state["numpy_global"]))
+            random.setstate(_python_state_from_json(state["python_global"]))
+        return trainer
+
+    @classmethod
+    def _from_config(
+        cls,
+        config: dict[str, Any],
+        nets: dict[str, Any],
+        gen_algo: DecPPO,
+        demos: Any,
+        device: th.device | str,
+        action_mask_fn: Callable[[np.ndarray], np.ndarray] | None,
+    ) -> DecAIRL:
+        """The trainer around a loaded generator, with the reward net and discriminator optimizer of ``nets``."""
         layout = AgentLayout.from_dict(config["layout"])
         reward_cfg = config["reward_net"]
         reward_net = build_reward_net(
@@ -733,3 +807,71 @@ class DecAIRL:
         trainer.disc_optimizer.load_state_dict(nets["disc_optimizer"])
         return trainer
 
+    @classmethod
+    def load_legacy_format(
+        cls,
+        path: str | os.PathLike[str],
+        env: VecEnv | gym.Env | str | None = None,
+        demos: JointDemos | str | os.PathLike | Iterable[Any] | Any | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+        **kwargs: Any,
+    ) -> DecAIRL:
+        """Load a file of the earlier DecAIRL format (format 1), to save it again in the current one.
+
+        **This unpickles**: the generator of format 1 is SB3's zip, whose ``data`` SB3 reads with cloudpickle, so
+        a crafted file runs code. Use it only on files you made yourself, then :meth:`save` the trainer and use
+        :meth:`load` from then on. The arguments are those of :meth:`load` (``custom_objects`` and ``kwargs`` go
+        to ``DecPPO.load``).
+        """
+        path = _model_path(path)
+        try:
+            with zipfile.ZipFile(path) as archive:
+                config = read_json_member(archive, _CONFIG_MEMBER, str(path))
+                if not isinstance(config, dict) or config.get("format") != _LEGACY_FORMAT:
+                    raise ValueError(f"{str(path)!r} is not a DecAIRL file of format {_LEGACY_FORMAT!r}")
+                gen_bytes = archive.read(_LEGACY_GENERATOR_MEMBER)
+                nets = read_tensor_member(archive, _NETS_MEMBER, str(path))
+        except (zipfile.BadZipFile, KeyError) as error:
+            raise ValueError(f"{str(path)!r} is not a DecAIRL file of format {_LEGACY_FORMAT!r}: {error}") from error
+        if isinstance(env, str) or (env is not None and not isinstance(env, VecEnv)):
+            env = _as_vec_env(env, 1, None)
+        gen_algo = DecPPO.load(io.BytesIO(gen_bytes), env=env, device=device, custom_objects=custom_objects, **kwargs)
+        return cls._from_config(config, nets, gen_algo, demos, device, action_mask_fn)
+
+
+def _model_path(path: str | os.PathLike[str]) -> pathlib.Path:
+    """``path``, or ``path.zip`` when only that exists; a directory is refused."""
+    path = pathlib.Path(path)
+    if not path.exists() and path.with_suffix(".zip").exists():
+        path = path.with_suffix(".zip")
+    if path.is_dir():
+        raise ValueError(f"{str(path)!r} is a directory, not a DecAIRL file")
+    if not path.exists():
+        raise FileNotFoundError(f"no DecAIRL file at {str(path)!r}")
+    return path
+
+
+def _json_ready(value: Any) -> Any:
+    """Tuples as lists, recursively (random states as JSON)."""
+    if isinstance(value, (tuple, list)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    return value
+
+
+def _numpy_state_to_json(state: tuple[Any, ...]) -> list[Any]:
+    name, keys, pos, has_gauss, cached = state
+    return [name, np.asarray(keys).tolist(), int(pos), int(has_gauss), float(cached)]
+
+
+def _numpy_state_from_json(data: list[Any]) -> tuple[Any, ...]:
+    name, keys, pos, has_gauss, cached = data
+    return (str(name), np.asarray(keys, dtype=np.uint32), int(pos), int(has_gauss), float(cached))
+
+
+def _python_state_from_json(data: list[Any]) -> tuple[Any, ...]:
+    version, internal, gauss = data
+    return (int(version), tuple(int(v) for v in internal), gauss)

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import io
 import json
+import os
+import zipfile
 from typing import Any
 
 import numpy as np
@@ -16,9 +19,14 @@ from stable_baselines3.common.distributions import (
 from stable_baselines3.common.torch_layers import create_mlp
 from torch import nn
 
+from sb3_decairl.common.files import atomic_write
+from sb3_decairl.common.model_io import read_json_member, read_tensor_member
 from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution, apply_action_mask
 
 MaybeMasks = th.Tensor | np.ndarray | None
+_FORMAT = "sb3_decairl.LocalPolicy/2"
+_CONFIG_MEMBER = "local_policy.json"
+_WEIGHTS_MEMBER = "state_dict.pth"
 
 
 class LocalPolicy(nn.Module):
@@ -201,21 +209,72 @@ class LocalPolicy(nn.Module):
         out = out.astype(np.int64) if self.is_discrete else out.astype(np.float32)
         return (out[0] if single else out), None
 
-    def save(self, path: str) -> None:
-        """Write the weights and the config in one file (a torch file of plain tensors and dicts)."""
-        th.save({"config": self.config, "state_dict": {k: v.detach().cpu() for k, v in self.state_dict().items()}}, path)
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the policy to one file, atomically (see :func:`~sb3_decairl.common.files.atomic_write`).
+
+        The file is a zip of ``local_policy.json`` (the config: layout of the net, action space, observation
+        normalization, as JSON) and ``state_dict.pth`` (the weights, plain tensors, read back with
+        ``torch.load(weights_only=True)``); nothing in it is unpickled by :meth:`load`.
+
+        :param path: the file to write (its folder must exist)
+        """
+        weights = io.BytesIO()
+        th.save({k: v.detach().cpu() for k, v in self.state_dict().items()}, weights)
+        archive = io.BytesIO()
+        with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as z:
+            z.writestr(_CONFIG_MEMBER, json.dumps({"format": _FORMAT, "config": self.config}, indent=2))
+            z.writestr(_WEIGHTS_MEMBER, weights.getvalue())
+        atomic_write(path, archive.getvalue())
 
     @classmethod
-    def load(cls, path: str, device: th.device | str = "cpu") -> LocalPolicy:
-        """Read a file written by :meth:`save` (loaded with ``weights_only=True``)."""
-        data = th.load(path, map_location=device, weights_only=True)
+    def load(cls, path: str | os.PathLike[str], device: th.device | str = "cpu") -> LocalPolicy:
+        """Read a file written by :meth:`save`, without unpickling anything.
+
+        The config is read as JSON and the weights with ``torch.load(weights_only=True)``; files of the earlier
+        format (one torch file of config and weights) are read with ``weights_only=True`` too. A member that is
+        not what it should be (a pickle in place of the JSON, objects other than tensors in the weights) is
+        refused with a ``ValueError`` naming the file and the member.
+
+        :param path: a file written by :meth:`save`
+        :param device: torch device of the loaded policy
+        """
+        name = os.fspath(path)
+        if os.path.isdir(name):
+            raise ValueError(f"{name!r} is a directory, not a LocalPolicy file")
+        try:
+            with zipfile.ZipFile(name) as z:
+                members = set(z.namelist())
+                if _CONFIG_MEMBER not in members:
+                    return cls._load_single_torch_file(name, device)
+                config = read_json_member(z, _CONFIG_MEMBER, name)
+                state = read_tensor_member(z, _WEIGHTS_MEMBER, name)
+        except zipfile.BadZipFile as error:
+            raise ValueError(f"{name!r} is not a LocalPolicy file written by LocalPolicy.save: {error}") from error
+        if not isinstance(config, dict) or config.get("format") != _FORMAT or not isinstance(config.get("config"), dict):
+            raise ValueError(f"{name!r}: member {_CONFIG_MEMBER!r} is not a LocalPolicy config (format {_FORMAT!r})")
+        policy = cls(config["config"])
+        policy.load_state_dict(state)
+        return policy.to(device)
+
+    @classmethod
+    def _load_single_torch_file(cls, path: str, device: th.device | str) -> LocalPolicy:
+        """The earlier format: one torch file ``{"config", "state_dict"}``, read with ``weights_only=True``."""
+        try:
+            data = th.load(path, map_location="cpu", weights_only=True)
+        except Exception as error:  # noqa: BLE001 - torch raises several types for foreign or unsafe content
+            raise ValueError(
+                f"{path!r} is not a LocalPolicy file, or holds objects other than tensors and plain containers "
+                f"(refused, nothing was unpickled): {type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''}"
+            ) from error
         if not isinstance(data, dict) or "config" not in data or "state_dict" not in data:
-            raise ValueError(f"{path} is not a LocalPolicy file (expected the keys 'config' and 'state_dict')")
+            raise ValueError(f"{path!r} is not a LocalPolicy file (expected the keys 'config' and 'state_dict')")
         policy = cls(data["config"])
         policy.load_state_dict(data["state_dict"])
         return policy.to(device)
 
-    def export_onnx(self, path: str, opset_version: int = 17, with_action_mask: bool = False) -> None:
+    def export_onnx(
+        self, path: str | os.PathLike[str], opset_version: int = 17, with_action_mask: bool = False
+    ) -> None:
         """Export the deterministic policy as ONNX: ``obs [B, obs_dim]`` -> ``action`` and ``logits`` / ``mean``.
 
         ``obs`` is the raw observation: the observation normalization, if set, is part of the graph.
@@ -223,6 +282,11 @@ class LocalPolicy(nn.Module):
         Discrete: outputs ``action`` (int64 ``[B]``, argmax of the masked logits) and ``logits`` ``[B, n]``; with
         ``with_action_mask`` the graph takes a second input ``action_mask`` (bool ``[B, n]``). Box: outputs
         ``action`` (float32 ``[B, a]``, clipped or unsquashed to the bounds) and ``mean`` ``[B, a]``.
+        The graph is built in memory and written atomically (see :func:`~sb3_decairl.common.files.atomic_write`).
+
+        :param path: the ``.onnx`` file to write (its folder must exist)
+        :param opset_version: ONNX opset
+        :param with_action_mask: add the ``action_mask`` input (Discrete agents)
         """
         module = _OnnxActor(self, with_action_mask).eval().cpu()
         dummy = th.zeros((1, self.obs_dim), dtype=th.float32)
@@ -234,16 +298,18 @@ class LocalPolicy(nn.Module):
             inputs = (dummy, th.ones((1, int(self.action_space.n)), dtype=th.bool))  # type: ignore[attr-defined]
             names.append("action_mask")
         outputs = ["action", "logits" if self.is_discrete else "mean"]
+        graph = io.BytesIO()
         th.onnx.export(
             module,
             inputs,
-            path,
+            graph,
             input_names=names,
             output_names=outputs,
             dynamic_axes={n: {0: "batch"} for n in names + outputs},
             opset_version=opset_version,
             dynamo=False,
         )
+        atomic_write(path, graph.getvalue())
 
 
 class _OnnxActor(nn.Module):

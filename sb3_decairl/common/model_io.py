@@ -1,0 +1,217 @@
+"""Reading and writing the package's own model files without pickles: JSON for configs, tensors for weights.
+
+The members of a model zip are read in two ways only: JSON (``json.loads``; bytes that are not UTF-8 JSON, a
+pickle say, are refused) and torch files loaded with ``torch.load(weights_only=True)`` (tensors and plain
+containers only; anything else is refused by torch). Every refusal is a ``ValueError`` that names the file and
+the member. Hyperparameters that are classes (activation functions, optimizers, the policy and rollout buffer
+classes) are stored by name and looked up in fixed tables on load, never imported from a name in the file.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import zipfile
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+
+from sb3_decairl.common.agents import AgentLayout
+
+_PICKLE_MAGIC = b"\x80"
+
+
+def read_json_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
+    """The JSON content of ``member`` of ``archive`` (a ``ValueError`` naming ``path`` and ``member`` otherwise).
+
+    :param archive: the open zip
+    :param member: the member's name
+    :param path: the zip's path, for the messages
+    """
+    raw = _read_member(archive, member, path)
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as error:
+        what = "a pickle" if raw.startswith(_PICKLE_MAGIC) else "not JSON"
+        raise ValueError(f"{path!r}: member {member!r} must be JSON but is {what}; refused, nothing was unpickled") from error
+
+
+def read_tensor_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
+    """``member`` of ``archive`` read with ``torch.load(weights_only=True)`` on the CPU.
+
+    :param archive: the open zip
+    :param member: the member's name
+    :param path: the zip's path, for the messages
+    """
+    raw = _read_member(archive, member, path)
+    try:
+        return th.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
+    except Exception as error:  # noqa: BLE001 - torch raises UnpicklingError, RuntimeError, ... for unsafe content
+        first_line = str(error).splitlines()[0] if str(error) else ""
+        raise ValueError(
+            f"{path!r}: member {member!r} must hold only tensors and plain containers (torch.load with "
+            f"weights_only=True); refused, nothing was unpickled ({type(error).__name__}: {first_line})"
+        ) from error
+
+
+def _read_member(archive: zipfile.ZipFile, member: str, path: str) -> bytes:
+    try:
+        return archive.read(member)
+    except KeyError as error:
+        raise ValueError(f"{path!r}: member {member!r} is missing; not a file written by this package") from error
+
+
+# ---------------------------------------------------------------------- values as JSON
+def _class_tables() -> dict[str, type]:
+    """The classes a hyperparameter may name: torch activations and optimizers, the package's policy pieces."""
+    from stable_baselines3.common import torch_layers
+
+    from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer
+    from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy
+
+    table: dict[str, type] = {}
+    for name in dir(th.nn):
+        obj = getattr(th.nn, name)
+        if isinstance(obj, type) and issubclass(obj, th.nn.Module):
+            table[f"torch.nn.{name}"] = obj
+    for name in dir(th.optim):
+        obj = getattr(th.optim, name)
+        if isinstance(obj, type) and issubclass(obj, th.optim.Optimizer):
+            table[f"torch.optim.{name}"] = obj
+    for name in ("FlattenExtractor", "NatureCNN", "CombinedExtractor"):
+        if hasattr(torch_layers, name):
+            table[f"stable_baselines3.common.torch_layers.{name}"] = getattr(torch_layers, name)
+    table["sb3_decairl.dec_ppo.policies.DecActorCriticPolicy"] = DecActorCriticPolicy
+    table["sb3_decairl.dec_ppo.buffers.DecRolloutBuffer"] = DecRolloutBuffer
+    return table
+
+
+def _class_name(cls: type) -> str | None:
+    for name, known in _class_tables().items():
+        if known is cls:
+            return name
+    return None
+
+
+def space_to_json(space: spaces.Space) -> dict[str, Any]:
+    """A ``Box``, ``Discrete`` or ``MultiDiscrete`` space as JSON.
+
+    :param space: the space
+    """
+    if isinstance(space, spaces.Box):
+        return {
+            "type": "Box",
+            "low": space.low.astype(np.float64).tolist(),
+            "high": space.high.astype(np.float64).tolist(),
+            "shape": list(space.shape),
+            "dtype": str(space.dtype),
+        }
+    if isinstance(space, spaces.Discrete):
+        return {"type": "Discrete", "n": int(space.n), "start": int(space.start)}
+    if isinstance(space, spaces.MultiDiscrete):
+        return {"type": "MultiDiscrete", "nvec": space.nvec.astype(np.int64).tolist()}
+    raise ValueError(f"cannot describe a {type(space).__name__} space as JSON (Box, Discrete, MultiDiscrete only)")
+
+
+def space_from_json(data: dict[str, Any]) -> spaces.Space:
+    """The space described by :func:`space_to_json`.
+
+    :param data: the JSON description
+    """
+    kind = data.get("type") if isinstance(data, dict) else None
+    if kind == "Box":
+        dtype = np.dtype(data["dtype"])
+        if dtype.kind not in "fiu":
+            raise ValueError(f"a Box space must have a numeric dtype, got {dtype}")
+        shape = tuple(int(n) for n in data["shape"])
+        low = np.asarray(data["low"], dtype=np.float64).reshape(shape).astype(dtype)
+        high = np.asarray(data["high"], dtype=np.float64).reshape(shape).astype(dtype)
+        return spaces.Box(low=low, high=high, shape=shape, dtype=dtype)
+    if kind == "Discrete":
+        return spaces.Discrete(int(data["n"]), start=int(data.get("start", 0)))
+    if kind == "MultiDiscrete":
+        return spaces.MultiDiscrete(np.asarray(data["nvec"], dtype=np.int64))
+    raise ValueError(f"unknown space description {data!r}")
+
+
+def value_to_json(value: Any, name: str) -> Any:
+    """A hyperparameter value as JSON: plain values, lists, dicts with string keys, known classes (by name),
+    :class:`AgentLayout` and spaces; anything else is a ``ValueError`` naming ``name``.
+
+    :param value: the value
+    :param name: its name, for the message
+    """
+    if value is None or isinstance(value, (bool, str)):
+        return value
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        number = float(value)
+        return number if math.isfinite(number) else {"__float__": repr(number)}
+    if isinstance(value, (list, tuple)):
+        items = [value_to_json(v, f"{name}[{i}]") for i, v in enumerate(value)]
+        return items if isinstance(value, list) else {"__tuple__": items}
+    if isinstance(value, dict):
+        out = {}
+        for key, item in value.items():
+            if not isinstance(key, str) or key.startswith("__"):
+                raise ValueError(f"{name}: key {key!r} cannot be saved as JSON (string keys not starting with '__')")
+            out[key] = value_to_json(item, f"{name}[{key!r}]")
+        return out
+    if isinstance(value, AgentLayout):
+        return {"__agent_layout__": value.to_dict()}
+    if isinstance(value, spaces.Space):
+        return {"__space__": space_to_json(value)}
+    if isinstance(value, type):
+        known = _class_name(value)
+        if known is None:
+            raise ValueError(
+                f"{name}: the class {value.__module__}.{value.__qualname__} cannot be saved by name (known: torch.nn "
+                "modules, torch.optim optimizers, SB3 feature extractors, DecActorCriticPolicy, DecRolloutBuffer)"
+            )
+        return {"__class__": known}
+    raise ValueError(f"{name}: a {type(value).__name__} cannot be saved as JSON")
+
+
+def value_from_json(data: Any, name: str) -> Any:
+    """The value written by :func:`value_to_json` (classes looked up by name in a fixed table).
+
+    :param data: the JSON value
+    :param name: its name, for the message
+    """
+    if isinstance(data, list):
+        return [value_from_json(v, f"{name}[{i}]") for i, v in enumerate(data)]
+    if not isinstance(data, dict):
+        return data
+    if "__class__" in data:
+        table = _class_tables()
+        if data["__class__"] not in table:
+            raise ValueError(f"{name}: unknown class {data['__class__']!r}")
+        return table[data["__class__"]]
+    if "__float__" in data:
+        return float(data["__float__"])
+    if "__tuple__" in data:
+        return tuple(value_from_json(data["__tuple__"], name))
+    if "__agent_layout__" in data:
+        return AgentLayout.from_dict(data["__agent_layout__"])
+    if "__space__" in data:
+        return space_from_json(data["__space__"])
+    return {key: value_from_json(item, f"{name}[{key!r}]") for key, item in data.items()}
+
+
+def constant_of_schedule(value: float | Callable[[float], float], progress_remaining: float) -> tuple[float, bool]:
+    """A learning-rate or clip-range value as a float that JSON can store.
+
+    :param value: a number or a schedule ``progress_remaining -> value``
+    :param progress_remaining: SB3's progress (1 at the start of training, 0 at the end)
+    :return: the value (a schedule's value at ``progress_remaining``) and whether a schedule that changes during
+        training was replaced by that constant
+    """
+    if not callable(value):
+        return float(value), False
+    points = [float(value(p)) for p in (1.0, 0.75, 0.5, 0.25, 0.0)]
+    return float(value(progress_remaining)), any(p != points[0] for p in points)
