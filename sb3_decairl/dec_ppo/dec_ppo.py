@@ -167,12 +167,16 @@ class DecPPO(PPO):
         exclude: Iterable[str] | None = None,
         include: Iterable[str] | None = None,
     ) -> None:
-        """SB3's ``save``, written atomically to a path: serialized in memory, written to a temporary file beside
-        ``path`` and renamed onto it, so a crash (or a ``CheckpointCallback`` killed mid-save) never leaves a
-        half-written model and the previous file stays loadable. As SB3, a path without suffix gets ``.zip``.
+        """SB3's ``save``, written atomically to a path: serialized in memory, then written through
+        :func:`~sb3_decairl.common.files.atomic_write` (a temporary file beside ``path``, ``fsync``, rename), so a
+        crash (or a ``CheckpointCallback`` killed mid-save) never leaves a half-written model and the previous file
+        stays loadable. As SB3, a path without suffix gets ``.zip``; a file object is written to directly.
 
-        Loading SB3's format (:meth:`load`) unpickles its ``data`` entry with cloudpickle, as SB3 does: load
-        only models you trust.
+        The file is SB3's format; loading it (:meth:`load`) unpickles, see there.
+
+        :param path: the file (or a file object)
+        :param exclude: attributes not to save (SB3's argument)
+        :param include: attributes to save that are excluded by default (SB3's argument)
         """
         if not isinstance(path, (str, os.PathLike)):
             super().save(path, exclude=exclude, include=include)
@@ -183,7 +187,34 @@ class DecPPO(PPO):
         buffer = io.BytesIO()
         super().save(buffer, exclude=exclude, include=include)
         target.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write(str(target), lambda f: f.write(buffer.getvalue()), binary=True)
+        atomic_write(target, buffer.getvalue())
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls,
+        path: str | os.PathLike[str] | io.BufferedIOBase,
+        env: GymEnv | None = None,
+        device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        print_system_info: bool = False,
+        force_reset: bool = True,
+        **kwargs: Any,
+    ) -> DecPPO:
+        """SB3's ``load``, unchanged: **it unpickles**. SB3 reads the ``data`` entry of its zip with cloudpickle
+        (classes, schedules, spaces), so a crafted file runs code when loaded: load only files you made yourself
+        or got from someone you trust. :class:`~sb3_decairl.dec_airl.DecAIRL` files (and :class:`LocalPolicy`
+        files) do not have this problem: they are JSON and tensors, read without unpickling.
+
+        :param path: the zip written by :meth:`save` (or a file object)
+        :param env: env to continue training on
+        :param device: torch device
+        :param custom_objects: values replacing saved ones (SB3's argument)
+        :param print_system_info: print the system info of the saving and the loading machine
+        :param force_reset: reset the env before the next ``learn``
+        :param kwargs: further attributes to set (SB3's argument)
+        """
+        return super().load(path, env=env, device=device, custom_objects=custom_objects,
+                            print_system_info=print_system_info, force_reset=force_reset, **kwargs)
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "reward_fn", "last_rollout_true_rewards"]
