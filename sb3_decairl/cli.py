@@ -6,15 +6,142 @@ Run ``sb3-decairl COMMAND --help`` for the options of each command.
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import pathlib
 import sys
+import tempfile
 import time
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import Any, NoReturn
 
 import numpy as np
 
 DOMAINS = ("onion",)
+#: exit status of a user error (bad option value, unusable path), as argparse uses for usage errors
+USAGE_ERROR = 2
+#: exit status of a run whose result could not be written where asked (it was written to a fallback path)
+OUTPUT_ERROR = 1
+
+
+class UsageError(Exception):
+    """A user error found before any work: printed as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``sb3-decairl CMD: error: ...``), exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        print(f"{self.prog}: error: {message} (see --help)", file=sys.stderr)
+        raise SystemExit(USAGE_ERROR)
+
+
+# ---------------------------------------------------------------------- option values
+def _number(kind: Callable[[str], Any], low: float | None = None, high: float | None = None,
+            low_open: bool = False, what: str = "") -> Callable[[str], Any]:
+    """An argparse ``type`` for a finite number within ``[low, high]`` (``(low, high]`` with ``low_open``)."""
+
+    def parse(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {'an integer' if kind is int else 'a number'}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+        too_low = low is not None and (value <= low if low_open else value < low)
+        too_high = high is not None and value > high
+        if too_low or too_high:
+            raise argparse.ArgumentTypeError(f"{text!r} is out of range: {what}")
+        return value
+
+    return parse
+
+
+POSITIVE_INT = _number(int, 1, what="must be an integer >= 1")
+NON_NEGATIVE_INT = _number(int, 0, what="must be an integer >= 0")
+PROBABILITY = _number(float, 0.0, 1.0, what="must be in [0, 1]")
+FRACTION = _number(float, 0.0, 1.0, low_open=True, what="must be in (0, 1]")
+
+
+def check_input_file(path: str, what: str) -> None:
+    """Raise :class:`UsageError` unless ``path`` is an existing, readable file.
+
+    :param path: the path given
+    :param what: what the file is, for the message
+    """
+    if os.path.isdir(path):
+        raise UsageError(f"{what} {path!r} is a directory, not a file")
+    if not os.path.isfile(path):
+        raise UsageError(f"{what} {path!r} does not exist")
+    if not os.access(path, os.R_OK):
+        raise UsageError(f"{what} {path!r} is not readable")
+
+
+def check_output_file(path: str | os.PathLike[str], what: str) -> None:
+    """Raise :class:`UsageError` unless ``path`` can be written as a file: not a directory, in an existing
+    writable folder.
+
+    :param path: the path given
+    :param what: what the file is, for the message
+    """
+    target = pathlib.Path(path)
+    if target.is_dir():
+        raise UsageError(f"{what} {str(path)!r} is an existing directory; give a file path")
+    parent = target.parent
+    if not parent.is_dir():
+        raise UsageError(f"the folder of {what} {str(path)!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UsageError(f"the folder of {what} {str(path)!r} is not writable")
+
+
+def check_output_dir(path: str, what: str) -> None:
+    """Raise :class:`UsageError` unless ``path`` is a directory or can be created as one (writable).
+
+    :param path: the path given
+    :param what: what the folder is, for the message
+    """
+    target = pathlib.Path(path)
+    if target.exists() and not target.is_dir():
+        raise UsageError(f"{what} {path!r} exists and is not a directory")
+    existing = target
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise UsageError(f"{what} {path!r} cannot be written ({str(existing)!r} is not a writable directory)")
+
+
+def _model_path(path: str) -> pathlib.Path:
+    """Where ``DecAIRL.save(path)`` writes (``.zip`` appended when missing)."""
+    target = pathlib.Path(path)
+    return target if target.suffix == ".zip" else target.with_name(target.name + ".zip")
+
+
+def _recovery_path(path: pathlib.Path) -> pathlib.Path:
+    """A new file for a result that could not be written to ``path``: ``<stem>.recovered<suffix>`` in the
+    current folder (or the temporary folder when that is not writable), numbered when taken."""
+    for folder in (pathlib.Path.cwd(), pathlib.Path(tempfile.gettempdir())):
+        if os.access(folder, os.W_OK | os.X_OK):
+            break
+    candidate = folder / f"{path.stem}.recovered{path.suffix}"
+    number = 1
+    while candidate.exists():
+        candidate = folder / f"{path.stem}.recovered.{number}{path.suffix}"
+        number += 1
+    return candidate
+
+
+def _write_or_recover(write: Callable[[pathlib.Path], None], path: pathlib.Path, what: str) -> pathlib.Path:
+    """``write(path)``; when that fails, ``write`` to a recovery path, say so on stderr and raise
+    ``SystemExit(1)`` after the caller's work is kept."""
+    try:
+        write(path)
+        return path
+    except OSError as error:
+        fallback = _recovery_path(path)
+        write(fallback)
+        print(f"sb3-decairl: error: could not write {what} to {str(path)!r} ({error.strerror or error}); "
+              f"it was saved to {str(fallback)!r} instead", file=sys.stderr)
+        raise SystemExit(OUTPUT_ERROR) from None
 
 
 def _write_json(path: pathlib.Path, data: Any) -> None:
@@ -39,9 +166,10 @@ def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
     from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
     from sb3_decairl.tasks import record_onion_demos
 
+    check_output_file(args.output, "--output")
     start = time.perf_counter()
     demos = record_onion_demos(n_episodes=args.episodes, n_pairs=args.pairs, seed=args.seed)
-    demos.save(args.output)
+    _write_or_recover(lambda p: demos.save(p), pathlib.Path(args.output), "the demonstrations")
     expert_row = evaluate_team(OnionSortingVecEnv(16, seed=args.seed), OnionSortingExpert(), n_episodes=100, seed=args.seed)
     print(f"recorded {len(demos)} joint state-action pairs in {demos.n_episodes} episodes -> {args.output} "
           f"({time.perf_counter() - start:.1f} s)")
@@ -63,10 +191,14 @@ def _train(demos_path: str, args: argparse.Namespace, callback: Any = None) -> A
 
 def cmd_train(args: argparse.Namespace) -> dict[str, Any]:
     """Train Dec-AIRL on a demonstrations file and save the trainer."""
+    check_input_file(args.demos, "demonstrations")
+    check_output_file(args.output, "--output")
+    output = _model_path(args.output)
+    check_output_file(output, "--output")
     start = time.perf_counter()
     trainer = _train(args.demos, args)
-    trainer.save(args.output)
-    print(f"trained for {trainer.num_timesteps} env steps in {time.perf_counter() - start:.1f} s -> {args.output}")
+    _write_or_recover(trainer.save, output, "the trained model")
+    print(f"trained for {trainer.num_timesteps} env steps in {time.perf_counter() - start:.1f} s -> {output}")
     return {"timesteps": trainer.num_timesteps}
 
 
@@ -87,13 +219,18 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
     from sb3_decairl.common.demos import JointDemos
     from sb3_decairl.tasks import evaluate_onion
 
+    check_input_file(args.model, "model")
+    if args.demos:
+        check_input_file(args.demos, "--demos")
+    if args.json:
+        check_output_file(args.json, "--json")
     trainer = DecAIRL.load(args.model)
     demos = JointDemos.load(args.demos) if args.demos else None
     results = evaluate_onion(trainer, demos, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
     _print_evaluation(results)
     if args.json:
-        _write_json(pathlib.Path(args.json), results)
-        print(f"metrics -> {args.json}")
+        written = _write_or_recover(lambda p: _write_json(p, results), pathlib.Path(args.json), "the metrics")
+        print(f"metrics -> {written}")
     return results
 
 
@@ -109,6 +246,7 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     from sb3_decairl.common.callbacks import HeldOutDemoCallback, LBACallback
     from sb3_decairl.tasks import evaluate_onion, onion_action_masks, onion_reachable_states, record_onion_demos
 
+    check_output_dir(args.output_dir, "--output-dir")
     torch.set_num_threads(1)
     out = pathlib.Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -126,7 +264,7 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     reachable_tracker = LBACallback(reachable, expert_actions, demos.layout, onion_action_masks(reachable))
     print(f"[2/3] training Dec-AIRL for {args.timesteps} env steps, keeping the policies best on the held-out episodes")
     trainer = _train(str(train_path), args, callback=[selector, reachable_tracker])
-    trainer.save(out / "dec_airl_onion.zip")
+    _write_or_recover(trainer.save, out / "dec_airl_onion.zip", "the trained model")
     train_time = time.perf_counter() - start
     print(f"[3/3] evaluating the policies of step {selector.best_timesteps} (held-out LBA {selector.best_score:.3f}; "
           f"training took {train_time:.1f} s, {trainer.num_timesteps} env steps)")
@@ -172,33 +310,33 @@ def _plot_lba(
 
 # ---------------------------------------------------------------------- parser
 def _add_train_options(parser: argparse.ArgumentParser, timesteps: int) -> None:
-    parser.add_argument("--timesteps", type=int, default=timesteps, help="env steps of training (default: %(default)s)")
-    parser.add_argument("--n-envs", type=int, default=32, help="parallel env copies (default: %(default)s)")
+    parser.add_argument("--timesteps", type=POSITIVE_INT, default=timesteps, help="env steps of training (default: %(default)s)")
+    parser.add_argument("--n-envs", type=POSITIVE_INT, default=32, help="parallel env copies (default: %(default)s)")
     parser.add_argument("--actor-obs", choices=("local", "global"), default="local",
                         help="local: Dec-AIRL (default); global: the MMDP ablation")
     parser.add_argument("--gen-reward", choices=("airl", "softplus", "shaped"), default="airl",
                         help="generator reward (default: %(default)s)")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    parser.add_argument("--verbose", type=int, default=0, help="SB3 verbosity (default: %(default)s)")
+    parser.add_argument("--verbose", type=NON_NEGATIVE_INT, default=0, help="SB3 verbosity (default: %(default)s)")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``sb3-decairl``."""
-    parser = argparse.ArgumentParser(prog="sb3-decairl", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="sb3-decairl", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
 
     rec = sub.add_parser("record", help="record expert demonstrations to .npz", description=cmd_record.__doc__)
     rec.add_argument("--env", choices=DOMAINS, default="onion", help="domain (default: %(default)s)")
-    rec.add_argument("--episodes", type=int, default=40, help="episodes to record (default: %(default)s)")
-    rec.add_argument("--pairs", type=int, default=None, help="record this many state-action pairs instead")
-    rec.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
+    rec.add_argument("--episodes", type=POSITIVE_INT, default=40, help="episodes to record (default: %(default)s)")
+    rec.add_argument("--pairs", type=POSITIVE_INT, default=None, help="record this many state-action pairs instead")
+    rec.add_argument("--seed", type=NON_NEGATIVE_INT, default=0, help="seed (default: %(default)s)")
     rec.add_argument("--output", default="onion_demos.npz", help="output file (default: %(default)s)")
     rec.set_defaults(func=cmd_record)
 
     tr = sub.add_parser("train", help="train Dec-AIRL from a demonstrations file", description=cmd_train.__doc__)
     tr.add_argument("demos", help="demonstrations .npz (from `sb3-decairl record`)")
     tr.add_argument("--env", choices=DOMAINS, default="onion", help="domain (default: %(default)s)")
-    tr.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
+    tr.add_argument("--seed", type=NON_NEGATIVE_INT, default=0, help="seed (default: %(default)s)")
     tr.add_argument("--output", default="dec_airl_onion.zip", help="model file (default: %(default)s)")
     _add_train_options(tr, 300_000)
     tr.set_defaults(func=cmd_train)
@@ -207,19 +345,19 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("model", help="model .zip (from `sb3-decairl train`)")
     ev.add_argument("--env", choices=DOMAINS, default="onion", help="domain (default: %(default)s)")
     ev.add_argument("--demos", default=None, help="demonstrations .npz for LBA on demonstration states")
-    ev.add_argument("--episodes", type=int, default=100, help="rollout episodes (default: %(default)s)")
-    ev.add_argument("--eps", type=float, default=0.3, help="perception noise of the noisy evaluation (default: %(default)s)")
-    ev.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
+    ev.add_argument("--episodes", type=POSITIVE_INT, default=100, help="rollout episodes (default: %(default)s)")
+    ev.add_argument("--eps", type=PROBABILITY, default=0.3, help="perception noise of the noisy evaluation (default: %(default)s)")
+    ev.add_argument("--seed", type=NON_NEGATIVE_INT, default=0, help="seed (default: %(default)s)")
     ev.add_argument("--json", default="evaluation.json", help="JSON output (default: %(default)s)")
     ev.set_defaults(func=cmd_evaluate)
 
     qs = sub.add_parser("quickstart", help="record, train, evaluate and plot on the onion line",
                         description=cmd_quickstart.__doc__)
-    qs.add_argument("--pairs", type=int, default=10_000, help="expert pairs to record (default: %(default)s)")
-    qs.add_argument("--seed", type=int, default=0, help="seed (default: %(default)s)")
-    qs.add_argument("--episodes", type=int, default=100, help="evaluation episodes (default: %(default)s)")
-    qs.add_argument("--eps", type=float, default=0.3, help="perception noise (default: %(default)s)")
-    qs.add_argument("--held-out", type=float, default=0.1,
+    qs.add_argument("--pairs", type=POSITIVE_INT, default=10_000, help="expert pairs to record (default: %(default)s)")
+    qs.add_argument("--seed", type=NON_NEGATIVE_INT, default=0, help="seed (default: %(default)s)")
+    qs.add_argument("--episodes", type=POSITIVE_INT, default=100, help="evaluation episodes (default: %(default)s)")
+    qs.add_argument("--eps", type=PROBABILITY, default=0.3, help="perception noise (default: %(default)s)")
+    qs.add_argument("--held-out", type=FRACTION, default=0.1,
                     help="fraction of the demonstration episodes held out for model selection (default: %(default)s)")
     qs.add_argument("--output-dir", default="quickstart_output", help="where files go (default: %(default)s)")
     _add_train_options(qs, 300_000)
@@ -228,13 +366,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``sb3-decairl`` console script."""
+    """Entry point of the ``sb3-decairl`` console script.
+
+    User errors (an option out of range, an input that is missing or a directory, an output that is a directory
+    or in a missing or read-only folder) are found before any work and end the run with one line on stderr and
+    ``SystemExit(2)``, as argparse's own usage errors do; so do errors in the files read (not a model, not
+    demonstrations). A result that cannot be written after the work (training, evaluation) is written to a
+    fallback path printed on stderr, with ``SystemExit(1)``.
+
+    :param argv: the arguments (default: ``sys.argv[1:]``)
+    :return: 0 on success
+    """
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
-    except (ValueError, FileNotFoundError) as error:
-        print(f"sb3-decairl {args.command}: error: {error}", file=sys.stderr)
-        return 2
+    except (UsageError, ValueError, OSError) as error:
+        message = " ".join(str(error).split())
+        print(f"sb3-decairl {args.command}: error: {message}", file=sys.stderr)
+        raise SystemExit(USAGE_ERROR) from None
     return 0
 
 

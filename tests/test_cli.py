@@ -89,9 +89,10 @@ def test_top_level_help_lists_commands(capsys):
 
 def test_bad_demos_path_exits_2_with_message(tmp_path, capsys):
     missing = tmp_path / "missing.npz"
-    code = main(["train", str(missing), "--timesteps", "64", "--n-envs", "2", "--no-progress",
-                 "--output", str(tmp_path / "m.zip")])
-    assert code == 2
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", str(missing), "--timesteps", "64", "--n-envs", "2", "--no-progress",
+              "--output", str(tmp_path / "m.zip")])
+    assert exit_info.value.code == 2
     err = capsys.readouterr().err
     assert "train" in err and "missing.npz" in err
     assert not (tmp_path / "m.zip").exists()
@@ -100,7 +101,9 @@ def test_bad_demos_path_exits_2_with_message(tmp_path, capsys):
 def test_bad_model_path_exits_2(tmp_path, capsys):
     bad = tmp_path / "bad.zip"
     bad.write_text("not a zip")
-    assert main(["evaluate", str(bad), "--json", str(tmp_path / "e.json")]) == 2
+    with pytest.raises(SystemExit) as exit_info:
+        main(["evaluate", str(bad), "--json", str(tmp_path / "e.json")])
+    assert exit_info.value.code == 2
     assert "DecAIRL" in capsys.readouterr().err
 
 
