@@ -12,6 +12,7 @@ from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.model_io import register_model_class
 
 
 class DecRolloutBufferSamples(NamedTuple):
@@ -25,6 +26,7 @@ class DecRolloutBufferSamples(NamedTuple):
     action_masks: th.Tensor | None
 
 
+@register_model_class
 class DecRolloutBuffer(RolloutBuffer):
     """Rollout buffer that also keeps, per step and env:
 

@@ -33,6 +33,7 @@ from torch import nn
 
 from sb3_decairl.common import compat
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.model_io import register_model_class
 from sb3_decairl.dec_ppo.distributions import GroupedMaskedCategorical, MaskedCategoricalDistribution, joint_masks_tensor
 from sb3_decairl.dec_ppo.local_policy import LocalPolicy
 
@@ -161,6 +162,7 @@ class DecMlpExtractor(nn.Module):
         return self.value_net(features)
 
 
+@register_model_class
 class DecActorCriticPolicy(ActorCriticPolicy):
     """Decentralized actors, centralized critic: the policy of Dec-PPO.
 

@@ -20,6 +20,7 @@ from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer, DecRolloutBufferSamples
+from sb3_decairl.common.model_io import register_model_class
 from sb3_decairl.dec_ppo.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy, _split_arch
 
@@ -41,6 +42,7 @@ class AgentCritics(nn.Module):
         return th.cat([critic(features) for critic in self.critics], dim=-1)
 
 
+@register_model_class
 class PerAgentCriticPolicy(DecActorCriticPolicy):
     """DecActorCriticPolicy with one critic network per agent (values ``[B, n_agents]``), as MA-AIRL's MACK has.
 
@@ -66,6 +68,7 @@ class PerAgentCriticPolicy(DecActorCriticPolicy):
         return self.n_agents
 
 
+@register_model_class
 class PerAgentRolloutBuffer(DecRolloutBuffer):
     """DecRolloutBuffer with per-agent rewards, values, returns and advantages (``[n_steps, n_envs, n_agents]``).
 
