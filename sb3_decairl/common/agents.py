@@ -15,19 +15,45 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 
+from sb3_decairl.common.validation import check_bounds, check_int, check_keys, check_names
+
 ArrayOrTensor = TypeVar("ArrayOrTensor", np.ndarray, th.Tensor)
 
 
-def _box_from_dict(data: dict[str, Any]) -> spaces.Box:
-    return spaces.Box(
-        low=np.asarray(data["low"], dtype=np.float32),
-        high=np.asarray(data["high"], dtype=np.float32),
-        dtype=np.float32,
-    )
+def _box_from_dict(data: Any, name: str) -> spaces.Box:
+    """A float32 ``Box`` from ``{"low": [...], "high": [...]}``: same lengths, ``low <= high``, no NaN."""
+    check_keys(name, data, ("low", "high"))
+    low = check_bounds(f"{name}['low']", data["low"])
+    high = check_bounds(f"{name}['high']", data["high"])
+    if low.shape != high.shape:
+        raise ValueError(f"{name}: low has {low.shape[0]} entries but high has {high.shape[0]}")
+    if (low > high).any():
+        k = int(np.argmax(low > high))
+        raise ValueError(f"{name}: low[{k}] = {low[k]} exceeds high[{k}] = {high[k]}")
+    with np.errstate(over="ignore"):
+        low32, high32 = low.astype(np.float32), high.astype(np.float32)
+    overflow = (np.isinf(low32) & np.isfinite(low)) | (np.isinf(high32) & np.isfinite(high))
+    if overflow.any():
+        raise ValueError(f"{name}: bound {int(np.argmax(overflow))} does not fit a float32")
+    return spaces.Box(low=low32, high=high32, dtype=np.float32)
+
+
+def _action_space_from_dict(data: Any, name: str) -> spaces.Space:
+    """``{"n": k}`` (``Discrete(k)``, ``k`` a positive int, not a float or bool) or a Box description."""
+    if isinstance(data, dict) and "n" in data:
+        check_keys(name, data, ("n",))
+        return spaces.Discrete(check_int(f"{name}['n']", data["n"], minimum=1))
+    return _box_from_dict(data, name)
 
 
 def _box_to_dict(space: spaces.Box) -> dict[str, Any]:
     return {"low": space.low.astype(float).tolist(), "high": space.high.astype(float).tolist()}
+
+
+def _describe_space(data: dict[str, Any]) -> str:
+    if "n" in data:
+        return f"Discrete({data['n']})"
+    return f"Box(low={data['low']}, high={data['high']})"
 
 
 class AgentLayout:
@@ -44,18 +70,17 @@ class AgentLayout:
         obs_spaces: Sequence[spaces.Space],
         action_spaces: Sequence[spaces.Space],
     ) -> None:
-        agents = [str(a) for a in agents]
-        if len(agents) == 0:
-            raise ValueError("AgentLayout needs at least one agent, got agents=[]")
-        if len(set(agents)) != len(agents):
-            raise ValueError(f"agent names must be unique, got {agents}")
+        agents = check_names("agents", list(agents) if isinstance(agents, Sequence) and not isinstance(agents, str) else agents)
+        for name, value in (("obs_spaces", obs_spaces), ("action_spaces", action_spaces)):
+            if not isinstance(value, Sequence) or isinstance(value, (str, bytes)):
+                raise TypeError(f"{name} must be a list of gymnasium spaces, got {type(value).__name__}")
         if len(obs_spaces) != len(agents) or len(action_spaces) != len(agents):
             raise ValueError(
                 f"expected one observation and one action space per agent ({len(agents)} agents), "
                 f"got {len(obs_spaces)} observation spaces and {len(action_spaces)} action spaces"
             )
         for name, space in zip(agents, obs_spaces):
-            if not isinstance(space, spaces.Box) or len(space.shape) != 1:
+            if not isinstance(space, spaces.Box) or len(space.shape) != 1 or space.shape[0] < 1:
                 raise TypeError(
                     f"observation space of agent {name!r} must be a flat Box, got {space}; "
                     "flatten it first (gymnasium.spaces.flatten_space)"
@@ -66,8 +91,8 @@ class AgentLayout:
         elif kinds == {spaces.Box}:
             self.is_discrete = False
             for name, space in zip(agents, action_spaces):
-                if len(space.shape) != 1:
-                    raise TypeError(f"action space of agent {name!r} must be a flat Box, got shape {space.shape}")
+                if len(space.shape) != 1 or space.shape[0] < 1:
+                    raise TypeError(f"action space of agent {name!r} must be a flat non-empty Box, got shape {space.shape}")
         else:
             described = {name: type(space).__name__ for name, space in zip(agents, action_spaces)}
             raise TypeError(
@@ -244,14 +269,46 @@ class AgentLayout:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> AgentLayout:
-        """Rebuild a layout written by :meth:`to_dict`."""
-        for key in ("agents", "obs_spaces", "action_spaces"):
-            if key not in data:
-                raise ValueError(f"agent layout description lacks the field {key!r}")
-        action_spaces: list[spaces.Space] = [
-            spaces.Discrete(int(a["n"])) if "n" in a else _box_from_dict(a) for a in data["action_spaces"]
+        """Rebuild a layout written by :meth:`to_dict`, exactly: nothing is coerced.
+
+        ``agents`` must be a list of distinct non-empty strings (a string is not split into letters); each
+        observation space ``{"low": [...], "high": [...]}`` with lists of numbers of one length, ``low <= high``;
+        each action space ``{"n": k}`` with ``k`` a positive ``int`` (not ``6.7``, ``6.0``, ``true`` or
+        ``Infinity``) or a Box description; no other keys.
+
+        :raises TypeError, ValueError: naming the offending field, with what was expected and what was found
+        """
+        check_keys("agent layout", data, ("agents", "obs_spaces", "action_spaces"))
+        agents = check_names("agent layout['agents']", data["agents"])
+        for key in ("obs_spaces", "action_spaces"):
+            if not isinstance(data[key], list):
+                raise TypeError(f"agent layout[{key!r}] must be a list, got {type(data[key]).__name__}")
+            if len(data[key]) != len(agents):
+                raise ValueError(
+                    f"agent layout[{key!r}] must have one entry per agent {agents}, got {len(data[key])} entries"
+                )
+        obs_spaces = [_box_from_dict(o, f"agent layout['obs_spaces'][{k}]") for k, o in enumerate(data["obs_spaces"])]
+        action_spaces = [
+            _action_space_from_dict(a, f"agent layout['action_spaces'][{k}]") for k, a in enumerate(data["action_spaces"])
         ]
-        return cls(data["agents"], [_box_from_dict(o) for o in data["obs_spaces"]], action_spaces)
+        return cls(agents, obs_spaces, action_spaces)
+
+    def difference(self, other: AgentLayout) -> str | None:
+        """How ``other`` differs from this layout, in words (``None`` when they are equal): the agents or their
+        order, or the first agent whose observation or action space differs."""
+        if not isinstance(other, AgentLayout):
+            return f"expected an AgentLayout, got {type(other).__name__}"
+        if self == other:
+            return None
+        if other.agents != self.agents:
+            order = " (the same agents in another order)" if sorted(other.agents) == sorted(self.agents) else ""
+            return f"agents {other.agents} instead of {self.agents}{order}"
+        mine, theirs = self.to_dict(), other.to_dict()
+        for key, label in (("obs_spaces", "observation space"), ("action_spaces", "action space")):
+            for agent, a, b in zip(self.agents, mine[key], theirs[key]):
+                if a != b:
+                    return f"the {label} of agent {agent!r} is {_describe_space(b)} instead of {_describe_space(a)}"
+        return f"{other} instead of {self}"
 
     def __getstate__(self) -> dict[str, Any]:
         return self.to_dict()

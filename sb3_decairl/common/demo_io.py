@@ -8,8 +8,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-import zipfile
-import zlib
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -18,16 +16,15 @@ import numpy as np
 from sb3_decairl.common import compat
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import (
-    _OPTIONAL_KEYS,
     _REQUIRED_KEYS,
     FORMAT_NAME,
     FORMAT_VERSION,
     JointDemos,
     Trajectory,
     _episode_ends,
-    _field_array,
 )
 from sb3_decairl.common.files import atomic_write
+from sb3_decairl.common.validation import check_finite, check_regular_file, field_array, open_regular_file, read_npz
 
 
 # ---------------------------------------------------------------------- .npz
@@ -56,44 +53,91 @@ def save_npz(demos: JointDemos, path: str | os.PathLike[str]) -> None:
             arrays[name] = getattr(demos, name)
     atomic_write(path, lambda f: np.savez_compressed(f, **arrays), binary=True)
 
+_SCALAR_KINDS = {"format": "U", "version": "iu", "layout": "U"}
+#: (number of dimensions, allowed dtype kinds) of each array field of a JointDemos archive
+_ARRAY_HEADERS = {
+    "obs": (2, "iuf"),
+    "next_obs": (2, "iuf"),
+    "acts": (2, "iuf"),
+    "dones": (1, "biu"),
+    "truncated": (1, "biu"),
+    "episode_index": (1, "iu"),
+    "rewards": (1, "iuf"),
+    "action_masks": (2, "biu"),
+}
+
+
+def _check_metadata_header(name: str, shape: tuple[int, ...], dtype: np.dtype) -> None:
+    if shape != () or dtype.kind not in _SCALAR_KINDS[name]:
+        raise ValueError(f"the field {name} must be a scalar of kind {_SCALAR_KINDS[name]!r}, got shape {shape} dtype {dtype}")
+
+
+def _array_header_check(layout: AgentLayout) -> Any:
+    """A ``read_npz`` header check of the array fields against ``layout`` (before any array is read)."""
+    acts_kinds = "iu" if layout.is_discrete else "iuf"
+    widths = {"obs": layout.global_obs_dim, "next_obs": layout.global_obs_dim, "acts": layout.joint_action_dim}
+    if layout.is_discrete:
+        widths["action_masks"] = int(sum(layout.action_dims))
+
+    def check(name: str, shape: tuple[int, ...], dtype: np.dtype) -> None:
+        ndim, kinds = _ARRAY_HEADERS[name]
+        if name == "acts":
+            kinds = acts_kinds
+        if dtype.kind not in kinds:
+            raise ValueError(f"the field {name} has dtype {dtype}, expected one of the kinds {kinds!r}")
+        if len(shape) != ndim or (name in widths and shape[1] != widths[name]):
+            expected = f"[N, {widths[name]}]" if name in widths else ("[N]" if ndim == 1 else "[N, ...]")
+            raise ValueError(f"the field {name} must have shape {expected}, got {list(shape)}")
+
+    return check
+
+
+def _parse_layout(text: str) -> AgentLayout:
+    """The layout JSON of an archive, exactly (see :meth:`AgentLayout.from_dict`)."""
+
+    def refuse_nan(constant: str) -> float:
+        if constant == "NaN":
+            raise ValueError("NaN is not a valid bound")
+        return float(constant)
+
+    return AgentLayout.from_dict(json.loads(text, parse_constant=refuse_nan))
+
+
 def load_npz(path: str | os.PathLike[str], layout: AgentLayout | None = None) -> JointDemos:
     """Read demonstrations written by :meth:`save` and validate them.
+
+    The file is checked before it is read (:func:`~sb3_decairl.common.validation.read_npz`: a regular file, a zip of
+    ``.npy`` members with plain dtypes and honest sizes, never unpickled), every array's header against the
+    file's layout before the array is read, and the content as :meth:`JointDemos.validate` does.
 
     :param path: the ``.npz`` file
     :param layout: when given, the file's layout must equal it
     :raises FileNotFoundError: when ``path`` does not exist
     :raises ValueError: naming the file, for a foreign, truncated or malformed file, or invalid content
     """
-    path = os.fspath(path)
-    if not os.path.exists(path):
-        raise FileNotFoundError(f"no demonstrations file at {path!r}")
+    path = check_regular_file(path, "demonstrations file")
+    if layout is not None and not isinstance(layout, AgentLayout):
+        raise TypeError(f"layout must be an AgentLayout or None, got {type(layout).__name__}")
+    meta = read_npz(path, ("format", "version", "layout"), "demonstrations file", check=_check_metadata_header)
+    missing = [k for k in ("format", "version", "layout") if k not in meta]
+    if missing:
+        raise ValueError(f"{path!r} is not a JointDemos archive: it lacks the fields {missing}")
+    if str(meta["format"]) != FORMAT_NAME:
+        raise ValueError(f"{path!r} is not a JointDemos archive: format marker is {str(meta['format'])[:100]!r}")
+    if int(meta["version"]) != FORMAT_VERSION:
+        raise ValueError(f"{path!r}: unsupported JointDemos format version {int(meta['version'])}, expected {FORMAT_VERSION}")
     try:
-        data = np.load(path, allow_pickle=False)
-        if not isinstance(data, np.lib.npyio.NpzFile):
-            raise ValueError("it is a single .npy array, not an .npz archive")
-        try:
-            keys = set(data.files)
-            missing = [k for k in _REQUIRED_KEYS if k not in keys]
-            if missing:
-                raise ValueError(f"not a JointDemos archive: it lacks the fields {missing}")
-            content = {k: data[k] for k in _REQUIRED_KEYS + _OPTIONAL_KEYS if k in keys}
-        finally:
-            data.close()
-    except ValueError as exc:
-        raise ValueError(f"cannot read demonstrations from {path!r}: {exc}") from exc
-    except (zipfile.BadZipFile, EOFError, OSError, zlib.error, KeyError) as exc:
-        raise ValueError(f"cannot read demonstrations from {path!r}: truncated or not an .npz file ({exc})") from exc
-    if content["format"].shape != () or str(content["format"]) != FORMAT_NAME:
-        raise ValueError(f"{path!r} is not a JointDemos archive: format marker is {content['format']!r}")
-    version = int(content["version"]) if content["version"].dtype.kind in "iu" and content["version"].shape == () else None
-    if version != FORMAT_VERSION:
-        raise ValueError(f"{path!r}: unsupported JointDemos format version {content['version']!r}, expected {FORMAT_VERSION}")
-    try:
-        file_layout = AgentLayout.from_dict(json.loads(str(content["layout"])))
-    except (ValueError, TypeError, KeyError, json.JSONDecodeError) as exc:
+        file_layout = _parse_layout(str(meta["layout"]))
+    except (ValueError, TypeError, RecursionError) as exc:
         raise ValueError(f"{path!r}: the field layout is not a valid agent layout ({exc})") from exc
-    if layout is not None and layout != file_layout:
-        raise ValueError(f"{path!r}: the file's layout {file_layout} does not match the expected layout {layout}")
+    if layout is not None:
+        diff = layout.difference(file_layout)
+        if diff is not None:
+            raise ValueError(f"{path!r}: the file's layout does not match the expected layout: it has {diff}")
+    content = read_npz(path, tuple(_ARRAY_HEADERS), "demonstrations file", check=_array_header_check(file_layout))
+    missing = [k for k in _REQUIRED_KEYS if k not in content and k not in meta]
+    if missing:
+        raise ValueError(f"{path!r} is not a JointDemos archive: it lacks the fields {missing}")
     try:
         return JointDemos(
             content["obs"],
@@ -106,16 +150,22 @@ def load_npz(path: str | os.PathLike[str], layout: AgentLayout | None = None) ->
             truncated=content.get("truncated"),
             action_masks=content.get("action_masks"),
         )
-    except ValueError as exc:
+    except (ValueError, TypeError) as exc:
         raise ValueError(f"{path!r}: {exc}") from exc
 
 
 # ---------------------------------------------------------------------- trajectories
 def _last_info_truncated(infos: Sequence[Any] | None) -> bool:
     """Whether the last step's info of a trajectory says the episode hit a time limit (SB3's VecEnv flag)."""
-    if infos is None or len(infos) == 0 or not isinstance(infos[-1], Mapping):
+    if infos is None or isinstance(infos, (str, bytes)) or not hasattr(infos, "__len__") or len(infos) == 0:
         return False
-    return bool(infos[-1].get("TimeLimit.truncated", False))
+    last = infos[-1]
+    if not isinstance(last, Mapping):
+        return False
+    flag = last.get("TimeLimit.truncated", False)
+    if not isinstance(flag, (bool, np.bool_)):
+        raise TypeError(f"the TimeLimit.truncated info of a trajectory must be a bool, got {flag!r}")
+    return bool(flag)
 
 
 def from_trajectories(trajectories: Sequence[Any], layout: AgentLayout) -> JointDemos:
@@ -128,30 +178,43 @@ def from_trajectories(trajectories: Sequence[Any], layout: AgentLayout) -> Joint
     tells a time limit apart). Where every step's info has an ``"action_mask"`` (as
     :meth:`to_trajectories` writes them), they become ``action_masks``.
     """
+    if not isinstance(layout, AgentLayout):
+        raise TypeError(f"layout must be an AgentLayout, got {type(layout).__name__}")
+    if isinstance(trajectories, (str, bytes, Mapping)) or not isinstance(trajectories, Sequence):
+        raise TypeError(f"trajectories must be a sequence of trajectories, got {type(trajectories).__name__}")
     if len(trajectories) == 0:
         raise ValueError("trajectories is empty: the demonstrations are empty")
+    for k, traj in enumerate(trajectories):
+        lacking = [f for f in ("obs", "acts", "terminal") if not hasattr(traj, f)]
+        if lacking:
+            raise TypeError(f"trajectories[{k}] must have obs, acts and terminal; a {type(traj).__name__} lacks {lacking}")
+        if not isinstance(traj.terminal, (bool, np.bool_)):
+            raise TypeError(f"trajectories[{k}].terminal must be a bool, got {traj.terminal!r} ({type(traj.terminal).__name__})")
     obs, acts, next_obs, dones, truncs, ep, rews = [], [], [], [], [], [], []
     has_rews = all(getattr(t, "rews", None) is not None for t in trajectories)
-    has_masks = all(
-        getattr(t, "infos", None) is not None
-        and len(t.infos) == len(t.acts)
-        and all(isinstance(i, dict) and "action_mask" in i for i in t.infos)
-        for t in trajectories
-    )
+    has_masks = all(_step_masks(t) is not None for t in trajectories)
+    act_kind = "int" if layout.is_discrete else "float"
     for k, traj in enumerate(trajectories):
-        t_obs = _field_array(f"trajectories[{k}].obs", traj.obs, "float")
-        t_acts = np.asarray(traj.acts)
-        n_t = len(t_acts)
-        if n_t == 0:
+        t_obs = field_array(f"trajectories[{k}].obs", traj.obs, "float")
+        t_acts = field_array(f"trajectories[{k}].acts", traj.acts, act_kind)
+        if t_acts.ndim == 0 or t_acts.shape[0] == 0:
             raise ValueError(f"trajectories[{k}].acts is empty: a trajectory needs at least one action")
-        if t_obs.ndim != 2 or t_obs.shape[0] != n_t + 1:
+        n_t = t_acts.shape[0]
+        if t_obs.ndim != 2 or t_obs.shape != (n_t + 1, layout.global_obs_dim):
             raise ValueError(
                 f"trajectories[{k}].obs must have shape [T + 1, {layout.global_obs_dim}] = [{n_t + 1}, "
                 f"{layout.global_obs_dim}] for T = {n_t} actions, got {t_obs.shape}"
             )
+        if t_acts.ndim == 1 and layout.joint_action_dim == 1:
+            t_acts = t_acts[:, None]
+        if t_acts.ndim != 2 or t_acts.shape[1] != layout.joint_action_dim:
+            raise ValueError(
+                f"trajectories[{k}].acts must have shape [T, {layout.joint_action_dim}] (joint actions of agents "
+                f"{layout.agents}), got {t_acts.shape}"
+            )
         obs.append(t_obs[:-1])
         next_obs.append(t_obs[1:])
-        acts.append(t_acts.reshape(n_t, -1) if t_acts.ndim == 1 else t_acts)
+        acts.append(t_acts)
         d = np.zeros(n_t, dtype=bool)
         d[-1] = True
         dones.append(d)
@@ -160,23 +223,26 @@ def from_trajectories(trajectories: Sequence[Any], layout: AgentLayout) -> Joint
         truncs.append(tr)
         ep.append(np.full(n_t, k, dtype=np.int64))
         if has_rews:
-            r = np.asarray(traj.rews).reshape(-1)
-            if r.shape[0] != n_t:
-                raise ValueError(f"trajectories[{k}].rews has {r.shape[0]} entries, expected T = {n_t}")
+            r = field_array(f"trajectories[{k}].rews", traj.rews, "float")
+            if r.ndim != 1 or r.shape[0] != n_t:
+                raise ValueError(f"trajectories[{k}].rews must have shape [T] = [{n_t}], got {r.shape}")
             rews.append(r)
-    try:
-        all_acts = np.concatenate(acts)
-    except ValueError as exc:
-        raise ValueError(f"acts of the trajectories have inconsistent shapes: {exc}") from exc
     masks = None
     if has_masks:
-        try:
-            masks = np.stack([np.asarray(i["action_mask"]) for t in trajectories for i in t.infos])
-        except ValueError as exc:
-            raise ValueError(f"the action_mask infos of the trajectories have inconsistent shapes: {exc}") from exc
+        width = int(sum(layout.action_dims)) if layout.is_discrete else None
+        parts = []
+        for k, traj in enumerate(trajectories):
+            m = field_array(f"the action_mask infos of trajectories[{k}]", _step_masks(traj), "bool")
+            if width is None or m.ndim != 2 or m.shape[1] != width:
+                raise ValueError(
+                    f"the action_mask infos of trajectories[{k}] must be [{width}] bool masks per step "
+                    f"(agents' masks concatenated), got shape {m.shape}"
+                )
+            parts.append(m)
+        masks = np.concatenate(parts)
     return JointDemos(
         np.concatenate(obs),
-        all_acts,
+        np.concatenate(acts),
         np.concatenate(next_obs),
         np.concatenate(dones),
         np.concatenate(ep),
@@ -185,6 +251,21 @@ def from_trajectories(trajectories: Sequence[Any], layout: AgentLayout) -> Joint
         truncated=np.concatenate(truncs),
         action_masks=masks,
     )
+
+
+def _step_masks(traj: Any) -> list[Any] | None:
+    """The ``"action_mask"`` of every step's info of ``traj`` (``None`` unless every step has one)."""
+    infos = getattr(traj, "infos", None)
+    if infos is None or isinstance(infos, (str, bytes)):
+        return None
+    try:
+        if len(infos) != len(traj.acts):
+            return None
+        if not all(isinstance(i, Mapping) and "action_mask" in i for i in infos):
+            return None
+        return [i["action_mask"] for i in infos]
+    except TypeError:
+        return None
 
 def to_trajectories(demos: JointDemos) -> list[Any]:
     """One trajectory per episode (``terminal`` from the last row's ``dones & ~truncated``); with
@@ -250,7 +331,11 @@ def from_agent_arrays(
         given they must agree
     :param rewards: optional ``[N]``
     """
+    if not isinstance(layout, AgentLayout):
+        raise TypeError(f"layout must be an AgentLayout, got {type(layout).__name__}")
     for name, mapping in (("agent_obs", agent_obs), ("agent_acts", agent_acts)):
+        if not isinstance(mapping, Mapping):
+            raise TypeError(f"{name} must be a dict {{agent: array}}, got {type(mapping).__name__}")
         keys = list(mapping.keys())
         missing = [a for a in layout.agents if a not in mapping]
         extra = [a for a in keys if a not in layout.agents]
@@ -260,7 +345,7 @@ def from_agent_arrays(
             )
     obs_parts = []
     for agent, dim in zip(layout.agents, layout.obs_dims):
-        arr = _field_array(f"agent_obs[{agent!r}]", agent_obs[agent], "float")
+        arr = field_array(f"agent_obs[{agent!r}]", agent_obs[agent], "float")
         if arr.ndim != 2 or arr.shape[1] != dim:
             raise ValueError(f"agent_obs[{agent!r}] must have shape [N, {dim}], got {arr.shape}")
         obs_parts.append(arr)
@@ -268,7 +353,7 @@ def from_agent_arrays(
     act_parts = []
     for agent, dim in zip(layout.agents, layout.action_dims):
         name = f"agent_acts[{agent!r}]"
-        arr = _field_array(name, agent_acts[agent], "int" if layout.is_discrete else "float")
+        arr = field_array(name, agent_acts[agent], "int" if layout.is_discrete else "float")
         if layout.is_discrete:
             if arr.ndim == 2 and arr.shape[1] == 1:
                 arr = arr[:, 0]
@@ -289,11 +374,11 @@ def from_agent_arrays(
     if episode_index is None and dones is None:
         episode_index = np.zeros(n, dtype=np.int64)
     if episode_index is None:
-        d = _field_array("dones", dones, "bool")
+        d = field_array("dones", dones, "bool")
         if d.shape != (n,):
             raise ValueError(f"dones must have shape [{n}], got {d.shape}")
         episode_index = np.concatenate([[0], np.cumsum(d[:-1])]).astype(np.int64)
-    ep = _field_array("episode_index", episode_index, "int")
+    ep = field_array("episode_index", episode_index, "int")
     if ep.shape != (n,):
         raise ValueError(f"episode_index must have shape [{n}], got {ep.shape}")
     if (np.diff(ep) < 0).any():
@@ -301,7 +386,7 @@ def from_agent_arrays(
         raise ValueError(f"episode_index must be non-decreasing, got {int(ep[row - 1])} then {int(ep[row])} at row {row}")
     ends = _episode_ends(ep)
     if dones is not None:
-        d = _field_array("dones", dones, "bool")
+        d = field_array("dones", dones, "bool")
         if d.shape != (n,):
             raise ValueError(f"dones must have shape [{n}], got {d.shape}")
         if not np.array_equal(d, ends):
@@ -340,8 +425,12 @@ def from_agent_csv(layout: AgentLayout, paths: str | os.PathLike[str] | Sequence
     :param layout: the agent layout
     :param paths: one CSV path or a sequence of them
     """
+    if not isinstance(layout, AgentLayout):
+        raise TypeError(f"layout must be an AgentLayout, got {type(layout).__name__}")
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
+    if not isinstance(paths, Sequence):
+        raise TypeError(f"paths must be a CSV path or a sequence of them, got {type(paths).__name__}")
     if len(paths) == 0:
         raise ValueError("from_agent_csv needs at least one CSV path")
     expected = csv_columns(layout)
@@ -351,44 +440,20 @@ def from_agent_csv(layout: AgentLayout, paths: str | os.PathLike[str] | Sequence
     offset = 0
     has_reward: bool | None = None
     for path in paths:
-        path = os.fspath(path)
-        with open(path, newline="") as f:
-            reader = csv.reader(f)
-            try:
-                header = [h.strip() for h in next(reader)]
-            except StopIteration:
-                raise ValueError(f"{path!r} is empty: the demonstrations are empty") from None
-            missing = [c for c in expected if c not in header]
-            extra = [c for c in header if c not in expected and c != "reward"]
-            if missing or extra:
-                raise ValueError(
-                    f"{path!r}: CSV columns do not match the layout's agents {layout.agents}: "
-                    f"missing {missing}, unexpected {extra}"
-                )
-            if len(set(header)) != len(header):
-                raise ValueError(f"{path!r}: duplicated CSV columns in {header}")
-            file_reward = "reward" in header
-            if has_reward is not None and has_reward != file_reward:
-                raise ValueError(f"{path!r}: the column reward must be in all CSV files or in none")
-            has_reward = file_reward
-            order = [header.index(c) for c in expected]
-            values = []
-            for line_no, row in enumerate(reader, start=2):
-                if not row:
-                    continue
-                if len(row) != len(header):
-                    raise ValueError(f"{path!r} line {line_no}: {len(row)} values, expected {len(header)}")
-                try:
-                    values.append([float(v) for v in row])
-                except ValueError as exc:
-                    raise ValueError(f"{path!r} line {line_no}: {exc}") from exc
+        path = check_regular_file(path, "CSV file")
+        try:
+            header, values = _read_csv(path, expected)
+        except (UnicodeDecodeError, csv.Error) as exc:
+            raise ValueError(f"{path!r} is not a readable CSV text file: {exc}") from exc
+        file_reward = "reward" in header
+        if has_reward is not None and has_reward != file_reward:
+            raise ValueError(f"{path!r}: the column reward must be in all CSV files or in none")
+        has_reward = file_reward
+        order = [header.index(c) for c in expected]
         if not values:
             raise ValueError(f"{path!r} has no data rows: the demonstrations are empty")
         table = np.asarray(values, dtype=np.float64)
-        eps = table[:, header.index("episode")]
-        if not np.all(eps == np.round(eps)):
-            raise ValueError(f"{path!r}: the column episode must hold integers")
-        eps = eps.astype(np.int64)
+        eps = _integer_column(table[:, header.index("episode")], f"{path!r}: the column episode")
         if (np.diff(eps) < 0).any():
             row = int(np.argmax(np.diff(eps) < 0)) + 1
             raise ValueError(f"{path!r}: the column episode must be non-decreasing (row {row + 1} goes back)")
@@ -406,10 +471,7 @@ def from_agent_csv(layout: AgentLayout, paths: str | os.PathLike[str] | Sequence
         agent_obs[agent] = table[:, col : col + dim]
         col += dim
         if layout.is_discrete:
-            a = table[:, col]
-            if not np.all(a == np.round(a)):
-                raise ValueError(f"the column {agent}_act must hold integer actions")
-            agent_acts[agent] = a.astype(np.int64)
+            agent_acts[agent] = _integer_column(table[:, col], f"the column {agent}_act")
             col += 1
         else:
             agent_acts[agent] = table[:, col : col + adim]
@@ -421,6 +483,45 @@ def from_agent_csv(layout: AgentLayout, paths: str | os.PathLike[str] | Sequence
         episode_index=np.concatenate(all_eps),
         rewards=np.concatenate(rewards) if has_reward else None,
     )
+
+def _read_csv(path: str, expected: Sequence[str]) -> tuple[list[str], list[list[float]]]:
+    """Header and rows of one CSV file of :func:`from_agent_csv`, checked against the expected columns."""
+    with open_regular_file(path, "CSV file", text=True) as f:
+        reader = csv.reader(f)
+        try:
+            header = [h.strip() for h in next(reader)]
+        except StopIteration:
+            raise ValueError(f"{path!r} is empty: the demonstrations are empty") from None
+        missing = [c for c in expected if c not in header]
+        extra = [c for c in header if c not in expected and c != "reward"]
+        if missing or extra:
+            raise ValueError(
+                f"{path!r}: CSV columns do not match the layout's columns {list(expected)[:8]}...: missing {missing}, unexpected {extra[:20]}"
+            )
+        if len(set(header)) != len(header):
+            raise ValueError(f"{path!r}: duplicated CSV columns in {header}")
+        values = []
+        for line_no, row in enumerate(reader, start=2):
+            if not row:
+                continue
+            if len(row) != len(header):
+                raise ValueError(f"{path!r} line {line_no}: {len(row)} values, expected {len(header)}")
+            try:
+                values.append([float(v) for v in row])
+            except ValueError as exc:
+                raise ValueError(f"{path!r} line {line_no}: {exc}") from exc
+    return header, values
+
+
+def _integer_column(values: np.ndarray, name: str) -> np.ndarray:
+    """A CSV column of whole numbers (``3`` or ``3.0``; not ``2.5``, ``inf`` or beyond ``2**53``) as int64."""
+    whole = np.isfinite(values) & (np.abs(values) <= 2.0**53)
+    whole[whole] = values[whole] == np.round(values[whole])
+    if not whole.all():
+        row = int(np.argmax(~whole))
+        raise ValueError(f"{name} must hold integers, got {values[row]} in data row {row + 1}")
+    return values.astype(np.int64)
+
 
 def to_agent_csv(demos: JointDemos, path: str | os.PathLike[str]) -> None:
     """Write the per-agent CSV format read by :meth:`from_agent_csv` (atomically).

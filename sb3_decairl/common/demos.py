@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.validation import check_finite, check_in_bounds, field_array
 
 FORMAT_NAME = "sb3_decairl.JointDemos"
 FORMAT_VERSION = 1
@@ -90,34 +91,6 @@ class TransitionBatch:
 
 
 # ---------------------------------------------------------------------- coercion / validation
-def _field_array(name: str, value: Any, kind: str) -> np.ndarray:
-    """Convert ``value`` to the dtype of field ``name`` (kind: float, int, bool), refusing lossy conversions."""
-    try:
-        arr = np.asarray(value)
-    except (ValueError, TypeError) as exc:
-        raise ValueError(f"{name} could not be read as an array: {exc}") from exc
-    if arr.dtype == object or arr.dtype.kind in "USVMmc":
-        raise ValueError(f"{name} must be a numeric array, got dtype {arr.dtype}")
-    if kind == "float":
-        return arr.astype(np.float32)
-    if kind == "int":
-        if arr.dtype.kind not in "iu":
-            raise ValueError(f"{name} must have an integer dtype, got {arr.dtype}")
-        return arr.astype(np.int64)
-    if arr.dtype.kind == "b":
-        return arr.astype(bool)
-    if arr.dtype.kind in "iu" and np.all((arr == 0) | (arr == 1)):
-        return arr.astype(bool)
-    raise ValueError(f"{name} must be boolean (or integers 0/1), got dtype {arr.dtype}")
-
-
-def _check_finite(name: str, arr: np.ndarray) -> None:
-    bad = ~np.isfinite(arr)
-    if bad.any():
-        row = int(np.argwhere(bad)[0][0])
-        raise ValueError(f"{name} contains NaN or inf ({int(bad.sum())} values, first in row {row})")
-
-
 def _episode_ends(episode_index: np.ndarray) -> np.ndarray:
     ends = np.ones(len(episode_index), dtype=bool)
     ends[:-1] = episode_index[1:] != episode_index[:-1]
@@ -159,16 +132,16 @@ class JointDemos:
         if not isinstance(layout, AgentLayout):
             raise TypeError(f"layout must be an AgentLayout, got {type(layout).__name__}")
         self.layout = layout
-        self.obs = _field_array("obs", obs, "float")
-        self.acts = _field_array("acts", acts, "int" if layout.is_discrete else "float")
-        self.next_obs = _field_array("next_obs", next_obs, "float")
-        self.dones = _field_array("dones", dones, "bool")
-        self.episode_index = _field_array("episode_index", episode_index, "int")
-        self.rewards = None if rewards is None else _field_array("rewards", rewards, "float")
+        self.obs = field_array("obs", obs, "float")
+        self.acts = field_array("acts", acts, "int" if layout.is_discrete else "float")
+        self.next_obs = field_array("next_obs", next_obs, "float")
+        self.dones = field_array("dones", dones, "bool")
+        self.episode_index = field_array("episode_index", episode_index, "int")
+        self.rewards = None if rewards is None else field_array("rewards", rewards, "float")
         if truncated is None:
             truncated = np.zeros(self.dones.shape, dtype=bool)
-        self.truncated = _field_array("truncated", truncated, "bool")
-        self.action_masks = None if action_masks is None else _field_array("action_masks", action_masks, "bool")
+        self.truncated = field_array("truncated", truncated, "bool")
+        self.action_masks = None if action_masks is None else field_array("action_masks", action_masks, "bool")
         if validate:
             self.validate()
 
@@ -287,7 +260,8 @@ class JointDemos:
             if getattr(self, name).shape[0] != n:
                 raise ValueError(f"{name} has {getattr(self, name).shape[0]} rows but obs has {n}")
         for name in ("obs", "next_obs") + (("rewards",) if self.rewards is not None else ()):
-            _check_finite(name, getattr(self, name))
+            check_finite(name, getattr(self, name))
+        self._check_obs_range()
         self._check_action_range()
         self._check_masks()
         self._check_episodes()
@@ -315,6 +289,14 @@ class JointDemos:
                 "action_masks marks invalid"
             )
 
+    def _check_obs_range(self) -> None:
+        """``obs`` and ``next_obs`` inside each agent's (finite) observation bounds, up to :data:`BOX_BOUND_RTOL`."""
+        layout = self.layout
+        for name in ("obs", "next_obs"):
+            arr = getattr(self, name)
+            for agent, space, sl in zip(layout.agents, layout.obs_spaces, layout.obs_slices):
+                check_in_bounds(name, arr[:, sl], space.low, space.high, BOX_BOUND_RTOL, what=f"of agent {agent!r}")
+
     def _check_action_range(self) -> None:
         layout = self.layout
         if layout.is_discrete:
@@ -327,19 +309,9 @@ class JointDemos:
                         f"acts of agent {agent!r} must lie in [0, {n_act}), got {int(col[row])} in row {row}"
                     )
             return
-        _check_finite("acts", self.acts)
+        check_finite("acts", self.acts)
         for agent, space, sl in zip(layout.agents, layout.action_spaces, layout.action_slices):
-            part = self.acts[:, sl].astype(np.float64)
-            low, high = space.low.astype(np.float64), space.high.astype(np.float64)
-            tol_low = BOX_BOUND_RTOL * np.maximum(1.0, np.abs(np.where(np.isfinite(low), low, 0.0)))
-            tol_high = BOX_BOUND_RTOL * np.maximum(1.0, np.abs(np.where(np.isfinite(high), high, 0.0)))
-            bad = (part < low - tol_low) | (part > high + tol_high)
-            if bad.any():
-                row, col = (int(v) for v in np.argwhere(bad)[0])
-                raise ValueError(
-                    f"acts of agent {agent!r} must lie in [{low[col]}, {high[col]}], got {part[row, col]} "
-                    f"in row {row}, component {col}"
-                )
+            check_in_bounds("acts", self.acts[:, sl], space.low, space.high, BOX_BOUND_RTOL, what=f"of agent {agent!r}")
 
     def _check_episodes(self) -> None:
         ep = self.episode_index
@@ -364,10 +336,22 @@ class JointDemos:
             row = int(np.argmax(bad_trunc))
             raise ValueError(f"truncated is True at row {row} where dones is False; truncated implies dones")
 
-    def check_layout(self, layout: AgentLayout) -> None:
-        """Raise ``ValueError`` unless these demonstrations follow ``layout``."""
-        if layout != self.layout:
-            raise ValueError(f"the demonstrations' layout {self.layout} does not match the expected layout {layout}")
+    def check_layout(self, layout: AgentLayout, source: str = "the demonstrations") -> None:
+        """Raise ``ValueError`` unless these demonstrations follow ``layout`` (same agents in the same order, same
+        observation and action spaces), then :meth:`validate` them: an object changed after construction (acts
+        set out of range, say) is caught here as a loaded file would be.
+
+        :param source: what the demonstrations are, for the message (a path, ``"demos"``)
+        """
+        if not isinstance(layout, AgentLayout):
+            raise TypeError(f"layout must be an AgentLayout, got {type(layout).__name__}")
+        diff = layout.difference(self.layout)
+        if diff is not None:
+            raise ValueError(f"{source} do not match the env's agent layout: they have {diff}")
+        try:
+            self.validate()
+        except ValueError as exc:
+            raise ValueError(f"{source}: {exc}") from exc
 
     # ------------------------------------------------------------------ recording (demo_recording.py)
     @classmethod

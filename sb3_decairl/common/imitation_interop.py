@@ -34,6 +34,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepR
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.metrics import accepts_action_masks
+from sb3_decairl.common.validation import field_array
 
 TIME_LIMIT_KEY = "TimeLimit.truncated"
 MASK_KEY = "action_mask"
@@ -94,20 +95,19 @@ def joint_demos_from_transitions(transitions: Any, layout: AgentLayout) -> Joint
     :param layout: the agent layout of the joint env
     :raises ValueError: naming the field, for shapes that do not fit the layout or an empty batch
     """
-    obs = np.asarray(transitions.obs)
-    next_obs = np.asarray(transitions.next_obs)
-    n = len(obs)
+    obs = field_array("transitions.obs", transitions.obs, "float")
+    next_obs = field_array("transitions.next_obs", transitions.next_obs, "float")
+    n = len(obs) if obs.ndim else 0
     if n == 0:
         raise ValueError("transitions.obs has 0 rows: the demonstrations are empty")
     if obs.ndim != 2 or obs.shape[1] != layout.global_obs_dim:
         raise ValueError(f"transitions.obs must have shape [N, {layout.global_obs_dim}], got {obs.shape}")
     if next_obs.shape != obs.shape:
         raise ValueError(f"transitions.next_obs must have the shape of obs {obs.shape}, got {next_obs.shape}")
-    dones = np.asarray(transitions.dones)
+    dones = field_array("transitions.dones", transitions.dones, "bool")
     if dones.shape != (n,):
         raise ValueError(f"transitions.dones must have shape [{n}], got {dones.shape}")
-    dones = dones.astype(bool)
-    acts = np.asarray(transitions.acts)
+    acts = field_array("transitions.acts", transitions.acts, "int" if layout.is_discrete else "float")
     if acts.ndim == 1:
         acts = acts.reshape(n, -1)
     infos = _info_list(getattr(transitions, "infos", None), n, "transitions.infos")
