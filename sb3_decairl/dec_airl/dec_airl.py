@@ -31,6 +31,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.imitation_interop import joint_demos_from_imitation, make_imitation_reward_net
+from sb3_decairl.common.validation import check_finite, check_float, check_int, field_array
 from sb3_decairl.common.joint_env import action_mask_rule, make_joint_vec_env, vec_env_mask_getter
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
@@ -76,10 +77,16 @@ def _as_vec_env(env: gym.Env | VecEnv | str, n_envs: int, seed: int | None) -> V
 def as_joint_demos(demos: JointDemos | str | os.PathLike | Iterable[Any] | Any, layout: AgentLayout) -> JointDemos:
     """Accept demonstrations as :class:`JointDemos`, a path to a ``.npz``, imitation's ``Transitions`` /
     ``TransitionsWithRew``, or a sequence or iterable (generator) of imitation-style trajectories (``Trajectory`` /
-    ``TrajectoryWithRew``); the conversion rules are in :mod:`sb3_decairl.common.imitation_interop`."""
+    ``TrajectoryWithRew``); the conversion rules are in :mod:`sb3_decairl.common.imitation_interop`.
+
+    A :class:`JointDemos` handed over is checked as a loaded file is (:meth:`JointDemos.check_layout`): the env's
+    agents in the same order, the same spaces, and every field valid now (arrays changed after construction too).
+
+    :raises ValueError: naming the field, for demonstrations that do not fit the env
+    :raises TypeError: for anything that is not demonstrations
+    """
     if isinstance(demos, JointDemos):
-        if demos.layout != layout:
-            raise ValueError(f"demos were recorded with layout {demos.layout}, but the env has layout {layout}")
+        demos.check_layout(layout, source="demos")
         return demos
     if isinstance(demos, (str, os.PathLike)):
         return JointDemos.load(demos, layout=layout)
@@ -169,15 +176,15 @@ class DecAIRL:
     ) -> None:
         if gen_reward not in GEN_REWARDS:
             raise ValueError(f"gen_reward must be one of {GEN_REWARDS}, got {gen_reward!r}")
-        if demo_batch_size < 1 or n_disc_updates_per_round < 0:
-            raise ValueError(
-                f"demo_batch_size must be >= 1 and n_disc_updates_per_round >= 0, got {demo_batch_size} "
-                f"and {n_disc_updates_per_round}"
-            )
-        if int(bc_epochs) < 0 or int(bc_batch_size) < 1 or not float(bc_lr) > 0:
-            raise ValueError(
-                f"bc_epochs must be >= 0, bc_batch_size >= 1 and bc_lr > 0, got {bc_epochs}, {bc_batch_size} and {bc_lr}"
-            )
+        check_int("demo_batch_size", demo_batch_size, minimum=1)
+        check_int("n_disc_updates_per_round", n_disc_updates_per_round, minimum=0)
+        check_int("bc_epochs", bc_epochs, minimum=0)
+        check_int("bc_batch_size", bc_batch_size, minimum=1)
+        check_float("bc_lr", bc_lr, minimum=0.0, strict_minimum=True)
+        check_float("disc_lr", disc_lr, minimum=0.0, strict_minimum=True)
+        check_int("n_envs", n_envs, minimum=1)
+        if disc_gamma is not None:
+            check_float("disc_gamma", disc_gamma, minimum=0.0, maximum=1.0)
         self.bc_epochs = int(bc_epochs)
         self.bc_batch_size = int(bc_batch_size)
         self.bc_lr = float(bc_lr)
@@ -251,6 +258,10 @@ class DecAIRL:
 
     @demos.setter
     def demos(self, demos: JointDemos | None) -> None:
+        if demos is not None:
+            if not isinstance(demos, JointDemos):
+                raise TypeError(f"demos must be JointDemos or None, got {type(demos).__name__}; see as_joint_demos")
+            demos.check_layout(self.layout, source="demos")
         self._demos = demos
         self._expert_masks = None if demos is None else self._masks_of_demos(demos)
         self._expert_rows = None if demos is None else self._usable_rows(demos, self._expert_masks)
@@ -535,9 +546,40 @@ class DecAIRL:
 
     # ------------------------------------------------------------------ what the user gets
     def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
-        """The learned common reward ``g(s, a)`` for raw global observations and joint actions."""
-        obs_t = th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
-        acts_t = th.as_tensor(np.asarray(acts), dtype=th.long if self.layout.is_discrete else th.float32, device=self.device)
+        """The learned common reward ``g(s, a)`` for raw global observations and joint actions.
+
+        :param obs: global observations ``[B, global_obs_dim]`` (or one ``[global_obs_dim]``), finite numbers
+        :param acts: joint actions ``[B, joint_action_dim]`` (or one): integers in each agent's range for Discrete
+            agents (a float such as ``1.7`` or a bool is refused, not truncated), finite numbers for Box agents
+        :raises ValueError: naming ``obs`` or ``acts``, for a wrong dtype, shape, range or a NaN
+        """
+        layout = self.layout
+        obs_arr = field_array("obs", obs, "float")
+        acts_arr = field_array("acts", acts, "int" if layout.is_discrete else "float")
+        if obs_arr.ndim not in (1, 2) or obs_arr.shape[-1:] != (layout.global_obs_dim,):
+            raise ValueError(
+                f"obs must have shape [B, {layout.global_obs_dim}] or [{layout.global_obs_dim}] (global state of agents "
+                f"{layout.agents}), got {obs_arr.shape}"
+            )
+        expected_acts = obs_arr.shape[:-1] + (layout.joint_action_dim,)
+        if acts_arr.shape != expected_acts:
+            raise ValueError(
+                f"acts must have shape {list(expected_acts)} (one joint action of agents {layout.agents} per "
+                f"observation), got {acts_arr.shape}"
+            )
+        check_finite("obs", obs_arr)
+        check_finite("acts", acts_arr)
+        if layout.is_discrete:
+            flat = acts_arr.reshape(-1, layout.n_agents)
+            bad = (flat < 0) | (flat >= np.asarray(layout.action_dims))
+            if bad.any():
+                row, agent = (int(v) for v in np.argwhere(bad)[0])
+                raise ValueError(
+                    f"acts of agent {layout.agents[agent]!r} must lie in [0, {layout.action_dims[agent]}), got "
+                    f"{int(flat[row, agent])} in row {row}"
+                )
+        obs_t = th.as_tensor(obs_arr, dtype=th.float32, device=self.device)
+        acts_t = th.as_tensor(acts_arr, dtype=th.long if layout.is_discrete else th.float32, device=self.device)
         single = obs_t.dim() == 1
         if single:
             obs_t, acts_t = obs_t[None], acts_t[None]

@@ -24,6 +24,7 @@ from torch.nn import functional as F
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import agent_layout_of, vec_env_mask_getter
+from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.common.vec_env import RAW_TERMINAL_KEY, keep_raw_terminal_observations
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer, DecRolloutBufferSamples
 from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy, LocalPolicy, has_per_agent_actor_weights
@@ -42,6 +43,70 @@ def _accepts_keyword(fn: Callable[..., Any], name: str) -> bool:
     if name in params and params[name].kind in (inspect.Parameter.KEYWORD_ONLY, inspect.Parameter.POSITIONAL_OR_KEYWORD):
         return True
     return any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+
+
+_PPO_PARAMETERS = list(inspect.signature(PPO.__init__).parameters)[3:]
+
+
+def _is_schedule_or_positive(name: str, value: Any) -> None:
+    if not callable(value):
+        check_float(name, value, minimum=0.0, strict_minimum=True)
+
+
+def check_ppo_arguments(env: Any, args: tuple[Any, ...], kwargs: dict[str, Any]) -> None:
+    """Refuse PPO hyperparameters that SB3 would accept and fail on later (or assert on), with a ``ValueError`` /
+    ``TypeError`` naming the argument: ``n_steps``, ``batch_size``, ``n_epochs`` integers ``>= 1`` (not floats or
+    bools), ``learning_rate`` and ``clip_range`` positive or schedules, ``gamma`` and ``gae_lambda`` in ``[0, 1]``,
+    ``vf_coef`` ``>= 0``, ``max_grad_norm`` and ``target_kl`` ``> 0``, ``ent_coef`` finite, and, with advantage
+    normalization, ``batch_size > 1`` and ``n_steps * n_envs > 1``.
+
+    :param env: the env argument (its ``num_envs`` when it is a VecEnv)
+    :param args: PPO's positional arguments after ``policy`` and ``env``
+    :param kwargs: PPO's keyword arguments
+    """
+    if len(args) > len(_PPO_PARAMETERS):
+        raise TypeError(f"DecPPO takes at most {len(_PPO_PARAMETERS)} positional PPO arguments, got {len(args)}")
+    given = dict(zip(_PPO_PARAMETERS, args))
+    twice = sorted(set(given) & set(kwargs))
+    if twice:
+        raise TypeError(f"DecPPO got the arguments {twice} both by position and by keyword")
+    given.update(kwargs)
+    for name in ("n_steps", "batch_size", "n_epochs"):
+        if name in given:
+            check_int(name, given[name], minimum=1)
+    for name in ("learning_rate", "clip_range"):
+        if name in given:
+            _is_schedule_or_positive(name, given[name])
+    if given.get("clip_range_vf") is not None:
+        _is_schedule_or_positive("clip_range_vf", given["clip_range_vf"])
+    for name in ("gamma", "gae_lambda"):
+        if name in given:
+            check_float(name, given[name], minimum=0.0, maximum=1.0)
+    if "vf_coef" in given:
+        check_float("vf_coef", given["vf_coef"], minimum=0.0)
+    if "ent_coef" in given:
+        check_float("ent_coef", given["ent_coef"])
+    if "max_grad_norm" in given:
+        check_float("max_grad_norm", given["max_grad_norm"], minimum=0.0, strict_minimum=True)
+    if given.get("target_kl") is not None:
+        check_float("target_kl", given["target_kl"], minimum=0.0, strict_minimum=True)
+    if "sde_sample_freq" in given:
+        check_int("sde_sample_freq", given["sde_sample_freq"], minimum=-1)
+    for name in ("normalize_advantage", "use_sde"):
+        if name in given and not isinstance(given[name], (bool, np.bool_)):
+            raise TypeError(f"{name} must be a bool, got {given[name]!r}")
+    policy_kwargs = given.get("policy_kwargs")
+    if policy_kwargs is not None and not isinstance(policy_kwargs, dict):
+        raise TypeError(f"policy_kwargs must be a dict or None, got {type(policy_kwargs).__name__}")
+    if given.get("normalize_advantage", True):
+        if given.get("batch_size", 64) < 2:
+            raise ValueError("batch_size must be >= 2 with normalize_advantage=True (a batch of 1 has no spread)")
+        n_envs = env.num_envs if isinstance(env, VecEnv) else 1
+        if int(given.get("n_steps", 2048)) * n_envs < 2:
+            raise ValueError(
+                f"n_steps * n_envs must be >= 2 with normalize_advantage=True, got n_steps={given.get('n_steps')} "
+                f"and {n_envs} env(s)"
+            )
 
 
 def dec_ppo_policy_loss(
@@ -111,6 +176,9 @@ class DecPPO(PPO):
         reward_fn: RewardFn | None = None,
         **kwargs: Any,
     ) -> None:
+        if reward_fn is not None and not callable(reward_fn):
+            raise TypeError(f"reward_fn must be callable or None, got {type(reward_fn).__name__}")
+        check_ppo_arguments(env, args, kwargs)
         self.reward_fn = reward_fn
         self.last_rollout_true_rewards: np.ndarray | None = None
         super().__init__(policy, env, *args, **kwargs)
@@ -137,6 +205,17 @@ class DecPPO(PPO):
             layout = AgentLayout.from_dict(layout)
         if not isinstance(layout, AgentLayout):
             raise TypeError(f"agent_layout must be an AgentLayout, got {type(layout).__name__}")
+        if self.env is not None:
+            try:
+                env_layout = agent_layout_of(self.env)
+            except ValueError:
+                env_layout = None
+            diff = None if env_layout is None else env_layout.difference(layout)
+            if diff is not None:
+                raise ValueError(
+                    f"policy_kwargs['agent_layout'] does not match the env's agent layout: it has {diff}; leave it out "
+                    "to take the env's"
+                )
         self.policy_kwargs = {**self.policy_kwargs, "agent_layout": layout}
         if self.rollout_buffer_class is None:
             self.rollout_buffer_class = DecRolloutBuffer
