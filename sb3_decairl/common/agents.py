@@ -20,6 +20,10 @@ from sb3_decairl.common.validation import check_bounds, check_int, check_keys, c
 ArrayOrTensor = TypeVar("ArrayOrTensor", np.ndarray, th.Tensor)
 
 
+#: The largest number of actions of a Discrete agent a layout description may declare.
+MAX_DISCRETE_N = 2**31 - 1
+
+
 def _box_from_dict(data: Any, name: str) -> spaces.Box:
     """A float32 ``Box`` from ``{"low": [...], "high": [...]}``: same lengths, ``low <= high``, no NaN."""
     check_keys(name, data, ("low", "high"))
@@ -42,7 +46,7 @@ def _action_space_from_dict(data: Any, name: str) -> spaces.Space:
     """``{"n": k}`` (``Discrete(k)``, ``k`` a positive int, not a float or bool) or a Box description."""
     if isinstance(data, dict) and "n" in data:
         check_keys(name, data, ("n",))
-        return spaces.Discrete(check_int(f"{name}['n']", data["n"], minimum=1))
+        return spaces.Discrete(check_int(f"{name}['n']", data["n"], minimum=1, maximum=MAX_DISCRETE_N))
     return _box_from_dict(data, name)
 
 

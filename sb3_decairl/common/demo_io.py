@@ -24,7 +24,7 @@ from sb3_decairl.common.demos import (
     _episode_ends,
 )
 from sb3_decairl.common.files import atomic_write
-from sb3_decairl.common.validation import check_finite, check_regular_file, field_array, open_regular_file, read_npz
+from sb3_decairl.common.validation import check_regular_file, field_array, open_regular_file, read_npz
 
 
 # ---------------------------------------------------------------------- .npz
@@ -471,18 +471,22 @@ def from_agent_csv(layout: AgentLayout, paths: str | os.PathLike[str] | Sequence
         agent_obs[agent] = table[:, col : col + dim]
         col += dim
         if layout.is_discrete:
-            agent_acts[agent] = _integer_column(table[:, col], f"the column {agent}_act")
+            agent_acts[agent] = _integer_column(table[:, col], f"{path!r}: the column {agent}_act")
             col += 1
         else:
             agent_acts[agent] = table[:, col : col + adim]
             col += adim
-    return from_agent_arrays(
-        layout,
-        agent_obs,
-        agent_acts,
-        episode_index=np.concatenate(all_eps),
-        rewards=np.concatenate(rewards) if has_reward else None,
-    )
+    try:
+        return from_agent_arrays(
+            layout,
+            agent_obs,
+            agent_acts,
+            episode_index=np.concatenate(all_eps),
+            rewards=np.concatenate(rewards) if has_reward else None,
+        )
+    except ValueError as exc:
+        names = ", ".join(repr(os.fspath(p)) for p in paths)
+        raise ValueError(f"{names}: {exc}") from exc
 
 def _read_csv(path: str, expected: Sequence[str]) -> tuple[list[str], list[list[float]]]:
     """Header and rows of one CSV file of :func:`from_agent_csv`, checked against the expected columns."""

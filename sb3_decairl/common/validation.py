@@ -49,19 +49,22 @@ CORRUPT_ARCHIVE_ERRORS: tuple[type[BaseException], ...] = (
 
 
 # ---------------------------------------------------------------------- scalars
-def check_int(name: str, value: Any, minimum: int | None = None) -> int:
+def check_int(name: str, value: Any, minimum: int | None = None, maximum: int | None = None) -> int:
     """``value`` as an ``int``, refusing bools, floats (even ``6.0``), strings and values below ``minimum``.
 
     :param name: the field, for the message
     :param value: a Python or numpy integer
     :param minimum: the smallest allowed value (``None``: no bound)
+    :param maximum: the largest allowed value (``None``: no bound)
     :raises TypeError: when ``value`` is not an integer
-    :raises ValueError: when it is below ``minimum``
+    :raises ValueError: when it is outside ``[minimum, maximum]``
     """
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
         raise TypeError(f"{name} must be an integer, got {value!r} ({type(value).__name__})")
     if minimum is not None and int(value) < minimum:
         raise ValueError(f"{name} must be an integer >= {minimum}, got {int(value)}")
+    if maximum is not None and int(value) > maximum:
+        raise ValueError(f"{name} must be an integer <= {maximum}, got {int(value)}")
     return int(value)
 
 
