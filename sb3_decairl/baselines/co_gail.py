@@ -1,0 +1,1014 @@
+"""Co-GAIL (Wang et al., CoRL 2021) built from the package's parts: the MMDP baseline of DESIGN section 7.
+
+The model, as in the official code (``j96w/cogail``):
+
+- a co-policy: one actor per agent on the **global** state plus a latent strategy code ``z`` (``code_size`` 2),
+  drawn per episode uniform in ``[-1, 1]^2`` and carried in the observation by
+  :class:`~sb3_decairl.baselines.latent.LatentCodeVecEnv`; the generator is a :class:`CoGAILPPO` (a
+  :class:`~sb3_decairl.dec_ppo.DecPPO`) with ``actor_obs="global"``, so actors and critic see ``(s, z)``;
+- a recognition net ``q(z | s, a_human)`` (Linear -> 64, ReLU, Linear -> 2, Tanh) inside the policy, trained with the
+  policy by one optimizer through two auxiliary losses added to each PPO minibatch loss:
+  ``code_loss = code_coef * ||q(s, a_H^pi) - z||_2`` on rollout samples and
+  ``inv_loss = inv_coef * rec(a_H^exp, pi_H(s, q(s, a_H^exp)))`` on expert batches;
+- one GAIL discriminator ``D(s, a_joint)`` on the raw global state (without ``z``) and the joint action, trained with
+  binary cross-entropy (expert = 1) plus a WGAN-style gradient penalty on expert/policy interpolates;
+- the generator reward ``log D - log(1 - D)`` (the logit) divided by the square root of a running variance of
+  discounted returns (:class:`ReturnNormalizer`);
+- a behaviour-cloning warm start with ``z`` uniform random per demonstration row.
+
+This is **not** a decentralized method: every actor reads the whole global state (and ``z``). At deployment the robot
+needs ``z``; as in the official evaluation it is recovered from the human, ``z_hat = q(s, a_H)``
+(:class:`CoGAILAgentPolicy`).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import pathlib
+import tempfile
+import zipfile
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+import torch as th
+import torch.nn.functional as F
+from gymnasium import spaces
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.running_mean_std import RunningMeanStd
+from stable_baselines3.common.type_aliases import MaybeCallback, Schedule
+from stable_baselines3.common.utils import get_device, set_random_seed
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize, unwrap_vec_wrapper
+from torch import nn
+
+from sb3_decairl.baselines.latent import DEFAULT_CODE_SIZE, LatentCodeLayout, LatentCodeVecEnv, sample_codes
+from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env
+from sb3_decairl.dec_airl.dec_airl import DEFAULT_ROLLOUT_SIZE, DecAIRL, as_joint_demos
+from sb3_decairl.dec_airl.reward_nets import StateActionRewardNet, activation_name
+from sb3_decairl.dec_ppo import DecPPO
+from sb3_decairl.dec_ppo.buffers import DecRolloutBufferSamples
+from sb3_decairl.dec_ppo.local_policy import LocalPolicy
+from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy
+
+_FORMAT = "sb3_decairl.CoGAIL/1"
+DemosLike = JointDemos | str | os.PathLike | Iterable[Any] | Any
+
+
+class LinearDecay:
+    """SB3 schedule ``progress_remaining -> initial * progress_remaining`` (the official ``use_linear_lr_decay``).
+
+    :param initial: the value at the start of training
+    """
+
+    def __init__(self, initial: float) -> None:
+        self.initial = float(initial)
+
+    def __call__(self, progress_remaining: float) -> float:
+        return self.initial * float(progress_remaining)
+
+    def __repr__(self) -> str:
+        return f"LinearDecay({self.initial})"
+
+
+#: Generator defaults, the official ``configs/exp1_config.py`` scaled to a 300k-step budget: lr 3e-4 with linear decay,
+#: Adam eps 1e-5 (in ``DEFAULT_POLICY_KWARGS``), gamma 0.99, GAE lambda 0.95, entropy 0, value coefficient 0.5, max grad
+#: norm 0.5, clip 0.2, 10 epochs per rollout over 32 minibatches. The official rollout is 6,000 steps of one process;
+#: here it is ``DEFAULT_ROLLOUT_SIZE`` (4,096) transitions, as DecAIRL's, so ``batch_size`` 128 = 4,096 / 32. (The
+#: official clipped value loss is not used: SB3's ``clip_range_vf`` is a different rule.)
+DEFAULT_GEN_KWARGS: dict[str, Any] = {
+    "learning_rate": LinearDecay(3e-4),
+    "batch_size": 128,
+    "n_epochs": 10,
+    "gamma": 0.99,
+    "gae_lambda": 0.95,
+    "clip_range": 0.2,
+    "ent_coef": 0.0,
+    "vf_coef": 0.5,
+    "max_grad_norm": 0.5,
+}
+#: The official ``base_net_small`` co-policy: actor and critic 2x64 Tanh, orthogonal init (DecActorCriticPolicy's
+#: defaults), Adam eps 1e-5; actors on the global state.
+DEFAULT_POLICY_KWARGS: dict[str, Any] = {
+    "net_arch": {"pi": [64, 64], "vf": [64, 64]},
+    "optimizer_kwargs": {"eps": 1e-5},
+}
+
+
+# ---------------------------------------------------------------------- pieces
+class RecognitionNet(nn.Module):
+    """``q(z | s, a_H)``: Linear(obs + human action -> 64), ReLU, Linear(64 -> code_size), Tanh.
+
+    :param obs_dim: width of the raw global state ``s`` (without ``z``)
+    :param action_space: the human's action space (``Discrete``: one-hot input; ``Box``: the action itself)
+    :param code_size: width of ``z``
+    :param hidden: hidden width
+    """
+
+    def __init__(self, obs_dim: int, action_space: spaces.Space, code_size: int = DEFAULT_CODE_SIZE, hidden: int = 64) -> None:
+        super().__init__()
+        self.is_discrete = isinstance(action_space, spaces.Discrete)
+        self.action_dim = int(action_space.n) if self.is_discrete else int(action_space.shape[0])  # type: ignore[attr-defined]
+        self.obs_dim = int(obs_dim)
+        self.code_size = int(code_size)
+        self.net = nn.Sequential(
+            nn.Linear(self.obs_dim + self.action_dim, int(hidden)), nn.ReLU(), nn.Linear(int(hidden), self.code_size), nn.Tanh()
+        )
+
+    def action_features(self, human_actions: th.Tensor) -> th.Tensor:
+        """The human's actions as input vectors: one-hot ``[B, n]`` (Discrete, from ``[B]``) or ``[B, k]`` (Box)."""
+        if self.is_discrete:
+            return F.one_hot(human_actions.reshape(-1).long(), num_classes=self.action_dim).float()
+        return human_actions.reshape(-1, self.action_dim).float()
+
+    def forward(self, obs: th.Tensor, human_actions: th.Tensor) -> th.Tensor:
+        """``z_hat [B, code_size]`` from raw states ``[B, obs_dim]`` and the human's actions (see :meth:`action_features`)."""
+        return self.forward_features(obs, self.action_features(human_actions))
+
+    def forward_features(self, obs: th.Tensor, action_features: th.Tensor) -> th.Tensor:
+        """``z_hat`` from raw states and action input vectors (e.g. a differentiable Gaussian mean)."""
+        return self.net(th.cat([obs.float(), action_features], dim=-1))
+
+
+def code_consistency_loss(predicted: th.Tensor, codes: th.Tensor, coef: float = 0.1) -> th.Tensor:
+    """Co-GAIL's forward consistency ``coef * mean_rows ||q(s, a_H) - z||_2``.
+
+    :param predicted: ``q(s, a_H)`` ``[B, code_size]``
+    :param codes: the codes ``z`` the samples were collected with ``[B, code_size]``
+    :param coef: weight (0.1 in the official code)
+    """
+    return coef * th.linalg.vector_norm(predicted - codes, dim=-1).mean()
+
+
+def gradient_penalty(
+    logit_fn: Callable[[th.Tensor], th.Tensor],
+    expert_inputs: th.Tensor,
+    gen_inputs: th.Tensor,
+    alpha: th.Tensor,
+    lam: float = 10.0,
+) -> th.Tensor:
+    """WGAN-style penalty ``lam * mean((||grad_x D(x_mix)||_2 - 1)^2)`` at ``x_mix = alpha x_E + (1 - alpha) x_G``.
+
+    As the official ``compute_grad_pen``, on the discriminator's input vectors (state and action concatenated;
+    discrete actions one-hot, so their interpolates lie between one-hot vectors).
+
+    :param logit_fn: the discriminator on input vectors ``[B, d] -> [B]``
+    :param expert_inputs: expert input vectors ``[B, d]``
+    :param gen_inputs: generator input vectors ``[B, d]``
+    :param alpha: mixing weights ``[B]`` or ``[B, 1]`` in ``[0, 1]``
+    :param lam: the penalty weight lambda
+    """
+    alpha = alpha.reshape(-1, 1).to(expert_inputs)
+    mix = (alpha * expert_inputs.detach() + (1.0 - alpha) * gen_inputs.detach()).requires_grad_(True)
+    out = logit_fn(mix)
+    (grad,) = th.autograd.grad(out.sum(), mix, create_graph=True)
+    return lam * (th.linalg.vector_norm(grad, dim=1) - 1.0).pow(2).mean()
+
+
+class GAILDiscriminator(nn.Module):
+    """``D(s, a) = sigmoid(logit(s, a))`` on the raw global state and the joint action.
+
+    The logit net is a :class:`~sb3_decairl.dec_airl.reward_nets.StateActionRewardNet` (discrete actions one-hot per
+    agent, its own running input normalization of ``s``).
+
+    :param layout: the raw agent layout (no ``z``)
+    :param hid_sizes: hidden sizes (the official 2x64)
+    :param activation: activation (the official Tanh)
+    :param normalize_input: normalize ``s`` with running statistics
+    """
+
+    def __init__(
+        self,
+        layout: AgentLayout,
+        hid_sizes: Sequence[int] = (64, 64),
+        activation: str | type[nn.Module] = "tanh",
+        normalize_input: bool = True,
+    ) -> None:
+        super().__init__()
+        self.net = StateActionRewardNet(layout, hid_sizes=hid_sizes, activation=activation, normalize_input=normalize_input)
+
+    @property
+    def layout(self) -> AgentLayout:
+        """The raw agent layout."""
+        return self.net.layout
+
+    def forward(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
+        """The logit ``log D - log(1 - D)`` ``[B]`` (in training mode the input statistics are updated)."""
+        return self.net(obs, acts)
+
+    def input_vectors(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
+        """The logit MLP's inputs: normalized state and joint action (one-hot per discrete agent)."""
+        return th.cat([self.net.obs_norm(obs.float()), self.layout.one_hot_actions(acts)], dim=-1)
+
+    def logits_from_inputs(self, inputs: th.Tensor) -> th.Tensor:
+        """The logit of input vectors (see :meth:`input_vectors`)."""
+        return self.net.mlp(inputs).squeeze(-1)
+
+    def config(self) -> dict[str, Any]:
+        """Constructor arguments (JSON-compatible)."""
+        return {
+            "hid_sizes": list(self.net.hid_sizes),
+            "activation": activation_name(self.net.activation),
+            "normalize_input": self.net.normalize_input,
+        }
+
+
+class ReturnNormalizer:
+    """The official reward scaling: rewards divided by ``sqrt(var(R) + eps)`` of the running discounted returns.
+
+    One estimate for all envs (SB3's ``RunningMeanStd``, as the official code): per env, ``R <- gamma R + r`` after
+    every step (``R = 0`` again after an episode end), the step's vector of ``R`` over envs is merged into the running
+    statistics, and the step's rewards are divided by the square root of the variance so far.
+
+    :param gamma: discount of the returns (the generator's)
+    :param n_envs: number of envs
+    :param epsilon: added to the variance
+    """
+
+    def __init__(self, gamma: float, n_envs: int, epsilon: float = 1e-8) -> None:
+        self.gamma = float(gamma)
+        self.epsilon = float(epsilon)
+        self.rms = RunningMeanStd(shape=())
+        self.returns = np.zeros(int(n_envs), dtype=np.float64)
+
+    def __call__(self, rewards: np.ndarray, dones: np.ndarray) -> np.ndarray:
+        """Scale one rollout of rewards, step-major ``[n_steps * n_envs]`` with its episode ends (updates the statistics)."""
+        n_envs = self.returns.shape[0]
+        r = np.asarray(rewards, dtype=np.float64).reshape(-1, n_envs)
+        d = np.asarray(dones, dtype=bool).reshape(-1, n_envs)
+        out = np.empty_like(r)
+        for t in range(r.shape[0]):
+            self.returns = self.returns * self.gamma + r[t]
+            self.rms.update(self.returns)
+            out[t] = r[t] / np.sqrt(self.rms.var + self.epsilon)
+            self.returns[d[t]] = 0.0
+        return out.reshape(-1).astype(np.float32)
+
+    def state_dict(self) -> dict[str, th.Tensor]:
+        """The statistics as tensors."""
+        return {
+            "mean": th.tensor(float(self.rms.mean), dtype=th.float64),
+            "var": th.tensor(float(self.rms.var), dtype=th.float64),
+            "count": th.tensor(float(self.rms.count), dtype=th.float64),
+            "returns": th.as_tensor(self.returns.copy()),
+        }
+
+    def load_state_dict(self, state: dict[str, th.Tensor]) -> None:
+        """Restore :meth:`state_dict` (the per-env returns only when the env count matches)."""
+        self.rms.mean = np.float64(state["mean"].item())
+        self.rms.var = np.float64(state["var"].item())
+        self.rms.count = float(state["count"].item())
+        returns = state["returns"].numpy().astype(np.float64)
+        if returns.shape == self.returns.shape:
+            self.returns = returns
+
+
+# ---------------------------------------------------------------------- the generator
+class CoGAILPolicy(DecActorCriticPolicy):
+    """DecActorCriticPolicy on ``(s, z)`` with actors on the global state and the recognition net ``q(z | s, a_H)``.
+
+    The recognition net is a submodule, so the policy's one optimizer (and its gradient clipping) covers it, and it
+    is saved with the policy. Accepts every argument of :class:`DecActorCriticPolicy` (``actor_obs`` must be
+    ``"global"``) and:
+
+    :param latent: the :class:`~sb3_decairl.baselines.latent.LatentCodeLayout` (or its ``to_dict()``) whose
+        augmented layout is the policy's ``agent_layout``
+    :param recognition_hidden: hidden width of the recognition net
+    """
+
+    def __init__(
+        self,
+        *args: Any,
+        latent: LatentCodeLayout | dict[str, Any] | None = None,
+        recognition_hidden: int = 64,
+        actor_obs: str = "global",
+        **kwargs: Any,
+    ) -> None:
+        if latent is None:
+            raise ValueError("CoGAILPolicy needs latent= (a LatentCodeLayout); CoGAIL builds it from the env")
+        self.latent = latent if isinstance(latent, LatentCodeLayout) else LatentCodeLayout.from_dict(latent)
+        self.recognition_hidden = int(recognition_hidden)
+        if actor_obs != "global":
+            raise ValueError(f"Co-GAIL's actors read the global state: actor_obs must be 'global', got {actor_obs!r}")
+        super().__init__(*args, actor_obs=actor_obs, **kwargs)
+        if self.agent_layout != self.latent.augmented:
+            raise ValueError(f"agent_layout {self.agent_layout} is not the augmented layout {self.latent.augmented}")
+
+    def _build(self, lr_schedule: Schedule) -> None:
+        latent = self.latent
+        self.recognition = RecognitionNet(
+            latent.raw.global_obs_dim, latent.raw.action_spaces[latent.agent_index], latent.code_size, self.recognition_hidden
+        )
+        super()._build(lr_schedule)
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(latent=self.latent.to_dict(), recognition_hidden=self.recognition_hidden)
+        return data
+
+    @property
+    def code_agent_index(self) -> int:
+        """Index of the human (the agent whose action ``q`` reads)."""
+        return self.latent.agent_index
+
+    def recognize(self, raw_obs: th.Tensor, human_actions: th.Tensor) -> th.Tensor:
+        """``z_hat = q(s, a_H)`` for raw states ``[B, d]`` and the human's actions."""
+        return self.recognition(raw_obs, human_actions)
+
+
+class CoGAILPPO(DecPPO):
+    """DecPPO whose minibatch loss adds Co-GAIL's code and inverse losses (one optimizer over actors, critic and ``q``).
+
+    Takes every DecPPO argument and:
+
+    :param code_coef: weight of ``||q(s, a_H^pi) - z||_2`` on rollout samples (official 0.1); ``a_H^pi`` is the
+        human's sampled action (Discrete) or the mode of its current distribution (Box, differentiable)
+    :param inv_coef: weight of the inverse loss on expert batches (official 0.1): the human's negative log-likelihood
+        of its expert action (Discrete, under the expert's masks) or ``||mean - a_H^exp||_2`` (Box), the human actor
+        acting on ``(s, q(s, a_H^exp))``
+    :param expert_batch_fn: ``n -> (raw obs [n, d], human actions, joint masks or None)`` expert rows for the inverse
+        loss (set by :class:`CoGAIL`; not saved); without it the inverse loss is skipped
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"CoGAILPolicy": CoGAILPolicy}
+    policy: CoGAILPolicy
+
+    def __init__(
+        self,
+        policy: str | type[CoGAILPolicy],
+        env: Any,
+        *args: Any,
+        code_coef: float = 0.1,
+        inv_coef: float = 0.1,
+        expert_batch_fn: Callable[[int], tuple[th.Tensor, th.Tensor, np.ndarray | None]] | None = None,
+        **kwargs: Any,
+    ) -> None:
+        self.code_coef = float(code_coef)
+        self.inv_coef = float(inv_coef)
+        self.expert_batch_fn = expert_batch_fn
+        super().__init__(policy, env, *args, **kwargs)
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "expert_batch_fn"]
+
+    def _minibatch_loss(
+        self, batch: DecRolloutBufferSamples, clip_range: float, clip_range_vf: float | None
+    ) -> tuple[th.Tensor, dict[str, th.Tensor]]:
+        """DecPPO's loss plus ``code_loss`` (rollout samples) and ``inv_loss`` (an expert batch of the same size)."""
+        loss, stats = super()._minibatch_loss(batch, clip_range, clip_range_vf)
+        code_loss = self.code_loss(batch.observations, batch.actions)
+        loss = loss + code_loss
+        stats["code_loss"] = code_loss.detach()
+        if self.expert_batch_fn is not None:
+            inv_loss = self.inverse_loss(*self.expert_batch_fn(int(batch.observations.shape[0])))
+            loss = loss + inv_loss
+            stats["inv_loss"] = inv_loss.detach()
+        return loss, stats
+
+    def code_loss(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
+        """``code_coef * ||q(s, a_H^pi) - z||_2`` on augmented observations and the joint actions taken."""
+        policy = self.policy
+        latent, h = policy.latent, policy.code_agent_index
+        raw, codes = latent.strip_code(obs), latent.code_of(obs)
+        if latent.raw.is_discrete:
+            predicted = policy.recognize(raw, actions[:, h])
+        else:
+            mode = policy.agent_distributions(obs)[h].mode()
+            predicted = policy.recognition.forward_features(raw, mode)
+        return code_consistency_loss(predicted, codes, self.code_coef)
+
+    def inverse_loss(self, raw_obs: th.Tensor, human_actions: th.Tensor, masks: np.ndarray | None = None) -> th.Tensor:
+        """``inv_coef`` times the reconstruction error of the expert human action from ``pi_H(s, q(s, a_H^exp))``."""
+        policy = self.policy
+        latent, h = policy.latent, policy.code_agent_index
+        codes = policy.recognize(raw_obs, human_actions)
+        dist = policy.agent_distributions(latent.add_code(raw_obs, codes), masks)[h]
+        if latent.raw.is_discrete:
+            return -self.inv_coef * dist.log_prob(human_actions.reshape(-1).long()).mean()
+        return self.inv_coef * th.linalg.vector_norm(dist.mode() - human_actions, dim=-1).mean()
+
+    def _log_training(self, history: list[dict[str, th.Tensor]], *args: Any) -> None:
+        super()._log_training(history, *args)
+        for key in ("code_loss", "inv_loss"):
+            if history and key in history[0]:
+                self.logger.record(f"train/{key}", float(th.stack([h[key] for h in history]).mean()))
+
+
+# ---------------------------------------------------------------------- deployment
+class CoGAILAgentPolicy:
+    """One agent of a trained Co-GAIL team on the global state, with ``z`` recovered from the human.
+
+    Co-GAIL's actors read the **global** state (and ``z``): this policy is not decentralized, which is the point of
+    the baseline. The recurrent ``state`` is ``(z [B, code_size],)``: ``z = 0`` at an episode start (or without a
+    state), then the estimate ``z_hat = q(s, a_H)`` of the last pair passed to :meth:`observe_human` (the official
+    evaluation re-estimates it every step).
+
+    :param local: the agent's actor alone (its input is the augmented global state)
+    :param recognition: a copy of the recognition net
+    :param latent: the code layout
+    """
+
+    def __init__(self, local: LocalPolicy, recognition: RecognitionNet, latent: LatentCodeLayout) -> None:
+        self.local = local
+        self.recognition = recognition.eval()
+        self.latent = latent
+
+    @property
+    def agent(self) -> str:
+        """The agent's name."""
+        return self.local.agent
+
+    def initial_state(self, n: int = 1) -> tuple[np.ndarray]:
+        """``z = 0`` for ``n`` envs."""
+        return (np.zeros((int(n), self.latent.code_size), dtype=np.float32),)
+
+    def _codes(self, state: tuple[np.ndarray, ...] | None, n: int, episode_start: np.ndarray | None) -> np.ndarray:
+        if state is None:
+            return self.initial_state(n)[0]
+        codes = np.array(state[0], dtype=np.float32).reshape(-1, self.latent.code_size)
+        if codes.shape[0] != n:
+            raise ValueError(f"state holds codes for {codes.shape[0]} envs, the observation batch has {n}")
+        if episode_start is not None:
+            codes[np.asarray(episode_start, dtype=bool).reshape(-1)] = 0.0
+        return codes
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+        action_mask: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray]]:
+        """The agent's action on the raw global state (SB3's ``predict``; batched ``[B, d]`` or single ``[d]``).
+
+        :param observation: raw global state(s) (without ``z``)
+        :param state: ``(z [B, code_size],)`` from the last call or :meth:`observe_human`; ``None``: ``z = 0``
+        :param episode_start: rows starting an episode get ``z = 0``
+        :param deterministic: the most likely action
+        :param action_mask: the agent's own action mask ``[B, n]`` (Discrete agents)
+        :return: the agent's actions (as :meth:`LocalPolicy.predict`) and the state ``(z,)``
+        """
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        obs = obs.reshape(-1, obs.shape[-1])
+        codes = self._codes(state, obs.shape[0], episode_start)
+        actions, _ = self.local.predict(self.latent.add_code(obs, codes), deterministic=deterministic, action_mask=action_mask)
+        return (actions[0] if single else actions), (codes,)
+
+    def observe_human(self, observation: np.ndarray, human_action: np.ndarray) -> tuple[np.ndarray]:
+        """The state after seeing the human act: ``(z_hat = clip(q(s, a_H), -1, 1),)``.
+
+        :param observation: raw global state(s) the human acted in, ``[B, d]`` or ``[d]``
+        :param human_action: the human's action(s) (ints for Discrete, vectors for Box)
+        """
+        obs = th.as_tensor(np.asarray(observation, dtype=np.float32)).reshape(-1, self.latent.raw.global_obs_dim)
+        acts = th.as_tensor(np.asarray(human_action))
+        with th.no_grad():
+            codes = self.recognition(obs, acts).clamp(-1.0, 1.0).numpy().astype(np.float32)
+        return (codes,)
+
+
+# ---------------------------------------------------------------------- the trainer
+class CoGAIL(DecAIRL):
+    """Co-GAIL with DecAIRL's face: ``CoGAIL(env, demos, **kw).learn(T)``, ``predict``, ``save``/``load``, ``agent_policy``.
+
+    It reuses DecAIRL's demonstration handling (sources, masks, usable rows), the behaviour-cloning warm start, the
+    ``learn`` entry (callbacks, progress bar, tensorboard, all through the generator's ``learn``) and the SB3 face; it
+    builds its own parts (the code wrapper, a :class:`CoGAILPPO` generator, the :class:`GAILDiscriminator`), its own
+    discriminator round (DecPPO's reward hook) and its own persistence.
+
+    Defaults follow the official code (``configs/exp1_config.py``, ``algo/gail.py``), scaled to a 300k-step budget:
+    see ``DEFAULT_GEN_KWARGS``; discriminator 2x64 Tanh, Adam lr 1e-3, batches of 128 (``gail_batch_size``), 5 epochs
+    over each rollout (``gail_epoch``) after 50-epoch warm-up rounds (official: the first 10 of ~1,000 updates, 1%;
+    here the first round of ~73); BC 30 epochs (exp1's ``bc_pretrain_steps``) of batches of 128 at the policy's lr
+    3e-4 (the official BC steps the agent's optimizer).
+
+    :param env: the joint env (a VecEnv, a gymnasium env or a registered id); it is wrapped in
+        :class:`~sb3_decairl.baselines.latent.LatentCodeVecEnv` (``VecNormalize`` is not supported)
+    :param demos: expert demonstrations (as :class:`~sb3_decairl.DecAIRL` accepts them), on the raw state
+    :param policy: the generator's policy (``"CoGAILPolicy"``)
+    :param gen_algo: a ready :class:`CoGAILPPO` (as :meth:`load` builds it); built from the other arguments when ``None``
+    :param code_size: width of ``z``
+    :param code_agent: the human, whose action ``q`` reads and whose slice carries ``z`` (default ``"human"``, else the
+        last agent)
+    :param code_coef: weight of the code (forward consistency) loss
+    :param inv_coef: weight of the inverse (backward reconstruction) loss
+    :param demo_batch_size: expert and generator rows per discriminator step, and expert rows per inverse-loss batch
+    :param disc_epochs: passes of the discriminator over each rollout (in batches of ``demo_batch_size``)
+    :param disc_warmup_rounds: the first rounds use ``disc_warmup_epochs`` passes instead
+    :param disc_warmup_epochs: passes of the warm-up rounds
+    :param disc_lr: Adam learning rate of the discriminator
+    :param disc_hid_sizes: hidden sizes of the discriminator
+    :param disc_activation: activation of the discriminator
+    :param grad_penalty: lambda of the gradient penalty
+    :param action_mask_fn: global obs -> joint masks of the expert rows (only for envs without ``action_masks`` rules;
+        see :class:`~sb3_decairl.DecAIRL`)
+    :param n_envs: copies when ``env`` is an id
+    :param policy_kwargs: policy arguments, merged over ``DEFAULT_POLICY_KWARGS``
+    :param seed: seed of everything (generator, codes, discriminator, batches)
+    :param verbose: SB3 verbosity
+    :param tensorboard_log: tensorboard folder
+    :param device: torch device
+    :param bc_epochs: behaviour-cloning epochs before the first round (``0``: none); ``z`` uniform random per row
+    :param bc_batch_size: rows per BC step
+    :param bc_lr: Adam learning rate of BC
+    :param gen_kwargs: further CoGAILPPO arguments, over ``DEFAULT_GEN_KWARGS``; ``n_steps`` defaults to
+        ``ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``
+    """
+
+    def __init__(  # noqa: PLR0913 - the trainer's options, as DecAIRL's
+        self,
+        env: gym.Env | VecEnv | str | None,
+        demos: DemosLike | None,
+        policy: str | type = "CoGAILPolicy",
+        gen_algo: CoGAILPPO | None = None,
+        code_size: int = DEFAULT_CODE_SIZE,
+        code_agent: str | None = None,
+        code_coef: float = 0.1,
+        inv_coef: float = 0.1,
+        demo_batch_size: int = 128,
+        disc_epochs: int = 5,
+        disc_warmup_rounds: int = 1,
+        disc_warmup_epochs: int = 50,
+        disc_lr: float = 1e-3,
+        disc_hid_sizes: Sequence[int] = (64, 64),
+        disc_activation: str = "tanh",
+        grad_penalty: float = 10.0,
+        action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+        n_envs: int = 32,
+        policy_kwargs: dict[str, Any] | None = None,
+        seed: int | None = None,
+        verbose: int = 0,
+        tensorboard_log: str | None = None,
+        device: th.device | str = "auto",
+        bc_epochs: int = 30,
+        bc_batch_size: int = 128,
+        bc_lr: float = 3e-4,
+        **gen_kwargs: Any,
+    ) -> None:
+        # DecAIRL.__init__ builds an AIRL reward net on the policy's layout; Co-GAIL sets up the state its inherited
+        # methods use (demos, masks, BC) itself, around its own generator and discriminator.
+        if int(demo_batch_size) < 1 or int(disc_epochs) < 0 or int(disc_warmup_epochs) < 0 or int(disc_warmup_rounds) < 0:
+            raise ValueError(
+                "demo_batch_size must be >= 1 and disc_epochs, disc_warmup_epochs, disc_warmup_rounds >= 0, got "
+                f"{demo_batch_size}, {disc_epochs}, {disc_warmup_epochs}, {disc_warmup_rounds}"
+            )
+        if int(bc_epochs) < 0 or int(bc_batch_size) < 1 or not float(bc_lr) > 0:
+            raise ValueError(f"bc_epochs must be >= 0, bc_batch_size >= 1 and bc_lr > 0, got {bc_epochs}, {bc_batch_size}, {bc_lr}")
+        if not float(grad_penalty) >= 0:
+            raise ValueError(f"grad_penalty must be >= 0, got {grad_penalty}")
+        self.bc_epochs, self.bc_batch_size, self.bc_lr = int(bc_epochs), int(bc_batch_size), float(bc_lr)
+        self.bc_done = False
+        self.bc_losses: list[float] = []
+        self.demo_batch_size = int(demo_batch_size)
+        self.disc_epochs = int(disc_epochs)
+        self.disc_warmup_rounds = int(disc_warmup_rounds)
+        self.disc_warmup_epochs = int(disc_warmup_epochs)
+        self.disc_lr = float(disc_lr)
+        self.grad_penalty = float(grad_penalty)
+        self.seed = seed
+        self.verbose = verbose
+        #: rounds (rollout + discriminator update) run so far
+        self.n_rounds = 0
+        self._disc_stats: dict[str, float] = {}
+        self._rng = np.random.default_rng(seed)
+        self._inv_rng = np.random.default_rng(None if seed is None else seed + 7_919)
+
+        if gen_algo is None:
+            if env is None:
+                raise ValueError("CoGAIL needs an env when no gen_algo is given")
+            if seed is not None:
+                set_random_seed(seed)
+            venv = self._wrap_env(as_vec_env(env, n_envs, seed), code_size, code_agent, seed)
+            kwargs = {**DEFAULT_GEN_KWARGS, **gen_kwargs}
+            kwargs.setdefault("n_steps", -(-DEFAULT_ROLLOUT_SIZE // venv.num_envs))
+            kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * venv.num_envs)
+            user_policy_kwargs = dict(policy_kwargs or {})
+            optimizer_kwargs = {**DEFAULT_POLICY_KWARGS["optimizer_kwargs"], **user_policy_kwargs.pop("optimizer_kwargs", {})}
+            gen_algo = CoGAILPPO(
+                policy,
+                venv,
+                policy_kwargs={
+                    **DEFAULT_POLICY_KWARGS,
+                    **user_policy_kwargs,
+                    "optimizer_kwargs": optimizer_kwargs,
+                    "latent": venv.codes_layout.to_dict(),
+                },
+                code_coef=code_coef,
+                inv_coef=inv_coef,
+                seed=seed,
+                verbose=verbose,
+                tensorboard_log=tensorboard_log,
+                device=device,
+                **kwargs,
+            )
+        elif gen_kwargs:
+            raise TypeError(f"gen_kwargs {sorted(gen_kwargs)} are for building a generator; gen_algo was given")
+        if not isinstance(gen_algo, CoGAILPPO):
+            raise TypeError(f"gen_algo must be a CoGAILPPO, got {type(gen_algo).__name__}")
+        self.gen_algo = gen_algo
+        self.latent: LatentCodeLayout = gen_algo.policy.latent
+        #: the raw layout (demonstrations, metrics, the discriminator); the policy's is ``latent.augmented``
+        self.layout: AgentLayout = self.latent.raw
+        self.device = gen_algo.device if device == "auto" else get_device(device)
+        self.discriminator = GAILDiscriminator(self.layout, disc_hid_sizes, disc_activation).to(self.device)
+        self.disc_optimizer = th.optim.Adam(self.discriminator.parameters(), lr=self.disc_lr)
+        self.normalizer = ReturnNormalizer(gen_algo.gamma, gen_algo.n_envs)
+
+        self.action_mask_fn = action_mask_fn
+        self._env_mask_rule = self._raw_mask_rule(gen_algo.env)
+        self._expert_masks: np.ndarray | None = None
+        self._expert_rows: np.ndarray | None = None
+        self._demos: JointDemos | None = None
+        self.demos = None if demos is None else as_joint_demos(demos, self.layout)
+        self.gen_algo.reward_fn = self._gail_round
+        self.gen_algo.expert_batch_fn = self._expert_batch
+
+    # ------------------------------------------------------------------ env and demonstrations
+    @staticmethod
+    def _wrap_env(venv: VecEnv, code_size: int, code_agent: str | None, seed: int | None) -> LatentCodeVecEnv:
+        if isinstance(venv, LatentCodeVecEnv):
+            return venv
+        if unwrap_vec_wrapper(venv, VecNormalize) is not None:
+            raise ValueError(
+                "CoGAIL does not support VecNormalize: the latent code wrapper must see (and DecPPO store) the raw "
+                "observations; pass the env without VecNormalize"
+            )
+        return LatentCodeVecEnv(venv, code_size=code_size, code_agent=code_agent, seed=seed)
+
+    @staticmethod
+    def _raw_mask_rule(env: VecEnv | None) -> Callable[[np.ndarray], np.ndarray] | None:
+        """The env's mask rule on raw states (the demonstrations' states), if any."""
+        if env is None:
+            return None
+        return action_mask_rule(env.venv if isinstance(env, LatentCodeVecEnv) else env)
+
+    @property
+    def demos(self) -> JointDemos | None:
+        """The expert demonstrations (raw states), for the discriminator, the inverse loss and BC."""
+        return self._demos
+
+    @demos.setter
+    def demos(self, demos: JointDemos | None) -> None:
+        DecAIRL.demos.fset(self, demos)  # type: ignore[attr-defined]
+        self._expert_tensors = None if demos is None else self._state_action_tensors(demos.obs, demos.acts)
+
+    def set_env(self, env: VecEnv, force_reset: bool = True) -> None:
+        """Train on another (compatible) env; it is wrapped with a new code generator (seeded by ``seed``)."""
+        venv = self._wrap_env(as_vec_env(env), self.latent.code_size, self.latent.code_agent, self.seed)
+        self.gen_algo.set_env(venv, force_reset=force_reset)
+        self.normalizer = ReturnNormalizer(self.gen_algo.gamma, venv.num_envs)
+        self._env_mask_rule = self._raw_mask_rule(venv)
+        self.demos = self.demos
+
+    @property
+    def agent_layout(self) -> AgentLayout:
+        """The raw agent layout (what ``predict`` and the metrics read)."""
+        return self.layout
+
+    def _expert_batch(self, n: int) -> tuple[th.Tensor, th.Tensor, np.ndarray | None]:
+        """``n`` usable expert rows for the inverse loss: raw states, the human's actions and the joint masks."""
+        if self._expert_tensors is None or self._expert_rows is None:
+            raise ValueError("the inverse loss needs demonstrations")
+        rows = self._expert_rows
+        idx = self._inv_rng.choice(rows, size=n, replace=n > len(rows))
+        obs, acts = self._expert_tensors[0], self._expert_tensors[1]
+        idx_t = th.as_tensor(idx, device=self.device)
+        human = self.layout.split_actions(acts[idx_t])[self.latent.agent_index]
+        return obs[idx_t], human, None if self._expert_masks is None else self._expert_masks[idx]
+
+    # ------------------------------------------------------------------ behaviour cloning
+    def pretrain_bc(self, n_epochs: int | None = None) -> list[float]:
+        """DecAIRL's behaviour-cloning warm start on the demonstrations with ``z ~ U[-1, 1]^2`` drawn per row.
+
+        Each agent's actor (on ``(s, z)``) maximizes the likelihood of its demonstrated action (the masked categorical
+        for Discrete agents under the demonstrations' masks, the Gaussian for Box agents), as in
+        :meth:`DecAIRL.pretrain_bc`; the codes are drawn once per call from a generator seeded by ``seed``.
+
+        :param n_epochs: passes over the demonstrations (default ``bc_epochs``)
+        :return: the mean loss of each epoch
+        """
+        raw = self._demos
+        if raw is None:
+            raise ValueError("pretrain_bc needs demonstrations; pass demos= or set trainer.demos")
+        rng = np.random.default_rng(None if self.seed is None else self.seed + 3_571)
+        codes = sample_codes(rng, len(raw), self.latent.code_size)
+        self._demos = JointDemos(
+            obs=self.latent.add_code(raw.obs, codes),
+            acts=raw.acts,
+            next_obs=self.latent.add_code(raw.next_obs, codes),
+            dones=raw.dones,
+            episode_index=raw.episode_index,
+            layout=self.latent.augmented,
+            truncated=raw.truncated,
+            action_masks=raw.action_masks,
+            validate=False,
+        )
+        try:
+            return super().pretrain_bc(n_epochs)
+        finally:
+            self._demos = raw
+
+    # ------------------------------------------------------------------ the round
+    def learn(
+        self,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int | None = 1,
+        tb_log_name: str = "CoGAIL",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> CoGAIL:
+        """BC warm start (once, when ``bc_epochs > 0``), then rounds of rollout -> discriminator -> relabel -> PPO.
+
+        :param total_timesteps: env steps to collect in total
+        :param callback: SB3 callback(s), called by the generator as in any SB3 ``learn``
+        :param log_interval: log every this many rounds
+        :param tb_log_name: tensorboard run name
+        :param reset_num_timesteps: start the step count from zero
+        :param progress_bar: show a progress bar
+        """
+        super().learn(total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar)
+        return self
+
+    def _gail_round(
+        self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray, **_: Any
+    ) -> np.ndarray:
+        """DecPPO's reward hook: discriminator epochs on this rollout, then the normalized logit as the reward."""
+        raw = self.latent.strip_code(np.asarray(obs, dtype=np.float32))
+        gen_obs, gen_acts = self._state_action_tensors(raw, acts)
+        epochs = self.disc_warmup_epochs if self.n_rounds < self.disc_warmup_rounds else self.disc_epochs
+        for _ in range(epochs):
+            self._disc_epoch(gen_obs, gen_acts)
+        logits = self.disc_logits(gen_obs, gen_acts)
+        rewards = self.normalizer(logits.cpu().numpy(), dones)
+        self.n_rounds += 1
+        logger = self.gen_algo.logger
+        for key, value in self._disc_stats.items():
+            logger.record(f"disc/{key}", value)
+        logger.record("disc/logit_mean", float(logits.mean()))
+        logger.record("disc/return_std", float(np.sqrt(self.normalizer.rms.var)))
+        return rewards
+
+    def _disc_epoch(self, gen_obs: th.Tensor, gen_acts: th.Tensor) -> None:
+        """One pass over the rollout in batches of ``demo_batch_size`` (full batches), each against as many expert rows."""
+        n_gen = gen_obs.shape[0]
+        n = min(self.demo_batch_size, n_gen)
+        order = self._rng.permutation(n_gen)
+        rows = self._expert_rows
+        obs_e, acts_e = self._expert_tensors[0], self._expert_tensors[1]  # type: ignore[index]
+        for start in range(0, n_gen - n + 1, n):
+            gen_idx = th.as_tensor(order[start : start + n], device=self.device)
+            exp_idx = th.as_tensor(self._rng.choice(rows, size=n, replace=n > len(rows)), device=self.device)
+            alpha = th.as_tensor(self._rng.uniform(size=n), dtype=th.float32, device=self.device)
+            self.disc_step(obs_e[exp_idx], acts_e[exp_idx], gen_obs[gen_idx], gen_acts[gen_idx], alpha)
+
+    def disc_step(
+        self, expert_obs: th.Tensor, expert_acts: th.Tensor, gen_obs: th.Tensor, gen_acts: th.Tensor, alpha: th.Tensor
+    ) -> float:
+        """One discriminator step: ``BCE(expert, 1) + BCE(generator, 0) + gradient penalty`` (official ``update``).
+
+        :return: the loss
+        """
+        disc = self.discriminator
+        disc.train()
+        n = expert_obs.shape[0]
+        logits = disc(th.cat([expert_obs, gen_obs]), th.cat([expert_acts, gen_acts]))
+        expert_logits, gen_logits = logits[:n], logits[n:]
+        bce = F.binary_cross_entropy_with_logits(expert_logits, th.ones_like(expert_logits)) + F.binary_cross_entropy_with_logits(
+            gen_logits, th.zeros_like(gen_logits)
+        )
+        penalty = gradient_penalty(
+            disc.logits_from_inputs,
+            disc.input_vectors(expert_obs, expert_acts),
+            disc.input_vectors(gen_obs, gen_acts),
+            alpha,
+            self.grad_penalty,
+        )
+        loss = bce + penalty
+        self.disc_optimizer.zero_grad()
+        loss.backward()
+        self.disc_optimizer.step()
+        with th.no_grad():
+            self._disc_stats = {
+                "loss": float(bce.detach()),
+                "grad_penalty": float(penalty.detach()),
+                "acc_expert": float((expert_logits > 0).float().mean()),
+                "acc_gen": float((gen_logits < 0).float().mean()),
+            }
+        return float(loss.detach())
+
+    def disc_logits(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
+        """``log D - log(1 - D)`` of raw states and joint actions (eval mode: statistics untouched, no gradient)."""
+        self.discriminator.eval()
+        with th.no_grad():
+            out = self.discriminator(obs, acts)
+        self.discriminator.train()
+        return out
+
+    def generator_reward(self, f: th.Tensor, log_pi: th.Tensor | None = None) -> th.Tensor:
+        """Not used by Co-GAIL (an AIRL notion); its reward is :meth:`reward` scaled by the running return std."""
+        raise NotImplementedError("CoGAIL's generator reward is the GAIL logit (reward()) / sqrt(running var of returns)")
+
+    def discriminator_logits(self, obs: th.Tensor, acts: th.Tensor, *args: Any, **kwargs: Any) -> th.Tensor:
+        """The GAIL discriminator's logit ``D(s, a)`` (no ``s'``, no ``log pi``; further arguments are ignored)."""
+        return self.disc_logits(obs, acts)
+
+    def imitation_reward_net(self, shaped: bool = False) -> Any:
+        """Not available: Co-GAIL's reward is a GAIL discriminator logit, not an AIRL reward net."""
+        raise NotImplementedError("CoGAIL has no AIRL reward net; use CoGAIL.reward(obs, acts)")
+
+    # ------------------------------------------------------------------ what the user gets
+    def _state_action_tensors(self, obs: np.ndarray, acts: np.ndarray) -> tuple[th.Tensor, th.Tensor]:
+        act_dtype = th.long if self.layout.is_discrete else th.float32
+        return (
+            th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device),
+            th.as_tensor(np.asarray(acts), dtype=act_dtype, device=self.device),
+        )
+
+    def _raw_obs(self, observation: np.ndarray) -> np.ndarray:
+        obs = np.asarray(observation, dtype=np.float32)
+        if obs.shape[-1:] == (self.latent.augmented.global_obs_dim,):
+            return self.latent.strip_code(obs)
+        self.layout.check_obs(obs, "obs")
+        return obs
+
+    def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
+        """The GAIL reward ``log D - log(1 - D)`` (the discriminator's logit, unscaled) of raw states and joint actions."""
+        raw = self._raw_obs(obs)
+        single = raw.ndim == 1
+        obs_t, acts_t = self._state_action_tensors(
+            raw.reshape(-1, raw.shape[-1]), np.asarray(acts).reshape(-1, self.layout.joint_action_dim)
+        )
+        out = self.disc_logits(obs_t, acts_t).cpu().numpy()
+        return out[0] if single else out
+
+    def predict(
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+        action_masks: np.ndarray | None = None,
+        **kwargs: Any,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """Joint actions of the co-policy on raw global states (SB3's ``predict``), for metrics and rollouts.
+
+        The code is ``z = 0`` (the centre of the codes seen in training) unless ``state = (z [B, code_size],)`` is
+        given; ``state`` is returned unchanged and ``episode_start`` is not used. Augmented observations
+        (``[s, z]``, as the training env returns) are taken as they are.
+
+        :param observation: raw global states ``[B, d]`` or ``[d]`` (or augmented ones)
+        :param state: ``(z,)`` codes per row, or ``None``
+        :param episode_start: unused
+        :param deterministic: most likely actions
+        :param action_masks: joint action masks ``[B, sum_i n_i]``
+        """
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        obs = obs.reshape(-1, obs.shape[-1])
+        if obs.shape[-1] != self.latent.augmented.global_obs_dim:
+            self.layout.check_obs(obs, "observation")
+            codes = np.zeros((obs.shape[0], self.latent.code_size), dtype=np.float32)
+            if state is not None:
+                codes = np.asarray(state[0], dtype=np.float32).reshape(obs.shape[0], self.latent.code_size)
+            obs = self.latent.add_code(obs, codes)
+        actions, _ = self.gen_algo.predict(obs, deterministic=deterministic, action_masks=action_masks)
+        return (actions[0] if single else actions), state
+
+    def agent_policy(self, name: str) -> CoGAILAgentPolicy:  # type: ignore[override]
+        """One agent's policy for deployment next to a person: global state in, ``z`` recovered from the human.
+
+        See :class:`CoGAILAgentPolicy` (not decentralized: the actor reads the whole global state).
+        """
+        recognition = RecognitionNet(
+            self.layout.global_obs_dim, self.layout.action_spaces[self.latent.agent_index], self.latent.code_size,
+            self.gen_algo.policy.recognition_hidden,
+        )
+        recognition.load_state_dict({k: v.detach().cpu().clone() for k, v in self.gen_algo.policy.recognition.state_dict().items()})
+        return CoGAILAgentPolicy(self.gen_algo.agent_policy(name), recognition, self.latent)
+
+    @property
+    def policies(self) -> dict[str, CoGAILAgentPolicy]:  # type: ignore[override]
+        """Every agent's deployment policy (:meth:`agent_policy`)."""
+        return {agent: self.agent_policy(agent) for agent in self.layout.agents}
+
+    # ------------------------------------------------------------------ persistence
+    def _config(self) -> dict[str, Any]:
+        return {
+            "format": _FORMAT,
+            "latent": self.latent.to_dict(),
+            "discriminator": self.discriminator.config(),
+            "demo_batch_size": self.demo_batch_size,
+            "disc_epochs": self.disc_epochs,
+            "disc_warmup_rounds": self.disc_warmup_rounds,
+            "disc_warmup_epochs": self.disc_warmup_epochs,
+            "disc_lr": self.disc_lr,
+            "grad_penalty": self.grad_penalty,
+            "seed": self.seed,
+            "bc_epochs": self.bc_epochs,
+            "bc_batch_size": self.bc_batch_size,
+            "bc_lr": self.bc_lr,
+            "bc_done": self.bc_done,
+            "n_rounds": self.n_rounds,
+        }
+
+    def save(self, path: str | pathlib.Path) -> None:
+        """Write one zip (atomically): ``co_gail.json`` (configuration), ``generator.zip`` (``DecPPO.save``; the policy
+        holds the recognition net) and ``tensors.pth`` (state dicts of the discriminator, its optimizer and the
+        return normalizer, read back with ``weights_only=True``). Demonstrations are not stored.
+
+        :param path: the file (``.zip`` is added when missing)
+        """
+        path = pathlib.Path(path)
+        if path.suffix != ".zip":
+            path = path.with_name(path.name + ".zip")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        gen_buffer = io.BytesIO()
+        self.gen_algo.save(gen_buffer)
+        tensors = io.BytesIO()
+        th.save(
+            {
+                "discriminator": self.discriminator.state_dict(),
+                "disc_optimizer": self.disc_optimizer.state_dict(),
+                "return_normalizer": self.normalizer.state_dict(),
+            },
+            tensors,
+        )
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+        os.close(fd)
+        try:
+            with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+                archive.writestr("co_gail.json", json.dumps(self._config(), indent=2))
+                archive.writestr("generator.zip", gen_buffer.getvalue())
+                archive.writestr("tensors.pth", tensors.getvalue())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.remove(tmp)
+            raise
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls,
+        path: str | pathlib.Path,
+        env: VecEnv | gym.Env | str | None = None,
+        demos: DemosLike | None = None,
+        device: th.device | str = "auto",
+        **kwargs: Any,
+    ) -> CoGAIL:
+        """Load a trainer written by :meth:`save`.
+
+        :param path: the zip
+        :param env: the raw joint env to continue training on (optional for prediction); it is wrapped with the code
+        :param demos: demonstrations to continue training with (optional)
+        :param device: torch device
+        :param kwargs: further ``DecPPO.load`` arguments
+        """
+        path = pathlib.Path(path)
+        if not path.exists() and path.with_name(path.name + ".zip").exists():
+            path = path.with_name(path.name + ".zip")
+        try:
+            with zipfile.ZipFile(path) as archive:
+                config = json.loads(archive.read("co_gail.json"))
+                gen_bytes = archive.read("generator.zip")
+                tensors = th.load(io.BytesIO(archive.read("tensors.pth")), map_location="cpu", weights_only=True)
+        except (zipfile.BadZipFile, KeyError, json.JSONDecodeError) as error:
+            raise ValueError(f"{path} is not a CoGAIL file written by CoGAIL.save: {error}") from error
+        if config.get("format") != _FORMAT:
+            raise ValueError(f"{path} has format {config.get('format')!r}, expected {_FORMAT!r}")
+        latent = LatentCodeLayout.from_dict(config["latent"])
+        venv = None
+        if env is not None:
+            venv = cls._wrap_env(as_vec_env(env), latent.code_size, latent.code_agent, config["seed"])
+        gen_algo = CoGAILPPO.load(io.BytesIO(gen_bytes), env=venv, device=device, **kwargs)
+        disc = config["discriminator"]
+        trainer = cls(
+            None,
+            demos,
+            gen_algo=gen_algo,
+            demo_batch_size=config["demo_batch_size"],
+            disc_epochs=config["disc_epochs"],
+            disc_warmup_rounds=config["disc_warmup_rounds"],
+            disc_warmup_epochs=config["disc_warmup_epochs"],
+            disc_lr=config["disc_lr"],
+            disc_hid_sizes=disc["hid_sizes"],
+            disc_activation=disc["activation"],
+            grad_penalty=config["grad_penalty"],
+            seed=config["seed"],
+            device=device,
+            bc_epochs=config["bc_epochs"],
+            bc_batch_size=config["bc_batch_size"],
+            bc_lr=config["bc_lr"],
+        )
+        trainer.discriminator.load_state_dict(tensors["discriminator"])
+        trainer.disc_optimizer.load_state_dict(tensors["disc_optimizer"])
+        trainer.normalizer.load_state_dict(tensors["return_normalizer"])
+        trainer.bc_done = bool(config["bc_done"])
+        trainer.n_rounds = int(config["n_rounds"])
+        return trainer
