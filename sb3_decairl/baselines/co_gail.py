@@ -748,11 +748,12 @@ class CoGAIL(DecAIRL):
         logits = self.disc_logits(gen_obs, gen_acts)
         rewards = self.normalizer(logits.cpu().numpy(), dones)
         self.n_rounds += 1
-        logger = self.gen_algo.logger
-        for key, value in self._disc_stats.items():
-            logger.record(f"disc/{key}", value)
-        logger.record("disc/logit_mean", float(logits.mean()))
-        logger.record("disc/return_std", float(np.sqrt(self.normalizer.rms.var)))
+        if getattr(self.gen_algo, "_logger", None) is not None:
+            logger = self.gen_algo.logger
+            for key, value in self._disc_stats.items():
+                logger.record(f"disc/{key}", value)
+            logger.record("disc/logit_mean", float(logits.mean()))
+            logger.record("disc/return_std", float(np.sqrt(self.normalizer.rms.var)))
         return rewards
 
     def _disc_epoch(self, gen_obs: th.Tensor, gen_acts: th.Tensor) -> None:
