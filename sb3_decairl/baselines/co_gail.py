@@ -391,6 +391,39 @@ class CoGAILPPO(DecPPO):
             return -self.inv_coef * dist.log_prob(human_actions.reshape(-1).long()).mean()
         return self.inv_coef * th.linalg.vector_norm(dist.mode() - human_actions, dim=-1).mean()
 
+    def predict(  # type: ignore[override]
+        self,
+        observation: np.ndarray,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+        action_masks: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """Joint actions on raw global states with ``z = 0`` (or ``state = (z [B, code_size],)``), or on augmented ones.
+
+        Raw states are what SB3's and the package's callbacks (``EvalCallback``, ``LBACallback``) pass to
+        ``model.predict``; augmented observations (``[s, z]``, as the training env returns them) are used as they are.
+        ``state`` is returned unchanged; ``episode_start`` is not used.
+
+        :param observation: raw global states ``[B, d]`` or ``[d]`` (or augmented ones)
+        :param state: ``(z,)`` codes per row, or ``None``
+        :param episode_start: unused
+        :param deterministic: most likely actions
+        :param action_masks: joint action masks ``[B, sum_i n_i]``
+        """
+        latent = self.policy.latent
+        obs = np.asarray(observation, dtype=np.float32)
+        single = obs.ndim == 1
+        obs = obs.reshape(-1, obs.shape[-1])
+        if obs.shape[-1] != latent.augmented.global_obs_dim:
+            latent.raw.check_obs(obs, "observation")
+            codes = np.zeros((obs.shape[0], latent.code_size), dtype=np.float32)
+            if state is not None:
+                codes = np.asarray(state[0], dtype=np.float32).reshape(obs.shape[0], latent.code_size)
+            obs = latent.add_code(obs, codes)
+        actions, _ = super().predict(obs, deterministic=deterministic, action_masks=action_masks)
+        return (actions[0] if single else actions), state
+
     def _log_training(self, history: list[dict[str, th.Tensor]], *args: Any) -> None:
         super()._log_training(history, *args)
         for key in ("code_loss", "inv_loss"):
@@ -870,17 +903,7 @@ class CoGAIL(DecAIRL):
         :param deterministic: most likely actions
         :param action_masks: joint action masks ``[B, sum_i n_i]``
         """
-        obs = np.asarray(observation, dtype=np.float32)
-        single = obs.ndim == 1
-        obs = obs.reshape(-1, obs.shape[-1])
-        if obs.shape[-1] != self.latent.augmented.global_obs_dim:
-            self.layout.check_obs(obs, "observation")
-            codes = np.zeros((obs.shape[0], self.latent.code_size), dtype=np.float32)
-            if state is not None:
-                codes = np.asarray(state[0], dtype=np.float32).reshape(obs.shape[0], self.latent.code_size)
-            obs = self.latent.add_code(obs, codes)
-        actions, _ = self.gen_algo.predict(obs, deterministic=deterministic, action_masks=action_masks)
-        return (actions[0] if single else actions), state
+        return self.gen_algo.predict(observation, state, episode_start, deterministic, action_masks=action_masks, **kwargs)
 
     def agent_policy(self, name: str) -> CoGAILAgentPolicy:  # type: ignore[override]
         """One agent's policy for deployment next to a person: global state in, ``z`` recovered from the human.

@@ -10,6 +10,8 @@ import pytest
 import torch as th
 import torch.nn.functional as F
 from gymnasium import spaces
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import KVWriter, Logger
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_decairl.baselines import CoGAIL
@@ -22,6 +24,7 @@ from sb3_decairl.baselines.co_gail import (
     gradient_penalty,
 )
 from sb3_decairl.baselines.latent import LatentCodeLayout, LatentCodeVecEnv
+from sb3_decairl.common.callbacks import LBACallback
 from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.metrics import evaluate_team, lba
 from sb3_decairl.envs.onion_model import N_ACTIONS
@@ -368,6 +371,42 @@ def test_options_are_checked(demos):
         small_trainer(demos, policy_kwargs={"actor_obs": "local"})
     with pytest.raises(ValueError, match="demo_batch_size"):
         small_trainer(demos, demo_batch_size=0)
+
+
+class _Capture(KVWriter):
+    def __init__(self) -> None:
+        self.dumps: list[dict] = []
+
+    def write(self, key_values, key_excluded, step=0) -> None:
+        self.dumps.append(dict(key_values))
+
+
+class _CountSteps(BaseCallback):
+    def __init__(self) -> None:
+        super().__init__()
+        self.steps = 0
+
+    def _on_step(self) -> bool:
+        self.steps += 1
+        return True
+
+
+def test_callbacks_and_logging_run_through_the_generator(demos):
+    """SB3 callbacks and the package's LBACallback (which asks ``model.predict`` on raw states) work, and the Co-GAIL
+    losses and discriminator statistics are logged."""
+    trainer = small_trainer(demos)
+    capture = _Capture()
+    trainer.set_logger(Logger(None, [capture]))
+    counter = _CountSteps()
+    held = demos.subsample(200, seed=1)
+    tracker = LBACallback(held.obs, held.acts, held.layout, onion_action_masks(held.obs))
+    trainer.learn(2 * 4 * 32, callback=[counter, tracker])
+    assert counter.steps == 2 * 32 and len(tracker.history) == 3
+    assert all(0.0 <= h[agent] <= 1.0 for h in tracker.history for agent in ("robot", "human"))
+    keys = set().union(*capture.dumps)
+    for key in ("train/code_loss", "train/inv_loss", "disc/loss", "disc/grad_penalty", "disc/return_std", "bc/loss"):
+        assert key in keys, key
+    assert all(np.isfinite(d[k]) for d in capture.dumps for k in d if k.startswith(("train/code", "train/inv", "disc/")))
 
 
 # ---------------------------------------------------------------------- learning
