@@ -984,6 +984,7 @@ class CoGAIL(DecAIRL):
         env: VecEnv | gym.Env | str | None = None,
         demos: DemosLike | None = None,
         device: th.device | str = "auto",
+        action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
         **kwargs: Any,
     ) -> CoGAIL:
         """Load a trainer written by :meth:`save`.
@@ -992,6 +993,7 @@ class CoGAIL(DecAIRL):
         :param env: the raw joint env to continue training on (optional for prediction); it is wrapped with the code
         :param demos: demonstrations to continue training with (optional)
         :param device: torch device
+        :param action_mask_fn: the masks function the trainer was built with, if any (not saved)
         :param kwargs: further ``DecPPO.load`` arguments
         """
         path = pathlib.Path(path)
@@ -1024,6 +1026,7 @@ class CoGAIL(DecAIRL):
             disc_hid_sizes=disc["hid_sizes"],
             disc_activation=disc["activation"],
             grad_penalty=config["grad_penalty"],
+            action_mask_fn=action_mask_fn,
             seed=config["seed"],
             device=device,
             bc_epochs=config["bc_epochs"],
