@@ -1,8 +1,9 @@
-"""The paper's baselines, built from the package's parts: MA-AIRL, Co-GAIL, behaviour cloning, and SB3 PPO over
-SuperSuit (the comparator SB3 users run today)."""
+"""The paper's baselines, built from the package's parts (DESIGN 7): MA-AIRL, Co-GAIL, behaviour cloning, and SB3
+PPO over SuperSuit (the comparator SB3 users run today)."""
 
 from sb3_decairl.baselines.bc import BC
+from sb3_decairl.baselines.co_gail import CoGAIL
 from sb3_decairl.baselines.ma_airl import MAAIRL
 from sb3_decairl.baselines.supersuit_ppo import SuperSuitPPO
 
-__all__ = ["BC", "MAAIRL", "SuperSuitPPO"]
+__all__ = ["BC", "CoGAIL", "MAAIRL", "SuperSuitPPO"]
