@@ -289,8 +289,9 @@ def test_demo_rows_with_forbidden_actions_are_left_out(demos):
     masks = onion_action_masks(demos.obs)
     bad = np.flatnonzero(~masks[:, :N_ACTIONS].all(axis=1))[:5]
     acts[bad, 0] = [np.flatnonzero(~m[:N_ACTIONS])[0] for m in masks[bad]]
+    # without recorded masks (recorded ones would refuse these rows outright), so the env's mask rule judges them
     corrupted = JointDemos(demos.obs, acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout,
-                           truncated=demos.truncated, action_masks=demos.action_masks, validate=False)
+                           truncated=demos.truncated, action_masks=None)
     with pytest.warns(UserWarning, match="forbids"):
         trainer = small_trainer(corrupted)
     assert not np.isin(bad, trainer._expert_rows).any()
