@@ -27,7 +27,7 @@ import io
 import json
 import os
 import pathlib
-import tempfile
+import warnings
 import zipfile
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, ClassVar
@@ -47,11 +47,14 @@ from torch import nn
 from sb3_decairl.baselines.latent import DEFAULT_CODE_SIZE, LatentCodeLayout, LatentCodeVecEnv, sample_codes
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env
+from sb3_decairl.common.model_io import read_json_member, read_tensor_member, register_model_class
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_ROLLOUT_SIZE, DecAIRL, as_joint_demos
 from sb3_decairl.dec_airl.reward_nets import StateActionRewardNet, activation_name
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.buffers import DecRolloutBufferSamples
+from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
 from sb3_decairl.dec_ppo.local_policy import LocalPolicy
 from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy
 
@@ -73,6 +76,12 @@ class LinearDecay:
 
     def __repr__(self) -> str:
         return f"LinearDecay({self.initial})"
+
+
+def _decay_of(config: dict[str, Any]) -> dict[str, Any]:
+    """The generator's linear learning-rate decay as saved (none when it had a constant or another schedule)."""
+    start = config.get("learning_rate_decay_from")
+    return {} if start is None else {"learning_rate": LinearDecay(start)}
 
 
 #: Generator defaults, the official ``configs/exp1_config.py`` scaled to a 300k-step budget: lr 3e-4 with linear decay,
@@ -268,6 +277,7 @@ class ReturnNormalizer:
 
 
 # ---------------------------------------------------------------------- the generator
+@register_model_class
 class CoGAILPolicy(DecActorCriticPolicy):
     """DecActorCriticPolicy on ``(s, z)`` with actors on the global state and the recognition net ``q(z | s, a_H)``.
 
@@ -943,39 +953,37 @@ class CoGAIL(DecAIRL):
         }
 
     def save(self, path: str | pathlib.Path) -> None:
-        """Write one zip (atomically): ``co_gail.json`` (configuration), ``generator.zip`` (``DecPPO.save``; the policy
-        holds the recognition net) and ``tensors.pth`` (state dicts of the discriminator, its optimizer and the
-        return normalizer, read back with ``weights_only=True``). Demonstrations are not stored.
+        """Write one zip (atomically), nothing in it pickled: ``co_gail.json`` (configuration and the generator as
+        JSON, :func:`~sb3_decairl.dec_ppo.json_state.dec_ppo_to_json`), ``generator.pth`` (the policy, which holds
+        the recognition net, and its optimizer) and ``tensors.pth`` (the discriminator, its optimizer and the return
+        normalizer). Demonstrations are not stored.
 
         :param path: the file (``.zip`` is added when missing)
         """
         path = pathlib.Path(path)
         if path.suffix != ".zip":
             path = path.with_name(path.name + ".zip")
+        decay = self.gen_algo.learning_rate if isinstance(self.gen_algo.learning_rate, LinearDecay) else None
+        with warnings.catch_warnings():
+            if decay is not None:  # the decay is stored below and rebuilt on load, not lost
+                warnings.filterwarnings("ignore", message="learning_rate of the generator change")
+            generator, gen_tensors = dec_ppo_to_json(self.gen_algo)
+        config = {**self._config(), "generator": generator, "code_coef": self.gen_algo.code_coef,
+                  "inv_coef": self.gen_algo.inv_coef, "learning_rate_decay_from": None if decay is None else decay.initial}
+        tensors = {
+            "discriminator": self.discriminator.state_dict(),
+            "disc_optimizer": self.disc_optimizer.state_dict(),
+            "return_normalizer": self.normalizer.state_dict(),
+        }
+        archive = io.BytesIO()
+        with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("co_gail.json", json.dumps(config, indent=2))
+            for member, data in (("generator.pth", gen_tensors), ("tensors.pth", tensors)):
+                buffer = io.BytesIO()
+                th.save(data, buffer)
+                zf.writestr(member, buffer.getvalue())
         path.parent.mkdir(parents=True, exist_ok=True)
-        gen_buffer = io.BytesIO()
-        self.gen_algo.save(gen_buffer)
-        tensors = io.BytesIO()
-        th.save(
-            {
-                "discriminator": self.discriminator.state_dict(),
-                "disc_optimizer": self.disc_optimizer.state_dict(),
-                "return_normalizer": self.normalizer.state_dict(),
-            },
-            tensors,
-        )
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-        os.close(fd)
-        try:
-            with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as archive:
-                archive.writestr("co_gail.json", json.dumps(self._config(), indent=2))
-                archive.writestr("generator.zip", gen_buffer.getvalue())
-                archive.writestr("tensors.pth", tensors.getvalue())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.remove(tmp)
-            raise
+        atomic_write(path, archive.getvalue())
 
     @classmethod
     def load(  # type: ignore[override]
@@ -987,32 +995,37 @@ class CoGAIL(DecAIRL):
         action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
         **kwargs: Any,
     ) -> CoGAIL:
-        """Load a trainer written by :meth:`save`.
+        """Load a trainer written by :meth:`save`, without unpickling anything (JSON, and tensors read with
+        ``weights_only=True``; a member that is not what it should be is a ``ValueError`` naming it).
 
         :param path: the zip
         :param env: the raw joint env to continue training on (optional for prediction); it is wrapped with the code
         :param demos: demonstrations to continue training with (optional)
         :param device: torch device
         :param action_mask_fn: the masks function the trainer was built with, if any (not saved)
-        :param kwargs: further ``DecPPO.load`` arguments
+        :param kwargs: replacements of saved generator hyperparameters, as for :meth:`DecAIRL.load`
         """
         path = pathlib.Path(path)
         if not path.exists() and path.with_name(path.name + ".zip").exists():
             path = path.with_name(path.name + ".zip")
         try:
             with zipfile.ZipFile(path) as archive:
-                config = json.loads(archive.read("co_gail.json"))
-                gen_bytes = archive.read("generator.zip")
-                tensors = th.load(io.BytesIO(archive.read("tensors.pth")), map_location="cpu", weights_only=True)
-        except (zipfile.BadZipFile, KeyError, json.JSONDecodeError) as error:
+                config = read_json_member(archive, "co_gail.json", str(path))
+                if not isinstance(config, dict) or config.get("format") != _FORMAT:
+                    found = config.get("format") if isinstance(config, dict) else type(config).__name__
+                    raise ValueError(f"{str(path)!r} has format {found!r}, expected {_FORMAT!r} (a CoGAIL file)")
+                gen_tensors = read_tensor_member(archive, "generator.pth", str(path))
+                tensors = read_tensor_member(archive, "tensors.pth", str(path))
+        except (zipfile.BadZipFile, OSError) as error:
             raise ValueError(f"{path} is not a CoGAIL file written by CoGAIL.save: {error}") from error
-        if config.get("format") != _FORMAT:
-            raise ValueError(f"{path} has format {config.get('format')!r}, expected {_FORMAT!r}")
         latent = LatentCodeLayout.from_dict(config["latent"])
         venv = None
         if env is not None:
             venv = cls._wrap_env(as_vec_env(env), latent.code_size, latent.code_agent, config["seed"])
-        gen_algo = CoGAILPPO.load(io.BytesIO(gen_bytes), env=venv, device=device, **kwargs)
+        gen_algo = dec_ppo_from_json(
+            config["generator"], gen_tensors, venv, device=device, algo_class=CoGAILPPO,
+            overrides={"code_coef": config["code_coef"], "inv_coef": config["inv_coef"], **_decay_of(config), **kwargs},
+        )
         disc = config["discriminator"]
         trainer = cls(
             None,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import json
 import zipfile
 
 import numpy as np
@@ -306,8 +307,12 @@ def test_save_load_round_trip(demos, tmp_path):
     trainer.save(tmp_path / "cogail")
     path = tmp_path / "cogail.zip"
     with zipfile.ZipFile(path) as archive:
-        assert sorted(archive.namelist()) == ["co_gail.json", "generator.zip", "tensors.pth"]
+        assert sorted(archive.namelist()) == ["co_gail.json", "generator.pth", "tensors.pth"]
         tensors = th.load(io.BytesIO(archive.read("tensors.pth")), weights_only=True)
+        generator = th.load(io.BytesIO(archive.read("generator.pth")), weights_only=True)
+        config = json.loads(archive.read("co_gail.json"))
+    assert any(k.startswith("recognition.") for k in generator["policy"])  # q is saved with the policy
+    assert config["learning_rate_decay_from"] == trainer.gen_algo.learning_rate.initial
     assert set(tensors) == {"discriminator", "disc_optimizer", "return_normalizer"}
     loaded = CoGAIL.load(path)
     obs = demos.obs[:300]
