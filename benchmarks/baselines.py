@@ -3,7 +3,8 @@
 Per seed, every method gets the same demonstrations (``--pairs`` expert pairs recorded with that seed, as in
 ``onion_end_of_budget.py``) and the same budget (``--timesteps`` env steps; BC, which takes no env steps, fits
 on as many demonstration rows), is built with its package defaults through its public API
-(``Method(OnionSortingVecEnv(32, seed=s), demos, seed=s).learn(T)``), and is measured on what it returns (no
+(``Method(OnionSortingVecEnv(32, seed=s), demos, seed=s).learn(T)``; SB3 PPO over SuperSuit gets the env id, whose
+PettingZoo env it converts itself, 32 copies by default), and is measured on what it returns (no
 early stop, no selection) with ``evaluate_onion``: LBA per agent on the held-out demonstration states and on every
 expert-reachable joint state, adverse interactions over the 2,304 combinations and over the reachable states,
 episode reward (100 episodes), team precision/recall (the human following the expert, the robot the learned
@@ -69,7 +70,9 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     held_out = record_onion_demos(n_pairs=2000, seed=10_000 + seed)
     start = time.perf_counter()
     cls = method_class(job["method"])
-    model = cls(OnionSortingVecEnv(32, seed=seed), demos, seed=seed).learn(job["timesteps"])
+    # SB3 PPO over SuperSuit converts the PettingZoo env itself (from the id); the others take the batched joint env
+    env = "sb3_decairl/OnionSorting-v0" if job["method"] == "supersuit_ppo" else OnionSortingVecEnv(32, seed=seed)
+    model = cls(env, demos, seed=seed).learn(job["timesteps"])
     seconds = time.perf_counter() - start
     results = evaluate_onion(model, held_out, n_episodes=100, eps=job["eps"], seed=seed)
     out: dict[str, Any] = {"method": job["method"], "seed": seed, "seconds": seconds, "timesteps": int(model.num_timesteps)}
