@@ -17,6 +17,8 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from sb3_decairl.algorithms import ALGORITHMS
+
 DOMAINS = ("onion",)
 #: exit status of a user error (bad option value, unusable path), as argparse uses for usage errors
 USAGE_ERROR = 2
@@ -177,20 +179,46 @@ def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
     return {"pairs": len(demos), "episodes": demos.n_episodes, "expert": expert_row}
 
 
+#: the options of ``train`` each algorithm takes (the others are refused before any work)
+_ALGO_OPTIONS = {
+    "dec_airl": {"actor_obs", "gen_reward"},
+    "ma_airl": {"gen_reward"},
+    "co_gail": set(),
+    "bc": {"actor_obs"},
+    "supersuit_ppo": {"gen_reward"},
+}
+
+
+def _check_algo_options(args: argparse.Namespace) -> None:
+    """Refuse options the chosen algorithm has no use for (MA-AIRL's and Co-GAIL's actors read the global state,
+    Co-GAIL's reward is GAIL's, BC has none)."""
+    algo = getattr(args, "algo", "dec_airl")
+    for option in ("actor_obs", "gen_reward"):
+        if getattr(args, option) is not None and option not in _ALGO_OPTIONS[algo]:
+            raise UsageError(f"--{option.replace('_', '-')} does not apply to --algo {algo}")
+
+
 def _train(demos_path: str, args: argparse.Namespace, callback: Any = None) -> Any:
     import torch
 
-    from sb3_decairl import DecAIRL
+    from sb3_decairl.algorithms import algorithm_class
 
     torch.set_num_threads(1)  # small nets: one thread is fastest (DESIGN 8), and two runs side by side don't thrash
-    trainer = DecAIRL("sb3_decairl/OnionSorting-v0", demos_path, n_envs=args.n_envs, seed=args.seed,
-                      policy_kwargs={"actor_obs": args.actor_obs}, gen_reward=args.gen_reward, verbose=args.verbose)
+    algo = getattr(args, "algo", "dec_airl")
+    kwargs: dict[str, Any] = {"seed": args.seed, "verbose": args.verbose}
+    kwargs["n_copies" if algo == "supersuit_ppo" else "n_envs"] = args.n_envs
+    if "actor_obs" in _ALGO_OPTIONS[algo]:
+        kwargs["policy_kwargs"] = {"actor_obs": args.actor_obs or "local"}
+    if "gen_reward" in _ALGO_OPTIONS[algo]:
+        kwargs["gen_reward"] = args.gen_reward or "airl"
+    trainer = algorithm_class(algo)("sb3_decairl/OnionSorting-v0", demos_path, **kwargs)
     trainer.learn(args.timesteps, callback=callback, progress_bar=not args.no_progress)
     return trainer
 
 
 def cmd_train(args: argparse.Namespace) -> dict[str, Any]:
-    """Train Dec-AIRL on a demonstrations file and save the trainer."""
+    """Train Dec-AIRL (or a baseline, ``--algo``) on a demonstrations file and save the trainer."""
+    _check_algo_options(args)
     check_input_file(args.demos, "demonstrations")
     check_output_file(args.output, "--output")
     output = _model_path(args.output)
@@ -198,7 +226,8 @@ def cmd_train(args: argparse.Namespace) -> dict[str, Any]:
     start = time.perf_counter()
     trainer = _train(args.demos, args)
     _write_or_recover(trainer.save, output, "the trained model")
-    print(f"trained for {trainer.num_timesteps} env steps in {time.perf_counter() - start:.1f} s -> {output}")
+    unit = "demonstration rows" if args.algo == "bc" else "env steps"  # BC takes no env steps
+    print(f"trained for {trainer.num_timesteps} {unit} in {time.perf_counter() - start:.1f} s -> {output}")
     return {"timesteps": trainer.num_timesteps}
 
 
@@ -214,8 +243,9 @@ def _print_evaluation(results: dict[str, dict[str, Any]]) -> None:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
-    """Evaluate a trained model with the DESIGN 6 metrics, with and without perception noise."""
-    from sb3_decairl import DecAIRL
+    """Evaluate a trained model (of any algorithm: the file says which) with the DESIGN 6 metrics, with and
+    without perception noise."""
+    from sb3_decairl.algorithms import load_trainer
     from sb3_decairl.common.demos import JointDemos
     from sb3_decairl.tasks import evaluate_onion
 
@@ -224,7 +254,7 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
         check_input_file(args.demos, "--demos")
     if args.json:
         check_output_file(args.json, "--json")
-    trainer = DecAIRL.load(args.model)
+    trainer = load_trainer(args.model)
     demos = JointDemos.load(args.demos) if args.demos else None
     results = evaluate_onion(trainer, demos, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
     _print_evaluation(results)
@@ -312,10 +342,10 @@ def _plot_lba(
 def _add_train_options(parser: argparse.ArgumentParser, timesteps: int) -> None:
     parser.add_argument("--timesteps", type=POSITIVE_INT, default=timesteps, help="env steps of training (default: %(default)s)")
     parser.add_argument("--n-envs", type=POSITIVE_INT, default=32, help="parallel env copies (default: %(default)s)")
-    parser.add_argument("--actor-obs", choices=("local", "global"), default="local",
-                        help="local: Dec-AIRL (default); global: the MMDP ablation")
-    parser.add_argument("--gen-reward", choices=("airl", "softplus", "shaped"), default="airl",
-                        help="generator reward (default: %(default)s)")
+    parser.add_argument("--actor-obs", choices=("local", "global"), default=None,
+                        help="local: Dec-AIRL (default); global: the MMDP ablation (dec_airl and bc)")
+    parser.add_argument("--gen-reward", choices=("airl", "softplus", "shaped"), default=None,
+                        help="generator reward of the AIRL algorithms (default: airl)")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--verbose", type=NON_NEGATIVE_INT, default=0, help="SB3 verbosity (default: %(default)s)")
 
@@ -333,8 +363,10 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--output", default="onion_demos.npz", help="output file (default: %(default)s)")
     rec.set_defaults(func=cmd_record)
 
-    tr = sub.add_parser("train", help="train Dec-AIRL from a demonstrations file", description=cmd_train.__doc__)
+    tr = sub.add_parser("train", help="train Dec-AIRL (or a baseline) from a demonstrations file", description=cmd_train.__doc__)
     tr.add_argument("demos", help="demonstrations .npz (from `sb3-decairl record`)")
+    tr.add_argument("--algo", choices=sorted(ALGORITHMS), default="dec_airl",
+                    help="dec_airl (default) or a baseline: ma_airl, co_gail, bc, supersuit_ppo")
     tr.add_argument("--env", choices=DOMAINS, default="onion", help="domain (default: %(default)s)")
     tr.add_argument("--seed", type=NON_NEGATIVE_INT, default=0, help="seed (default: %(default)s)")
     tr.add_argument("--output", default="dec_airl_onion.zip", help="model file (default: %(default)s)")

@@ -104,7 +104,8 @@ def test_bad_model_path_exits_2(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["evaluate", str(bad), "--json", str(tmp_path / "e.json")])
     assert exit_info.value.code == 2
-    assert "DecAIRL" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "not a trainer file" in err and "bad.zip" in err  # evaluate reads any algorithm's file
 
 
 def test_invalid_choice_is_a_usage_error(capsys):

@@ -52,10 +52,16 @@ from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, build_rew
 _FORMAT = "sb3_decairl.SuperSuitPPO/1"
 
 
-def parallel_env_factory(env: str | ParallelEnv | Callable[[], ParallelEnv]) -> Callable[[], ParallelEnv]:
-    """A factory of the PettingZoo parallel env behind ``env``: a joint env id (its ``JointEnv``'s parallel env
-    class, rebuilt with no arguments), a ``ParallelEnv`` class or factory, or a ``ParallelEnv`` (used as the
-    template: SuperSuit copies it)."""
+def parallel_env_factory(env: str | ParallelEnv | Callable[[], ParallelEnv] | VecEnv) -> Callable[[], ParallelEnv]:
+    """A factory of the PettingZoo parallel env behind ``env``: a joint env id or a VecEnv of joint envs (their
+    ``JointEnv``'s parallel env class, rebuilt with no arguments), a ``ParallelEnv`` class or factory, or a
+    ``ParallelEnv`` (used as the template: SuperSuit copies it)."""
+    if isinstance(env, VecEnv):
+        try:
+            parallel = env.get_attr("parallel_env", [0])[0]
+        except AttributeError as error:
+            raise TypeError("a VecEnv given to SuperSuitPPO must hold JointEnvs (with a parallel_env)") from error
+        return type(parallel)
     if isinstance(env, str):
         joint = gym.make(env).unwrapped
         parallel = getattr(joint, "parallel_env", None)
@@ -133,8 +139,10 @@ class SuperSuitPPO:
     -> joint actions), ``save``/``load``, ``agent_policy``, ``reward``, callbacks, progress bar, tensorboard.
     ``T`` counts joint env steps, as for DecAIRL (PPO itself counts ``n_agents`` entries per joint step).
 
-    :param env: a joint env id (``"sb3_decairl/OnionSorting-v0"``), a PettingZoo ``ParallelEnv`` or its factory
+    :param env: a joint env id (``"sb3_decairl/OnionSorting-v0"``), a PettingZoo ``ParallelEnv`` or its factory, or a
+        VecEnv of joint envs (as rl-zoo3 builds; only its parallel env's class is used)
     :param demos: the expert demonstrations (as :class:`~sb3_decairl.DecAIRL` takes them)
+    :param policy: SB3 PPO's policy (``"MlpPolicy"``)
     :param n_copies: env copies (``n_copies * n_agents`` PPO entries)
     :param demo_batch_size: expert rows (and as many rollout rows) per discriminator step
     :param n_disc_updates_per_round: discriminator steps per rollout
@@ -152,8 +160,9 @@ class SuperSuitPPO:
 
     def __init__(
         self,
-        env: str | ParallelEnv | Callable[[], ParallelEnv],
+        env: str | ParallelEnv | Callable[[], ParallelEnv] | VecEnv,
         demos: Any,
+        policy: str | type = "MlpPolicy",
         n_copies: int = 32,
         demo_batch_size: int = 1024,
         n_disc_updates_per_round: int = 2,
@@ -177,6 +186,8 @@ class SuperSuitPPO:
                 f"n_copies and demo_batch_size must be >= 1 and n_disc_updates_per_round >= 0, got {n_copies}, "
                 f"{demo_batch_size} and {n_disc_updates_per_round}"
             )
+        #: the joint env id the model was built from (saved, so that :meth:`load` needs no env), if any
+        self.env_id = env if isinstance(env, str) else None
         self.env_factory = parallel_env_factory(env)
         template = self.env_factory()
         self.layout: AgentLayout = layout_of_parallel_env(template)
@@ -202,7 +213,7 @@ class SuperSuitPPO:
             kwargs = {**DEFAULT_GEN_KWARGS, **ppo_kwargs}
             kwargs.setdefault("n_steps", -(-DEFAULT_ROLLOUT_SIZE // self.n_copies))
             kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * self.venv.num_envs)
-            _ppo = PPO("MlpPolicy", self.venv, policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
+            _ppo = PPO(policy, self.venv, policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
                        seed=seed, verbose=verbose, tensorboard_log=tensorboard_log, device=device, **kwargs)
         else:
             _ppo.set_env(self.venv)
@@ -360,6 +371,28 @@ class SuperSuitPPO:
         """PPO's logger (discriminator metrics under ``disc/``)."""
         return self.ppo.logger
 
+    def set_logger(self, logger: Logger) -> None:
+        """Use ``logger`` for PPO and the discriminator."""
+        self.ppo.set_logger(logger)
+
+    @property
+    def env(self) -> VecEnv | None:
+        """PPO's VecEnv (SuperSuit's, one entry per agent; rl-zoo3 closes it after training)."""
+        return self.ppo.env
+
+    @env.deleter
+    def env(self) -> None:
+        """Drop the env reference (rl-zoo3's ``-optimize`` does ``del model.env``)."""
+        self.ppo.env = None
+
+    def get_env(self) -> VecEnv | None:
+        """PPO's VecEnv."""
+        return self.ppo.get_env()
+
+    def get_vec_normalize_env(self) -> None:
+        """No ``VecNormalize``: the reward net normalizes its own inputs."""
+        return None
+
     def predict(
         self,
         observation: np.ndarray,
@@ -410,7 +443,7 @@ class SuperSuitPPO:
         config = {"format": _FORMAT, "n_copies": self.n_copies, "demo_batch_size": self.demo_batch_size,
                   "n_disc_updates_per_round": self.n_disc_updates_per_round, "disc_lr": self.disc_lr,
                   "gen_reward": self.gen_reward, "reward_hid_sizes": list(self.reward_hid_sizes), "seed": self.seed,
-                  "layout": self.layout.to_dict()}
+                  "layout": self.layout.to_dict(), "env_id": self.env_id}
         archive = io.BytesIO()
         with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as zf:
             zf.writestr("supersuit_ppo.json", json.dumps(config, indent=2))
@@ -423,11 +456,22 @@ class SuperSuitPPO:
     def load(
         cls,
         path: str | os.PathLike[str],
-        env: str | ParallelEnv | Callable[[], ParallelEnv],
+        env: str | ParallelEnv | Callable[[], ParallelEnv] | VecEnv | None = None,
         demos: Any = None,
         device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None,
+        **kwargs: Any,
     ) -> SuperSuitPPO:
-        """Load a model written by :meth:`save` onto ``env`` (the parallel env it was trained on, or its id)."""
+        """Load a model written by :meth:`save`.
+
+        :param path: the zip
+        :param env: the env it trained on (its id, parallel env or factory, or a VecEnv of its joint env); by default
+            the id it was built from
+        :param demos: demonstrations to continue training with (optional)
+        :param device: torch device
+        :param custom_objects: passed to SB3's ``PPO.load``
+        :param kwargs: further ``PPO.load`` arguments
+        """
         try:
             with zipfile.ZipFile(path) as zf:
                 config = json.loads(zf.read("supersuit_ppo.json"))
@@ -437,7 +481,10 @@ class SuperSuitPPO:
             raise ValueError(f"{path} is not a SuperSuitPPO file written by SuperSuitPPO.save: {error}") from error
         if config.get("format") != _FORMAT:
             raise ValueError(f"{path} has format {config.get('format')!r}, expected {_FORMAT!r}")
-        ppo = PPO.load(io.BytesIO(ppo_bytes), device=device)
+        env = config.get("env_id") if env is None else env
+        if env is None:
+            raise ValueError(f"{path} was built from a parallel env, not an id: pass env= (the env it trained on)")
+        ppo = PPO.load(io.BytesIO(ppo_bytes), device=device, custom_objects=custom_objects, **kwargs)
         model = cls(env, demos, n_copies=config["n_copies"], demo_batch_size=config["demo_batch_size"],
                     n_disc_updates_per_round=config["n_disc_updates_per_round"], disc_lr=config["disc_lr"],
                     gen_reward=config["gen_reward"], reward_hid_sizes=tuple(config["reward_hid_sizes"]),

@@ -717,6 +717,7 @@ class DecAIRL:
     def _config(self) -> dict[str, Any]:
         return {
             "format": _FORMAT,
+            "algorithm": type(self).__name__,
             "demo_batch_size": self.demo_batch_size,
             "n_disc_updates_per_round": self.n_disc_updates_per_round,
             "disc_lr": self.disc_lr,
@@ -824,6 +825,12 @@ class DecAIRL:
                 if not isinstance(config, dict) or config.get("format") != _FORMAT:
                     found = config.get("format") if isinstance(config, dict) else type(config).__name__
                     raise ValueError(f"{str(path)!r} has format {found!r}, expected {_FORMAT!r} (a DecAIRL file)")
+                saved = config.get("algorithm", "DecAIRL")
+                if saved != cls.__name__:
+                    raise ValueError(
+                        f"{str(path)!r} holds a {saved} trainer, not a {cls.__name__}: load it with {saved}.load "
+                        "(or sb3_decairl.algorithms.load_trainer, which reads the kind from the file)"
+                    )
                 gen_tensors = read_tensor_member(archive, _GENERATOR_MEMBER, str(path))
                 nets = read_tensor_member(archive, _NETS_MEMBER, str(path))
         except zipfile.BadZipFile as error:
