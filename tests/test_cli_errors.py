@@ -32,7 +32,7 @@ def no_work(monkeypatch):
 
     monkeypatch.setattr(tasks, "record_onion_demos", stub)
     monkeypatch.setattr(cli, "_train", stub)
-    monkeypatch.setattr("sb3_decairl.DecAIRL.load", stub)
+    monkeypatch.setattr("sb3_decairl.algorithms.load_trainer", stub)
 
 
 @pytest.fixture()
