@@ -43,7 +43,9 @@ from sb3_decairl.zoo_samplers import (
     set_search_space,
 )
 
-ZOO_ALGOS = {"dec_ppo": "DecPPO", "dec_airl": "DecAIRL"}
+#: zoo key -> class: DecPPO, DecAIRL and the baselines (``sb3_decairl.algorithms``)
+ZOO_ALGOS = {"dec_ppo": "DecPPO", "dec_airl": "DecAIRL", "ma_airl": "MAAIRL", "co_gail": "CoGAIL", "bc": "BC",
+             "supersuit_ppo": "SuperSuitPPO"}
 ZOO_SAMPLERS: dict[str, Callable[..., dict[str, Any]]] = {"dec_ppo": sample_dec_ppo_params, "dec_airl": sample_dec_airl_params}
 ZOO_CONVERTERS: dict[str, Callable[..., dict[str, Any]]] = {"dec_ppo": convert_dec_ppo_params, "dec_airl": convert_dec_airl_params}
 COMMANDS = ("train", "enjoy", "record-video")
@@ -72,7 +74,8 @@ def _import_zoo() -> dict[str, ModuleType]:
 
 
 def register_zoo_algos() -> None:
-    """Add ``dec_ppo`` and ``dec_airl`` to rl-zoo3's tables (idempotent).
+    """Add ``dec_ppo``, ``dec_airl`` and the baselines (``ma_airl``, ``co_gail``, ``bc``, ``supersuit_ppo``) to
+    rl-zoo3's tables (idempotent). Hyperparameter samplers exist for ``dec_ppo`` and ``dec_airl`` (``-optimize``).
 
     Algorithms go to ``ALGOS`` (shared by the zoo's modules), samplers and converters to
     ``HYPERPARAMS_SAMPLER``/``HYPERPARAMS_CONVERTER`` in every module that holds them, and the zoo's
@@ -82,12 +85,13 @@ def register_zoo_algos() -> None:
         missing module, e.g. ``"requests"``)
     """
     modules = _import_zoo()
-    import sb3_decairl
+    from sb3_decairl import DecPPO
+    from sb3_decairl.algorithms import algorithm_class
     from sb3_decairl.common import compat
 
     zoo = modules["rl_zoo3"]
     for key, name in ZOO_ALGOS.items():
-        zoo.ALGOS[key] = getattr(sb3_decairl, name)
+        zoo.ALGOS[key] = DecPPO if name == "DecPPO" else algorithm_class(name)
     for module in modules.values():
         if hasattr(module, "ALGOS"):
             module.ALGOS = zoo.ALGOS
@@ -328,6 +332,10 @@ def main(argv: list[str] | None = None) -> None:
     register_zoo_algos()
     command, rest = argv[0], argv[1:]
     rest, search_items = _pop_search_space(rest)
+    if command == "train" and ("-optimize" in rest or "--optimize-hyperparameters" in rest):
+        algo = rest[rest.index("--algo") + 1] if "--algo" in rest[:-1] else None
+        if algo in ZOO_ALGOS and algo not in ZOO_SAMPLERS:
+            raise SystemExit(f"no hyperparameter search space for --algo {algo}; -optimize supports {sorted(ZOO_SAMPLERS)}")
     if search_items:
         if command != "train":
             raise ValueError("--search-space applies to `train ... -optimize` only")

@@ -993,6 +993,7 @@ class CoGAIL(DecAIRL):
         demos: DemosLike | None = None,
         device: th.device | str = "auto",
         action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+        custom_objects: dict[str, Any] | None = None,
         **kwargs: Any,
     ) -> CoGAIL:
         """Load a trainer written by :meth:`save`, without unpickling anything (JSON, and tensors read with
@@ -1003,7 +1004,8 @@ class CoGAIL(DecAIRL):
         :param demos: demonstrations to continue training with (optional)
         :param device: torch device
         :param action_mask_fn: the masks function the trainer was built with, if any (not saved)
-        :param kwargs: replacements of saved generator hyperparameters, as for :meth:`DecAIRL.load`
+        :param custom_objects: replacements of saved generator hyperparameters (SB3's name, as rl-zoo3 passes it)
+        :param kwargs: further replacements, as for :meth:`DecAIRL.load`
         """
         path = pathlib.Path(path)
         if not path.exists() and path.with_name(path.name + ".zip").exists():
@@ -1024,7 +1026,7 @@ class CoGAIL(DecAIRL):
             venv = cls._wrap_env(as_vec_env(env), latent.code_size, latent.code_agent, config["seed"])
         gen_algo = dec_ppo_from_json(
             config["generator"], gen_tensors, venv, device=device, algo_class=CoGAILPPO,
-            overrides={"code_coef": config["code_coef"], "inv_coef": config["inv_coef"], **_decay_of(config), **kwargs},
+            overrides={"code_coef": config["code_coef"], "inv_coef": config["inv_coef"], **_decay_of(config), **(custom_objects or {}), **kwargs},
         )
         disc = config["discriminator"]
         trainer = cls(

@@ -75,6 +75,17 @@ def parallel_env_factory(env: str | ParallelEnv | Callable[[], ParallelEnv] | Ve
     raise TypeError(f"env must be a joint env id, a PettingZoo ParallelEnv or a factory of one, got {type(env).__name__}")
 
 
+def _spec_id(env: Any) -> str | None:
+    """The gymnasium id of a VecEnv's first env (rl-zoo3 makes its envs from an id), if it has one."""
+    if not isinstance(env, VecEnv):
+        return None
+    try:
+        spec = env.get_attr("spec", [0])[0]
+    except AttributeError:
+        return None
+    return getattr(spec, "id", None)
+
+
 class _TeamTransitions(VecEnvWrapper):
     """Records what the reward relabelling needs of every step: the observations before it, the actions the env
     received, the next observations (the true terminal ones at episode ends) and the env rewards. Seeds SuperSuit's
@@ -187,7 +198,7 @@ class SuperSuitPPO:
                 f"{demo_batch_size} and {n_disc_updates_per_round}"
             )
         #: the joint env id the model was built from (saved, so that :meth:`load` needs no env), if any
-        self.env_id = env if isinstance(env, str) else None
+        self.env_id = env if isinstance(env, str) else _spec_id(env)
         self.env_factory = parallel_env_factory(env)
         template = self.env_factory()
         self.layout: AgentLayout = layout_of_parallel_env(template)
