@@ -1,4 +1,5 @@
-"""Train DecAIRL (or its MMDP ablation) on the cooperative feeding domain from scripted-expert demonstrations.
+"""Train DecAIRL (or its MMDP ablation, or a baseline: ``--algo ma_airl|co_gail``) on the cooperative feeding domain
+from scripted-expert demonstrations.
 
 Run::
 
@@ -131,9 +132,9 @@ class NormalizedTrainer:
 
 def load_for_evaluation(path: str | os.PathLike) -> Any:
     """A saved trainer ready to act on raw observations (normalizing them when it trained under VecNormalize)."""
-    from sb3_decairl.dec_airl import DecAIRL
+    from sb3_decairl.algorithms import load_trainer
 
-    trainer = DecAIRL.load(path)
+    trainer = load_trainer(path)
     stats = vec_normalize_path(path)
     if not stats.exists():
         return trainer
@@ -275,6 +276,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--gen-reward", choices=("airl", "softplus", "shaped"), default=None,
                         help="generator reward (default: the trainer's, 'airl' = f - log pi, paper eq. 2)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--algo", choices=("dec_airl", "ma_airl", "co_gail"), default="dec_airl",
+                        help="the trainer: Dec-AIRL (default) or a baseline, built from its own defaults plus this "
+                             "script's settings where it takes them (Co-GAIL: its own defaults only)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
 
@@ -289,8 +293,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.record_only:
         return {}
 
-    from sb3_decairl.dec_airl import DecAIRL
+    from sb3_decairl.algorithms import algorithm_class
 
+    trainer_class = algorithm_class(args.algo)
     output = Path(args.output)
     output.parent.mkdir(parents=True, exist_ok=True)
     checkpoint = output.with_name(output.name + "_checkpoint.zip")
@@ -311,15 +316,20 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.target_kl is not None:
         overrides["target_kl"] = args.target_kl
     if source is not None:
-        trainer = DecAIRL.load(source, env=train_env, demos=demos, custom_objects=overrides if not resume else None)
+        trainer = trainer_class.load(source, env=train_env, demos=demos, custom_objects=overrides if not resume else None)
         print(f"{'resumed' if resume else 'warm start'} from {source} at {trainer.num_timesteps} steps")
+    elif args.algo == "co_gail":  # its own defaults (the official code's): no settings of this script
+        trainer = trainer_class(train_env, demos, seed=args.seed, verbose=1, **overrides)
     else:
         kwargs = {**FEEDING_DEC_AIRL_KWARGS, **overrides}
-        trainer = DecAIRL(
+        policy_kwargs: dict[str, Any] = {"net_arch": {"pi": [256, 256], "vf": [256, 256]}}
+        if args.algo == "dec_airl":  # MA-AIRL's actors read the global state by definition
+            policy_kwargs["actor_obs"] = args.actor_obs
+        trainer = trainer_class(
             train_env,
             demos,
             seed=args.seed,
-            policy_kwargs={"net_arch": {"pi": [256, 256], "vf": [256, 256]}, "actor_obs": args.actor_obs},
+            policy_kwargs=policy_kwargs,
             bc_epochs=args.bc_epochs,
             bc_lr=args.bc_lr,
             verbose=1,
@@ -355,7 +365,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     train_env.close()
     steps = trainer.num_timesteps - start_steps
     info = {
-        "actor_obs": args.actor_obs,
+        "algo": args.algo,
+        "actor_obs": trainer.policy.actor_obs,
         "bc_epochs": args.bc_epochs,
         "bc_losses": trainer.bc_losses,
         "timesteps_reached": trainer.num_timesteps,
@@ -367,17 +378,19 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "train_steps_per_s": steps / train_s if train_s > 0 else float("nan"),
         "n_envs": args.n_envs,
         "vec_normalize_obs": not args.no_normalize,
-        "learning_rate": trainer.gen_algo.learning_rate,
+        "learning_rate": (trainer.gen_algo.learning_rate if isinstance(trainer.gen_algo.learning_rate, (int, float))
+                          else repr(trainer.gen_algo.learning_rate)),  # a schedule (Co-GAIL's linear decay)
         "target_kl": trainer.gen_algo.target_kl,
         "actor_warmup_steps": args.actor_warmup_steps,
         "freeze_obs_stats": args.freeze_obs_stats,
         "warmup_learning_rate": args.warmup_learning_rate,
-        "gen_reward": trainer.gen_reward,
+        "gen_reward": getattr(trainer, "gen_reward", "gail (Co-GAIL's own)"),
         "normalize_gen_reward": args.normalize_gen_reward,
         "warm_start": args.warm_start and Path(args.warm_start).name,
         "demo_pairs": len(demos),
         "seed": args.seed,
-        "settings": {k: list(v) if isinstance(v, tuple) else v for k, v in FEEDING_DEC_AIRL_KWARGS.items()},
+        "settings": {} if args.algo == "co_gail" else {k: list(v) if isinstance(v, tuple) else v
+                                                        for k, v in FEEDING_DEC_AIRL_KWARGS.items()},
         "loadavg_at_end": list(os.getloadavg()),
     }
     with open(output.with_suffix(".json"), "w", encoding="utf-8") as f:
