@@ -39,7 +39,7 @@ import torch.nn.functional as F
 from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.running_mean_std import RunningMeanStd
-from stable_baselines3.common.type_aliases import MaybeCallback, Schedule
+from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.common.utils import get_device, set_random_seed
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize, unwrap_vec_wrapper
 from torch import nn
@@ -758,27 +758,6 @@ class CoGAIL(DecAIRL):
             self._demos = raw
 
     # ------------------------------------------------------------------ the round
-    def learn(
-        self,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        log_interval: int | None = 1,
-        tb_log_name: str = "CoGAIL",
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> CoGAIL:
-        """BC warm start (once, when ``bc_epochs > 0``), then rounds of rollout -> discriminator -> relabel -> PPO.
-
-        :param total_timesteps: env steps to collect in total
-        :param callback: SB3 callback(s), called by the generator as in any SB3 ``learn``
-        :param log_interval: log every this many rounds
-        :param tb_log_name: tensorboard run name
-        :param reset_num_timesteps: start the step count from zero
-        :param progress_bar: show a progress bar
-        """
-        super().learn(total_timesteps, callback, log_interval, tb_log_name, reset_num_timesteps, progress_bar)
-        return self
-
     def _gail_round(
         self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray, **_: Any
     ) -> np.ndarray:

@@ -32,13 +32,13 @@ import torch as th
 from pettingzoo.utils.env import ParallelEnv
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import layout_of_parallel_env
+from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
 from sb3_decairl.dec_airl.dec_airl import (
     DEFAULT_GEN_KWARGS,
     DEFAULT_POLICY_KWARGS,
@@ -143,7 +143,7 @@ class _RelabelCallback(BaseCallback):
         self.trainer._relabel(self.model.rollout_buffer, self.locals["values"], self.locals["dones"])
 
 
-class SuperSuitPPO:
+class SuperSuitPPO(WrapsSB3Algorithm):
     """SB3 PPO, one network shared by the agents over SuperSuit's conversion, on the AIRL reward.
 
     Same face as :class:`~sb3_decairl.DecAIRL`: ``SuperSuitPPO(env, demos).learn(T)``, ``predict`` (joint observations
@@ -378,31 +378,9 @@ class SuperSuitPPO:
         return self.ppo.num_timesteps // self.layout.n_agents
 
     @property
-    def logger(self) -> Logger:
-        """PPO's logger (discriminator metrics under ``disc/``)."""
-        return self.ppo.logger
-
-    def set_logger(self, logger: Logger) -> None:
-        """Use ``logger`` for PPO and the discriminator."""
-        self.ppo.set_logger(logger)
-
-    @property
-    def env(self) -> VecEnv | None:
-        """PPO's VecEnv (SuperSuit's, one entry per agent; rl-zoo3 closes it after training)."""
-        return self.ppo.env
-
-    @env.deleter
-    def env(self) -> None:
-        """Drop the env reference (rl-zoo3's ``-optimize`` does ``del model.env``)."""
-        self.ppo.env = None
-
-    def get_env(self) -> VecEnv | None:
-        """PPO's VecEnv."""
-        return self.ppo.get_env()
-
-    def get_vec_normalize_env(self) -> None:
-        """No ``VecNormalize``: the reward net normalizes its own inputs."""
-        return None
+    def sb3_algorithm(self) -> PPO:
+        """SB3's PPO (logger and env are its own; see :class:`WrapsSB3Algorithm`)."""
+        return self.ppo
 
     def predict(
         self,

@@ -24,16 +24,16 @@ import numpy as np
 import torch as th
 import torch.nn.functional as F
 from torch import nn
-from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.utils import get_device, set_random_seed
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.imitation_interop import joint_demos_from_imitation, make_imitation_reward_net
 from sb3_decairl.common.validation import check_finite, check_float, check_int, field_array
+from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
 from sb3_decairl.common.joint_env import action_mask_rule, make_joint_vec_env, vec_env_mask_getter
 from sb3_decairl.common.model_io import read_json_member, read_tensor_member
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
@@ -149,7 +149,7 @@ def airl_discriminator_step(
         }
 
 
-class DecAIRL:
+class DecAIRL(WrapsSB3Algorithm):
     """Decentralized adversarial inverse RL: a common reward and one local policy per agent from team demos.
 
     :param env: the joint env (an SB3 ``VecEnv``, a gymnasium env, or a registered id such as
@@ -380,19 +380,21 @@ class DecAIRL:
         total_timesteps: int,
         callback: MaybeCallback = None,
         log_interval: int | None = 1,
-        tb_log_name: str = "DecAIRL",
+        tb_log_name: str | None = None,
         reset_num_timesteps: bool = True,
         progress_bar: bool = False,
     ) -> DecAIRL:
-        """Run Algorithm 1 for ``total_timesteps`` env steps (rounds of one DecPPO rollout each).
+        """Run Algorithm 1 for ``total_timesteps`` env steps (rounds of one DecPPO rollout each); a subclass's
+        ``learn`` is this with its own round (baselines such as Co-GAIL swap the reward hook).
 
         :param total_timesteps: env steps to collect in total
         :param callback: SB3 callback(s), called by the generator as in any SB3 ``learn``
         :param log_interval: log every this many rounds
-        :param tb_log_name: tensorboard run name
+        :param tb_log_name: tensorboard run name (default: the trainer's class name, ``"DecAIRL"``)
         :param reset_num_timesteps: start the step count from zero
         :param progress_bar: show a progress bar (tqdm/rich)
         """
+        tb_log_name = type(self).__name__ if tb_log_name is None else tb_log_name
         if self.demos is None:
             raise ValueError("this DecAIRL has no demonstrations; pass demos= to DecAIRL.load or set trainer.demos")
         if self.bc_epochs > 0 and not self.bc_done:
@@ -681,31 +683,9 @@ class DecAIRL:
         return self.gen_algo.num_timesteps
 
     @property
-    def logger(self) -> Logger:
-        """The generator's logger (discriminator metrics are written to it under ``disc/``)."""
-        return self.gen_algo.logger
-
-    def set_logger(self, logger: Logger) -> None:
-        """Use ``logger`` for the generator and the discriminator."""
-        self.gen_algo.set_logger(logger)
-
-    @property
-    def env(self) -> VecEnv | None:
-        """The generator's VecEnv (rl-zoo3 closes it after training)."""
-        return self.gen_algo.env
-
-    @env.deleter
-    def env(self) -> None:
-        """Drop the generator's env reference (rl-zoo3's ``-optimize`` does ``del model.env`` after a trial)."""
-        self.gen_algo.env = None
-
-    def get_env(self) -> VecEnv | None:
-        """The generator's VecEnv."""
-        return self.gen_algo.get_env()
-
-    def get_vec_normalize_env(self) -> VecNormalize | None:
-        """The generator's ``VecNormalize`` wrapper, if any (rl-zoo3 saves its statistics)."""
-        return self.gen_algo.get_vec_normalize_env()
+    def sb3_algorithm(self) -> DecPPO:
+        """The generator (logger, env and ``VecNormalize`` are its own; see :class:`WrapsSB3Algorithm`)."""
+        return self.gen_algo
 
     def set_env(self, env: VecEnv, force_reset: bool = True) -> None:
         """Train on another (compatible) env."""
