@@ -22,3 +22,19 @@ def test_readme_python_example_runs(tmp_path, monkeypatch, capsys):
     printed = capsys.readouterr().out
     assert "lba_reachable_robot" in printed and "adverse_reachable" in printed
     assert (tmp_path / "onion_demos.npz").exists() and (tmp_path / "robot.onnx").stat().st_size > 0
+
+
+def test_readme_baselines_example_runs(tmp_path, monkeypatch):
+    """The Baselines section's example, on a small budget and small demonstrations."""
+    from sb3_decairl.tasks import record_onion_demos
+
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    code = next(b for b in blocks if "sb3_decairl.baselines" in b)
+    assert ".learn(300_000)" in code
+    monkeypatch.chdir(tmp_path)
+    record_onion_demos(n_pairs=500, seed=0).save(tmp_path / "onion_demos.npz")
+    exec(compile(code.replace(".learn(300_000)", ".learn(1_024)"), "README.md", "exec"), {})
+    from sb3_decairl.algorithms import load_trainer
+    from sb3_decairl.baselines import MAAIRL
+
+    assert type(load_trainer(tmp_path / "ma_airl.zip")) is MAAIRL
