@@ -38,6 +38,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import layout_of_parallel_env
+from sb3_decairl.common.model_io import read_json_member, read_tensor_member
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
 from sb3_decairl.dec_airl.dec_airl import (
     DEFAULT_GEN_KWARGS,
@@ -48,6 +49,7 @@ from sb3_decairl.dec_airl.dec_airl import (
     as_joint_demos,
 )
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, build_reward_net
+from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
 
 _FORMAT = "sb3_decairl.SuperSuitPPO/1"
 
@@ -185,7 +187,7 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         verbose: int = 0,
         tensorboard_log: str | None = None,
         device: th.device | str = "auto",
-        _ppo: PPO | None = None,
+        _saved_ppo: tuple[dict[str, Any], dict[str, Any], dict[str, Any]] | None = None,
         **ppo_kwargs: Any,
     ) -> None:
         import supersuit as ss
@@ -220,14 +222,15 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         self._recorder = _TeamTransitions(venv)
         self.venv = VecMonitor(self._recorder)
         self.obs_width = int(self._recorder.observation_space.shape[0])  # type: ignore[index]
-        if _ppo is None:
+        if _saved_ppo is not None:  # from load: JSON settings, weights-only tensors and the replacements asked for
+            data, tensors, overrides = _saved_ppo
+            _ppo = dec_ppo_from_json(data, tensors, self.venv, device=device, overrides=overrides, algo_class=PPO)
+        else:
             kwargs = {**DEFAULT_GEN_KWARGS, **ppo_kwargs}
             kwargs.setdefault("n_steps", -(-DEFAULT_ROLLOUT_SIZE // self.n_copies))
             kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * self.venv.num_envs)
             _ppo = PPO(policy, self.venv, policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
                        seed=seed, verbose=verbose, tensorboard_log=tensorboard_log, device=device, **kwargs)
-        else:
-            _ppo.set_env(self.venv)
         self.ppo = _ppo
         self.device = self.ppo.device
         self.reward_net = build_reward_net(self.layout, hid_sizes=self.reward_hid_sizes, gamma=float(self.ppo.gamma)).to(self.device)
@@ -420,26 +423,28 @@ class SuperSuitPPO(WrapsSB3Algorithm):
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike[str]) -> None:
-        """One zip (written atomically): ``supersuit_ppo.json`` (settings), ``ppo.zip`` (SB3's PPO format; loading it
-        unpickles SB3's ``data``, as SB3 does: load only files you trust) and ``reward_net.pth`` (tensors)."""
+        """One zip (written atomically), nothing in it pickled: ``supersuit_ppo.json`` (settings, and PPO as JSON:
+        constructor hyperparameters, spaces, counters), ``ppo.pth`` (PPO's policy and optimizer) and
+        ``reward_net.pth`` (discriminator and its optimizer), tensors read back with ``weights_only=True``.
+        The env's state and the random generators are not in the file: a loaded model trains on from a reset env."""
         target = pathlib.Path(path)
         if target.suffix != ".zip":
             target = target.with_suffix(".zip")
-        ppo = io.BytesIO()
-        self.ppo.save(ppo)
-        nets = io.BytesIO()
-        th.save({"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()}, nets)
+        generator, ppo_tensors = dec_ppo_to_json(self.ppo)
         config = {"format": _FORMAT, "n_copies": self.n_copies, "demo_batch_size": self.demo_batch_size,
                   "n_disc_updates_per_round": self.n_disc_updates_per_round, "disc_lr": self.disc_lr,
                   "gen_reward": self.gen_reward, "reward_hid_sizes": list(self.reward_hid_sizes), "seed": self.seed,
-                  "layout": self.layout.to_dict(), "env_id": self.env_id}
+                  "layout": self.layout.to_dict(), "env_id": self.env_id, "ppo": generator}
+        nets = {"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()}
         archive = io.BytesIO()
         with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as zf:
             zf.writestr("supersuit_ppo.json", json.dumps(config, indent=2))
-            zf.writestr("ppo.zip", ppo.getvalue())
-            zf.writestr("reward_net.pth", nets.getvalue())
+            for member, data in (("ppo.pth", ppo_tensors), ("reward_net.pth", nets)):
+                buffer = io.BytesIO()
+                th.save(data, buffer)
+                zf.writestr(member, buffer.getvalue())
         target.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write(str(target), lambda f: f.write(archive.getvalue()), binary=True)
+        atomic_write(str(target), archive.getvalue())
 
     @classmethod
     def load(
@@ -451,37 +456,44 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         custom_objects: dict[str, Any] | None = None,
         **kwargs: Any,
     ) -> SuperSuitPPO:
-        """Load a model written by :meth:`save`.
+        """Load a model written by :meth:`save`, without unpickling anything (JSON, and tensors read with
+        ``weights_only=True``; a member that is not what it should be is a ``ValueError`` naming it).
 
         :param path: the zip
         :param env: the env it trained on (its id, parallel env or factory, or a VecEnv of its joint env); by default
             the id it was built from
         :param demos: demonstrations to continue training with (optional)
         :param device: torch device
-        :param custom_objects: passed to SB3's ``PPO.load``
-        :param kwargs: further ``PPO.load`` arguments
+        :param custom_objects: replacements of saved PPO hyperparameters (SB3's name, as rl-zoo3 passes it)
+        :param kwargs: further replacements
         """
         try:
             with zipfile.ZipFile(path) as zf:
-                config = json.loads(zf.read("supersuit_ppo.json"))
-                ppo_bytes = zf.read("ppo.zip")
-                nets = th.load(io.BytesIO(zf.read("reward_net.pth")), map_location="cpu", weights_only=True)
-        except (zipfile.BadZipFile, KeyError, json.JSONDecodeError, OSError) as error:
+                config = read_json_member(zf, "supersuit_ppo.json", str(path))
+                if not isinstance(config, dict) or config.get("format") != _FORMAT:
+                    found = config.get("format") if isinstance(config, dict) else type(config).__name__
+                    raise ValueError(f"{str(path)!r} has format {found!r}, expected {_FORMAT!r} (a SuperSuitPPO file)")
+                ppo_tensors = read_tensor_member(zf, "ppo.pth", str(path))
+                nets = read_tensor_member(zf, "reward_net.pth", str(path))
+        except (zipfile.BadZipFile, OSError) as error:
             raise ValueError(f"{path} is not a SuperSuitPPO file written by SuperSuitPPO.save: {error}") from error
-        if config.get("format") != _FORMAT:
-            raise ValueError(f"{path} has format {config.get('format')!r}, expected {_FORMAT!r}")
         env = config.get("env_id") if env is None else env
         if env is None:
             raise ValueError(f"{path} was built from a parallel env, not an id: pass env= (the env it trained on)")
-        ppo = PPO.load(io.BytesIO(ppo_bytes), device=device, custom_objects=custom_objects, **kwargs)
-        model = cls(env, demos, n_copies=config["n_copies"], demo_batch_size=config["demo_batch_size"],
-                    n_disc_updates_per_round=config["n_disc_updates_per_round"], disc_lr=config["disc_lr"],
-                    gen_reward=config["gen_reward"], reward_hid_sizes=tuple(config["reward_hid_sizes"]),
-                    seed=config["seed"], device=device, _ppo=ppo)
-        if model.layout != AgentLayout.from_dict(config["layout"]):
-            raise ValueError(f"{path} was trained on agents {config['layout'].get('agents')}, not on this env's layout")
-        model.reward_net.load_state_dict(nets["reward_net"])
-        model.disc_optimizer.load_state_dict(nets["disc_optimizer"])
+        try:
+            model = cls(env, demos, n_copies=config["n_copies"], demo_batch_size=config["demo_batch_size"],
+                        n_disc_updates_per_round=config["n_disc_updates_per_round"], disc_lr=config["disc_lr"],
+                        gen_reward=config["gen_reward"], reward_hid_sizes=tuple(config["reward_hid_sizes"]),
+                        seed=config["seed"], device=device,
+                        _saved_ppo=(config["ppo"], ppo_tensors, {**(custom_objects or {}), **kwargs}))
+            saved_layout = AgentLayout.from_dict(config["layout"])
+            model.reward_net.load_state_dict(nets["reward_net"])
+            model.disc_optimizer.load_state_dict(nets["disc_optimizer"])
+        except (KeyError, TypeError, AttributeError) as error:
+            raise ValueError(f"{str(path)!r}: its settings are not those SuperSuitPPO.save writes ({type(error).__name__}: "
+                             f"{error})") from error
+        if model.layout != saved_layout:
+            raise ValueError(f"{path} was trained on agents {saved_layout.agents}, not on this env's layout")
         return model
 
 

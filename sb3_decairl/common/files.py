@@ -38,11 +38,12 @@ def atomic_write(
     The temporary file is removed on any failure (``BaseException`` included); see the module docstring for
     what a ``SIGKILL`` can leave. The folder of ``path`` must exist.
 
-    :param path: the target file
+    :param path: the target file (through a symlink: the file it points to; its permissions are kept)
     :param write: called with the open temporary file to write the content, or the content itself as bytes
     :param binary: open the temporary file in binary mode (text mode writes with ``newline=""``)
     """
-    target = os.path.abspath(os.fspath(path))
+    # through a symlink the file it names is replaced (the link stays), as a plain write would
+    target = os.path.realpath(os.fspath(path))
     directory = os.path.dirname(target)
     if os.path.isdir(target):
         raise IsADirectoryError(f"{os.fspath(path)!r} is a directory, not a file path")
@@ -59,13 +60,23 @@ def atomic_write(
             write(f)
             f.flush()
             os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
+        os.chmod(tmp, _mode_for(target))
         os.replace(tmp, target)
     except BaseException:
         if os.path.exists(tmp):
             os.remove(tmp)
         raise
     _fsync_directory(directory)
+
+
+def _mode_for(target: str) -> int:
+    """The permissions of the file being replaced, or those a new file gets (``0o666`` less the umask)."""
+    try:
+        return os.stat(target).st_mode & 0o7777
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
 
 
 def _fsync_directory(directory: str) -> None:

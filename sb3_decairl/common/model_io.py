@@ -58,11 +58,27 @@ def read_tensor_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
         ) from error
 
 
+#: the most a model file's member may expand to: this much plus ``MAX_MEMBER_RATIO`` times its compressed size
+MAX_MEMBER_BASE = 64 * 2**20
+MAX_MEMBER_RATIO = 200
+
+
 def _read_member(archive: zipfile.ZipFile, member: str, path: str) -> bytes:
+    """The bytes of ``member``, after checking its declared size from the zip directory (no zip bombs)."""
     try:
-        return archive.read(member)
+        info = archive.getinfo(member)
     except KeyError as error:
         raise ValueError(f"{path!r}: member {member!r} is missing; not a file written by this package") from error
+    limit = MAX_MEMBER_BASE + MAX_MEMBER_RATIO * info.compress_size
+    if info.file_size > limit:
+        raise ValueError(
+            f"{path!r}: member {member!r} declares {info.file_size} bytes from {info.compress_size} compressed, "
+            f"more than the {limit} this package's files can hold; refused before reading"
+        )
+    try:
+        return archive.read(member)
+    except (zipfile.BadZipFile, EOFError, OSError, NotImplementedError, RuntimeError) as error:
+        raise ValueError(f"{path!r}: member {member!r} cannot be read ({type(error).__name__}: {error})") from error
 
 
 # ---------------------------------------------------------------------- values as JSON
@@ -97,6 +113,12 @@ def _class_tables() -> dict[str, type]:
     for name in ("FlattenExtractor", "NatureCNN", "CombinedExtractor"):
         if hasattr(torch_layers, name):
             table[f"stable_baselines3.common.torch_layers.{name}"] = getattr(torch_layers, name)
+    from stable_baselines3.common.buffers import RolloutBuffer
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    # SB3 PPO's own (SuperSuitPPO saves its PPO this way)
+    table["stable_baselines3.common.policies.ActorCriticPolicy"] = ActorCriticPolicy
+    table["stable_baselines3.common.buffers.RolloutBuffer"] = RolloutBuffer
     table.update(_MODEL_CLASSES)
     return table
 

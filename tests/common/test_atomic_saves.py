@@ -171,3 +171,21 @@ def test_a_directory_is_not_overwritten(tmp_path):
     with pytest.raises(IsADirectoryError, match="directory"):
         atomic_write(tmp_path, b"x")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_save_through_a_symlink_replaces_the_file_it_names_and_keeps_its_permissions(tmp_path):
+    from sb3_decairl.common.files import atomic_write
+
+    real = tmp_path / "real.bin"
+    real.write_bytes(b"old")
+    os.chmod(real, 0o600)
+    link = tmp_path / "link.bin"
+    link.symlink_to(real)
+    atomic_write(link, b"new")
+    assert link.is_symlink() and real.read_bytes() == b"new"
+    assert (real.stat().st_mode & 0o777) == 0o600
+    fresh = tmp_path / "fresh.bin"
+    atomic_write(fresh, b"x")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (fresh.stat().st_mode & 0o777) == 0o666 & ~umask

@@ -139,3 +139,57 @@ def test_files_hold_only_json_and_tensors(saved):
         assert sorted(z.namelist()) == ["local_policy.json", "state_dict.pth"]
     loaded = LocalPolicy.load(saved / "robot.pt")
     assert loaded.predict(np.zeros(loaded.obs_dim, dtype=np.float32))[0].shape == ()
+
+
+@pytest.fixture(scope="module")
+def baseline_files(tmp_path_factory):
+    """One small saved file of each baseline, with the names of its members."""
+    from sb3_decairl.baselines import BC, MAAIRL, CoGAIL, SuperSuitPPO
+
+    folder = tmp_path_factory.mktemp("baselines")
+    demos = record_onion_demos(n_pairs=300, seed=0)
+    small = {"n_steps": 16, "batch_size": 32, "n_epochs": 1, "demo_batch_size": 32,
+             "policy_kwargs": {"net_arch": {"pi": [8], "vf": [8]}}}
+    trainers = {
+        "ma_airl": MAAIRL(OnionSortingVecEnv(2, seed=0), demos, seed=0, reward_hid_sizes=(8,), **small),
+        "bc": BC(OnionSortingVecEnv(2, seed=0), demos, seed=0, policy_kwargs={"net_arch": {"pi": [8], "vf": [8]}}),
+        "co_gail": CoGAIL(OnionSortingVecEnv(2, seed=0), demos, seed=0, bc_epochs=0, **small),
+        "supersuit_ppo": SuperSuitPPO("sb3_decairl/OnionSorting-v0", demos, seed=0, n_copies=2, reward_hid_sizes=(8,),
+                                      **small),
+    }
+    files = {}
+    for name, trainer in trainers.items():
+        trainer.save(folder / f"{name}.zip")
+        with zipfile.ZipFile(folder / f"{name}.zip") as z:
+            files[name] = (folder / f"{name}.zip", z.namelist())
+    return files
+
+
+@pytest.mark.parametrize("algo", ["ma_airl", "bc", "co_gail", "supersuit_ppo"])
+@pytest.mark.parametrize("how", ["raw pickle", "torch file of a payload"])
+def test_every_baselines_file_refuses_a_payload_in_any_member(baseline_files, tmp_path, algo, how):
+    """Also through ``load_trainer`` (what ``sb3-decairl evaluate`` calls): nothing in a trainer's file is unpickled."""
+    from sb3_decairl.algorithms import load_trainer
+
+    path, members = baseline_files[algo]
+    assert all(m.endswith((".json", ".pth")) for m in members), members
+    for member in members:
+        marker = tmp_path / f"marker_{member}"
+        planted = tmp_path / f"planted_{member}.zip"
+        _replace_member(path, planted, member, _payloads(str(marker))[how])
+        with pytest.raises(ValueError) as error:
+            load_trainer(planted)
+        assert planted.name in str(error.value), str(error.value)
+        assert not marker.exists()
+
+
+def test_a_member_that_expands_past_the_limit_is_refused_before_reading(saved, tmp_path):
+    """A zip bomb: a JSON member padded to 300 MiB of spaces compresses to about 1 MB."""
+    planted = tmp_path / "bomb.zip"
+    with zipfile.ZipFile(saved / "trainer.zip") as old, zipfile.ZipFile(planted, "w", zipfile.ZIP_DEFLATED) as new:
+        for name in old.namelist():
+            data = old.read(name)
+            new.writestr(name, data + b" " * (300 * 2**20) if name == "dec_airl.json" else data)
+    assert planted.stat().st_size < 3 * 2**20
+    with pytest.raises(ValueError, match="'dec_airl.json' declares .* refused before reading"):
+        DecAIRL.load(planted)
