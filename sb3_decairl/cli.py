@@ -184,7 +184,7 @@ _ALGO_OPTIONS = {
     "dec_airl": {"actor_obs", "gen_reward"},
     "ma_airl": {"gen_reward"},
     "co_gail": set(),
-    "bc": {"actor_obs"},
+    "bc": set(),
     "supersuit_ppo": {"gen_reward"},
 }
 
@@ -343,7 +343,7 @@ def _add_train_options(parser: argparse.ArgumentParser, timesteps: int) -> None:
     parser.add_argument("--timesteps", type=POSITIVE_INT, default=timesteps, help="env steps of training (default: %(default)s)")
     parser.add_argument("--n-envs", type=POSITIVE_INT, default=32, help="parallel env copies (default: %(default)s)")
     parser.add_argument("--actor-obs", choices=("local", "global"), default=None,
-                        help="local: Dec-AIRL (default); global: the MMDP ablation (dec_airl and bc)")
+                        help="local: Dec-AIRL (default); global: the MMDP ablation (dec_airl only)")
     parser.add_argument("--gen-reward", choices=("airl", "softplus", "shaped"), default=None,
                         help="generator reward of the AIRL algorithms (default: airl)")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")

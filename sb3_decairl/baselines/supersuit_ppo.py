@@ -40,6 +40,7 @@ from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import layout_of_parallel_env
 from sb3_decairl.common.model_io import read_json_member, read_tensor_member
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
+from sb3_decairl.common.trainer_callbacks import for_trainer
 from sb3_decairl.dec_airl.dec_airl import (
     DEFAULT_GEN_KWARGS,
     DEFAULT_POLICY_KWARGS,
@@ -156,7 +157,8 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         VecEnv of joint envs (as rl-zoo3 builds; only its parallel env's class is used)
     :param demos: the expert demonstrations (as :class:`~sb3_decairl.DecAIRL` takes them)
     :param policy: SB3 PPO's policy (``"MlpPolicy"``)
-    :param n_copies: env copies (``n_copies * n_agents`` PPO entries)
+    :param n_copies: env copies (``n_copies * n_agents`` PPO entries); default: as many as a given VecEnv has (the
+        zoo's ``n_envs``), else 32
     :param demo_batch_size: expert rows (and as many rollout rows) per discriminator step
     :param n_disc_updates_per_round: discriminator steps per rollout
     :param disc_lr: Adam learning rate of the discriminator
@@ -176,7 +178,7 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         env: str | ParallelEnv | Callable[[], ParallelEnv] | VecEnv,
         demos: Any,
         policy: str | type = "MlpPolicy",
-        n_copies: int = 32,
+        n_copies: int | None = None,
         demo_batch_size: int = 1024,
         n_disc_updates_per_round: int = 2,
         disc_lr: float = 1e-3,
@@ -194,11 +196,12 @@ class SuperSuitPPO(WrapsSB3Algorithm):
 
         if gen_reward not in GEN_REWARDS:
             raise ValueError(f"gen_reward must be one of {GEN_REWARDS}, got {gen_reward!r}")
-        if int(n_copies) < 1 or int(demo_batch_size) < 1 or int(n_disc_updates_per_round) < 0:
-            raise ValueError(
-                f"n_copies and demo_batch_size must be >= 1 and n_disc_updates_per_round >= 0, got {n_copies}, "
-                f"{demo_batch_size} and {n_disc_updates_per_round}"
-            )
+        if n_copies is None:
+            n_copies = env.num_envs if isinstance(env, VecEnv) else 32
+        for name, value, low in (("n_copies", n_copies, 1), ("demo_batch_size", demo_batch_size, 1),
+                                 ("n_disc_updates_per_round", n_disc_updates_per_round, 0)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
         #: the joint env id the model was built from (saved, so that :meth:`load` needs no env), if any
         self.env_id = env if isinstance(env, str) else _spec_id(env)
         self.env_factory = parallel_env_factory(env)
@@ -358,7 +361,8 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         """Train for ``total_timesteps`` joint env steps (``n_agents`` PPO entries each).
 
         :param total_timesteps: joint env steps
-        :param callback: SB3 callback(s), called by PPO
+        :param callback: SB3 callback(s), called by PPO with this model as their ``model`` (joint observations,
+            joint env steps; ``CheckpointCallback`` saves this model)
         :param log_interval: log every this many rounds
         :param tb_log_name: tensorboard run name
         :param reset_num_timesteps: start the step count from zero
@@ -366,9 +370,10 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         """
         if self.demos is None:
             raise ValueError("this SuperSuitPPO has no demonstrations; pass demos= to SuperSuitPPO.load")
-        callbacks: list[BaseCallback] = [_RelabelCallback(self)]
-        if callback is not None:
-            callbacks += callback if isinstance(callback, list) else [callback]  # type: ignore[list-item]
+        callbacks: list[BaseCallback] = [_RelabelCallback(self)]  # sees PPO (its rollout buffer); the user's see this
+        user = for_trainer(self, callback)
+        if user is not None:
+            callbacks.append(user)
         self.ppo.learn(int(total_timesteps) * self.layout.n_agents, callback=CallbackList(callbacks),
                        log_interval=log_interval, tb_log_name=tb_log_name, reset_num_timesteps=reset_num_timesteps,
                        progress_bar=progress_bar)

@@ -34,6 +34,7 @@ from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.imitation_interop import joint_demos_from_imitation, make_imitation_reward_net
 from sb3_decairl.common.validation import check_finite, check_float, check_int, field_array
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
+from sb3_decairl.common.trainer_callbacks import for_trainer
 from sb3_decairl.common.joint_env import action_mask_rule, make_joint_vec_env, vec_env_mask_getter
 from sb3_decairl.common.model_io import read_json_member, read_tensor_member
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
@@ -388,7 +389,8 @@ class DecAIRL(WrapsSB3Algorithm):
         ``learn`` is this with its own round (baselines such as Co-GAIL swap the reward hook).
 
         :param total_timesteps: env steps to collect in total
-        :param callback: SB3 callback(s), called by the generator as in any SB3 ``learn``
+        :param callback: SB3 callback(s), called by the generator as in any SB3 ``learn``, with this trainer as
+            their ``model`` (so ``CheckpointCallback`` saves the whole trainer; see :mod:`~sb3_decairl.common.trainer_callbacks`)
         :param log_interval: log every this many rounds
         :param tb_log_name: tensorboard run name (default: the trainer's class name, ``"DecAIRL"``)
         :param reset_num_timesteps: start the step count from zero
@@ -401,7 +403,7 @@ class DecAIRL(WrapsSB3Algorithm):
             self.pretrain_bc()
         self.gen_algo.learn(
             total_timesteps,
-            callback=callback,
+            callback=for_trainer(self, callback),
             log_interval=log_interval,
             tb_log_name=tb_log_name,
             reset_num_timesteps=reset_num_timesteps,
@@ -822,21 +824,28 @@ class DecAIRL(WrapsSB3Algorithm):
         if isinstance(env, str) or (env is not None and not isinstance(env, VecEnv)):
             env = _as_vec_env(env, 1, None)
         overrides = {**(custom_objects or {}), **kwargs}
-        gen_algo = dec_ppo_from_json(
-            config["generator"],
-            {"policy": gen_tensors["policy"], "policy.optimizer": gen_tensors["policy.optimizer"]},
-            env,
-            device=device,
-            overrides=overrides,
-            algo_class=cls.generator_class,
-        )
-        trainer = cls._from_config(config, nets, gen_algo, demos, device, action_mask_fn)
-        state = config["random_state"]
-        trainer._rng.bit_generator.state = state["demo_sampling"]
-        if gen_algo.seed is not None:
-            th.set_rng_state(gen_tensors["torch_rng_state"])
-            np.random.set_state(_numpy_state_from_json(state["numpy_global"]))
-            random.setstate(_python_state_from_json(state["python_global"]))
+        try:
+            gen_algo = dec_ppo_from_json(
+                config["generator"],
+                {"policy": gen_tensors["policy"], "policy.optimizer": gen_tensors["policy.optimizer"]},
+                env,
+                device=device,
+                overrides=overrides,
+                algo_class=cls.generator_class,
+            )
+            trainer = cls._from_config(config, nets, gen_algo, demos, device, action_mask_fn)
+            state = config["random_state"]
+            trainer._rng.bit_generator.state = state["demo_sampling"]
+            if gen_algo.seed is not None:
+                th.set_rng_state(gen_tensors["torch_rng_state"])
+                np.random.set_state(_numpy_state_from_json(state["numpy_global"]))
+                random.setstate(_python_state_from_json(state["python_global"]))
+        except (KeyError, TypeError, AttributeError, IndexError) as error:
+            # a member edited by hand, or of another version: its settings are not those save() writes
+            raise ValueError(
+                f"{str(path)!r}: member {_CONFIG_MEMBER!r} does not hold the settings DecAIRL.save writes "
+                f"({type(error).__name__}: {error})"
+            ) from error
         return trainer
 
     @classmethod

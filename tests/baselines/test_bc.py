@@ -70,3 +70,8 @@ def test_seeded_save_load_and_no_reward(demos, tmp_path):
         a.reward(demos.obs[:2], demos.acts[:2])
     with pytest.raises(ValueError, match="total_timesteps"):
         a.learn(0)
+
+
+def test_bc_is_on_local_observations_only(demos):
+    with pytest.raises(ValueError, match="own local observation"):
+        BC(OnionSortingVecEnv(4, seed=0), demos, policy_kwargs={"actor_obs": "global"})

@@ -31,7 +31,8 @@ class Capture(BaseCallback):
         self.trainer = trainer
 
     def _on_rollout_end(self) -> None:
-        buffer = self.model.rollout_buffer
+        assert self.model is self.trainer  # user callbacks see the trainer
+        buffer = self.trainer.ppo.rollout_buffer
         self.rewards = buffer.rewards.copy()
         self.log_probs = buffer.log_probs.copy()
         team = self.trainer._team_rollout()

@@ -14,6 +14,7 @@ import numpy as np
 from stable_baselines3.common.type_aliases import MaybeCallback
 from tqdm.auto import tqdm
 
+from sb3_decairl.common.trainer_callbacks import for_trainer
 from sb3_decairl.dec_airl.dec_airl import DecAIRL
 
 
@@ -31,7 +32,12 @@ class BC(DecAIRL):
     def __init__(self, env: Any, demos: Any, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("n_disc_updates_per_round", 0)
         kwargs.setdefault("reward_hid_sizes", ())
+        actor_obs = (kwargs.get("policy_kwargs") or {}).get("actor_obs", "local")
+        if actor_obs != "local":
+            raise ValueError(f"BC fits each agent on its own local observation; got policy_kwargs['actor_obs']={actor_obs!r}")
         super().__init__(env, demos, *args, **kwargs)
+        if self.gen_algo.policy.actor_obs != "local":
+            raise ValueError("BC fits each agent on its own local observation; the given gen_algo's actors read the global state")
 
     def learn(
         self,
@@ -45,7 +51,8 @@ class BC(DecAIRL):
         """Fit the actors on ``total_timesteps`` demonstration rows (whole epochs, at least one).
 
         :param total_timesteps: demonstration rows to fit on (rounded up to whole epochs)
-        :param callback: SB3 callback(s); ``on_step`` runs after every epoch (returning ``False`` stops)
+        :param callback: SB3 callback(s), with this model as their ``model``; ``on_step`` runs after every epoch
+            (returning ``False`` stops)
         :param log_interval: dump the logger every this many epochs (``bc/loss``, ``bc/epoch``)
         :param tb_log_name: tensorboard run name
         :param reset_num_timesteps: start the row count from zero
@@ -59,7 +66,7 @@ class BC(DecAIRL):
         n_epochs = math.ceil(int(total_timesteps) / rows)
         gen = self.gen_algo
         _, callback = gen._setup_learn(
-            n_epochs * rows, callback, reset_num_timesteps=reset_num_timesteps, tb_log_name=tb_log_name, progress_bar=False
+            n_epochs * rows, for_trainer(self, callback), reset_num_timesteps=reset_num_timesteps, tb_log_name=tb_log_name, progress_bar=False
         )
         callback.on_training_start(locals(), globals())
         bar = tqdm(total=n_epochs, desc="BC epochs", disable=not progress_bar)
