@@ -50,6 +50,7 @@ from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env
 from sb3_decairl.common.model_io import read_json_member, read_tensor_member, register_model_class
+from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_ROLLOUT_SIZE, DecAIRL, as_joint_demos
 from sb3_decairl.dec_airl.reward_nets import StateActionRewardNet, activation_name
 from sb3_decairl.dec_ppo import DecPPO
@@ -564,6 +565,8 @@ class CoGAIL(DecAIRL):
         ``ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``
     """
 
+    generator_class: ClassVar[type[DecPPO]] = CoGAILPPO
+
     def __init__(  # noqa: PLR0913 - the trainer's options, as DecAIRL's
         self,
         env: gym.Env | VecEnv | str | None,
@@ -596,6 +599,15 @@ class CoGAIL(DecAIRL):
     ) -> None:
         # DecAIRL.__init__ builds an AIRL reward net on the policy's layout; Co-GAIL sets up the state its inherited
         # methods use (demos, masks, BC) itself, around its own generator and discriminator.
+        for name, value, low in (("demo_batch_size", demo_batch_size, 1), ("disc_epochs", disc_epochs, 0),
+                                 ("disc_warmup_epochs", disc_warmup_epochs, 0), ("disc_warmup_rounds", disc_warmup_rounds, 0),
+                                 ("bc_epochs", bc_epochs, 0), ("bc_batch_size", bc_batch_size, 1), ("n_envs", n_envs, 1)):
+            check_int(name, value, minimum=low)
+        for name, value in (("disc_lr", disc_lr), ("bc_lr", bc_lr)):
+            check_float(name, value, minimum=0.0, strict_minimum=True)
+        for name in ("gen_reward", "reward_net", "reward_hid_sizes", "n_disc_updates_per_round", "gen_algo_reward"):
+            if name in gen_kwargs:
+                raise TypeError(f"{name} is an argument of the AIRL trainers; Co-GAIL's discriminator is GAIL's (see disc_*)")
         if int(demo_batch_size) < 1 or int(disc_epochs) < 0 or int(disc_warmup_epochs) < 0 or int(disc_warmup_rounds) < 0:
             raise ValueError(
                 "demo_batch_size must be >= 1 and disc_epochs, disc_warmup_epochs, disc_warmup_rounds >= 0, got "
@@ -862,8 +874,9 @@ class CoGAIL(DecAIRL):
         return obs
 
     def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
-        """The GAIL reward ``log D - log(1 - D)`` (the discriminator's logit, unscaled) of raw states and joint actions."""
-        raw = self._raw_obs(obs)
+        """The GAIL reward ``log D - log(1 - D)`` (the discriminator's logit, unscaled) of raw states and joint actions,
+        checked as :meth:`DecAIRL.reward` checks them (observations may carry the code; it is dropped)."""
+        raw, acts = self._checked_state_actions(self._raw_obs(obs), acts)
         single = raw.ndim == 1
         obs_t, acts_t = self._state_action_tensors(
             raw.reshape(-1, raw.shape[-1]), np.asarray(acts).reshape(-1, self.layout.joint_action_dim)
@@ -965,6 +978,11 @@ class CoGAIL(DecAIRL):
         atomic_write(path, archive.getvalue())
 
     @classmethod
+    def load_legacy_format(cls, *args: Any, **kwargs: Any) -> CoGAIL:  # type: ignore[override]
+        """Not for Co-GAIL: its files have one format, read by :meth:`load` (DecAIRL's earlier format is DecAIRL's)."""
+        raise ValueError("CoGAIL files have one format; use CoGAIL.load")
+
+    @classmethod
     def load(  # type: ignore[override]
         cls,
         path: str | pathlib.Path,
@@ -999,37 +1017,42 @@ class CoGAIL(DecAIRL):
                 tensors = read_tensor_member(archive, "tensors.pth", str(path))
         except (zipfile.BadZipFile, OSError) as error:
             raise ValueError(f"{path} is not a CoGAIL file written by CoGAIL.save: {error}") from error
-        latent = LatentCodeLayout.from_dict(config["latent"])
-        venv = None
-        if env is not None:
-            venv = cls._wrap_env(as_vec_env(env), latent.code_size, latent.code_agent, config["seed"])
-        gen_algo = dec_ppo_from_json(
-            config["generator"], gen_tensors, venv, device=device, algo_class=CoGAILPPO,
-            overrides={"code_coef": config["code_coef"], "inv_coef": config["inv_coef"], **_decay_of(config), **(custom_objects or {}), **kwargs},
-        )
-        disc = config["discriminator"]
-        trainer = cls(
-            None,
-            demos,
-            gen_algo=gen_algo,
-            demo_batch_size=config["demo_batch_size"],
-            disc_epochs=config["disc_epochs"],
-            disc_warmup_rounds=config["disc_warmup_rounds"],
-            disc_warmup_epochs=config["disc_warmup_epochs"],
-            disc_lr=config["disc_lr"],
-            disc_hid_sizes=disc["hid_sizes"],
-            disc_activation=disc["activation"],
-            grad_penalty=config["grad_penalty"],
-            action_mask_fn=action_mask_fn,
-            seed=config["seed"],
-            device=device,
-            bc_epochs=config["bc_epochs"],
-            bc_batch_size=config["bc_batch_size"],
-            bc_lr=config["bc_lr"],
-        )
-        trainer.discriminator.load_state_dict(tensors["discriminator"])
-        trainer.disc_optimizer.load_state_dict(tensors["disc_optimizer"])
-        trainer.normalizer.load_state_dict(tensors["return_normalizer"])
-        trainer.bc_done = bool(config["bc_done"])
-        trainer.n_rounds = int(config["n_rounds"])
+        try:
+            latent = LatentCodeLayout.from_dict(config["latent"])
+            venv = None
+            if env is not None:
+                venv = cls._wrap_env(as_vec_env(env), latent.code_size, latent.code_agent, config["seed"])
+            gen_algo = dec_ppo_from_json(
+                config["generator"], gen_tensors, venv, device=device, algo_class=CoGAILPPO,
+                overrides={"code_coef": config["code_coef"], "inv_coef": config["inv_coef"], **_decay_of(config), **(custom_objects or {}), **kwargs},
+            )
+            disc = config["discriminator"]
+            trainer = cls(
+                None,
+                demos,
+                gen_algo=gen_algo,
+                demo_batch_size=config["demo_batch_size"],
+                disc_epochs=config["disc_epochs"],
+                disc_warmup_rounds=config["disc_warmup_rounds"],
+                disc_warmup_epochs=config["disc_warmup_epochs"],
+                disc_lr=config["disc_lr"],
+                disc_hid_sizes=disc["hid_sizes"],
+                disc_activation=disc["activation"],
+                grad_penalty=config["grad_penalty"],
+                action_mask_fn=action_mask_fn,
+                seed=config["seed"],
+                device=device,
+                bc_epochs=config["bc_epochs"],
+                bc_batch_size=config["bc_batch_size"],
+                bc_lr=config["bc_lr"],
+            )
+            trainer.discriminator.load_state_dict(tensors["discriminator"])
+            trainer.disc_optimizer.load_state_dict(tensors["disc_optimizer"])
+            trainer.normalizer.load_state_dict(tensors["return_normalizer"])
+            trainer.bc_done = bool(config["bc_done"])
+            trainer.n_rounds = int(config["n_rounds"])
+        except (KeyError, TypeError, AttributeError, IndexError) as error:
+            # a member edited by hand, or of another version: its settings are not those save() writes
+            raise ValueError(f"{str(path)!r}: member 'co_gail.json' does not hold the settings CoGAIL.save writes "
+                             f"({type(error).__name__}: {error})") from error
         return trainer

@@ -601,14 +601,8 @@ class DecAIRL(WrapsSB3Algorithm):
         )
 
     # ------------------------------------------------------------------ what the user gets
-    def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
-        """The learned common reward ``g(s, a)`` for raw global observations and joint actions.
-
-        :param obs: global observations ``[B, global_obs_dim]`` (or one ``[global_obs_dim]``), finite numbers
-        :param acts: joint actions ``[B, joint_action_dim]`` (or one): integers in each agent's range for Discrete
-            agents (a float such as ``1.7`` or a bool is refused, not truncated), finite numbers for Box agents
-        :raises ValueError: naming ``obs`` or ``acts``, for a wrong dtype, shape, range or a NaN
-        """
+    def _checked_state_actions(self, obs: Any, acts: Any) -> tuple[np.ndarray, np.ndarray]:
+        """``obs`` and ``acts`` as arrays after the checks :meth:`reward` documents (a ``ValueError`` naming them)."""
         layout = self.layout
         obs_arr = field_array("obs", obs, "float")
         acts_arr = field_array("acts", acts, "int" if layout.is_discrete else "float")
@@ -634,6 +628,18 @@ class DecAIRL(WrapsSB3Algorithm):
                     f"acts of agent {layout.agents[agent]!r} must lie in [0, {layout.action_dims[agent]}), got "
                     f"{int(flat[row, agent])} in row {row}"
                 )
+        return obs_arr, acts_arr
+
+    def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
+        """The learned common reward ``g(s, a)`` for raw global observations and joint actions.
+
+        :param obs: global observations ``[B, global_obs_dim]`` (or one ``[global_obs_dim]``), finite numbers
+        :param acts: joint actions ``[B, joint_action_dim]`` (or one): integers in each agent's range for Discrete
+            agents (a float such as ``1.7`` or a bool is refused, not truncated), finite numbers for Box agents
+        :raises ValueError: naming ``obs`` or ``acts``, for a wrong dtype, shape, range or a NaN
+        """
+        obs_arr, acts_arr = self._checked_state_actions(obs, acts)
+        layout = self.layout
         obs_t = th.as_tensor(obs_arr, dtype=th.float32, device=self.device)
         acts_t = th.as_tensor(acts_arr, dtype=th.long if layout.is_discrete else th.float32, device=self.device)
         single = obs_t.dim() == 1

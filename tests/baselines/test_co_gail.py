@@ -464,3 +464,20 @@ def test_learns_on_the_feeding_env_id():
     actions, _ = robot.predict(feeding.obs[:3], state, deterministic=True)
     assert actions.shape == (3, 7) and np.abs(actions).max() <= 1.0
     trainer.env.close()
+
+
+def test_arguments_and_reward_inputs_are_checked_as_decairls(demos):
+    env = OnionSortingVecEnv(2, seed=0)
+    with pytest.raises(TypeError, match="demo_batch_size must be an integer"):
+        CoGAIL(env, demos, demo_batch_size=1.5)
+    with pytest.raises(ValueError, match="disc_lr must be > 0"):
+        CoGAIL(env, demos, disc_lr=-1.0)
+    with pytest.raises(TypeError, match="gen_reward is an argument of the AIRL trainers"):
+        CoGAIL(env, demos, gen_reward="airl")
+    trainer = CoGAIL(env, demos, bc_epochs=0)
+    with pytest.raises(ValueError, match="integer dtype"):
+        trainer.reward(demos.obs[:3], demos.acts[:3] + 0.7)
+    with pytest.raises(ValueError, match=r"must lie in \[0, 6\)"):
+        trainer.reward(demos.obs[:3], demos.acts[:3] * 0 + 99)
+    with pytest.raises(ValueError, match="one format"):
+        CoGAIL.load_legacy_format("anything.zip")
