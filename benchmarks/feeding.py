@@ -197,7 +197,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--ablation-model", default=None, help="the same for the MMDP ablation (actor_obs='global')")
     parser.add_argument("--skip-ablation", action="store_true", help="no MMDP ablation row (no model, no training)")
     parser.add_argument("--extra-model", action="append", default=[], metavar="NAME=PATH",
-                        help="more trained DecAIRL models to evaluate as rows (e.g. bc_only=runs/x_bc.zip)")
+                        help="more trained models (any trainer: DecAIRL, MAAIRL, CoGAIL, ...) to evaluate as rows "
+                             "(e.g. ma_airl=runs/feeding_ma_airl_adv.zip)")
     parser.add_argument("--train-info", action="append", default=[], metavar="NAME=PATH",
                         help="JSON written by train_feeding_dec_airl.py for a method, stored with its row")
     parser.add_argument("--skip-throughput", action="store_true", help="no env throughput measurement")
@@ -310,11 +311,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         }
         for cond in OFFSETS
     }
-    if "mmdp_ablation" in methods:
+    if "dec_airl" in methods:  # Dec-AIRL against every other row: the ablation, the baselines, BC alone
         for cond in OFFSETS:
-            result["wilcoxon"][cond]["dec_airl_vs_mmdp_ablation"] = tests(
-                methods["dec_airl"]["eval"][cond], methods["mmdp_ablation"]["eval"][cond]
-            )
+            for name, m in methods.items():
+                if name != "dec_airl":
+                    result["wilcoxon"][cond][f"dec_airl_vs_{name}"] = tests(methods["dec_airl"]["eval"][cond], m["eval"][cond])
 
     t = time.perf_counter()
     strips = {"expert": episode_frames(expert_factory, args.seed + 3, args.frames)}
