@@ -49,9 +49,9 @@ from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env
-from sb3_decairl.common.model_io import read_json_member, read_tensor_member, register_model_class
+from sb3_decairl.common.model_io import read_model_file, register_model_class
 from sb3_decairl.common.validation import check_float, check_int
-from sb3_decairl.dec_airl.dec_airl import DEFAULT_ROLLOUT_SIZE, DecAIRL, as_joint_demos
+from sb3_decairl.dec_airl.dec_airl import DEFAULT_ROLLOUT_SIZE, DecAIRL, as_joint_demos, check_state_actions
 from sb3_decairl.dec_airl.reward_nets import StateActionRewardNet, activation_name
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.buffers import DecRolloutBufferSamples
@@ -876,7 +876,7 @@ class CoGAIL(DecAIRL):
     def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
         """The GAIL reward ``log D - log(1 - D)`` (the discriminator's logit, unscaled) of raw states and joint actions,
         checked as :meth:`DecAIRL.reward` checks them (observations may carry the code; it is dropped)."""
-        raw, acts = self._checked_state_actions(self._raw_obs(obs), acts)
+        raw, acts = check_state_actions(self.layout, self._raw_obs(obs), acts)
         single = raw.ndim == 1
         obs_t, acts_t = self._state_action_tensors(
             raw.reshape(-1, raw.shape[-1]), np.asarray(acts).reshape(-1, self.layout.joint_action_dim)
@@ -1007,16 +1007,8 @@ class CoGAIL(DecAIRL):
         path = pathlib.Path(path)
         if not path.exists() and path.with_name(path.name + ".zip").exists():
             path = path.with_name(path.name + ".zip")
-        try:
-            with zipfile.ZipFile(path) as archive:
-                config = read_json_member(archive, "co_gail.json", str(path))
-                if not isinstance(config, dict) or config.get("format") != _FORMAT:
-                    found = config.get("format") if isinstance(config, dict) else type(config).__name__
-                    raise ValueError(f"{str(path)!r} has format {found!r}, expected {_FORMAT!r} (a CoGAIL file)")
-                gen_tensors = read_tensor_member(archive, "generator.pth", str(path))
-                tensors = read_tensor_member(archive, "tensors.pth", str(path))
-        except (zipfile.BadZipFile, OSError) as error:
-            raise ValueError(f"{path} is not a CoGAIL file written by CoGAIL.save: {error}") from error
+        config, members = read_model_file(path, "co_gail.json", _FORMAT, "CoGAIL", ("generator.pth", "tensors.pth"))
+        gen_tensors, tensors = members["generator.pth"], members["tensors.pth"]
         try:
             latent = LatentCodeLayout.from_dict(config["latent"])
             venv = None

@@ -38,7 +38,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import layout_of_parallel_env
-from sb3_decairl.common.model_io import read_json_member, read_tensor_member
+from sb3_decairl.common.model_io import read_model_file
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
 from sb3_decairl.common.trainer_callbacks import for_trainer
 from sb3_decairl.dec_airl.dec_airl import (
@@ -48,6 +48,7 @@ from sb3_decairl.dec_airl.dec_airl import (
     GEN_REWARDS,
     airl_discriminator_step,
     as_joint_demos,
+    learned_reward,
 )
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, build_reward_net
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
@@ -415,16 +416,8 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         return {a: self.agent_policy(a) for a in self.layout.agents}
 
     def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
-        """The learned common reward ``g(s, a)``."""
-        obs_t, acts_t = self._tensors(obs, acts, obs, np.zeros(len(np.atleast_2d(obs))))[:2]
-        single = obs_t.dim() == 1
-        if single:
-            obs_t, acts_t = obs_t[None], acts_t[None]
-        self.reward_net.eval()
-        with th.no_grad():
-            g = self.reward_net.base(obs_t, acts_t).cpu().numpy()
-        self.reward_net.train()
-        return g[0] if single else g
+        """The learned common reward ``g(s, a)`` (inputs checked as :meth:`DecAIRL.reward` checks them)."""
+        return learned_reward(self.reward_net, self.layout, self.device, obs, acts)
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike[str]) -> None:
@@ -472,16 +465,8 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         :param custom_objects: replacements of saved PPO hyperparameters (SB3's name, as rl-zoo3 passes it)
         :param kwargs: further replacements
         """
-        try:
-            with zipfile.ZipFile(path) as zf:
-                config = read_json_member(zf, "supersuit_ppo.json", str(path))
-                if not isinstance(config, dict) or config.get("format") != _FORMAT:
-                    found = config.get("format") if isinstance(config, dict) else type(config).__name__
-                    raise ValueError(f"{str(path)!r} has format {found!r}, expected {_FORMAT!r} (a SuperSuitPPO file)")
-                ppo_tensors = read_tensor_member(zf, "ppo.pth", str(path))
-                nets = read_tensor_member(zf, "reward_net.pth", str(path))
-        except (zipfile.BadZipFile, OSError) as error:
-            raise ValueError(f"{path} is not a SuperSuitPPO file written by SuperSuitPPO.save: {error}") from error
+        config, members = read_model_file(path, "supersuit_ppo.json", _FORMAT, "SuperSuitPPO", ("ppo.pth", "reward_net.pth"))
+        ppo_tensors, nets = members["ppo.pth"], members["reward_net.pth"]
         env = config.get("env_id") if env is None else env
         if env is None:
             raise ValueError(f"{path} was built from a parallel env, not an id: pass env= (the env it trained on)")

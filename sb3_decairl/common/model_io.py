@@ -12,8 +12,9 @@ from __future__ import annotations
 import io
 import json
 import math
+import os
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -56,6 +57,31 @@ def read_tensor_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
             f"{path!r}: member {member!r} must hold only tensors and plain containers (torch.load with "
             f"weights_only=True); refused, nothing was unpickled ({type(error).__name__}: {first_line})"
         ) from error
+
+
+def read_model_file(
+    path: str | os.PathLike[str], config_member: str, expected_format: str, kind: str, tensor_members: Sequence[str]
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A trainer's zip: its JSON settings (a dict whose ``format`` is ``expected_format``) and its tensor members,
+    without unpickling; every problem is a ``ValueError`` naming the file (and the member).
+
+    :param path: the zip
+    :param config_member: the JSON member
+    :param expected_format: the ``format`` it must name
+    :param kind: the trainer's name, for the messages
+    :param tensor_members: the members read with ``torch.load(weights_only=True)``
+    :return: the settings and ``{member: content}``
+    """
+    try:
+        with zipfile.ZipFile(path) as archive:
+            config = read_json_member(archive, config_member, str(path))
+            if not isinstance(config, dict) or config.get("format") != expected_format:
+                found = config.get("format") if isinstance(config, dict) else type(config).__name__
+                raise ValueError(f"{str(path)!r} has format {found!r}, expected {expected_format!r} (a {kind} file)")
+            tensors = {member: read_tensor_member(archive, member, str(path)) for member in tensor_members}
+    except (zipfile.BadZipFile, OSError) as error:
+        raise ValueError(f"{str(path)!r} is not a {kind} file written by {kind}.save: {error}") from error
+    return config, tensors
 
 
 #: the most a model file's member may expand to: this much plus ``MAX_MEMBER_RATIO`` times its compressed size

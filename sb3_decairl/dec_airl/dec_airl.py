@@ -150,6 +150,54 @@ def airl_discriminator_step(
         }
 
 
+def check_state_actions(layout: AgentLayout, obs: Any, acts: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Global observations and joint actions as arrays, checked against ``layout`` (a ``ValueError`` naming ``obs``
+    or ``acts``): shapes ``[B, global_obs_dim]`` / ``[B, joint_action_dim]`` (or one of each), finite numbers,
+    integers in each agent's range for Discrete agents (a float such as ``1.7`` or a bool is refused, not truncated).
+    """
+    obs_arr = field_array("obs", obs, "float")
+    acts_arr = field_array("acts", acts, "int" if layout.is_discrete else "float")
+    if obs_arr.ndim not in (1, 2) or obs_arr.shape[-1:] != (layout.global_obs_dim,):
+        raise ValueError(
+            f"obs must have shape [B, {layout.global_obs_dim}] or [{layout.global_obs_dim}] (global state of agents "
+            f"{layout.agents}), got {obs_arr.shape}"
+        )
+    expected_acts = obs_arr.shape[:-1] + (layout.joint_action_dim,)
+    if acts_arr.shape != expected_acts:
+        raise ValueError(
+            f"acts must have shape {list(expected_acts)} (one joint action of agents {layout.agents} per "
+            f"observation), got {acts_arr.shape}"
+        )
+    check_finite("obs", obs_arr)
+    check_finite("acts", acts_arr)
+    if layout.is_discrete:
+        flat = acts_arr.reshape(-1, layout.n_agents)
+        bad = (flat < 0) | (flat >= np.asarray(layout.action_dims))
+        if bad.any():
+            row, agent = (int(v) for v in np.argwhere(bad)[0])
+            raise ValueError(
+                f"acts of agent {layout.agents[agent]!r} must lie in [0, {layout.action_dims[agent]}), got "
+                f"{int(flat[row, agent])} in row {row}"
+            )
+    return obs_arr, acts_arr
+
+
+def learned_reward(reward_net: nn.Module, layout: AgentLayout, device: th.device, obs: Any, acts: Any) -> np.ndarray:
+    """``g(s, a)`` of a shaped reward net (its ``base``) for raw global observations and joint actions, checked
+    with :func:`check_state_actions` (``[B]``, or a scalar for one state)."""
+    obs_arr, acts_arr = check_state_actions(layout, obs, acts)
+    obs_t = th.as_tensor(obs_arr, dtype=th.float32, device=device)
+    acts_t = th.as_tensor(acts_arr, dtype=th.long if layout.is_discrete else th.float32, device=device)
+    single = obs_t.dim() == 1
+    if single:
+        obs_t, acts_t = obs_t[None], acts_t[None]
+    reward_net.eval()
+    with th.no_grad():
+        g = reward_net.base(obs_t, acts_t).cpu().numpy()
+    reward_net.train()
+    return g[0] if single else g
+
+
 class DecAIRL(WrapsSB3Algorithm):
     """Decentralized adversarial inverse RL: a common reward and one local policy per agent from team demos.
 
@@ -601,35 +649,6 @@ class DecAIRL(WrapsSB3Algorithm):
         )
 
     # ------------------------------------------------------------------ what the user gets
-    def _checked_state_actions(self, obs: Any, acts: Any) -> tuple[np.ndarray, np.ndarray]:
-        """``obs`` and ``acts`` as arrays after the checks :meth:`reward` documents (a ``ValueError`` naming them)."""
-        layout = self.layout
-        obs_arr = field_array("obs", obs, "float")
-        acts_arr = field_array("acts", acts, "int" if layout.is_discrete else "float")
-        if obs_arr.ndim not in (1, 2) or obs_arr.shape[-1:] != (layout.global_obs_dim,):
-            raise ValueError(
-                f"obs must have shape [B, {layout.global_obs_dim}] or [{layout.global_obs_dim}] (global state of agents "
-                f"{layout.agents}), got {obs_arr.shape}"
-            )
-        expected_acts = obs_arr.shape[:-1] + (layout.joint_action_dim,)
-        if acts_arr.shape != expected_acts:
-            raise ValueError(
-                f"acts must have shape {list(expected_acts)} (one joint action of agents {layout.agents} per "
-                f"observation), got {acts_arr.shape}"
-            )
-        check_finite("obs", obs_arr)
-        check_finite("acts", acts_arr)
-        if layout.is_discrete:
-            flat = acts_arr.reshape(-1, layout.n_agents)
-            bad = (flat < 0) | (flat >= np.asarray(layout.action_dims))
-            if bad.any():
-                row, agent = (int(v) for v in np.argwhere(bad)[0])
-                raise ValueError(
-                    f"acts of agent {layout.agents[agent]!r} must lie in [0, {layout.action_dims[agent]}), got "
-                    f"{int(flat[row, agent])} in row {row}"
-                )
-        return obs_arr, acts_arr
-
     def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
         """The learned common reward ``g(s, a)`` for raw global observations and joint actions.
 
@@ -638,18 +657,7 @@ class DecAIRL(WrapsSB3Algorithm):
             agents (a float such as ``1.7`` or a bool is refused, not truncated), finite numbers for Box agents
         :raises ValueError: naming ``obs`` or ``acts``, for a wrong dtype, shape, range or a NaN
         """
-        obs_arr, acts_arr = self._checked_state_actions(obs, acts)
-        layout = self.layout
-        obs_t = th.as_tensor(obs_arr, dtype=th.float32, device=self.device)
-        acts_t = th.as_tensor(acts_arr, dtype=th.long if layout.is_discrete else th.float32, device=self.device)
-        single = obs_t.dim() == 1
-        if single:
-            obs_t, acts_t = obs_t[None], acts_t[None]
-        self.reward_net.eval()
-        with th.no_grad():
-            g = self.reward_net.base(obs_t, acts_t).cpu().numpy()
-        self.reward_net.train()
-        return g[0] if single else g
+        return learned_reward(self.reward_net, self.layout, self.device, obs, acts)
 
     def imitation_reward_net(self, shaped: bool = False) -> Any:
         """The learned reward as an imitation ``RewardNet`` (needs imitation), e.g. for ``RewardVecEnvWrapper``:

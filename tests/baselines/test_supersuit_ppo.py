@@ -111,3 +111,13 @@ def test_padded_agents_on_the_continuous_domain():
     assert log_pi.shape == (5,) and th.isfinite(log_pi).all()
     with pytest.raises(TypeError, match="ParallelEnv"):
         SuperSuitPPO(42, feeding)
+
+
+def test_reward_inputs_and_counts_are_checked(demos):
+    model = SuperSuitPPO(ONION, demos, seed=0, **SMALL)
+    with pytest.raises(ValueError, match=r"must lie in \[0, 6\)"):
+        model.reward(demos.obs[:3], demos.acts[:3] * 0 + 99)
+    with pytest.raises(ValueError, match="integer dtype"):
+        model.reward(demos.obs[:3], demos.acts[:3] + 0.5)
+    with pytest.raises(ValueError, match="n_copies must be an integer >= 1"):
+        SuperSuitPPO(ONION, demos, n_copies=1.5)
