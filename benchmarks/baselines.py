@@ -17,6 +17,9 @@ reward), each run only if the package has it.
 
     python benchmarks/baselines.py --seeds 10
 
+``--noisy-demos`` corrupts 5% of the demonstrations' state labels and 5% of their action labels (seeded), as
+``onion_end_of_budget.py --noisy`` does.
+
 Rows are appended to ``<output>.jsonl`` as they finish, so a cut run resumes (``--resume``) where it stopped.
 Writes ``benchmarks/results/baselines.json`` and a PNG of the per-seed robot LBA and adverse counts.
 """
@@ -66,7 +69,7 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     from sb3_decairl.tasks import evaluate_onion, record_onion_demos
 
     seed = job["seed"]
-    demos = _demos(job["pairs"], seed, False)
+    demos = _demos(job["pairs"], seed, job["noisy"])
     held_out = record_onion_demos(n_pairs=2000, seed=10_000 + seed)
     start = time.perf_counter()
     cls = method_class(job["method"])
@@ -150,6 +153,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--pairs", type=int, default=10_000)
     parser.add_argument("--timesteps", type=int, default=300_000)
     parser.add_argument("--eps", type=float, default=0.3, help="perception noise of the noisy condition")
+    parser.add_argument("--noisy-demos", action="store_true",
+                        help="demonstrations with 5%% of state labels and 5%% of action labels corrupted (as onion_end_of_budget.py --noisy)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--output", default=str(RESULTS / "baselines.json"))
     parser.add_argument("--resume", action="store_true", help="keep the rows already in <output>.jsonl")
@@ -170,7 +175,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         log.write_text("")
     have = {(r["method"], r["seed"]) for r in done}
     jobs = [
-        {"method": m, "seed": s, "pairs": args.pairs, "timesteps": args.timesteps, "eps": args.eps}
+        {"method": m, "seed": s, "pairs": args.pairs, "timesteps": args.timesteps, "eps": args.eps, "noisy": args.noisy_demos}
         for s in range(args.first_seed, args.first_seed + args.seeds)
         for m in methods
         if (m, s) not in have
@@ -188,6 +193,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "pairs": args.pairs,
         "timesteps": args.timesteps,
         "eps": args.eps,
+        "noisy_demos": args.noisy_demos,
         "summary": {m: summarize(r) for m, r in runs.items() if r},
         "wilcoxon_dec_airl_vs": wilcoxon_against_dec_airl(runs),
         "runs": runs,
