@@ -139,8 +139,8 @@ def _plot(results: dict[str, Any], path: pathlib.Path) -> None:
         ax.set_xticks(range(len(methods)), methods, fontsize=8)
         ax.set_title(title, fontsize=10)
     axes[0].legend(fontsize=8)
-    fig.suptitle(f"onion line, end of a {results['timesteps']:,}-step budget, {results['pairs']:,} demo pairs, one dot per seed",
-                 fontsize=10)
+    demos = f"{results['pairs']:,} demo pairs" + (" (5% of state and action labels corrupted)" if results.get("noisy_demos") else "")
+    fig.suptitle(f"onion line, end of a {results['timesteps']:,}-step budget, {demos}, one dot per seed", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
 
