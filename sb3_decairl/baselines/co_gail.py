@@ -23,12 +23,9 @@ needs ``z``; as in the official evaluation it is recovered from the human, ``z_h
 
 from __future__ import annotations
 
-import io
-import json
 import os
 import pathlib
 import warnings
-import zipfile
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, ClassVar
 
@@ -47,9 +44,8 @@ from torch import nn
 from sb3_decairl.baselines.latent import DEFAULT_CODE_SIZE, LatentCodeLayout, LatentCodeVecEnv, sample_codes
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
-from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env
-from sb3_decairl.common.model_io import read_model_file, register_model_class
+from sb3_decairl.common.model_io import read_model_file, register_model_class, write_model_file
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_ROLLOUT_SIZE, DecAIRL, as_joint_demos, check_state_actions
 from sb3_decairl.dec_airl.reward_nets import StateActionRewardNet, activation_name
@@ -967,15 +963,8 @@ class CoGAIL(DecAIRL):
             "disc_optimizer": self.disc_optimizer.state_dict(),
             "return_normalizer": self.normalizer.state_dict(),
         }
-        archive = io.BytesIO()
-        with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-            zf.writestr("co_gail.json", json.dumps(config, indent=2))
-            for member, data in (("generator.pth", gen_tensors), ("tensors.pth", tensors)):
-                buffer = io.BytesIO()
-                th.save(data, buffer)
-                zf.writestr(member, buffer.getvalue())
         path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write(path, archive.getvalue())
+        write_model_file(path, "co_gail.json", config, {"generator.pth": gen_tensors, "tensors.pth": tensors})
 
     @classmethod
     def load_legacy_format(cls, *args: Any, **kwargs: Any) -> CoGAIL:  # type: ignore[override]

@@ -18,11 +18,8 @@ truncation into ``done``, so episode ends are all treated as terminal.
 
 from __future__ import annotations
 
-import io
-import json
 import os
 import pathlib
-import zipfile
 from collections.abc import Callable
 from typing import Any
 
@@ -36,9 +33,8 @@ from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import layout_of_parallel_env
-from sb3_decairl.common.model_io import read_model_file
+from sb3_decairl.common.model_io import read_model_file, write_model_file
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
 from sb3_decairl.common.trainer_callbacks import for_trainer
 from sb3_decairl.dec_airl.dec_airl import (
@@ -434,15 +430,8 @@ class SuperSuitPPO(WrapsSB3Algorithm):
                   "gen_reward": self.gen_reward, "reward_hid_sizes": list(self.reward_hid_sizes), "seed": self.seed,
                   "layout": self.layout.to_dict(), "env_id": self.env_id, "ppo": generator}
         nets = {"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()}
-        archive = io.BytesIO()
-        with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as zf:
-            zf.writestr("supersuit_ppo.json", json.dumps(config, indent=2))
-            for member, data in (("ppo.pth", ppo_tensors), ("reward_net.pth", nets)):
-                buffer = io.BytesIO()
-                th.save(data, buffer)
-                zf.writestr(member, buffer.getvalue())
         target.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write(str(target), archive.getvalue())
+        write_model_file(target, "supersuit_ppo.json", config, {"ppo.pth": ppo_tensors, "reward_net.pth": nets})
 
     @classmethod
     def load(

@@ -59,6 +59,28 @@ def read_tensor_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
         ) from error
 
 
+def write_model_file(path: str | os.PathLike[str], config_member: str, config: Any, tensors: dict[str, Any]) -> None:
+    """Write a model's zip atomically: ``config`` as the JSON member ``config_member`` and each ``tensors`` entry as a
+    ``torch.save`` member (tensors and plain containers only, so :func:`read_tensor_member` reads it back with
+    ``weights_only=True``). The counterpart of :func:`read_model_file`.
+
+    :param path: the file (its folder must exist)
+    :param config_member: the JSON member's name
+    :param config: the settings (JSON-compatible)
+    :param tensors: member name -> state dicts / tensors
+    """
+    from sb3_decairl.common.files import atomic_write
+
+    archive = io.BytesIO()
+    with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr(config_member, json.dumps(config, indent=2))
+        for member, data in tensors.items():
+            buffer = io.BytesIO()
+            th.save(data, buffer)
+            zf.writestr(member, buffer.getvalue())
+    atomic_write(path, archive.getvalue())
+
+
 def read_model_file(
     path: str | os.PathLike[str], config_member: str, expected_format: str, kind: str, tensor_members: Sequence[str]
 ) -> tuple[dict[str, Any], dict[str, Any]]:

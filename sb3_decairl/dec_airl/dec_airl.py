@@ -10,7 +10,6 @@ so callbacks, progress bars, logging and ``VecNormalize`` behave exactly as in S
 from __future__ import annotations
 
 import io
-import json
 import os
 import pathlib
 import random
@@ -30,13 +29,12 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
-from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.imitation_interop import joint_demos_from_imitation, make_imitation_reward_net
 from sb3_decairl.common.validation import check_finite, check_float, check_int, field_array
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
 from sb3_decairl.common.trainer_callbacks import for_trainer
 from sb3_decairl.common.joint_env import action_mask_rule, make_joint_vec_env, vec_env_mask_getter
-from sb3_decairl.common.model_io import read_json_member, read_tensor_member
+from sb3_decairl.common.model_io import read_json_member, read_tensor_member, write_model_file
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
@@ -757,17 +755,11 @@ class DecAIRL(WrapsSB3Algorithm):
                 "python_global": _json_ready(random.getstate()),
             },
         }
-        gen_buffer = io.BytesIO()
-        th.save({**gen_tensors, "torch_rng_state": th.get_rng_state()}, gen_buffer)
-        nets = io.BytesIO()
-        th.save({"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()}, nets)
-        archive = io.BytesIO()
-        with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as z:
-            z.writestr(_CONFIG_MEMBER, json.dumps(config, indent=2))
-            z.writestr(_GENERATOR_MEMBER, gen_buffer.getvalue())
-            z.writestr(_NETS_MEMBER, nets.getvalue())
         path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write(path, archive.getvalue())
+        write_model_file(path, _CONFIG_MEMBER, config, {
+            _GENERATOR_MEMBER: {**gen_tensors, "torch_rng_state": th.get_rng_state()},
+            _NETS_MEMBER: {"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()},
+        })
 
     @classmethod
     def load(

@@ -20,7 +20,7 @@ from stable_baselines3.common.torch_layers import create_mlp
 from torch import nn
 
 from sb3_decairl.common.files import atomic_write
-from sb3_decairl.common.model_io import read_json_member, read_tensor_member
+from sb3_decairl.common.model_io import read_json_member, read_tensor_member, write_model_file
 from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution, apply_action_mask
 
 MaybeMasks = th.Tensor | np.ndarray | None
@@ -218,13 +218,8 @@ class LocalPolicy(nn.Module):
 
         :param path: the file to write (its folder must exist)
         """
-        weights = io.BytesIO()
-        th.save({k: v.detach().cpu() for k, v in self.state_dict().items()}, weights)
-        archive = io.BytesIO()
-        with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as z:
-            z.writestr(_CONFIG_MEMBER, json.dumps({"format": _FORMAT, "config": self.config}, indent=2))
-            z.writestr(_WEIGHTS_MEMBER, weights.getvalue())
-        atomic_write(path, archive.getvalue())
+        write_model_file(path, _CONFIG_MEMBER, {"format": _FORMAT, "config": self.config},
+                         {_WEIGHTS_MEMBER: {k: v.detach().cpu() for k, v in self.state_dict().items()}})
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], device: th.device | str = "cpu") -> LocalPolicy:
