@@ -43,6 +43,7 @@ from sb3_decairl.dec_airl.dec_airl import (
     DEFAULT_ROLLOUT_SIZE,
     GEN_REWARDS,
     airl_discriminator_step,
+    airl_generator_reward,
     as_joint_demos,
     learned_reward,
 )
@@ -334,8 +335,7 @@ class SuperSuitPPO(WrapsSB3Algorithm):
             self.reward_net.eval()
             f = self.reward_net(*gen)
             self.reward_net.train()
-        logits = f - gen_log_pi
-        rewards = {"airl": logits, "softplus": th.nn.functional.softplus(logits), "shaped": f}[self.gen_reward]
+        rewards = airl_generator_reward(self.gen_reward, f, gen_log_pi)
         team_rewards = rewards.cpu().numpy().reshape(buffer.buffer_size, self.n_copies, 1)
         entry_rewards = np.repeat(team_rewards, self.layout.n_agents, axis=2).reshape(buffer.buffer_size, -1)
         bootstraps = buffer.rewards - team["env_rewards"]  # PPO's timeout bootstraps, if any

@@ -110,6 +110,17 @@ def as_joint_demos(demos: JointDemos | str | os.PathLike | Iterable[Any] | Any, 
         ) from exc
 
 
+def airl_generator_reward(kind: str, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
+    """The AIRL generator's reward (one of ``GEN_REWARDS``): ``"airl"`` = ``f - log pi`` = ``log D - log(1 - D)``,
+    ``"softplus"`` = ``-log(1 - D)``, ``"shaped"`` = ``f``."""
+    logits = f - log_pi
+    if kind == "airl":
+        return logits
+    if kind == "softplus":
+        return F.softplus(logits)
+    return f
+
+
 def airl_discriminator_step(
     reward_net: nn.Module,
     optimizer: th.optim.Optimizer,
@@ -572,12 +583,7 @@ class DecAIRL(WrapsSB3Algorithm):
 
     def generator_reward(self, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
         """The generator's reward from the shaped reward ``f`` and the joint log-prob, per ``gen_reward``."""
-        logits = f - log_pi
-        if self.gen_reward == "airl":
-            return logits
-        if self.gen_reward == "softplus":
-            return F.softplus(logits)
-        return f
+        return airl_generator_reward(self.gen_reward, f, log_pi)
 
     def discriminator_logits(
         self,
