@@ -35,12 +35,12 @@ def algorithm_class(name: str) -> type:
 
 def trainer_class_of(path: str | os.PathLike[str]) -> type:
     """The trainer class a file written by one of the trainers' ``save`` holds (read from its JSON member)."""
-    from sb3_decairl.common.model_io import read_json_member
-    from sb3_decairl.common.validation import check_regular_file
+    from sb3_decairl.common.model_io import model_load_path, read_json_member
+    from sb3_decairl.common.validation import open_regular_file
 
-    check_regular_file(path, "model")
+    path = model_load_path(path, "trainer")
     try:
-        with zipfile.ZipFile(path) as archive:
+        with open_regular_file(path, "trainer file") as stream, zipfile.ZipFile(stream) as archive:
             names = set(archive.namelist())
             for member, class_name in _CONFIG_MEMBERS.items():
                 if member in names:

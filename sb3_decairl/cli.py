@@ -79,6 +79,11 @@ def check_input_file(path: str, what: str) -> None:
         raise UsageError(f"{what} {path!r} is not readable")
 
 
+def _saved_model(path: str) -> str:
+    """The file a trainer's ``load(path)`` opens: ``path``, or ``path.zip`` when only that exists (SB3's rule)."""
+    return path + ".zip" if not os.path.exists(path) and os.path.isfile(path + ".zip") else path
+
+
 def check_output_file(path: str | os.PathLike[str], what: str) -> None:
     """Raise :class:`UsageError` unless ``path`` can be written as a file: not a directory, in an existing
     writable folder.
@@ -110,12 +115,6 @@ def check_output_dir(path: str, what: str) -> None:
         existing = existing.parent
     if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
         raise UsageError(f"{what} {path!r} cannot be written ({str(existing)!r} is not a writable directory)")
-
-
-def _model_path(path: str) -> pathlib.Path:
-    """Where ``DecAIRL.save(path)`` writes (``.zip`` appended when missing)."""
-    target = pathlib.Path(path)
-    return target if target.suffix == ".zip" else target.with_name(target.name + ".zip")
 
 
 def _recovery_path(path: pathlib.Path) -> pathlib.Path:
@@ -221,7 +220,9 @@ def cmd_train(args: argparse.Namespace) -> dict[str, Any]:
     _check_algo_options(args)
     check_input_file(args.demos, "demonstrations")
     check_output_file(args.output, "--output")
-    output = _model_path(args.output)
+    from sb3_decairl.common.model_io import model_save_path
+
+    output = model_save_path(args.output)
     check_output_file(output, "--output")
     start = time.perf_counter()
     trainer = _train(args.demos, args)
@@ -249,7 +250,7 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
     from sb3_decairl.common.demos import JointDemos
     from sb3_decairl.tasks import evaluate_onion
 
-    check_input_file(args.model, "model")
+    check_input_file(_saved_model(args.model), "model")
     if args.demos:
         check_input_file(args.demos, "--demos")
     if args.json:

@@ -946,11 +946,8 @@ class CoGAIL(DecAIRL):
         the recognition net, and its optimizer) and ``tensors.pth`` (the discriminator, its optimizer and the return
         normalizer). Demonstrations are not stored.
 
-        :param path: the file (``.zip`` is added when missing)
+        :param path: the file (``.zip`` is added only when the name has no suffix, as SB3 does)
         """
-        path = pathlib.Path(path)
-        if path.suffix != ".zip":
-            path = path.with_name(path.name + ".zip")
         decay = self.gen_algo.learning_rate if isinstance(self.gen_algo.learning_rate, LinearDecay) else None
         with warnings.catch_warnings():
             if decay is not None:  # the decay is stored below and rebuilt on load, not lost
@@ -963,7 +960,6 @@ class CoGAIL(DecAIRL):
             "disc_optimizer": self.disc_optimizer.state_dict(),
             "return_normalizer": self.normalizer.state_dict(),
         }
-        path.parent.mkdir(parents=True, exist_ok=True)
         write_model_file(path, "co_gail.json", config, {"generator.pth": gen_tensors, "tensors.pth": tensors})
 
     @classmethod
@@ -993,9 +989,6 @@ class CoGAIL(DecAIRL):
         :param custom_objects: replacements of saved generator hyperparameters (SB3's name, as rl-zoo3 passes it)
         :param kwargs: further replacements, as for :meth:`DecAIRL.load`
         """
-        path = pathlib.Path(path)
-        if not path.exists() and path.with_name(path.name + ".zip").exists():
-            path = path.with_name(path.name + ".zip")
         config, members = read_model_file(path, "co_gail.json", _FORMAT, "CoGAIL", ("generator.pth", "tensors.pth"))
         gen_tensors, tensors = members["generator.pth"], members["tensors.pth"]
         try:

@@ -19,7 +19,6 @@ truncation into ``done``, so episode ends are all treated as terminal.
 from __future__ import annotations
 
 import os
-import pathlib
 from collections.abc import Callable
 from typing import Any
 
@@ -421,17 +420,13 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         constructor hyperparameters, spaces, counters), ``ppo.pth`` (PPO's policy and optimizer) and
         ``reward_net.pth`` (discriminator and its optimizer), tensors read back with ``weights_only=True``.
         The env's state and the random generators are not in the file: a loaded model trains on from a reset env."""
-        target = pathlib.Path(path)
-        if target.suffix != ".zip":
-            target = target.with_suffix(".zip")
         generator, ppo_tensors = dec_ppo_to_json(self.ppo)
         config = {"format": _FORMAT, "n_copies": self.n_copies, "demo_batch_size": self.demo_batch_size,
                   "n_disc_updates_per_round": self.n_disc_updates_per_round, "disc_lr": self.disc_lr,
                   "gen_reward": self.gen_reward, "reward_hid_sizes": list(self.reward_hid_sizes), "seed": self.seed,
                   "layout": self.layout.to_dict(), "env_id": self.env_id, "ppo": generator}
         nets = {"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()}
-        target.parent.mkdir(parents=True, exist_ok=True)
-        write_model_file(target, "supersuit_ppo.json", config, {"ppo.pth": ppo_tensors, "reward_net.pth": nets})
+        write_model_file(path, "supersuit_ppo.json", config, {"ppo.pth": ppo_tensors, "reward_net.pth": nets})
 
     @classmethod
     def load(

@@ -13,6 +13,7 @@ import io
 import json
 import math
 import os
+import pathlib
 import zipfile
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -24,6 +25,43 @@ from gymnasium import spaces
 from sb3_decairl.common.agents import AgentLayout
 
 _PICKLE_MAGIC = b"\x80"
+
+#: the suffix a model file gets when its name has none (SB3's rule)
+MODEL_SUFFIX = ".zip"
+
+
+def model_save_path(path: str | os.PathLike[str]) -> pathlib.Path:
+    """Where a model saved to ``path`` is written: SB3's rule, ``.zip`` appended only when the name has no suffix
+    (``"model"`` -> ``model.zip``; ``"model.v2"``, ``"run.1"`` and ``"model.zip"`` as given).
+
+    Every trainer, :class:`~sb3_decairl.dec_ppo.LocalPolicy`, DecPPO and the command line follow it, and
+    :func:`model_load_path` finds what it names.
+
+    :param path: the path given to ``save``
+    """
+    target = pathlib.Path(path)
+    return target if target.suffix else target.with_name(target.name + MODEL_SUFFIX)
+
+
+def model_load_path(path: str | os.PathLike[str], kind: str = "model") -> pathlib.Path:
+    """The file ``load(path)`` opens: ``path`` itself, or ``path`` + ``.zip`` when only that exists (SB3's rule), so
+    ``load(p)`` opens what ``save(p)`` wrote (see :func:`model_save_path`).
+
+    :param path: the path given to ``load``
+    :param kind: what the file holds, for the messages
+    :raises FileNotFoundError: when neither exists
+    :raises ValueError: for a directory
+    """
+    target = pathlib.Path(path)
+    if not target.exists():
+        with_suffix = target.with_name(target.name + MODEL_SUFFIX)
+        if with_suffix.exists():
+            target = with_suffix
+    if target.is_dir():
+        raise ValueError(f"{str(target)!r} is a directory, not a {kind} file")
+    if not target.exists():
+        raise FileNotFoundError(f"no {kind} file at {str(path)!r}")
+    return target
 
 
 def read_json_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
@@ -59,18 +97,22 @@ def read_tensor_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
         ) from error
 
 
-def write_model_file(path: str | os.PathLike[str], config_member: str, config: Any, tensors: dict[str, Any]) -> None:
+def write_model_file(
+    path: str | os.PathLike[str], config_member: str, config: Any, tensors: dict[str, Any]
+) -> pathlib.Path:
     """Write a model's zip atomically: ``config`` as the JSON member ``config_member`` and each ``tensors`` entry as a
     ``torch.save`` member (tensors and plain containers only, so :func:`read_tensor_member` reads it back with
     ``weights_only=True``). The counterpart of :func:`read_model_file`.
 
-    :param path: the file (its folder must exist)
+    :param path: the file, named by :func:`model_save_path`'s rule; its folder is created (as SB3 does)
     :param config_member: the JSON member's name
     :param config: the settings (JSON-compatible)
     :param tensors: member name -> state dicts / tensors
+    :return: the path written
     """
     from sb3_decairl.common.files import atomic_write
 
+    target = model_save_path(path)
     archive = io.BytesIO()
     with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         zf.writestr(config_member, json.dumps(config, indent=2))
@@ -78,31 +120,51 @@ def write_model_file(path: str | os.PathLike[str], config_member: str, config: A
             buffer = io.BytesIO()
             th.save(data, buffer)
             zf.writestr(member, buffer.getvalue())
-    atomic_write(path, archive.getvalue())
+    target.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write(target, archive.getvalue())
+    return target
 
 
 def read_model_file(
-    path: str | os.PathLike[str], config_member: str, expected_format: str, kind: str, tensor_members: Sequence[str]
+    path: str | os.PathLike[str],
+    config_member: str,
+    expected_format: str,
+    kind: str,
+    tensor_members: Sequence[str],
+    check_config: Callable[[dict[str, Any], str], None] | None = None,
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """A trainer's zip: its JSON settings (a dict whose ``format`` is ``expected_format``) and its tensor members,
     without unpickling; every problem is a ``ValueError`` naming the file (and the member).
+
+    The file is found by :func:`model_load_path`'s rule and opened only if it is a regular file (a FIFO or a device
+    is refused before and after opening, so a load never blocks or reads without end).
 
     :param path: the zip
     :param config_member: the JSON member
     :param expected_format: the ``format`` it must name
     :param kind: the trainer's name, for the messages
     :param tensor_members: the members read with ``torch.load(weights_only=True)``
+    :param check_config: called with the settings and the path before the format is compared (to refuse an
+        earlier format or another class with a message of its own)
     :return: the settings and ``{member: content}``
     """
+    from sb3_decairl.common.validation import open_regular_file
+
+    target = model_load_path(path, kind)
+    name = str(target)
     try:
-        with zipfile.ZipFile(path) as archive:
-            config = read_json_member(archive, config_member, str(path))
+        with open_regular_file(target, f"{kind} file") as stream, zipfile.ZipFile(stream) as archive:
+            if config_member not in archive.namelist():
+                raise ValueError(f"{name!r} is not a {kind} file written by {kind}.save (no {config_member!r})")
+            config = read_json_member(archive, config_member, name)
+            if check_config is not None and isinstance(config, dict):
+                check_config(config, name)
             if not isinstance(config, dict) or config.get("format") != expected_format:
                 found = config.get("format") if isinstance(config, dict) else type(config).__name__
-                raise ValueError(f"{str(path)!r} has format {found!r}, expected {expected_format!r} (a {kind} file)")
-            tensors = {member: read_tensor_member(archive, member, str(path)) for member in tensor_members}
+                raise ValueError(f"{name!r} has format {found!r}, expected {expected_format!r} (a {kind} file)")
+            tensors = {member: read_tensor_member(archive, member, name) for member in tensor_members}
     except (zipfile.BadZipFile, OSError) as error:
-        raise ValueError(f"{str(path)!r} is not a {kind} file written by {kind}.save: {error}") from error
+        raise ValueError(f"{name!r} is not a {kind} file written by {kind}.save: {error}") from error
     return config, tensors
 
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import io
 import os
-import pathlib
 import random
 import warnings
 import zipfile
@@ -30,11 +29,17 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.imitation_interop import joint_demos_from_imitation, make_imitation_reward_net
-from sb3_decairl.common.validation import check_finite, check_float, check_int, field_array
+from sb3_decairl.common.validation import check_finite, check_float, check_int, check_regular_file, field_array
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
 from sb3_decairl.common.trainer_callbacks import for_trainer
 from sb3_decairl.common.joint_env import action_mask_rule, make_joint_vec_env, vec_env_mask_getter
-from sb3_decairl.common.model_io import read_json_member, read_tensor_member, write_model_file
+from sb3_decairl.common.model_io import (
+    model_load_path,
+    read_json_member,
+    read_model_file,
+    read_tensor_member,
+    write_model_file,
+)
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
@@ -746,11 +751,9 @@ class DecAIRL(WrapsSB3Algorithm):
         Demonstrations, the env (and its ``VecNormalize`` statistics) and ``action_mask_fn`` are not stored; pass
         them again to :meth:`load`.
 
-        :param path: the file (``.zip`` is appended when missing); its folder is created
+        :param path: the file (``.zip`` is appended only when the name has no suffix, as SB3 does); its folder is
+            created
         """
-        path = pathlib.Path(path)
-        if path.suffix != ".zip":
-            path = path.with_suffix(path.suffix + ".zip") if path.suffix else path.with_suffix(".zip")
         generator, gen_tensors = dec_ppo_to_json(self.gen_algo)
         config = {
             **self._config(),
@@ -761,7 +764,6 @@ class DecAIRL(WrapsSB3Algorithm):
                 "python_global": _json_ready(random.getstate()),
             },
         }
-        path.parent.mkdir(parents=True, exist_ok=True)
         write_model_file(path, _CONFIG_MEMBER, config, {
             _GENERATOR_MEMBER: {**gen_tensors, "torch_rng_state": th.get_rng_state()},
             _NETS_MEMBER: {"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()},
@@ -802,33 +804,25 @@ class DecAIRL(WrapsSB3Algorithm):
         :param action_mask_fn: the masks function the trainer was built with, if any
         :param kwargs: further replacements, as for ``DecPPO.load`` (``seed``, ...)
         """
-        path = _model_path(path)
-        try:
-            with zipfile.ZipFile(path) as archive:
-                members = set(archive.namelist())
-                if _CONFIG_MEMBER not in members:
-                    raise ValueError(f"{str(path)!r} is not a DecAIRL file written by DecAIRL.save (no {_CONFIG_MEMBER!r})")
-                config = read_json_member(archive, _CONFIG_MEMBER, str(path))
-                if isinstance(config, dict) and config.get("format") == _LEGACY_FORMAT:
-                    raise ValueError(
-                        f"{str(path)!r} is a DecAIRL file of the earlier format ({_LEGACY_FORMAT}), whose generator is "
-                        "SB3's pickled data (loading it can run code from the file), so DecAIRL.load refuses it. If "
-                        "you made this file yourself, load it once with DecAIRL.load_legacy_format(path, ...) and "
-                        "save it again with DecAIRL.save"
-                    )
-                if not isinstance(config, dict) or config.get("format") != _FORMAT:
-                    found = config.get("format") if isinstance(config, dict) else type(config).__name__
-                    raise ValueError(f"{str(path)!r} has format {found!r}, expected {_FORMAT!r} (a DecAIRL file)")
-                saved = config.get("algorithm", "DecAIRL")
-                if saved != cls.__name__:
-                    raise ValueError(
-                        f"{str(path)!r} holds a {saved} trainer, not a {cls.__name__}: load it with {saved}.load "
-                        "(or sb3_decairl.algorithms.load_trainer, which reads the kind from the file)"
-                    )
-                gen_tensors = read_tensor_member(archive, _GENERATOR_MEMBER, str(path))
-                nets = read_tensor_member(archive, _NETS_MEMBER, str(path))
-        except zipfile.BadZipFile as error:
-            raise ValueError(f"{str(path)!r} is not a DecAIRL file written by DecAIRL.save: {error}") from error
+        def refuse_legacy_or_other_class(config: dict[str, Any], name: str) -> None:
+            if config.get("format") == _LEGACY_FORMAT:
+                raise ValueError(
+                    f"{name!r} is a DecAIRL file of the earlier format ({_LEGACY_FORMAT}), whose generator is "
+                    "SB3's pickled data (loading it can run code from the file), so DecAIRL.load refuses it. If "
+                    "you made this file yourself, load it once with DecAIRL.load_legacy_format(path, ...) and "
+                    "save it again with DecAIRL.save"
+                )
+            saved = config.get("algorithm", "DecAIRL")
+            if config.get("format") == _FORMAT and saved != cls.__name__:
+                raise ValueError(
+                    f"{name!r} holds a {saved} trainer, not a {cls.__name__}: load it with {saved}.load "
+                    "(or sb3_decairl.algorithms.load_trainer, which reads the kind from the file)"
+                )
+
+        config, members = read_model_file(path, _CONFIG_MEMBER, _FORMAT, "DecAIRL", (_GENERATOR_MEMBER, _NETS_MEMBER),
+                                          check_config=refuse_legacy_or_other_class)
+        gen_tensors, nets = members[_GENERATOR_MEMBER], members[_NETS_MEMBER]
+        path = model_load_path(path, "DecAIRL")
         for member, data, keys in ((_GENERATOR_MEMBER, gen_tensors, ("policy", "policy.optimizer", "torch_rng_state")),
                                    (_NETS_MEMBER, nets, ("reward_net", "disc_optimizer"))):
             if not isinstance(data, dict) or any(k not in data for k in keys):
@@ -920,9 +914,9 @@ class DecAIRL(WrapsSB3Algorithm):
         :meth:`load` from then on. The arguments are those of :meth:`load` (``custom_objects`` and ``kwargs`` go
         to ``DecPPO.load``).
         """
-        path = _model_path(path)
+        path = model_load_path(path, "DecAIRL")
         try:
-            with zipfile.ZipFile(path) as archive:
+            with zipfile.ZipFile(check_regular_file(path, "DecAIRL file")) as archive:
                 config = read_json_member(archive, _CONFIG_MEMBER, str(path))
                 if not isinstance(config, dict) or config.get("format") != _LEGACY_FORMAT:
                     raise ValueError(f"{str(path)!r} is not a DecAIRL file of format {_LEGACY_FORMAT!r}")
@@ -934,18 +928,6 @@ class DecAIRL(WrapsSB3Algorithm):
             env = _as_vec_env(env, 1, None)
         gen_algo = cls.generator_class.load(io.BytesIO(gen_bytes), env=env, device=device, custom_objects=custom_objects, **kwargs)
         return cls._from_config(config, nets, gen_algo, demos, device, action_mask_fn)
-
-
-def _model_path(path: str | os.PathLike[str]) -> pathlib.Path:
-    """``path``, or ``path.zip`` when only that exists; a directory is refused."""
-    path = pathlib.Path(path)
-    if not path.exists() and path.with_suffix(".zip").exists():
-        path = path.with_suffix(".zip")
-    if path.is_dir():
-        raise ValueError(f"{str(path)!r} is a directory, not a DecAIRL file")
-    if not path.exists():
-        raise FileNotFoundError(f"no DecAIRL file at {str(path)!r}")
-    return path
 
 
 def _json_ready(value: Any) -> Any:

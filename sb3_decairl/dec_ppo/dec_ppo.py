@@ -5,7 +5,6 @@ from __future__ import annotations
 import inspect
 import io
 import os
-import pathlib
 from collections.abc import Callable, Iterable
 from typing import Any, ClassVar
 
@@ -24,6 +23,7 @@ from torch.nn import functional as F
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import agent_layout_of, vec_env_mask_getter
+from sb3_decairl.common.model_io import model_save_path
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.common.vec_env import RAW_TERMINAL_KEY, keep_raw_terminal_observations
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer, DecRolloutBufferSamples
@@ -262,9 +262,7 @@ class DecPPO(PPO):
         if not isinstance(path, (str, os.PathLike)):
             super().save(path, exclude=exclude, include=include)
             return
-        target = pathlib.Path(path)
-        if not target.suffix:
-            target = target.with_suffix(".zip")
+        target = model_save_path(path)
         buffer = io.BytesIO()
         super().save(buffer, exclude=exclude, include=include)
         target.parent.mkdir(parents=True, exist_ok=True)

@@ -20,7 +20,8 @@ from stable_baselines3.common.torch_layers import create_mlp
 from torch import nn
 
 from sb3_decairl.common.files import atomic_write
-from sb3_decairl.common.model_io import read_json_member, read_tensor_member, write_model_file
+from sb3_decairl.common.model_io import model_load_path, read_json_member, read_tensor_member, write_model_file
+from sb3_decairl.common.validation import open_regular_file
 from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution, apply_action_mask
 
 MaybeMasks = th.Tensor | np.ndarray | None
@@ -216,7 +217,8 @@ class LocalPolicy(nn.Module):
         normalization, as JSON) and ``state_dict.pth`` (the weights, plain tensors, read back with
         ``torch.load(weights_only=True)``); nothing in it is unpickled by :meth:`load`.
 
-        :param path: the file to write (its folder must exist)
+        :param path: the file to write (``.zip`` appended only when the name has no suffix, as SB3 does; its folder
+            is created)
         """
         write_model_file(path, _CONFIG_MEMBER, {"format": _FORMAT, "config": self.config},
                          {_WEIGHTS_MEMBER: {k: v.detach().cpu() for k, v in self.state_dict().items()}})
@@ -233,11 +235,9 @@ class LocalPolicy(nn.Module):
         :param path: a file written by :meth:`save`
         :param device: torch device of the loaded policy
         """
-        name = os.fspath(path)
-        if os.path.isdir(name):
-            raise ValueError(f"{name!r} is a directory, not a LocalPolicy file")
+        name = str(model_load_path(path, "LocalPolicy"))
         try:
-            with zipfile.ZipFile(name) as z:
+            with open_regular_file(name, "LocalPolicy file") as stream, zipfile.ZipFile(stream) as z:
                 members = set(z.namelist())
                 if _CONFIG_MEMBER not in members:
                     return cls._load_single_torch_file(name, device)

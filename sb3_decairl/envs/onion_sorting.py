@@ -258,10 +258,13 @@ class OnionSortingEnv(ParallelEnv):
         return {a: self._local_obs(k) for k, a in enumerate(AGENTS)}
 
     def action_mask(self, agent: str) -> np.ndarray:
-        """Valid actions (bool ``[6]``) of ``agent`` in the current state; only noop in the sink."""
+        """Valid actions of ``agent`` in the current state (``[6]``, 1 valid, 0 not); only noop in the sink.
+
+        ``np.int8``, PettingZoo's and gymnasium's convention: ``action_space(agent).sample(mask)`` takes it as is.
+        """
         k = self._agent_index(agent)
         s = self.joint_state_index
-        return JOINT_MASK[s, k * N_ACTIONS : (k + 1) * N_ACTIONS].copy()
+        return JOINT_MASK[s, k * N_ACTIONS : (k + 1) * N_ACTIONS].astype(np.int8)
 
     def state(self) -> np.ndarray:
         """The global state: both local observations concatenated, ``[26]`` float32."""

@@ -85,7 +85,7 @@ def test_seeded_repeat_and_save_load(demos, tmp_path):
     np.testing.assert_array_equal(loaded.predict(demos.obs[:50], deterministic=True)[0], a.predict(demos.obs[:50], deterministic=True)[0])
     np.testing.assert_array_equal(loaded.reward(demos.obs[:50], demos.acts[:50]), a.reward(demos.obs[:50], demos.acts[:50]))
     loaded.learn(128, reset_num_timesteps=False)
-    with pytest.raises(ValueError, match="not a SuperSuitPPO file"):
+    with pytest.raises(FileNotFoundError, match="no SuperSuitPPO file"):  # as SB3's load and every trainer's
         SuperSuitPPO.load(tmp_path / "missing.zip", ONION)
 
 

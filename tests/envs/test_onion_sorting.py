@@ -139,7 +139,8 @@ def test_valid_actions(state, valid):
     env.reset(seed=0)
     env.set_state(state, IDLE)
     mask = env.action_mask("robot")
-    assert mask.dtype == bool and mask.shape == (6,)
+    assert mask.dtype == np.int8 and mask.shape == (6,)  # PettingZoo / gymnasium sample(mask) convention
+    assert env.action_space("robot").sample(mask) in np.flatnonzero(mask)
     assert set(np.flatnonzero(mask)) == valid
     joint = JointEnv(env)
     assert np.array_equal(joint.action_masks()[:6], mask)
