@@ -34,6 +34,9 @@ from collections.abc import Callable, Iterator
 from types import ModuleType
 from typing import Any
 
+from sb3_decairl.common.eval_masks import env_action_masks, with_env_action_masks
+from sb3_decairl.common.eval_masks import env_has_masks as _env_has_masks
+from sb3_decairl.common.eval_masks import model_takes_masks as _model_takes_masks
 from sb3_decairl.zoo_samplers import (
     convert_dec_airl_params,
     convert_dec_ppo_params,
@@ -104,37 +107,6 @@ def register_zoo_algos() -> None:
 
 
 # ---------------------------------------------------------------------- masks at evaluation time
-def _env_has_masks(env: Any) -> bool:
-    """Whether ``env`` (a VecEnv) has discrete actions and offers ``action_masks()``."""
-    from gymnasium import spaces
-    from sb3_contrib.common.maskable.utils import is_masking_supported
-
-    if env is None or not isinstance(getattr(env, "action_space", None), (spaces.Discrete, spaces.MultiDiscrete, spaces.MultiBinary)):
-        return False
-    if callable(getattr(env, "action_masks", None)):
-        return True
-    try:
-        return bool(is_masking_supported(env))
-    except Exception:  # noqa: BLE001 - an env that cannot answer has no masks
-        return False
-
-
-def env_action_masks(env: Any) -> Any:
-    """The joint action masks of a VecEnv (its own ``action_masks()`` first, else its envs')."""
-    from sb3_contrib.common.maskable.utils import get_action_masks
-
-    direct = getattr(env, "action_masks", None)
-    if callable(direct):
-        return direct()
-    return get_action_masks(env)
-
-
-def _model_takes_masks(model: Any) -> bool:
-    from sb3_decairl.common.metrics import accepts_action_masks
-
-    return model is not None and accepts_action_masks(model)
-
-
 _CALLBACK_CLASSES: dict[str, type] = {}
 
 
@@ -206,30 +178,6 @@ def mask_aware_trial_eval_callback() -> type:
     return _CALLBACK_CLASSES["trial"]
 
 
-def with_env_action_masks(model: Any, env: Any) -> Any:
-    """Make ``model.predict`` pass ``env``'s current action masks when called without masks.
-
-    For loops that step ``env`` and call ``model.predict(obs, ...)`` without masks (the zoo's ``enjoy``
-    and ``record_video``). Returns ``model`` unchanged when the env has no masks or the model's
-    ``predict`` does not take them.
-
-    :param model: a loaded model (DecPPO, DecAIRL)
-    :param env: the VecEnv the loop steps
-    """
-    if not (_env_has_masks(env) and _model_takes_masks(model)):
-        return model
-    predict = model.predict
-
-    def predict_with_masks(observation: Any, state: Any = None, episode_start: Any = None, deterministic: bool = False,
-                           action_masks: Any = None, **kwargs: Any) -> Any:
-        if action_masks is None:
-            action_masks = env_action_masks(env)
-        return predict(observation, state, episode_start, deterministic, action_masks=action_masks, **kwargs)
-
-    model.predict = predict_with_masks
-    return model
-
-
 class _MaskingLoader:
     """Stands for an algorithm class in the zoo's ``ALGOS`` during ``enjoy``/``record_video``: ``load``
     loads the model and gives it the masks of the test env (the ``env`` argument or the last env that
@@ -299,6 +247,23 @@ def _pop_search_space(args: list[str]) -> tuple[list[str], list[str]]:
     return rest, items
 
 
+def _pop_num_threads(args: list[str]) -> list[str]:
+    """Take ``--num-threads N`` (as ``train`` and ``enjoy`` have it) off ``record-video``'s arguments and set torch's
+    threads: rl-zoo3's ``record_video`` has no such option, and one thread is the fastest for these small nets."""
+    if "--num-threads" not in args:
+        return args
+    at = args.index("--num-threads")
+    try:
+        threads = int(args[at + 1])
+    except (IndexError, ValueError):
+        raise SystemExit("--num-threads needs an integer (the number of torch threads)") from None
+    if threads > 0:
+        import torch
+
+        torch.set_num_threads(threads)
+    return args[:at] + args[at + 2 :]
+
+
 def _check_enjoy_rendering(args: list[str]) -> None:
     """``enjoy`` shows ``rgb_array`` frames with OpenCV: say what to do when it is missing."""
     if "--no-render" in args or "--env-kwargs" not in args:
@@ -342,6 +307,8 @@ def main(argv: list[str] | None = None) -> None:
         set_search_space(**parse_search_space(search_items))
     if command == "enjoy":
         _check_enjoy_rendering(rest)
+    if command == "record-video":
+        rest = _pop_num_threads(rest)
     if command in ("train", "enjoy") and "--gym-packages" not in rest:
         rest += ["--gym-packages", "sb3_decairl"]
     saved_argv = sys.argv

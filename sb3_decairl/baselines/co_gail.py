@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import os
 import pathlib
-import warnings
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, ClassVar
 
@@ -76,7 +75,8 @@ class LinearDecay:
 
 
 def _decay_of(config: dict[str, Any]) -> dict[str, Any]:
-    """The generator's linear learning-rate decay as saved (none when it had a constant or another schedule)."""
+    """The linear learning-rate decay of a file written before schedules were saved as schedules (which stored the
+    decay's start as ``learning_rate_decay_from`` and the rate as a constant); nothing for later files."""
     start = config.get("learning_rate_decay_from")
     return {} if start is None else {"learning_rate": LinearDecay(start)}
 
@@ -948,13 +948,9 @@ class CoGAIL(DecAIRL):
 
         :param path: the file (``.zip`` is added only when the name has no suffix, as SB3 does)
         """
-        decay = self.gen_algo.learning_rate if isinstance(self.gen_algo.learning_rate, LinearDecay) else None
-        with warnings.catch_warnings():
-            if decay is not None:  # the decay is stored below and rebuilt on load, not lost
-                warnings.filterwarnings("ignore", message="learning_rate of the generator change")
-            generator, gen_tensors = dec_ppo_to_json(self.gen_algo)
+        generator, gen_tensors = dec_ppo_to_json(self.gen_algo)  # the learning-rate decay is stored as a schedule
         config = {**self._config(), "generator": generator, "code_coef": self.gen_algo.code_coef,
-                  "inv_coef": self.gen_algo.inv_coef, "learning_rate_decay_from": None if decay is None else decay.initial}
+                  "inv_coef": self.gen_algo.inv_coef}
         tensors = {
             "discriminator": self.discriminator.state_dict(),
             "disc_optimizer": self.disc_optimizer.state_dict(),

@@ -58,7 +58,8 @@ def installed_version(distribution: str) -> tuple[int, ...] | None:
 
 def stack_description() -> str:
     """One line naming the versions of the stack in use (printed by the tests and the benchmarks)."""
-    names = ("stable-baselines3", "sb3-contrib", "gymnasium", "pettingzoo", "supersuit", "rl-zoo3", "imitation", "torch")
+    names = ("stable-baselines3", "sb3-contrib", "gymnasium", "pettingzoo", "supersuit", "rl-zoo3", "imitation", "torch",
+             "numpy", "pybullet", "onnx", "onnxscript", "optuna")
     found = []
     for name in names:
         version = installed_version(name)

@@ -337,6 +337,8 @@ def value_from_json(data: Any, name: str) -> Any:
         return table[data["__class__"]]
     if "__float__" in data:
         return float(data["__float__"])
+    if "__schedule__" in data:
+        return SampledSchedule(data["__schedule__"])
     if "__tuple__" in data:
         return tuple(value_from_json(data["__tuple__"], name))
     if "__agent_layout__" in data:
@@ -346,15 +348,52 @@ def value_from_json(data: Any, name: str) -> Any:
     return {key: value_from_json(item, f"{name}[{key!r}]") for key, item in data.items()}
 
 
-def constant_of_schedule(value: float | Callable[[float], float], progress_remaining: float) -> tuple[float, bool]:
-    """A learning-rate or clip-range value as a float that JSON can store.
+#: how many evenly spaced points of ``progress_remaining`` (1 -> 0) a saved schedule keeps
+SCHEDULE_POINTS = 101
+
+
+class SampledSchedule:
+    """A learning-rate or clip-range schedule ``progress_remaining -> value`` read from a file: linear between
+    values sampled at :data:`SCHEDULE_POINTS` evenly spaced points from the start (1) to the end (0) of training.
+
+    JSON cannot hold code, so :func:`schedule_to_json` stores a schedule's values instead; constant and linear
+    schedules (SB3's ``LinearSchedule``, rl-zoo3's ``linear_schedule``) come back exactly.
+
+    :param values: the values at ``progress_remaining = 1, ..., 0``
+    """
+
+    def __init__(self, values: Sequence[float]) -> None:
+        self.values = np.asarray(values, dtype=np.float64)
+        if self.values.ndim != 1 or len(self.values) < 2 or not np.all(np.isfinite(self.values)):
+            raise ValueError(f"a sampled schedule needs at least 2 finite values, got {values!r}")
+
+    def __call__(self, progress_remaining: float) -> float:
+        grid = np.linspace(1.0, 0.0, len(self.values))
+        return float(np.interp(float(progress_remaining), grid[::-1], self.values[::-1]))
+
+    def __repr__(self) -> str:
+        return f"SampledSchedule({self.values[0]:g} -> {self.values[-1]:g}, {len(self.values)} points)"
+
+
+def schedule_to_json(value: float | Callable[[float], float], name: str) -> tuple[Any, bool]:
+    """A learning-rate or clip-range value for a file: a number as itself, a schedule as its values at
+    :data:`SCHEDULE_POINTS` points of ``progress_remaining`` (a float when they are all equal), which
+    :func:`value_from_json` turns back into a :class:`SampledSchedule`.
 
     :param value: a number or a schedule ``progress_remaining -> value``
-    :param progress_remaining: SB3's progress (1 at the start of training, 0 at the end)
-    :return: the value (a schedule's value at ``progress_remaining``) and whether a schedule that changes during
-        training was replaced by that constant
+    :param name: its name, for the message
+    :return: the JSON value and whether the samples miss some of the schedule (a curve that is not linear
+        between them), in which case the restored schedule is an approximation
     """
     if not callable(value):
-        return float(value), False
-    points = [float(value(p)) for p in (1.0, 0.75, 0.5, 0.25, 0.0)]
-    return float(value(progress_remaining)), any(p != points[0] for p in points)
+        return value_to_json(value, name), False
+    grid = np.linspace(1.0, 0.0, SCHEDULE_POINTS)
+    values = [float(value(p)) for p in grid]
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError(f"{name}: the schedule has non-finite values {values[:3]}...; cannot save it")
+    if all(v == values[0] for v in values):
+        return values[0], False
+    restored = SampledSchedule(values)
+    middles = (grid[:-1] + grid[1:]) / 2
+    approximate = any(not math.isclose(restored(p), float(value(p)), rel_tol=1e-6, abs_tol=1e-12) for p in middles)
+    return {"__schedule__": values}, approximate

@@ -5,7 +5,8 @@ DecAIRL and the baselines run their rounds inside an SB3 algorithm's ``learn`` (
 ``EvalCallback(best_model_save_path=...)`` would save the generator alone (in SB3's pickled format, without the
 discriminator), and ``EvalCallback`` would evaluate SuperSuit's per-agent network on joint observations. Wrapped
 by :func:`for_trainer`, they get the trainer: ``model.save`` saves the whole trainer (its own format),
-``model.predict`` takes joint observations, ``model.num_timesteps`` counts joint env steps.
+``model.predict`` takes joint observations, ``model.num_timesteps`` counts joint env steps. SB3's ``EvalCallback``
+on an env with action masks evaluates with them (:func:`~sb3_decairl.common.eval_masks.evaluate_callbacks_with_masks`).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from typing import Any
 
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
 from stable_baselines3.common.type_aliases import MaybeCallback
+
+from sb3_decairl.common.eval_masks import evaluate_callbacks_with_masks
 
 
 class TrainerCallbacks(CallbackList):
@@ -30,6 +33,7 @@ class TrainerCallbacks(CallbackList):
     def _init_callback(self) -> None:
         for callback in self.callbacks:
             callback.init_callback(self.trainer)
+            evaluate_callbacks_with_masks(callback)  # SB3's EvalCallback on a masked env: evaluate with the masks
 
 
 def for_trainer(trainer: Any, callback: MaybeCallback) -> BaseCallback | None:

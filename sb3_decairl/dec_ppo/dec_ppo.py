@@ -15,12 +15,13 @@ from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.save_util import load_from_zip_file
-from stable_baselines3.common.type_aliases import GymEnv
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback
 from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from torch.nn import functional as F
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.eval_masks import evaluate_callbacks_with_masks
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import agent_layout_of, vec_env_mask_getter
 from sb3_decairl.common.model_io import model_save_path
@@ -48,15 +49,16 @@ def _accepts_keyword(fn: Callable[..., Any], name: str) -> bool:
 _PPO_PARAMETERS = list(inspect.signature(PPO.__init__).parameters)[3:]
 
 
-def _is_schedule_or_positive(name: str, value: Any) -> None:
+def _is_schedule_or_non_negative(name: str, value: Any) -> None:
+    # 0 is a value a schedule ends at (a file saved there holds it) and what rl-zoo3's enjoy loads with
     if not callable(value):
-        check_float(name, value, minimum=0.0, strict_minimum=True)
+        check_float(name, value, minimum=0.0)
 
 
 def check_ppo_arguments(env: Any, args: tuple[Any, ...], kwargs: dict[str, Any]) -> None:
     """Refuse PPO hyperparameters that SB3 would accept and fail on later (or assert on), with a ``ValueError`` /
     ``TypeError`` naming the argument: ``n_steps``, ``batch_size``, ``n_epochs`` integers ``>= 1`` (not floats or
-    bools), ``learning_rate`` and ``clip_range`` positive or schedules, ``gamma`` and ``gae_lambda`` in ``[0, 1]``,
+    bools), ``learning_rate`` and ``clip_range`` ``>= 0`` or schedules, ``gamma`` and ``gae_lambda`` in ``[0, 1]``,
     ``vf_coef`` ``>= 0``, ``max_grad_norm`` and ``target_kl`` ``> 0``, ``ent_coef`` finite, and, with advantage
     normalization, ``batch_size > 1`` and ``n_steps * n_envs > 1``.
 
@@ -76,9 +78,9 @@ def check_ppo_arguments(env: Any, args: tuple[Any, ...], kwargs: dict[str, Any])
             check_int(name, given[name], minimum=1)
     for name in ("learning_rate", "clip_range"):
         if name in given:
-            _is_schedule_or_positive(name, given[name])
+            _is_schedule_or_non_negative(name, given[name])
     if given.get("clip_range_vf") is not None:
-        _is_schedule_or_positive("clip_range_vf", given["clip_range_vf"])
+        _is_schedule_or_non_negative("clip_range_vf", given["clip_range_vf"])
     for name in ("gamma", "gae_lambda"):
         if name in given:
             check_float(name, given[name], minimum=0.0, maximum=1.0)
@@ -294,6 +296,13 @@ class DecPPO(PPO):
         """
         return super().load(path, env=env, device=device, custom_objects=custom_objects,
                             print_system_info=print_system_info, force_reset=force_reset, **kwargs)
+
+    def _init_callback(self, callback: MaybeCallback, progress_bar: bool = False) -> BaseCallback:
+        """SB3's, then SB3's ``EvalCallback`` on an env with action masks evaluates with them (as the team acts in
+        training; without them an invalid action ends an onion episode at once)."""
+        callback = super()._init_callback(callback, progress_bar)
+        evaluate_callbacks_with_masks(callback)
+        return callback
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "reward_fn", "last_rollout_true_rewards"]

@@ -15,14 +15,14 @@ import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_decairl.common.model_io import constant_of_schedule, space_from_json, space_to_json, value_from_json, value_to_json
+from sb3_decairl.common.model_io import schedule_to_json, space_from_json, space_to_json, value_from_json, value_to_json
 from sb3_decairl.dec_ppo.dec_ppo import DecPPO
 
 #: PPO constructor arguments that are not hyperparameters of the saved model
 _NOT_SAVED = ("self", "policy", "env", "device", "_init_setup_model")
 #: constructor arguments stored under another attribute name
 _ATTRIBUTE_OF = {"stats_window_size": "_stats_window_size"}
-#: schedules (a float, or a callable SB3 builds from it); stored as their constant
+#: schedules (a float, or a callable): stored by their values (model_io.schedule_to_json), restored as schedules
 _SCHEDULES = ("learning_rate", "clip_range", "clip_range_vf")
 #: training counters kept so that training goes on from where it stopped
 COUNTERS = ("num_timesteps", "_total_timesteps", "_num_timesteps_at_start", "_n_updates", "_episode_num",
@@ -36,26 +36,30 @@ def _constructor_names() -> list[str]:
 def dec_ppo_to_json(model: DecPPO) -> tuple[dict[str, Any], dict[str, Any]]:
     """The generator's state as JSON and as tensors (state dicts).
 
-    Learning-rate and clip-range schedules that change during training are stored as their current value, with
-    a warning (JSON cannot hold code); pass the schedule again through ``custom_objects`` when loading.
+    Learning-rate and clip-range schedules are stored by their values over training
+    (:func:`~sb3_decairl.common.model_io.schedule_to_json`) and come back as schedules; one that is not linear between
+    the stored points comes back approximated, with a warning (pass it again through ``custom_objects`` to keep it
+    exactly).
 
     :param model: the DecPPO
     :return: the JSON part (``policy_class``, ``hyperparameters``, ``observation_space``, ``action_space``,
         ``n_envs``, ``counters``, ``ep_info_buffer``) and the tensors (``policy``, ``policy.optimizer``)
     """
     hyper: dict[str, Any] = {}
-    replaced = []
+    approximated = []
     for name in _constructor_names():
         value = getattr(model, _ATTRIBUTE_OF.get(name, name))
         if name in _SCHEDULES and value is not None:
-            value, changed = constant_of_schedule(value, model._current_progress_remaining)
-            if changed:
-                replaced.append(name)
-        hyper[name] = value_to_json(value, name)
-    if replaced:
+            hyper[name], approximate = schedule_to_json(value, name)
+            if approximate:
+                approximated.append(name)
+        else:
+            hyper[name] = value_to_json(value, name)
+    if approximated:
         warnings.warn(
-            f"{', '.join(replaced)} of the generator change during training (schedules); the file stores their "
-            "current value as a constant (pass the schedule again with custom_objects= when loading)",
+            f"{', '.join(approximated)} of the generator: the file keeps the schedule's values at "
+            "points of training and restores it linear between them (pass the schedule again with custom_objects= "
+            "when loading to keep it exactly)",
             stacklevel=3,
         )
     episodes = []

@@ -283,6 +283,7 @@ class LocalPolicy(nn.Module):
         :param opset_version: ONNX opset
         :param with_action_mask: add the ``action_mask`` input (Discrete agents)
         """
+        require_onnx_exporter()
         module = _OnnxActor(self, with_action_mask).eval().cpu()
         dummy = th.zeros((1, self.obs_dim), dtype=th.float32)
         inputs: tuple[th.Tensor, ...] = (dummy,)
@@ -305,6 +306,17 @@ class LocalPolicy(nn.Module):
             dynamo=False,
         )
         atomic_write(path, graph.getvalue())
+
+
+def require_onnx_exporter() -> None:
+    """Refuse, naming the packages, before an export when torch's ONNX exporter lacks ``onnx`` or ``onnxscript``
+    (both come with the package's install; an environment that removed them gets this instead of torch's message)."""
+    import importlib.util
+
+    missing = [name for name in ("onnx", "onnxscript") if importlib.util.find_spec(name) is None]
+    if missing:
+        raise ImportError(f"ONNX export needs {' and '.join(missing)} (pip install {' '.join(missing)}; "
+                          "`pip install sb3-decairl` installs them)")
 
 
 class _OnnxActor(nn.Module):
