@@ -192,17 +192,36 @@ def _read_member(archive: zipfile.ZipFile, member: str, path: str) -> bytes:
 
 
 # ---------------------------------------------------------------------- values as JSON
-#: classes of the package a saved hyperparameter may name, by their import path (see :func:`register_model_class`)
+#: classes of the package a saved hyperparameter may name, by their stable name (see :func:`register_model_class`)
 _MODEL_CLASSES: dict[str, type] = {}
+#: names that files written earlier use for a class (its import path then) -> its stable name. A class that moves
+#: keeps its stable name, so files keep loading; add a line here only when a class is renamed.
+CLASS_NAME_ALIASES: dict[str, str] = {
+    "sb3_decairl.dec_ppo.policies.DecActorCriticPolicy": "sb3_decairl.DecActorCriticPolicy",
+    "sb3_decairl.dec_ppo.buffers.DecRolloutBuffer": "sb3_decairl.DecRolloutBuffer",
+    "sb3_decairl.baselines.ma_airl.policies.PerAgentCriticPolicy": "sb3_decairl.PerAgentCriticPolicy",
+    "sb3_decairl.baselines.ma_airl.policies.PerAgentRolloutBuffer": "sb3_decairl.PerAgentRolloutBuffer",
+    "sb3_decairl.baselines.co_gail.CoGAILPolicy": "sb3_decairl.CoGAILPolicy",
+}
+
+
+def stable_class_name(cls: type) -> str:
+    """The name a file gives a class of the package: ``sb3_decairl.<ClassName>``, whatever module defines it."""
+    return f"sb3_decairl.{cls.__qualname__}"
 
 
 def register_model_class(cls: type) -> type:
-    """Let saved hyperparameters name ``cls`` (a policy or buffer class); usable as a class decorator.
+    """Let saved hyperparameters name ``cls`` (a policy or buffer class) by :func:`stable_class_name`; usable as a
+    class decorator.
 
     Loading looks classes up only in this table (and torch's modules and optimizers), never by importing a name
     read from a file.
     """
-    _MODEL_CLASSES[f"{cls.__module__}.{cls.__qualname__}"] = cls
+    name = stable_class_name(cls)
+    known = _MODEL_CLASSES.get(name)
+    if known is not None and known.__module__ != cls.__module__:
+        raise ValueError(f"two model classes would have the file name {name!r}: {known.__module__} and {cls.__module__}")
+    _MODEL_CLASSES[name] = cls
     return cls
 
 
@@ -332,9 +351,11 @@ def value_from_json(data: Any, name: str) -> Any:
         return data
     if "__class__" in data:
         table = _class_tables()
-        if data["__class__"] not in table:
+        saved = data["__class__"]
+        saved = CLASS_NAME_ALIASES.get(saved, saved) if isinstance(saved, str) else saved
+        if not isinstance(saved, str) or saved not in table:
             raise ValueError(f"{name}: unknown class {data['__class__']!r}")
-        return table[data["__class__"]]
+        return table[saved]
     if "__float__" in data:
         return float(data["__float__"])
     if "__schedule__" in data:
