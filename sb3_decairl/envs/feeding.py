@@ -131,6 +131,13 @@ class FeedingEnv(ParallelEnv):
     :param perception_offset: added to what the robot perceives of the human: entries 17-24 of the
         robot's observation (head position, head orientation, spoon force). 0.1 in the paper's
         deployment test. The human's observation and the reward are unaffected.
+    :param perception_episode_offset: the robot's perception model, part 1: at each reset an offset is drawn
+        uniformly in ``[-x, x]`` for each of entries 17-24 and added to them for the whole episode (a miscalibrated
+        camera or head tracker). 0 (the default) draws nothing, so seeded episodes are those of an env without it.
+    :param perception_noise: the perception model, part 2: the standard deviation of Gaussian noise drawn anew at
+        every step for entries 17-24. Training with both (the feeding training config) exposes the robot's actor to
+        the perturbed view it meets at deployment. With either on, the robot's info holds the unperturbed
+        observation as ``"true_observation"``.
     :param max_steps: episode length before truncation
     :param num_solver_iterations: pybullet constraint solver iterations (10 keeps the food in a still
         spoon and costs less than the default 50)
@@ -144,6 +151,8 @@ class FeedingEnv(ParallelEnv):
         self,
         render_mode: str | None = None,
         perception_offset: float = 0.0,
+        perception_episode_offset: float = 0.0,
+        perception_noise: float = 0.0,
         max_steps: int = 200,
         num_solver_iterations: int = 10,
         render_width: int = 320,
@@ -156,6 +165,12 @@ class FeedingEnv(ParallelEnv):
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "render_modes": available_render_modes()}
         self.perception_offset = float(perception_offset)
+        for name, value in (("perception_episode_offset", perception_episode_offset), ("perception_noise", perception_noise)):
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        self.perception_episode_offset = float(perception_episode_offset)
+        self.perception_noise = float(perception_noise)
+        self._episode_perception_offset = np.zeros(ROBOT_PERCEIVED_HUMAN.stop - ROBOT_PERCEIVED_HUMAN.start)
         self.max_steps = int(max_steps)
         self.render_width = int(render_width)
         self.render_height = int(render_height)
@@ -206,8 +221,12 @@ class FeedingEnv(ParallelEnv):
         for _ in range(SETTLE_SUBSTEPS):
             self._substep()
         self._read_joints()
+        if self.perception_episode_offset > 0:
+            width = self._episode_perception_offset.size
+            self._episode_perception_offset = self._np_random.uniform(-1.0, 1.0, width) * self.perception_episode_offset
         info = self._info(self._reward_terms(np.zeros(11), 0, 0, 0, 0.0), 0.0)
-        return self._observations(), {a: dict(info) for a in self.agents}
+        obs = self._observations()
+        return obs, self._agent_infos(info, self.agents)
 
     def step(
         self, actions: dict[str, np.ndarray]
@@ -239,8 +258,20 @@ class FeedingEnv(ParallelEnv):
             {a: reward for a in agents},
             {a: terminated for a in agents},
             {a: truncated for a in agents},
-            {a: dict(info) for a in agents},
+            self._agent_infos(info, agents),
         )
+
+    def _agent_infos(self, info: dict[str, Any], agents: list[str]) -> dict[str, dict[str, Any]]:
+        """Each agent's copy of the step's info; with the perception model on, the robot's also holds its
+        unperturbed observation (what the discriminator and the evaluation may use as the true state)."""
+        infos = {a: dict(info) for a in agents}
+        if "robot" in infos and self._perception_model_on:
+            infos["robot"]["true_observation"] = self._true_robot_observation
+        return infos
+
+    @property
+    def _perception_model_on(self) -> bool:
+        return self.perception_episode_offset > 0 or self.perception_noise > 0
 
     def render(self) -> np.ndarray | None:
         """An RGB frame ``(render_height, render_width, 3)`` uint8 (``"rgb_array"``); ``None`` otherwise."""
@@ -539,6 +570,11 @@ class FeedingEnv(ParallelEnv):
         head = np.concatenate([head_pos, head_orn])
         c = self._contacts
         robot = np.concatenate([shared, self._robot_q, head, [c.spoon_force]])
+        if self._perception_model_on:
+            self._true_robot_observation = self._clip("robot", robot)
+            robot[ROBOT_PERCEIVED_HUMAN] += self._episode_perception_offset
+            if self.perception_noise > 0:
+                robot[ROBOT_PERCEIVED_HUMAN] += self._np_random.normal(0.0, self.perception_noise, self._episode_perception_offset.size)
         robot[ROBOT_PERCEIVED_HUMAN] += self.perception_offset
         human = np.concatenate([shared, self._human_q, head, [c.robot_force, c.spoon_force]])
         return {"robot": self._clip("robot", robot), "human": self._clip("human", human)}
