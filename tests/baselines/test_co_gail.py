@@ -312,9 +312,11 @@ def test_save_load_round_trip(demos, tmp_path):
         generator = th.load(io.BytesIO(archive.read("generator.pth")), weights_only=True)
         config = json.loads(archive.read("co_gail.json"))
     assert any(k.startswith("recognition.") for k in generator["policy"])  # q is saved with the policy
-    assert config["learning_rate_decay_from"] == trainer.gen_algo.learning_rate.initial
+    assert "__schedule__" in config["generator"]["hyperparameters"]["learning_rate"]  # the decay, as a schedule
     assert set(tensors) == {"discriminator", "disc_optimizer", "return_normalizer"}
     loaded = CoGAIL.load(path)
+    for progress in (1.0, 0.6, 0.0):
+        assert loaded.gen_algo.learning_rate(progress) == pytest.approx(trainer.gen_algo.learning_rate(progress))
     obs = demos.obs[:300]
     masks = onion_action_masks(obs)
     for state in (None, (np.random.default_rng(0).uniform(-1, 1, (300, 2)).astype(np.float32),)):

@@ -37,7 +37,9 @@ def test_checkpoints_are_whole_trainers_and_evaluation_acts_on_joint_states(cls,
     evaluation = EvalCallback(OnionSortingVecEnv(1, seed=1), eval_freq=1, n_eval_episodes=1, verbose=0)
     trainer.learn(2 * len(demos) if cls is BC else 64,
                   callback=[checkpoint, evaluation, lambda _locals, _globals: seen.append(1) is None])
-    assert checkpoint.model is trainer and evaluation.model is trainer and seen
+    # the evaluation sees the trainer, through the env's action masks where it takes them (SuperSuit's PPO has none)
+    evaluated = evaluation.model if cls is SuperSuitPPO else evaluation.model.model
+    assert checkpoint.model is trainer and evaluated is trainer and seen
     saved = sorted(tmp_path.glob("ckpt_*.zip"))
     assert saved
     assert type(load_trainer(saved[-1])) is cls
