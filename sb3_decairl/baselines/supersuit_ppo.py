@@ -33,7 +33,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.joint_env import layout_of_parallel_env
-from sb3_decairl.common.model_io import read_model_file, write_model_file
+from sb3_decairl.common.model_io import read_model_file, tensors_do_not_fit, write_model_file
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
 from sb3_decairl.common.trainer_callbacks import for_trainer
 from sb3_decairl.dec_airl.dec_airl import (
@@ -463,6 +463,8 @@ class SuperSuitPPO(WrapsSB3Algorithm):
             saved_layout = AgentLayout.from_dict(config["layout"])
             model.reward_net.load_state_dict(nets["reward_net"])
             model.disc_optimizer.load_state_dict(nets["disc_optimizer"])
+        except RuntimeError as error:  # load_state_dict: a tensor of another shape, a missing or extra key
+            raise tensors_do_not_fit(path, ("ppo.pth", "reward_net.pth"), error) from error
         except (KeyError, TypeError, AttributeError) as error:
             raise ValueError(f"{str(path)!r}: its settings are not those SuperSuitPPO.save writes ({type(error).__name__}: "
                              f"{error})") from error

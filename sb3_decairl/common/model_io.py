@@ -74,9 +74,13 @@ def read_json_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
     raw = _read_member(archive, member, path)
     try:
         return json.loads(raw.decode("utf-8"))
+    except RecursionError as error:  # nesting far deeper than any file the package writes
+        raise ValueError(f"{path!r}: member {member!r} is JSON nested too deeply; refused") from error
     except (UnicodeDecodeError, json.JSONDecodeError) as error:
         what = "a pickle" if raw.startswith(_PICKLE_MAGIC) else "not JSON"
         raise ValueError(f"{path!r}: member {member!r} must be JSON but is {what}; refused, nothing was unpickled") from error
+    except ValueError as error:  # Python's limit on the digits of an integer read from text
+        raise ValueError(f"{path!r}: member {member!r} holds a value this package never writes ({error})") from error
 
 
 def read_tensor_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
@@ -88,13 +92,43 @@ def read_tensor_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
     """
     raw = _read_member(archive, member, path)
     try:
-        return th.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
+        content = th.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
     except Exception as error:  # noqa: BLE001 - torch raises UnpicklingError, RuntimeError, ... for unsafe content
         first_line = str(error).splitlines()[0] if str(error) else ""
         raise ValueError(
             f"{path!r}: member {member!r} must hold only tensors and plain containers (torch.load with "
             f"weights_only=True); refused, nothing was unpickled ({type(error).__name__}: {first_line})"
         ) from error
+    bad = _first_non_finite_tensor(content, "")
+    if bad is not None:
+        raise ValueError(f"{path!r}: member {member!r} holds non-finite values (NaN or inf) in {bad or 'its tensor'}; "
+                         "a file this package writes never does")
+    return content
+
+
+def tensors_do_not_fit(path: str | os.PathLike[str], members: Sequence[str], error: Exception) -> ValueError:
+    """The ``ValueError`` for tensors that ``load_state_dict`` refuses (a wrong shape, a missing or extra key): it names
+    the file and the members, where torch's ``RuntimeError`` names neither.
+
+    :param path: the file
+    :param members: the tensor members read into the model
+    :param error: torch's error
+    """
+    first_line = str(error).splitlines()[0] if str(error) else type(error).__name__
+    return ValueError(f"{str(path)!r}: the tensors of member(s) {list(members)} do not fit the model its settings "
+                      f"describe ({first_line})")
+
+
+def _first_non_finite_tensor(value: Any, where: str) -> str | None:
+    """The key path of the first floating tensor in ``value`` with a NaN or inf (``None`` when there is none)."""
+    if isinstance(value, th.Tensor):
+        return where if value.is_floating_point() and not bool(th.isfinite(value).all()) else None
+    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, (list, tuple)) else ()
+    for key, item in items:
+        found = _first_non_finite_tensor(item, f"{where}[{key!r}]")
+        if found is not None:
+            return found
+    return None
 
 
 def write_model_file(
@@ -154,7 +188,11 @@ def read_model_file(
     name = str(target)
     try:
         with open_regular_file(target, f"{kind} file") as stream, zipfile.ZipFile(stream) as archive:
-            if config_member not in archive.namelist():
+            names = archive.namelist()
+            duplicated = sorted({n for n in names if names.count(n) > 1})
+            if duplicated:
+                raise ValueError(f"{name!r} has the members {duplicated} more than once; a file this package writes never does")
+            if config_member not in names:
                 raise ValueError(f"{name!r} is not a {kind} file written by {kind}.save (no {config_member!r})")
             config = read_json_member(archive, config_member, name)
             if check_config is not None and isinstance(config, dict):

@@ -38,6 +38,7 @@ from sb3_decairl.common.model_io import (
     read_json_member,
     read_model_file,
     read_tensor_member,
+    tensors_do_not_fit,
     write_model_file,
 )
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
@@ -846,6 +847,8 @@ class DecAIRL(WrapsSB3Algorithm):
                 th.set_rng_state(gen_tensors["torch_rng_state"])
                 np.random.set_state(_numpy_state_from_json(state["numpy_global"]))
                 random.setstate(_python_state_from_json(state["python_global"]))
+        except RuntimeError as error:  # load_state_dict: a tensor of another shape, a missing or extra key
+            raise tensors_do_not_fit(path, (_GENERATOR_MEMBER, _NETS_MEMBER), error) from error
         except (KeyError, TypeError, AttributeError, IndexError) as error:
             # a member edited by hand, or of another version: its settings are not those save() writes
             raise ValueError(

@@ -20,7 +20,13 @@ from stable_baselines3.common.torch_layers import create_mlp
 from torch import nn
 
 from sb3_decairl.common.files import atomic_write
-from sb3_decairl.common.model_io import model_load_path, read_json_member, read_tensor_member, write_model_file
+from sb3_decairl.common.model_io import (
+    model_load_path,
+    read_json_member,
+    read_tensor_member,
+    tensors_do_not_fit,
+    write_model_file,
+)
 from sb3_decairl.common.validation import open_regular_file
 from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution, apply_action_mask
 
@@ -248,7 +254,10 @@ class LocalPolicy(nn.Module):
         if not isinstance(config, dict) or config.get("format") != _FORMAT or not isinstance(config.get("config"), dict):
             raise ValueError(f"{name!r}: member {_CONFIG_MEMBER!r} is not a LocalPolicy config (format {_FORMAT!r})")
         policy = cls(config["config"])
-        policy.load_state_dict(state)
+        try:
+            policy.load_state_dict(state)
+        except RuntimeError as error:  # a tensor of another shape, a missing or extra key
+            raise tensors_do_not_fit(name, (_WEIGHTS_MEMBER,), error) from error
         return policy.to(device)
 
     @classmethod
