@@ -275,6 +275,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                         help="standardize the generator's rewards with running statistics (as imitation does)")
     parser.add_argument("--gen-reward", choices=("airl", "softplus", "shaped"), default=None,
                         help="generator reward (default: the trainer's, 'airl' = f - log pi, paper eq. 2)")
+    parser.add_argument("--perception-episode-offset", type=float, default=0.0,
+                        help="train as deployed: the robot's perception model, per-episode offset size (0: off)")
+    parser.add_argument("--perception-noise", type=float, default=0.0,
+                        help="train as deployed: per-step perception noise (standard deviation; 0: off)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--algo", choices=("dec_airl", "ma_airl", "co_gail"), default="dec_airl",
                         help="the trainer: Dec-AIRL (default) or a baseline, built from its own defaults plus this "
@@ -299,7 +303,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     output = Path(args.output)
     output.parent.mkdir(parents=True, exist_ok=True)
     checkpoint = output.with_name(output.name + "_checkpoint.zip")
-    train_env = make_joint_vec_env(FeedingEnv, n_envs=args.n_envs, seed=args.seed + 10)
+    perception = {"perception_episode_offset": args.perception_episode_offset, "perception_noise": args.perception_noise}
+    train_env = make_joint_vec_env(FeedingEnv, n_envs=args.n_envs, seed=args.seed + 10, env_kwargs=perception)
     resume = args.resume and checkpoint.exists()
     source = checkpoint if resume else (Path(args.warm_start) if args.warm_start else None)
     if not args.no_normalize:
@@ -388,6 +393,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "normalize_gen_reward": args.normalize_gen_reward,
         "warm_start": args.warm_start and Path(args.warm_start).name,
         "demo_pairs": len(demos),
+        "perception": perception,
         "seed": args.seed,
         "settings": {} if args.algo == "co_gail" else {k: list(v) if isinstance(v, tuple) else v
                                                         for k, v in FEEDING_DEC_AIRL_KWARGS.items()},

@@ -673,6 +673,8 @@ class CoGAIL(DecAIRL):
 
         self.action_mask_fn = action_mask_fn
         self._env_mask_rule = self._raw_mask_rule(gen_algo.env)
+        # the perception model's rules act on the raw joint observation, not on Co-GAIL's code-extended one
+        self._env_state_rule = self._env_perception_rule = None
         self._expert_masks: np.ndarray | None = None
         self._expert_rows: np.ndarray | None = None
         self._demos: JointDemos | None = None

@@ -122,6 +122,19 @@ class JointEnv(gym.Env):
         return np.concatenate(masks)
 
     @property
+    def true_state_rule(self) -> Callable[[np.ndarray], np.ndarray] | None:
+        """The env's rule ``global obs [B, obs_dim] -> true global state [B, obs_dim]``, when the parallel env has one:
+        where an agent perceives the others imperfectly (the feeding robot's perception model), the true state the
+        discriminator judges, recovered from the observation."""
+        return getattr(self.parallel_env, "true_state_rule", None)
+
+    @property
+    def perception_rule(self) -> Callable[[np.ndarray, np.random.Generator], np.ndarray] | None:
+        """The env's perception model on a batch of true global states (``(obs [B, obs_dim], rng) -> obs``), when the
+        parallel env has one: what the agents would perceive of those states (for the BC warm start's inputs)."""
+        return getattr(self.parallel_env, "perception_rule", None)
+
+    @property
     def action_mask_rule(self) -> Callable[[np.ndarray], np.ndarray] | None:
         """The env's rule ``global obs [B, obs_dim] -> joint masks [B, sum_i n_i]``, when the parallel env has one.
 
@@ -239,23 +252,32 @@ def as_vec_env(env: Any, n_envs: int = 1, seed: int | None = None) -> VecEnv:
     )
 
 
+def env_rule(env: Any, name: str) -> Callable[..., np.ndarray] | None:
+    """A rule an env offers by attribute (``action_mask_rule``, ``true_state_rule``, ``perception_rule``), if any.
+
+    :param env: a joint gymnasium env (through wrappers) or a ``VecEnv`` of them
+    :param name: the attribute
+    """
+    rule = getattr(env, name, None)
+    if rule is None and isinstance(env, VecEnv):
+        try:
+            rule = env.get_attr(name, indices=[0])[0]
+        except AttributeError:
+            rule = None
+    elif rule is None and isinstance(env, gym.Env):
+        try:
+            rule = env.get_wrapper_attr(name)
+        except AttributeError:
+            rule = None
+    return rule if callable(rule) else None
+
+
 def action_mask_rule(env: Any) -> Callable[[np.ndarray], np.ndarray] | None:
     """An env's rule from global observations to joint action masks (``action_mask_rule`` attribute), if any.
 
     :param env: a joint gymnasium env (through wrappers) or a ``VecEnv`` of them
     """
-    rule = getattr(env, "action_mask_rule", None)
-    if rule is None and isinstance(env, VecEnv):
-        try:
-            rule = env.get_attr("action_mask_rule", indices=[0])[0]
-        except AttributeError:
-            rule = None
-    elif rule is None and isinstance(env, gym.Env):
-        try:
-            rule = env.get_wrapper_attr("action_mask_rule")
-        except AttributeError:
-            rule = None
-    return rule if callable(rule) else None
+    return env_rule(env, "action_mask_rule")
 
 
 def vec_env_mask_getter(env: VecEnv, layout: AgentLayout) -> Callable[[], np.ndarray] | None:

@@ -32,7 +32,7 @@ from sb3_decairl.common.imitation_interop import joint_demos_from_imitation, mak
 from sb3_decairl.common.validation import check_finite, check_float, check_int, check_regular_file, field_array
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
 from sb3_decairl.common.trainer_callbacks import for_trainer
-from sb3_decairl.common.joint_env import action_mask_rule, make_joint_vec_env, vec_env_mask_getter
+from sb3_decairl.common.joint_env import action_mask_rule, env_rule, make_joint_vec_env, vec_env_mask_getter
 from sb3_decairl.common.model_io import (
     model_load_path,
     read_json_member,
@@ -359,6 +359,7 @@ class DecAIRL(WrapsSB3Algorithm):
 
         self.action_mask_fn = action_mask_fn
         self._env_mask_rule = None if gen_algo.env is None else action_mask_rule(gen_algo.env)
+        self._read_perception_rules()
         self._expert_masks: np.ndarray | None = None
         self._demos: JointDemos | None = None
         self.demos = None if demos is None else as_joint_demos(demos, self.layout)
@@ -407,6 +408,17 @@ class DecAIRL(WrapsSB3Algorithm):
                 stacklevel=3,
             )
         return np.flatnonzero(valid)
+
+    def _read_perception_rules(self) -> None:
+        """Where the env's agents perceive each other imperfectly (its ``true_state_rule`` and ``perception_rule``, the
+        feeding robot's perception model): the discriminator judges the true state behind each rollout observation,
+        as the demonstrations hold it, and the BC warm start fits the actors on perceived demonstration states."""
+        env = self.gen_algo.env
+        self._env_state_rule = None if env is None else env_rule(env, "true_state_rule")
+        self._env_perception_rule = None if env is None else env_rule(env, "perception_rule")
+
+    def _true_states(self, obs: np.ndarray) -> np.ndarray:
+        return obs if self._env_state_rule is None else np.asarray(self._env_state_rule(obs), dtype=np.float32)
 
     def _generator_masks(self, obs: np.ndarray, rollout_masks: np.ndarray | None) -> np.ndarray | None:
         """The masks of generator samples: the override, else the rollout's, else the env's rule (else none)."""
@@ -492,9 +504,11 @@ class DecAIRL(WrapsSB3Algorithm):
         """
         if terminated is None:
             terminated = dones
-        gen = self._to_tensors(obs, acts, next_obs, terminated)
+        # the reward net judges the true states; log pi is the policy's on what it perceived
+        gen = self._to_tensors(self._true_states(obs), acts, self._true_states(next_obs), terminated)
         if self.action_mask_fn is not None or agent_log_probs is None:
-            gen_log_pi = self._log_policy(gen[0], gen[1], self._generator_masks(obs, action_masks))
+            seen = gen[0] if self._env_state_rule is None else th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
+            gen_log_pi = self._log_policy(seen, gen[1], self._generator_masks(obs, action_masks))
         else:
             gen_log_pi = self._combine_log_probs(th.as_tensor(np.asarray(agent_log_probs), dtype=th.float32, device=self.device))
         self._disc_steps(gen, gen_log_pi)
@@ -545,22 +559,31 @@ class DecAIRL(WrapsSB3Algorithm):
         rng = np.random.default_rng(None if self.seed is None else self.seed + 104_729)
         rows = self._expert_rows
         demos = self.demos
-        obs = demos.obs
         vec_normalize = self.gen_algo.get_vec_normalize_env()
-        if vec_normalize is not None and vec_normalize.norm_obs:
-            if vec_normalize.training:
-                # the demonstration states enter the running statistics first, so that the scaling the actors
-                # are fitted under is (close to) the one they act under in the rounds that follow
-                vec_normalize.obs_rms.update(np.asarray(obs, dtype=np.float64)[rows])
-            obs = vec_normalize.normalize_obs(obs)
-        obs_t = th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
+        normalizes = vec_normalize is not None and vec_normalize.norm_obs
+
+        def policy_inputs(update_statistics: bool) -> th.Tensor:
+            # with a perception model, what the actors would perceive of the demonstration states (drawn anew each
+            # epoch), so that the warm start does not lean on perceived quantities that deployment perturbs
+            obs = demos.obs if self._env_perception_rule is None else self._env_perception_rule(demos.obs, rng)
+            if normalizes:
+                if update_statistics and vec_normalize.training:
+                    # the demonstration states enter the running statistics first, so that the scaling the actors
+                    # are fitted under is (close to) the one they act under in the rounds that follow
+                    vec_normalize.obs_rms.update(np.asarray(obs, dtype=np.float64)[rows])
+                obs = vec_normalize.normalize_obs(obs)
+            return th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
+
+        obs_t = policy_inputs(update_statistics=True)
         acts_t = th.as_tensor(
             np.asarray(demos.acts), dtype=th.long if self.layout.is_discrete else th.float32, device=self.device
         )
         masks = self._expert_masks
         policy.set_training_mode(True)
         losses: list[float] = []
-        for _ in range(n_epochs):
+        for epoch in range(n_epochs):
+            if epoch > 0 and self._env_perception_rule is not None:
+                obs_t = policy_inputs(update_statistics=False)
             order = rows[rng.permutation(len(rows))]
             total, count = 0.0, 0
             for start in range(0, len(order), self.bc_batch_size):
@@ -717,6 +740,7 @@ class DecAIRL(WrapsSB3Algorithm):
         """Train on another (compatible) env."""
         self.gen_algo.set_env(env, force_reset=force_reset)
         self._env_mask_rule = action_mask_rule(self.gen_algo.env)
+        self._read_perception_rules()
         self.demos = self.demos
 
     # ------------------------------------------------------------------ persistence

@@ -48,6 +48,25 @@ ACTIVE, EATEN, SPILLED, HIT = 0, 1, 2, 3
 
 #: indices of the robot's observation that describe the human (offset by ``perception_offset``)
 ROBOT_PERCEIVED_HUMAN = slice(17, 25)
+#: where the human's own observation holds the same quantities (head position and orientation, spoon force)
+HUMAN_OWN_HEAD, HUMAN_OWN_SPOON_FORCE = slice(14, 21), 22
+ROBOT_OBS_DIM = 25
+
+
+def feeding_true_state(global_obs: np.ndarray) -> np.ndarray:
+    """The true global state behind a joint observation whose robot part went through the perception model.
+
+    What the robot perceives of the human (its entries 17-24) is, unperturbed, the human's own head pose and the
+    spoon force in the human's observation, so the true state is the observation with those copied back.
+
+    :param global_obs: joint observations ``[..., 48]`` (robot's 25 entries, then the human's 23)
+    :return: a copy with the robot's perceived human replaced by the true values
+    """
+    obs = np.array(global_obs, dtype=np.float32, copy=True)
+    human = obs[..., ROBOT_OBS_DIM:]
+    obs[..., ROBOT_PERCEIVED_HUMAN.start : ROBOT_PERCEIVED_HUMAN.start + 7] = human[..., HUMAN_OWN_HEAD]
+    obs[..., ROBOT_PERCEIVED_HUMAN.stop - 1] = human[..., HUMAN_OWN_SPOON_FORCE]
+    return obs
 
 
 @dataclass
@@ -171,6 +190,12 @@ class FeedingEnv(ParallelEnv):
         self.perception_episode_offset = float(perception_episode_offset)
         self.perception_noise = float(perception_noise)
         self._episode_perception_offset = np.zeros(ROBOT_PERCEIVED_HUMAN.stop - ROBOT_PERCEIVED_HUMAN.start)
+        perturbed = self._perception_model_on or self.perception_offset != 0.0
+        #: the true state behind a perturbed joint observation (DecAIRL's discriminator judges it); None when the
+        #: robot perceives the human as it is
+        self.true_state_rule = feeding_true_state if perturbed else None
+        #: the perception model on true joint observations (DecAIRL's BC warm start fits the robot on them)
+        self.perception_rule = self.perceive if perturbed else None
         self.max_steps = int(max_steps)
         self.render_width = int(render_width)
         self.render_height = int(render_height)
@@ -260,6 +285,27 @@ class FeedingEnv(ParallelEnv):
             {a: truncated for a in agents},
             self._agent_infos(info, agents),
         )
+
+    def perceive(self, global_obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """The perception model on a batch of true joint observations: each row's perceived human gets an offset drawn
+        as at a reset, this step's noise and the fixed ``perception_offset`` (rows stand for independent episodes).
+
+        :param global_obs: true joint observations ``[B, 48]``
+        :param rng: the generator of the draws
+        :return: the joint observations as the robot would perceive them (clipped to its observation space)
+        """
+        obs = np.array(global_obs, dtype=np.float32, copy=True).reshape(-1, global_obs.shape[-1])
+        width = ROBOT_PERCEIVED_HUMAN.stop - ROBOT_PERCEIVED_HUMAN.start
+        delta = np.full((len(obs), width), self.perception_offset)
+        if self.perception_episode_offset > 0:
+            delta += rng.uniform(-1.0, 1.0, delta.shape) * self.perception_episode_offset
+        if self.perception_noise > 0:
+            delta += rng.normal(0.0, self.perception_noise, delta.shape)
+        space = self.observation_space("robot")
+        robot = obs[:, :ROBOT_OBS_DIM]
+        robot[:, ROBOT_PERCEIVED_HUMAN] += delta.astype(np.float32)
+        obs[:, :ROBOT_OBS_DIM] = np.clip(robot, space.low, space.high)
+        return obs.reshape(global_obs.shape)
 
     def _agent_infos(self, info: dict[str, Any], agents: list[str]) -> dict[str, dict[str, Any]]:
         """Each agent's copy of the step's info; with the perception model on, the robot's also holds its

@@ -55,3 +55,57 @@ def test_per_step_noise_and_the_true_view_in_the_info():
 def test_bad_sizes_are_refused(kwargs):
     with pytest.raises(ValueError, match="must be a finite number >= 0"):
         FeedingEnv(**kwargs)
+
+
+def test_the_true_state_rule_recovers_the_state_behind_a_perturbed_observation():
+    from sb3_decairl.common.joint_env import JointEnv
+    from sb3_decairl.envs.feeding import feeding_true_state
+
+    joint = JointEnv(FeedingEnv(perception_episode_offset=0.1, perception_noise=0.05, perception_offset=0.1))
+    obs, info = joint.reset(seed=0)
+    for _ in range(3):
+        true_robot = joint.parallel_env._true_robot_observation
+        np.testing.assert_allclose(feeding_true_state(obs)[:25], true_robot, atol=1e-6)
+        assert np.abs(obs[:25] - true_robot).max() > 0.05
+        obs, *_ = joint.step(np.zeros(joint.action_space.shape, dtype=np.float32))
+    assert joint.true_state_rule is feeding_true_state and JointEnv(FeedingEnv()).true_state_rule is None
+
+
+def test_the_perception_rule_perturbs_only_the_perceived_human_of_a_batch():
+    from sb3_decairl.common.joint_env import JointEnv
+
+    env = FeedingEnv(perception_episode_offset=0.1, perception_noise=0.01)
+    joint = JointEnv(env)
+    states = np.stack([joint.reset(seed=s)[0] for s in range(64)])
+    from sb3_decairl.envs.feeding import feeding_true_state
+
+    states = feeding_true_state(states)  # the true states, as demonstrations hold them
+    perceived = joint.perception_rule(states, np.random.default_rng(0))
+    delta = perceived - states
+    assert np.abs(np.delete(delta, np.r_[ROBOT_PERCEIVED_HUMAN], axis=1)).max() == 0.0
+    assert 0.04 < np.abs(delta[:, ROBOT_PERCEIVED_HUMAN]).mean() < 0.07  # uniform(-0.1, 0.1) plus a little noise
+    np.testing.assert_array_equal(joint.perception_rule(states, np.random.default_rng(0)), perceived)  # seeded
+
+
+def test_decairl_judges_true_states_and_warm_starts_on_perceived_ones():
+    from sb3_decairl import DecAIRL
+    from sb3_decairl.common.demos import JointDemos
+    from sb3_decairl.common.joint_env import make_joint_vec_env
+    from sb3_decairl.envs.feeding import feeding_true_state
+    from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+
+    clean = make_joint_vec_env(FeedingEnv, n_envs=1, seed=0)
+    demos = JointDemos.record(clean, FeedingScriptedExpert(clean.envs), n_pairs=64, seed=0)
+    env = make_joint_vec_env(FeedingEnv, n_envs=1, seed=1, env_kwargs={"perception_episode_offset": 0.1})
+    trainer = DecAIRL(env, demos, seed=0, n_steps=32, batch_size=32, demo_batch_size=32, bc_epochs=1, bc_batch_size=32)
+    judged = []
+    forward = trainer.reward_net.forward_parts
+
+    def spy(obs, *args):
+        judged.append(obs.cpu().numpy())
+        return forward(obs, *args)
+
+    trainer.reward_net.forward_parts = spy
+    trainer.learn(32)
+    assert judged and trainer.bc_done
+    np.testing.assert_allclose(judged[-1], feeding_true_state(judged[-1]), atol=1e-6)  # no perception offset left
