@@ -136,8 +136,9 @@ def load_for_evaluation(path: str | os.PathLike) -> Any:
 
     trainer = load_trainer(path)
     stats = vec_normalize_path(path)
-    if not stats.exists():
-        return trainer
+    algo = getattr(trainer, "gen_algo", None)
+    if not stats.exists() or getattr(algo, "file_obs_normalization", None) is not None:
+        return trainer  # a file with its observation statistics in it acts on raw observations by itself
     dummy = make_joint_vec_env(FeedingEnv, n_envs=1, seed=0)
     return NormalizedTrainer(trainer, VecNormalize.load(str(stats), dummy))
 

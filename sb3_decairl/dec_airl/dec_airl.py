@@ -24,10 +24,11 @@ import torch.nn.functional as F
 from torch import nn
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.utils import get_device, set_random_seed
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.common.obs_normalization import ObsNormalization
 from sb3_decairl.common.imitation_interop import joint_demos_from_imitation, make_imitation_reward_net
 from sb3_decairl.common.validation import check_finite, check_float, check_int, check_regular_file, field_array
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
@@ -737,7 +738,12 @@ class DecAIRL(WrapsSB3Algorithm):
         return self.gen_algo
 
     def set_env(self, env: VecEnv, force_reset: bool = True) -> None:
-        """Train on another (compatible) env."""
+        """Train on another (compatible) env; a trainer loaded with observation statistics (and no env) wraps a raw env
+        in a ``VecNormalize`` holding them."""
+        stats = self.gen_algo.file_obs_normalization
+        if stats is not None and not isinstance(env, VecNormalize):
+            env = stats.wrap(env)
+        self.gen_algo.file_obs_normalization = None
         self.gen_algo.set_env(env, force_reset=force_reset)
         self._env_mask_rule = action_mask_rule(self.gen_algo.env)
         self._read_perception_rules()
@@ -773,16 +779,19 @@ class DecAIRL(WrapsSB3Algorithm):
         are read with ``torch.load(weights_only=True)``. A generator learning-rate or clip-range schedule is
         stored as its current value (see :func:`~sb3_decairl.dec_ppo.json_state.dec_ppo_to_json`).
 
-        Demonstrations, the env (and its ``VecNormalize`` statistics) and ``action_mask_fn`` are not stored; pass
-        them again to :meth:`load`.
+        Under ``VecNormalize(norm_obs=True)`` its observation statistics are stored in ``dec_airl.json`` too
+        (``obs_normalization``), so the file alone is a policy on raw observations (see :meth:`load`). Demonstrations,
+        the env and ``action_mask_fn`` are not stored; pass them again to :meth:`load`.
 
         :param path: the file (``.zip`` is appended only when the name has no suffix, as SB3 does); its folder is
             created
         """
         generator, gen_tensors = dec_ppo_to_json(self.gen_algo)
+        stats = self.gen_algo.obs_normalization()
         config = {
             **self._config(),
             "generator": generator,
+            "obs_normalization": None if stats is None else stats.to_json(),
             "random_state": {
                 "demo_sampling": _json_ready(self._rng.bit_generator.state),
                 "numpy_global": _numpy_state_to_json(np.random.get_state()),
@@ -812,6 +821,10 @@ class DecAIRL(WrapsSB3Algorithm):
         the JSON, objects other than tensors in a ``.pth``) is refused with a ``ValueError`` naming the file and
         the member, before anything runs. Files of the earlier format (format 1, whose generator is SB3's
         pickled data) are refused with a message pointing to :meth:`load_legacy_format`.
+
+        Observation statistics in the file (a trainer saved under ``VecNormalize``): loaded without an env, ``predict``
+        and ``agent_policy`` act on raw observations with them; with a raw env, the env is wrapped in a
+        ``VecNormalize`` holding them (an env that is already a ``VecNormalize`` keeps its own).
 
         Resuming: the generator's weights, optimizer state and counters (``num_timesteps``, updates, progress),
         the discriminator and its optimizer, the demo-sampling generator and, for a seeded trainer, the global
@@ -854,6 +867,12 @@ class DecAIRL(WrapsSB3Algorithm):
                 raise ValueError(f"{str(path)!r}: member {member!r} must be a dict with the keys {list(keys)}")
         if isinstance(env, str) or (env is not None and not isinstance(env, VecEnv)):
             env = _as_vec_env(env, 1, None)
+        stats = config.get("obs_normalization") if isinstance(config, dict) else None
+        if stats is not None:
+            obs_dim = AgentLayout.from_dict(config["layout"]).global_obs_dim
+            stats = ObsNormalization.from_json(stats, obs_dim, f"{str(path)!r}: member {_CONFIG_MEMBER!r}")
+            if env is not None and not isinstance(env, VecNormalize):
+                env = stats.wrap(env)  # training goes on in the scaling the file holds
         overrides = {**(custom_objects or {}), **kwargs}
         try:
             gen_algo = dec_ppo_from_json(
@@ -864,6 +883,7 @@ class DecAIRL(WrapsSB3Algorithm):
                 overrides=overrides,
                 algo_class=cls.generator_class,
             )
+            gen_algo.file_obs_normalization = stats if env is None else None
             trainer = cls._from_config(config, nets, gen_algo, demos, device, action_mask_fn)
             state = config["random_state"]
             trainer._rng.bit_generator.state = state["demo_sampling"]

@@ -25,6 +25,7 @@ from sb3_decairl.common.eval_masks import evaluate_callbacks_with_masks
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import agent_layout_of, vec_env_mask_getter
 from sb3_decairl.common.model_io import model_save_path
+from sb3_decairl.common.obs_normalization import ObsNormalization
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.common.vec_env import RAW_TERMINAL_KEY, keep_raw_terminal_observations
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer, DecRolloutBufferSamples
@@ -576,26 +577,36 @@ class DecPPO(PPO):
         ``EvalCallback``/``evaluate_policy`` pass no masks; on the onion-sorting env an invalid action ends the
         episode, so evaluate with masks (or the expert's envs) when that matters.
         """
+        if self.file_obs_normalization is not None and self.get_vec_normalize_env() is None:
+            observation = self.file_obs_normalization.normalize(observation)
         return self.policy.predict(observation, state, episode_start, deterministic, action_masks=action_masks)
+
+    #: observation statistics read from a model's file, applied to raw observations in ``predict`` and carried by
+    #: ``agent_policy`` while no ``VecNormalize`` env is attached (DecAIRL loaded for prediction)
+    file_obs_normalization: ObsNormalization | None = None
+
+    def obs_normalization(self) -> ObsNormalization | None:
+        """The observation scaling the policy acts under: its ``VecNormalize`` env's, else the one read from a file."""
+        vec_normalize = self.get_vec_normalize_env()
+        if vec_normalize is not None:
+            return ObsNormalization.of(vec_normalize)
+        return self.file_obs_normalization
 
     def agent_policy(self, agent: str | int) -> LocalPolicy:
         """A standalone copy of one agent's actor, for decentralized execution.
 
-        When the model trains under ``VecNormalize`` (with ``norm_obs``), the copy carries the agent's slice of the
-        observation statistics and ``clip_obs`` (the whole state for ``actor_obs="global"``), so it reads raw
-        observations and acts as the joint policy did on the normalized ones.
+        When the model trains under ``VecNormalize`` (with ``norm_obs``), or was loaded with such statistics from its
+        file, the copy carries the agent's slice of them and ``clip_obs`` (the whole state for ``actor_obs="global"``),
+        so it reads raw observations and acts as the joint policy did on the normalized ones.
         """
         local = self.policy.local_policy(agent)
-        vec_normalize = self.get_vec_normalize_env()
-        if vec_normalize is not None and vec_normalize.norm_obs:
-            rms = vec_normalize.obs_rms
-            if isinstance(rms, dict):
-                raise ValueError("agent_policy supports VecNormalize of a flat (Box) observation only")
-            mean, var = np.asarray(rms.mean), np.asarray(rms.var)
+        stats = self.obs_normalization()
+        if stats is not None:
+            mean, var = stats.mean, stats.var
             if not local.input_is_global:
                 part = self.agent_layout.obs_slices[self.agent_layout.index(agent)]
                 mean, var = mean[part], var[part]
-            local.set_obs_normalization(mean, var, vec_normalize.clip_obs, vec_normalize.epsilon)
+            local.set_obs_normalization(mean, var, stats.clip_obs, stats.epsilon)
         return local
 
     @property
