@@ -24,7 +24,7 @@ import torch.nn.functional as F
 from torch import nn
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.utils import get_device, set_random_seed
-from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
@@ -33,7 +33,7 @@ from sb3_decairl.common.imitation_interop import joint_demos_from_imitation, mak
 from sb3_decairl.common.validation import check_finite, check_float, check_int, check_regular_file, field_array
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
 from sb3_decairl.common.trainer_callbacks import for_trainer
-from sb3_decairl.common.joint_env import action_mask_rule, env_rule, make_joint_vec_env, vec_env_mask_getter
+from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env, env_rule, vec_env_mask_getter
 from sb3_decairl.common.model_io import (
     model_load_path,
     read_json_member,
@@ -77,16 +77,6 @@ DEFAULT_GEN_KWARGS: dict[str, Any] = {
     "vf_coef": 0.5,
     "max_grad_norm": 0.5,
 }
-
-
-def _as_vec_env(env: gym.Env | VecEnv | str, n_envs: int, seed: int | None) -> VecEnv:
-    if isinstance(env, VecEnv):
-        return env
-    if isinstance(env, str):
-        return make_joint_vec_env(env, n_envs=n_envs, seed=seed)
-    if isinstance(env, gym.Env):
-        return DummyVecEnv([lambda: env])
-    raise TypeError(f"env must be a gymnasium env id, a gymnasium Env or an SB3 VecEnv, got {type(env).__name__}")
 
 
 def as_joint_demos(demos: JointDemos | str | os.PathLike | Iterable[Any] | Any, layout: AgentLayout) -> JointDemos:
@@ -217,8 +207,8 @@ def learned_reward(reward_net: nn.Module, layout: AgentLayout, device: th.device
 class DecAIRL(WrapsSB3Algorithm):
     """Decentralized adversarial inverse RL: a common reward and one local policy per agent from team demos.
 
-    :param env: the joint env (an SB3 ``VecEnv``, a gymnasium env, or a registered id such as
-        ``"sb3_decairl/OnionSorting-v0"``)
+    :param env: the joint env (an SB3 ``VecEnv``, a gymnasium env, a registered id such as
+        ``"sb3_decairl/OnionSorting-v0"``, or a PettingZoo ``ParallelEnv``, wrapped in ``JointEnv``)
     :param demos: expert demonstrations: :class:`JointDemos`, a ``.npz`` path, imitation's ``Transitions`` /
         ``TransitionsWithRew`` or trajectories (a sequence or a generator of ``Trajectory`` / ``TrajectoryWithRew``)
     :param policy: DecPPO policy (``"DecMlpPolicy"``); used when ``gen_algo`` is ``None``
@@ -321,7 +311,7 @@ class DecAIRL(WrapsSB3Algorithm):
                 raise ValueError("DecAIRL needs an env when no gen_algo is given")
             if seed is not None:
                 set_random_seed(seed)
-            venv = _as_vec_env(env, n_envs, seed)
+            venv = as_vec_env(env, n_envs, seed)
             kwargs = {**DEFAULT_GEN_KWARGS, **gen_kwargs}
             kwargs.setdefault("n_steps", -(-DEFAULT_ROLLOUT_SIZE // venv.num_envs))
             kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * venv.num_envs)
@@ -866,7 +856,7 @@ class DecAIRL(WrapsSB3Algorithm):
             if not isinstance(data, dict) or any(k not in data for k in keys):
                 raise ValueError(f"{str(path)!r}: member {member!r} must be a dict with the keys {list(keys)}")
         if isinstance(env, str) or (env is not None and not isinstance(env, VecEnv)):
-            env = _as_vec_env(env, 1, None)
+            env = as_vec_env(env, 1, None)
         stats = config.get("obs_normalization") if isinstance(config, dict) else None
         if stats is not None:
             obs_dim = AgentLayout.from_dict(config["layout"]).global_obs_dim
@@ -972,7 +962,7 @@ class DecAIRL(WrapsSB3Algorithm):
         except (zipfile.BadZipFile, KeyError) as error:
             raise ValueError(f"{str(path)!r} is not a DecAIRL file of format {_LEGACY_FORMAT!r}: {error}") from error
         if isinstance(env, str) or (env is not None and not isinstance(env, VecEnv)):
-            env = _as_vec_env(env, 1, None)
+            env = as_vec_env(env, 1, None)
         gen_algo = cls.generator_class.load(io.BytesIO(gen_bytes), env=env, device=device, custom_objects=custom_objects, **kwargs)
         return cls._from_config(config, nets, gen_algo, demos, device, action_mask_fn)
 

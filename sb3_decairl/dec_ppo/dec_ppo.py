@@ -10,6 +10,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
+from pettingzoo.utils.env import ParallelEnv
 from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
@@ -23,7 +24,7 @@ from torch.nn import functional as F
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.eval_masks import evaluate_callbacks_with_masks
 from sb3_decairl.common.files import atomic_write
-from sb3_decairl.common.joint_env import agent_layout_of, vec_env_mask_getter
+from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env, vec_env_mask_getter
 from sb3_decairl.common.model_io import model_save_path
 from sb3_decairl.common.obs_normalization import ObsNormalization
 from sb3_decairl.common.validation import check_float, check_int
@@ -183,6 +184,8 @@ class DecPPO(PPO):
     ) -> None:
         if reward_fn is not None and not callable(reward_fn):
             raise TypeError(f"reward_fn must be callable or None, got {type(reward_fn).__name__}")
+        if isinstance(env, ParallelEnv):  # a PettingZoo parallel env: its joint gymnasium view (JointEnv)
+            env = as_vec_env(env)
         check_ppo_arguments(env, args, kwargs)
         self.reward_fn = reward_fn
         self.last_rollout_true_rewards: np.ndarray | None = None
