@@ -451,7 +451,8 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         """
         config, members = read_model_file(path, "supersuit_ppo.json", _FORMAT, "SuperSuitPPO", ("ppo.pth", "reward_net.pth"))
         ppo_tensors, nets = members["ppo.pth"], members["reward_net.pth"]
-        env = config.get("env_id") if env is None else env
+        if env is None:
+            env = _registered_env_id(config.get("env_id"), path)
         if env is None:
             raise ValueError(f"{path} was built from a parallel env, not an id: pass env= (the env it trained on)")
         try:
@@ -471,6 +472,21 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         if model.layout != saved_layout:
             raise ValueError(f"{path} was trained on agents {saved_layout.agents}, not on this env's layout")
         return model
+
+
+def _registered_env_id(env_id: Any, path: Any) -> str | None:
+    """The env id a file names, if it is a registered gymnasium id (``gym.make`` imports the module named before a
+    ``:`` in an id, so an id from a file is looked up in the registry, never made as it is)."""
+    import gymnasium as gym
+
+    import sb3_decairl  # noqa: F401  (registers the package's ids)
+
+    if env_id is None:
+        return None
+    if not isinstance(env_id, str) or ":" in env_id or env_id not in gym.registry:
+        raise ValueError(f"{str(path)!r}: env_id {env_id!r} is not a registered gymnasium id; refused (pass env= to "
+                         "load it on an env of your own)")
+    return env_id
 
 
 class _SharedNetworkAgent:

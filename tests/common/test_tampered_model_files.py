@@ -4,6 +4,7 @@ LocalPolicy: non-finite or wrong-shaped tensors, duplicate members, JSON nested 
 from __future__ import annotations
 
 import io
+import json
 import zipfile
 
 import pytest
@@ -96,3 +97,15 @@ def test_local_policy_tensors_are_checked(demos, tmp_path):
         _rewrite(tmp_path / "robot.zip", {**members, "state_dict.pth": buffer.getvalue()})
         with pytest.raises(ValueError, match=match):
             LocalPolicy.load(tmp_path / "robot.zip")
+
+
+@pytest.mark.parametrize("env_id", ["this:Zen-v0", "NoSuchEnv-v9", 3])
+def test_an_env_id_from_a_file_must_be_registered(env_id, demos, tmp_path):
+    path = _saved("supersuit_ppo", demos, tmp_path)
+    members = _members(path)
+    config = json.loads(members["supersuit_ppo.json"])
+    config["env_id"] = env_id
+    members["supersuit_ppo.json"] = json.dumps(config).encode()
+    _rewrite(path, members)
+    with pytest.raises(ValueError, match="not a registered gymnasium id"):
+        load_trainer(path)
