@@ -73,10 +73,21 @@ def _run(args: list[str]) -> None:
         raise AssertionError(f"the test does not know how to run {shlex.join(args)}")
 
 
+def _zoo_has_trial_id() -> bool:
+    """Whether the installed rl-zoo3 has ``--trial-id`` (newer than the imitation lane's 2.2.1; the README says so)."""
+    import inspect
+
+    import rl_zoo3.train
+
+    return "--trial-id" in inspect.getsource(rl_zoo3.train)
+
+
 def _runnable(args: list[str]) -> bool:
-    """Commands the test runs here: not the install and test lines themselves, and the PostgreSQL lines only where a
-    server is named (their USER:PASSWORD@HOST is a placeholder)."""
+    """Commands the test runs here: not the install and test lines themselves, the PostgreSQL lines only where a
+    server is named (their USER:PASSWORD@HOST is a placeholder), ``--trial-id`` where rl-zoo3 has it."""
     text = shlex.join(args)
+    if "--trial-id" in args and not _zoo_has_trial_id():
+        return False
     return not (args[0] == "pip" or args[:3] == ["python", "-m", "pytest"] or "postgresql" in text)
 
 

@@ -8,6 +8,7 @@ mask is offered through ``action_masks()`` as sb3-contrib expects.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Callable
 from typing import Any
 
@@ -18,6 +19,8 @@ from pettingzoo.utils.env import ParallelEnv
 from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+
+from sb3_decairl.common.env_checks import FaultyEnvError
 
 from sb3_decairl.common.agents import AgentLayout
 
@@ -161,6 +164,12 @@ class JointEnv(gym.Env):
         return np.concatenate(parts)
 
     def _team_reward(self, rewards: dict[str, float]) -> float:
+        for agent in self.agents:
+            value = rewards.get(agent, 0.0)
+            if isinstance(value, (str, bytes, bool)) or not isinstance(value, (numbers.Real, np.ndarray)) \
+                    or not np.all(np.isfinite(value)):
+                raise FaultyEnvError(f"the parallel env's reward of agent {agent!r} is {value!r} "
+                                     f"({type(value).__name__}); a reward must be a finite number")
         values = [float(rewards[a]) for a in self.agents if a in rewards]
         if not values:
             return 0.0

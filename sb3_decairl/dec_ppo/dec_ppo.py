@@ -22,6 +22,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from torch.nn import functional as F
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.env_checks import EnvStepChecker
 from sb3_decairl.common.eval_masks import evaluate_callbacks_with_masks
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env, vec_env_mask_getter
@@ -382,6 +383,7 @@ class DecPPO(PPO):
         vec_normalize = self.get_vec_normalize_env()
         if vec_normalize is not None:
             keep_raw_terminal_observations(vec_normalize)
+        check = EnvStepChecker(self.agent_layout, self.observation_space)
 
         callback.on_rollout_start()
 
@@ -391,6 +393,8 @@ class DecPPO(PPO):
 
             action_masks = get_masks() if get_masks is not None else None
             raw_obs = None if vec_normalize is None else vec_normalize.get_original_obs()
+            check.observations(self._last_obs if raw_obs is None else raw_obs, self.num_timesteps)
+            check.action_masks(action_masks, self.num_timesteps)
             with th.no_grad():
                 obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
                 actions, values, agent_log_probs = self.policy.forward_per_agent(obs_tensor, action_masks=action_masks)
@@ -398,6 +402,7 @@ class DecPPO(PPO):
             env_actions = self._env_actions(actions)
 
             new_obs, rewards, dones, infos = env.step(env_actions)
+            check.rewards(rewards if vec_normalize is None else vec_normalize.get_original_reward(), self.num_timesteps)
             self.num_timesteps += env.num_envs
 
             callback.update_locals(locals())
@@ -408,6 +413,8 @@ class DecPPO(PPO):
             n_steps += 1
 
             next_obs, raw_next_obs, bootstraps, truncations = self._step_extras(new_obs, dones, infos, vec_normalize)
+            if dones.any():
+                check.observations(raw_next_obs[dones], self.num_timesteps, "terminal observation")
             rollout_buffer.add(
                 self._last_obs,  # type: ignore[arg-type]
                 actions,

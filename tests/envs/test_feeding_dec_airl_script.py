@@ -35,9 +35,10 @@ def test_record_bc_checkpoint_resume_and_evaluation_loading(script, tmp_path):
     # the actors were frozen for the whole (warm-up) run: they are still the behaviour-cloned ones
     bc = script.load_for_evaluation(tmp_path / "run_bc.zip")
     final = script.load_for_evaluation(tmp_path / "run.zip")
-    assert type(final).__name__ == "NormalizedTrainer"
+    # the observation statistics travel in the trainer's own file: it acts on raw observations without the pickle
+    assert final.gen_algo.file_obs_normalization is not None and bc.gen_algo.file_obs_normalization is not None
     raw = np.load(tmp_path / "demos.npz")["obs"][:16].astype(np.float32)
-    np.testing.assert_allclose(final.predict(raw)[0], bc.predict(raw)[0], atol=1e-6)
+    np.testing.assert_allclose(final.predict(raw, deterministic=True)[0], bc.predict(raw, deterministic=True)[0], atol=1e-6)
     # the critic did learn in the warm-up
     critic_bc = dict(bc.policy.named_parameters())["value_net.weight"]
     critic_final = dict(final.policy.named_parameters())["value_net.weight"]

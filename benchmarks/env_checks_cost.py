@@ -1,0 +1,72 @@
+"""The cost of checking every env step during training (``sb3_decairl.common.env_checks``): DecPPO and DecAIRL on the
+batched onion line (32 envs) with the checks on and off, alternating runs, median ratio.
+
+Run::
+
+    python benchmarks/env_checks_cost.py [--pairs 7] [--timesteps 65536]
+
+Writes ``benchmarks/results/env_checks_cost.json``: each run's seconds and the median of checked / unchecked.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import torch
+
+from sb3_decairl import DecAIRL, DecPPO
+from sb3_decairl.common import env_checks
+from sb3_decairl.common.compat import stack_description
+from sb3_decairl.common.files import write_json
+from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+from sb3_decairl.tasks import record_onion_demos
+
+RESULTS = Path(__file__).resolve().parent / "results"
+CHECKS = ("observations", "rewards", "action_masks")
+
+
+def _timed(kind: str, checked: bool, timesteps: int, demos) -> float:
+    saved = {name: getattr(env_checks.EnvStepChecker, name) for name in CHECKS}
+    if not checked:
+        for name in CHECKS:
+            setattr(env_checks.EnvStepChecker, name, lambda *args, **kwargs: None)
+    try:
+        env = OnionSortingVecEnv(n_envs=32, seed=0)
+        model = DecPPO("DecMlpPolicy", env, seed=0) if kind == "dec_ppo" else DecAIRL(env, demos, seed=0)
+        start = time.perf_counter()
+        model.learn(timesteps)
+        return time.perf_counter() - start
+    finally:
+        for name, method in saved.items():
+            setattr(env_checks.EnvStepChecker, name, method)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--pairs", type=int, default=7, help="alternating (checked, unchecked) pairs per trainer")
+    parser.add_argument("--timesteps", type=int, default=65_536)
+    parser.add_argument("--output", default=str(RESULTS / "env_checks_cost.json"))
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    demos = record_onion_demos(n_pairs=2000, seed=0)
+    result: dict = {"stack": stack_description(), "timesteps": args.timesteps, "pairs": args.pairs}
+    for kind in ("dec_ppo", "dec_airl"):
+        _timed(kind, True, 8192, demos)  # warm-up
+        runs = []
+        for i in range(args.pairs):
+            order = (True, False) if i % 2 == 0 else (False, True)
+            times = {checked: _timed(kind, checked, args.timesteps, demos) for checked in order}
+            runs.append({"checked_s": times[True], "unchecked_s": times[False], "ratio": times[True] / times[False]})
+        ratio = statistics.median(r["ratio"] for r in runs)
+        result[kind] = {"runs": runs, "median_ratio": ratio, "median_overhead_percent": 100 * (ratio - 1)}
+        print(f"{kind}: checked / unchecked median {ratio:.4f} ({100 * (ratio - 1):+.2f}%) over {args.pairs} pairs")
+    write_json(args.output, result)
+    print(f"-> {args.output}")
+    return result
+
+
+if __name__ == "__main__":
+    main()
