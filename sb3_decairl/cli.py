@@ -59,8 +59,15 @@ def _number(kind: Callable[[str], Any], low: float | None = None, high: float | 
     return parse
 
 
-POSITIVE_INT = _number(int, 1, what="must be an integer >= 1")
-NON_NEGATIVE_INT = _number(int, 0, what="must be an integer >= 0")
+# upper bounds: beyond them a run cannot finish or does not fit in memory, so it is refused before any work
+TIMESTEPS = _number(int, 1, 10**9, what="must be an integer in [1, 1e9] (1e9 env steps take weeks on 2 CPU cores)")
+N_ENVS = _number(int, 1, 1024, what="must be an integer in [1, 1024] (each copy is an env; more do not fit in memory)")
+PAIRS = _number(int, 1, 10**7, what="must be an integer in [1, 1e7] (1e7 pairs are gigabytes of demonstrations)")
+EPISODES = _number(int, 1, 10**6, what="must be an integer in [1, 1e6]")
+SEED = _number(int, 0, 2**32 - 1, what="must be an integer in [0, 2**32 - 1] (numpy's seed range)")
+VERBOSE = _number(int, 0, 2, what="must be 0, 1 or 2")
+#: exit status after Ctrl-C (128 + SIGINT), as a shell reports it
+INTERRUPTED = 130
 PROBABILITY = _number(float, 0.0, 1.0, what="must be in [0, 1]")
 FRACTION = _number(float, 0.0, 1.0, low_open=True, what="must be in (0, 1]")
 
@@ -84,6 +91,25 @@ def _saved_model(path: str) -> str:
     return path + ".zip" if not os.path.exists(path) and os.path.isfile(path + ".zip") else path
 
 
+#: the longest suffix the package adds to an output's name: the atomic write's ``.<name>.<random>.tmp`` and the
+#: recovery file's ``<stem>.recovered.<n><suffix>``
+_ADDED_TO_NAMES = 24
+
+
+def _check_name_fits(target: pathlib.Path, what: str) -> None:
+    """Refuse a file name too long for its folder's filesystem once the temporary or recovery suffix is added (the
+    work would run and the result then be lost)."""
+    try:
+        limit = os.pathconf(target.parent if str(target.parent) else ".", "PC_NAME_MAX")
+    except (OSError, ValueError, AttributeError):
+        limit = 255
+    length = len(os.fsencode(target.name))
+    if length + _ADDED_TO_NAMES > limit:
+        raise UsageError(f"{what} {target.name[:40]!r}... is {length} bytes long; this filesystem takes names of at most "
+                         f"{limit} bytes and the temporary file adds {_ADDED_TO_NAMES} (use a name of at most "
+                         f"{limit - _ADDED_TO_NAMES})")
+
+
 def check_output_file(path: str | os.PathLike[str], what: str) -> None:
     """Raise :class:`UsageError` unless ``path`` can be written as a file: not a directory, in an existing
     writable folder.
@@ -97,6 +123,7 @@ def check_output_file(path: str | os.PathLike[str], what: str) -> None:
     parent = target.parent
     if not parent.is_dir():
         raise UsageError(f"the folder of {what} {str(path)!r} does not exist")
+    _check_name_fits(target, what)
     if not os.access(parent, os.W_OK | os.X_OK):
         raise UsageError(f"the folder of {what} {str(path)!r} is not writable")
 
@@ -211,8 +238,33 @@ def _train(demos_path: str, args: argparse.Namespace, callback: Any = None) -> A
     if "gen_reward" in _ALGO_OPTIONS[algo]:
         kwargs["gen_reward"] = args.gen_reward or "airl"
     trainer = algorithm_class(algo)("sb3_decairl/OnionSorting-v0", demos_path, **kwargs)
-    trainer.learn(args.timesteps, callback=callback, progress_bar=not args.no_progress)
+    try:
+        trainer.learn(args.timesteps, callback=callback, progress_bar=not args.no_progress)
+    except KeyboardInterrupt:
+        raise TrainingInterrupted(trainer) from None
     return trainer
+
+
+class TrainingInterrupted(Exception):
+    """Ctrl-C during training; holds the trainer so that the work so far is saved."""
+
+    def __init__(self, trainer: Any) -> None:
+        super().__init__("interrupted")
+        self.trainer = trainer
+
+
+def _save_interrupted(trainer: Any, path: pathlib.Path, command: str) -> NoReturn:
+    """Save an interrupted run's trainer beside ``path`` (``<stem>.interrupted<suffix>``, or the recovery folders when
+    that cannot be written), say where in one line and exit with status 130."""
+    target = path.with_name(f"{path.stem}.interrupted{path.suffix}")
+    try:
+        trainer.save(target)
+    except OSError:
+        target = _recovery_path(target)
+        trainer.save(target)
+    print(f"sb3-decairl {command}: interrupted after {trainer.num_timesteps} steps; the model so far was saved to "
+          f"{str(target)!r}", file=sys.stderr)
+    raise SystemExit(INTERRUPTED)
 
 
 def cmd_train(args: argparse.Namespace) -> dict[str, Any]:
@@ -225,7 +277,10 @@ def cmd_train(args: argparse.Namespace) -> dict[str, Any]:
     output = model_save_path(args.output)
     check_output_file(output, "--output")
     start = time.perf_counter()
-    trainer = _train(args.demos, args)
+    try:
+        trainer = _train(args.demos, args)
+    except TrainingInterrupted as stop:
+        _save_interrupted(stop.trainer, output, "train")
     _write_or_recover(trainer.save, output, "the trained model")
     unit = "demonstration rows" if args.algo == "bc" else "env steps"  # BC takes no env steps
     print(f"trained for {trainer.num_timesteps} {unit} in {time.perf_counter() - start:.1f} s -> {output}")
@@ -294,7 +349,10 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     reachable, expert_actions = onion_reachable_states()
     reachable_tracker = LBACallback(reachable, expert_actions, demos.layout, onion_action_masks(reachable))
     print(f"[2/3] training Dec-AIRL for {args.timesteps} env steps, keeping the policies best on the held-out episodes")
-    trainer = _train(str(train_path), args, callback=[selector, reachable_tracker])
+    try:
+        trainer = _train(str(train_path), args, callback=[selector, reachable_tracker])
+    except TrainingInterrupted as stop:
+        _save_interrupted(stop.trainer, out / "dec_airl_onion.zip", "quickstart")
     _write_or_recover(trainer.save, out / "dec_airl_onion.zip", "the trained model")
     train_time = time.perf_counter() - start
     print(f"[3/3] evaluating the policies of step {selector.best_timesteps} (held-out LBA {selector.best_score:.3f}; "
@@ -341,14 +399,14 @@ def _plot_lba(
 
 # ---------------------------------------------------------------------- parser
 def _add_train_options(parser: argparse.ArgumentParser, timesteps: int) -> None:
-    parser.add_argument("--timesteps", type=POSITIVE_INT, default=timesteps, help="env steps of training (default: %(default)s)")
-    parser.add_argument("--n-envs", type=POSITIVE_INT, default=32, help="parallel env copies (default: %(default)s)")
+    parser.add_argument("--timesteps", type=TIMESTEPS, default=timesteps, help="env steps of training (default: %(default)s)")
+    parser.add_argument("--n-envs", type=N_ENVS, default=32, help="parallel env copies (default: %(default)s)")
     parser.add_argument("--actor-obs", choices=("local", "global"), default=None,
                         help="local: Dec-AIRL (default); global: the MMDP ablation (dec_airl only)")
     parser.add_argument("--gen-reward", choices=("airl", "softplus", "shaped"), default=None,
                         help="generator reward of the AIRL algorithms (default: airl)")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
-    parser.add_argument("--verbose", type=NON_NEGATIVE_INT, default=0, help="SB3 verbosity (default: %(default)s)")
+    parser.add_argument("--verbose", type=VERBOSE, default=0, help="SB3 verbosity (default: %(default)s)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -358,9 +416,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     rec = sub.add_parser("record", help="record expert demonstrations to .npz", description=cmd_record.__doc__)
     rec.add_argument("--env", choices=DOMAINS, default="onion", help="domain (default: %(default)s)")
-    rec.add_argument("--episodes", type=POSITIVE_INT, default=40, help="episodes to record (default: %(default)s)")
-    rec.add_argument("--pairs", type=POSITIVE_INT, default=None, help="record this many state-action pairs instead")
-    rec.add_argument("--seed", type=NON_NEGATIVE_INT, default=0, help="seed (default: %(default)s)")
+    rec.add_argument("--episodes", type=EPISODES, default=40, help="episodes to record (default: %(default)s)")
+    rec.add_argument("--pairs", type=PAIRS, default=None, help="record this many state-action pairs instead")
+    rec.add_argument("--seed", type=SEED, default=0, help="seed (default: %(default)s)")
     rec.add_argument("--output", default="onion_demos.npz", help="output file (default: %(default)s)")
     rec.set_defaults(func=cmd_record)
 
@@ -369,7 +427,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--algo", choices=sorted(ALGORITHMS), default="dec_airl",
                     help="dec_airl (default) or a baseline: ma_airl, co_gail, bc, supersuit_ppo")
     tr.add_argument("--env", choices=DOMAINS, default="onion", help="domain (default: %(default)s)")
-    tr.add_argument("--seed", type=NON_NEGATIVE_INT, default=0, help="seed (default: %(default)s)")
+    tr.add_argument("--seed", type=SEED, default=0, help="seed (default: %(default)s)")
     tr.add_argument("--output", default="dec_airl_onion.zip", help="model file (default: %(default)s)")
     _add_train_options(tr, 300_000)
     tr.set_defaults(func=cmd_train)
@@ -378,17 +436,17 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("model", help="model .zip (from `sb3-decairl train`)")
     ev.add_argument("--env", choices=DOMAINS, default="onion", help="domain (default: %(default)s)")
     ev.add_argument("--demos", default=None, help="demonstrations .npz for LBA on demonstration states")
-    ev.add_argument("--episodes", type=POSITIVE_INT, default=100, help="rollout episodes (default: %(default)s)")
+    ev.add_argument("--episodes", type=EPISODES, default=100, help="rollout episodes (default: %(default)s)")
     ev.add_argument("--eps", type=PROBABILITY, default=0.3, help="perception noise of the noisy evaluation (default: %(default)s)")
-    ev.add_argument("--seed", type=NON_NEGATIVE_INT, default=0, help="seed (default: %(default)s)")
+    ev.add_argument("--seed", type=SEED, default=0, help="seed (default: %(default)s)")
     ev.add_argument("--json", default="evaluation.json", help="JSON output (default: %(default)s)")
     ev.set_defaults(func=cmd_evaluate)
 
     qs = sub.add_parser("quickstart", help="record, train, evaluate and plot on the onion line",
                         description=cmd_quickstart.__doc__)
-    qs.add_argument("--pairs", type=POSITIVE_INT, default=10_000, help="expert pairs to record (default: %(default)s)")
-    qs.add_argument("--seed", type=NON_NEGATIVE_INT, default=0, help="seed (default: %(default)s)")
-    qs.add_argument("--episodes", type=POSITIVE_INT, default=100, help="evaluation episodes (default: %(default)s)")
+    qs.add_argument("--pairs", type=PAIRS, default=10_000, help="expert pairs to record (default: %(default)s)")
+    qs.add_argument("--seed", type=SEED, default=0, help="seed (default: %(default)s)")
+    qs.add_argument("--episodes", type=EPISODES, default=100, help="evaluation episodes (default: %(default)s)")
     qs.add_argument("--eps", type=PROBABILITY, default=0.3, help="perception noise (default: %(default)s)")
     qs.add_argument("--held-out", type=FRACTION, default=0.1,
                     help="fraction of the demonstration episodes held out for model selection (default: %(default)s)")
@@ -413,6 +471,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
+    except KeyboardInterrupt:  # outside training (recording, evaluating): nothing to keep
+        print(f"sb3-decairl {args.command}: interrupted", file=sys.stderr)
+        raise SystemExit(INTERRUPTED) from None
     except (UsageError, ValueError, OSError) as error:
         message = " ".join(str(error).split())
         print(f"sb3-decairl {args.command}: error: {message}", file=sys.stderr)
