@@ -229,7 +229,7 @@ def _train(demos_path: str, args: argparse.Namespace, callback: Any = None) -> A
 
     from sb3_decairl.algorithms import algorithm_class
 
-    torch.set_num_threads(1)  # small nets: one thread is fastest (DESIGN 8), and two runs side by side don't thrash
+    torch.set_num_threads(1)  # small nets: one thread is fastest (docs/design.md, 8), and two runs side by side don't thrash
     algo = getattr(args, "algo", "dec_airl")
     kwargs: dict[str, Any] = {"seed": args.seed, "verbose": args.verbose}
     kwargs["n_copies" if algo == "supersuit_ppo" else "n_envs"] = args.n_envs
@@ -299,7 +299,7 @@ def _print_evaluation(results: dict[str, dict[str, Any]]) -> None:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
-    """Evaluate a trained model (of any algorithm: the file says which) with the DESIGN 6 metrics, with and
+    """Evaluate a trained model (of any algorithm: the file says which) with the docs/design.md, 6 metrics, with and
     without perception noise."""
     from sb3_decairl.algorithms import load_trainer
     from sb3_decairl.common.demos import JointDemos

@@ -1,4 +1,4 @@
-"""tasks: onion masks, static metrics, perception wrapper and the DESIGN 6 evaluation suite."""
+"""tasks: onion masks, static metrics, perception wrapper and the docs/design.md, 6 evaluation suite."""
 
 from __future__ import annotations
 

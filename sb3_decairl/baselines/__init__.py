@@ -1,4 +1,4 @@
-"""The paper's baselines, built from the package's parts (DESIGN 7): MA-AIRL, Co-GAIL, behaviour cloning, and SB3
+"""The paper's baselines, built from the package's parts (docs/design.md, 7): MA-AIRL, Co-GAIL, behaviour cloning, and SB3
 PPO over SuperSuit (the comparator SB3 users run today)."""
 
 from sb3_decairl.baselines.bc import BC

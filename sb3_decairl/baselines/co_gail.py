@@ -1,4 +1,4 @@
-"""Co-GAIL (Wang et al., CoRL 2021) built from the package's parts: the MMDP baseline of DESIGN section 7.
+"""Co-GAIL (Wang et al., CoRL 2021) built from the package's parts: the MMDP baseline of docs/design.md, 7.
 
 The model, as in the official code (``j96w/cogail``):
 

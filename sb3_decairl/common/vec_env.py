@@ -14,7 +14,7 @@ class KeepRawTerminalObservation(VecEnvWrapper):
 
     ``VecNormalize`` normalizes (and clips) the terminal observations in the infos in place, so the
     raw terminal state is lost above it; placed beneath it, this wrapper keeps a raw copy for reward
-    functions that need raw next states (DESIGN 4.3).
+    functions that need raw next states (docs/design.md, 4.3).
     """
 
     def reset(self) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""The tabular model of the onion-sorting Dec-MDP (DESIGN 5.1): states, rule tables, value iteration, expert.
+"""The tabular model of the onion-sorting Dec-MDP (docs/design.md, 5.1): states, rule tables, value iteration, expert.
 
 Each agent's local state is ``(onion, eef, prediction, interaction)``:
 
@@ -43,7 +43,7 @@ GLOBAL_OBS_DIM = 2 * LOCAL_OBS_DIM
 #: offsets of the one-hot groups inside a local observation
 ONION_SLICE, EEF_SLICE, PRED_SLICE, INTER_SLICE = slice(0, 4), slice(4, 8), slice(8, 11), slice(11, 13)
 
-#: reference probabilities (DESIGN 5.1)
+#: reference probabilities (docs/design.md, 5.1)
 P_DETECT_BAD = 0.4
 P_INSPECT_BAD_GIVEN_BAD = 0.9
 P_INSPECT_BAD_GIVEN_GOOD = 0.3
@@ -57,7 +57,7 @@ DEFAULT_GAMMA = 0.99
 
 
 def is_valid_combo(onion: int, eef: int, pred: int) -> bool:
-    """Whether ``(onion, eef, prediction)`` is a valid local combination (DESIGN 5.1)."""
+    """Whether ``(onion, eef, prediction)`` is a valid local combination (docs/design.md, 5.1)."""
     if onion == O_FRONT and eef != E_FRONT:
         return False
     if onion == O_HOME and eef != E_HOME:
@@ -88,7 +88,7 @@ def combo_of(onion: int, eef: int, pred: int) -> int:
 
 
 def interaction_rule(onion_r: Any, pred_r: Any, onion_h: Any, pred_h: Any) -> Any:
-    """The interaction flag of DESIGN 5.1 (works on scalars and arrays).
+    """The interaction flag of docs/design.md, 5.1 (works on scalars and arrays).
 
     True when both onions are in front with good predictions (both about to place back), both onions and
     predictions are unknown (both about to detect), or both onions are on the conveyor with known
@@ -313,7 +313,7 @@ def _joint_outcomes() -> tuple[np.ndarray, np.ndarray]:
 
 
 JOINT_NEXT, JOINT_PROB = _joint_outcomes()
-#: whether the episode goes on after ``(s, a)``: valid and non-negative reward (DESIGN 5.1 end rules)
+#: whether the episode goes on after ``(s, a)``: valid and non-negative reward (docs/design.md, 5.1 end rules)
 JOINT_CONTINUES: np.ndarray = JOINT_VALID & (JOINT_REWARD >= 0)
 
 

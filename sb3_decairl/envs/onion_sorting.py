@@ -1,7 +1,7 @@
-"""The human-robot line-sorting Dec-MDP of the paper (section 4.2), DESIGN 5.1.
+"""The human-robot line-sorting Dec-MDP of the paper (section 4.2), docs/design.md, 5.1.
 
 - :class:`OnionSortingEnv`: the PettingZoo parallel env (agents ``["robot", "human"]``), in
-  ``"reference"`` mode (the rules of DESIGN 5.1) or ``"batch"`` mode (sessions of N onions with hidden
+  ``"reference"`` mode (the rules of docs/design.md, 5.1) or ``"batch"`` mode (sessions of N onions with hidden
   quality, for team precision and recall).
 - :func:`make_joint_onion_sorting_env`: its :class:`~sb3_decairl.common.joint_env.JointEnv`
   (registered as ``sb3_decairl/OnionSorting-v0``).
@@ -144,7 +144,7 @@ class OnionSortingEnv(ParallelEnv):
     Each agent observes its own local state, one-hot coded: onion location (4), end-effector location
     (4), prediction (3), interaction flag (2), ``Box(0, 1, (13,), float32)``; actions ``Discrete(6)``:
     0 noop, 1 detect, 2 pick, 3 inspect, 4 place on conveyor, 5 place in bin. The rules (valid actions,
-    transitions, interaction flag, the common reward, episode end) are those of DESIGN 5.1 and live in
+    transitions, interaction flag, the common reward, episode end) are those of docs/design.md, 5.1 and live in
     :mod:`sb3_decairl.envs.onion_model`.
 
     Both agents get the same reward. The episode ends (all agents terminated) on a negative step reward
@@ -170,10 +170,10 @@ class OnionSortingEnv(ParallelEnv):
     :param max_steps: episode length (truncation); ``None``: 100 (reference) or ``20 * n_onions`` (batch)
     :param mode: ``"reference"`` or ``"batch"``
     :param n_onions: onions per session (batch mode)
-    :param invalid_action: ``"sink"`` (end the episode in the sink state, DESIGN 5.1) or ``"raise"``
+    :param invalid_action: ``"sink"`` (end the episode in the sink state, docs/design.md, 5.1) or ``"raise"``
         (``ValueError``)
     :param inspection_accuracy: probability that inspection reveals the true quality (batch mode)
-    :param terminate_on_negative_reward: end the episode on a negative step reward (DESIGN 5.1: yes)
+    :param terminate_on_negative_reward: end the episode on a negative step reward (docs/design.md, 5.1: yes)
     :param render_mode: ``None``, ``"ansi"`` (a one-line string) or ``"rgb_array"`` (an HxWx3 picture)
     """
 

@@ -1,5 +1,5 @@
 """The onion line's experiments as reusable pieces: expert demonstrations, masks, the state sets of the
-paper's measures (expert-reachable states, the 2,304 combinations) and the DESIGN 6 evaluation suite.
+paper's measures (expert-reachable states, the 2,304 combinations) and the docs/design.md, 6 evaluation suite.
 
 The command line, the quickstart and the benchmarks compose these, so a number printed by
 ``sb3-decairl evaluate`` and one in ``benchmarks/results/`` mean the same thing.
@@ -117,7 +117,7 @@ def evaluate_onion(
     seed: int = 0,
     n_envs: int = 16,
 ) -> dict[str, dict[str, Any]]:
-    """The DESIGN 6 metrics on the onion line, without and with perception noise ``eps``.
+    """The docs/design.md, 6 metrics on the onion line, without and with perception noise ``eps``.
 
     Returns ``{"clean": {...}, "noisy": {...}}``; each holds the static metrics of
     :func:`onion_static_metrics`, the rollout metrics of ``evaluate_team`` (reward, steps, adverse

@@ -1,4 +1,4 @@
-"""JointEnv and make_joint_vec_env (DESIGN 4.1)."""
+"""JointEnv and make_joint_vec_env (docs/design.md, 4.1)."""
 
 import numpy as np
 import pytest

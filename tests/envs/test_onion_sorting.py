@@ -1,4 +1,4 @@
-"""Onion sorting: the rules of DESIGN 5.1, the tabular model and expert, the batched VecEnv, perception."""
+"""Onion sorting: the rules of docs/design.md, 5.1, the tabular model and expert, the batched VecEnv, perception."""
 
 import gymnasium as gym
 import numpy as np

@@ -1,6 +1,6 @@
 """MA-AIRL (Yu, Song and Ermon, 2019) in the package's framework: the paper's Markov-game baseline.
 
-Differences from :class:`~sb3_decairl.DecAIRL`, all of them the model's (DESIGN 7):
+Differences from :class:`~sb3_decairl.DecAIRL`, all of them the model's (docs/design.md, 7):
 
 - every actor reads the global state (``actor_obs="global"``), so no learned policy can run on a robot that
   sees only its own local state;
