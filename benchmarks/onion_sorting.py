@@ -1,8 +1,9 @@
-"""Dec-AIRL against its MMDP ablation on the onion line (the paper's Figure 6 and adverse-interaction counts).
+"""Dec-AIRL against its MMDP ablation and behaviour cloning on the onion line, by the number of demonstration pairs
+(the paper's Figure 6 and adverse-interaction counts).
 
-For each number of demonstration pairs, method (``local`` = Dec-AIRL, ``global`` = the MMDP ablation
-whose actors read the global state) and seed: train DecAIRL with its default settings for exactly
-``--timesteps`` env steps, then measure, on the policies training returned (end of budget): LBA per agent
+For each number of demonstration pairs, method (``Dec-AIRL``; the ``MMDP ablation`` whose actors read the global
+state; ``BC``, fitted on as many demonstration rows as the others take env steps) and seed: train with the package
+defaults for exactly ``--timesteps`` env steps (``--short-timesteps`` too, at 10k pairs), then measure, on the policies training returned (end of budget): LBA per agent
 (held-out demonstration states, expert-reachable joint states), adverse interactions (over the 2,304
 combinations and the reachable joint states) and rollout reward, each without and with perception noise
 (``--eps``). Also: training from noisy demonstrations (5% of state labels and 5% of action labels
@@ -13,10 +14,11 @@ Best-moment figures (the highest reachable-state LBA seen during training, and w
 reached) need the optimal policy, which no user has: they are reported apart, under ``best_moment``, and
 never used to stop or select.
 
-    python benchmarks/onion_sorting.py            # full run
+    python benchmarks/onion_sorting.py            # full run (resumes from the runs already recorded)
     python benchmarks/onion_sorting.py --quick    # small smoke version
 
-Writes ``benchmarks/results/onion_sorting.json`` and ``benchmarks/results/onion_sorting.png``.
+Each finished run is appended to ``benchmarks/results/onion_sorting_runs.jsonl`` at once, and a restarted sweep skips
+the runs found there, so a cut sweep resumes. Writes ``benchmarks/results/onion_sorting.json`` and ``.png``.
 """
 
 from __future__ import annotations
@@ -75,7 +77,13 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
         reachable, expert.predict(reachable)[0], held_out.layout, onion_action_masks(reachable), eval_freq=1,
         target=1.0 if job["stop_at_reachable_lba"] else None,
     )
-    trainer = DecAIRL(OnionSortingVecEnv(32, seed=seed), demos, seed=seed, policy_kwargs={"actor_obs": job["actor_obs"]})
+    if job["method"] == "BC":
+        from sb3_decairl.baselines import BC
+
+        trainer = BC(OnionSortingVecEnv(32, seed=seed), demos, seed=seed)
+    else:
+        trainer = DecAIRL(OnionSortingVecEnv(32, seed=seed), demos, seed=seed,
+                          policy_kwargs={"actor_obs": job["actor_obs"]})
     start = time.perf_counter()
     trainer.learn(job["timesteps"], callback=[tracker, reach_tracker, WallClockLimit(job["max_seconds"])])
     wall = time.perf_counter() - start
@@ -104,10 +112,21 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _goal_met(run: dict[str, Any]) -> bool:
+    """Issue goal: LBA >= 0.99 for both agents on every expert-reachable state and no adverse interaction there."""
+    clean = run["clean"]
+    return clean["lba_reachable_robot"] >= 0.99 and clean["lba_reachable_human"] >= 0.99 and clean["adverse_reachable"] == 0
+
+
+def _job_key(job: dict[str, Any]) -> str:
+    return f"{job['method']}|{job['pairs']}|{job['timesteps']}|{job['seed']}|{job['noisy_demos']}"
+
+
 def _summary(runs: list[dict[str, Any]], keys: list[str]) -> dict[str, Any]:
     table: dict[str, Any] = {}
     for run in runs:
-        name = f"{run['method']}|{run['pairs']}|{'noisy_demos' if run['noisy_demos'] else 'clean_demos'}"
+        name = (f"{run['method']}|{run['pairs']} pairs|{run['timesteps']} steps|"
+                f"{'noisy_demos' if run['noisy_demos'] else 'clean_demos'}")
         table.setdefault(name, []).append(run)
     out = {}
     for name, group in table.items():
@@ -123,37 +142,50 @@ def _summary(runs: list[dict[str, Any]], keys: list[str]) -> dict[str, Any]:
             if all(g["best_moment"][k] is not None for g in group)
         }
         entry["runs_cut_by_wall_clock"] = sum(g["env_steps"] < g["timesteps"] for g in group)
+        entry["seeds_meeting_the_goal"] = sum(_goal_met(g) for g in group)
         out[name] = entry
     return out
 
 
-def _plot(runs: list[dict[str, Any]], sizes: list[int], path: pathlib.Path) -> None:
-    """LBA on held-out demo states and on every expert-reachable state, and adverse interactions, vs data size."""
+def _plot(runs: list[dict[str, Any]], sizes: list[int], timesteps: int, path: pathlib.Path) -> None:
+    """Learned behaviour accuracy on every expert-reachable state (robot, human) and adverse interactions there, by
+    the number of demonstration pairs, at the end of the budget: median over seeds (line) and worst seed (marker)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     panels = [
-        ("LBA, held-out demo states", lambda r, lab, agent: r[lab][f"lba_demo_{agent}"], AGENTS),
-        ("LBA, every expert-reachable state", lambda r, lab, agent: r[lab][f"lba_reachable_{agent}"], AGENTS),
-        ("adverse interactions, reachable states", lambda r, lab, agent: r[lab]["adverse_reachable"], ("team",)),
+        ("robot: learned behaviour accuracy (LBA)\non every expert-reachable state", "lba_reachable_robot", min),
+        ("human: learned behaviour accuracy (LBA)\non every expert-reachable state", "lba_reachable_human", min),
+        ("adverse interactions\non the expert-reachable states", "adverse_reachable", max),
     ]
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
-    for ax, (title, value, who) in zip(axes, panels):
-        for method, color in (("Dec-AIRL", "tab:blue"), ("MMDP ablation", "tab:red")):
-            for label, style in (("clean", "-o"), ("noisy", ":x")):
-                for agent, alpha in zip(who, (1.0, 0.5)):
-                    vals = [[value(r, label, agent) for r in runs
-                             if r["method"] == method and r["pairs"] == n and not r["noisy_demos"]] for n in sizes]
-                    ax.errorbar(sizes, [np.mean(v) for v in vals], yerr=[np.std(v) for v in vals], fmt=style,
-                                color=color, alpha=alpha, capsize=3,
-                                label=f"{method}, {agent}, {'eps=0' if label == 'clean' else 'perception noise'}")
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
+    colors = {"Dec-AIRL": "tab:blue", "MMDP ablation": "tab:red", "BC": "tab:green"}
+    for ax, (title, key, worst) in zip(axes, panels):
+        for method, color in colors.items():
+            rows = [[r["clean"][key] for r in runs if r["method"] == method and r["pairs"] == n
+                     and r["timesteps"] == timesteps and not r["noisy_demos"]] for n in sizes]
+            have = [(n, v) for n, v in zip(sizes, rows) if v]
+            if not have:
+                continue
+            xs = [n for n, _ in have]
+            ax.plot(xs, [np.median(v) for _, v in have], "-o", color=color, label=f"{method}, median of seeds")
+            ax.plot(xs, [worst(v) for _, v in have], "v" if worst is min else "^", color=color, alpha=0.6,
+                    linestyle="none", label=f"{method}, worst seed")
         ax.set_xscale("log")
+        ax.set_xticks(sizes, [str(n) for n in sizes])
         ax.set_xlabel("demonstration pairs")
         ax.set_title(title, fontsize=10)
+        if key.startswith("lba"):
+            ax.set_ylim(min(0.5, ax.get_ylim()[0]), 1.02)
+        else:
+            ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3)
-    axes[2].legend(fontsize=6, loc="upper right")
+    axes[0].legend(fontsize=7, loc="lower right")
+    n_seeds = len({r["seed"] for r in runs})
+    fig.suptitle(f"Onion line: end of the {timesteps // 1000}k-step budget, package defaults, {n_seeds} seeds per point",
+                 fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -162,39 +194,56 @@ def _plot(runs: list[dict[str, Any]], sizes: list[int], path: pathlib.Path) -> N
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2 sizes, 2 seeds, small budgets")
-    parser.add_argument("--seeds", type=int, default=5, help="seeds per configuration (default: %(default)s)")
-    parser.add_argument("--sizes", type=int, nargs="+", default=[500, 1000, 5000, 25000], help="demonstration pairs")
+    parser.add_argument("--seeds", type=int, default=10, help="seeds per configuration (default: %(default)s)")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[250, 500, 1000, 3000, 10000], help="demonstration pairs")
     parser.add_argument("--timesteps", type=int, default=300_000, help="env-step budget per run (default: %(default)s)")
+    parser.add_argument("--short-timesteps", type=int, default=150_000,
+                        help="the shorter budget, at 10k pairs, Dec-AIRL only (0: none; default: %(default)s)")
+    parser.add_argument("--noisy", action="store_true", help="also 10k corrupted pairs (5%% states, 5%% actions)")
     parser.add_argument("--max-seconds", type=float, default=600.0,
                         help="wall-clock safety cap per run; a run that hits it is marked (default: %(default)s)")
     parser.add_argument("--eps", type=float, default=0.3, help="perception noise (default: %(default)s)")
     parser.add_argument("--episodes", type=int, default=50, help="rollout episodes per evaluation (default: %(default)s)")
     parser.add_argument("--workers", type=int, default=2, help="parallel processes for the sweep (default: %(default)s)")
-    parser.add_argument("--timing-seeds", type=int, default=3, help="sequential timing runs at 10k pairs (default: %(default)s)")
+    parser.add_argument("--timing-seeds", type=int, default=0, help="sequential timing runs at 10k pairs (default: %(default)s)")
+    parser.add_argument("--runs-file", default=str(RESULTS / "onion_sorting_runs.jsonl"),
+                        help="finished runs, one JSON a line, appended as they end and skipped on a restart")
     parser.add_argument("--timing-only", action="store_true",
                         help="only the sequential timing runs, to benchmarks/results/onion_sorting_timing.json")
     parser.add_argument("--replot", action="store_true", help="redraw the PNG from the existing JSON and stop")
     args = parser.parse_args()
     if args.replot:
         saved = json.loads((RESULTS / "onion_sorting.json").read_text())
-        _plot(saved["runs"], saved["settings"]["sizes"], RESULTS / "onion_sorting.png")
+        _plot(saved["runs"], saved["settings"]["sizes"], saved["settings"]["timesteps"], RESULTS / "onion_sorting.png")
         return
     if args.quick:
-        args.seeds, args.sizes, args.timesteps, args.episodes, args.timing_seeds = 2, [1000, 10000], 60_000, 10, 1
+        args.seeds, args.sizes, args.timesteps, args.episodes = 2, [1000, 10000], 60_000, 10
+        args.short_timesteps, args.runs_file = 30_000, str(RESULTS / "onion_sorting_quick_runs.jsonl")
 
     from sb3_decairl.common.metrics import wilcoxon_rank_sum
 
     base = {"timesteps": args.timesteps, "max_seconds": args.max_seconds, "eps": args.eps, "episodes": args.episodes,
             "stop_at_reachable_lba": False}
-    methods = {"Dec-AIRL": "local", "MMDP ablation": "global"}
+    methods = {"Dec-AIRL": "local", "MMDP ablation": "global", "BC": "local"}
     jobs = [
         {**base, "method": m, "actor_obs": a, "pairs": n, "seed": s, "noisy_demos": False}
-        for n in args.sizes for m, a in methods.items() for s in range(args.seeds)
+        for s in range(args.seeds) for n in args.sizes for m, a in methods.items()
     ]
-    jobs += [
-        {**base, "method": m, "actor_obs": a, "pairs": 10_000, "seed": s, "noisy_demos": True}
-        for m, a in methods.items() for s in range(args.seeds)
-    ]
+    if args.short_timesteps:
+        jobs += [{**base, "timesteps": args.short_timesteps, "method": "Dec-AIRL", "actor_obs": "local", "pairs": 10_000,
+                  "seed": s, "noisy_demos": False} for s in range(args.seeds)]
+    if args.noisy:
+        jobs += [
+            {**base, "method": m, "actor_obs": a, "pairs": 10_000, "seed": s, "noisy_demos": True}
+            for m, a in methods.items() for s in range(args.seeds)
+        ]
+    runs_file = pathlib.Path(args.runs_file)
+    done = [json.loads(line) for line in runs_file.read_text().splitlines() if line.strip()] if runs_file.exists() else []
+    wanted = {_job_key(j) for j in jobs}
+    runs = [r for r in done if _job_key(r) in wanted]
+    finished = {_job_key(r) for r in runs}
+    todo = [j for j in jobs if _job_key(j) not in finished]
+    print(f"{len(jobs)} runs: {len(runs)} already in {runs_file}, {len(todo)} to go", flush=True)
     start = time.perf_counter()
     # Timing runs first, one at a time, so that no other run of this script shares the cores.
     timing = [_run({**base, "timesteps": 1_000_000, "max_seconds": 180.0, "method": "Dec-AIRL", "actor_obs": "local",
@@ -215,9 +264,11 @@ def main() -> None:
         print(json.dumps(summary, indent=1))
         return
     with mp.get_context("spawn").Pool(args.workers) as pool:
-        runs = []
-        for run in pool.imap_unordered(_run, jobs):
+        for run in pool.imap_unordered(_run, todo):
             runs.append(run)
+            runs_file.parent.mkdir(parents=True, exist_ok=True)
+            with runs_file.open("a", encoding="utf-8") as f:  # at once: a cut sweep loses at most the runs in flight
+                f.write(json.dumps(run, default=float) + "\n")
             print(f"{run['method']:14s} pairs={run['pairs']:6d} seed={run['seed']} noisy_demos={run['noisy_demos']!s:5s} "
                   f"LBA clean {run['clean']['lba_demo_robot']:.3f}/{run['clean']['lba_demo_human']:.3f} "
                   f"noisy {run['noisy']['lba_demo_robot']:.3f}/{run['noisy']['lba_demo_human']:.3f} "
@@ -228,8 +279,9 @@ def main() -> None:
     summary = _summary(runs, keys)
     tests = {}
     for n in args.sizes:
-        abl = [r for r in runs if r["method"] == "MMDP ablation" and r["pairs"] == n and not r["noisy_demos"]]
-        dec = [r for r in runs if r["method"] == "Dec-AIRL" and r["pairs"] == n and not r["noisy_demos"]]
+        main_budget = [r for r in runs if r["pairs"] == n and not r["noisy_demos"] and r["timesteps"] == args.timesteps]
+        abl = [r for r in main_budget if r["method"] == "MMDP ablation"]
+        dec = [r for r in main_budget if r["method"] == "Dec-AIRL"]
         tests[f"ablation noisy vs clean reward, {n} pairs"] = wilcoxon_rank_sum(
             [r["noisy"]["mean_reward"] for r in abl], [r["clean"]["mean_reward"] for r in abl])
         tests[f"ablation noisy vs clean robot LBA, {n} pairs"] = wilcoxon_rank_sum(
@@ -245,10 +297,13 @@ def main() -> None:
         "total_seconds": time.perf_counter() - start,
     }
     RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "onion_sorting.json").write_text(json.dumps(result, indent=2, default=float))
-    _plot(runs, args.sizes, RESULTS / "onion_sorting.png")
+    from sb3_decairl.common.files import write_json
+
+    name = "onion_sorting_quick" if args.quick else "onion_sorting"
+    write_json(RESULTS / f"{name}.json", result)
+    _plot(runs, args.sizes, args.timesteps, RESULTS / f"{name}.png")
     print(json.dumps({"summary": summary, "wilcoxon": tests}, indent=1, default=float))
-    print(f"-> {RESULTS / 'onion_sorting.json'}, {RESULTS / 'onion_sorting.png'}")
+    print(f"-> {RESULTS / (name + '.json')}, {RESULTS / (name + '.png')}")
 
 
 if __name__ == "__main__":

@@ -79,7 +79,7 @@ class LBACallback(BaseCallback):
         self._updated_since_eval = True
 
     def _on_training_end(self) -> None:
-        if self._updated_since_eval:
+        if self._updated_since_eval or not self.history:  # (a trainer without rollouts, BC, is measured at its end)
             self.evaluate()
 
     def evaluate(self) -> dict[str, float]:
