@@ -22,6 +22,8 @@ import numpy as np
 import torch as th
 import torch.nn.functional as F
 from torch import nn
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.utils import get_device, set_random_seed
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
@@ -243,6 +245,20 @@ class DecAIRL(WrapsSB3Algorithm):
         still reads only its agent's slice, so decentralization is kept. See :meth:`pretrain_bc`.
     :param bc_batch_size: demonstration rows per behaviour-cloning gradient step
     :param bc_lr: Adam learning rate of behaviour cloning
+    :param normalize_obs: put the env under ``VecNormalize`` (observations only: the rewards are relabelled) when
+        DecAIRL builds the generator; the statistics are saved in the trainer's file. For continuous domains whose
+        observations mix metres, radians and newtons (feeding); the onion line's one-hot features need none.
+    :param freeze_obs_stats: with observation normalization, fit the statistics to the demonstration states once,
+        before the warm start, and keep them fixed: the warm-started actors act under the scaling they were fitted
+        under, and a rollout's outliers do not move it
+    :param normalize_gen_reward: standardize the generator's rewards with running statistics, clipped to
+        ``[-10, 10]`` (as imitation's ``NormalizedRewardNet``): the learned reward's scale is large and moves with the
+        discriminator, and the critic fits standardized returns much better. Saved with the trainer.
+    :param actor_warmup_steps: env steps (counted from 0, so a resumed run keeps its place) during which the actors
+        stay fixed and only the critic and the discriminator learn: after a BC warm start the critic is untrained and
+        PPO steps on its noise walk the narrow warm-started policies away from the demonstrations
+    :param warmup_learning_rate: the generator's learning rate during the actor warm-up (the critic's only);
+        ``None``: unchanged
     :param gen_kwargs: further DecPPO arguments (``n_steps``, ``learning_rate``, ``use_sde``, ...); they
         override ``DEFAULT_GEN_KWARGS`` (which differ from the paper's settings, see there for why).
         ``n_steps`` defaults to ``ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``. rl-zoo3 passes them as keyword arguments.
@@ -250,6 +266,11 @@ class DecAIRL(WrapsSB3Algorithm):
 
     #: the generator's algorithm (baselines swap in their own DecPPO subclass)
     generator_class: ClassVar[type[DecPPO]] = DecPPO
+    #: the fine-tuning options' defaults (constructor arguments; see there)
+    freeze_obs_stats = False
+    normalize_gen_reward = False
+    actor_warmup_steps = 0
+    warmup_learning_rate: float | None = None
 
     def __init__(
         self,
@@ -276,6 +297,11 @@ class DecAIRL(WrapsSB3Algorithm):
         bc_epochs: int = 0,
         bc_batch_size: int = 256,
         bc_lr: float = 1e-3,
+        normalize_obs: bool = False,
+        freeze_obs_stats: bool = False,
+        normalize_gen_reward: bool = False,
+        actor_warmup_steps: int = 0,
+        warmup_learning_rate: float | None = None,
         _init_setup_model: bool = True,
         **gen_kwargs: Any,
     ) -> None:
@@ -288,6 +314,20 @@ class DecAIRL(WrapsSB3Algorithm):
         check_float("bc_lr", bc_lr, minimum=0.0, strict_minimum=True)
         check_float("disc_lr", disc_lr, minimum=0.0, strict_minimum=True)
         check_int("n_envs", n_envs, minimum=1)
+        check_int("actor_warmup_steps", actor_warmup_steps, minimum=0)
+        if warmup_learning_rate is not None:
+            check_float("warmup_learning_rate", warmup_learning_rate, minimum=0.0)
+        for name, flag in (("normalize_obs", normalize_obs), ("freeze_obs_stats", freeze_obs_stats),
+                           ("normalize_gen_reward", normalize_gen_reward)):
+            if not isinstance(flag, (bool, np.bool_)):
+                raise TypeError(f"{name} must be a bool, got {flag!r}")
+        if normalize_obs and gen_algo is not None:
+            raise TypeError("normalize_obs applies when DecAIRL builds the generator; wrap gen_algo's env in VecNormalize")
+        self.freeze_obs_stats = bool(freeze_obs_stats)
+        self.normalize_gen_reward = bool(normalize_gen_reward)
+        self.actor_warmup_steps = int(actor_warmup_steps)
+        self.warmup_learning_rate = None if warmup_learning_rate is None else float(warmup_learning_rate)
+        self._gen_reward_rms = RunningMeanStd(shape=())
         if disc_gamma is not None:
             check_float("disc_gamma", disc_gamma, minimum=0.0, maximum=1.0)
         self.bc_epochs = int(bc_epochs)
@@ -312,6 +352,8 @@ class DecAIRL(WrapsSB3Algorithm):
             if seed is not None:
                 set_random_seed(seed)
             venv = as_vec_env(env, n_envs, seed)
+            if normalize_obs and not isinstance(venv, VecNormalize):
+                venv = VecNormalize(venv, norm_obs=True, norm_reward=False)  # DecAIRL relabels the rewards
             kwargs = {**DEFAULT_GEN_KWARGS, **gen_kwargs}
             kwargs.setdefault("n_steps", -(-DEFAULT_ROLLOUT_SIZE // venv.num_envs))
             kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * venv.num_envs)
@@ -465,17 +507,42 @@ class DecAIRL(WrapsSB3Algorithm):
         tb_log_name = type(self).__name__ if tb_log_name is None else tb_log_name
         if self.demos is None:
             raise ValueError("this DecAIRL has no demonstrations; pass demos= to DecAIRL.load or set trainer.demos")
+        self._fit_frozen_obs_stats()
         if self.bc_epochs > 0 and not self.bc_done:
             self.pretrain_bc()
+        callbacks = for_trainer(self, callback)
+        if self.actor_warmup_steps > 0:
+            callbacks = CallbackList([c for c in (callbacks, ActorWarmup(self)) if c is not None])
         self.gen_algo.learn(
             total_timesteps,
-            callback=for_trainer(self, callback),
+            callback=callbacks,
             log_interval=log_interval,
             tb_log_name=tb_log_name,
             reset_num_timesteps=reset_num_timesteps,
             progress_bar=progress_bar,
         )
         return self
+
+    def _fit_frozen_obs_stats(self) -> None:
+        """With ``freeze_obs_stats``: the observation statistics, still running, are fitted to the demonstration
+        states (as the actors perceive them) and fixed from then on."""
+        vec_normalize = self.gen_algo.get_vec_normalize_env()
+        if not (self.freeze_obs_stats and vec_normalize is not None and vec_normalize.norm_obs and vec_normalize.training):
+            return
+        obs = self.demos.obs
+        if self._env_perception_rule is not None:
+            obs = self._env_perception_rule(obs, np.random.default_rng(None if self.seed is None else self.seed + 1))
+        vec_normalize.obs_rms.update(np.asarray(obs, dtype=np.float64)[self._expert_rows])
+        vec_normalize.training = False
+
+    def _standardized(self, rewards: th.Tensor) -> th.Tensor:
+        """With ``normalize_gen_reward``: the rewards standardized by running statistics (updated with them first)."""
+        if not self.normalize_gen_reward:
+            return rewards
+        values = rewards.detach().cpu().numpy().astype(np.float64).reshape(-1)
+        self._gen_reward_rms.update(values)
+        scale = np.sqrt(self._gen_reward_rms.var + 1e-8)
+        return th.clamp((rewards - float(self._gen_reward_rms.mean)) / float(scale), -10.0, 10.0)
 
     def _train_disc_and_relabel(
         self,
@@ -507,7 +574,7 @@ class DecAIRL(WrapsSB3Algorithm):
             self.reward_net.eval()
             f, g = self.reward_net.forward_parts(*gen)
             self.reward_net.train()
-        rewards = self.generator_reward(f, gen_log_pi)
+        rewards = self._standardized(self.generator_reward(f, gen_log_pi))
         logger = self.gen_algo.logger
         for key, value in self._disc_stats.items():
             logger.record(f"disc/{key}", value)
@@ -753,6 +820,12 @@ class DecAIRL(WrapsSB3Algorithm):
             "bc_batch_size": self.bc_batch_size,
             "bc_lr": self.bc_lr,
             "bc_done": self.bc_done,
+            "freeze_obs_stats": self.freeze_obs_stats,
+            "normalize_gen_reward": self.normalize_gen_reward,
+            "gen_reward_stats": {"mean": float(self._gen_reward_rms.mean), "var": float(self._gen_reward_rms.var),
+                                 "count": float(self._gen_reward_rms.count)},
+            "actor_warmup_steps": self.actor_warmup_steps,
+            "warmup_learning_rate": self.warmup_learning_rate,
             "reward_net": self.reward_net.config(),
             "layout": self.layout.to_dict(),
         }
@@ -928,7 +1001,16 @@ class DecAIRL(WrapsSB3Algorithm):
             bc_epochs=config.get("bc_epochs", 0),
             bc_batch_size=config.get("bc_batch_size", 256),
             bc_lr=config.get("bc_lr", 1e-3),
+            freeze_obs_stats=config.get("freeze_obs_stats", False),
+            normalize_gen_reward=config.get("normalize_gen_reward", False),
+            actor_warmup_steps=config.get("actor_warmup_steps", 0),
+            warmup_learning_rate=config.get("warmup_learning_rate"),
         )
+        stats = config.get("gen_reward_stats")
+        if stats is not None:
+            trainer._gen_reward_rms.mean = float(stats["mean"])
+            trainer._gen_reward_rms.var = float(stats["var"])
+            trainer._gen_reward_rms.count = float(stats["count"])
         trainer.bc_done = bool(config.get("bc_done", False))
         trainer.disc_optimizer.load_state_dict(nets["disc_optimizer"])
         return trainer
@@ -965,6 +1047,40 @@ class DecAIRL(WrapsSB3Algorithm):
             env = as_vec_env(env, 1, None)
         gen_algo = cls.generator_class.load(io.BytesIO(gen_bytes), env=env, device=device, custom_objects=custom_objects, **kwargs)
         return cls._from_config(config, nets, gen_algo, demos, device, action_mask_fn)
+
+
+class ActorWarmup(BaseCallback):
+    """The actors fixed (``requires_grad=False``: the generator's Adam skips them) for the updates of rounds collected
+    within the trainer's first ``actor_warmup_steps`` env steps, at ``warmup_learning_rate`` when set.
+
+    :param trainer: the DecAIRL trainer
+    """
+
+    def __init__(self, trainer: DecAIRL) -> None:
+        super().__init__()
+        self.trainer = trainer
+        self._schedule = trainer.gen_algo.lr_schedule
+        self.frozen = False
+
+    def _set(self, frozen: bool) -> None:
+        for param in self.trainer.actor_parameters():
+            param.requires_grad_(not frozen)
+        rate = self.trainer.warmup_learning_rate
+        if rate is not None:
+            self.trainer.gen_algo.lr_schedule = (lambda _: rate) if frozen else self._schedule
+        self.frozen = frozen
+
+    def _on_training_start(self) -> None:
+        self._schedule = self.trainer.gen_algo.lr_schedule
+
+    def _on_rollout_end(self) -> None:  # the update that follows uses this setting
+        self._set(self.trainer.num_timesteps <= self.trainer.actor_warmup_steps)
+
+    def _on_training_end(self) -> None:
+        self._set(False)
+
+    def _on_step(self) -> bool:
+        return True
 
 
 def _json_ready(value: Any) -> Any:
