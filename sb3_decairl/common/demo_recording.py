@@ -33,8 +33,10 @@ def record_demos(
 
     :param env: a joint gymnasium env, a ``VecEnv`` of them, a PettingZoo ``ParallelEnv`` or a
         registered env id (see :func:`~sb3_decairl.common.joint_env.as_vec_env`)
-    :param policy: anything with SB3's ``predict(obs, state=None, episode_start=None, deterministic=...)``
-        on batched global observations (an expert, a model, a policy)
+    :param policy: the expert: anything with SB3's ``predict(obs, state=None, episode_start=None, deterministic=...)``
+        on batched global observations (an expert, a model, a policy), or a plain callable ``obs -> actions``; either
+        may return the joint actions (``[n_envs, joint_action_dim]``, the agents' actions side by side in the
+        layout's order) or a PettingZoo-style dict ``{agent: actions}``
     :param n_pairs: number of state-action pairs to record
     :param n_episodes: number of complete episodes to record
     :param seed: seeds the env's first reset (``VecEnv.seed``); the same seed, env and policy give the
@@ -50,6 +52,7 @@ def record_demos(
         raise ValueError(f"n_episodes must be at least 1, got {n_episodes}")
     vec_env = as_vec_env(env)
     layout = agent_layout_of(vec_env)
+    policy = as_expert(policy)
     n_envs = vec_env.num_envs
     quota = None if n_episodes is None else np.array([(n_episodes + i) // n_envs for i in range(n_envs)])
     done_counts = np.zeros(n_envs, dtype=int)
@@ -141,12 +144,54 @@ def _from_episode_rows(
     )
 
 
+class _CallableExpert:
+    """A plain callable ``global obs -> actions`` with SB3's ``predict`` face."""
+
+    def __init__(self, fn: Any) -> None:
+        self.fn = fn
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[Any, None]:
+        return self.fn(observation), None
+
+
+def as_expert(policy: Any) -> Any:
+    """``policy`` with SB3's ``predict``: as it is when it has one, a plain callable wrapped."""
+    if callable(getattr(policy, "predict", None)):
+        return policy
+    if callable(policy):
+        return _CallableExpert(policy)
+    raise TypeError(
+        f"the expert must have SB3's predict(obs, state=None, episode_start=None, deterministic=True) or be a "
+        f"callable obs -> actions; got a {type(policy).__name__}"
+    )
+
+
 def _batched_actions(actions: Any, n: int, layout: AgentLayout) -> np.ndarray:
+    if isinstance(actions, dict):
+        actions = _joint_from_agents(actions, n, layout)
     arr = np.asarray(actions)
     try:
         return arr.reshape(n, layout.joint_action_dim)
     except ValueError as exc:
         raise ValueError(
             f"policy.predict returned actions of shape {arr.shape}; expected {n} joint actions of size "
-            f"{layout.joint_action_dim} for agents {layout.agents}"
+            f"{layout.joint_action_dim} for agents {layout.agents} (the agents' actions side by side in that order, or "
+            f"a dict {{agent: actions}})"
         ) from exc
+
+
+def _joint_from_agents(actions: dict[str, Any], n: int, layout: AgentLayout) -> np.ndarray:
+    """Joint actions ``[n, joint_action_dim]`` from a PettingZoo-style dict of each agent's actions."""
+    missing = [a for a in layout.agents if a not in actions]
+    if missing:
+        raise ValueError(f"the expert's actions have no entry for agents {missing} (keys {sorted(actions)})")
+    widths = [1] * len(layout.agents) if layout.is_discrete else list(layout.action_dims)
+    parts = []
+    for agent, width in zip(layout.agents, widths):
+        value = np.asarray(actions[agent])
+        if value.size != n * width:
+            raise ValueError(f"the expert's actions of agent {agent!r} have shape {value.shape}; expected {n} actions "
+                             f"of size {width}")
+        parts.append(value.reshape(n, width))
+    return np.concatenate(parts, axis=1)
