@@ -9,31 +9,41 @@
 #   v = make_joint_vec_env(FeedingEnv, n_envs=4, seed=0); \
 #   JointDemos.record(v, FeedingScriptedExpert(v.envs), n_pairs=100000, seed=0).save('feeding_demos.npz')"
 #
-# normalize must stay false: the discriminator sees the rollout observations and the (raw) demos in
-# the same space, and the generator's reward is relabelled by DecAIRL (VecNormalize's reward scaling
-# would be discarded, its observation scaling would put rollouts and demos in different spaces).
-# Everything besides the DecAIRL arguments (demos, demo_batch_size, n_disc_updates_per_round,
-# disc_lr, gen_reward, reward_hid_sizes) goes to the DecPPO generator.
+# normalize must stay false: the zoo's VecNormalize would scale the rewards DecAIRL relabels and put its
+# statistics in a pickle; DecAIRL normalizes the observations itself (normalize_obs) and keeps the statistics in
+# its own file. The feeding entry is the package's feeding run, sb3_decairl.envs.feeding_training's
+# FEEDING_TRAINING_ENV_KWARGS (the robot's perception model, in env_kwargs) and FEEDING_DEC_AIRL_CONFIG (the tests
+# check that they agree): a BC warm start, then adversarial fine-tuning that keeps it (docs/design.md, 3.1).
 sb3_decairl/Feeding-v0:
   normalize: false
-  n_envs: 8
+  n_timesteps: 746672
   policy: 'DecMlpPolicy'
-  n_timesteps: !!float 2e6
   demos: feeding_demos.npz
+  env_kwargs:
+    perception_episode_offset: 0.15
+    perception_noise: 0.01
+  n_envs: 8
+  bc_epochs: 20
+  bc_lr: !!float 1e-3
+  normalize_obs: true
+  freeze_obs_stats: true
+  normalize_gen_reward: true
+  gen_reward: shaped
+  actor_warmup_steps: 60000
+  warmup_learning_rate: !!float 3e-4
+  learning_rate: !!float 3e-5
+  target_kl: 0.02
   demo_batch_size: 1024
   n_disc_updates_per_round: 4
   disc_lr: !!float 3e-4
-  gen_reward: airl
   reward_hid_sizes: [256, 256]
-  n_steps: 128
+  n_steps: 256
   batch_size: 512
   n_epochs: 5
-  gamma: 0.99
+  gamma: 0.95
   gae_lambda: 0.95
-  learning_rate: !!float 3e-4
   clip_range: 0.2
   ent_coef: 0.0
-  vf_coef: 0.5
   max_grad_norm: 0.5
   policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]))"
 

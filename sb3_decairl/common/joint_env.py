@@ -237,7 +237,7 @@ def agent_layout_of(obj: Any) -> AgentLayout:
     return found
 
 
-def as_vec_env(env: Any, n_envs: int = 1, seed: int | None = None) -> VecEnv:
+def as_vec_env(env: Any, n_envs: int = 1, seed: int | None = None, env_kwargs: dict[str, Any] | None = None) -> VecEnv:
     """An SB3 ``VecEnv`` of joint envs from what a user hands over.
 
     :param env: a ``VecEnv`` (returned as is), a registered gymnasium id (:func:`make_joint_vec_env` with
@@ -246,11 +246,14 @@ def as_vec_env(env: Any, n_envs: int = 1, seed: int | None = None) -> VecEnv:
         :class:`JointEnv` first)
     :param n_envs: copies when ``env`` is an id
     :param seed: seed of the copies when ``env`` is an id
+    :param env_kwargs: the env's constructor arguments when ``env`` is an id (refused otherwise)
     """
+    if env_kwargs and not isinstance(env, str):
+        raise TypeError("env_kwargs apply when env is an id; pass a built env without them")
     if isinstance(env, VecEnv):
         return env
     if isinstance(env, str):
-        return make_joint_vec_env(env, n_envs=n_envs, seed=seed)
+        return make_joint_vec_env(env, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs)
     if isinstance(env, ParallelEnv):
         env = JointEnv(env)
     if isinstance(env, gym.Env):

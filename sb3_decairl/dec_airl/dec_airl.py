@@ -232,6 +232,8 @@ class DecAIRL(WrapsSB3Algorithm):
         the masks the rollout acted under, and expert samples the masks recorded in the demonstrations or, for
         demonstrations without them, the env's ``action_mask_rule``. Not saved; pass it again to :meth:`load`.
     :param n_envs: copies when ``env`` is an id (an id with a batched VecEnv, such as the onion line, gets it)
+    :param env_kwargs: the env's constructor arguments when ``env`` is an id (e.g. the feeding robot's perception
+        model, ``sb3_decairl.envs.feeding_training.FEEDING_TRAINING_ENV_KWARGS``)
     :param policy_kwargs: DecPPO policy kwargs, merged over ``DEFAULT_POLICY_KWARGS``
         (``net_arch=dict(pi=[64, 64], vf=[64, 64])``)
     :param seed: seed of the generator, the discriminator and the demo sampling
@@ -289,6 +291,7 @@ class DecAIRL(WrapsSB3Algorithm):
         disc_gamma: float | None = None,
         action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
         n_envs: int = 32,
+        env_kwargs: dict[str, Any] | None = None,
         policy_kwargs: dict[str, Any] | None = None,
         seed: int | None = None,
         verbose: int = 0,
@@ -351,7 +354,7 @@ class DecAIRL(WrapsSB3Algorithm):
                 raise ValueError("DecAIRL needs an env when no gen_algo is given")
             if seed is not None:
                 set_random_seed(seed)
-            venv = as_vec_env(env, n_envs, seed)
+            venv = as_vec_env(env, n_envs, seed, env_kwargs)
             if normalize_obs and not isinstance(venv, VecNormalize):
                 venv = VecNormalize(venv, norm_obs=True, norm_reward=False)  # DecAIRL relabels the rewards
             kwargs = {**DEFAULT_GEN_KWARGS, **gen_kwargs}
@@ -367,8 +370,9 @@ class DecAIRL(WrapsSB3Algorithm):
                 device=device,
                 **kwargs,
             )
-        elif gen_kwargs:
-            raise TypeError(f"gen_kwargs {sorted(gen_kwargs)} are for building a generator; gen_algo was given")
+        elif gen_kwargs or env_kwargs:
+            raise TypeError(f"{sorted(gen_kwargs) + (['env_kwargs'] if env_kwargs else [])} are for building a "
+                            "generator; gen_algo was given")
         if not isinstance(gen_algo, self.generator_class):
             raise TypeError(f"gen_algo must be a {self.generator_class.__name__}, got {type(gen_algo).__name__}")
         self.gen_algo = gen_algo

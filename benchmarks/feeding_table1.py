@@ -1,0 +1,102 @@
+"""The paper's Table 1 on cooperative feeding, through the package's public path only.
+
+For each method and seed: ``DecAIRL("sb3_decairl/Feeding-v0", demos, env_kwargs=FEEDING_TRAINING_ENV_KWARGS,
+**FEEDING_DEC_AIRL_CONFIG, seed=s).learn(budget)`` (the MMDP ablation with ``actor_obs="global"``; MA-AIRL with the same
+settings; Co-GAIL with its own defaults and the same perception model), a checkpoint every ``--checkpoint-freq`` env
+steps (``runs/table1/<method>_<seed>_checkpoint.zip``; a restarted run resumes from it), at most ``--minutes`` of
+training per run. Then ``benchmarks/feeding_deployed.py`` evaluates every model, 100 episodes with and without the
+0.1 perception offset.
+
+Run::
+
+    python benchmarks/feeding_table1.py --methods dec_airl --seeds 0 [--timesteps 746672] [--minutes 40]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import torch
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from sb3_decairl.algorithms import algorithm_class  # noqa: E402
+from sb3_decairl.common.demos import JointDemos  # noqa: E402
+from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
+from sb3_decairl.envs.feeding_training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS  # noqa: E402
+
+FEEDING = "sb3_decairl/Feeding-v0"
+#: method -> trainer (the MMDP ablation is DecAIRL with actors on the global state)
+ALGO_OF = {"ablation": "dec_airl"}
+
+
+class TimeLimit(BaseCallback):
+    """Stop ``learn`` after ``seconds`` of wall-clock."""
+
+    def __init__(self, seconds: float) -> None:
+        super().__init__()
+        self.seconds = seconds
+        self.start = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        return time.perf_counter() - self.start < self.seconds
+
+
+def trainer_for(method: str, demos: JointDemos, seed: int):
+    """A fresh trainer of ``method`` on the feeding env trained as deployed."""
+    if method == "co_gail":
+        env = make_joint_vec_env(FEEDING, n_envs=8, seed=seed + 10, env_kwargs=FEEDING_TRAINING_ENV_KWARGS)
+        return algorithm_class("co_gail")(env, demos, seed=seed)
+    config = dict(FEEDING_DEC_AIRL_CONFIG)
+    if method == "ablation":
+        config["policy_kwargs"] = {**config["policy_kwargs"], "actor_obs": "global"}
+    cls = algorithm_class(ALGO_OF.get(method, method))
+    return cls(FEEDING, demos, env_kwargs=FEEDING_TRAINING_ENV_KWARGS, seed=seed, **config)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--demos", default=str(ROOT / "runs" / "feeding_demos.npz"))
+    parser.add_argument("--methods", nargs="+", default=["dec_airl", "ablation", "ma_airl", "co_gail"])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--timesteps", type=int, default=746_672)
+    parser.add_argument("--minutes", type=float, default=60.0, help="training wall-clock per run (this call)")
+    parser.add_argument("--checkpoint-freq", type=int, default=50_000)
+    parser.add_argument("--out", default=str(ROOT / "runs" / "table1"))
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    demos = JointDemos.load(args.demos)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for method in args.methods:
+        for seed in args.seeds:
+            final = out / f"{method}_{seed}.zip"
+            if final.exists():
+                continue
+            checkpoint = out / f"{method}_{seed}_checkpoint.zip"
+            saved = sorted(out.glob(f"{method}_{seed}_ckpt_*_steps.zip"), key=lambda p: int(p.stem.split("_")[-2]))
+            latest = max([p for p in (checkpoint, *saved[-1:]) if p.exists()], key=lambda p: p.stat().st_mtime,
+                         default=None)
+            if latest is not None:
+                env = make_joint_vec_env(FEEDING, n_envs=8, seed=seed + 20, env_kwargs=FEEDING_TRAINING_ENV_KWARGS)
+                trainer = algorithm_class(ALGO_OF.get(method, method)).load(latest, env=env, demos=demos)
+                print(f"{method} seed {seed}: resumed at {trainer.num_timesteps} steps", flush=True)
+            else:
+                trainer = trainer_for(method, demos, seed)
+            saver = CheckpointCallback(args.checkpoint_freq // 8, str(out), name_prefix=f"{method}_{seed}_ckpt")
+            start = time.perf_counter()
+            trainer.learn(max(args.timesteps - trainer.num_timesteps, 0),
+                          callback=[saver, TimeLimit(args.minutes * 60)], reset_num_timesteps=False)
+            trainer.save(checkpoint)
+            if trainer.num_timesteps >= args.timesteps:
+                trainer.save(final)
+            print(f"{method} seed {seed}: {trainer.num_timesteps} steps, {time.perf_counter() - start:.0f} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()

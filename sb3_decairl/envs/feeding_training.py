@@ -1,0 +1,47 @@
+"""The feeding domain's training settings: the robot's perception model in training, and DecAIRL's settings.
+
+``DecAIRL("sb3_decairl/Feeding-v0", demos, env_kwargs=FEEDING_TRAINING_ENV_KWARGS, **FEEDING_DEC_AIRL_CONFIG)`` is the
+package's feeding run (``zoo_configs/dec_airl.yml`` holds the same; ``benchmarks/train_feeding_dec_airl.py`` calls
+this path). Measured results and what was tried are in the README's Measurements and
+``benchmarks/results/feeding_deployed*.json``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+#: the robot's perception model in training (docs/design.md, 5.2): an offset per episode, uniform in +-0.15 on what
+#: the robot perceives of the human (the paper's deployment offset of 0.1 lies inside it), and per-step noise
+FEEDING_TRAINING_ENV_KWARGS: dict[str, Any] = {"perception_episode_offset": 0.15, "perception_noise": 0.01}
+
+#: DecAIRL on feeding: 256x2 nets, the paper's reward-net size, lr and discounts (4.1), then what keeps the BC warm
+#: start through the adversarial rounds: observation statistics fitted to the demonstrations and fixed, standardized
+#: generator rewards (the shaped reward f), an actor warm-up of 60k steps while the critic fits at 3e-4, then small
+#: PPO steps (3e-5, target KL 0.02). Without the warm-up and the reward standardization the adversarial rounds wreck
+#: the narrow warm-started policies within a few rounds.
+FEEDING_DEC_AIRL_CONFIG: dict[str, Any] = {
+    "n_envs": 8,
+    "bc_epochs": 20,
+    "bc_lr": 1e-3,
+    "normalize_obs": True,
+    "freeze_obs_stats": True,
+    "normalize_gen_reward": True,
+    "gen_reward": "shaped",
+    "actor_warmup_steps": 60_000,
+    "warmup_learning_rate": 3e-4,
+    "learning_rate": 3e-5,
+    "target_kl": 0.02,
+    "demo_batch_size": 1024,
+    "n_disc_updates_per_round": 4,
+    "disc_lr": 3e-4,
+    "reward_hid_sizes": (256, 256),
+    "n_steps": 256,
+    "batch_size": 512,
+    "n_epochs": 5,
+    "gamma": 0.95,
+    "gae_lambda": 0.95,
+    "clip_range": 0.2,
+    "ent_coef": 0.0,
+    "max_grad_norm": 0.5,
+    "policy_kwargs": {"net_arch": {"pi": [256, 256], "vf": [256, 256]}},
+}

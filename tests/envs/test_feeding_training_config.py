@@ -1,0 +1,55 @@
+"""The package's feeding run: its settings in Python and in the zoo's YAML agree, and the public path
+``DecAIRL("sb3_decairl/Feeding-v0", demos, env_kwargs=..., **FEEDING_DEC_AIRL_CONFIG)`` trains as deployed and leaves
+one file that acts on raw observations."""
+
+from __future__ import annotations
+
+import pathlib
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("pybullet")
+
+from sb3_decairl import DecAIRL  # noqa: E402
+from sb3_decairl.common.demos import JointDemos  # noqa: E402
+from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
+from sb3_decairl.envs.feeding import FeedingEnv, feeding_true_state  # noqa: E402
+from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert  # noqa: E402
+from sb3_decairl.envs.feeding_training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+FEEDING = "sb3_decairl/Feeding-v0"
+
+
+def test_the_zoo_entry_is_the_packages_feeding_run():
+    entry = dict(yaml.safe_load((ROOT / "zoo_configs" / "dec_airl.yml").read_text())[FEEDING])
+    assert entry.pop("env_kwargs") == FEEDING_TRAINING_ENV_KWARGS
+    for zoo_only in ("normalize", "n_timesteps", "policy", "demos"):
+        entry.pop(zoo_only)
+    # rl-zoo3 evaluates this string itself (our own file, as the zoo reads it)
+    entry["policy_kwargs"] = eval(entry["policy_kwargs"], {"__builtins__": {}, "dict": dict})
+    expected = {k: list(v) if isinstance(v, tuple) else v for k, v in FEEDING_DEC_AIRL_CONFIG.items()}
+    assert entry == expected
+
+
+def test_the_public_path_trains_as_deployed_and_its_file_acts_on_raw_observations(tmp_path):
+    clean = make_joint_vec_env(FeedingEnv, n_envs=1, seed=0)
+    demos = JointDemos.record(clean, FeedingScriptedExpert(clean.envs), n_pairs=96, seed=0)
+    small = {"n_envs": 1, "n_steps": 32, "batch_size": 32, "demo_batch_size": 32, "bc_epochs": 1,
+             "actor_warmup_steps": 32}
+    trainer = DecAIRL(FEEDING, demos, env_kwargs=FEEDING_TRAINING_ENV_KWARGS, seed=0,
+                      **{**FEEDING_DEC_AIRL_CONFIG, **small})
+    assert trainer._env_state_rule is feeding_true_state and trainer.bc_done is False
+    trainer.learn(64)
+    vec_normalize = trainer.gen_algo.get_vec_normalize_env()
+    assert trainer.bc_done and vec_normalize is not None and not vec_normalize.training
+    trainer.save(tmp_path / "feeding.zip")
+    assert not list(tmp_path.glob("*.pkl"))
+    loaded = DecAIRL.load(tmp_path / "feeding.zip")
+    raw = demos.obs[:8]
+    expected = trainer.gen_algo.policy.predict(vec_normalize.normalize_obs(raw), deterministic=True)[0]
+    np.testing.assert_allclose(loaded.predict(raw, deterministic=True)[0], expected, atol=1e-6)
+    robot = loaded.agent_policy("robot")
+    np.testing.assert_allclose(robot.predict(raw[:, :25], deterministic=True)[0], expected[:, :7], atol=1e-5)
