@@ -100,7 +100,12 @@ class AgentLayout:
         else:
             described = {name: type(space).__name__ for name, space in zip(agents, action_spaces)}
             raise TypeError(
-                "all agents' action spaces must be Discrete, or all must be Box; got " f"{described}"
+                "all agents' action spaces must be Discrete, or all must be Box; got " f"{described}. A team whose "
+                "agents mix the two (a Box robot beside a Discrete human) is not supported: the joint action is one "
+                "MultiDiscrete or one Box space, and the generator's per-agent distributions, the reward net's action "
+                "encoding and the demonstration files are built for one kind. Give the discrete agent a Box action "
+                "(e.g. its choice's one-hot, decoded by argmax in the env) or the continuous one a discretized "
+                "Discrete action"
             )
         for name, space in zip(agents, action_spaces):
             if isinstance(space, spaces.Discrete) and int(space.start) != 0:

@@ -77,7 +77,7 @@ def test_step_infos_and_end():
 
 
 def test_mixed_action_spaces_raise():
-    with pytest.raises(TypeError, match="Discrete"):
+    with pytest.raises(TypeError, match=r"'a': 'Discrete', 'b': 'Box'.*not supported.*one-hot"):
         JointEnv(TwoAgentEnv({"a": spaces.Discrete(2), "b": spaces.Box(-1, 1, (1,))}))
     with pytest.raises(TypeError, match="ParallelEnv"):
         JointEnv(object())
