@@ -19,7 +19,8 @@ import numpy as np
 
 from sb3_decairl.algorithms import ALGORITHMS
 
-DOMAINS = ("onion",)
+#: the package's own domain by its short name; any other registered gymnasium id of a joint env is taken as it is
+DOMAINS = {"onion": "sb3_decairl/OnionSorting-v0"}
 #: exit status of a user error (bad option value, unusable path), as argparse uses for usage errors
 USAGE_ERROR = 2
 #: exit status of a run whose result could not be written where asked (it was written to a fallback path)
@@ -187,6 +188,44 @@ def _json_default(value: Any) -> Any:
     raise TypeError(f"cannot write {type(value).__name__} as JSON")
 
 
+# ---------------------------------------------------------------------- environments
+def env_id(args: argparse.Namespace) -> str:
+    """The gymnasium id ``--env`` names: ``onion``, or any registered id of a joint env once ``--gym-packages`` (the
+    packages that register the user's envs when imported) are imported."""
+    import importlib
+
+    import gymnasium as gym
+
+    import sb3_decairl  # noqa: F401  (registers the package's ids)
+
+    for package in getattr(args, "gym_packages", []) or []:
+        try:
+            importlib.import_module(package)
+        except ImportError as error:
+            raise UsageError(f"--gym-packages {package!r} cannot be imported ({error})") from None
+    name = DOMAINS.get(getattr(args, "env", "onion"), getattr(args, "env", "onion"))  # quickstart: the onion line
+    if name not in gym.registry:
+        raise UsageError(f"--env {name!r} is neither 'onion' nor a registered gymnasium id; register your joint "
+                         "env with gymnasium.register in a package of yours and name it with --gym-packages PACKAGE")
+    return name
+
+
+def _expert_of(spec: str | None, venv: Any) -> Any:
+    """The expert ``--expert module:factory`` names: ``factory(venv)`` returns it (an object with ``predict`` or a
+    callable ``obs -> actions``)."""
+    import importlib
+
+    if not spec or ":" not in spec:
+        raise UsageError("recording on another env than the onion line needs --expert MODULE:FACTORY, a function that "
+                         "takes the VecEnv and returns the expert")
+    module_name, _, attribute = spec.partition(":")
+    try:
+        factory = getattr(importlib.import_module(module_name), attribute)
+    except (ImportError, AttributeError) as error:
+        raise UsageError(f"--expert {spec!r} cannot be found ({error})") from None
+    return factory(venv)
+
+
 # ---------------------------------------------------------------------- commands
 def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
     """Record expert demonstrations to ``.npz`` and print the expert's table."""
@@ -195,6 +234,9 @@ def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
     from sb3_decairl.tasks import record_onion_demos
 
     check_output_file(args.output, "--output")
+    name = env_id(args)
+    if name != DOMAINS["onion"]:
+        return _record_other_env(name, args)
     start = time.perf_counter()
     demos = record_onion_demos(n_episodes=args.episodes, n_pairs=args.pairs, seed=args.seed)
     _write_or_recover(lambda p: demos.save(p), pathlib.Path(args.output), "the demonstrations")
@@ -203,6 +245,23 @@ def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
           f"({time.perf_counter() - start:.1f} s)")
     print(format_table({"expert": expert_row}, columns=["mean_reward", "mean_steps", "mean_adverse", "n_episodes"]))
     return {"pairs": len(demos), "episodes": demos.n_episodes, "expert": expert_row}
+
+
+def _record_other_env(name: str, args: argparse.Namespace) -> dict[str, Any]:
+    """``record`` on a user's env: its ``--expert``, ``--pairs`` or ``--episodes``."""
+    from sb3_decairl.common.demos import JointDemos
+    from sb3_decairl.common.joint_env import make_joint_vec_env
+
+    start = time.perf_counter()
+    venv = make_joint_vec_env(name, n_envs=1, seed=args.seed)
+    expert = _expert_of(args.expert, venv)
+    demos = JointDemos.record(venv, expert, n_pairs=args.pairs, n_episodes=None if args.pairs else args.episodes,
+                              seed=args.seed)
+    _write_or_recover(lambda p: demos.save(p), pathlib.Path(args.output), "the demonstrations")
+    returns = [float(demos.rewards[demos.episode_index == k].sum()) for k in np.unique(demos.episode_index)]
+    print(f"recorded {len(demos)} joint state-action pairs in {demos.n_episodes} episodes of {name} -> {args.output} "
+          f"(expert's mean return {np.mean(returns):.2f}; {time.perf_counter() - start:.1f} s)")
+    return {"pairs": len(demos), "episodes": demos.n_episodes, "expert_mean_return": float(np.mean(returns))}
 
 
 #: the options of ``train`` each algorithm takes (the others are refused before any work)
@@ -237,7 +296,7 @@ def _train(demos_path: str, args: argparse.Namespace, callback: Any = None) -> A
         kwargs["policy_kwargs"] = {"actor_obs": args.actor_obs or "local"}
     if "gen_reward" in _ALGO_OPTIONS[algo]:
         kwargs["gen_reward"] = args.gen_reward or "airl"
-    trainer = algorithm_class(algo)("sb3_decairl/OnionSorting-v0", demos_path, **kwargs)
+    trainer = algorithm_class(algo)(env_id(args), demos_path, **kwargs)
     try:
         trainer.learn(args.timesteps, callback=callback, progress_bar=not args.no_progress)
     except KeyboardInterrupt:
@@ -287,6 +346,18 @@ def cmd_train(args: argparse.Namespace) -> dict[str, Any]:
     return {"timesteps": trainer.num_timesteps}
 
 
+def _evaluate_other_env(name: str, trainer: Any, args: argparse.Namespace) -> dict[str, dict[str, Any]]:
+    """Episode reward, steps and adverse interactions (an info's ``"adverse"``, where the env reports it) of the
+    learned team on a user's env, with its action masks where it has them."""
+    from sb3_decairl.common.eval_masks import env_has_masks
+    from sb3_decairl.common.joint_env import make_joint_vec_env
+    from sb3_decairl.common.metrics import evaluate_team
+
+    venv = make_joint_vec_env(name, n_envs=4, seed=args.seed)
+    row = evaluate_team(venv, trainer, n_episodes=args.episodes, seed=args.seed, use_action_masks=env_has_masks(venv))
+    return {"clean": {k: row[k] for k in ("mean_reward", "mean_steps", "mean_adverse") if k in row}}
+
+
 def _print_evaluation(results: dict[str, dict[str, Any]]) -> None:
     from sb3_decairl.common.metrics import format_table
 
@@ -310,9 +381,13 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
         check_input_file(args.demos, "--demos")
     if args.json:
         check_output_file(args.json, "--json")
+    name = env_id(args)
     trainer = load_trainer(args.model)
-    demos = JointDemos.load(args.demos) if args.demos else None
-    results = evaluate_onion(trainer, demos, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
+    if name != DOMAINS["onion"]:
+        results = _evaluate_other_env(name, trainer, args)
+    else:
+        demos = JointDemos.load(args.demos) if args.demos else None
+        results = evaluate_onion(trainer, demos, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
     _print_evaluation(results)
     if args.json:
         written = _write_or_recover(lambda p: _write_json(p, results), pathlib.Path(args.json), "the metrics")
@@ -415,7 +490,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     rec = sub.add_parser("record", help="record expert demonstrations to .npz", description=cmd_record.__doc__)
-    rec.add_argument("--env", choices=DOMAINS, default="onion", help="domain (default: %(default)s)")
+    rec.add_argument("--env", default="onion", help="'onion' or a registered gymnasium id of a joint env (default: %(default)s)")
+    rec.add_argument("--gym-packages", nargs="+", default=[], help="packages to import first (they register your envs)")
+    rec.add_argument("--expert", default=None, help="MODULE:FACTORY, factory(vec_env) -> the expert (envs other than onion)")
     rec.add_argument("--episodes", type=EPISODES, default=40, help="episodes to record (default: %(default)s)")
     rec.add_argument("--pairs", type=PAIRS, default=None, help="record this many state-action pairs instead")
     rec.add_argument("--seed", type=SEED, default=0, help="seed (default: %(default)s)")
@@ -426,7 +503,8 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("demos", help="demonstrations .npz (from `sb3-decairl record`)")
     tr.add_argument("--algo", choices=sorted(ALGORITHMS), default="dec_airl",
                     help="dec_airl (default) or a baseline: ma_airl, co_gail, bc, supersuit_ppo")
-    tr.add_argument("--env", choices=DOMAINS, default="onion", help="domain (default: %(default)s)")
+    tr.add_argument("--env", default="onion", help="'onion' or a registered gymnasium id of a joint env (default: %(default)s)")
+    tr.add_argument("--gym-packages", nargs="+", default=[], help="packages to import first (they register your envs)")
     tr.add_argument("--seed", type=SEED, default=0, help="seed (default: %(default)s)")
     tr.add_argument("--output", default="dec_airl_onion.zip", help="model file (default: %(default)s)")
     _add_train_options(tr, 300_000)
@@ -434,7 +512,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("evaluate", help="evaluate a trained model (table + JSON)", description=cmd_evaluate.__doc__)
     ev.add_argument("model", help="model .zip (from `sb3-decairl train`)")
-    ev.add_argument("--env", choices=DOMAINS, default="onion", help="domain (default: %(default)s)")
+    ev.add_argument("--env", default="onion", help="'onion' or a registered gymnasium id of a joint env (default: %(default)s)")
+    ev.add_argument("--gym-packages", nargs="+", default=[], help="packages to import first (they register your envs)")
     ev.add_argument("--demos", default=None, help="demonstrations .npz for LBA on demonstration states")
     ev.add_argument("--episodes", type=EPISODES, default=100, help="rollout episodes (default: %(default)s)")
     ev.add_argument("--eps", type=PROBABILITY, default=0.3, help="perception noise of the noisy evaluation (default: %(default)s)")
