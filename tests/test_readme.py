@@ -38,3 +38,15 @@ def test_readme_baselines_example_runs(tmp_path, monkeypatch):
     from sb3_decairl.baselines import MAAIRL
 
     assert type(load_trainer(tmp_path / "ma_airl.zip")) is MAAIRL
+
+
+def test_readme_own_task_example_runs(tmp_path, monkeypatch, capsys):
+    """The "Your own task" example (its 150k-step budget is the claim; a short one here)."""
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    code = next(b for b in blocks if "class LampTeam" in b)
+    assert "trainer.learn(150_000)" in code
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code.replace("trainer.learn(150_000)", "trainer.learn(4_096)"), "README.md", "exec"), {})
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[0].startswith("{'robot': ") and printed[1].startswith("reward ") and printed[2] in {"0", "1", "2", "3"}
+    assert (tmp_path / "robot.onnx").stat().st_size > 0

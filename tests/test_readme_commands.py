@@ -91,9 +91,25 @@ def _runnable(args: list[str]) -> bool:
     return not (args[0] == "pip" or args[:3] == ["python", "-m", "pytest"] or "postgresql" in text)
 
 
+def own_task_package(folder: pathlib.Path) -> None:
+    """``mytask``, the package the README's "Your own task" commands name: the section's env and expert, registered
+    as the section says."""
+    block = next(b for b in re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S) if "class LampTeam" in b)
+    definitions = block[: block.index("demos = JointDemos.record")]
+    (folder / "mytask").mkdir()
+    (folder / "mytask" / "__init__.py").write_text(
+        definitions + "\nimport gymnasium\nfrom sb3_decairl.common.joint_env import JointEnv\n\n"
+        "def make_expert(venv):\n    return expert\n\n"
+        "if 'mytask/LampTeam-v0' not in gymnasium.registry:\n"
+        "    gymnasium.register('mytask/LampTeam-v0', entry_point=lambda **kw: JointEnv(LampTeam(**kw)))\n"
+    )
+
+
 @pytest.fixture()
 def workdir(tmp_path, monkeypatch):
     shutil.copytree(ROOT / "zoo_configs", tmp_path / "zoo_configs")
+    own_task_package(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.chdir(tmp_path)
     return tmp_path
 
