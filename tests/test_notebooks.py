@@ -21,6 +21,10 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
     outputs = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.get("outputs", [])]
     assert not [o for o in outputs if o.get("output_type") == "error"]
     assert (tmp_path / "robot_policy.onnx").exists() or "onion" not in path.stem
+    if "own_task" in path.stem:  # its whole budget: LBA 1.0 and the expert's reward (README "Your own task")
+        text = "".join(o.get("text", "") for o in outputs)
+        assert "{'robot': 1.0, 'human': 1.0}" in text and "team reward 40.0" in text, text[-1000:]
+        assert (tmp_path / "robot_policy.onnx").stat().st_size > 0
     if "feeding" in path.stem:
         assert (tmp_path / "feeding_demos.npz").exists() and (tmp_path / "feeding_episode.png").stat().st_size > 0
         assert any(o.get("output_type") == "display_data" for o in outputs), "the episode frames are shown"
