@@ -46,7 +46,9 @@ from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env
 from sb3_decairl.common.model_io import read_model_file, register_model_class, tensors_do_not_fit, write_model_file
 from sb3_decairl.common.validation import check_float, check_int
-from sb3_decairl.dec_airl.dec_airl import DEFAULT_ROLLOUT_SIZE, DecAIRL, as_joint_demos, check_state_actions
+from sb3_decairl.common.demo_sources import as_joint_demos
+from sb3_decairl.dec_airl.airl import check_state_actions
+from sb3_decairl.dec_airl.dec_airl import DEFAULT_ROLLOUT_SIZE, DecAIRL
 from sb3_decairl.dec_airl.reward_nets import StateActionRewardNet, activation_name
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.buffers import DecRolloutBufferSamples

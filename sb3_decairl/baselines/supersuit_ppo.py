@@ -7,7 +7,7 @@ as an independent learner: decentralized execution, but no centralized critic. A
 or action widths are padded with SuperSuit's ``pad_observations_v0`` / ``pad_action_space_v0``.
 
 The AIRL parts are Dec-AIRL's: the shaped reward net ``f = g(s, a) + gamma (1 - d) h(s') - h(s)`` on the global
-state and joint action, the discriminator step (:func:`~sb3_decairl.dec_airl.dec_airl.airl_discriminator_step`)
+state and joint action, the discriminator step (:func:`~sb3_decairl.dec_airl.airl.airl_discriminator_step`)
 with ``log pi`` the joint log-prob of the shared network (the sum of the agents' entries), and the generator reward
 ``f - log pi`` given to every agent of the team. After each PPO rollout the discriminator is trained on it, the
 rollout is relabelled and its returns and advantages recomputed, before PPO updates (as DecAIRL does in DecPPO's
@@ -36,16 +36,9 @@ from sb3_decairl.common.joint_env import layout_of_parallel_env
 from sb3_decairl.common.model_io import read_model_file, tensors_do_not_fit, write_model_file
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
 from sb3_decairl.common.trainer_callbacks import for_trainer
-from sb3_decairl.dec_airl.dec_airl import (
-    DEFAULT_GEN_KWARGS,
-    DEFAULT_POLICY_KWARGS,
-    DEFAULT_ROLLOUT_SIZE,
-    GEN_REWARDS,
-    airl_discriminator_step,
-    airl_generator_reward,
-    as_joint_demos,
-    learned_reward,
-)
+from sb3_decairl.common.demo_sources import as_joint_demos
+from sb3_decairl.dec_airl.airl import GEN_REWARDS, airl_discriminator_step, airl_generator_reward, learned_reward
+from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS, DEFAULT_ROLLOUT_SIZE
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, build_reward_net
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
 

@@ -20,7 +20,6 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 import torch as th
-import torch.nn.functional as F
 from torch import nn
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.running_mean_std import RunningMeanStd
@@ -31,8 +30,9 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.obs_normalization import ObsNormalization
-from sb3_decairl.common.imitation_interop import joint_demos_from_imitation, make_imitation_reward_net
-from sb3_decairl.common.validation import check_finite, check_float, check_int, check_regular_file, field_array
+from sb3_decairl.common.demo_sources import as_joint_demos
+from sb3_decairl.common.imitation_interop import make_imitation_reward_net
+from sb3_decairl.common.validation import check_float, check_int, check_regular_file
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
 from sb3_decairl.common.trainer_callbacks import for_trainer
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env, env_rule, vec_env_mask_getter
@@ -44,12 +44,12 @@ from sb3_decairl.common.model_io import (
     tensors_do_not_fit,
     write_model_file,
 )
+from sb3_decairl.dec_airl.airl import GEN_REWARDS, airl_discriminator_step, airl_generator_reward, learned_reward
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
 from sb3_decairl.dec_ppo.policies import LocalPolicy
 
-GEN_REWARDS = ("airl", "softplus", "shaped")
 _FORMAT = "sb3_decairl.DecAIRL/2"
 _LEGACY_FORMAT = "sb3_decairl.DecAIRL/1"
 _CONFIG_MEMBER = "dec_airl.json"
@@ -79,131 +79,6 @@ DEFAULT_GEN_KWARGS: dict[str, Any] = {
     "vf_coef": 0.5,
     "max_grad_norm": 0.5,
 }
-
-
-def as_joint_demos(demos: JointDemos | str | os.PathLike | Iterable[Any] | Any, layout: AgentLayout) -> JointDemos:
-    """Accept demonstrations as :class:`JointDemos`, a path to a ``.npz``, imitation's ``Transitions`` /
-    ``TransitionsWithRew``, or a sequence or iterable (generator) of imitation-style trajectories (``Trajectory`` /
-    ``TrajectoryWithRew``); the conversion rules are in :mod:`sb3_decairl.common.imitation_interop`.
-
-    A :class:`JointDemos` handed over is checked as a loaded file is (:meth:`JointDemos.check_layout`): the env's
-    agents in the same order, the same spaces, and every field valid now (arrays changed after construction too).
-
-    :raises ValueError: naming the field, for demonstrations that do not fit the env
-    :raises TypeError: for anything that is not demonstrations
-    """
-    if isinstance(demos, JointDemos):
-        demos.check_layout(layout, source="demos")
-        return demos
-    if isinstance(demos, (str, os.PathLike)):
-        return JointDemos.load(demos, layout=layout)
-    if isinstance(demos, Sequence) and len(demos) == 0:
-        raise TypeError("demos must be non-empty demonstrations, got an empty sequence")
-    try:
-        return joint_demos_from_imitation(demos, layout)
-    except TypeError as exc:
-        raise TypeError(
-            "demos must be JointDemos, a path to a .npz written by JointDemos.save, imitation Transitions, or a "
-            f"non-empty sequence or iterable of imitation-style trajectories (with obs, acts, terminal), got "
-            f"{type(demos).__name__} ({exc})"
-        ) from exc
-
-
-def airl_generator_reward(kind: str, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
-    """The AIRL generator's reward (one of ``GEN_REWARDS``): ``"airl"`` = ``f - log pi`` = ``log D - log(1 - D)``,
-    ``"softplus"`` = ``-log(1 - D)``, ``"shaped"`` = ``f``."""
-    logits = f - log_pi
-    if kind == "airl":
-        return logits
-    if kind == "softplus":
-        return F.softplus(logits)
-    return f
-
-
-def airl_discriminator_step(
-    reward_net: nn.Module,
-    optimizer: th.optim.Optimizer,
-    expert: Sequence[th.Tensor],
-    expert_log_pi: th.Tensor,
-    gen: Sequence[th.Tensor],
-    gen_log_pi: th.Tensor,
-) -> dict[str, float]:
-    """One AIRL discriminator step: binary cross-entropy on the logits ``f - log pi``, expert rows labelled 1,
-    generator rows 0 (with per-agent discriminators, ``[B, n_agents]`` logits, every column alike).
-
-    :param reward_net: ``f(s, a, s', terminated)``
-    :param optimizer: the reward net's optimizer
-    :param expert: expert ``(obs, acts, next_obs, terminated)`` tensors
-    :param expert_log_pi: the generator policy's ``log pi`` of the expert rows
-    :param gen: generator ``(obs, acts, next_obs, terminated)`` tensors
-    :param gen_log_pi: the behaviour policy's ``log pi`` of the generator rows
-    :return: loss and accuracies (overall, on expert rows, on generator rows)
-    """
-    n = expert[0].shape[0]
-    batch = [th.cat([e, x]) for e, x in zip(expert, gen)]
-    logits = reward_net(*batch) - th.cat([expert_log_pi, gen_log_pi])
-    labels = th.cat([th.ones(n, device=logits.device), th.zeros(gen[0].shape[0], device=logits.device)])
-    labels = labels.reshape(-1, *([1] * (logits.dim() - 1))).expand_as(logits)  # one column per discriminator
-    loss = F.binary_cross_entropy_with_logits(logits, labels)
-    optimizer.zero_grad()
-    loss.backward()
-    optimizer.step()
-    with th.no_grad():
-        correct = (logits > 0).float() == labels
-        return {
-            "loss": float(loss),
-            "acc": float(correct.float().mean()),
-            "acc_expert": float(correct[:n].float().mean()),
-            "acc_gen": float(correct[n:].float().mean()),
-        }
-
-
-def check_state_actions(layout: AgentLayout, obs: Any, acts: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Global observations and joint actions as arrays, checked against ``layout`` (a ``ValueError`` naming ``obs``
-    or ``acts``): shapes ``[B, global_obs_dim]`` / ``[B, joint_action_dim]`` (or one of each), finite numbers,
-    integers in each agent's range for Discrete agents (a float such as ``1.7`` or a bool is refused, not truncated).
-    """
-    obs_arr = field_array("obs", obs, "float")
-    acts_arr = field_array("acts", acts, "int" if layout.is_discrete else "float")
-    if obs_arr.ndim not in (1, 2) or obs_arr.shape[-1:] != (layout.global_obs_dim,):
-        raise ValueError(
-            f"obs must have shape [B, {layout.global_obs_dim}] or [{layout.global_obs_dim}] (global state of agents "
-            f"{layout.agents}), got {obs_arr.shape}"
-        )
-    expected_acts = obs_arr.shape[:-1] + (layout.joint_action_dim,)
-    if acts_arr.shape != expected_acts:
-        raise ValueError(
-            f"acts must have shape {list(expected_acts)} (one joint action of agents {layout.agents} per "
-            f"observation), got {acts_arr.shape}"
-        )
-    check_finite("obs", obs_arr)
-    check_finite("acts", acts_arr)
-    if layout.is_discrete:
-        flat = acts_arr.reshape(-1, layout.n_agents)
-        bad = (flat < 0) | (flat >= np.asarray(layout.action_dims))
-        if bad.any():
-            row, agent = (int(v) for v in np.argwhere(bad)[0])
-            raise ValueError(
-                f"acts of agent {layout.agents[agent]!r} must lie in [0, {layout.action_dims[agent]}), got "
-                f"{int(flat[row, agent])} in row {row}"
-            )
-    return obs_arr, acts_arr
-
-
-def learned_reward(reward_net: nn.Module, layout: AgentLayout, device: th.device, obs: Any, acts: Any) -> np.ndarray:
-    """``g(s, a)`` of a shaped reward net (its ``base``) for raw global observations and joint actions, checked
-    with :func:`check_state_actions` (``[B]``, or a scalar for one state)."""
-    obs_arr, acts_arr = check_state_actions(layout, obs, acts)
-    obs_t = th.as_tensor(obs_arr, dtype=th.float32, device=device)
-    acts_t = th.as_tensor(acts_arr, dtype=th.long if layout.is_discrete else th.float32, device=device)
-    single = obs_t.dim() == 1
-    if single:
-        obs_t, acts_t = obs_t[None], acts_t[None]
-    reward_net.eval()
-    with th.no_grad():
-        g = reward_net.base(obs_t, acts_t).cpu().numpy()
-    reward_net.train()
-    return g[0] if single else g
 
 
 class DecAIRL(WrapsSB3Algorithm):
