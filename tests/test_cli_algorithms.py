@@ -30,7 +30,12 @@ def test_train_and_evaluate_every_algorithm(algo, demos_file, tmp_path, capsys):
     main(["evaluate", str(model), "--episodes", "4", "--json", str(tmp_path / "eval.json")])
     results = json.loads((tmp_path / "eval.json").read_text())
     assert set(results) == {"clean", "noisy"}
-    assert 0.0 <= results["clean"]["lba_reachable_robot"] <= 1.0
+    # the command's figures are those of the file's policies (evaluated here directly, same seed and episodes)
+    from sb3_decairl.tasks import evaluate_onion
+
+    direct = evaluate_onion(trainer, None, n_episodes=4, eps=0.3, seed=0)
+    for key in ("lba_reachable_robot", "lba_reachable_human", "adverse_combinations", "mean_reward"):
+        assert results["clean"][key] == pytest.approx(direct["clean"][key]), key
 
 
 @pytest.mark.parametrize(("algo", "option"), [("co_gail", "--gen-reward"), ("bc", "--gen-reward"), ("bc", "--actor-obs"), ("ma_airl", "--actor-obs"),

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import builtins
 import csv
+import functools
 import io
 import json
 import os
@@ -38,7 +39,7 @@ from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEn
 CASE_SECONDS = 5
 #: the smallest number of generated cases one run of this module must execute
 MIN_CASES = 500
-#: how many examples each fuzz test draws (the counts are checked by ``test_zz_enough_cases``)
+#: how many examples each fuzz test draws (each test checks that it ran them, see :func:`fuzz_settings`)
 EXAMPLES = {
     "npz_fields": 160,
     "npz_layout": 90,
@@ -96,8 +97,23 @@ def count(test: str) -> None:
     _RAN[test] = _RAN.get(test, 0) + 1
 
 
-def fuzz_settings(test: str) -> Any:
-    return settings(max_examples=EXAMPLES[test], deadline=None, derandomize=True, database=None)
+def fuzz_settings(test: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """Hypothesis settings of fuzz test ``test``, and a check after its last example that it ran (nearly) all of its
+    :data:`EXAMPLES` (a strategy that rejects most of its draws would otherwise pass on a handful)."""
+
+    def decorate(fn: Callable[..., Any]) -> Callable[..., Any]:
+        configured = settings(max_examples=EXAMPLES[test], deadline=None, derandomize=True, database=None)(fn)
+
+        @functools.wraps(configured)
+        def checked(*args: Any, **kwargs: Any) -> None:
+            before = _RAN.get(test, 0)
+            configured(*args, **kwargs)
+            ran = _RAN.get(test, 0) - before
+            assert ran >= 0.9 * EXAMPLES[test], f"{test}: {ran} of its {EXAMPLES[test]} cases ran"
+
+        return checked
+
+    return decorate
 
 
 # ---------------------------------------------------------------------- fixtures
@@ -821,12 +837,7 @@ def test_fuzz_dec_ppo_constructor(onion, ints, floats, layout_kind):
         assert (result.n_steps, result.batch_size, result.n_epochs) == (kwargs["n_steps"], kwargs["batch_size"], kwargs["n_epochs"])
 
 
-# ---------------------------------------------------------------------- the count
-def test_zz_enough_cases():
-    """At least :data:`MIN_CASES` generated cases ran (when the whole module runs; a selection skips this)."""
+# ---------------------------------------------------------------------- the budget
+def test_the_fuzz_budget_is_at_least_the_minimum():
+    """The fuzz tests together draw at least :data:`MIN_CASES` cases (each checks its own count as it ends)."""
     assert sum(EXAMPLES.values()) >= MIN_CASES
-    if set(_RAN) != set(EXAMPLES):
-        pytest.skip(f"only {sorted(_RAN)} of the fuzz tests ran in this selection")
-    assert sum(_RAN.values()) >= MIN_CASES, _RAN
-    for test, n in EXAMPLES.items():
-        assert _RAN[test] >= n * 0.9, (test, _RAN[test], n)

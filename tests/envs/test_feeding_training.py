@@ -48,14 +48,32 @@ def script():
     return module
 
 
-def test_yaml_has_the_documented_settings():
+#: where the feeding entry departs from rl-zoo3's pybullet gSDE entry, and why (2 cores: fewer envs, larger, fewer
+#: epochs per update at a higher rate); everything else must be the zoo's
+DEPARTURES = {"n_envs": (8, 16), "batch_size": (512, 128), "n_epochs": (5, 20), "learning_rate": (1e-4, 3e-5),
+              "policy": ("DecMlpPolicy", "MlpPolicy")}
+
+
+def test_yaml_is_the_zoos_pybullet_entry_but_for_the_documented_departures(script):
+    """Against rl-zoo3's own ``hyperparams/ppo.yml`` (HalfCheetahBulletEnv-v0, ``&pybullet-defaults``) as installed."""
+    rl_zoo3 = pytest.importorskip("rl_zoo3")
+    zoo = yaml.load((Path(rl_zoo3.__file__).parent / "hyperparams" / "ppo.yml").read_text(), Loader=yaml.SafeLoader)
+    theirs = zoo["HalfCheetahBulletEnv-v0"]
     with open(CONF, encoding="utf-8") as f:
         table = yaml.safe_load(f)
     entry = table["sb3_decairl/Feeding-v0"]
-    for key, value in EXPECTED.items():
+    assert set(entry) == set(theirs)
+    for key, value in entry.items():
+        if key == "policy_kwargs":
+            continue
+        expected = DEPARTURES[key][1] if key in DEPARTURES else value
+        assert theirs[key] == expected, (key, theirs[key])
+        if key in DEPARTURES:
+            assert value == DEPARTURES[key][0], key
+    zoo_kwargs = script.parse_policy_kwargs(" ".join(theirs["policy_kwargs"].split()))
+    assert script.load_config(CONF)["policy_kwargs"] == {**zoo_kwargs, "activation_fn": torch.nn.ReLU}
+    for key, value in EXPECTED.items():  # and what the benchmark and the README state
         assert entry[key] == value, key
-        assert type(entry[key]) is type(value) or isinstance(value, float), key
-    assert set(entry) == set(EXPECTED) | {"policy_kwargs"}
     assert isinstance(entry["policy_kwargs"], str)
     assert "sb3_decairl/OnionSorting-v0" in table
     assert "use_sde" not in table["sb3_decairl/OnionSorting-v0"]  # discrete actions: no gSDE
