@@ -44,7 +44,7 @@ from sb3_decairl.baselines.latent import DEFAULT_CODE_SIZE, LatentCodeLayout, La
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env
-from sb3_decairl.common.model_io import read_model_file, register_model_class, tensors_do_not_fit, write_model_file
+from sb3_decairl.common.model_io import loading_from, read_model_file, register_model_class, write_model_file
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.common.demo_sources import as_joint_demos
 from sb3_decairl.dec_airl.airl import check_state_actions
@@ -991,7 +991,7 @@ class CoGAIL(DecAIRL):
         """
         config, members = read_model_file(path, "co_gail.json", _FORMAT, "CoGAIL", ("generator.pth", "tensors.pth"))
         gen_tensors, tensors = members["generator.pth"], members["tensors.pth"]
-        try:
+        with loading_from(path, "co_gail.json", "CoGAIL", ("generator.pth", "tensors.pth")):
             latent = LatentCodeLayout.from_dict(config["latent"])
             venv = None
             if env is not None:
@@ -1025,10 +1025,4 @@ class CoGAIL(DecAIRL):
             trainer.normalizer.load_state_dict(tensors["return_normalizer"])
             trainer.bc_done = bool(config["bc_done"])
             trainer.n_rounds = int(config["n_rounds"])
-        except RuntimeError as error:  # load_state_dict: a tensor of another shape, a missing or extra key
-            raise tensors_do_not_fit(path, ("generator.pth", "tensors.pth"), error) from error
-        except (KeyError, TypeError, AttributeError, IndexError) as error:
-            # a member edited by hand, or of another version: its settings are not those save() writes
-            raise ValueError(f"{str(path)!r}: member 'co_gail.json' does not hold the settings CoGAIL.save writes "
-                             f"({type(error).__name__}: {error})") from error
         return trainer

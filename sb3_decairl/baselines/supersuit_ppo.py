@@ -33,7 +33,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.joint_env import layout_of_parallel_env
-from sb3_decairl.common.model_io import read_model_file, tensors_do_not_fit, write_model_file
+from sb3_decairl.common.model_io import loading_from, read_model_file, write_model_file
 from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
 from sb3_decairl.common.trainer_callbacks import for_trainer
 from sb3_decairl.common.demo_sources import as_joint_demos
@@ -448,7 +448,7 @@ class SuperSuitPPO(WrapsSB3Algorithm):
             env = _registered_env_id(config.get("env_id"), path)
         if env is None:
             raise ValueError(f"{path} was built from a parallel env, not an id: pass env= (the env it trained on)")
-        try:
+        with loading_from(path, "supersuit_ppo.json", "SuperSuitPPO", ("ppo.pth", "reward_net.pth")):
             model = cls(env, demos, n_copies=config["n_copies"], demo_batch_size=config["demo_batch_size"],
                         n_disc_updates_per_round=config["n_disc_updates_per_round"], disc_lr=config["disc_lr"],
                         gen_reward=config["gen_reward"], reward_hid_sizes=tuple(config["reward_hid_sizes"]),
@@ -457,11 +457,6 @@ class SuperSuitPPO(WrapsSB3Algorithm):
             saved_layout = AgentLayout.from_dict(config["layout"])
             model.reward_net.load_state_dict(nets["reward_net"])
             model.disc_optimizer.load_state_dict(nets["disc_optimizer"])
-        except RuntimeError as error:  # load_state_dict: a tensor of another shape, a missing or extra key
-            raise tensors_do_not_fit(path, ("ppo.pth", "reward_net.pth"), error) from error
-        except (KeyError, TypeError, AttributeError) as error:
-            raise ValueError(f"{str(path)!r}: its settings are not those SuperSuitPPO.save writes ({type(error).__name__}: "
-                             f"{error})") from error
         if model.layout != saved_layout:
             raise ValueError(f"{path} was trained on agents {saved_layout.agents}, not on this env's layout")
         return model

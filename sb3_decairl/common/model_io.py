@@ -9,13 +9,14 @@ classes) are stored by name and looked up in fixed tables on load, never importe
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import math
 import os
 import pathlib
 import zipfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -117,6 +118,32 @@ def tensors_do_not_fit(path: str | os.PathLike[str], members: Sequence[str], err
     first_line = str(error).splitlines()[0] if str(error) else type(error).__name__
     return ValueError(f"{str(path)!r}: the tensors of member(s) {list(members)} do not fit the model its settings "
                       f"describe ({first_line})")
+
+
+@contextlib.contextmanager
+def loading_from(path: str | os.PathLike[str], config_member: str, kind: str, tensor_members: Sequence[str]) -> Iterator[None]:
+    """Within the block a trainer is built from a file's settings and tensors: whatever refuses them becomes a
+    ``ValueError`` naming the file (a hand-edited value refused by the trainer's argument checks, a missing field, a
+    number too large for an array, tensors that do not fit).
+
+    :param path: the file
+    :param config_member: its JSON member
+    :param kind: the trainer's name, for the messages
+    :param tensor_members: its tensor members, for the messages
+    """
+    name = str(path)
+    try:
+        yield
+    except RuntimeError as error:  # load_state_dict: a tensor of another shape, a missing or extra key
+        raise tensors_do_not_fit(path, tensor_members, error) from error
+    except ValueError as error:
+        if name in str(error):
+            raise
+        raise ValueError(f"{name!r}: {error} (member {config_member!r}, refused by {kind})") from error
+    except (KeyError, TypeError, AttributeError, IndexError, OverflowError, RecursionError) as error:
+        # a member edited by hand, or of another version: its settings are not those save() writes
+        raise ValueError(f"{name!r}: member {config_member!r} does not hold the settings {kind}.save writes "
+                         f"({type(error).__name__}: {error})") from error
 
 
 def _first_non_finite_tensor(value: Any, where: str) -> str | None:

@@ -40,8 +40,8 @@ from sb3_decairl.common.model_io import (
     model_load_path,
     read_json_member,
     read_model_file,
+    loading_from,
     read_tensor_member,
-    tensors_do_not_fit,
     write_model_file,
 )
 from sb3_decairl.dec_airl.airl import GEN_REWARDS, airl_discriminator_step, airl_generator_reward, learned_reward
@@ -809,14 +809,14 @@ class DecAIRL(WrapsSB3Algorithm):
                 raise ValueError(f"{str(path)!r}: member {member!r} must be a dict with the keys {list(keys)}")
         if isinstance(env, str) or (env is not None and not isinstance(env, VecEnv)):
             env = as_vec_env(env, 1, None)
-        stats = config.get("obs_normalization") if isinstance(config, dict) else None
-        if stats is not None:
-            obs_dim = AgentLayout.from_dict(config["layout"]).global_obs_dim
-            stats = ObsNormalization.from_json(stats, obs_dim, f"{str(path)!r}: member {_CONFIG_MEMBER!r}")
-            if env is not None and not isinstance(env, VecNormalize):
-                env = stats.wrap(env)  # training goes on in the scaling the file holds
         overrides = {**(custom_objects or {}), **kwargs}
-        try:
+        with loading_from(path, _CONFIG_MEMBER, cls.__name__, (_GENERATOR_MEMBER, _NETS_MEMBER)):
+            stats = config.get("obs_normalization")
+            if stats is not None:
+                obs_dim = AgentLayout.from_dict(config["layout"]).global_obs_dim
+                stats = ObsNormalization.from_json(stats, obs_dim, f"{str(path)!r}: member {_CONFIG_MEMBER!r}")
+                if env is not None and not isinstance(env, VecNormalize):
+                    env = stats.wrap(env)  # training goes on in the scaling the file holds
             gen_algo = dec_ppo_from_json(
                 config["generator"],
                 {"policy": gen_tensors["policy"], "policy.optimizer": gen_tensors["policy.optimizer"]},
@@ -833,14 +833,6 @@ class DecAIRL(WrapsSB3Algorithm):
                 th.set_rng_state(gen_tensors["torch_rng_state"])
                 np.random.set_state(_numpy_state_from_json(state["numpy_global"]))
                 random.setstate(_python_state_from_json(state["python_global"]))
-        except RuntimeError as error:  # load_state_dict: a tensor of another shape, a missing or extra key
-            raise tensors_do_not_fit(path, (_GENERATOR_MEMBER, _NETS_MEMBER), error) from error
-        except (KeyError, TypeError, AttributeError, IndexError) as error:
-            # a member edited by hand, or of another version: its settings are not those save() writes
-            raise ValueError(
-                f"{str(path)!r}: member {_CONFIG_MEMBER!r} does not hold the settings DecAIRL.save writes "
-                f"({type(error).__name__}: {error})"
-            ) from error
         return trainer
 
     @classmethod
