@@ -35,7 +35,6 @@ in IPC and context switches than they gain (see ``benchmarks/feeding_throughput.
 from __future__ import annotations
 
 import argparse
-import functools
 import json
 import os
 import time
@@ -45,32 +44,24 @@ from typing import Any
 import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.joint_env import make_joint_vec_env
 from sb3_decairl.envs.feeding import FeedingEnv
 from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+from sb3_decairl.envs.feeding_training import FEEDING_DEC_AIRL_CONFIG
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: DecAIRL settings for feeding (paper 4.1: 256x2 reward nets, lr 3e-4, gamma = lambda = 0.95, grad norm 0.5)
+#: DecAIRL settings of this script's first stage (the package's feeding settings, sb3_decairl.envs.feeding_training,
+#: at the paper's learning rate 3e-4 and the AIRL reward; the fine-tuning flags below give the rest of the recipe)
 FEEDING_DEC_AIRL_KWARGS: dict[str, Any] = {
-    "demo_batch_size": 1024,
-    "n_disc_updates_per_round": 4,
-    "disc_lr": 3e-4,
-    "gen_reward": "airl",
-    "reward_hid_sizes": (256, 256),
-    "n_steps": 256,
-    "batch_size": 512,
-    "n_epochs": 5,
-    "gamma": 0.95,
-    "gae_lambda": 0.95,
+    **{key: FEEDING_DEC_AIRL_CONFIG[key] for key in (
+        "demo_batch_size", "n_disc_updates_per_round", "disc_lr", "reward_hid_sizes", "n_steps", "batch_size",
+        "n_epochs", "gamma", "gae_lambda", "clip_range", "ent_coef", "max_grad_norm")},
     "learning_rate": 3e-4,
-    "clip_range": 0.2,
-    "ent_coef": 0.0,
-    "max_grad_norm": 0.5,
+    "gen_reward": "airl",
 }
 
 
@@ -180,70 +171,6 @@ class SaveAndStopCallback(BaseCallback):
         return True
 
 
-class ActorWarmupCallback(BaseCallback):
-    """Keep the actors fixed for the first ``warmup_steps`` env steps of training (critic and discriminator learn).
-
-    After a behaviour-cloning warm start the critic is untrained: its advantages are noise, and PPO steps on
-    them walk the narrow warm-started policies away from the demonstrations. Freezing the actor parameters
-    (``requires_grad=False``: the generator's Adam skips them) for a while lets the centralized critic fit the
-    discriminator's reward first.
-
-    :param trainer: the DecAIRL trainer
-    :param warmup_steps: env steps (counted from the trainer's ``num_timesteps`` at zero) with frozen actors
-    :param warmup_learning_rate: learning rate during the warm-up (only the critic steps then); ``None``: unchanged
-    """
-
-    def __init__(self, trainer: Any, warmup_steps: int, warmup_learning_rate: float | None = None) -> None:
-        super().__init__()
-        self.trainer = trainer
-        self.warmup_steps = int(warmup_steps)
-        self.warmup_learning_rate = warmup_learning_rate
-        self._schedule = trainer.gen_algo.lr_schedule
-        self.frozen = False
-
-    def _set(self, frozen: bool) -> None:
-        for param in self.trainer.actor_parameters():
-            param.requires_grad_(not frozen)
-        if self.warmup_learning_rate is not None:
-            rate = self.warmup_learning_rate
-            self.trainer.gen_algo.lr_schedule = (lambda _: rate) if frozen else self._schedule
-        self.frozen = frozen
-
-    def _on_rollout_end(self) -> None:  # the update that follows uses this setting
-        self._set(self.num_timesteps <= self.warmup_steps)  # this round was collected within the warm-up
-
-    def _on_training_end(self) -> None:
-        self._set(False)
-
-    def _on_step(self) -> bool:
-        return True
-
-
-def normalize_generator_reward(trainer: Any, clip: float = 10.0) -> RunningMeanStd:
-    """Standardize the generator's rewards with running statistics (as imitation's ``NormalizedRewardNet`` does).
-
-    The learned reward's scale is large and moves with the discriminator; the critic fits standardized returns
-    much better. Wraps ``trainer.gen_algo.reward_fn`` (keeping its signature, so DecPPO passes the same
-    keywords); the statistics are updated with every rollout before it is normalized.
-
-    :param trainer: the DecAIRL trainer
-    :param clip: clip the standardized rewards to ``[-clip, clip]``
-    :return: the running statistics
-    """
-    stats = RunningMeanStd(shape=())
-    hook = trainer.gen_algo.reward_fn
-
-    @functools.wraps(hook)
-    def normalized(*args: Any, **kwargs: Any) -> np.ndarray:
-        rewards = np.asarray(hook(*args, **kwargs), dtype=np.float64)
-        stats.update(rewards.reshape(-1))
-        out = np.clip((rewards - stats.mean) / np.sqrt(stats.var + 1e-8), -clip, clip)
-        return out.astype(np.float32)
-
-    trainer.gen_algo.reward_fn = normalized
-    return stats
-
-
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description="DecAIRL on cooperative feeding from scripted-expert demos")
     parser.add_argument("--demos", default=str(ROOT / "runs" / "feeding_demos.npz"))
@@ -343,8 +270,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         )
     if args.gen_reward is not None:
         trainer.gen_reward = args.gen_reward
-    if args.normalize_gen_reward:
-        normalize_generator_reward(trainer)
+    # the trainer's own fine-tuning options (saved in its file)
+    trainer.normalize_gen_reward = trainer.normalize_gen_reward or args.normalize_gen_reward
+    if args.actor_warmup_steps > 0:
+        trainer.actor_warmup_steps = args.actor_warmup_steps
+        trainer.warmup_learning_rate = args.warmup_learning_rate
     start_steps = trainer.num_timesteps
     t = time.perf_counter()
     if args.bc_epochs > 0 and not trainer.bc_done:
@@ -359,8 +289,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     max_seconds = None if args.minutes <= 0 else args.minutes * 60 - bc_s
     callback = SaveAndStopCallback(trainer, checkpoint, args.checkpoint_freq, max_seconds)
     callbacks: list[BaseCallback] = [callback]
-    if args.actor_warmup_steps > 0:
-        callbacks.append(ActorWarmupCallback(trainer, args.actor_warmup_steps, args.warmup_learning_rate))
     t = time.perf_counter()
     remaining = max(args.timesteps - trainer.num_timesteps, 0)
     if remaining > 0:
