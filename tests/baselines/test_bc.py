@@ -9,12 +9,12 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_decairl.baselines import BC
 from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
-from sb3_decairl.tasks import onion_static_metrics, record_onion_demos
+from sb3_decairl.tasks import onion_static_metrics
 
 
 @pytest.fixture(scope="module")
-def demos():
-    return record_onion_demos(n_pairs=2000, seed=0)
+def demos(onion_demos):
+    return onion_demos(2000)
 
 
 class CountEpochs(BaseCallback):

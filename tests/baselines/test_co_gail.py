@@ -30,7 +30,7 @@ from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.metrics import evaluate_team, lba
 from sb3_decairl.envs.onion_model import N_ACTIONS
 from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
-from sb3_decairl.tasks import onion_action_masks, onion_static_metrics, record_onion_demos
+from sb3_decairl.tasks import onion_action_masks, onion_static_metrics
 
 #: a tiny budget: 4 envs x 32 steps per round, small nets, short warm-ups
 SMALL = {
@@ -47,8 +47,8 @@ SMALL = {
 
 
 @pytest.fixture(scope="module")
-def demos() -> JointDemos:
-    return record_onion_demos(n_pairs=2000, seed=0)
+def demos(onion_demos) -> JointDemos:
+    return onion_demos(2000)
 
 
 def small_trainer(demos: JointDemos, seed: int = 0, n_envs: int = 4, **kwargs) -> CoGAIL:

@@ -13,15 +13,14 @@ from sb3_decairl.baselines.ma_airl import PerAgentCriticPolicy, PerAgentCriticPP
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.dec_ppo.dec_ppo import dec_ppo_policy_loss
 from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
-from sb3_decairl.tasks import record_onion_demos
 
 SMALL = {"n_steps": 32, "batch_size": 128, "n_epochs": 2, "demo_batch_size": 128, "reward_hid_sizes": (16,),
          "policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}}}
 
 
 @pytest.fixture(scope="module")
-def demos():
-    return record_onion_demos(n_pairs=1000, seed=0)
+def demos(onion_demos):
+    return onion_demos(1000)
 
 
 def small(demos, seed=0, **kwargs) -> MAAIRL:

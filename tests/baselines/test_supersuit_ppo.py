@@ -8,7 +8,6 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_decairl.baselines import SuperSuitPPO
-from sb3_decairl.tasks import record_onion_demos
 
 ONION = "sb3_decairl/OnionSorting-v0"
 SMALL = {"n_copies": 4, "n_steps": 32, "batch_size": 64, "n_epochs": 1, "demo_batch_size": 64, "reward_hid_sizes": (16,),
@@ -16,8 +15,8 @@ SMALL = {"n_copies": 4, "n_steps": 32, "batch_size": 64, "n_epochs": 1, "demo_ba
 
 
 @pytest.fixture(scope="module")
-def demos():
-    return record_onion_demos(n_pairs=1000, seed=0)
+def demos(onion_demos):
+    return onion_demos(1000)
 
 
 class Capture(BaseCallback):

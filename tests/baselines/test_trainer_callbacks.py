@@ -10,14 +10,13 @@ from sb3_decairl import DecAIRL
 from sb3_decairl.algorithms import load_trainer
 from sb3_decairl.baselines import BC, MAAIRL, CoGAIL, SuperSuitPPO
 from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
-from sb3_decairl.tasks import record_onion_demos
 
 SMALL = {"n_steps": 16, "batch_size": 64, "n_epochs": 1, "demo_batch_size": 64}
 
 
 @pytest.fixture(scope="module")
-def demos():
-    return record_onion_demos(n_pairs=400, seed=0)
+def demos(onion_demos):
+    return onion_demos(400)
 
 
 def _trainer(cls, demos):

@@ -15,12 +15,11 @@ from sb3_decairl import DecAIRL, DecPPO
 from sb3_decairl.baselines import BC
 from sb3_decairl.common.metrics import evaluate_team
 from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
-from sb3_decairl.tasks import record_onion_demos
 
 
 @pytest.fixture(scope="module")
-def demos():
-    return record_onion_demos(n_pairs=3000, seed=0)
+def demos(onion_demos):
+    return onion_demos(3000)
 
 
 @pytest.fixture(scope="module")

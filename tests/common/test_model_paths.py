@@ -18,8 +18,8 @@ ONION = "sb3_decairl/OnionSorting-v0"
 
 
 @pytest.fixture(scope="module")
-def demos():
-    return record_onion_demos(n_pairs=300, seed=0)
+def demos(onion_demos):
+    return onion_demos(300)
 
 
 @pytest.mark.parametrize(("given", "written"), [("model", "model.zip"), ("model.zip", "model.zip"),

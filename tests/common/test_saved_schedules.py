@@ -10,7 +10,6 @@ from sb3_decairl.algorithms import ALGORITHMS, algorithm_class, load_trainer
 from sb3_decairl.cli import main
 from sb3_decairl.common.model_io import SampledSchedule, schedule_to_json, value_from_json
 from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
-from sb3_decairl.tasks import record_onion_demos
 
 ONION = "sb3_decairl/OnionSorting-v0"
 #: what rl-zoo3's enjoy and record_video pass to ``load``
@@ -22,8 +21,8 @@ def linear_to_zero(start):
 
 
 @pytest.fixture(scope="module")
-def demos():
-    return record_onion_demos(n_pairs=300, seed=0)
+def demos(onion_demos):
+    return onion_demos(300)
 
 
 def test_schedules_are_stored_by_their_values_and_come_back_exactly_when_linear():

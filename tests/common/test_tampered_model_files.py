@@ -14,14 +14,13 @@ from sb3_decairl import DecAIRL
 from sb3_decairl.algorithms import ALGORITHMS, algorithm_class, load_trainer
 from sb3_decairl.dec_ppo import LocalPolicy
 from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
-from sb3_decairl.tasks import record_onion_demos
 
 ONION = "sb3_decairl/OnionSorting-v0"
 
 
 @pytest.fixture(scope="module")
-def demos():
-    return record_onion_demos(n_pairs=300, seed=0)
+def demos(onion_demos):
+    return onion_demos(300)
 
 
 def _members(path):

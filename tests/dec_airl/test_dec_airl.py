@@ -26,8 +26,8 @@ SMALL_NET = {"reward_hid_sizes": (32, 32), "policy_kwargs": {"net_arch": {"pi": 
 
 
 @pytest.fixture(scope="module")
-def demos() -> JointDemos:
-    return record_onion_demos(n_pairs=2000, seed=0)
+def demos(onion_demos) -> JointDemos:
+    return onion_demos(2000)
 
 
 def small_trainer(demos, n_envs=4, seed=0, env=None, **kwargs) -> DecAIRL:

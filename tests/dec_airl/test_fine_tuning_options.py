@@ -10,12 +10,11 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_decairl import DecAIRL
 from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
-from sb3_decairl.tasks import record_onion_demos
 
 
 @pytest.fixture(scope="module")
-def demos():
-    return record_onion_demos(n_pairs=600, seed=0)
+def demos(onion_demos):
+    return onion_demos(600)
 
 
 def _trainer(demos, **kwargs):

@@ -12,12 +12,11 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_decairl import DecAIRL
 from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
-from sb3_decairl.tasks import record_onion_demos
 
 
 @pytest.fixture(scope="module")
-def demos():
-    return record_onion_demos(n_pairs=400, seed=0)
+def demos(onion_demos):
+    return onion_demos(400)
 
 
 @pytest.fixture()

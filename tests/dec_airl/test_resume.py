@@ -15,7 +15,6 @@ import torch as th
 import sb3_decairl
 from sb3_decairl.dec_airl import DecAIRL
 from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
-from sb3_decairl.tasks import record_onion_demos
 
 SETTINGS = {"n_steps": 32, "batch_size": 64, "n_epochs": 2, "demo_batch_size": 128, "reward_hid_sizes": (16,),
             "policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}}}
@@ -47,8 +46,8 @@ def _env_importing_this_package() -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def demos():
-    return record_onion_demos(n_pairs=1000, seed=0)
+def demos(onion_demos):
+    return onion_demos(1000)
 
 
 def test_two_loads_continue_bit_identically_and_as_the_uninterrupted_run(demos, tmp_path):
