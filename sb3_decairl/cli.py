@@ -125,6 +125,12 @@ def check_output_file(path: str | os.PathLike[str], what: str) -> None:
     if not parent.is_dir():
         raise UsageError(f"the folder of {what} {str(path)!r} does not exist")
     _check_name_fits(target, what)
+    if os.path.abspath(target).startswith(("/dev/", "/proc/")):
+        raise UsageError(f"{what} {str(path)!r} names a device or a process's file, not a file to write")
+    if target.exists() and not target.is_file():
+        raise UsageError(f"{what} {str(path)!r} is not a regular file (a FIFO, device or socket); it is never replaced")
+    if target.exists() and not os.access(target, os.W_OK):
+        raise UsageError(f"{what} {str(path)!r} exists and cannot be written")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise UsageError(f"the folder of {what} {str(path)!r} is not writable")
 

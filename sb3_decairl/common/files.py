@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import stat
 import tempfile
 from collections.abc import Callable
 from typing import IO, Any
@@ -42,11 +43,18 @@ def atomic_write(
     :param write: called with the open temporary file to write the content, or the content itself as bytes
     :param binary: open the temporary file in binary mode (text mode writes with ``newline=""``)
     """
+    given = os.path.abspath(os.fspath(path))
+    if given.startswith(("/dev/", "/proc/")):  # /dev/stdout would resolve to (and replace) whatever it is redirected to
+        raise ValueError(f"{os.fspath(path)!r} names a device or a process's file, not a file to write; refused")
     # through a symlink the file it names is replaced (the link stays), as a plain write would
     target = os.path.realpath(os.fspath(path))
     directory = os.path.dirname(target)
     if os.path.isdir(target):
         raise IsADirectoryError(f"{os.fspath(path)!r} is a directory, not a file path")
+    if os.path.exists(target) and not stat.S_ISREG(os.stat(target).st_mode):
+        raise ValueError(f"{os.fspath(path)!r} is not a regular file (a FIFO, device or socket); it is never replaced")
+    if os.path.exists(target) and not os.access(target, os.W_OK):
+        raise PermissionError(f"{os.fspath(path)!r} cannot be written (a plain write could not open it); not replaced")
     if isinstance(write, (bytes, bytearray, memoryview)):
         content = bytes(write)
         binary = True

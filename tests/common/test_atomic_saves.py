@@ -189,3 +189,32 @@ def test_a_save_through_a_symlink_replaces_the_file_it_names_and_keeps_its_permi
     umask = os.umask(0)
     os.umask(umask)
     assert (fresh.stat().st_mode & 0o777) == 0o666 & ~umask
+
+
+def test_special_files_are_refused_never_replaced(tmp_path, capsys):
+    import os
+    import stat
+
+    from sb3_decairl.cli import main
+    from sb3_decairl.common.files import atomic_write
+
+    fifo = tmp_path / "out.npz"
+    os.mkfifo(fifo)
+    with pytest.raises(ValueError, match="not a regular file"):
+        atomic_write(fifo, b"data")
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)  # still the FIFO
+    with pytest.raises(SystemExit) as info:
+        main(["record", "--pairs", "50", "--output", str(fifo)])
+    assert info.value.code == 2 and "not a regular file" in capsys.readouterr().err
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+
+
+def test_dev_stdout_is_refused_so_a_redirected_log_is_never_replaced(tmp_path, capsys):
+    from sb3_decairl.cli import main
+    from sb3_decairl.common.files import atomic_write
+
+    with pytest.raises(ValueError, match="device or a process's file"):
+        atomic_write("/dev/stdout", b"data")
+    with pytest.raises(SystemExit) as info:
+        main(["record", "--pairs", "50", "--output", "/dev/stdout"])
+    assert info.value.code == 2 and "device" in capsys.readouterr().err
