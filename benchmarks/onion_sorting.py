@@ -147,7 +147,7 @@ def _summary(runs: list[dict[str, Any]], keys: list[str]) -> dict[str, Any]:
     return out
 
 
-def _plot(runs: list[dict[str, Any]], sizes: list[int], timesteps: int, path: pathlib.Path) -> None:
+def _plot(runs: list[dict[str, Any]], sizes: list[int], timesteps: int, path: pathlib.Path, note: str = "") -> None:
     """Learned behaviour accuracy on every expert-reachable state (robot, human) and adverse interactions there, by
     the number of demonstration pairs, at the end of the budget: median over seeds (line) and worst seed (marker)."""
     import matplotlib
@@ -183,9 +183,12 @@ def _plot(runs: list[dict[str, Any]], sizes: list[int], timesteps: int, path: pa
             ax.set_ylim(bottom=0)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, loc="lower right")
-    n_seeds = len({r["seed"] for r in runs})
-    fig.suptitle(f"Onion line: end of the {timesteps // 1000}k-step budget, package defaults, {n_seeds} seeds per point",
-                 fontsize=11)
+    counts = [sum(1 for r in runs if r["method"] == m and r["pairs"] == n and r["timesteps"] == timesteps
+                  and not r["noisy_demos"]) for m in colors for n in sizes]
+    counts = [c for c in counts if c] or [0]
+    seeds = f"{min(counts)}" if min(counts) == max(counts) else f"{min(counts)}-{max(counts)}"
+    fig.suptitle(f"Onion line: end of the {timesteps // 1000}k-step budget, package defaults, {seeds} seeds per point"
+                 f"{note}", fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -211,6 +214,8 @@ def main() -> None:
     parser.add_argument("--timing-only", action="store_true",
                         help="only the sequential timing runs, to benchmarks/results/onion_sorting_timing.json")
     parser.add_argument("--replot", action="store_true", help="redraw the PNG from the existing JSON and stop")
+    parser.add_argument("--report", action="store_true",
+                        help="write the JSON and PNG from the runs already in --runs-file, running none (a partial sweep)")
     args = parser.parse_args()
     if args.replot:
         saved = json.loads((RESULTS / "onion_sorting.json").read_text())
@@ -246,7 +251,7 @@ def main() -> None:
     print(f"{len(jobs)} runs: {len(runs)} already in {runs_file}, {len(todo)} to go", flush=True)
     start = time.perf_counter()
     # Timing runs first, one at a time, so that no other run of this script shares the cores.
-    timing = [_run({**base, "timesteps": 1_000_000, "max_seconds": 180.0, "method": "Dec-AIRL", "actor_obs": "local",
+    timing = [] if args.report else [_run({**base, "timesteps": 1_000_000, "max_seconds": 180.0, "method": "Dec-AIRL", "actor_obs": "local",
                     "pairs": 10_000, "seed": s, "noisy_demos": False}) for s in range(args.timing_seeds)]
     for t in timing:
         print(f"timing seed {t['seed']}: held-out LBA 0.95 after {t['seconds_to_lba_0.95']} s, 1.0 after "
@@ -263,6 +268,8 @@ def main() -> None:
         )
         print(json.dumps(summary, indent=1))
         return
+    if args.report:
+        todo = []
     with mp.get_context("spawn").Pool(args.workers) as pool:
         for run in pool.imap_unordered(_run, todo):
             runs.append(run)
@@ -290,6 +297,9 @@ def main() -> None:
             [r["noisy"]["mean_reward"] for r in dec], [r["noisy"]["mean_reward"] for r in abl])
     result = {
         "settings": vars(args),
+        "complete": len(runs) == len(jobs),
+        "runs_done": len(runs),
+        "runs_planned": len(jobs),
         "timing_runs_10k_pairs": timing,
         "summary": summary,
         "wilcoxon": tests,
@@ -301,7 +311,8 @@ def main() -> None:
 
     name = "onion_sorting_quick" if args.quick else "onion_sorting"
     write_json(RESULTS / f"{name}.json", result)
-    _plot(runs, args.sizes, args.timesteps, RESULTS / f"{name}.png")
+    note = "" if len(runs) == len(jobs) else f" (partial sweep: {len(runs)} of {len(jobs)} runs)"
+    _plot(runs, args.sizes, args.timesteps, RESULTS / f"{name}.png", note)
     print(json.dumps({"summary": summary, "wilcoxon": tests}, indent=1, default=float))
     print(f"-> {RESULTS / (name + '.json')}, {RESULTS / (name + '.png')}")
 
