@@ -83,7 +83,7 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
         trainer = BC(OnionSortingVecEnv(32, seed=seed), demos, seed=seed)
     else:
         trainer = DecAIRL(OnionSortingVecEnv(32, seed=seed), demos, seed=seed,
-                          policy_kwargs={"actor_obs": job["actor_obs"]})
+                          policy_kwargs={"actor_obs": job["actor_obs"]}, bc_epochs=job.get("bc_epochs", 0))
     start = time.perf_counter()
     trainer.learn(job["timesteps"], callback=[tracker, reach_tracker, WallClockLimit(job["max_seconds"])])
     wall = time.perf_counter() - start
@@ -161,7 +161,7 @@ def _plot(runs: list[dict[str, Any]], sizes: list[int], timesteps: int, path: pa
         ("adverse interactions\non the expert-reachable states", "adverse_reachable", max),
     ]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
-    colors = {"Dec-AIRL": "tab:blue", "MMDP ablation": "tab:red", "BC": "tab:green"}
+    colors = {"Dec-AIRL": "tab:blue", "MMDP ablation": "tab:red", "BC": "tab:green", "Dec-AIRL + BC warm start": "tab:purple"}
     for ax, (title, key, worst) in zip(axes, panels):
         for method, color in colors.items():
             rows = [[r["clean"][key] for r in runs if r["method"] == method and r["pairs"] == n
@@ -203,6 +203,11 @@ def main() -> None:
     parser.add_argument("--short-timesteps", type=int, default=150_000,
                         help="the shorter budget, at 10k pairs, Dec-AIRL only (0: none; default: %(default)s)")
     parser.add_argument("--noisy", action="store_true", help="also 10k corrupted pairs (5%% states, 5%% actions)")
+    parser.add_argument("--methods", nargs="+", default=None,
+                        help="run only these methods (Dec-AIRL, 'MMDP ablation', BC, 'Dec-AIRL + BC warm start')")
+    parser.add_argument("--output-name", default="onion_sorting", help="name of the JSON and PNG under results/")
+    parser.add_argument("--bc-warm-start-epochs", type=int, default=20,
+                        help="epochs of the 'Dec-AIRL + BC warm start' variant (a tried change, not the default)")
     parser.add_argument("--max-seconds", type=float, default=600.0,
                         help="wall-clock safety cap per run; a run that hits it is marked (default: %(default)s)")
     parser.add_argument("--eps", type=float, default=0.3, help="perception noise (default: %(default)s)")
@@ -229,12 +234,14 @@ def main() -> None:
 
     base = {"timesteps": args.timesteps, "max_seconds": args.max_seconds, "eps": args.eps, "episodes": args.episodes,
             "stop_at_reachable_lba": False}
-    methods = {"Dec-AIRL": "local", "MMDP ablation": "global", "BC": "local"}
+    methods = {"Dec-AIRL": "local", "MMDP ablation": "global", "BC": "local", "Dec-AIRL + BC warm start": "local"}
+    chosen = args.methods or ["Dec-AIRL", "MMDP ablation", "BC"]
     jobs = [
-        {**base, "method": m, "actor_obs": a, "pairs": n, "seed": s, "noisy_demos": False}
-        for s in range(args.seeds) for n in args.sizes for m, a in methods.items()
+        {**base, "method": m, "actor_obs": methods[m], "pairs": n, "seed": s, "noisy_demos": False,
+         **({"bc_epochs": args.bc_warm_start_epochs} if m == "Dec-AIRL + BC warm start" else {})}
+        for s in range(args.seeds) for n in args.sizes for m in chosen
     ]
-    if args.short_timesteps:
+    if args.short_timesteps and "Dec-AIRL" in chosen:
         jobs += [{**base, "timesteps": args.short_timesteps, "method": "Dec-AIRL", "actor_obs": "local", "pairs": 10_000,
                   "seed": s, "noisy_demos": False} for s in range(args.seeds)]
     if args.noisy:
@@ -309,7 +316,7 @@ def main() -> None:
     RESULTS.mkdir(exist_ok=True)
     from sb3_decairl.common.files import write_json
 
-    name = "onion_sorting_quick" if args.quick else "onion_sorting"
+    name = f"{args.output_name}_quick" if args.quick else args.output_name
     write_json(RESULTS / f"{name}.json", result)
     note = "" if len(runs) == len(jobs) else f" (partial sweep: {len(runs)} of {len(jobs)} runs)"
     _plot(runs, args.sizes, args.timesteps, RESULTS / f"{name}.png", note)
