@@ -46,6 +46,9 @@ FOOD_EATEN_REWARD, FOOD_SPILLED_PENALTY, FOOD_HIT_PENALTY = 20.0, 5.0, 1.0
 
 ACTIVE, EATEN, SPILLED, HIT = 0, 1, 2, 3
 
+#: render cameras: (target, distance, yaw, pitch); a target of None follows the mouth
+CAMERAS = {"scene": ((0.45, 0.15, 0.95), 1.6, 50, -20), "close": (None, 0.7, 150, -25)}
+
 #: indices of the robot's observation that describe the human (offset by ``perception_offset``)
 ROBOT_PERCEIVED_HUMAN = slice(17, 25)
 #: where the human's own observation holds the same quantities (head position and orientation, spoon force)
@@ -162,6 +165,8 @@ class FeedingEnv(ParallelEnv):
         spoon and costs less than the default 50)
     :param render_width: image width of ``"rgb_array"`` renders
     :param render_height: image height of ``"rgb_array"`` renders
+    :param render_camera: ``"scene"`` (the whole scene, default) or ``"close"`` (the head and the spoon, from the side:
+        what a person judges a feeding by)
     """
 
     metadata = {"name": "feeding_v0", "render_modes": ["rgb_array", "human"], "render_fps": 10, "is_parallelizable": True}
@@ -176,11 +181,15 @@ class FeedingEnv(ParallelEnv):
         num_solver_iterations: int = 10,
         render_width: int = 320,
         render_height: int = 240,
+        render_camera: str = "scene",
     ) -> None:
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         if max_steps < 1:
             raise ValueError(f"max_steps must be at least 1, got {max_steps}")
+        if render_camera not in CAMERAS:
+            raise ValueError(f"render_camera must be one of {sorted(CAMERAS)}, got {render_camera!r}")
+        self.render_camera = render_camera
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "render_modes": available_render_modes()}
         self.perception_offset = float(perception_offset)
@@ -323,8 +332,11 @@ class FeedingEnv(ParallelEnv):
         """An RGB frame ``(render_height, render_width, 3)`` uint8 (``"rgb_array"``); ``None`` otherwise."""
         if self.render_mode != "rgb_array":
             return None
+        target, distance, yaw, pitch = CAMERAS[self.render_camera]
+        if target is None:  # the close camera looks at the mouth, wherever the head turned it
+            target = tuple(self.mouth_position())
         view = p.computeViewMatrixFromYawPitchRoll(
-            cameraTargetPosition=(0.45, 0.15, 0.95), distance=1.6, yaw=50, pitch=-20, roll=0, upAxisIndex=2,
+            cameraTargetPosition=target, distance=distance, yaw=yaw, pitch=pitch, roll=0, upAxisIndex=2,
             physicsClientId=self._client,
         )
         proj = p.computeProjectionMatrixFOV(

@@ -267,3 +267,16 @@ def test_envs_in_one_process_are_independent():
     a.close()
     b.close()
     a.close()
+
+
+def test_the_close_camera_shows_the_head_and_spoon():
+    from sb3_decairl.envs.feeding import FeedingEnv
+
+    scene = FeedingEnv(render_mode="rgb_array", render_width=96, render_height=72)
+    close = FeedingEnv(render_mode="rgb_array", render_camera="close", render_width=96, render_height=72)
+    scene.reset(seed=0)
+    close.reset(seed=0)
+    a, b = scene.render(), close.render()
+    assert b.shape == (72, 96, 3) and b.std() > 5 and np.abs(a.astype(int) - b.astype(int)).mean() > 5
+    with pytest.raises(ValueError, match="render_camera must be one of"):
+        FeedingEnv(render_camera="top")
