@@ -90,7 +90,6 @@ def main(argv: list[str] | None = None) -> None:
             ax.set_xticks([])
             ax.set_yticks([])
             ax.set_xlabel(f"step {t}", fontsize=8)
-        axes[r][0].set_ylabel(name, fontsize=8)
         axes[r][0].set_title(f"{name}: episode reward {total:.1f}", fontsize=9, loc="left")
     fig.suptitle(f"Feeding with the robot's view of the human offset by {args.offset} (the paper's deployment test), "
                  "close camera", fontsize=10)
