@@ -21,6 +21,7 @@ from sb3_decairl import DecAIRL, DecPPO
 from sb3_decairl.common import env_checks
 from sb3_decairl.common.compat import stack_description
 from sb3_decairl.common.files import write_json
+from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS, DEFAULT_ROLLOUT_SIZE
 from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
 from sb3_decairl.tasks import record_onion_demos
 
@@ -35,7 +36,11 @@ def _timed(kind: str, checked: bool, timesteps: int, demos) -> float:
             setattr(env_checks.EnvStepChecker, name, lambda *args, **kwargs: None)
     try:
         env = OnionSortingVecEnv(n_envs=32, seed=0)
-        model = DecPPO("DecMlpPolicy", env, seed=0) if kind == "dec_ppo" else DecAIRL(env, demos, seed=0)
+        if kind == "dec_ppo":  # the generator's settings in DecAIRL (rounds of 4,096 steps)
+            model = DecPPO("DecMlpPolicy", env, seed=0, policy_kwargs=DEFAULT_POLICY_KWARGS,
+                           **{**DEFAULT_GEN_KWARGS, "n_steps": DEFAULT_ROLLOUT_SIZE // env.num_envs})
+        else:
+            model = DecAIRL(env, demos, seed=0)
         start = time.perf_counter()
         model.learn(timesteps)
         return time.perf_counter() - start
