@@ -34,7 +34,7 @@ from collections.abc import Callable, Iterator
 from types import ModuleType
 from typing import Any
 
-from sb3_decairl.common.eval_masks import env_action_masks, with_env_action_masks
+from sb3_decairl.common.eval_masks import env_action_masks, with_env_action_masks  # noqa: F401  (part of this module's API)
 from sb3_decairl.common.eval_masks import env_has_masks as _env_has_masks
 from sb3_decairl.common.eval_masks import model_takes_masks as _model_takes_masks
 from sb3_decairl.zoo_safety import UnsafeZooFile, safe_zoo_log_files
