@@ -296,6 +296,8 @@ def main() -> None:
         main_budget = [r for r in runs if r["pairs"] == n and not r["noisy_demos"] and r["timesteps"] == args.timesteps]
         abl = [r for r in main_budget if r["method"] == "MMDP ablation"]
         dec = [r for r in main_budget if r["method"] == "Dec-AIRL"]
+        if not (abl and dec):  # a selection of methods (--methods) or a partial sweep
+            continue
         tests[f"ablation noisy vs clean reward, {n} pairs"] = wilcoxon_rank_sum(
             [r["noisy"]["mean_reward"] for r in abl], [r["clean"]["mean_reward"] for r in abl])
         tests[f"ablation noisy vs clean robot LBA, {n} pairs"] = wilcoxon_rank_sum(
