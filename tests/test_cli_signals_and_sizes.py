@@ -40,11 +40,18 @@ def test_a_name_too_long_for_the_filesystem_is_refused_before_work(tmp_path, cap
 
 def test_ctrl_c_during_training_saves_the_model_and_exits_130(tmp_path):
     record_onion_demos(n_pairs=300, seed=0).save(tmp_path / "d.npz")
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1"}
+    # a shell without job control starts background jobs with SIGINT ignored (CI may run so): a terminal's Ctrl-C
+    # reaches a process that has the default handler, so the child gets it back
     proc = subprocess.Popen([sys.executable, "-m", "sb3_decairl.cli", "train", str(tmp_path / "d.npz"), "--output",
-                             str(tmp_path / "m.zip"), "--timesteps", "100000000", "--n-envs", "4", "--no-progress"],
-                            cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(12)  # imports, demos, a few rounds
+                             str(tmp_path / "m.zip"), "--timesteps", "100000000", "--n-envs", "4", "--no-progress",
+                             "--verbose", "1"],
+                            cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    for line in proc.stdout:  # SB3's logger table after the first rounds: the trainer is training
+        if "total_timesteps" in line:
+            break
+    time.sleep(1)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]

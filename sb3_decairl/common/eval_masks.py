@@ -109,3 +109,30 @@ def evaluate_callbacks_with_masks(callback: Any) -> None:
     model = callback.model
     if not isinstance(model, PredictsWithEnvMasks) and env_has_masks(callback.eval_env) and model_takes_masks(model):
         callback.model = PredictsWithEnvMasks(model, callback.eval_env)
+
+
+def match_eval_normalization(callback: Any) -> None:
+    """Give every SB3 ``EvalCallback`` in ``callback`` (after its ``init_callback``) an eval env under a
+    ``VecNormalize`` when its model trains under one and the eval env has none (DecAIRL's ``normalize_obs``): SB3 then
+    syncs the statistics before each evaluation, where it would otherwise stop on the differing wrappers.
+
+    :param callback: a callback or ``CallbackList`` (nested lists are walked)
+    """
+    from stable_baselines3.common.callbacks import CallbackList, EvalCallback
+    from stable_baselines3.common.vec_env import VecNormalize, unwrap_vec_normalize
+
+    from sb3_decairl.common.vec_env import keep_raw_terminal_observations
+
+    if isinstance(callback, CallbackList):
+        for inner in callback.callbacks:
+            match_eval_normalization(inner)
+        return
+    if not isinstance(callback, EvalCallback) or callback.model is None:
+        return
+    training = unwrap_vec_normalize(callback.model.get_env())
+    if training is None or unwrap_vec_normalize(callback.eval_env) is not None:
+        return
+    evaluation = VecNormalize(callback.eval_env, training=False, norm_obs=training.norm_obs, norm_reward=False,
+                              clip_obs=training.clip_obs, epsilon=training.epsilon)
+    keep_raw_terminal_observations(evaluation)  # the layer DecPPO keeps beneath its own VecNormalize
+    callback.eval_env = evaluation

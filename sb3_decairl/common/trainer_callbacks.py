@@ -16,7 +16,7 @@ from typing import Any
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
 from stable_baselines3.common.type_aliases import MaybeCallback
 
-from sb3_decairl.common.eval_masks import evaluate_callbacks_with_masks
+from sb3_decairl.common.eval_masks import evaluate_callbacks_with_masks, match_eval_normalization
 
 
 class TrainerCallbacks(CallbackList):
@@ -34,6 +34,7 @@ class TrainerCallbacks(CallbackList):
         for callback in self.callbacks:
             callback.init_callback(self.trainer)
             evaluate_callbacks_with_masks(callback)  # SB3's EvalCallback on a masked env: evaluate with the masks
+            match_eval_normalization(callback)
 
 
 def for_trainer(trainer: Any, callback: MaybeCallback) -> BaseCallback | None:

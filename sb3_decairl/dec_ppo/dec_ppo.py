@@ -23,7 +23,7 @@ from torch.nn import functional as F
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.env_checks import EnvStepChecker
-from sb3_decairl.common.eval_masks import evaluate_callbacks_with_masks
+from sb3_decairl.common.eval_masks import evaluate_callbacks_with_masks, match_eval_normalization
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env, vec_env_mask_getter
 from sb3_decairl.common.model_io import model_save_path
@@ -307,6 +307,7 @@ class DecPPO(PPO):
         training; without them an invalid action ends an onion episode at once)."""
         callback = super()._init_callback(callback, progress_bar)
         evaluate_callbacks_with_masks(callback)
+        match_eval_normalization(callback)
         return callback
 
     def _excluded_save_params(self) -> list[str]:

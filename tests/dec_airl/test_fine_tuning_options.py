@@ -68,3 +68,15 @@ def test_the_actors_stay_fixed_during_the_warm_up_and_learn_after(demos, tmp_pat
     assert resumed.actor_warmup_steps == 128 and resumed.warmup_learning_rate == 1e-3
     resumed.learn(128, reset_num_timesteps=False)  # past the warm-up: the actors learn
     assert not all(th.equal(a, p) for a, p in zip(actors, resumed.actor_parameters()))
+
+
+def test_an_eval_callback_on_a_raw_env_evaluates_under_the_trainers_normalization(demos, tmp_path):
+    from stable_baselines3.common.callbacks import EvalCallback
+
+    trainer = _trainer(demos, normalize_obs=True)
+    callback = EvalCallback(OnionSortingVecEnv(n_envs=2, seed=3), eval_freq=16, n_eval_episodes=2, verbose=0,
+                            log_path=str(tmp_path))
+    trainer.learn(96, callback=callback)  # SB3 stops on differing wrappers without the eval env's own VecNormalize
+    assert isinstance(callback.eval_env, VecNormalize) and not callback.eval_env.training
+    np.testing.assert_array_equal(callback.eval_env.obs_rms.mean, trainer.gen_algo.get_vec_normalize_env().obs_rms.mean)
+    assert len(callback.evaluations_results) >= 2
