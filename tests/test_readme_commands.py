@@ -169,10 +169,23 @@ def test_the_zoo_lines_run_for_every_algorithm(algo, workdir, capsys, monkeypatc
     assert sorted((workdir / "videos").glob("*.mp4"))
 
 
+def _zoo_takes_env_kwargs_from_configs() -> bool:
+    """Whether the installed rl-zoo3 takes a config entry's ``env_kwargs`` for the env (newer than the imitation
+    lane's 2.2.1, which hands them to the algorithm; the README says so)."""
+    import inspect
+
+    import rl_zoo3.exp_manager
+
+    return 'if "env_kwargs" in hyperparams.keys():' in inspect.getsource(rl_zoo3.exp_manager)
+
+
 def test_the_postgresql_lines_run_where_a_server_is_named(workdir):
     url = os.environ.get("SB3_DECAIRL_TEST_POSTGRES_URL")
     if not url:
         pytest.skip("SB3_DECAIRL_TEST_POSTGRES_URL is not set (.ci/run starts a PostgreSQL server and sets it)")
+    pytest.importorskip("rl_zoo3")
+    if not _zoo_takes_env_kwargs_from_configs():
+        pytest.skip("this rl-zoo3 passes the feeding entry's env_kwargs to the algorithm (2.2.1; the README says so)")
     pytest.importorskip("psycopg")
     import uuid
 
