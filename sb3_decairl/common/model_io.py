@@ -4,7 +4,9 @@ The members of a model zip are read in two ways only: JSON (``json.loads``; byte
 pickle say, are refused) and torch files loaded with ``torch.load(weights_only=True)`` (tensors and plain
 containers only; anything else is refused by torch). Every refusal is a ``ValueError`` that names the file and
 the member. Hyperparameters that are classes (activation functions, optimizers, the policy and rollout buffer
-classes) are stored by name and looked up in fixed tables on load, never imported from a name in the file.
+classes) are stored by name and looked up in fixed tables on load, never imported from a name in the file; the
+tables hold only what the package's trainers save. The settings of each format are checked against its schema
+(:mod:`sb3_decairl.common.model_schema`) as they are read, before anything is built from them.
 """
 
 from __future__ import annotations
@@ -65,13 +67,29 @@ def model_load_path(path: str | os.PathLike[str], kind: str = "model") -> pathli
     return target
 
 
-def read_json_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
+def read_json_member(archive: zipfile.ZipFile, member: str, path: str, check_schema: bool = True) -> Any:
     """The JSON content of ``member`` of ``archive`` (a ``ValueError`` naming ``path`` and ``member`` otherwise).
+
+    Settings whose ``format`` is one the package writes are checked against that format's schema
+    (:func:`~sb3_decairl.common.model_schema.check_model_config`) before they are returned, so no loader builds
+    anything from a field of the wrong type or range; this is where every trainer's ``load`` (through
+    :func:`read_model_file`) and ``LocalPolicy.load`` get the check.
 
     :param archive: the open zip
     :param member: the member's name
     :param path: the zip's path, for the messages
+    :param check_schema: check the settings against their format's schema
     """
+    content = _parse_json_member(archive, member, path)
+    if check_schema:
+        from sb3_decairl.common.model_schema import check_model_config
+
+        check_model_config(content, path, member)
+    return content
+
+
+def _parse_json_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
+    """The parsed JSON of ``member`` (see :func:`read_json_member`)."""
     raw = _read_member(archive, member, path)
     try:
         return json.loads(raw.decode("utf-8"))
@@ -279,8 +297,8 @@ def register_model_class(cls: type) -> type:
     """Let saved hyperparameters name ``cls`` (a policy or buffer class) by :func:`stable_class_name`; usable as a
     class decorator.
 
-    Loading looks classes up only in this table (and torch's modules and optimizers), never by importing a name
-    read from a file.
+    Loading looks classes up only in this table (and the few activations and optimizers of
+    :data:`ACTIVATION_CLASSES` and :data:`OPTIMIZER_CLASSES`), never by importing a name read from a file.
     """
     name = stable_class_name(cls)
     known = _MODEL_CLASSES.get(name)
@@ -290,31 +308,60 @@ def register_model_class(cls: type) -> type:
     return cls
 
 
+#: the activations a saved hyperparameter may name: SB3's and DecActorCriticPolicy's default (Tanh) and the ones the
+#: package offers by name (the reward nets' ``relu``/``tanh``/``elu``/``leaky_relu``/``silu``, the zoo's
+#: ``activation_fn`` choices); any other module (``torch.nn.Identity``, a container, a loss) is refused
+ACTIVATION_CLASSES: tuple[type[th.nn.Module], ...] = (th.nn.Tanh, th.nn.ReLU, th.nn.ELU, th.nn.LeakyReLU, th.nn.SiLU)
+#: the optimizers a saved hyperparameter may name: Adam, the one every trainer of the package builds (SB3's default)
+OPTIMIZER_CLASSES: tuple[type[th.optim.Optimizer], ...] = (th.optim.Adam,)
+
+#: the classes a saved value may name, by role (see :func:`allowed_class_names`)
+CLASS_ROLES = ("activation", "optimizer", "features_extractor", "policy", "rollout_buffer")
+
+
 def _class_tables() -> dict[str, type]:
-    """The classes a hyperparameter may name: torch activations and optimizers, SB3's feature extractors and the
-    classes registered with :func:`register_model_class`."""
-    from stable_baselines3.common import torch_layers
+    """The classes a hyperparameter may name: what the package's trainers save and nothing else (the activations
+    of :data:`ACTIVATION_CLASSES`, the optimizers of :data:`OPTIMIZER_CLASSES`, SB3's ``FlattenExtractor``, SB3's
+    PPO policy and buffer that SuperSuitPPO saves, and the classes registered with :func:`register_model_class`)."""
+    return {name: cls for role in CLASS_ROLES for name, cls in _classes_of(role).items()}
 
-    table: dict[str, type] = {}
-    for name in dir(th.nn):
-        obj = getattr(th.nn, name)
-        if isinstance(obj, type) and issubclass(obj, th.nn.Module):
-            table[f"torch.nn.{name}"] = obj
-    for name in dir(th.optim):
-        obj = getattr(th.optim, name)
-        if isinstance(obj, type) and issubclass(obj, th.optim.Optimizer):
-            table[f"torch.optim.{name}"] = obj
-    for name in ("FlattenExtractor", "NatureCNN", "CombinedExtractor"):
-        if hasattr(torch_layers, name):
-            table[f"stable_baselines3.common.torch_layers.{name}"] = getattr(torch_layers, name)
+
+def _classes_of(role: str) -> dict[str, type]:
+    """name -> class, for the classes of ``role`` a file may name."""
     from stable_baselines3.common.buffers import RolloutBuffer
-    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
+    from stable_baselines3.common.torch_layers import FlattenExtractor
 
-    # SB3 PPO's own (SuperSuitPPO saves its PPO this way)
-    table["stable_baselines3.common.policies.ActorCriticPolicy"] = ActorCriticPolicy
-    table["stable_baselines3.common.buffers.RolloutBuffer"] = RolloutBuffer
-    table.update(_MODEL_CLASSES)
-    return table
+    # the package's classes register when their modules are imported; a file may name any of them, so all are
+    # imported (a MAAIRL file read by DecAIRL.load must reach its own "holds a MAAIRL trainer" message)
+    import sb3_decairl.baselines  # noqa: F401
+    import sb3_decairl.dec_ppo.buffers  # noqa: F401
+    import sb3_decairl.dec_ppo.policies  # noqa: F401
+
+    if role == "activation":
+        return {f"torch.nn.{cls.__name__}": cls for cls in ACTIVATION_CLASSES}
+    if role == "optimizer":
+        return {f"torch.optim.{cls.__name__}": cls for cls in OPTIMIZER_CLASSES}
+    if role == "features_extractor":
+        # the package's policies slice the flat observation, so they take no other extractor
+        return {"stable_baselines3.common.torch_layers.FlattenExtractor": FlattenExtractor}
+    if role == "policy":
+        # SB3 PPO's own policy: SuperSuitPPO saves its PPO this way
+        known: dict[str, type] = {"stable_baselines3.common.policies.ActorCriticPolicy": ActorCriticPolicy}
+        return {**known, **{n: c for n, c in _MODEL_CLASSES.items() if issubclass(c, BasePolicy)}}
+    if role == "rollout_buffer":
+        known = {"stable_baselines3.common.buffers.RolloutBuffer": RolloutBuffer}
+        return {**known, **{n: c for n, c in _MODEL_CLASSES.items() if issubclass(c, RolloutBuffer)}}
+    raise ValueError(f"unknown class role {role!r}; one of {CLASS_ROLES}")
+
+
+def allowed_class_names(role: str | None = None) -> list[str]:
+    """The class names a model file may hold, for one role (``"activation"``, ``"optimizer"``,
+    ``"features_extractor"``, ``"policy"``, ``"rollout_buffer"``) or for all (``None``), sorted.
+
+    :param role: the role, or ``None``
+    """
+    return sorted(_class_tables() if role is None else _classes_of(role))
 
 
 def _class_name(cls: type) -> str | None:
@@ -397,8 +444,8 @@ def value_to_json(value: Any, name: str) -> Any:
         known = _class_name(value)
         if known is None:
             raise ValueError(
-                f"{name}: the class {value.__module__}.{value.__qualname__} cannot be saved by name (known: torch.nn "
-                "modules, torch.optim optimizers, SB3 feature extractors, DecActorCriticPolicy, DecRolloutBuffer)"
+                f"{name}: the class {value.__module__}.{value.__qualname__} cannot be saved by name; a model file "
+                f"of this package may name only {allowed_class_names()}"
             )
         return {"__class__": known}
     raise ValueError(f"{name}: a {type(value).__name__} cannot be saved as JSON")
@@ -419,7 +466,8 @@ def value_from_json(data: Any, name: str) -> Any:
         saved = data["__class__"]
         saved = CLASS_NAME_ALIASES.get(saved, saved) if isinstance(saved, str) else saved
         if not isinstance(saved, str) or saved not in table:
-            raise ValueError(f"{name}: unknown class {data['__class__']!r}")
+            raise ValueError(f"{name}: unknown class {data['__class__']!r}; a model file of this package may name "
+                             f"only {sorted(table)}")
         return table[saved]
     if "__float__" in data:
         return float(data["__float__"])

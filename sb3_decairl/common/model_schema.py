@@ -1,0 +1,629 @@
+"""What the JSON member of each model file the package writes may hold: one schema per file format, checked when the
+member is read, before anything is built from it.
+
+:func:`~sb3_decairl.common.model_io.read_json_member` (hence every trainer's ``load`` through
+:func:`~sb3_decairl.common.model_io.read_model_file`, and ``LocalPolicy.load``) calls :func:`check_model_config`
+on each settings object whose ``format`` names one of :data:`SCHEMAS`. Every field gets its type and range checked
+(``num_timesteps`` an int >= 0, ``bc_done`` a real bool, a learning rate a finite number >= 0, a seed an int or
+null, hidden sizes lists of positive ints, activations and ``gen_reward`` from the short lists the package
+writes, classes only from the table of :func:`~sb3_decairl.common.model_io.allowed_class_names`), and top-level
+keys the format never holds are refused. A failure is a ``ValueError`` naming the file, the member and the field::
+
+    'm.zip': member 'dec_airl.json': field 'generator.counters.num_timesteps' must be an int >= 0, got -1000
+
+Fields that files of earlier versions lack and the loaders default (``config.get("x", default)``) are optional.
+Parts that a reader of their own already checks field by field (the agent layout: ``AgentLayout.from_dict``; the
+random states: numpy's and Python's ``setstate``) are only required to have the right shape here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+#: activation names the reward nets and discriminators write (``reward_nets.activation_name``)
+REWARD_NET_ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu", "silu")
+#: generator rewards DecAIRL and SuperSuitPPO write (``dec_airl.airl.GEN_REWARDS``)
+GEN_REWARDS = ("airl", "softplus", "shaped")
+#: what a DecActorCriticPolicy's actors read (``dec_ppo.policies.ACTOR_OBS_CHOICES``)
+ACTOR_OBS = ("local", "global")
+#: seeds as numpy and SB3's ``set_random_seed`` take them
+MAX_SEED = 2**32 - 1
+#: the widest hidden layer a file may describe: the nets are built (and their weights initialised) before the tensors
+#: are compared with them, so a hand-edited width of 10**6 would allocate terabytes before any shape check; the
+#: package's nets are 64 to 256 wide
+MAX_HIDDEN_SIZE = 16384
+
+
+class _Invalid(Exception):
+    """A field that does not have its schema's type or range (turned into the ``ValueError`` naming the file)."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(field, message)
+        self.field = field
+        self.message = message
+
+
+def _shown(value: Any) -> str:
+    """``value`` for a message, cut short (a hand-edited file can hold a huge list where a number belongs)."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _join(field: str, key: str | int) -> str:
+    if isinstance(key, int):
+        return f"{field}[{key}]"
+    return f"{field}.{key}" if field else key
+
+
+class Spec:
+    """A field's type and range: :meth:`check` raises :class:`_Invalid` naming the field when ``value`` breaks it.
+
+    :param expected: what the field must be, as the message says it (``"an int >= 0"``)
+    """
+
+    expected = "a value"
+
+    def check(self, value: Any, field: str) -> None:
+        """Refuse ``value`` unless it fits.
+
+        :param value: the JSON value
+        :param field: its dotted name in the member
+        """
+        if not self.accepts(value):
+            raise _Invalid(field, f"must be {self.expected}, got {_shown(value)}")
+
+    def accepts(self, value: Any) -> bool:
+        """Whether ``value`` fits (specs with fields of their own override :meth:`check` instead)."""
+        return True
+
+
+def _range_text(minimum: float | None, maximum: float | None, strict: bool = False) -> str:
+    def shown(bound: float) -> str:
+        return str(bound) if isinstance(bound, int) else f"{bound:g}"
+
+    if minimum is not None and maximum is not None:
+        return f" in {'(' if strict else '['}{shown(minimum)}, {shown(maximum)}]"
+    if minimum is not None:
+        return f" {'>' if strict else '>='} {shown(minimum)}"
+    if maximum is not None:
+        return f" <= {shown(maximum)}"
+    return ""
+
+
+class Int(Spec):
+    """An int (not a bool, not ``6.0``) in ``[minimum, maximum]``.
+
+    :param minimum: the smallest value (``None``: no bound)
+    :param maximum: the largest value (``None``: no bound)
+    """
+
+    def __init__(self, minimum: int | None = None, maximum: int | None = None) -> None:
+        self.minimum, self.maximum = minimum, maximum
+        self.expected = "an int" + _range_text(minimum, maximum)
+
+    def accepts(self, value: Any) -> bool:  # noqa: D102
+        return (isinstance(value, int) and not isinstance(value, bool)
+                and (self.minimum is None or value >= self.minimum) and (self.maximum is None or value <= self.maximum))
+
+
+class Real(Spec):
+    """A finite number (an int or a float, not a bool) in ``[minimum, maximum]``.
+
+    :param minimum: the smallest value (``None``: no bound)
+    :param maximum: the largest value (``None``: no bound)
+    :param strict: the minimum itself is refused (``> minimum``)
+    :param allow_inf: ``+inf`` (written as ``{"__float__": "inf"}``) is accepted too, where it means "no limit"
+    """
+
+    def __init__(self, minimum: float | None = None, maximum: float | None = None, strict: bool = False,
+                 allow_inf: bool = False) -> None:
+        self.minimum, self.maximum, self.strict, self.allow_inf = minimum, maximum, strict, allow_inf
+        self.expected = "a finite number" + _range_text(minimum, maximum, strict) + (" or inf" if allow_inf else "")
+
+    def accepts(self, value: Any) -> bool:  # noqa: D102
+        if self.allow_inf and value == {"__float__": "inf"}:
+            return True
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return False
+        try:
+            number = float(value)
+        except OverflowError:  # an int too large for a float
+            return False
+        if not math.isfinite(number):
+            return False
+        if self.minimum is not None and (number <= self.minimum if self.strict else number < self.minimum):
+            return False
+        return self.maximum is None or number <= self.maximum
+
+
+class Bool(Spec):
+    """``true`` or ``false`` (the string ``"no"`` or the number ``0`` are refused, not read as truth values)."""
+
+    expected = "true or false"
+
+    def accepts(self, value: Any) -> bool:  # noqa: D102
+        return isinstance(value, bool)
+
+
+class Text(Spec):
+    """A non-empty string, one of ``choices`` when given.
+
+    :param choices: the allowed strings (``None``: any non-empty string)
+    """
+
+    def __init__(self, choices: Sequence[str] | None = None) -> None:
+        self.choices = None if choices is None else tuple(choices)
+        self.expected = "a non-empty string" if choices is None else f"one of {list(self.choices)}"
+
+    def accepts(self, value: Any) -> bool:  # noqa: D102
+        return isinstance(value, str) and bool(value) and (self.choices is None or value in self.choices)
+
+
+class Nullable(Spec):
+    """``null`` or what ``inner`` accepts.
+
+    :param inner: the spec of a value that is not null
+    """
+
+    def __init__(self, inner: Spec) -> None:
+        self.inner = inner
+        self.expected = f"null or {inner.expected}"
+
+    def check(self, value: Any, field: str) -> None:  # noqa: D102
+        if value is None:
+            return
+        try:
+            self.inner.check(value, field)
+        except _Invalid as invalid:
+            if invalid.field != field:  # a field inside the value: its own message names it
+                raise
+            message = invalid.message  # the inner spec's own words (a class list, a range), null added
+            raise _Invalid(field, "must be null or " + message[len("must "):].removeprefix("be ")
+                           if message.startswith("must ") else message) from None
+
+
+class ListOf(Spec):
+    """A list of ``item``, of ``min_len`` to ``max_len`` entries.
+
+    :param item: the spec of each entry
+    :param min_len: the fewest entries
+    :param max_len: the most entries (``None``: no bound)
+    """
+
+    def __init__(self, item: Spec, min_len: int = 0, max_len: int | None = None) -> None:
+        self.item, self.min_len, self.max_len = item, min_len, max_len
+        count = f"{min_len}" if max_len == min_len else f"{min_len} or more" if max_len is None else f"{min_len} to {max_len}"
+        self.expected = f"a list of {count} entries, each {item.expected}"
+
+    def check(self, value: Any, field: str) -> None:  # noqa: D102
+        if not isinstance(value, list) or len(value) < self.min_len or (self.max_len is not None and len(value) > self.max_len):
+            raise _Invalid(field, f"must be {self.expected}, got {_shown(value)}")
+        for index, item in enumerate(value):
+            self.item.check(item, _join(field, index))
+
+
+class RealArray(Spec):
+    """A number, or a list of them nested to any depth (a ``Box`` bound): finite, or infinite where ``allow_inf``.
+
+    :param allow_inf: ``-inf`` and ``inf`` accepted (unbounded ``Box`` dimensions)
+    """
+
+    def __init__(self, allow_inf: bool = False) -> None:
+        self.allow_inf = allow_inf
+        self.expected = "numbers" + ("" if allow_inf else " (finite)") + " or lists of them"
+
+    def check(self, value: Any, field: str) -> None:  # noqa: D102
+        # iterative, so that a list nested ten thousand deep is refused without a RecursionError
+        stack = [value]
+        while stack:
+            item = stack.pop()
+            if isinstance(item, list):
+                stack.extend(item)
+            elif not self._number(item):
+                raise _Invalid(field, f"must be {self.expected}, got {_shown(item)}")
+
+    def _number(self, item: Any) -> bool:
+        if isinstance(item, bool) or not isinstance(item, (int, float)):
+            return False
+        try:
+            number = float(item)
+        except OverflowError:  # an int too large for a float
+            return False
+        return not math.isnan(number) and (self.allow_inf or math.isfinite(number))
+
+
+class Object(Spec):
+    """An object with string keys, each value ``value`` (any JSON value when ``None``).
+
+    :param value: the spec of each value
+    """
+
+    def __init__(self, value: Spec | None = None) -> None:
+        self.value = value
+        self.expected = "an object" + ("" if value is None else f" of {value.expected}")
+
+    def check(self, value: Any, field: str) -> None:  # noqa: D102
+        if not isinstance(value, dict):
+            raise _Invalid(field, f"must be {self.expected}, got {_shown(value)}")
+        if self.value is not None:
+            for key, item in value.items():
+                self.value.check(item, _join(field, key))
+
+
+class Record(Spec):
+    """An object with the keys ``required``, any of ``optional``, and no others unless ``extra``.
+
+    :param required: key -> spec, keys that must be there
+    :param optional: key -> spec, keys that may be missing (files of earlier versions, defaults in the loaders)
+    :param extra: other keys accepted as they are (checked by whatever reads them)
+    """
+
+    def __init__(self, required: Mapping[str, Spec], optional: Mapping[str, Spec] | None = None, extra: bool = False) -> None:
+        self.required, self.optional, self.extra = dict(required), dict(optional or {}), extra
+        self.expected = f"an object with the keys {sorted(self.required)}"
+
+    def check(self, value: Any, field: str) -> None:  # noqa: D102
+        if not isinstance(value, dict):
+            raise _Invalid(field, f"must be {self.expected}, got {_shown(value)}")
+        missing = [key for key in self.required if key not in value]
+        if missing:
+            raise _Invalid(_join(field, missing[0]), "is missing (every file of this format has it)")
+        unknown = sorted(str(key) for key in value if key not in self.required and key not in self.optional)
+        if unknown and not self.extra:
+            raise _Invalid(field, f"has key(s) {unknown} that this format never holds (allowed: "
+                                  f"{sorted({*self.required, *self.optional})})")
+        for key, spec in {**self.required, **self.optional}.items():
+            if key in value:
+                spec.check(value[key], _join(field, key))
+
+
+class OneOf(Spec):
+    """What one of ``options`` accepts (the first whose check passes).
+
+    :param options: the specs tried in turn
+    :param expected: what the field must be, for the message
+    """
+
+    def __init__(self, *options: Spec, expected: str) -> None:
+        self.options = options
+        self.expected = expected
+
+    def check(self, value: Any, field: str) -> None:  # noqa: D102
+        for option in self.options:
+            try:
+                option.check(value, field)
+                return
+            except _Invalid:
+                continue
+        raise _Invalid(field, f"must be {self.expected}, got {_shown(value)}")
+
+
+class Wrapped(Spec):
+    """``{"<key>": inner}``, the form :func:`~sb3_decairl.common.model_io.value_to_json` gives tuples, layouts, ...
+
+    :param key: the one key (``"__tuple__"``, ``"__agent_layout__"``, ``"__schedule__"``)
+    :param inner: the spec of its value
+    """
+
+    def __init__(self, key: str, inner: Spec) -> None:
+        self.key, self.inner = key, inner
+        self.expected = f"{{{key!r}: {inner.expected}}}"
+
+    def check(self, value: Any, field: str) -> None:  # noqa: D102
+        if not isinstance(value, dict) or set(value) != {self.key}:
+            raise _Invalid(field, f"must be {self.expected}, got {_shown(value)}")
+        self.inner.check(value[self.key], field)
+
+
+class ClassName(Spec):
+    """``{"__class__": name}`` naming a class of ``role`` (see :func:`~sb3_decairl.common.model_io.allowed_class_names`):
+    the name, or an earlier name of it in ``CLASS_NAME_ALIASES``, must be in the role's list.
+
+    :param role: ``"activation"``, ``"optimizer"``, ``"features_extractor"``, ``"policy"`` or ``"rollout_buffer"``
+    """
+
+    def __init__(self, role: str) -> None:
+        self.role = role
+        self.expected = f'{{"__class__": <a {role} class name>}}'
+
+    def check(self, value: Any, field: str) -> None:  # noqa: D102
+        from sb3_decairl.common.model_io import CLASS_NAME_ALIASES, allowed_class_names
+
+        allowed = allowed_class_names(self.role)
+        name = value.get("__class__") if isinstance(value, dict) and set(value) == {"__class__"} else None
+        stable = CLASS_NAME_ALIASES.get(name, name) if isinstance(name, str) else None
+        if stable not in allowed:
+            raise _Invalid(field, f'must be {{"__class__": name}} with name one of the {self.role} classes {allowed}, '
+                                  f"got {_shown(value)}")
+
+
+def _hidden_sizes() -> ListOf:
+    return ListOf(Int(1, MAX_HIDDEN_SIZE))
+
+
+def _schedule(minimum: float | None) -> Spec:
+    """A learning-rate or clip-range value: a number, or a sampled schedule (``model_io.schedule_to_json``)."""
+    number = Real(minimum)
+    return OneOf(number, Wrapped("__schedule__", ListOf(number, min_len=2)),
+                 expected=f"{number.expected}, or {{'__schedule__': [2 or more such numbers]}}")
+
+
+SEED = Nullable(Int(0, MAX_SEED))
+LAYOUT = Object()  # every field is checked by AgentLayout.from_dict, which names it
+LAYOUT_VALUE = Wrapped("__agent_layout__", LAYOUT)
+_NET_ARCH = OneOf(_hidden_sizes(), Record({}, {"pi": _hidden_sizes(), "vf": _hidden_sizes()}),
+                  expected=f"a list of ints in [1, {MAX_HIDDEN_SIZE}] or {{'pi': [...], 'vf': [...]}} of them")
+_OPTIMIZER_KWARGS = Object(OneOf(Real(), Bool(), Wrapped("__tuple__", ListOf(Real())), Nullable(Bool()),
+                                   expected="a finite number, true/false, null or a tuple of finite numbers"))
+SPACE = OneOf(
+    Record({"type": Text(("Box",)), "low": RealArray(allow_inf=True), "high": RealArray(allow_inf=True),
+            "shape": ListOf(Int(0)), "dtype": Text()}),
+    Record({"type": Text(("Discrete",)), "n": Int(1)}, {"start": Int()}),
+    Record({"type": Text(("MultiDiscrete",)), "nvec": RealArray()}),
+    expected="a Box, Discrete or MultiDiscrete space as model_io.space_to_json writes it",
+)
+
+#: ``policy_kwargs`` keys of SB3's ActorCriticPolicy and the package's policies; others go to the policy class, whose
+#: constructor refuses what it does not take
+POLICY_KWARGS = Nullable(Record({}, {
+    "net_arch": _NET_ARCH,
+    "activation_fn": ClassName("activation"),
+    "ortho_init": Bool(),
+    "use_sde": Bool(),
+    "log_std_init": Real(),
+    "full_std": Bool(),
+    "use_expln": Bool(),
+    "squash_output": Bool(),
+    "features_extractor_class": ClassName("features_extractor"),
+    "features_extractor_kwargs": Nullable(Object()),
+    "share_features_extractor": Bool(),
+    "normalize_images": Bool(),
+    "optimizer_class": ClassName("optimizer"),
+    "optimizer_kwargs": Nullable(_OPTIMIZER_KWARGS),
+    "agent_layout": LAYOUT_VALUE,
+    "actor_obs": Text(ACTOR_OBS),
+    "share_parameters": Bool(),
+    "group_actors": Nullable(Bool()),
+    "latent": Object(),  # CoGAILPolicy: LatentCodeLayout.from_dict reads it
+    "recognition_hidden": Int(1, MAX_HIDDEN_SIZE),
+}, extra=True))
+
+
+def generator_spec(learning_rate: Spec | None = None) -> Record:
+    """A DecPPO (or SB3 PPO) as ``json_state.dec_ppo_to_json`` writes it.
+
+    :param learning_rate: the spec of ``hyperparameters.learning_rate`` (default: a finite number >= 0 or a schedule)
+    """
+    hyperparameters = Record({}, {
+        "learning_rate": learning_rate or _schedule(0.0),
+        "n_steps": Int(1),
+        "batch_size": Int(1),
+        "n_epochs": Int(1),
+        "gamma": Real(0.0, 1.0),
+        "gae_lambda": Real(0.0, 1.0),
+        "clip_range": _schedule(0.0),
+        "clip_range_vf": Nullable(_schedule(0.0)),
+        "normalize_advantage": Bool(),
+        "ent_coef": Real(),
+        "vf_coef": Real(0.0),
+        "max_grad_norm": Real(0.0, allow_inf=True),
+        "use_sde": Bool(),
+        "sde_sample_freq": Int(-1),
+        "rollout_buffer_class": Nullable(ClassName("rollout_buffer")),
+        "rollout_buffer_kwargs": Nullable(Object()),
+        "target_kl": Nullable(Real(0.0, strict=True)),
+        "stats_window_size": Int(1),
+        "tensorboard_log": Nullable(Text()),
+        "policy_kwargs": POLICY_KWARGS,
+        "verbose": Int(0, 2),
+        "seed": SEED,
+    }, extra=True)  # others are refused by dec_ppo_from_json, which knows this SB3's PPO arguments
+    return Record(
+        {
+            "policy_class": ClassName("policy"),
+            "hyperparameters": hyperparameters,
+            "observation_space": SPACE,
+            "action_space": SPACE,
+            "n_envs": Int(1),
+            "counters": Record({
+                "num_timesteps": Int(0),
+                "_total_timesteps": Int(0),
+                "_num_timesteps_at_start": Int(0),
+                "_n_updates": Int(0),
+                "_episode_num": Int(0),
+                # below 0 once training ran past its planned total (the committed models have -0.001)
+                "_current_progress_remaining": Real(),
+            }),
+        },
+        {"ep_info_buffer": ListOf(Record({}, {"r": Real(), "l": Real(0.0), "t": Real(0.0)}))},
+    )
+
+
+def _reward_net_spec() -> Record:
+    return Record({
+        "hid_sizes": _hidden_sizes(),
+        "potential_hid_sizes": Nullable(_hidden_sizes()),
+        "activation": Text(REWARD_NET_ACTIVATIONS),
+        "normalize_input": Bool(),
+        "gamma": Real(0.0, 1.0),
+    })
+
+
+_OBS_NORMALIZATION = Nullable(Record({
+    "mean": ListOf(Real()), "var": ListOf(Real(0.0)), "count": Real(0.0), "clip_obs": Real(0.0, strict=True),
+    "epsilon": Real(0.0, strict=True), "training": Bool(),
+}))
+_LEARNING_RATE = Real(0.0)
+
+DEC_AIRL = Record(
+    {
+        "format": Text(),
+        "demo_batch_size": Int(1),
+        "n_disc_updates_per_round": Int(0),  # BC has none
+        "disc_lr": _LEARNING_RATE,
+        "gen_reward": Text(GEN_REWARDS),
+        "seed": SEED,
+        "reward_net": _reward_net_spec(),
+        "layout": LAYOUT,
+        "generator": generator_spec(),
+        # numpy's and Python's setstate check the states themselves
+        "random_state": Record({"demo_sampling": Object(), "numpy_global": ListOf(Spec()), "python_global": ListOf(Spec())}),
+    },
+    {
+        # a trainer class of the DecAIRL family (the loaders compare it with their own class's name)
+        "algorithm": Text(),
+        "bc_epochs": Int(0),
+        "bc_batch_size": Int(1),
+        "bc_lr": _LEARNING_RATE,
+        "bc_done": Bool(),
+        "freeze_obs_stats": Bool(),
+        "normalize_gen_reward": Bool(),
+        "gen_reward_stats": Nullable(Record({"mean": Real(), "var": Real(0.0), "count": Real(0.0)})),
+        "actor_warmup_steps": Int(0),
+        "warmup_learning_rate": Nullable(_LEARNING_RATE),
+        "obs_normalization": _OBS_NORMALIZATION,
+    },
+)
+
+CO_GAIL = Record(
+    {
+        "format": Text(),
+        "latent": Record({"layout": LAYOUT, "code_size": Int(1), "code_agent": Text()}),
+        "discriminator": Record({"hid_sizes": _hidden_sizes(), "activation": Text(REWARD_NET_ACTIVATIONS),
+                                 "normalize_input": Bool()}),
+        "demo_batch_size": Int(1),
+        "disc_epochs": Int(0),
+        "disc_warmup_rounds": Int(0),
+        "disc_warmup_epochs": Int(0),
+        "disc_lr": _LEARNING_RATE,
+        "grad_penalty": Real(0.0),
+        "seed": SEED,
+        "bc_epochs": Int(0),
+        "bc_batch_size": Int(1),
+        "bc_lr": _LEARNING_RATE,
+        "bc_done": Bool(),
+        "n_rounds": Int(0),
+        # the learning rate is checked by _check_co_gail_learning_rate, which knows learning_rate_decay_from
+        "generator": generator_spec(learning_rate=OneOf(Real(), Wrapped("__schedule__", ListOf(Real(0.0), min_len=2)),
+                                                        expected="a finite number or a schedule")),
+        "code_coef": Real(0.0),
+        "inv_coef": Real(0.0),
+    },
+    {"learning_rate_decay_from": Nullable(_LEARNING_RATE)},  # files written before schedules were saved as such
+)
+
+BC = Record(
+    {"format": Text(), "seed": SEED, "layout": LAYOUT, "generator": generator_spec()},
+    {
+        "algorithm": Text(),
+        "bc_batch_size": Int(1),
+        "bc_lr": _LEARNING_RATE,
+        "bc_done": Bool(),
+        "obs_normalization": _OBS_NORMALIZATION,
+    },
+)
+
+SUPERSUIT_PPO = Record(
+    {
+        "format": Text(),
+        "n_copies": Int(1),
+        "demo_batch_size": Int(1),
+        "n_disc_updates_per_round": Int(0),
+        "disc_lr": _LEARNING_RATE,
+        "gen_reward": Text(GEN_REWARDS),
+        "reward_hid_sizes": _hidden_sizes(),
+        "seed": SEED,
+        "layout": LAYOUT,
+        "ppo": generator_spec(),
+    },
+    # looked up in gymnasium's registry by supersuit_ppo._registered_env_id, which refuses anything else by name
+    {"env_id": Spec()},
+)
+
+
+def _local_policy_activations() -> tuple[str, ...]:
+    """The ``torch.nn`` class names a LocalPolicy file may name (``LocalPolicy`` builds ``getattr(nn, name)``)."""
+    from sb3_decairl.common.model_io import ACTIVATION_CLASSES
+
+    return tuple(cls.__name__ for cls in ACTIVATION_CLASSES)
+
+
+LOCAL_POLICY = Record({
+    "format": Text(),
+    "config": Record(
+        {
+            "agent": Text(),
+            "input_dim": Int(1),
+            "actor_obs": Text(ACTOR_OBS),
+            "agent_id": Nullable(ListOf(Int(0), min_len=2, max_len=2)),  # [position in its group, group size]
+            "pi_arch": _hidden_sizes(),
+            "activation_fn": Text(_local_policy_activations()),
+            "action_space": OneOf(Record({"n": Int(1)}), Record({"low": ListOf(Real()), "high": ListOf(Real())}),
+                                  expected="{'n': int >= 1} or {'low': [...], 'high': [...]} of finite numbers"),
+            "use_sde": Bool(),
+            "dist_kwargs": Object(OneOf(Bool(), Real(), expected="true/false or a finite number")),
+        },
+        {"obs_norm": Nullable(Record({"clip_obs": Real(0.0, strict=True), "epsilon": Real(0.0)}))},
+    ),
+})
+
+
+def _check_co_gail_learning_rate(config: dict[str, Any]) -> None:
+    """A CoGAIL file's generator learning rate is >= 0, except in files with ``learning_rate_decay_from``: there the
+    stored constant is the decay's last value, replaced on load by the decay, and may have run below 0 (the
+    committed ``feeding_co_gail.zip`` holds -1.2e-06)."""
+    if config.get("learning_rate_decay_from") is None:
+        _schedule(0.0).check(config["generator"]["hyperparameters"].get("learning_rate", 0.0),
+                             "generator.hyperparameters.learning_rate")
+
+
+def _check_rollout_size(generator_field: str) -> Callable[[dict[str, Any]], None]:
+    """SB3's PPO asserts (an ``AssertionError``, not a ``ValueError``) that a rollout has more than one step when
+    advantages are normalized."""
+    def check(config: dict[str, Any]) -> None:
+        generator = config[generator_field]
+        hyper = generator["hyperparameters"]
+        if hyper.get("normalize_advantage", True) and hyper.get("n_steps", 2048) * generator["n_envs"] <= 1:
+            raise _Invalid(f"{generator_field}.hyperparameters.n_steps",
+                           f"times n_envs must be > 1 with normalize_advantage, got {hyper.get('n_steps', 2048)}")
+    return check
+
+
+#: format -> (schema of the member, checks across fields run after it)
+SCHEMAS: dict[str, tuple[Record, tuple[Callable[[dict[str, Any]], None], ...]]] = {
+    "sb3_decairl.DecAIRL/2": (DEC_AIRL, (_check_rollout_size("generator"),)),
+    "sb3_decairl.BC/1": (BC, (_check_rollout_size("generator"),)),
+    "sb3_decairl.CoGAIL/1": (CO_GAIL, (_check_rollout_size("generator"), _check_co_gail_learning_rate)),
+    "sb3_decairl.SuperSuitPPO/1": (SUPERSUIT_PPO, (_check_rollout_size("ppo"),)),
+    "sb3_decairl.LocalPolicy/2": (LOCAL_POLICY, ()),
+}
+
+
+def check_model_config(config: Any, path: str, member: str) -> None:
+    """Refuse a settings object that breaks its format's schema (see the module docstring); settings of a format
+    without a schema (an earlier format, another class's file) are left to the caller, which refuses or reads them.
+
+    :param config: the parsed JSON member
+    :param path: the file, for the messages
+    :param member: the member, for the messages
+    :raises ValueError: naming ``path``, ``member`` and the field
+    """
+    if not isinstance(config, dict):
+        return
+    fmt = config.get("format")
+    schema = SCHEMAS.get(fmt) if isinstance(fmt, str) else None
+    if schema is None:
+        return
+    record, cross_checks = schema
+    unknown = sorted(str(key) for key in config if key not in record.required and key not in record.optional)
+    if unknown:
+        raise ValueError(f"{path!r}: member {member!r}: top-level key(s) {unknown} are not fields of a {fmt} file "
+                         "(a file this package writes never holds them); refused")
+    try:
+        record.check(config, "")
+        for check in cross_checks:
+            check(config)
+    except _Invalid as invalid:
+        raise ValueError(f"{path!r}: member {member!r}: field {invalid.field!r} {invalid.message}") from None
