@@ -6,6 +6,7 @@ Run ``sb3-decairl COMMAND --help`` for the options of each command.
 from __future__ import annotations
 
 import argparse
+import io
 import math
 import os
 import pathlib
@@ -41,8 +42,9 @@ class _Parser(argparse.ArgumentParser):
 
 # ---------------------------------------------------------------------- option values
 def _number(kind: Callable[[str], Any], low: float | None = None, high: float | None = None,
-            low_open: bool = False, what: str = "") -> Callable[[str], Any]:
-    """An argparse ``type`` for a finite number within ``[low, high]`` (``(low, high]`` with ``low_open``)."""
+            low_open: bool = False, what: str = "", high_open: bool = False) -> Callable[[str], Any]:
+    """An argparse ``type`` for a finite number within ``[low, high]`` (open at ``low`` with ``low_open``, at
+    ``high`` with ``high_open``)."""
 
     def parse(text: str) -> Any:
         try:
@@ -52,7 +54,7 @@ def _number(kind: Callable[[str], Any], low: float | None = None, high: float | 
         if not math.isfinite(value):
             raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
         too_low = low is not None and (value <= low if low_open else value < low)
-        too_high = high is not None and value > high
+        too_high = high is not None and (value >= high if high_open else value > high)
         if too_low or too_high:
             raise argparse.ArgumentTypeError(f"{text!r} is out of range: {what}")
         return value
@@ -71,6 +73,15 @@ VERBOSE = _number(int, 0, 2, what="must be 0, 1 or 2")
 INTERRUPTED = 130
 PROBABILITY = _number(float, 0.0, 1.0, what="must be in [0, 1]")
 FRACTION = _number(float, 0.0, 1.0, low_open=True, what="must be in (0, 1]")
+#: the quickstart's model selection holds out whole episodes and trains on the others (JointDemos.split_episodes):
+#: at least one episode on each side, so the fraction lies strictly between 0 and 1, and the recording needs at
+#: least 2 episodes, which 2 pairs give (the onion line records 8 copies at once, each pair of the first step its
+#: own episode)
+HELD_OUT = _number(float, 0.0, 1.0, low_open=True, high_open=True,
+                   what="must be in (0, 1): some episodes are held out for model selection, the others trained on")
+QUICKSTART_PAIRS = _number(int, 2, 10**7, what="must be an integer in [2, 1e7]: the quickstart holds out whole "
+                                               "episodes for model selection and trains on the rest, so it needs at "
+                                               "least 2 episodes, which takes 2 pairs")
 
 
 def check_input_file(path: str, what: str) -> None:
@@ -151,12 +162,21 @@ def check_output_dir(path: str, what: str) -> None:
         raise UsageError(f"{what} {path!r} cannot be written ({str(existing)!r} is not a writable directory)")
 
 
-def _recovery_path(path: pathlib.Path) -> pathlib.Path:
-    """A new file for a result that could not be written to ``path``: ``<stem>.recovered<suffix>`` in the
-    current folder (or the temporary folder when that is not writable), numbered when taken."""
-    for folder in (pathlib.Path.cwd(), pathlib.Path(tempfile.gettempdir())):
-        if os.access(folder, os.W_OK | os.X_OK):
-            break
+def recovery_folders() -> list[pathlib.Path]:
+    """Where a result that could not be written where asked goes, in turn: the current folder, then the system's
+    temporary folder (once, when they are the same)."""
+    folders = []
+    try:
+        folders.append(pathlib.Path.cwd().resolve())
+    except OSError:  # the current folder was removed meanwhile
+        pass
+    temporary = pathlib.Path(tempfile.gettempdir()).resolve()
+    return folders + ([temporary] if temporary not in folders else [])
+
+
+def _recovery_path(path: pathlib.Path, folder: pathlib.Path) -> pathlib.Path:
+    """A new file in ``folder`` for a result that could not be written to ``path``: ``<stem>.recovered<suffix>``,
+    numbered when taken (an earlier recovery is never replaced)."""
     candidate = folder / f"{path.stem}.recovered{path.suffix}"
     number = 1
     while candidate.exists():
@@ -165,17 +185,53 @@ def _recovery_path(path: pathlib.Path) -> pathlib.Path:
     return candidate
 
 
+def _write_to_a_recovery_folder(
+    write: Callable[[pathlib.Path], None], path: pathlib.Path
+) -> tuple[pathlib.Path | None, list[str]]:
+    """``write`` to the first of :func:`recovery_folders` where it succeeds.
+
+    The folders are tried by writing, not by ``os.access`` alone: a full disk, a read-only mount or a root user
+    (whom ``os.access`` always answers yes) make the answer of ``os.access`` wrong.
+
+    :param write: writes the result to the path it is given
+    :param path: the path that failed (the recovery file is named after it, see :func:`_recovery_path`)
+    :return: the path written (``None`` when no folder took it) and, for the message, why each folder failed
+    """
+    failures = []
+    for folder in recovery_folders():
+        target = _recovery_path(path, folder)
+        if not os.access(folder, os.W_OK | os.X_OK):
+            failures.append(f"{str(folder)!r} is not writable")
+            continue
+        try:
+            write(target)
+            return target, failures
+        except OSError as error:
+            failures.append(f"{str(target)!r}: {error.strerror or error}")
+    return None, failures
+
+
 def _write_or_recover(write: Callable[[pathlib.Path], None], path: pathlib.Path, what: str) -> pathlib.Path:
-    """``write(path)``; when that fails, ``write`` to a recovery path, say so on stderr and raise
-    ``SystemExit(1)`` after the caller's work is kept."""
+    """``write(path)``; when that fails, ``write`` to a recovery path (the current folder, then the temporary
+    folder), say on stderr in one line which path was written and raise ``SystemExit(1)``, the caller's work kept.
+
+    :param write: writes the result to the path it is given
+    :param path: where the result is asked for
+    :param what: the result, for the message
+    :return: ``path``, when it was written
+    """
     try:
         write(path)
         return path
     except OSError as error:
-        fallback = _recovery_path(path)
-        write(fallback)
-        print(f"sb3-decairl: error: could not write {what} to {str(path)!r} ({error.strerror or error}); "
-              f"it was saved to {str(fallback)!r} instead", file=sys.stderr)
+        fallback, failures = _write_to_a_recovery_folder(write, path)
+        reason = error.strerror or str(error)
+        if fallback is None:
+            print(f"sb3-decairl: error: could not write {what} to {str(path)!r} ({reason}), nor to the current or "
+                  f"the temporary folder ({'; '.join(failures)}); it is lost", file=sys.stderr)
+        else:
+            print(f"sb3-decairl: error: could not write {what} to {str(path)!r} ({reason}); it was saved to "
+                  f"{str(fallback)!r} instead", file=sys.stderr)
         raise SystemExit(OUTPUT_ERROR) from None
 
 
@@ -321,12 +377,16 @@ class TrainingInterrupted(Exception):
 def _save_interrupted(trainer: Any, path: pathlib.Path, command: str) -> NoReturn:
     """Save an interrupted run's trainer beside ``path`` (``<stem>.interrupted<suffix>``, or the recovery folders when
     that cannot be written), say where in one line and exit with status 130."""
-    target = path.with_name(f"{path.stem}.interrupted{path.suffix}")
+    target: pathlib.Path | None = path.with_name(f"{path.stem}.interrupted{path.suffix}")
     try:
         trainer.save(target)
     except OSError:
-        target = _recovery_path(target)
-        trainer.save(target)
+        target, failures = _write_to_a_recovery_folder(trainer.save, target)
+        if target is None:
+            print(f"sb3-decairl {command}: interrupted after {trainer.num_timesteps} steps; the model so far could "
+                  f"not be saved beside {str(path)!r} nor in the current or the temporary folder "
+                  f"({'; '.join(failures)})", file=sys.stderr)
+            raise SystemExit(INTERRUPTED) from None
     print(f"sb3-decairl {command}: interrupted after {trainer.num_timesteps} steps; the model so far was saved to "
           f"{str(target)!r}", file=sys.stderr)
     raise SystemExit(INTERRUPTED)
@@ -474,8 +534,16 @@ def _plot_lba(
     ax.legend(fontsize=8, loc="lower right")
     ax.set_title("Dec-AIRL on the onion line")
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    from sb3_decairl.common.files import atomic_write
+
+    # rendered in memory, then written atomically: a crash or a full disk never leaves a truncated plot where an
+    # earlier run's complete one was
+    image = io.BytesIO()
+    try:
+        fig.savefig(image, format="png", dpi=120)
+    finally:
+        plt.close(fig)
+    atomic_write(path, image.getvalue())
 
 
 # ---------------------------------------------------------------------- parser
@@ -529,12 +597,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     qs = sub.add_parser("quickstart", help="record, train, evaluate and plot on the onion line",
                         description=cmd_quickstart.__doc__)
-    qs.add_argument("--pairs", type=PAIRS, default=10_000, help="expert pairs to record (default: %(default)s)")
+    qs.add_argument("--pairs", type=QUICKSTART_PAIRS, default=10_000,
+                    help="expert pairs to record, at least 2 (default: %(default)s)")
     qs.add_argument("--seed", type=SEED, default=0, help="seed (default: %(default)s)")
     qs.add_argument("--episodes", type=EPISODES, default=100, help="evaluation episodes (default: %(default)s)")
     qs.add_argument("--eps", type=PROBABILITY, default=0.3, help="perception noise (default: %(default)s)")
-    qs.add_argument("--held-out", type=FRACTION, default=0.1,
-                    help="fraction of the demonstration episodes held out for model selection (default: %(default)s)")
+    qs.add_argument("--held-out", type=HELD_OUT, default=0.1,
+                    help="fraction of the demonstration episodes held out for model selection, in (0, 1) "
+                         "(default: %(default)s)")
     qs.add_argument("--output-dir", default="quickstart_output", help="where files go (default: %(default)s)")
     _add_train_options(qs, 300_000)
     qs.set_defaults(func=cmd_quickstart)
