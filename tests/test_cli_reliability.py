@@ -46,7 +46,8 @@ def test_the_smallest_quickstart_sizes_are_accepted_by_the_parser():
 
 def test_the_refusal_is_one_line_from_the_console_command(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "sb3_decairl.cli", "quickstart", "--held-out", "1",
-                           "--output-dir", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+                           "--output-dir", str(tmp_path / "out")], capture_output=True, text=True, timeout=120,
+                          check=False)
     assert proc.returncode == 2
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "--held-out" in lines[0] and "must be in (0, 1)" in lines[0], proc.stderr
@@ -73,7 +74,10 @@ def test_a_plot_that_fails_midway_leaves_the_earlier_one_whole(tmp_path, monkeyp
 
     def fails_midway(self, target, **kwargs):
         # what a full disk does to a write in place: some bytes, then the error
-        (open(target, "wb") if isinstance(target, (str, os.PathLike)) else target).write(PNG_MAGIC)
+        if isinstance(target, (str, os.PathLike)):
+            pathlib.Path(target).write_bytes(PNG_MAGIC)
+        else:
+            target.write(PNG_MAGIC)
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(Figure, "savefig", fails_midway)
@@ -107,14 +111,16 @@ def _failing_in(*failing: pathlib.Path):
 
     class Trainer:
         num_timesteps = 7
-        saved: list[pathlib.Path] = []
+
+        def __init__(self) -> None:
+            self.saved: list[pathlib.Path] = []
 
         def save(self, path):
             path = pathlib.Path(path)
             if path.parent.resolve() in [f.resolve() for f in failing]:
                 raise OSError(errno.ENOSPC, "No space left on device")
             path.write_bytes(b"model")
-            Trainer.saved.append(path)
+            self.saved.append(path)
 
     return Trainer()
 

@@ -12,6 +12,7 @@ tables hold only what the package's trainers save. The settings of each format a
 from __future__ import annotations
 
 import contextlib
+import importlib
 import io
 import json
 import math
@@ -334,9 +335,8 @@ def _classes_of(role: str) -> dict[str, type]:
 
     # the package's classes register when their modules are imported; a file may name any of them, so all are
     # imported (a MAAIRL file read by DecAIRL.load must reach its own "holds a MAAIRL trainer" message)
-    import sb3_decairl.baselines  # noqa: F401
-    import sb3_decairl.dec_ppo.buffers  # noqa: F401
-    import sb3_decairl.dec_ppo.policies  # noqa: F401
+    for module in ("sb3_decairl.dec_ppo.policies", "sb3_decairl.dec_ppo.buffers", "sb3_decairl.baselines"):
+        importlib.import_module(module)
 
     if role == "activation":
         return {f"torch.nn.{cls.__name__}": cls for cls in ACTIVATION_CLASSES}

@@ -103,7 +103,7 @@ class Int(Spec):
         self.minimum, self.maximum = minimum, maximum
         self.expected = "an int" + _range_text(minimum, maximum)
 
-    def accepts(self, value: Any) -> bool:  # noqa: D102
+    def accepts(self, value: Any) -> bool:
         return (isinstance(value, int) and not isinstance(value, bool)
                 and (self.minimum is None or value >= self.minimum) and (self.maximum is None or value <= self.maximum))
 
@@ -122,7 +122,7 @@ class Real(Spec):
         self.minimum, self.maximum, self.strict, self.allow_inf = minimum, maximum, strict, allow_inf
         self.expected = "a finite number" + _range_text(minimum, maximum, strict) + (" or inf" if allow_inf else "")
 
-    def accepts(self, value: Any) -> bool:  # noqa: D102
+    def accepts(self, value: Any) -> bool:
         if self.allow_inf and value == {"__float__": "inf"}:
             return True
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -143,7 +143,7 @@ class Bool(Spec):
 
     expected = "true or false"
 
-    def accepts(self, value: Any) -> bool:  # noqa: D102
+    def accepts(self, value: Any) -> bool:
         return isinstance(value, bool)
 
 
@@ -157,7 +157,7 @@ class Text(Spec):
         self.choices = None if choices is None else tuple(choices)
         self.expected = "a non-empty string" if choices is None else f"one of {list(self.choices)}"
 
-    def accepts(self, value: Any) -> bool:  # noqa: D102
+    def accepts(self, value: Any) -> bool:
         return isinstance(value, str) and bool(value) and (self.choices is None or value in self.choices)
 
 
@@ -171,7 +171,7 @@ class Nullable(Spec):
         self.inner = inner
         self.expected = f"null or {inner.expected}"
 
-    def check(self, value: Any, field: str) -> None:  # noqa: D102
+    def check(self, value: Any, field: str) -> None:
         if value is None:
             return
         try:
@@ -197,7 +197,7 @@ class ListOf(Spec):
         count = f"{min_len}" if max_len == min_len else f"{min_len} or more" if max_len is None else f"{min_len} to {max_len}"
         self.expected = f"a list of {count} entries, each {item.expected}"
 
-    def check(self, value: Any, field: str) -> None:  # noqa: D102
+    def check(self, value: Any, field: str) -> None:
         if not isinstance(value, list) or len(value) < self.min_len or (self.max_len is not None and len(value) > self.max_len):
             raise _Invalid(field, f"must be {self.expected}, got {_shown(value)}")
         for index, item in enumerate(value):
@@ -214,7 +214,7 @@ class RealArray(Spec):
         self.allow_inf = allow_inf
         self.expected = "numbers" + ("" if allow_inf else " (finite)") + " or lists of them"
 
-    def check(self, value: Any, field: str) -> None:  # noqa: D102
+    def check(self, value: Any, field: str) -> None:
         # iterative, so that a list nested ten thousand deep is refused without a RecursionError
         stack = [value]
         while stack:
@@ -244,7 +244,7 @@ class Object(Spec):
         self.value = value
         self.expected = "an object" + ("" if value is None else f" of {value.expected}")
 
-    def check(self, value: Any, field: str) -> None:  # noqa: D102
+    def check(self, value: Any, field: str) -> None:
         if not isinstance(value, dict):
             raise _Invalid(field, f"must be {self.expected}, got {_shown(value)}")
         if self.value is not None:
@@ -264,7 +264,7 @@ class Record(Spec):
         self.required, self.optional, self.extra = dict(required), dict(optional or {}), extra
         self.expected = f"an object with the keys {sorted(self.required)}"
 
-    def check(self, value: Any, field: str) -> None:  # noqa: D102
+    def check(self, value: Any, field: str) -> None:
         if not isinstance(value, dict):
             raise _Invalid(field, f"must be {self.expected}, got {_shown(value)}")
         missing = [key for key in self.required if key not in value]
@@ -290,7 +290,7 @@ class OneOf(Spec):
         self.options = options
         self.expected = expected
 
-    def check(self, value: Any, field: str) -> None:  # noqa: D102
+    def check(self, value: Any, field: str) -> None:
         for option in self.options:
             try:
                 option.check(value, field)
@@ -311,7 +311,7 @@ class Wrapped(Spec):
         self.key, self.inner = key, inner
         self.expected = f"{{{key!r}: {inner.expected}}}"
 
-    def check(self, value: Any, field: str) -> None:  # noqa: D102
+    def check(self, value: Any, field: str) -> None:
         if not isinstance(value, dict) or set(value) != {self.key}:
             raise _Invalid(field, f"must be {self.expected}, got {_shown(value)}")
         self.inner.check(value[self.key], field)
@@ -328,7 +328,7 @@ class ClassName(Spec):
         self.role = role
         self.expected = f'{{"__class__": <a {role} class name>}}'
 
-    def check(self, value: Any, field: str) -> None:  # noqa: D102
+    def check(self, value: Any, field: str) -> None:
         from sb3_decairl.common.model_io import CLASS_NAME_ALIASES, allowed_class_names
 
         allowed = allowed_class_names(self.role)
