@@ -67,7 +67,7 @@ def round_split(demos: Any, seed: int) -> dict[str, float]:
     def seconds(name: str) -> float:
         return sum(v for k, v in cumulative.items() if k.endswith(name)) / rounds
 
-    hook = seconds("dec_airl.py:_train_disc_and_relabel")
+    hook = seconds("dec_airl.py:_relabel")
     rollout = seconds("dec_ppo.py:collect_rollouts") - hook
     update = seconds("dec_ppo.py:train")
     return {"rollout_s": rollout, "discriminator_and_relabel_s": hook, "policy_update_s": update}

@@ -19,7 +19,7 @@ ALGORITHMS: dict[str, str] = {
     "supersuit_ppo": "SuperSuitPPO",
 }
 #: the JSON member that names each file format
-_CONFIG_MEMBERS = {"dec_airl.json": None, "co_gail.json": "CoGAIL", "supersuit_ppo.json": "SuperSuitPPO"}
+_CONFIG_MEMBERS = {"dec_airl.json": None, "co_gail.json": "CoGAIL", "bc.json": "BC", "supersuit_ppo.json": "SuperSuitPPO"}
 
 
 def algorithm_class(name: str) -> type:

@@ -24,7 +24,6 @@ needs ``z``; as in the official evaluation it is recovered from the human, ``z_h
 from __future__ import annotations
 
 import os
-import pathlib
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, ClassVar
 
@@ -36,25 +35,24 @@ from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.type_aliases import Schedule
-from stable_baselines3.common.utils import get_device, set_random_seed
+from stable_baselines3.common.utils import get_device
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize, unwrap_vec_wrapper
 from torch import nn
 
 from sb3_decairl.baselines.latent import DEFAULT_CODE_SIZE, LatentCodeLayout, LatentCodeVecEnv, sample_codes
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
-from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env
-from sb3_decairl.common.model_io import loading_from, read_model_file, register_model_class, write_model_file
+from sb3_decairl.common.joint_env import as_vec_env
+from sb3_decairl.common.model_io import register_model_class
 from sb3_decairl.common.validation import check_float, check_int
-from sb3_decairl.common.demo_sources import as_joint_demos
 from sb3_decairl.dec_airl.airl import check_state_actions
-from sb3_decairl.dec_airl.dec_airl import DEFAULT_ROLLOUT_SIZE, DecAIRL
 from sb3_decairl.dec_airl.reward_nets import StateActionRewardNet, activation_name
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.buffers import DecRolloutBufferSamples
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
 from sb3_decairl.dec_ppo.local_policy import LocalPolicy
 from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy
+from sb3_decairl.trainers.base import DemoTrainer, build_vec_env, check_members_hold, generator_kwargs
 
 _FORMAT = "sb3_decairl.CoGAIL/1"
 DemosLike = JointDemos | str | os.PathLike | Iterable[Any] | Any
@@ -516,13 +514,14 @@ class CoGAILAgentPolicy:
 
 
 # ---------------------------------------------------------------------- the trainer
-class CoGAIL(DecAIRL):
-    """Co-GAIL with DecAIRL's face: ``CoGAIL(env, demos, **kw).learn(T)``, ``predict``, ``save``/``load``, ``agent_policy``.
+class CoGAIL(DemoTrainer):
+    """Co-GAIL with the trainers' face: ``CoGAIL(env, demos, **kw).learn(T)``, ``predict``, ``save``/``load``, ``agent_policy``.
 
-    It reuses DecAIRL's demonstration handling (sources, masks, usable rows), the behaviour-cloning warm start, the
-    ``learn`` entry (callbacks, progress bar, tensorboard, all through the generator's ``learn``) and the SB3 face; it
-    builds its own parts (the code wrapper, a :class:`CoGAILPPO` generator, the :class:`GAILDiscriminator`), its own
-    discriminator round (DecPPO's reward hook) and its own persistence.
+    From the trainer base (:class:`~sb3_decairl.trainers.base.DemoTrainer`) it takes the demonstration handling
+    (sources, masks, usable rows), the behaviour-cloning warm start, ``learn`` (callbacks, progress bar, tensorboard,
+    all through the generator's ``learn``), the SB3 face and the file's reader and writer; it builds its own parts
+    (the code wrapper, a :class:`CoGAILPPO` generator, the :class:`GAILDiscriminator`) and its own round (DecPPO's
+    reward hook).
 
     Defaults follow the official code (``configs/exp1_config.py``, ``algo/gail.py``), scaled to a 300k-step budget:
     see ``DEFAULT_GEN_KWARGS``; discriminator 2x64 Tanh, Adam lr 1e-3, batches of 128 (``gail_batch_size``), 5 epochs
@@ -563,9 +562,9 @@ class CoGAIL(DecAIRL):
         ``ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``
     """
 
-    generator_class: ClassVar[type[DecPPO]] = CoGAILPPO
+    file_layout = ("co_gail.json", _FORMAT, ("generator.pth", "tensors.pth"))
 
-    def __init__(  # noqa: PLR0913 - the trainer's options, as DecAIRL's
+    def __init__(  # noqa: PLR0913 - the trainer's options
         self,
         env: gym.Env | VecEnv | str | None,
         demos: DemosLike | None,
@@ -595,29 +594,17 @@ class CoGAIL(DecAIRL):
         bc_lr: float = 3e-4,
         **gen_kwargs: Any,
     ) -> None:
-        # DecAIRL.__init__ builds an AIRL reward net on the policy's layout; Co-GAIL sets up the state its inherited
-        # methods use (demos, masks, BC) itself, around its own generator and discriminator.
         for name, value, low in (("demo_batch_size", demo_batch_size, 1), ("disc_epochs", disc_epochs, 0),
                                  ("disc_warmup_epochs", disc_warmup_epochs, 0), ("disc_warmup_rounds", disc_warmup_rounds, 0),
-                                 ("bc_epochs", bc_epochs, 0), ("bc_batch_size", bc_batch_size, 1), ("n_envs", n_envs, 1)):
+                                 ("n_envs", n_envs, 1)):
             check_int(name, value, minimum=low)
-        for name, value in (("disc_lr", disc_lr), ("bc_lr", bc_lr)):
-            check_float(name, value, minimum=0.0, strict_minimum=True)
+        check_float("disc_lr", disc_lr, minimum=0.0, strict_minimum=True)
+        self._set_bc_options(bc_epochs, bc_batch_size, bc_lr)
         for name in ("gen_reward", "reward_net", "reward_hid_sizes", "n_disc_updates_per_round", "gen_algo_reward"):
             if name in gen_kwargs:
                 raise TypeError(f"{name} is an argument of the AIRL trainers; Co-GAIL's discriminator is GAIL's (see disc_*)")
-        if int(demo_batch_size) < 1 or int(disc_epochs) < 0 or int(disc_warmup_epochs) < 0 or int(disc_warmup_rounds) < 0:
-            raise ValueError(
-                "demo_batch_size must be >= 1 and disc_epochs, disc_warmup_epochs, disc_warmup_rounds >= 0, got "
-                f"{demo_batch_size}, {disc_epochs}, {disc_warmup_epochs}, {disc_warmup_rounds}"
-            )
-        if int(bc_epochs) < 0 or int(bc_batch_size) < 1 or not float(bc_lr) > 0:
-            raise ValueError(f"bc_epochs must be >= 0, bc_batch_size >= 1 and bc_lr > 0, got {bc_epochs}, {bc_batch_size}, {bc_lr}")
         if not float(grad_penalty) >= 0:
             raise ValueError(f"grad_penalty must be >= 0, got {grad_penalty}")
-        self.bc_epochs, self.bc_batch_size, self.bc_lr = int(bc_epochs), int(bc_batch_size), float(bc_lr)
-        self.bc_done = False
-        self.bc_losses: list[float] = []
         self.demo_batch_size = int(demo_batch_size)
         self.disc_epochs = int(disc_epochs)
         self.disc_warmup_rounds = int(disc_warmup_rounds)
@@ -630,17 +617,12 @@ class CoGAIL(DecAIRL):
         self.n_rounds = 0
         self._disc_stats: dict[str, float] = {}
         self._rng = np.random.default_rng(seed)
+        # the inverse loss's expert batches: a stream of its own (the prime keeps it apart from those seeded by `seed`)
         self._inv_rng = np.random.default_rng(None if seed is None else seed + 7_919)
 
         if gen_algo is None:
-            if env is None:
-                raise ValueError("CoGAIL needs an env when no gen_algo is given")
-            if seed is not None:
-                set_random_seed(seed)
-            venv = self._wrap_env(as_vec_env(env, n_envs, seed), code_size, code_agent, seed)
-            kwargs = {**DEFAULT_GEN_KWARGS, **gen_kwargs}
-            kwargs.setdefault("n_steps", -(-DEFAULT_ROLLOUT_SIZE // venv.num_envs))
-            kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * venv.num_envs)
+            venv = self._wrap_env(build_vec_env(env, n_envs, seed), code_size, code_agent, seed)
+            kwargs = generator_kwargs(DEFAULT_GEN_KWARGS, gen_kwargs, venv.num_envs)
             user_policy_kwargs = dict(policy_kwargs or {})
             optimizer_kwargs = {**DEFAULT_POLICY_KWARGS["optimizer_kwargs"], **user_policy_kwargs.pop("optimizer_kwargs", {})}
             gen_algo = CoGAILPPO(
@@ -664,24 +646,15 @@ class CoGAIL(DecAIRL):
             raise TypeError(f"gen_kwargs {sorted(gen_kwargs)} are for building a generator; gen_algo was given")
         if not isinstance(gen_algo, CoGAILPPO):
             raise TypeError(f"gen_algo must be a CoGAILPPO, got {type(gen_algo).__name__}")
-        self.gen_algo = gen_algo
         self.latent: LatentCodeLayout = gen_algo.policy.latent
         #: the raw layout (demonstrations, metrics, the discriminator); the policy's is ``latent.augmented``
-        self.layout: AgentLayout = self.latent.raw
-        self.device = gen_algo.device if device == "auto" else get_device(device)
-        self.discriminator = GAILDiscriminator(self.layout, disc_hid_sizes, disc_activation).to(self.device)
+        layout: AgentLayout = self.latent.raw
+        self.discriminator = GAILDiscriminator(layout, disc_hid_sizes, disc_activation).to(
+            gen_algo.device if device == "auto" else get_device(device))
         self.disc_optimizer = th.optim.Adam(self.discriminator.parameters(), lr=self.disc_lr)
         self.normalizer = ReturnNormalizer(gen_algo.gamma, gen_algo.n_envs)
-
-        self.action_mask_fn = action_mask_fn
-        self._env_mask_rule = self._raw_mask_rule(gen_algo.env)
-        # the perception model's rules act on the raw joint observation, not on Co-GAIL's code-extended one
-        self._env_state_rule = self._env_perception_rule = None
-        self._expert_masks: np.ndarray | None = None
-        self._expert_rows: np.ndarray | None = None
-        self._demos: JointDemos | None = None
-        self.demos = None if demos is None else as_joint_demos(demos, self.layout)
-        self.gen_algo.reward_fn = self._gail_round
+        self._expert_tensors: tuple[th.Tensor, th.Tensor] | None = None
+        self._attach(gen_algo, layout, demos, device, action_mask_fn)
         self.gen_algo.expert_batch_fn = self._expert_batch
 
     # ------------------------------------------------------------------ env and demonstrations
@@ -696,30 +669,27 @@ class CoGAIL(DecAIRL):
             )
         return LatentCodeVecEnv(venv, code_size=code_size, code_agent=code_agent, seed=seed)
 
-    @staticmethod
-    def _raw_mask_rule(env: VecEnv | None) -> Callable[[np.ndarray], np.ndarray] | None:
-        """The env's mask rule on raw states (the demonstrations' states), if any."""
-        if env is None:
-            return None
-        return action_mask_rule(env.venv if isinstance(env, LatentCodeVecEnv) else env)
+    def _raw_env(self) -> VecEnv | None:
+        """The env under the code wrapper (the raw joint states: the demonstrations', the discriminator's)."""
+        env = self.gen_algo.env
+        return env.venv if isinstance(env, LatentCodeVecEnv) else env
 
-    @property
-    def demos(self) -> JointDemos | None:
-        """The expert demonstrations (raw states), for the discriminator, the inverse loss and BC."""
-        return self._demos
+    def _read_env_rules(self) -> None:
+        """The env's mask rule; no perception rules, which act on the raw joint observation while Co-GAIL's
+        policy reads the code-extended one."""
+        super()._read_env_rules()
+        self._env_state_rule = self._env_perception_rule = None
 
-    @demos.setter
-    def demos(self, demos: JointDemos | None) -> None:
-        DecAIRL.demos.fset(self, demos)  # type: ignore[attr-defined]
+    def _demos_changed(self) -> None:
+        """Keep the demonstrations as tensors, for the discriminator and the inverse loss."""
+        demos = self.demos
         self._expert_tensors = None if demos is None else self._state_action_tensors(demos.obs, demos.acts)
 
     def set_env(self, env: VecEnv, force_reset: bool = True) -> None:
         """Train on another (compatible) env; it is wrapped with a new code generator (seeded by ``seed``)."""
         venv = self._wrap_env(as_vec_env(env), self.latent.code_size, self.latent.code_agent, self.seed)
-        self.gen_algo.set_env(venv, force_reset=force_reset)
+        super().set_env(venv, force_reset=force_reset)
         self.normalizer = ReturnNormalizer(self.gen_algo.gamma, venv.num_envs)
-        self._env_mask_rule = self._raw_mask_rule(venv)
-        self.demos = self.demos
 
     @property
     def agent_layout(self) -> AgentLayout:
@@ -738,39 +708,15 @@ class CoGAIL(DecAIRL):
         return obs[idx_t], human, None if self._expert_masks is None else self._expert_masks[idx]
 
     # ------------------------------------------------------------------ behaviour cloning
-    def pretrain_bc(self, n_epochs: int | None = None) -> list[float]:
-        """DecAIRL's behaviour-cloning warm start on the demonstrations with ``z ~ U[-1, 1]^2`` drawn per row.
-
-        Each agent's actor (on ``(s, z)``) maximizes the likelihood of its demonstrated action (the masked categorical
-        for Discrete agents under the demonstrations' masks, the Gaussian for Box agents), as in
-        :meth:`DecAIRL.pretrain_bc`; the codes are drawn once per call from a generator seeded by ``seed``.
-
-        :param n_epochs: passes over the demonstrations (default ``bc_epochs``)
-        :return: the mean loss of each epoch
-        """
-        raw = self._demos
-        if raw is None:
-            raise ValueError("pretrain_bc needs demonstrations; pass demos= or set trainer.demos")
+    def _bc_demo_obs(self) -> np.ndarray:
+        """The demonstration states with ``z ~ U[-1, 1]^2`` drawn per row for the warm start (the actors read
+        ``(s, z)``), drawn once per warm start from a generator seeded by ``seed``."""
+        # a stream of its own (the prime keeps it apart from those seeded by `seed` itself)
         rng = np.random.default_rng(None if self.seed is None else self.seed + 3_571)
-        codes = sample_codes(rng, len(raw), self.latent.code_size)
-        self._demos = JointDemos(
-            obs=self.latent.add_code(raw.obs, codes),
-            acts=raw.acts,
-            next_obs=self.latent.add_code(raw.next_obs, codes),
-            dones=raw.dones,
-            episode_index=raw.episode_index,
-            layout=self.latent.augmented,
-            truncated=raw.truncated,
-            action_masks=raw.action_masks,
-            validate=False,
-        )
-        try:
-            return super().pretrain_bc(n_epochs)
-        finally:
-            self._demos = raw
+        return self.latent.add_code(self.demos.obs, sample_codes(rng, len(self.demos), self.latent.code_size))
 
     # ------------------------------------------------------------------ the round
-    def _gail_round(
+    def _relabel(
         self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray, **_: Any
     ) -> np.ndarray:
         """DecPPO's reward hook: discriminator epochs on this rollout, then the normalized logit as the reward."""
@@ -846,18 +792,6 @@ class CoGAIL(DecAIRL):
         self.discriminator.train()
         return out
 
-    def generator_reward(self, f: th.Tensor, log_pi: th.Tensor | None = None) -> th.Tensor:
-        """Not used by Co-GAIL (an AIRL notion); its reward is :meth:`reward` scaled by the running return std."""
-        raise NotImplementedError("CoGAIL's generator reward is the GAIL logit (reward()) / sqrt(running var of returns)")
-
-    def discriminator_logits(self, obs: th.Tensor, acts: th.Tensor, *args: Any, **kwargs: Any) -> th.Tensor:
-        """The GAIL discriminator's logit ``D(s, a)`` (no ``s'``, no ``log pi``; further arguments are ignored)."""
-        return self.disc_logits(obs, acts)
-
-    def imitation_reward_net(self, shaped: bool = False) -> Any:
-        """Not available: Co-GAIL's reward is a GAIL discriminator logit, not an AIRL reward net."""
-        raise NotImplementedError("CoGAIL has no AIRL reward net; use CoGAIL.reward(obs, acts)")
-
     # ------------------------------------------------------------------ what the user gets
     def _state_action_tensors(self, obs: np.ndarray, acts: np.ndarray) -> tuple[th.Tensor, th.Tensor]:
         act_dtype = th.long if self.layout.is_discrete else th.float32
@@ -875,7 +809,7 @@ class CoGAIL(DecAIRL):
 
     def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
         """The GAIL reward ``log D - log(1 - D)`` (the discriminator's logit, unscaled) of raw states and joint actions,
-        checked as :meth:`DecAIRL.reward` checks them (observations may carry the code; it is dropped)."""
+        checked as :meth:`~sb3_decairl.DecAIRL.reward` checks them (observations may carry the code; it is dropped)."""
         raw, acts = check_state_actions(self.layout, self._raw_obs(obs), acts)
         single = raw.ndim == 1
         obs_t, acts_t = self._state_action_tensors(
@@ -925,8 +859,12 @@ class CoGAIL(DecAIRL):
         return {agent: self.agent_policy(agent) for agent in self.layout.agents}
 
     # ------------------------------------------------------------------ persistence
-    def _config(self) -> dict[str, Any]:
-        return {
+    def _file_contents(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        """``co_gail.json`` (configuration and the generator as JSON, :func:`~sb3_decairl.dec_ppo.json_state.dec_ppo_to_json`;
+        the learning-rate decay is stored as a schedule), ``generator.pth`` (the policy, which holds the recognition
+        net, and its optimizer) and ``tensors.pth`` (the discriminator, its optimizer and the return normalizer)."""
+        generator, gen_tensors = dec_ppo_to_json(self.gen_algo)
+        config = {
             "format": _FORMAT,
             "latent": self.latent.to_dict(),
             "discriminator": self.discriminator.config(),
@@ -942,87 +880,63 @@ class CoGAIL(DecAIRL):
             "bc_lr": self.bc_lr,
             "bc_done": self.bc_done,
             "n_rounds": self.n_rounds,
+            "generator": generator,
+            "code_coef": self.gen_algo.code_coef,
+            "inv_coef": self.gen_algo.inv_coef,
         }
-
-    def save(self, path: str | pathlib.Path) -> None:
-        """Write one zip (atomically), nothing in it pickled: ``co_gail.json`` (configuration and the generator as
-        JSON, :func:`~sb3_decairl.dec_ppo.json_state.dec_ppo_to_json`), ``generator.pth`` (the policy, which holds
-        the recognition net, and its optimizer) and ``tensors.pth`` (the discriminator, its optimizer and the return
-        normalizer). Demonstrations are not stored.
-
-        :param path: the file (``.zip`` is added only when the name has no suffix, as SB3 does)
-        """
-        generator, gen_tensors = dec_ppo_to_json(self.gen_algo)  # the learning-rate decay is stored as a schedule
-        config = {**self._config(), "generator": generator, "code_coef": self.gen_algo.code_coef,
-                  "inv_coef": self.gen_algo.inv_coef}
         tensors = {
             "discriminator": self.discriminator.state_dict(),
             "disc_optimizer": self.disc_optimizer.state_dict(),
             "return_normalizer": self.normalizer.state_dict(),
         }
-        write_model_file(path, "co_gail.json", config, {"generator.pth": gen_tensors, "tensors.pth": tensors})
+        return config, {"generator.pth": gen_tensors, "tensors.pth": tensors}
 
     @classmethod
-    def load_legacy_format(cls, *args: Any, **kwargs: Any) -> CoGAIL:  # type: ignore[override]
-        """Not for Co-GAIL: its files have one format, read by :meth:`load` (DecAIRL's earlier format is DecAIRL's)."""
-        raise ValueError("CoGAIL files have one format; use CoGAIL.load")
-
-    @classmethod
-    def load(  # type: ignore[override]
+    def _from_file(
         cls,
-        path: str | pathlib.Path,
-        env: VecEnv | gym.Env | str | None = None,
-        demos: DemosLike | None = None,
-        device: th.device | str = "auto",
-        action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
-        custom_objects: dict[str, Any] | None = None,
-        **kwargs: Any,
+        config: dict[str, Any],
+        members: dict[str, Any],
+        path: os.PathLike[str],
+        *,
+        env: VecEnv | None,
+        demos: Any,
+        device: th.device | str,
+        action_mask_fn: Callable[[np.ndarray], np.ndarray] | None,
+        overrides: dict[str, Any],
     ) -> CoGAIL:
-        """Load a trainer written by :meth:`save`, without unpickling anything (JSON, and tensors read with
-        ``weights_only=True``; a member that is not what it should be is a ``ValueError`` naming it).
-
-        :param path: the zip
-        :param env: the raw joint env to continue training on (optional for prediction); it is wrapped with the code
-        :param demos: demonstrations to continue training with (optional)
-        :param device: torch device
-        :param action_mask_fn: the masks function the trainer was built with, if any (not saved)
-        :param custom_objects: replacements of saved generator hyperparameters (SB3's name, as rl-zoo3 passes it)
-        :param kwargs: further replacements, as for :meth:`DecAIRL.load`
-        """
-        config, members = read_model_file(path, "co_gail.json", _FORMAT, "CoGAIL", ("generator.pth", "tensors.pth"))
+        """The trainer of a file (:meth:`load`): ``env``, when given, is the raw joint env, wrapped with the code."""
+        check_members_hold(path, members, {"generator.pth": ("policy", "policy.optimizer"),
+                                           "tensors.pth": ("discriminator", "disc_optimizer", "return_normalizer")})
         gen_tensors, tensors = members["generator.pth"], members["tensors.pth"]
-        with loading_from(path, "co_gail.json", "CoGAIL", ("generator.pth", "tensors.pth")):
-            latent = LatentCodeLayout.from_dict(config["latent"])
-            venv = None
-            if env is not None:
-                venv = cls._wrap_env(as_vec_env(env), latent.code_size, latent.code_agent, config["seed"])
-            gen_algo = dec_ppo_from_json(
-                config["generator"], gen_tensors, venv, device=device, algo_class=CoGAILPPO,
-                overrides={"code_coef": config["code_coef"], "inv_coef": config["inv_coef"], **_decay_of(config), **(custom_objects or {}), **kwargs},
-            )
-            disc = config["discriminator"]
-            trainer = cls(
-                None,
-                demos,
-                gen_algo=gen_algo,
-                demo_batch_size=config["demo_batch_size"],
-                disc_epochs=config["disc_epochs"],
-                disc_warmup_rounds=config["disc_warmup_rounds"],
-                disc_warmup_epochs=config["disc_warmup_epochs"],
-                disc_lr=config["disc_lr"],
-                disc_hid_sizes=disc["hid_sizes"],
-                disc_activation=disc["activation"],
-                grad_penalty=config["grad_penalty"],
-                action_mask_fn=action_mask_fn,
-                seed=config["seed"],
-                device=device,
-                bc_epochs=config["bc_epochs"],
-                bc_batch_size=config["bc_batch_size"],
-                bc_lr=config["bc_lr"],
-            )
-            trainer.discriminator.load_state_dict(tensors["discriminator"])
-            trainer.disc_optimizer.load_state_dict(tensors["disc_optimizer"])
-            trainer.normalizer.load_state_dict(tensors["return_normalizer"])
-            trainer.bc_done = bool(config["bc_done"])
-            trainer.n_rounds = int(config["n_rounds"])
+        latent = LatentCodeLayout.from_dict(config["latent"])
+        venv = None if env is None else cls._wrap_env(env, latent.code_size, latent.code_agent, config["seed"])
+        gen_algo = dec_ppo_from_json(
+            config["generator"], gen_tensors, venv, device=device, algo_class=CoGAILPPO,
+            overrides={"code_coef": config["code_coef"], "inv_coef": config["inv_coef"], **_decay_of(config), **overrides},
+        )
+        disc = config["discriminator"]
+        trainer = cls(
+            None,
+            demos,
+            gen_algo=gen_algo,
+            demo_batch_size=config["demo_batch_size"],
+            disc_epochs=config["disc_epochs"],
+            disc_warmup_rounds=config["disc_warmup_rounds"],
+            disc_warmup_epochs=config["disc_warmup_epochs"],
+            disc_lr=config["disc_lr"],
+            disc_hid_sizes=disc["hid_sizes"],
+            disc_activation=disc["activation"],
+            grad_penalty=config["grad_penalty"],
+            action_mask_fn=action_mask_fn,
+            seed=config["seed"],
+            device=device,
+            bc_epochs=config["bc_epochs"],
+            bc_batch_size=config["bc_batch_size"],
+            bc_lr=config["bc_lr"],
+        )
+        trainer.discriminator.load_state_dict(tensors["discriminator"])
+        trainer.disc_optimizer.load_state_dict(tensors["disc_optimizer"])
+        trainer.normalizer.load_state_dict(tensors["return_normalizer"])
+        trainer.bc_done = bool(config["bc_done"])
+        trainer.n_rounds = int(config["n_rounds"])
         return trainer

@@ -28,19 +28,15 @@ import torch as th
 from pettingzoo.utils.env import ParallelEnv
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.joint_env import layout_of_parallel_env
-from sb3_decairl.common.model_io import loading_from, read_model_file, write_model_file
-from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
-from sb3_decairl.common.trainer_callbacks import for_trainer
-from sb3_decairl.common.demo_sources import as_joint_demos
 from sb3_decairl.dec_airl.airl import GEN_REWARDS, airl_discriminator_step, airl_generator_reward, learned_reward
-from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS, DEFAULT_ROLLOUT_SIZE
+from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, build_reward_net
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
+from sb3_decairl.trainers.base import DemoTrainer, check_members_hold, generator_kwargs
 
 _FORMAT = "sb3_decairl.SuperSuitPPO/1"
 
@@ -136,7 +132,7 @@ class _RelabelCallback(BaseCallback):
         self.trainer._relabel(self.model.rollout_buffer, self.locals["values"], self.locals["dones"])
 
 
-class SuperSuitPPO(WrapsSB3Algorithm):
+class SuperSuitPPO(DemoTrainer):
     """SB3 PPO, one network shared by the agents over SuperSuit's conversion, on the AIRL reward.
 
     Same face as :class:`~sb3_decairl.DecAIRL`: ``SuperSuitPPO(env, demos).learn(T)``, ``predict`` (joint observations
@@ -163,6 +159,8 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         ``ceil(DEFAULT_ROLLOUT_SIZE / n_copies)``, so a round holds as many joint transitions as DecAIRL's
     """
 
+    file_layout = ("supersuit_ppo.json", _FORMAT, ("ppo.pth", "reward_net.pth"))
+
     def __init__(
         self,
         env: str | ParallelEnv | Callable[[], ParallelEnv] | VecEnv,
@@ -182,8 +180,6 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         _saved_ppo: tuple[dict[str, Any], dict[str, Any], dict[str, Any]] | None = None,
         **ppo_kwargs: Any,
     ) -> None:
-        import supersuit as ss
-
         if gen_reward not in GEN_REWARDS:
             raise ValueError(f"gen_reward must be one of {GEN_REWARDS}, got {gen_reward!r}")
         if n_copies is None:
@@ -209,26 +205,36 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         self._rng = np.random.default_rng(seed)
         self._disc_stats: dict[str, float] = {}
 
+        venv = self._supersuit_venv(template)
+        if _saved_ppo is not None:  # from load: JSON settings, weights-only tensors and the replacements asked for
+            data, tensors, overrides = _saved_ppo
+            gen_algo = dec_ppo_from_json(data, tensors, venv, device=device, overrides=overrides, algo_class=PPO)
+        else:
+            # n_steps from the copies: a round holds as many joint transitions as DecAIRL's
+            kwargs = generator_kwargs(DEFAULT_GEN_KWARGS, ppo_kwargs, self.n_copies)
+            kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * venv.num_envs)
+            gen_algo = PPO(policy, venv, policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
+                           seed=seed, verbose=verbose, tensorboard_log=tensorboard_log, device=device, **kwargs)
+        self.reward_net = build_reward_net(self.layout, hid_sizes=self.reward_hid_sizes, gamma=float(gen_algo.gamma)).to(gen_algo.device)
+        self.disc_optimizer = th.optim.Adam(self.reward_net.parameters(), lr=self.disc_lr)
+        self._attach(gen_algo, self.layout, demos)
+
+    def _supersuit_venv(self, template: ParallelEnv) -> VecEnv:
+        """``n_copies`` of the parallel env as SuperSuit's VecEnv of per-agent entries (padded to a common width),
+        recorded as joint transitions for the round."""
+        import supersuit as ss
+
         padded = ss.pad_action_space_v0(ss.pad_observations_v0(template))
         venv = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(padded), self.n_copies, num_cpus=0,
                                      base_class="stable_baselines3")
         self._recorder = _TeamTransitions(venv)
-        self.venv = VecMonitor(self._recorder)
         self.obs_width = int(self._recorder.observation_space.shape[0])  # type: ignore[index]
-        if _saved_ppo is not None:  # from load: JSON settings, weights-only tensors and the replacements asked for
-            data, tensors, overrides = _saved_ppo
-            _ppo = dec_ppo_from_json(data, tensors, self.venv, device=device, overrides=overrides, algo_class=PPO)
-        else:
-            kwargs = {**DEFAULT_GEN_KWARGS, **ppo_kwargs}
-            kwargs.setdefault("n_steps", -(-DEFAULT_ROLLOUT_SIZE // self.n_copies))
-            kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * self.venv.num_envs)
-            _ppo = PPO(policy, self.venv, policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
-                       seed=seed, verbose=verbose, tensorboard_log=tensorboard_log, device=device, **kwargs)
-        self.ppo = _ppo
-        self.device = self.ppo.device
-        self.reward_net = build_reward_net(self.layout, hid_sizes=self.reward_hid_sizes, gamma=float(self.ppo.gamma)).to(self.device)
-        self.disc_optimizer = th.optim.Adam(self.reward_net.parameters(), lr=self.disc_lr)
-        self.demos = None if demos is None else as_joint_demos(demos, self.layout)
+        return VecMonitor(self._recorder)
+
+    def _raw_env(self) -> VecEnv | None:
+        """None: SuperSuit's entries are per-agent padded observations, with no joint rules to read (and SB3's PPO
+        takes no masks)."""
+        return None
 
     # ------------------------------------------------------------------ between the joint and the per-agent view
     def _local_batch(self, obs: np.ndarray) -> np.ndarray:
@@ -252,7 +258,7 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         parts = self.layout.split_actions(np.asarray(joint_actions))
         if self.layout.is_discrete:
             return np.stack(parts, axis=1).reshape(-1)
-        width = int(self.ppo.action_space.shape[0])  # type: ignore[index]
+        width = int(self.gen_algo.action_space.shape[0])  # type: ignore[index]
         out = np.zeros((len(joint_actions), self.layout.n_agents, width), dtype=np.float32)
         for i, part in enumerate(parts):
             out[:, i, : part.shape[-1]] = part
@@ -264,7 +270,7 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         local = th.as_tensor(self._local_batch(obs), device=self.device)
         acts = th.as_tensor(self._entry_actions(joint_actions), device=self.device)
         with th.no_grad():
-            dist = self.ppo.policy.get_distribution(local)
+            dist = self.gen_algo.policy.get_distribution(local)
             if self.layout.is_discrete:
                 per_entry = dist.log_prob(acts)
             else:
@@ -334,50 +340,34 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         buffer.rewards = (entry_rewards + bootstraps).astype(np.float32)
         buffer.compute_returns_and_advantage(last_values=last_values, dones=last_dones)
         for key, value in self._disc_stats.items():
-            self.ppo.logger.record(f"disc/{key}", value)
-        self.ppo.logger.record("disc/gen_reward_mean", float(rewards.mean()))
-        self.ppo.logger.record("rollout/true_reward_mean", float(team["env_rewards"].mean()))
+            self.gen_algo.logger.record(f"disc/{key}", value)
+        self.gen_algo.logger.record("disc/gen_reward_mean", float(rewards.mean()))
+        self.gen_algo.logger.record("rollout/true_reward_mean", float(team["env_rewards"].mean()))
 
-    def learn(
-        self,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        log_interval: int = 1,
-        tb_log_name: str = "SuperSuitPPO",
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> SuperSuitPPO:
-        """Train for ``total_timesteps`` joint env steps (``n_agents`` PPO entries each).
+    def _generator_steps(self, total_timesteps: int) -> int:
+        """PPO counts ``n_agents`` entries per joint env step."""
+        return int(total_timesteps) * self.layout.n_agents
 
-        :param total_timesteps: joint env steps
-        :param callback: SB3 callback(s), called by PPO with this model as their ``model`` (joint observations,
-            joint env steps; ``CheckpointCallback`` saves this model)
-        :param log_interval: log every this many rounds
-        :param tb_log_name: tensorboard run name
-        :param reset_num_timesteps: start the step count from zero
-        :param progress_bar: show a progress bar
-        """
-        if self.demos is None:
-            raise ValueError("this SuperSuitPPO has no demonstrations; pass demos= to SuperSuitPPO.load")
-        callbacks: list[BaseCallback] = [_RelabelCallback(self)]  # sees PPO (its rollout buffer); the user's see this
-        user = for_trainer(self, callback)
-        if user is not None:
-            callbacks.append(user)
-        self.ppo.learn(int(total_timesteps) * self.layout.n_agents, callback=CallbackList(callbacks),
-                       log_interval=log_interval, tb_log_name=tb_log_name, reset_num_timesteps=reset_num_timesteps,
-                       progress_bar=progress_bar)
-        return self
+    def _round_callbacks(self, user: BaseCallback | None) -> BaseCallback:
+        """The round's callback, which sees PPO (its rollout buffer), before the user's, which see this model."""
+        return CallbackList([c for c in (_RelabelCallback(self), user) if c is not None])
+
+    def set_env(self, env: str | ParallelEnv | Callable[[], ParallelEnv] | VecEnv, force_reset: bool = True) -> None:
+        """Train on another env of the same agents (an id, a parallel env or its factory, or a VecEnv of joint envs),
+        converted as the constructor converts it, with ``n_copies`` copies."""
+        factory = parallel_env_factory(env)
+        template = factory()
+        if layout_of_parallel_env(template) != self.layout:
+            raise ValueError(f"the env's agents {layout_of_parallel_env(template).agents} are not this model's {self.layout.agents}")
+        self.env_factory = factory
+        self.env_id = env if isinstance(env, str) else _spec_id(env)
+        self.gen_algo.set_env(self._supersuit_venv(template), force_reset=force_reset)
 
     # ------------------------------------------------------------------ what the user gets
     @property
     def num_timesteps(self) -> int:
         """Joint env steps collected so far."""
-        return self.ppo.num_timesteps // self.layout.n_agents
-
-    @property
-    def sb3_algorithm(self) -> PPO:
-        """SB3's PPO (logger and env are its own; see :class:`WrapsSB3Algorithm`)."""
-        return self.ppo
+        return self.gen_algo.num_timesteps // self.layout.n_agents
 
     def predict(
         self,
@@ -389,7 +379,7 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         """Joint actions for global observations (batched or one): each agent's entry acts on its local slice."""
         obs = np.asarray(observation, dtype=np.float32)
         single = obs.ndim == 1
-        entry_actions, _ = self.ppo.predict(self._local_batch(obs.reshape(-1, self.layout.global_obs_dim)),
+        entry_actions, _ = self.gen_algo.predict(self._local_batch(obs.reshape(-1, self.layout.global_obs_dim)),
                                             deterministic=deterministic)
         joint = self._joint_actions(entry_actions)
         return (joint[0] if single else joint), None
@@ -398,67 +388,58 @@ class SuperSuitPPO(WrapsSB3Algorithm):
         """One agent's policy on its local observation: the shared network, as SuperSuit trains it."""
         return _SharedNetworkAgent(self, self.layout.index(name))
 
-    @property
-    def policies(self) -> dict[str, _SharedNetworkAgent]:
-        """Every agent's policy (all the same network)."""
-        return {a: self.agent_policy(a) for a in self.layout.agents}
-
     def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
         """The learned common reward ``g(s, a)`` (inputs checked as :meth:`DecAIRL.reward` checks them)."""
         return learned_reward(self.reward_net, self.layout, self.device, obs, acts)
 
     # ------------------------------------------------------------------ persistence
-    def save(self, path: str | os.PathLike[str]) -> None:
-        """One zip (written atomically), nothing in it pickled: ``supersuit_ppo.json`` (settings, and PPO as JSON:
-        constructor hyperparameters, spaces, counters), ``ppo.pth`` (PPO's policy and optimizer) and
-        ``reward_net.pth`` (discriminator and its optimizer), tensors read back with ``weights_only=True``.
-        The env's state and the random generators are not in the file: a loaded model trains on from a reset env."""
-        generator, ppo_tensors = dec_ppo_to_json(self.ppo)
+    def _file_contents(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        """``supersuit_ppo.json`` (settings, and PPO as JSON: constructor hyperparameters, spaces, counters),
+        ``ppo.pth`` (PPO's policy and optimizer) and ``reward_net.pth`` (discriminator and its optimizer). The env's
+        state and the random generators are not in the file: a loaded model trains on from a reset env."""
+        generator, ppo_tensors = dec_ppo_to_json(self.gen_algo)
         config = {"format": _FORMAT, "n_copies": self.n_copies, "demo_batch_size": self.demo_batch_size,
                   "n_disc_updates_per_round": self.n_disc_updates_per_round, "disc_lr": self.disc_lr,
                   "gen_reward": self.gen_reward, "reward_hid_sizes": list(self.reward_hid_sizes), "seed": self.seed,
                   "layout": self.layout.to_dict(), "env_id": self.env_id, "ppo": generator}
         nets = {"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()}
-        write_model_file(path, "supersuit_ppo.json", config, {"ppo.pth": ppo_tensors, "reward_net.pth": nets})
+        return config, {"ppo.pth": ppo_tensors, "reward_net.pth": nets}
 
     @classmethod
-    def load(
-        cls,
-        path: str | os.PathLike[str],
-        env: str | ParallelEnv | Callable[[], ParallelEnv] | VecEnv | None = None,
-        demos: Any = None,
-        device: th.device | str = "auto",
-        custom_objects: dict[str, Any] | None = None,
-        **kwargs: Any,
-    ) -> SuperSuitPPO:
-        """Load a model written by :meth:`save`, without unpickling anything (JSON, and tensors read with
-        ``weights_only=True``; a member that is not what it should be is a ``ValueError`` naming it).
+    def _loading_env(cls, env: Any) -> Any:
+        """The env as given: the constructor converts ids, parallel envs, factories and VecEnvs itself."""
+        return env
 
-        :param path: the zip
-        :param env: the env it trained on (its id, parallel env or factory, or a VecEnv of its joint env); by default
-            the id it was built from
-        :param demos: demonstrations to continue training with (optional)
-        :param device: torch device
-        :param custom_objects: replacements of saved PPO hyperparameters (SB3's name, as rl-zoo3 passes it)
-        :param kwargs: further replacements
-        """
-        config, members = read_model_file(path, "supersuit_ppo.json", _FORMAT, "SuperSuitPPO", ("ppo.pth", "reward_net.pth"))
-        ppo_tensors, nets = members["ppo.pth"], members["reward_net.pth"]
+    @classmethod
+    def _from_file(
+        cls,
+        config: dict[str, Any],
+        members: dict[str, Any],
+        path: os.PathLike[str],
+        *,
+        env: Any,
+        demos: Any,
+        device: th.device | str,
+        action_mask_fn: Callable[[np.ndarray], np.ndarray] | None,
+        overrides: dict[str, Any],
+    ) -> SuperSuitPPO:
+        """The model of a file (:meth:`load`); ``env`` defaults to the registered id the model was built from."""
+        if action_mask_fn is not None:
+            raise TypeError("SuperSuitPPO takes no action masks (SB3's PPO has none); load it without action_mask_fn")
+        check_members_hold(path, members, {"reward_net.pth": ("reward_net", "disc_optimizer")})
         if env is None:
             env = _registered_env_id(config.get("env_id"), path)
         if env is None:
             raise ValueError(f"{path} was built from a parallel env, not an id: pass env= (the env it trained on)")
-        with loading_from(path, "supersuit_ppo.json", "SuperSuitPPO", ("ppo.pth", "reward_net.pth")):
-            model = cls(env, demos, n_copies=config["n_copies"], demo_batch_size=config["demo_batch_size"],
-                        n_disc_updates_per_round=config["n_disc_updates_per_round"], disc_lr=config["disc_lr"],
-                        gen_reward=config["gen_reward"], reward_hid_sizes=tuple(config["reward_hid_sizes"]),
-                        seed=config["seed"], device=device,
-                        _saved_ppo=(config["ppo"], ppo_tensors, {**(custom_objects or {}), **kwargs}))
-            saved_layout = AgentLayout.from_dict(config["layout"])
-            model.reward_net.load_state_dict(nets["reward_net"])
-            model.disc_optimizer.load_state_dict(nets["disc_optimizer"])
+        model = cls(env, demos, n_copies=config["n_copies"], demo_batch_size=config["demo_batch_size"],
+                    n_disc_updates_per_round=config["n_disc_updates_per_round"], disc_lr=config["disc_lr"],
+                    gen_reward=config["gen_reward"], reward_hid_sizes=tuple(config["reward_hid_sizes"]),
+                    seed=config["seed"], device=device, _saved_ppo=(config["ppo"], members["ppo.pth"], overrides))
+        saved_layout = AgentLayout.from_dict(config["layout"])
+        model.reward_net.load_state_dict(members["reward_net.pth"]["reward_net"])
+        model.disc_optimizer.load_state_dict(members["reward_net.pth"]["disc_optimizer"])
         if model.layout != saved_layout:
-            raise ValueError(f"{path} was trained on agents {saved_layout.agents}, not on this env's layout")
+            raise ValueError(f"{str(path)!r} was trained on agents {saved_layout.agents}, not on this env's layout")
         return model
 
 
@@ -492,7 +473,7 @@ class _SharedNetworkAgent:
         obs = obs.reshape(-1, layout.obs_dims[self.agent])
         padded = np.zeros((len(obs), t.obs_width), dtype=np.float32)
         padded[:, : obs.shape[1]] = obs
-        actions, _ = t.ppo.predict(padded, deterministic=deterministic)
+        actions, _ = t.gen_algo.predict(padded, deterministic=deterministic)
         if not layout.is_discrete:
             actions = np.asarray(actions)[:, : layout.action_dims[self.agent]]
         return (actions[0] if single else actions), None

@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import io
 import os
-import random
-import warnings
 import zipfile
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, ClassVar
@@ -23,32 +21,27 @@ import torch as th
 from torch import nn
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.running_mean_std import RunningMeanStd
-from stable_baselines3.common.type_aliases import MaybeCallback
-from stable_baselines3.common.utils import get_device, set_random_seed
-from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.demos import JointDemos
-from sb3_decairl.common.obs_normalization import ObsNormalization
-from sb3_decairl.common.demo_sources import as_joint_demos
 from sb3_decairl.common.imitation_interop import make_imitation_reward_net
+from sb3_decairl.common.joint_env import as_vec_env
+from sb3_decairl.common.model_io import model_load_path, read_json_member, read_tensor_member
 from sb3_decairl.common.validation import check_float, check_int, check_regular_file
-from sb3_decairl.common.sb3_face import WrapsSB3Algorithm
-from sb3_decairl.common.trainer_callbacks import for_trainer
-from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env, env_rule, vec_env_mask_getter
-from sb3_decairl.common.model_io import (
-    model_load_path,
-    read_json_member,
-    read_model_file,
-    loading_from,
-    read_tensor_member,
-    write_model_file,
-)
 from sb3_decairl.dec_airl.airl import GEN_REWARDS, airl_discriminator_step, airl_generator_reward, learned_reward
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
-from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
-from sb3_decairl.dec_ppo.policies import LocalPolicy
+from sb3_decairl.dec_ppo.json_state import dec_ppo_to_json
+from sb3_decairl.trainers.base import (
+    DEFAULT_ROLLOUT_SIZE,
+    DemoTrainer,
+    build_vec_env,
+    check_members_hold,
+    generator_from_file,
+    generator_kwargs,
+)
+from sb3_decairl.trainers.rng_state import random_states_to_json, restore_random_states
 
 _FORMAT = "sb3_decairl.DecAIRL/2"
 _LEGACY_FORMAT = "sb3_decairl.DecAIRL/1"
@@ -57,9 +50,8 @@ _GENERATOR_MEMBER = "generator.pth"
 _LEGACY_GENERATOR_MEMBER = "generator.zip"
 _NETS_MEMBER = "reward_net.pth"
 
-#: Transitions per round (rollout) when ``n_steps`` is not given: ``n_steps = ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``,
-#: so a single env and 32 copies run the same number of rounds for the same budget.
-DEFAULT_ROLLOUT_SIZE = 4096
+__all__ = ["DEFAULT_GEN_KWARGS", "DEFAULT_POLICY_KWARGS", "DEFAULT_ROLLOUT_SIZE", "ActorWarmup", "DecAIRL"]
+
 #: Default DecPPO policy arguments of the generator (merged under the user's ``policy_kwargs``).
 DEFAULT_POLICY_KWARGS: dict[str, Any] = {"net_arch": {"pi": [64, 64], "vf": [64, 64]}}
 #: Generator defaults (DecPPO arguments). They differ from the paper's (learning rate 3e-4, batch 128,
@@ -81,7 +73,7 @@ DEFAULT_GEN_KWARGS: dict[str, Any] = {
 }
 
 
-class DecAIRL(WrapsSB3Algorithm):
+class DecAIRL(DemoTrainer):
     """Decentralized adversarial inverse RL: a common reward and one local policy per agent from team demos.
 
     :param env: the joint env (an SB3 ``VecEnv``, a gymnasium env, a registered id such as
@@ -141,6 +133,7 @@ class DecAIRL(WrapsSB3Algorithm):
         ``n_steps`` defaults to ``ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``. rl-zoo3 passes them as keyword arguments.
     """
 
+    file_layout = (_CONFIG_MEMBER, _FORMAT, (_GENERATOR_MEMBER, _NETS_MEMBER))
     #: the generator's algorithm (baselines swap in their own DecPPO subclass)
     generator_class: ClassVar[type[DecPPO]] = DecPPO
     #: the fine-tuning options' defaults (constructor arguments; see there)
@@ -187,9 +180,7 @@ class DecAIRL(WrapsSB3Algorithm):
             raise ValueError(f"gen_reward must be one of {GEN_REWARDS}, got {gen_reward!r}")
         check_int("demo_batch_size", demo_batch_size, minimum=1)
         check_int("n_disc_updates_per_round", n_disc_updates_per_round, minimum=0)
-        check_int("bc_epochs", bc_epochs, minimum=0)
-        check_int("bc_batch_size", bc_batch_size, minimum=1)
-        check_float("bc_lr", bc_lr, minimum=0.0, strict_minimum=True)
+        self._set_bc_options(bc_epochs, bc_batch_size, bc_lr)
         check_float("disc_lr", disc_lr, minimum=0.0, strict_minimum=True)
         check_int("n_envs", n_envs, minimum=1)
         check_int("actor_warmup_steps", actor_warmup_steps, minimum=0)
@@ -208,13 +199,6 @@ class DecAIRL(WrapsSB3Algorithm):
         self._gen_reward_rms = RunningMeanStd(shape=())
         if disc_gamma is not None:
             check_float("disc_gamma", disc_gamma, minimum=0.0, maximum=1.0)
-        self.bc_epochs = int(bc_epochs)
-        self.bc_batch_size = int(bc_batch_size)
-        self.bc_lr = float(bc_lr)
-        #: whether the behaviour-cloning warm start has run (it runs once, before the first round)
-        self.bc_done = False
-        #: mean behaviour-cloning loss (negative joint log-likelihood per row) of each epoch of the last warm start
-        self.bc_losses: list[float] = []
         self.demo_batch_size = int(demo_batch_size)
         self.n_disc_updates_per_round = int(n_disc_updates_per_round)
         self.disc_lr = float(disc_lr)
@@ -225,16 +209,7 @@ class DecAIRL(WrapsSB3Algorithm):
         self._disc_stats: dict[str, float] = {}
 
         if gen_algo is None:
-            if env is None:
-                raise ValueError("DecAIRL needs an env when no gen_algo is given")
-            if seed is not None:
-                set_random_seed(seed)
-            venv = as_vec_env(env, n_envs, seed, env_kwargs)
-            if normalize_obs and not isinstance(venv, VecNormalize):
-                venv = VecNormalize(venv, norm_obs=True, norm_reward=False)  # DecAIRL relabels the rewards
-            kwargs = {**DEFAULT_GEN_KWARGS, **gen_kwargs}
-            kwargs.setdefault("n_steps", -(-DEFAULT_ROLLOUT_SIZE // venv.num_envs))
-            kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * venv.num_envs)
+            venv = build_vec_env(env, n_envs, seed, env_kwargs, normalize_obs)
             gen_algo = self.generator_class(
                 policy,
                 venv,
@@ -243,39 +218,29 @@ class DecAIRL(WrapsSB3Algorithm):
                 verbose=verbose,
                 tensorboard_log=tensorboard_log,
                 device=device,
-                **kwargs,
+                **generator_kwargs(DEFAULT_GEN_KWARGS, gen_kwargs, venv.num_envs),
             )
         elif gen_kwargs or env_kwargs:
             raise TypeError(f"{sorted(gen_kwargs) + (['env_kwargs'] if env_kwargs else [])} are for building a "
                             "generator; gen_algo was given")
         if not isinstance(gen_algo, self.generator_class):
             raise TypeError(f"gen_algo must be a {self.generator_class.__name__}, got {type(gen_algo).__name__}")
-        self.gen_algo = gen_algo
-        self.layout: AgentLayout = gen_algo.policy.agent_layout
-        self.device = gen_algo.device if device == "auto" else get_device(device)
-
+        layout: AgentLayout = gen_algo.policy.agent_layout
         if reward_net is None:
             gamma = float(disc_gamma) if disc_gamma is not None else float(gen_algo.gamma)
             reward_net = self._build_reward_net(
-                self.layout,
+                layout,
                 hid_sizes=reward_hid_sizes,
                 potential_hid_sizes=potential_hid_sizes,
                 activation=reward_activation,
                 gamma=gamma,
             )
         self._check_reward_net(reward_net)
-        if reward_net.layout != self.layout:
-            raise ValueError(f"reward_net layout {reward_net.layout} differs from the env layout {self.layout}")
-        self.reward_net = reward_net.to(self.device)
+        if reward_net.layout != layout:
+            raise ValueError(f"reward_net layout {reward_net.layout} differs from the env layout {layout}")
+        self.reward_net = reward_net.to(gen_algo.device if device == "auto" else device)
         self.disc_optimizer = th.optim.Adam(self.reward_net.parameters(), lr=self.disc_lr)
-
-        self.action_mask_fn = action_mask_fn
-        self._env_mask_rule = None if gen_algo.env is None else action_mask_rule(gen_algo.env)
-        self._read_perception_rules()
-        self._expert_masks: np.ndarray | None = None
-        self._demos: JointDemos | None = None
-        self.demos = None if demos is None else as_joint_demos(demos, self.layout)
-        self.gen_algo.reward_fn = self._train_disc_and_relabel
+        self._attach(gen_algo, layout, demos, device, action_mask_fn)
 
     @classmethod
     def _build_reward_net(cls, layout: AgentLayout, **config: Any) -> nn.Module:
@@ -286,123 +251,14 @@ class DecAIRL(WrapsSB3Algorithm):
         if not isinstance(reward_net, ShapedRewardNet):
             raise TypeError(f"reward_net must be a ShapedRewardNet, got {type(reward_net).__name__}")
 
-    @property
-    def demos(self) -> JointDemos | None:
-        """The expert demonstrations the discriminator trains on."""
-        return self._demos
-
-    @demos.setter
-    def demos(self, demos: JointDemos | None) -> None:
-        if demos is not None:
-            if not isinstance(demos, JointDemos):
-                raise TypeError(f"demos must be JointDemos or None, got {type(demos).__name__}; see as_joint_demos")
-            demos.check_layout(self.layout, source="demos")
-        self._demos = demos
-        self._expert_masks = None if demos is None else self._masks_of_demos(demos)
-        self._expert_rows = None if demos is None else self._usable_rows(demos, self._expert_masks)
-
-    def _usable_rows(self, demos: JointDemos, masks: np.ndarray | None) -> np.ndarray:
-        """Rows whose demonstrated action is valid under its mask (all rows without masks).
-
-        A row whose action the mask forbids (a recogniser's label error, say) cannot come from the masked
-        policy: its ``log pi`` would be ``-inf``. Such rows are left out of the discriminator's expert
-        batches, with a warning that counts them.
-        """
-        if masks is None:
-            return np.arange(len(demos))
-        valid = self.layout.actions_allowed(masks, demos.acts).all(axis=1)
-        if not valid.any():
-            raise ValueError("every demonstrated action is invalid under the action masks of its state")
-        if not valid.all():
-            warnings.warn(
-                f"{int((~valid).sum())} of {len(demos)} demonstration rows take an action that the action mask of "
-                "their state forbids; they are left out of the discriminator's expert batches",
-                stacklevel=3,
-            )
-        return np.flatnonzero(valid)
-
-    def _read_perception_rules(self) -> None:
-        """Where the env's agents perceive each other imperfectly (its ``true_state_rule`` and ``perception_rule``, the
-        feeding robot's perception model): the discriminator judges the true state behind each rollout observation,
-        as the demonstrations hold it, and the BC warm start fits the actors on perceived demonstration states."""
-        env = self.gen_algo.env
-        self._env_state_rule = None if env is None else env_rule(env, "true_state_rule")
-        self._env_perception_rule = None if env is None else env_rule(env, "perception_rule")
-
-    def _true_states(self, obs: np.ndarray) -> np.ndarray:
-        return obs if self._env_state_rule is None else np.asarray(self._env_state_rule(obs), dtype=np.float32)
-
-    def _generator_masks(self, obs: np.ndarray, rollout_masks: np.ndarray | None) -> np.ndarray | None:
-        """The masks of generator samples: the override, else the rollout's, else the env's rule (else none)."""
-        if self.action_mask_fn is not None:
-            return np.asarray(self.action_mask_fn(obs), dtype=bool)
-        if rollout_masks is not None:
-            return np.asarray(rollout_masks, dtype=bool)
-        if self._env_mask_rule is not None:
-            return np.asarray(self._env_mask_rule(obs), dtype=bool)
-        return None
-
-    def _masks_of_demos(self, demos: JointDemos) -> np.ndarray | None:
-        """The joint masks the demonstrator acted under (``None``: unmasked), checked against its actions."""
-        if self.action_mask_fn is not None:
-            return np.asarray(self.action_mask_fn(demos.obs), dtype=bool)
-        if demos.action_masks is not None:
-            return demos.action_masks
-        if self._env_mask_rule is not None:
-            masks = np.asarray(self._env_mask_rule(demos.obs), dtype=bool)
-            width = int(sum(self.layout.action_dims))
-            if masks.shape != (len(demos), width):
-                raise ValueError(f"the env's action_mask_rule returned shape {masks.shape}, expected {(len(demos), width)}")
-            return masks
-        if self.gen_algo.env is not None and vec_env_mask_getter(self.gen_algo.env, self.layout) is not None:
-            raise ValueError(
-                "the env masks invalid actions but the demonstrations have no action_masks and the env no "
-                "action_mask_rule, so log pi of the expert's actions cannot be the masked policy's: record the "
-                "demonstrations with JointDemos.record (it stores the masks) or pass action_mask_fn"
-            )
-        return None
-
     # ------------------------------------------------------------------ the round
-    def learn(
-        self,
-        total_timesteps: int,
-        callback: MaybeCallback = None,
-        log_interval: int | None = 1,
-        tb_log_name: str | None = None,
-        reset_num_timesteps: bool = True,
-        progress_bar: bool = False,
-    ) -> DecAIRL:
-        """Run Algorithm 1 for ``total_timesteps`` env steps (rounds of one DecPPO rollout each); a subclass's
-        ``learn`` is this with its own round (baselines such as Co-GAIL swap the reward hook).
+    def _round_callbacks(self, user: BaseCallback | None) -> BaseCallback | None:
+        """The user's callbacks and, with ``actor_warmup_steps``, the :class:`ActorWarmup` that holds the actors."""
+        if self.actor_warmup_steps == 0:
+            return user
+        return CallbackList([c for c in (user, ActorWarmup(self)) if c is not None])
 
-        :param total_timesteps: env steps to collect in total
-        :param callback: SB3 callback(s), called by the generator as in any SB3 ``learn``, with this trainer as
-            their ``model`` (so ``CheckpointCallback`` saves the whole trainer; see :mod:`~sb3_decairl.common.trainer_callbacks`)
-        :param log_interval: log every this many rounds
-        :param tb_log_name: tensorboard run name (default: the trainer's class name, ``"DecAIRL"``)
-        :param reset_num_timesteps: start the step count from zero
-        :param progress_bar: show a progress bar (tqdm/rich)
-        """
-        tb_log_name = type(self).__name__ if tb_log_name is None else tb_log_name
-        if self.demos is None:
-            raise ValueError("this DecAIRL has no demonstrations; pass demos= to DecAIRL.load or set trainer.demos")
-        self._fit_frozen_obs_stats()
-        if self.bc_epochs > 0 and not self.bc_done:
-            self.pretrain_bc()
-        callbacks = for_trainer(self, callback)
-        if self.actor_warmup_steps > 0:
-            callbacks = CallbackList([c for c in (callbacks, ActorWarmup(self)) if c is not None])
-        self.gen_algo.learn(
-            total_timesteps,
-            callback=callbacks,
-            log_interval=log_interval,
-            tb_log_name=tb_log_name,
-            reset_num_timesteps=reset_num_timesteps,
-            progress_bar=progress_bar,
-        )
-        return self
-
-    def _fit_frozen_obs_stats(self) -> None:
+    def _before_rounds(self) -> None:
         """With ``freeze_obs_stats``: the observation statistics, still running, are fitted to the demonstration
         states (as the actors perceive them) and fixed from then on."""
         vec_normalize = self.gen_algo.get_vec_normalize_env()
@@ -423,7 +279,7 @@ class DecAIRL(WrapsSB3Algorithm):
         scale = np.sqrt(self._gen_reward_rms.var + 1e-8)
         return th.clamp((rewards - float(self._gen_reward_rms.mean)) / float(scale), -10.0, 10.0)
 
-    def _train_disc_and_relabel(
+    def _relabel(
         self,
         obs: np.ndarray,
         acts: np.ndarray,
@@ -460,92 +316,6 @@ class DecAIRL(WrapsSB3Algorithm):
         logger.record("disc/learned_reward_mean", float(g.mean()))
         logger.record("disc/gen_reward_mean", float(rewards.mean()))
         return rewards.cpu().numpy().astype(np.float32)
-
-    def actor_parameters(self) -> list[th.nn.Parameter]:
-        """The parameters of the agents' actors (hidden layers, action heads, log-stds), without the critic's."""
-        policy = self.gen_algo.policy
-        params = [*policy.mlp_extractor.actor_nets.parameters(), *policy.action_nets.parameters()]
-        params += list(policy.log_stds.parameters())
-        return params
-
-    def pretrain_bc(
-        self, n_epochs: int | None = None, on_epoch: Callable[[int, float], bool] | None = None
-    ) -> list[float]:
-        """Behaviour-cloning warm start: maximize each agent's log-likelihood of its demonstrated actions.
-
-        Loss per row: ``-sum_i log pi_i(a_i | s_i)`` from ``policy.evaluate_actions_per_agent`` (the Gaussian
-        log-prob of Box agents, the categorical of Discrete agents under the demonstrations' action masks), on
-        the observations the policy sees: under a ``VecNormalize`` that normalizes observations and is training,
-        the demonstration states are first added to its running statistics, then normalized with them.
-        Only :meth:`actor_parameters` are stepped, with their own Adam optimizer; the critic, the reward net and
-        the generator's optimizer state are untouched. Rows whose action the mask forbids are left out, as in the
-        discriminator. Seeded by ``seed``.
-
-        :param n_epochs: passes over the demonstrations (default ``bc_epochs``)
-        :param on_epoch: called after each epoch with its index and mean loss; returning ``False`` stops
-        :return: the mean loss of each epoch (also in ``bc_losses``; logged as ``bc/loss`` once a logger is set)
-        """
-        if self.demos is None:
-            raise ValueError("pretrain_bc needs demonstrations; pass demos= or set trainer.demos")
-        n_epochs = self.bc_epochs if n_epochs is None else int(n_epochs)
-        if n_epochs < 0:
-            raise ValueError(f"n_epochs must be >= 0, got {n_epochs}")
-        policy = self.gen_algo.policy
-        params = self.actor_parameters()
-        optimizer = th.optim.Adam(params, lr=self.bc_lr)
-        rng = np.random.default_rng(None if self.seed is None else self.seed + 104_729)
-        rows = self._expert_rows
-        demos = self.demos
-        vec_normalize = self.gen_algo.get_vec_normalize_env()
-        normalizes = vec_normalize is not None and vec_normalize.norm_obs
-
-        def policy_inputs(update_statistics: bool) -> th.Tensor:
-            # with a perception model, what the actors would perceive of the demonstration states (drawn anew each
-            # epoch), so that the warm start does not lean on perceived quantities that deployment perturbs
-            obs = demos.obs if self._env_perception_rule is None else self._env_perception_rule(demos.obs, rng)
-            if normalizes:
-                if update_statistics and vec_normalize.training:
-                    # the demonstration states enter the running statistics first, so that the scaling the actors
-                    # are fitted under is (close to) the one they act under in the rounds that follow
-                    vec_normalize.obs_rms.update(np.asarray(obs, dtype=np.float64)[rows])
-                obs = vec_normalize.normalize_obs(obs)
-            return th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
-
-        obs_t = policy_inputs(update_statistics=True)
-        acts_t = th.as_tensor(
-            np.asarray(demos.acts), dtype=th.long if self.layout.is_discrete else th.float32, device=self.device
-        )
-        masks = self._expert_masks
-        policy.set_training_mode(True)
-        losses: list[float] = []
-        for epoch in range(n_epochs):
-            if epoch > 0 and self._env_perception_rule is not None:
-                obs_t = policy_inputs(update_statistics=False)
-            order = rows[rng.permutation(len(rows))]
-            total, count = 0.0, 0
-            for start in range(0, len(order), self.bc_batch_size):
-                idx = order[start : start + self.bc_batch_size]
-                idx_t = th.as_tensor(idx, device=self.device)
-                _, log_probs, _ = policy.evaluate_actions_per_agent(
-                    obs_t[idx_t], acts_t[idx_t], None if masks is None else masks[idx]
-                )
-                loss = -log_probs.sum(dim=1).mean()
-                policy.zero_grad(set_to_none=True)
-                loss.backward()
-                th.nn.utils.clip_grad_norm_(params, self.gen_algo.max_grad_norm)
-                optimizer.step()
-                total += loss.item() * len(idx)
-                count += len(idx)
-            losses.append(total / max(count, 1))
-            if on_epoch is not None and on_epoch(len(losses) - 1, losses[-1]) is False:
-                break
-        policy.zero_grad(set_to_none=True)
-        policy.set_training_mode(False)
-        self.bc_losses = losses
-        self.bc_done = True
-        if losses and getattr(self.gen_algo, "_logger", None) is not None:
-            self.gen_algo.logger.record("bc/loss", losses[-1])
-        return losses
 
     def generator_reward(self, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
         """The generator's reward from the shaped reward ``f`` and the joint log-prob, per ``gen_reward``."""
@@ -638,53 +408,6 @@ class DecAIRL(WrapsSB3Algorithm):
         """
         return make_imitation_reward_net(self.reward_net, shaped=shaped)
 
-    @property
-    def policy(self):  # noqa: ANN201 - the DecActorCriticPolicy
-        """The generator's joint policy (actors + centralized critic)."""
-        return self.gen_algo.policy
-
-    @property
-    def policies(self) -> dict[str, LocalPolicy]:
-        """The learned vector of decentralized policies, one :class:`LocalPolicy` per agent."""
-        return {agent: self.agent_policy(agent) for agent in self.layout.agents}
-
-    def agent_policy(self, name: str) -> LocalPolicy:
-        """One agent's learned policy on its local observation (what a robot deploys)."""
-        return self.gen_algo.agent_policy(name)
-
-    def predict(
-        self,
-        observation: np.ndarray,
-        state: tuple[np.ndarray, ...] | None = None,
-        episode_start: np.ndarray | None = None,
-        deterministic: bool = False,
-        **kwargs: Any,
-    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        """Joint actions of the learned policies (SB3's ``predict``)."""
-        return self.gen_algo.predict(observation, state, episode_start, deterministic, **kwargs)
-
-    @property
-    def num_timesteps(self) -> int:
-        """Env steps collected so far."""
-        return self.gen_algo.num_timesteps
-
-    @property
-    def sb3_algorithm(self) -> DecPPO:
-        """The generator (logger, env and ``VecNormalize`` are its own; see :class:`WrapsSB3Algorithm`)."""
-        return self.gen_algo
-
-    def set_env(self, env: VecEnv, force_reset: bool = True) -> None:
-        """Train on another (compatible) env; a trainer loaded with observation statistics (and no env) wraps a raw env
-        in a ``VecNormalize`` holding them."""
-        stats = self.gen_algo.file_obs_normalization
-        if stats is not None and not isinstance(env, VecNormalize):
-            env = stats.wrap(env)
-        self.gen_algo.file_obs_normalization = None
-        self.gen_algo.set_env(env, force_reset=force_reset)
-        self._env_mask_rule = action_mask_rule(self.gen_algo.env)
-        self._read_perception_rules()
-        self.demos = self.demos
-
     # ------------------------------------------------------------------ persistence
     def _config(self) -> dict[str, Any]:
         return {
@@ -709,41 +432,44 @@ class DecAIRL(WrapsSB3Algorithm):
             "layout": self.layout.to_dict(),
         }
 
-    def save(self, path: str | os.PathLike[str]) -> None:
-        """Save the trainer to one zip, written atomically (:func:`~sb3_decairl.common.files.atomic_write`), in a
-        format that :meth:`load` reads without unpickling anything.
-
-        Members: ``dec_airl.json`` (the trainer's settings, the reward net's config, the agent layout, the
-        generator's constructor hyperparameters, spaces and training counters, and the random states: demo
-        sampling, numpy's and Python's global generators), ``generator.pth`` (the generator's policy and
-        optimizer state dicts and torch's CPU random state) and ``reward_net.pth`` (the reward net and the
-        discriminator optimizer state dicts); the ``.pth`` members hold tensors and plain containers only and
-        are read with ``torch.load(weights_only=True)``. A generator learning-rate or clip-range schedule is
-        stored as its current value (see :func:`~sb3_decairl.dec_ppo.json_state.dec_ppo_to_json`).
-
-        Under ``VecNormalize(norm_obs=True)`` its observation statistics are stored in ``dec_airl.json`` too
-        (``obs_normalization``), so the file alone is a policy on raw observations (see :meth:`load`). Demonstrations,
-        the env and ``action_mask_fn`` are not stored; pass them again to :meth:`load`.
-
-        :param path: the file (``.zip`` is appended only when the name has no suffix, as SB3 does); its folder is
-            created
-        """
+    def _file_contents(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        """The file :meth:`save` writes (:meth:`DemoTrainer.save`): ``dec_airl.json`` (the trainer's settings, the reward
+        net's config, the agent layout, the generator's constructor hyperparameters, spaces and training counters, the
+        observation statistics under ``VecNormalize(norm_obs=True)``, and the random states: demo sampling, numpy's and
+        Python's global generators), ``generator.pth`` (the generator's policy and optimizer state dicts and torch's CPU
+        random state) and ``reward_net.pth`` (the reward net and the discriminator optimizer state dicts). A schedule
+        is stored by its values (see :func:`~sb3_decairl.dec_ppo.json_state.dec_ppo_to_json`). With the observation
+        statistics in it, the file alone is a policy on raw observations (see :meth:`load`)."""
         generator, gen_tensors = dec_ppo_to_json(self.gen_algo)
         stats = self.gen_algo.obs_normalization()
         config = {
             **self._config(),
             "generator": generator,
             "obs_normalization": None if stats is None else stats.to_json(),
-            "random_state": {
-                "demo_sampling": _json_ready(self._rng.bit_generator.state),
-                "numpy_global": _numpy_state_to_json(np.random.get_state()),
-                "python_global": _json_ready(random.getstate()),
-            },
+            "random_state": random_states_to_json(self._rng),
         }
-        write_model_file(path, _CONFIG_MEMBER, config, {
+        return config, {
             _GENERATOR_MEMBER: {**gen_tensors, "torch_rng_state": th.get_rng_state()},
             _NETS_MEMBER: {"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()},
-        })
+        }
+
+    @classmethod
+    def _check_file_config(cls, config: dict[str, Any], name: str) -> None:
+        """Files of the earlier format (whose generator is SB3's pickled data) and files of a sibling class (an
+        MAAIRL's, say) are refused with a message saying what to do instead."""
+        if config.get("format") == _LEGACY_FORMAT:
+            raise ValueError(
+                f"{name!r} is a DecAIRL file of the earlier format ({_LEGACY_FORMAT}), whose generator is "
+                "SB3's pickled data (loading it can run code from the file), so DecAIRL.load refuses it. If "
+                "you made this file yourself, load it once with DecAIRL.load_legacy_format(path, ...) and "
+                "save it again with DecAIRL.save"
+            )
+        saved = config.get("algorithm", "DecAIRL")
+        if config.get("format") == _FORMAT and saved != cls.__name__:
+            raise ValueError(
+                f"{name!r} holds a {saved} trainer, not a {cls.__name__}: load it with {saved}.load "
+                "(or sb3_decairl.algorithms.load_trainer, which reads the kind from the file)"
+            )
 
     @classmethod
     def load(
@@ -756,13 +482,10 @@ class DecAIRL(WrapsSB3Algorithm):
         action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
         **kwargs: Any,
     ) -> DecAIRL:
-        """Load a trainer written by :meth:`save`, without unpickling anything.
+        """Load a trainer written by :meth:`save`, without unpickling anything (:meth:`DemoTrainer.load`).
 
-        The settings are read as JSON, the tensors with ``torch.load(weights_only=True)``, and the generator is
-        rebuilt from its hyperparameters on ``env``. A member that is not what it should be (a pickle in place of
-        the JSON, objects other than tensors in a ``.pth``) is refused with a ``ValueError`` naming the file and
-        the member, before anything runs. Files of the earlier format (format 1, whose generator is SB3's
-        pickled data) are refused with a message pointing to :meth:`load_legacy_format`.
+        The generator is rebuilt from its hyperparameters on ``env``. Files of the earlier format (format 1, whose
+        generator is SB3's pickled data) are refused with a message pointing to :meth:`load_legacy_format`.
 
         Observation statistics in the file (a trainer saved under ``VecNormalize``): loaded without an env, ``predict``
         and ``agent_policy`` act on raw observations with them; with a raw env, the env is wrapped in a
@@ -784,55 +507,30 @@ class DecAIRL(WrapsSB3Algorithm):
         :param action_mask_fn: the masks function the trainer was built with, if any
         :param kwargs: further replacements, as for ``DecPPO.load`` (``seed``, ...)
         """
-        def refuse_legacy_or_other_class(config: dict[str, Any], name: str) -> None:
-            if config.get("format") == _LEGACY_FORMAT:
-                raise ValueError(
-                    f"{name!r} is a DecAIRL file of the earlier format ({_LEGACY_FORMAT}), whose generator is "
-                    "SB3's pickled data (loading it can run code from the file), so DecAIRL.load refuses it. If "
-                    "you made this file yourself, load it once with DecAIRL.load_legacy_format(path, ...) and "
-                    "save it again with DecAIRL.save"
-                )
-            saved = config.get("algorithm", "DecAIRL")
-            if config.get("format") == _FORMAT and saved != cls.__name__:
-                raise ValueError(
-                    f"{name!r} holds a {saved} trainer, not a {cls.__name__}: load it with {saved}.load "
-                    "(or sb3_decairl.algorithms.load_trainer, which reads the kind from the file)"
-                )
+        return super().load(path, env=env, demos=demos, device=device, custom_objects=custom_objects,
+                            action_mask_fn=action_mask_fn, **kwargs)
 
-        config, members = read_model_file(path, _CONFIG_MEMBER, _FORMAT, "DecAIRL", (_GENERATOR_MEMBER, _NETS_MEMBER),
-                                          check_config=refuse_legacy_or_other_class)
-        gen_tensors, nets = members[_GENERATOR_MEMBER], members[_NETS_MEMBER]
-        path = model_load_path(path, "DecAIRL")
-        for member, data, keys in ((_GENERATOR_MEMBER, gen_tensors, ("policy", "policy.optimizer", "torch_rng_state")),
-                                   (_NETS_MEMBER, nets, ("reward_net", "disc_optimizer"))):
-            if not isinstance(data, dict) or any(k not in data for k in keys):
-                raise ValueError(f"{str(path)!r}: member {member!r} must be a dict with the keys {list(keys)}")
-        if isinstance(env, str) or (env is not None and not isinstance(env, VecEnv)):
-            env = as_vec_env(env, 1, None)
-        overrides = {**(custom_objects or {}), **kwargs}
-        with loading_from(path, _CONFIG_MEMBER, cls.__name__, (_GENERATOR_MEMBER, _NETS_MEMBER)):
-            stats = config.get("obs_normalization")
-            if stats is not None:
-                obs_dim = AgentLayout.from_dict(config["layout"]).global_obs_dim
-                stats = ObsNormalization.from_json(stats, obs_dim, f"{str(path)!r}: member {_CONFIG_MEMBER!r}")
-                if env is not None and not isinstance(env, VecNormalize):
-                    env = stats.wrap(env)  # training goes on in the scaling the file holds
-            gen_algo = dec_ppo_from_json(
-                config["generator"],
-                {"policy": gen_tensors["policy"], "policy.optimizer": gen_tensors["policy.optimizer"]},
-                env,
-                device=device,
-                overrides=overrides,
-                algo_class=cls.generator_class,
-            )
-            gen_algo.file_obs_normalization = stats if env is None else None
-            trainer = cls._from_config(config, nets, gen_algo, demos, device, action_mask_fn)
-            state = config["random_state"]
-            trainer._rng.bit_generator.state = state["demo_sampling"]
-            if gen_algo.seed is not None:
-                th.set_rng_state(gen_tensors["torch_rng_state"])
-                np.random.set_state(_numpy_state_from_json(state["numpy_global"]))
-                random.setstate(_python_state_from_json(state["python_global"]))
+    @classmethod
+    def _from_file(
+        cls,
+        config: dict[str, Any],
+        members: dict[str, Any],
+        path: os.PathLike[str],
+        *,
+        env: Any,
+        demos: Any,
+        device: th.device | str,
+        action_mask_fn: Callable[[np.ndarray], np.ndarray] | None,
+        overrides: dict[str, Any],
+    ) -> DecAIRL:
+        check_members_hold(path, members, {_GENERATOR_MEMBER: ("policy", "policy.optimizer", "torch_rng_state"),
+                                           _NETS_MEMBER: ("reward_net", "disc_optimizer")})
+        gen_tensors = members[_GENERATOR_MEMBER]
+        gen_algo = generator_from_file(config, gen_tensors, env, path, _CONFIG_MEMBER, device, overrides,
+                                       cls.generator_class)
+        trainer = cls._from_config(config, members[_NETS_MEMBER], gen_algo, demos, device, action_mask_fn)
+        restore_random_states(trainer._rng, config["random_state"], gen_tensors["torch_rng_state"],
+                              seeded=gen_algo.seed is not None)
         return trainer
 
     @classmethod
@@ -953,26 +651,3 @@ class ActorWarmup(BaseCallback):
     def _on_step(self) -> bool:
         return True
 
-
-def _json_ready(value: Any) -> Any:
-    """Tuples as lists, recursively (random states as JSON)."""
-    if isinstance(value, (tuple, list)):
-        return [_json_ready(v) for v in value]
-    if isinstance(value, dict):
-        return {k: _json_ready(v) for k, v in value.items()}
-    return value
-
-
-def _numpy_state_to_json(state: tuple[Any, ...]) -> list[Any]:
-    name, keys, pos, has_gauss, cached = state
-    return [name, np.asarray(keys).tolist(), int(pos), int(has_gauss), float(cached)]
-
-
-def _numpy_state_from_json(data: list[Any]) -> tuple[Any, ...]:
-    name, keys, pos, has_gauss, cached = data
-    return (str(name), np.asarray(keys, dtype=np.uint32), int(pos), int(has_gauss), float(cached))
-
-
-def _python_state_from_json(data: list[Any]) -> tuple[Any, ...]:
-    version, internal, gauss = data
-    return (int(version), tuple(int(v) for v in internal), gauss)

@@ -1,4 +1,4 @@
-"""BC: per-agent behaviour cloning on local observations, with DecAIRL's face."""
+"""BC: per-agent behaviour cloning on local observations, with the trainers' face."""
 
 from __future__ import annotations
 
@@ -66,8 +66,7 @@ def test_seeded_save_load_and_no_reward(demos, tmp_path):
     loaded = BC.load(tmp_path / "bc.zip")
     assert type(loaded) is BC
     np.testing.assert_array_equal(loaded.predict(demos.obs[:30], deterministic=True)[0], a.predict(demos.obs[:30], deterministic=True)[0])
-    with pytest.raises(NotImplementedError, match="no reward"):
-        a.reward(demos.obs[:2], demos.acts[:2])
+    assert not hasattr(a, "reward")  # behaviour cloning learns no reward
     with pytest.raises(ValueError, match="total_timesteps"):
         a.learn(0)
 
@@ -75,3 +74,32 @@ def test_seeded_save_load_and_no_reward(demos, tmp_path):
 def test_bc_is_on_local_observations_only(demos):
     with pytest.raises(ValueError, match="own local observation"):
         BC(OnionSortingVecEnv(4, seed=0), demos, policy_kwargs={"actor_obs": "global"})
+
+
+def test_bc_files_of_the_earlier_dec_airl_layout_still_load(demos, tmp_path):
+    """BC wrote DecAIRL's file (``dec_airl.json`` naming the class BC) before it had a format of its own."""
+    import json
+    import zipfile
+
+    from sb3_decairl import DecAIRL
+    from sb3_decairl.algorithms import load_trainer
+
+    earlier = DecAIRL(OnionSortingVecEnv(4, seed=0), demos, seed=0, reward_hid_sizes=(), n_disc_updates_per_round=0)
+    earlier.pretrain_bc(2)
+    earlier.save(tmp_path / "plain.zip")
+    with zipfile.ZipFile(tmp_path / "plain.zip") as src, zipfile.ZipFile(tmp_path / "old_bc.zip", "w") as dst:
+        for name in src.namelist():
+            data = src.read(name)
+            if name == "dec_airl.json":
+                data = json.dumps({**json.loads(data), "algorithm": "BC"}).encode()
+            dst.writestr(name, data)
+    for loaded in (BC.load(tmp_path / "old_bc.zip"), load_trainer(tmp_path / "old_bc.zip")):
+        assert type(loaded) is BC and loaded.bc_done
+        np.testing.assert_array_equal(loaded.predict(demos.obs[:50], deterministic=True)[0],
+                                      earlier.predict(demos.obs[:50], deterministic=True)[0])
+    with pytest.raises(ValueError, match="holds a DecAIRL trainer, not a BC"):
+        BC.load(tmp_path / "plain.zip")
+    loaded.save(tmp_path / "new_bc")  # saved again, in BC's own format
+    with zipfile.ZipFile(tmp_path / "new_bc.zip") as archive:
+        assert "bc.json" in archive.namelist() and "dec_airl.json" not in archive.namelist()
+    assert type(load_trainer(tmp_path / "new_bc.zip")) is BC

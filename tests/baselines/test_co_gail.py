@@ -138,7 +138,7 @@ def test_reward_is_the_logit_and_the_round_scales_it(demos):
     aug = trainer.latent.add_code(demos.obs[:n], np.full((n, 2), 0.5, dtype=np.float32))
     dones = demos.dones[:n]
     expected = ReturnNormalizer(trainer.gen_algo.gamma, 4)(trainer.reward(demos.obs[:n], demos.acts[:n]), dones)
-    got = trainer._gail_round(aug, demos.acts[:n], aug, dones)
+    got = trainer._relabel(aug, demos.acts[:n], aug, dones)
     np.testing.assert_allclose(got, expected, rtol=1e-5)
     assert trainer.n_rounds == 1
 
@@ -481,5 +481,4 @@ def test_arguments_and_reward_inputs_are_checked_as_decairls(demos):
         trainer.reward(demos.obs[:3], demos.acts[:3] + 0.7)
     with pytest.raises(ValueError, match=r"must lie in \[0, 6\)"):
         trainer.reward(demos.obs[:3], demos.acts[:3] * 0 + 99)
-    with pytest.raises(ValueError, match="one format"):
-        CoGAIL.load_legacy_format("anything.zip")
+    assert not hasattr(CoGAIL, "load_legacy_format")  # DecAIRL's earlier format is DecAIRL's alone

@@ -60,7 +60,7 @@ def test_rewards_are_per_agent_f_minus_own_log_pi(demos):
     obs, acts, next_obs = demos.obs[:40], demos.acts[:40], demos.next_obs[:40]
     terminated = demos.terminals[:40]
     log_probs = np.random.default_rng(0).normal(size=(40, 2)).astype(np.float32)
-    rewards = trainer._train_disc_and_relabel(obs, acts, next_obs, terminated, terminated=terminated, agent_log_probs=log_probs)
+    rewards = trainer._relabel(obs, acts, next_obs, terminated, terminated=terminated, agent_log_probs=log_probs)
     assert rewards.shape == (40, 2)
     trainer.reward_net.eval()
     with th.no_grad():

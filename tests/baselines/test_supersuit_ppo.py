@@ -31,7 +31,7 @@ class Capture(BaseCallback):
 
     def _on_rollout_end(self) -> None:
         assert self.model is self.trainer  # user callbacks see the trainer
-        buffer = self.trainer.ppo.rollout_buffer
+        buffer = self.trainer.gen_algo.rollout_buffer
         self.rewards = buffer.rewards.copy()
         self.log_probs = buffer.log_probs.copy()
         team = self.trainer._team_rollout()
@@ -62,7 +62,7 @@ def test_each_team_gets_f_minus_the_joint_log_prob_of_the_shared_network(demos):
 
 def test_decentralized_execution_and_counts(demos):
     model = SuperSuitPPO(ONION, demos, seed=0, **SMALL).learn(256)
-    assert model.num_timesteps == 256 and model.ppo.num_timesteps == 512
+    assert model.num_timesteps == 256 and model.gen_algo.num_timesteps == 512
     obs = demos.obs[:100].copy()
     joint, _ = model.predict(obs, deterministic=True)
     robot, _ = model.agent_policy("robot").predict(obs[:, :13], deterministic=True)
@@ -75,7 +75,7 @@ def test_decentralized_execution_and_counts(demos):
 def test_seeded_repeat_and_save_load(demos, tmp_path):
     a = SuperSuitPPO(ONION, demos, seed=1, **SMALL).learn(256)
     b = SuperSuitPPO(ONION, demos, seed=1, **SMALL).learn(256)
-    for x, y in zip(a.ppo.policy.state_dict().values(), b.ppo.policy.state_dict().values()):
+    for x, y in zip(a.gen_algo.policy.state_dict().values(), b.gen_algo.policy.state_dict().values()):
         assert th.equal(x, y)
     for x, y in zip(a.reward_net.state_dict().values(), b.reward_net.state_dict().values()):
         assert th.equal(x, y)

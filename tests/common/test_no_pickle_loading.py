@@ -101,7 +101,7 @@ def test_dec_airl_json_cannot_name_a_class_to_import(saved, tmp_path):
         config = json.loads(old.read("dec_airl.json"))
     config["generator"]["policy_class"] = {"__class__": "os.system"}
     _replace_member(saved / "trainer.zip", planted, "dec_airl.json", json.dumps(config).encode())
-    with pytest.raises(ValueError, match="unknown class 'os.system'"):
+    with pytest.raises(ValueError, match=r"policy_class' must be .*policy classes.*got \{'__class__': 'os.system'\}"):
         DecAIRL.load(planted)
 
 

@@ -49,11 +49,11 @@ def _trainer_with_schedules_to_zero(algo, demos):
 @pytest.mark.parametrize("algo", sorted(set(ALGORITHMS) - {"bc"}))  # BC trains no generator
 def test_a_schedule_that_ends_at_zero_is_saved_and_loaded_as_a_schedule(algo, demos, tmp_path):
     trainer = _trainer_with_schedules_to_zero(algo, demos).learn(64)
-    algo_of = getattr(trainer, "gen_algo", None) or trainer.ppo
+    algo_of = trainer.gen_algo
     assert algo_of._current_progress_remaining <= 0.3  # trained to (or past) the end of its budget
     trainer.save(tmp_path / "m.zip")
     for loaded in (type(trainer).load(tmp_path / "m.zip"), load_trainer(tmp_path / "m.zip")):
-        generator = getattr(loaded, "gen_algo", None) or loaded.ppo
+        generator = loaded.gen_algo
         for name in ("learning_rate", "clip_range"):
             schedule = getattr(generator, name)
             assert callable(schedule), name
@@ -74,6 +74,6 @@ def test_rl_zoo_custom_objects_are_honoured(algo, demos, tmp_path):
     env = ONION if algo == "supersuit_ppo" else OnionSortingVecEnv(n_envs=2, seed=0)
     algorithm_class(algo)(env, demos, seed=0, n_steps=16, batch_size=16).save(tmp_path / "m.zip")
     loaded = algorithm_class(algo).load(tmp_path / "m.zip", custom_objects=dict(ZOO_CUSTOM_OBJECTS))
-    generator = getattr(loaded, "gen_algo", None) or loaded.ppo
+    generator = loaded.gen_algo
     assert generator.learning_rate == 0.0
     assert generator.clip_range(0.5) == 0.0

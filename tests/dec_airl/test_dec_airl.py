@@ -87,7 +87,7 @@ def test_discriminator_accuracy_rises_on_separable_data(demos):
     batch = collect_batch(trainer)
     accs, losses = [], []
     for _ in range(200):
-        trainer._train_disc_and_relabel(*batch)
+        trainer._relabel(*batch)
         accs.append(trainer._disc_stats["acc"])
         losses.append(trainer._disc_stats["loss"])
     assert set(trainer._disc_stats) == {"loss", "acc", "acc_expert", "acc_gen"}
@@ -102,7 +102,7 @@ def test_discriminator_accuracy_rises_on_separable_data(demos):
 def test_logits_are_shaped_reward_minus_joint_log_prob(demos):
     trainer = small_trainer(demos, n_disc_updates_per_round=3)
     batch = collect_batch(trainer)
-    trainer._train_disc_and_relabel(*batch)  # non-trivial weights and running statistics
+    trainer._relabel(*batch)  # non-trivial weights and running statistics
     obs, acts, next_obs, dones = tensors(trainer, batch)
     dones = dones.clone()
     dones[::3] = 1.0  # exercise both branches of (1 - d)
@@ -133,7 +133,7 @@ def test_generator_reward_formulas(demos, gen_reward):
 
     batch = collect_batch(trainer)
     before = {k: v.clone() for k, v in trainer.reward_net.state_dict().items()}
-    rewards = trainer._train_disc_and_relabel(*batch)
+    rewards = trainer._relabel(*batch)
     after = trainer.reward_net.state_dict()
     assert all(th.equal(before[k], after[k]) for k in before), "no discriminator update was asked for"
     assert trainer.reward_net.training, "the hook must leave the reward net in training mode"
@@ -215,7 +215,7 @@ def test_save_load_round_trip(demos, tmp_path):
 
     loaded = DecAIRL.load(path, env=OnionSortingVecEnv(4, seed=1))
     assert loaded.gen_reward == "softplus" and loaded.demo_batch_size == 200
-    assert loaded.gen_algo.reward_fn == loaded._train_disc_and_relabel
+    assert loaded.gen_algo.reward_fn == loaded._relabel
     obs, acts = demos.obs[:500], demos.acts[:500]
     np.testing.assert_array_equal(
         loaded.predict(obs, deterministic=True)[0], trainer.predict(obs, deterministic=True)[0]
@@ -379,7 +379,7 @@ def test_lba_callback_without_target_tracks_every_eval_freq_rollouts(demos):
 def _record_hook_calls(monkeypatch) -> list[dict]:
     """Wrap DecAIRL's reward hook on the class, so trainers built anywhere (CLI, rl-zoo3) are observed."""
     calls: list[dict] = []
-    original = DecAIRL._train_disc_and_relabel
+    original = DecAIRL._relabel
 
     def observed(self, obs, acts, next_obs, dones, **extras):
         gen = self._to_tensors(obs, acts, next_obs, dones)
@@ -390,7 +390,7 @@ def _record_hook_calls(monkeypatch) -> list[dict]:
                       "demo_obs": self.demos.obs, **extras})
         return original(self, obs, acts, next_obs, dones, **_hook_extras(extras))
 
-    monkeypatch.setattr(DecAIRL, "_train_disc_and_relabel", observed)
+    monkeypatch.setattr(DecAIRL, "_relabel", observed)
     return calls
 
 
@@ -490,7 +490,7 @@ def test_time_limit_ends_keep_the_potential_on_both_sides(monkeypatch):
                       n_disc_updates_per_round=1, **SMALL_NET)
     seen = _record_reward_net_inputs(trainer, monkeypatch)
     hook_args = []
-    original = trainer._train_disc_and_relabel
+    original = trainer._relabel
 
     def spy(obs, acts, next_obs, dones, **extras):
         hook_args.append((dones.copy(), extras["terminated"].copy(), extras["truncated"].copy()))

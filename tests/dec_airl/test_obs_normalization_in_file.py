@@ -50,10 +50,10 @@ def test_loaded_with_a_raw_env_it_trains_on_in_the_same_scaling(normalized, demo
     assert resumed.num_timesteps == normalized.num_timesteps + 64
 
 
-@pytest.mark.parametrize(("field", "value", "match"), [("var", "negative", "var must be >= 0"),
-                                                       ("clip_obs", -5.0, "clip_obs must be a finite number > 0"),
+@pytest.mark.parametrize(("field", "value", "match"), [("var", "negative", r"var\[0\]' must be a finite number >= 0"),
+                                                       ("clip_obs", -5.0, "clip_obs' must be a finite number > 0"),
                                                        ("mean", "short", "mean must be 26 finite numbers"),
-                                                       ("training", "no", "training must be true or false")])
+                                                       ("training", "no", "training' must be true or false")])
 def test_tampered_statistics_are_refused(normalized, tmp_path, field, value, match):
     normalized.save(tmp_path / "m.zip")
     with zipfile.ZipFile(tmp_path / "m.zip") as archive:

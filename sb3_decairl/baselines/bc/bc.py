@@ -2,42 +2,109 @@
 
 Each agent's actor is fitted by maximum likelihood to its demonstrated actions, on its own local observation only
 (as Dec-AIRL's actors, so the result deploys the same way), under the demonstrations' action masks. No env steps,
-no reward: it is Dec-AIRL's behaviour-cloning warm start (:meth:`DecAIRL.pretrain_bc`) run alone.
+no reward: the trainers' behaviour-cloning warm start (:meth:`~sb3_decairl.trainers.base.DemoTrainer.pretrain_bc`)
+run alone, on a DecPPO policy built as Dec-AIRL's generator is.
 """
 
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+import torch as th
 from stable_baselines3.common.type_aliases import MaybeCallback
+from stable_baselines3.common.vec_env import VecEnv
 from tqdm.auto import tqdm
 
-from sb3_decairl.common.trainer_callbacks import for_trainer
-from sb3_decairl.dec_airl.dec_airl import DecAIRL
+from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS
+from sb3_decairl.dec_ppo import DecPPO
+from sb3_decairl.dec_ppo.json_state import dec_ppo_to_json
+from sb3_decairl.trainers.base import DemoTrainer, build_vec_env, check_members_hold, generator_from_file, generator_kwargs
+from sb3_decairl.trainers.callbacks import for_trainer
+
+_FORMAT = "sb3_decairl.BC/1"
+#: BC files written before BC had a format of its own were DecAIRL files naming the class BC
+_DEC_AIRL_LAYOUT = ("dec_airl.json", "sb3_decairl.DecAIRL/2", ("generator.pth", "reward_net.pth"))
 
 
-class BC(DecAIRL):
-    """Per-agent behaviour cloning with DecAIRL's face (``BC(env, demos).learn(T)``, ``predict``, ``save``/``load``,
-    ``agent_policy``, callbacks, progress bar, tensorboard).
+class BC(DemoTrainer):
+    """Per-agent behaviour cloning with the trainers' face (``BC(env, demos).learn(T)``, ``predict``,
+    ``save``/``load``, ``agent_policy``, callbacks, progress bar, tensorboard).
 
     The budget of :meth:`learn` is counted in demonstration rows fitted (``epochs = ceil(T / usable rows)``), since
     behaviour cloning takes no env steps; ``num_timesteps`` counts the rows fitted so far. The env gives the spaces,
-    the agent layout and the action masks' rule. Arguments are :class:`DecAIRL`'s; the behaviour-cloning ones
-    (``bc_batch_size``, ``bc_lr``) set the fit. The discriminator's arguments have no effect and there is no
-    learned reward (:meth:`reward` raises).
+    the agent layout and the action masks' rule. There is no learned reward.
+
+    :param env: the joint env (as :class:`~sb3_decairl.DecAIRL` takes it)
+    :param demos: expert demonstrations (as :class:`~sb3_decairl.DecAIRL` takes them)
+    :param policy: DecPPO policy (``"DecMlpPolicy"``)
+    :param gen_algo: a ready :class:`DecPPO` whose actors are fitted (its policy's ``actor_obs`` must be ``"local"``)
+    :param action_mask_fn: override of the demonstrations' masks (global obs -> joint masks)
+    :param n_envs: copies when ``env`` is an id
+    :param env_kwargs: the env's constructor arguments when ``env`` is an id
+    :param policy_kwargs: DecPPO policy kwargs, over Dec-AIRL's ``DEFAULT_POLICY_KWARGS`` (so the actors are the same)
+    :param seed: seed of the policy's initialization and of the batches
+    :param verbose: SB3 verbosity
+    :param tensorboard_log: tensorboard folder
+    :param device: torch device
+    :param bc_batch_size: demonstration rows per gradient step
+    :param bc_lr: Adam learning rate
+    :param normalize_obs: fit and act under ``VecNormalize``'s observation statistics (updated with the demonstration
+        states first; saved in the file)
+    :param gen_kwargs: further DecPPO arguments (saved with the policy; BC itself takes no PPO step)
     """
 
-    def __init__(self, env: Any, demos: Any, *args: Any, **kwargs: Any) -> None:
-        kwargs.setdefault("n_disc_updates_per_round", 0)
-        kwargs.setdefault("reward_hid_sizes", ())
-        actor_obs = (kwargs.get("policy_kwargs") or {}).get("actor_obs", "local")
+    file_layout = ("bc.json", _FORMAT, ("generator.pth",))
+    earlier_file_layouts = (_DEC_AIRL_LAYOUT,)
+
+    def __init__(
+        self,
+        env: Any,
+        demos: Any,
+        policy: str | type = "DecMlpPolicy",
+        gen_algo: DecPPO | None = None,
+        action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
+        n_envs: int = 32,
+        env_kwargs: dict[str, Any] | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        seed: int | None = None,
+        verbose: int = 0,
+        tensorboard_log: str | None = None,
+        device: th.device | str = "auto",
+        bc_batch_size: int = 256,
+        bc_lr: float = 1e-3,
+        normalize_obs: bool = False,
+        **gen_kwargs: Any,
+    ) -> None:
+        actor_obs = (policy_kwargs or {}).get("actor_obs", "local")
         if actor_obs != "local":
             raise ValueError(f"BC fits each agent on its own local observation; got policy_kwargs['actor_obs']={actor_obs!r}")
-        super().__init__(env, demos, *args, **kwargs)
-        if self.gen_algo.policy.actor_obs != "local":
+        self._set_bc_options(0, bc_batch_size, bc_lr)
+        self.seed = seed
+        self.verbose = verbose
+        if gen_algo is None:
+            venv = build_vec_env(env, n_envs, seed, env_kwargs, normalize_obs)
+            gen_algo = DecPPO(
+                policy,
+                venv,
+                policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
+                seed=seed,
+                verbose=verbose,
+                tensorboard_log=tensorboard_log,
+                device=device,
+                **generator_kwargs(DEFAULT_GEN_KWARGS, gen_kwargs, venv.num_envs),
+            )
+        elif gen_kwargs or env_kwargs:
+            raise TypeError(f"{sorted(gen_kwargs) + (['env_kwargs'] if env_kwargs else [])} are for building a "
+                            "generator; gen_algo was given")
+        if not isinstance(gen_algo, DecPPO):
+            raise TypeError(f"gen_algo must be a DecPPO, got {type(gen_algo).__name__}")
+        if gen_algo.policy.actor_obs != "local":
             raise ValueError("BC fits each agent on its own local observation; the given gen_algo's actors read the global state")
+        self._attach(gen_algo, gen_algo.policy.agent_layout, demos, device, action_mask_fn)
 
     def learn(
         self,
@@ -88,6 +155,49 @@ class BC(DecAIRL):
         callback.on_training_end()
         return self
 
-    def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
-        """Behaviour cloning learns no reward."""
-        raise NotImplementedError("BC learns no reward; use DecAIRL (or MAAIRL) for a learned reward")
+    # ------------------------------------------------------------------ persistence
+    def _file_contents(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        """``bc.json`` (the settings, the agent layout, the policy's hyperparameters and counters, the observation
+        statistics) and ``generator.pth`` (the policy's state dict and its optimizer's)."""
+        generator, gen_tensors = dec_ppo_to_json(self.gen_algo)
+        stats = self.gen_algo.obs_normalization()
+        config = {
+            "format": _FORMAT,
+            "algorithm": "BC",
+            "seed": self.seed,
+            "bc_batch_size": self.bc_batch_size,
+            "bc_lr": self.bc_lr,
+            "bc_done": self.bc_done,
+            "layout": self.layout.to_dict(),
+            "generator": generator,
+            "obs_normalization": None if stats is None else stats.to_json(),
+        }
+        return config, {"generator.pth": gen_tensors}
+
+    @classmethod
+    def _check_file_config(cls, config: dict[str, Any], name: str) -> None:
+        """A DecAIRL-format file is read only when it names BC (BC files were written that way before)."""
+        if config.get("format") == _DEC_AIRL_LAYOUT[1] and config.get("algorithm") != "BC":
+            raise ValueError(f"{name!r} holds a {config.get('algorithm', 'DecAIRL')} trainer, not a BC: load it with "
+                             "sb3_decairl.algorithms.load_trainer, which reads the kind from the file")
+
+    @classmethod
+    def _from_file(
+        cls,
+        config: dict[str, Any],
+        members: dict[str, Any],
+        path: os.PathLike[str],
+        *,
+        env: VecEnv | None,
+        demos: Any,
+        device: th.device | str,
+        action_mask_fn: Callable[[np.ndarray], np.ndarray] | None,
+        overrides: dict[str, Any],
+    ) -> BC:
+        check_members_hold(path, members, {"generator.pth": ("policy", "policy.optimizer")})
+        member = cls._file_layout_of(path)[0]
+        gen_algo = generator_from_file(config, members["generator.pth"], env, path, member, device, overrides, DecPPO)
+        trainer = cls(None, demos, gen_algo=gen_algo, action_mask_fn=action_mask_fn, seed=config["seed"], device=device,
+                      bc_batch_size=config.get("bc_batch_size", 256), bc_lr=config.get("bc_lr", 1e-3))
+        trainer.bc_done = bool(config.get("bc_done", False))
+        return trainer
