@@ -65,7 +65,7 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     import torch
 
     torch.set_num_threads(1)
-    from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+    from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
     from sb3_decairl.tasks import evaluate_onion, record_onion_demos
 
     seed = job["seed"]
@@ -99,7 +99,7 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 def wilcoxon_against_dec_airl(runs: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
     """Rank-sum p-values of Dec-AIRL against each other method, per condition and measure, over seeds."""
-    from sb3_decairl.common.metrics import wilcoxon_rank_sum
+    from sb3_decairl.evaluation.metrics import wilcoxon_rank_sum
 
     if "dec_airl" not in runs:
         return {}

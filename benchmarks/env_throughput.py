@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from sb3_decairl.common.joint_env import make_joint_vec_env
-from sb3_decairl.envs.onion_sorting import OnionSortingEnv, OnionSortingVecEnv
+from sb3_decairl.envs import OnionSortingEnv, OnionSortingVecEnv
 
 RESULTS = Path(__file__).parent / "results" / "env_throughput.json"
 

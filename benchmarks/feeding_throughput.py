@@ -42,7 +42,7 @@ from train_feeding_dec_airl import FEEDING_DEC_AIRL_KWARGS  # noqa: E402
 from train_feeding_expert import load_config, model_kwargs  # noqa: E402
 
 from sb3_decairl.common.files import write_json
-from sb3_decairl.common.demos import JointDemos  # noqa: E402
+from sb3_decairl.demos import JointDemos  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
 from sb3_decairl.envs.feeding import FeedingEnv  # noqa: E402
 from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert  # noqa: E402

@@ -44,8 +44,8 @@ VARIANTS = ("as_is", "masked", "masked_fixed_horizon", "masked_logit", "dec_airl
 
 
 def _measure(policy_owner: Any, seed: int, episode_lengths: list[float]) -> dict[str, Any]:
-    from sb3_decairl.common.metrics import evaluate_team
-    from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+    from sb3_decairl.evaluation.metrics import evaluate_team
+    from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
     from sb3_decairl.tasks import onion_static_metrics
 
     static = onion_static_metrics(policy_owner)
@@ -66,9 +66,9 @@ def run(variant: str, seed: int, args: argparse.Namespace) -> dict[str, Any]:
 
     torch.set_num_threads(1)
     from sb3_decairl import DecAIRL, DecPPO
-    from sb3_decairl.common.demos import JointDemos
+    from sb3_decairl.demos import JointDemos
     from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS, DEFAULT_ROLLOUT_SIZE
-    from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
+    from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
 
     demos = JointDemos.record(OnionSortingVecEnv(32, seed=seed), OnionSortingExpert(), n_pairs=args.pairs, seed=seed)
     start = time.perf_counter()

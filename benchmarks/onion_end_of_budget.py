@@ -45,8 +45,8 @@ ENTRIES = ("snippet", "id", "gym", "cli", "ablation")
 
 
 def _demos(pairs: int, seed: int, noisy: bool) -> Any:
-    from sb3_decairl.common.demos import JointDemos
-    from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
+    from sb3_decairl.demos import JointDemos
+    from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
 
     demos = JointDemos.record(OnionSortingVecEnv(32, seed=seed), OnionSortingExpert(), n_pairs=pairs, seed=seed)
     if noisy:
@@ -58,7 +58,7 @@ def _train(job: dict[str, Any], demos: Any, workdir: pathlib.Path) -> Any:
     import gymnasium as gym
 
     from sb3_decairl import DecAIRL
-    from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+    from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
 
     seed, steps, extra = job["seed"], job["timesteps"], job["set"]
     if job["entry"] == "cli":
@@ -85,8 +85,8 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     import torch
 
     torch.set_num_threads(1)
-    from sb3_decairl.common.metrics import evaluate_team
-    from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+    from sb3_decairl.evaluation.metrics import evaluate_team
+    from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
     from sb3_decairl.tasks import onion_static_metrics, record_onion_demos
 
     demos = _demos(job["pairs"], job["seed"], job["noisy"])
@@ -127,7 +127,7 @@ def _wilcoxon(runs: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
     """Rank-sum tests of Dec-AIRL (the snippet) against the MMDP ablation, per measure, over seeds."""
     if "snippet" not in runs or "ablation" not in runs:
         return {}
-    from sb3_decairl.common.metrics import wilcoxon_rank_sum
+    from sb3_decairl.evaluation.metrics import wilcoxon_rank_sum
 
     keys = ("lba_reachable_robot", "lba_reachable_human", "adverse_reachable", "adverse_combinations", "mean_reward")
     return {k: wilcoxon_rank_sum([r[k] for r in runs["snippet"]], [r[k] for r in runs["ablation"]]) for k in keys}

@@ -46,8 +46,8 @@ REWARDS = ("g_maxent", "f_maxent", "g", "f", "env")
 
 
 def _evaluate(learner: Any, seed: int, episodes: int) -> dict[str, float]:
-    from sb3_decairl.common.metrics import evaluate_team
-    from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+    from sb3_decairl.evaluation.metrics import evaluate_team
+    from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
 
     out = evaluate_team(OnionSortingVecEnv(16, seed=10_000 + seed), learner, n_episodes=episodes, seed=10_000 + seed,
                         use_action_masks=True, vec_adverse=lambda venv: venv.last_adverse)
@@ -65,7 +65,7 @@ def _fresh_learner(env: Any, seed: int, reward_fn: Any) -> Any:
 
 def _transfer(trainer: Any, reward: str, route: str, seed: int, steps: int, episodes: int) -> dict[str, Any]:
     from sb3_decairl.common.imitation_interop import reward_fn_of
-    from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+    from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
 
     learner_seed = 1_000 + seed
     env: Any = OnionSortingVecEnv(32, seed=learner_seed)
@@ -178,8 +178,8 @@ def run_seed(seed: int, args: argparse.Namespace) -> dict[str, Any]:
 
     torch.set_num_threads(1)
     from sb3_decairl import DecAIRL
-    from sb3_decairl.common.demos import JointDemos
-    from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
+    from sb3_decairl.demos import JointDemos
+    from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
     from sb3_decairl.tasks import onion_static_metrics
 
     demos = JointDemos.record(OnionSortingVecEnv(32, seed=seed), OnionSortingExpert(), n_pairs=args.pairs, seed=seed)

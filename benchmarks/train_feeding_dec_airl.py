@@ -46,7 +46,7 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
-from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import make_joint_vec_env
 from sb3_decairl.envs.feeding import FeedingEnv
 from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert

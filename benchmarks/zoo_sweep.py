@@ -62,7 +62,7 @@ def record_demos(domain: str, n_pairs: int, path: Path, seed: int = 0) -> Path:
 
         demos = record_onion_demos(n_pairs=n_pairs, seed=seed)
     elif domain == "feeding":
-        from sb3_decairl.common.demos import JointDemos
+        from sb3_decairl.demos import JointDemos
         from sb3_decairl.common.joint_env import make_joint_vec_env
         from sb3_decairl.envs.feeding import FeedingEnv
         from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert

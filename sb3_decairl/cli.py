@@ -291,8 +291,8 @@ def _expert_of(spec: str | None, venv: Any) -> Any:
 # ---------------------------------------------------------------------- commands
 def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
     """Record expert demonstrations to ``.npz`` and print the expert's table."""
-    from sb3_decairl.common.metrics import evaluate_team, format_table
-    from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
+    from sb3_decairl.evaluation.metrics import evaluate_team, format_table
+    from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
     from sb3_decairl.tasks import record_onion_demos
 
     check_output_file(args.output, "--output")
@@ -311,7 +311,7 @@ def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
 
 def _record_other_env(name: str, args: argparse.Namespace) -> dict[str, Any]:
     """``record`` on a user's env: its ``--expert``, ``--pairs`` or ``--episodes``."""
-    from sb3_decairl.common.demos import JointDemos
+    from sb3_decairl.demos import JointDemos
     from sb3_decairl.common.joint_env import make_joint_vec_env
 
     start = time.perf_counter()
@@ -415,9 +415,9 @@ def cmd_train(args: argparse.Namespace) -> dict[str, Any]:
 def _evaluate_other_env(name: str, trainer: Any, args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     """Episode reward, steps and adverse interactions (an info's ``"adverse"``, where the env reports it) of the
     learned team on a user's env, with its action masks where it has them."""
-    from sb3_decairl.common.eval_masks import env_has_masks
+    from sb3_decairl.evaluation.masks import env_has_masks
     from sb3_decairl.common.joint_env import make_joint_vec_env
-    from sb3_decairl.common.metrics import evaluate_team
+    from sb3_decairl.evaluation.metrics import evaluate_team
 
     venv = make_joint_vec_env(name, n_envs=4, seed=args.seed)
     row = evaluate_team(venv, trainer, n_episodes=args.episodes, seed=args.seed, use_action_masks=env_has_masks(venv))
@@ -425,7 +425,7 @@ def _evaluate_other_env(name: str, trainer: Any, args: argparse.Namespace) -> di
 
 
 def _print_evaluation(results: dict[str, dict[str, Any]]) -> None:
-    from sb3_decairl.common.metrics import format_table
+    from sb3_decairl.evaluation.metrics import format_table
 
     columns = [
         "lba_demo_robot", "lba_demo_human", "lba_reachable_robot", "lba_reachable_human",
@@ -439,7 +439,7 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
     """Evaluate a trained model (of any algorithm: the file says which) with the docs/design.md, 6 metrics, with and
     without perception noise."""
     from sb3_decairl.algorithms import load_trainer
-    from sb3_decairl.common.demos import JointDemos
+    from sb3_decairl.demos import JointDemos
     from sb3_decairl.tasks import evaluate_onion
 
     check_input_file(_saved_model(args.model), "model")
@@ -470,7 +470,7 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     """
     import torch
 
-    from sb3_decairl.common.callbacks import HeldOutDemoCallback, LBACallback
+    from sb3_decairl.evaluation.callbacks import HeldOutDemoCallback, LBACallback
     from sb3_decairl.tasks import evaluate_onion, onion_action_masks, onion_reachable_states, record_onion_demos
 
     check_output_dir(args.output_dir, "--output-dir")

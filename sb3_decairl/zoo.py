@@ -34,9 +34,9 @@ from collections.abc import Callable, Iterator
 from types import ModuleType
 from typing import Any
 
-from sb3_decairl.common.eval_masks import env_action_masks, with_env_action_masks  # noqa: F401  (part of this module's API)
-from sb3_decairl.common.eval_masks import env_has_masks as _env_has_masks
-from sb3_decairl.common.eval_masks import model_takes_masks as _model_takes_masks
+from sb3_decairl.evaluation.masks import env_action_masks, with_env_action_masks  # noqa: F401  (part of this module's API)
+from sb3_decairl.evaluation.masks import env_has_masks as _env_has_masks
+from sb3_decairl.evaluation.masks import model_takes_masks as _model_takes_masks
 from sb3_decairl.zoo_safety import UnsafeZooFile, safe_zoo_log_files
 from sb3_decairl.zoo_samplers import (
     convert_dec_airl_params,
@@ -112,7 +112,7 @@ _CALLBACK_CLASSES: dict[str, type] = {}
 
 
 def match_normalization_wrappers(training_env: Any, eval_env: Any) -> None:
-    """Give ``eval_env`` the :class:`~sb3_decairl.common.vec_env.KeepRawTerminalObservation` layer that
+    """Give ``eval_env`` the :class:`~sb3_decairl.common.raw_terminal_obs.KeepRawTerminalObservation` layer that
     DecPPO puts beneath the training env's ``VecNormalize``.
 
     SB3's ``sync_envs_normalization`` (run by ``EvalCallback`` before each evaluation) walks both
@@ -124,7 +124,7 @@ def match_normalization_wrappers(training_env: Any, eval_env: Any) -> None:
     """
     from stable_baselines3.common.vec_env import VecEnvWrapper, VecNormalize
 
-    from sb3_decairl.common.vec_env import KeepRawTerminalObservation, keep_raw_terminal_observations
+    from sb3_decairl.common.raw_terminal_obs import KeepRawTerminalObservation, keep_raw_terminal_observations
 
     train, evaluation = training_env, eval_env
     while isinstance(train, VecEnvWrapper) and isinstance(evaluation, VecEnvWrapper):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sb3_decairl.cli import main
-from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.demos import JointDemos
 from sb3_decairl.dec_airl import DecAIRL
 
 

@@ -206,7 +206,7 @@ def test_the_postgresql_lines_run_where_a_server_is_named(workdir):
 
 def _record_small_feeding_demos(path: pathlib.Path) -> None:
     """A few hundred feeding pairs, recorded the way ``zoo_configs/dec_airl.yml`` says."""
-    from sb3_decairl.common.demos import JointDemos
+    from sb3_decairl.demos import JointDemos
     from sb3_decairl.common.joint_env import make_joint_vec_env
     from sb3_decairl.envs.feeding import FeedingEnv
     from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert

@@ -41,7 +41,7 @@ from torch import nn
 
 from sb3_decairl.baselines.latent import DEFAULT_CODE_SIZE, LatentCodeLayout, LatentCodeVecEnv, sample_codes
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import as_vec_env
 from sb3_decairl.common.model_io import register_model_class
 from sb3_decairl.common.validation import check_float, check_int

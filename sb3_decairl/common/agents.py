@@ -206,13 +206,6 @@ class AgentLayout:
         self.check_obs(obs)
         return obs[..., self.obs_slices[self.index(agent)]]
 
-    def join_obs(self, local_obs: Sequence[ArrayOrTensor]) -> ArrayOrTensor:
-        """List of local observations per agent -> global observation(s)."""
-        self._check_parts(local_obs, self.obs_dims, "local_obs")
-        if isinstance(local_obs[0], th.Tensor):
-            return th.cat(list(local_obs), dim=-1)
-        return np.concatenate([np.asarray(o, dtype=np.float32) for o in local_obs], axis=-1)
-
     def split_actions(self, actions: ArrayOrTensor) -> list[ArrayOrTensor]:
         """Joint action(s) ``[..., joint_action_dim]`` -> list of per-agent actions.
 

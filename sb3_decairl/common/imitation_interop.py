@@ -32,8 +32,8 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.demos import JointDemos
-from sb3_decairl.common.metrics import accepts_action_masks
+from sb3_decairl.demos import JointDemos
+from sb3_decairl.evaluation.metrics import accepts_action_masks
 from sb3_decairl.common.validation import field_array
 
 TIME_LIMIT_KEY = "TimeLimit.truncated"

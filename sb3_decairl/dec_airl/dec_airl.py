@@ -24,7 +24,7 @@ from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.imitation_interop import make_imitation_reward_net
 from sb3_decairl.common.joint_env import as_vec_env
 from sb3_decairl.common.model_io import model_load_path, read_json_member, read_tensor_member

@@ -23,13 +23,13 @@ from torch.nn import functional as F
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.env_checks import EnvStepChecker
-from sb3_decairl.common.eval_masks import evaluate_callbacks_with_masks, match_eval_normalization
+from sb3_decairl.evaluation.masks import evaluate_callbacks_with_masks, match_eval_normalization
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env, vec_env_mask_getter
 from sb3_decairl.common.model_io import model_save_path
 from sb3_decairl.common.obs_normalization import ObsNormalization
 from sb3_decairl.common.validation import check_float, check_int
-from sb3_decairl.common.vec_env import RAW_TERMINAL_KEY, keep_raw_terminal_observations
+from sb3_decairl.common.raw_terminal_obs import RAW_TERMINAL_KEY, keep_raw_terminal_observations
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer, DecRolloutBufferSamples
 from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy, LocalPolicy, has_per_agent_actor_weights
 

@@ -3,7 +3,9 @@
 ``gymnasium.make("sb3_decairl/OnionSorting-v0")`` and ``gymnasium.make("sb3_decairl/Feeding-v0")``
 give the joint (single-agent view) envs; the PettingZoo parallel envs are importable classes.
 ``make_joint_vec_env("sb3_decairl/OnionSorting-v0", n_envs)`` builds the batched
-:class:`~sb3_decairl.envs.onion_sorting.OnionSortingVecEnv` (same transitions as copies of the id).
+:class:`~sb3_decairl.envs.onion_vec_env.OnionSortingVecEnv` (same transitions as copies of the id). The onion line's
+classes are importable from here (``from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv``); the
+feeding env's from :mod:`sb3_decairl.envs.feeding` (it imports pybullet).
 """
 
 from typing import Any
@@ -12,6 +14,8 @@ from gymnasium.envs.registration import register, registry
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_decairl.common.joint_env import register_batched_vec_env
+from sb3_decairl.envs.onion_sorting import OnionSortingEnv, OnionSortingExpert
+from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
 
 ONION_SORTING_ID = "sb3_decairl/OnionSorting-v0"
 FEEDING_ID = "sb3_decairl/Feeding-v0"
@@ -27,9 +31,9 @@ for _env_id, _entry_point in _JOINT_ENVS.items():
 
 
 def _onion_sorting_vec_env(n_envs: int, seed: int | None = None, **env_kwargs: Any) -> VecEnv:
-    from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
-
     return OnionSortingVecEnv(n_envs, seed=seed, **env_kwargs)
 
 
 register_batched_vec_env(ONION_SORTING_ID, _onion_sorting_vec_env)
+
+__all__ = ["FEEDING_ID", "ONION_SORTING_ID", "OnionSortingEnv", "OnionSortingExpert", "OnionSortingVecEnv"]

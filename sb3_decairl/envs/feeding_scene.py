@@ -57,21 +57,6 @@ FOOD_PARKING: Vec3 = (5.0, 5.0, -20.0)
 #: where the spoon is parked for one substep at reset (to drop every contact cache)
 SPOON_PARKING: Vec3 = (-5.0, -5.0, -20.0)
 
-HUMAN_LINK_NAMES = {
-    -1: "torso",
-    0: "neck",
-    1: "head_pitch",
-    2: "head_roll",
-    3: "head",
-    4: "upper_arm_left",
-    5: "upper_arm_right",
-    6: "forearm_left",
-    7: "forearm_right",
-    8: "thigh_left",
-    9: "thigh_right",
-}
-
-
 @dataclass
 class FeedingScene:
     """Body ids and fixed data of one built scene.

@@ -13,7 +13,7 @@ c_human``); its interaction flag follows from the rule. Index 256 is the absorbi
 invalid joint action (all-ones observation, value 0). Joint actions are indexed ``6 * a_robot + a_human``.
 
 All rule tables here are shared by :class:`~sb3_decairl.envs.onion_sorting.OnionSortingEnv`,
-:class:`~sb3_decairl.envs.onion_sorting.OnionSortingVecEnv` and the expert, so the three agree by
+:class:`~sb3_decairl.envs.onion_vec_env.OnionSortingVecEnv` and the expert, so the three agree by
 construction. Random draws come from a counter-based generator (:func:`counter_uniforms`) keyed by the
 env's ``np_random``: a copy of the batched VecEnv seeded ``s`` draws exactly what the single env seeded
 ``s`` draws.
@@ -329,11 +329,6 @@ def transition_matrix() -> np.ndarray:
     np.add.at(p, (np.broadcast_to(s_idx, JOINT_NEXT.shape), np.broadcast_to(a_idx, JOINT_NEXT.shape), JOINT_NEXT), JOINT_PROB)
     p[SINK, :, SINK] = 1.0
     return p
-
-
-def reward_matrix() -> np.ndarray:
-    """``R[s, a]`` over the 256 joint states plus the sink (reward 0), ``[257, 36]``."""
-    return np.concatenate([JOINT_REWARD, np.zeros((1, N_JOINT_ACTIONS))])
 
 
 def _expected_next_value(values: np.ndarray) -> np.ndarray:

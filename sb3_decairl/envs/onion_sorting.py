@@ -5,7 +5,7 @@
   quality, for team precision and recall).
 - :func:`make_joint_onion_sorting_env`: its :class:`~sb3_decairl.common.joint_env.JointEnv`
   (registered as ``sb3_decairl/OnionSorting-v0``).
-- :class:`OnionSortingVecEnv`: an SB3 ``VecEnv`` of the joint env, all copies stepped as numpy arrays.
+- :class:`~sb3_decairl.envs.onion_vec_env.OnionSortingVecEnv` (its own module): an SB3 ``VecEnv`` of the joint env, all copies stepped as numpy arrays.
 - :class:`~sb3_decairl.envs.onion_model.OnionSortingExpert` and the tabular model (re-exported from
   :mod:`sb3_decairl.envs.onion_model`).
 - :func:`perceive_global_state`: the deployment perception noise on the other agent's variables.
@@ -88,7 +88,6 @@ from sb3_decairl.envs.onion_model import (
 
 __all__ = [
     "OnionSortingEnv",
-    "OnionSortingVecEnv",
     "OnionSortingExpert",
     "make_joint_onion_sorting_env",
     "perceive_global_state",
@@ -452,6 +451,3 @@ def perceive_global_state(
         noisy = mislabel_one_hot(noisy, offset, 4, eps, rng)
     return noisy
 
-
-# The batched VecEnv is defined in its own module; it is part of this module's public face.
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv  # noqa: E402

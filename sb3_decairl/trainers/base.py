@@ -35,8 +35,8 @@ from stable_baselines3.common.utils import get_device, set_random_seed
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.demo_sources import as_joint_demos
-from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.demos.sources import as_joint_demos
+from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env, env_rule, vec_env_mask_getter
 from sb3_decairl.common.model_io import loading_from, model_load_path, read_model_file, write_model_file
 from sb3_decairl.common.obs_normalization import ObsNormalization

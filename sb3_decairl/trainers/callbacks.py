@@ -6,7 +6,7 @@ DecAIRL and the baselines run their rounds inside an SB3 algorithm's ``learn`` (
 discriminator), and ``EvalCallback`` would evaluate SuperSuit's per-agent network on joint observations. Wrapped
 by :func:`for_trainer`, they get the trainer: ``model.save`` saves the whole trainer (its own format),
 ``model.predict`` takes joint observations, ``model.num_timesteps`` counts joint env steps. SB3's ``EvalCallback``
-on an env with action masks evaluates with them (:func:`~sb3_decairl.common.eval_masks.evaluate_callbacks_with_masks`).
+on an env with action masks evaluates with them (:func:`~sb3_decairl.evaluation.masks.evaluate_callbacks_with_masks`).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import Any
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList, ConvertCallback
 from stable_baselines3.common.type_aliases import MaybeCallback
 
-from sb3_decairl.common.eval_masks import evaluate_callbacks_with_masks, match_eval_normalization
+from sb3_decairl.evaluation.masks import evaluate_callbacks_with_masks, match_eval_normalization
 
 
 class TrainerCallbacks(CallbackList):

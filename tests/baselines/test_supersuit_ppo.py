@@ -91,7 +91,7 @@ def test_seeded_repeat_and_save_load(demos, tmp_path):
 def test_padded_agents_on_the_continuous_domain():
     """Feeding's agents differ in widths (robot 25 obs / 7 actions, human 23 / 4): SuperSuit pads them; the padded
     action dims are not the human's choice, so they do not enter its log-prob."""
-    from sb3_decairl.common.demos import JointDemos
+    from sb3_decairl.demos import JointDemos
     from sb3_decairl.common.joint_env import make_joint_vec_env
     from sb3_decairl.envs.feeding import FeedingEnv
     from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert

@@ -22,12 +22,12 @@ import pytest
 import torch as th
 
 from sb3_decairl.common import files
-from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.files import atomic_write, temp_prefix, write_json
 from sb3_decairl.dec_airl import DecAIRL
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.policies import LocalPolicy
-from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
 from sb3_decairl.tasks import record_onion_demos
 
 KILLS_PER_KIND = 4

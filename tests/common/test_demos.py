@@ -16,8 +16,8 @@ from pettingzoo.utils.env import ParallelEnv
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common import compat
-from sb3_decairl.common.demo_corruption import corrupt_demos
-from sb3_decairl.common.demos import FORMAT_NAME, JointDemos, Trajectory
+from sb3_decairl.demos.corruption import corrupt_demos
+from sb3_decairl.demos.joint_demos import FORMAT_NAME, JointDemos, Trajectory
 from sb3_decairl.common.joint_env import JointEnv, make_joint_vec_env
 
 
@@ -422,7 +422,7 @@ def test_trajectories_round_trip():
 
 
 def test_recorded_masks_are_the_env_masks_and_survive_a_file(tmp_path):
-    from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
+    from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
 
     env = OnionSortingVecEnv(4, seed=3)
     demos = JointDemos.record(env, OnionSortingExpert(), n_pairs=300, seed=3)

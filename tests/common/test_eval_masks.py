@@ -13,8 +13,8 @@ from stable_baselines3.common.evaluation import evaluate_policy
 
 from sb3_decairl import DecAIRL, DecPPO
 from sb3_decairl.baselines import BC
-from sb3_decairl.common.metrics import evaluate_team
-from sb3_decairl.envs.onion_sorting import OnionSortingVecEnv
+from sb3_decairl.evaluation.metrics import evaluate_team
+from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
 
 
 @pytest.fixture(scope="module")

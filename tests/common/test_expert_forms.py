@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sb3_decairl.common.demos import JointDemos
-from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
+from sb3_decairl.demos import JointDemos
+from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
 
 EXPERT = OnionSortingExpert()
 

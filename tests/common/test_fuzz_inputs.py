@@ -31,9 +31,9 @@ from hypothesis import strategies as st
 
 from sb3_decairl import DecAIRL
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.demos import JointDemos, Trajectory
+from sb3_decairl.demos import JointDemos, Trajectory
 from sb3_decairl.dec_ppo import DecPPO
-from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
+from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
 
 #: seconds one case may take before it counts as a hang
 CASE_SECONDS = 5
@@ -498,8 +498,10 @@ def test_special_files_are_refused_without_blocking(onion, special_paths, loader
     if kind not in special_paths:
         pytest.skip("no /dev/zero on this system")
     path = special_paths[kind]
+    # DecAIRL builds its generator before it reads the demonstrations (seconds on a loaded machine, the first time
+    # torch builds a policy); a FIFO left to block would never return, so a longer limit still catches the hang
     with pytest.raises(ALLOWED, match=str(path.name)) as info:
-        with time_limit():
+        with time_limit(4 * CASE_SECONDS if loader == "dec_airl" else CASE_SECONDS):
             LOADERS[loader](path, onion)
     assert isinstance(info.value, FileNotFoundError) == (kind == "dangling")
 

@@ -14,7 +14,7 @@ import torch as th
 
 from sb3_decairl import DecAIRL, DecPPO
 from sb3_decairl.common import compat
-from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.imitation_interop import (
     RolloutInfoVecWrapper,
     as_imitation_policy,
@@ -22,7 +22,7 @@ from sb3_decairl.common.imitation_interop import (
     joint_demos_from_transitions,
     reward_fn_of,
 )
-from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
+from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
 
 SMALL = {"n_steps": 32, "batch_size": 64, "n_epochs": 1, "demo_batch_size": 64}
 

@@ -12,7 +12,7 @@ from scipy import stats
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.joint_env import JointEnv, make_joint_vec_env
-from sb3_decairl.common.metrics import (
+from sb3_decairl.evaluation.metrics import (
     adverse_interaction_mask,
     adverse_interactions,
     count_adverse,
@@ -310,14 +310,14 @@ def test_format_table():
     assert format_table(rows, columns=["lba"], precision=1).splitlines()[2].split() == ["DecAIRL", "0.9"]
 
 
-# ---------------------------------------------------------------------- onion sorting (when available)
+# ---------------------------------------------------------------------- onion sorting
 @pytest.fixture(scope="module")
 def onion():
-    mod = pytest.importorskip("sb3_decairl.envs.onion_sorting")
-    names = ("OnionSortingExpert", "OnionSortingVecEnv", "make_joint_onion_sorting_env", "valid_joint_states", "all_joint_combinations")
-    for name in names:
-        if not hasattr(mod, name):
-            pytest.skip(f"onion_sorting has no {name}")
+    from types import SimpleNamespace
+
+    from sb3_decairl.envs import onion_sorting, onion_vec_env
+
+    mod = SimpleNamespace(**vars(onion_sorting), OnionSortingVecEnv=onion_vec_env.OnionSortingVecEnv)
     return mod, mod.OnionSortingExpert()
 
 

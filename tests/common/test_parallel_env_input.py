@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from sb3_decairl import DecAIRL, DecPPO
-from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.demos import JointDemos
 from sb3_decairl.envs.onion_sorting import OnionSortingEnv, OnionSortingExpert
 
 

@@ -11,13 +11,13 @@ from stable_baselines3.common.logger import KVWriter, Logger
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.callbacks import LBACallback
-from sb3_decairl.common.demos import JointDemos
-from sb3_decairl.common.metrics import lba
+from sb3_decairl.evaluation.callbacks import LBACallback
+from sb3_decairl.demos import JointDemos
+from sb3_decairl.evaluation.metrics import lba
 from sb3_decairl.dec_airl import DecAIRL
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.envs.onion_model import JOINT_OBS, N_ACTIONS
-from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
+from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
 from sb3_decairl.tasks import onion_action_masks, record_onion_demos
 
 #: DecPPO settings small enough for a 2-core CI machine
@@ -527,7 +527,7 @@ def test_defaults_are_one_set_across_entry_points(demos):
 
 # ---------------------------------------------------------------------- 12. model selection without an oracle
 def test_held_out_demo_callback_keeps_and_restores_the_best_policy(demos):
-    from sb3_decairl.common.callbacks import HeldOutDemoCallback
+    from sb3_decairl.evaluation.callbacks import HeldOutDemoCallback
 
     train, held_out = demos.split_episodes(0.25, seed=0)
     assert len(train) + len(held_out) == len(demos)

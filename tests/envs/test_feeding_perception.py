@@ -89,7 +89,7 @@ def test_the_perception_rule_perturbs_only_the_perceived_human_of_a_batch():
 
 def test_decairl_judges_true_states_and_warm_starts_on_perceived_ones():
     from sb3_decairl import DecAIRL
-    from sb3_decairl.common.demos import JointDemos
+    from sb3_decairl.demos import JointDemos
     from sb3_decairl.common.joint_env import make_joint_vec_env
     from sb3_decairl.envs.feeding import feeding_true_state
     from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert

@@ -13,7 +13,7 @@ import yaml
 pytest.importorskip("pybullet")
 
 from sb3_decairl import DecAIRL  # noqa: E402
-from sb3_decairl.common.demos import JointDemos  # noqa: E402
+from sb3_decairl.demos import JointDemos  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
 from sb3_decairl.envs.feeding import FeedingEnv, feeding_true_state  # noqa: E402
 from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert  # noqa: E402

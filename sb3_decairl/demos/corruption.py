@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from sb3_decairl.common.demos import JointDemos
+if TYPE_CHECKING:
+    from sb3_decairl.demos import JointDemos
 
 
 def corrupt_demos(
@@ -96,7 +98,7 @@ def corrupt_demos(
             space = layout.action_spaces[agent_i]
             noisy = acts[row, sl] + rng.normal(0.0, action_noise_std, size=acts[row, sl].shape)
             acts[row, sl] = np.clip(noisy, space.low, space.high)
-    out = JointDemos(
+    out = type(demos)(
         obs, acts, next_obs, demos.dones.copy(), demos.episode_index.copy(), layout,
         rewards=None if demos.rewards is None else demos.rewards.copy(),
         truncated=demos.truncated.copy(),

@@ -1,5 +1,5 @@
 """Demonstration file formats and converters: ``.npz`` (no pickle), imitation-style trajectories, per-agent
-arrays and CSV. :class:`~sb3_decairl.common.demos.JointDemos` exposes each as a method (``save``, ``load``,
+arrays and CSV. :class:`~sb3_decairl.demos.joint_demos.JointDemos` exposes each as a method (``save``, ``load``,
 ``from_trajectories``, ...); the functions here do the work.
 """
 
@@ -9,22 +9,21 @@ import csv
 import json
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from sb3_decairl.common import compat
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.demos import (
-    _REQUIRED_KEYS,
-    FORMAT_NAME,
-    FORMAT_VERSION,
-    JointDemos,
-    Trajectory,
-    _episode_ends,
-)
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.validation import check_regular_file, field_array, open_regular_file, read_npz
+from sb3_decairl.demos.arrays import FORMAT_NAME, FORMAT_VERSION, REQUIRED_KEYS, Trajectory, episode_ends
+
+if TYPE_CHECKING:
+    from sb3_decairl.demos import JointDemos
+
+#: the functions that build demonstrations take the class to build (JointDemos, or a subclass) as ``cls``: the
+#: container offers each of them as a method without this module importing it
 
 
 # ---------------------------------------------------------------------- .npz
@@ -103,13 +102,14 @@ def _parse_layout(text: str) -> AgentLayout:
     return AgentLayout.from_dict(json.loads(text, parse_constant=refuse_nan))
 
 
-def load_npz(path: str | os.PathLike[str], layout: AgentLayout | None = None) -> JointDemos:
+def load_npz(cls: type[JointDemos], path: str | os.PathLike[str], layout: AgentLayout | None = None) -> JointDemos:
     """Read demonstrations written by :meth:`save` and validate them.
 
     The file is checked before it is read (:func:`~sb3_decairl.common.validation.read_npz`: a regular file, a zip of
     ``.npy`` members with plain dtypes and honest sizes, never unpickled), every array's header against the
     file's layout before the array is read, and the content as :meth:`JointDemos.validate` does.
 
+    :param cls: the container to build
     :param path: the ``.npz`` file
     :param layout: when given, the file's layout must equal it
     :raises FileNotFoundError: when ``path`` does not exist
@@ -135,11 +135,11 @@ def load_npz(path: str | os.PathLike[str], layout: AgentLayout | None = None) ->
         if diff is not None:
             raise ValueError(f"{path!r}: the file's layout does not match the expected layout: it has {diff}")
     content = read_npz(path, tuple(_ARRAY_HEADERS), "demonstrations file", check=_array_header_check(file_layout))
-    missing = [k for k in _REQUIRED_KEYS if k not in content and k not in meta]
+    missing = [k for k in REQUIRED_KEYS if k not in content and k not in meta]
     if missing:
         raise ValueError(f"{path!r} is not a JointDemos archive: it lacks the fields {missing}")
     try:
-        return JointDemos(
+        return cls(
             content["obs"],
             content["acts"],
             content["next_obs"],
@@ -168,7 +168,7 @@ def _last_info_truncated(infos: Sequence[Any] | None) -> bool:
     return bool(flag)
 
 
-def from_trajectories(trajectories: Sequence[Any], layout: AgentLayout) -> JointDemos:
+def from_trajectories(cls: type[JointDemos], trajectories: Sequence[Any], layout: AgentLayout) -> JointDemos:
     """Build demonstrations from imitation-style trajectories (duck typed; imitation is not needed).
 
     Each trajectory has ``obs`` (``T + 1`` global observations), ``acts`` (``T`` joint actions),
@@ -240,7 +240,7 @@ def from_trajectories(trajectories: Sequence[Any], layout: AgentLayout) -> Joint
                 )
             parts.append(m)
         masks = np.concatenate(parts)
-    return JointDemos(
+    return cls(
         np.concatenate(obs),
         np.concatenate(acts),
         np.concatenate(next_obs),
@@ -273,7 +273,7 @@ def to_trajectories(demos: JointDemos) -> list[Any]:
 
     Where imitation is installed these are imitation's ``types.TrajectoryWithRew`` (with rewards) or
     ``types.Trajectory`` (infos as an object array), which its algorithms take directly; otherwise
-    :class:`~sb3_decairl.common.demos.Trajectory`.
+    :class:`~sb3_decairl.demos.joint_demos.Trajectory`.
 
     :raises ValueError: when an episode's rows are not consecutive in time (``next_obs`` of a row
         differs from ``obs`` of the following row), as in a row subsample
@@ -309,6 +309,7 @@ def to_trajectories(demos: JointDemos) -> list[Any]:
 
 # ---------------------------------------------------------------------- per-agent arrays and CSV
 def from_agent_arrays(
+    cls: type[JointDemos],
     layout: AgentLayout,
     agent_obs: Mapping[str, np.ndarray],
     agent_acts: Mapping[str, np.ndarray],
@@ -384,7 +385,7 @@ def from_agent_arrays(
     if (np.diff(ep) < 0).any():
         row = int(np.argmax(np.diff(ep) < 0)) + 1
         raise ValueError(f"episode_index must be non-decreasing, got {int(ep[row - 1])} then {int(ep[row])} at row {row}")
-    ends = _episode_ends(ep)
+    ends = episode_ends(ep)
     if dones is not None:
         d = field_array("dones", dones, "bool")
         if d.shape != (n,):
@@ -398,7 +399,7 @@ def from_agent_arrays(
     obs = np.concatenate(obs_parts, axis=1)
     next_obs = obs.copy()
     next_obs[:-1][~ends[:-1]] = obs[1:][~ends[:-1]]
-    return JointDemos(obs, np.concatenate(act_parts, axis=1), next_obs, ends, ep, layout, rewards=rewards)
+    return cls(obs, np.concatenate(act_parts, axis=1), next_obs, ends, ep, layout, rewards=rewards)
 
 def csv_columns(layout: AgentLayout) -> list[str]:
     """The column names of the per-agent CSV format (see :meth:`from_agent_csv`)."""
@@ -408,7 +409,9 @@ def csv_columns(layout: AgentLayout) -> list[str]:
         cols += [f"{agent}_act"] if layout.is_discrete else [f"{agent}_act_{j}" for j in range(adim)]
     return cols
 
-def from_agent_csv(layout: AgentLayout, paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]) -> JointDemos:
+def from_agent_csv(
+    cls: type[JointDemos], layout: AgentLayout, paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]
+) -> JointDemos:
     """Read per-agent state/action columns from CSV files.
 
     Format: a header row, then one row per time step in order, with the columns (any order)
@@ -478,6 +481,7 @@ def from_agent_csv(layout: AgentLayout, paths: str | os.PathLike[str] | Sequence
             col += adim
     try:
         return from_agent_arrays(
+            cls,
             layout,
             agent_obs,
             agent_acts,

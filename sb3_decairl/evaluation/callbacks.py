@@ -15,8 +15,8 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.demos import JointDemos
-from sb3_decairl.common.metrics import lba
+from sb3_decairl.demos import JointDemos
+from sb3_decairl.evaluation.metrics import lba
 
 
 class LBACallback(BaseCallback):

@@ -38,7 +38,7 @@ def env_action_masks(env: Any) -> Any:
 
 def model_takes_masks(model: Any) -> bool:
     """Whether ``model.predict`` takes ``action_masks`` (DecPPO, every trainer, MaskablePPO)."""
-    from sb3_decairl.common.metrics import accepts_action_masks
+    from sb3_decairl.evaluation.metrics import accepts_action_masks
 
     return model is not None and accepts_action_masks(model)
 
@@ -121,7 +121,7 @@ def match_eval_normalization(callback: Any) -> None:
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize, unwrap_vec_normalize
 
-    from sb3_decairl.common.vec_env import keep_raw_terminal_observations
+    from sb3_decairl.common.raw_terminal_obs import keep_raw_terminal_observations
 
     if isinstance(callback, CallbackList):
         for inner in callback.callbacks:

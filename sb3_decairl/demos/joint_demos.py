@@ -1,8 +1,8 @@
 """Joint demonstrations of a Dec-MDP team: the container, its validation and sampling.
 
-Recording lives in :mod:`~sb3_decairl.common.demo_recording`, file formats and converters in
-:mod:`~sb3_decairl.common.demo_io`, the label noise used by experiments in
-:mod:`~sb3_decairl.common.demo_corruption`; :class:`JointDemos` offers each as a method.
+Recording lives in :mod:`~sb3_decairl.demos.recording`, file formats and converters in
+:mod:`~sb3_decairl.demos.formats`, the label noise used by experiments in
+:mod:`~sb3_decairl.demos.corruption`; :class:`JointDemos` offers each as a method.
 
 A :class:`JointDemos` holds ``N`` transitions of the team, row by row, in episode order:
 
@@ -31,71 +31,14 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.validation import check_finite, check_in_bounds, field_array
-
-FORMAT_NAME = "sb3_decairl.JointDemos"
-FORMAT_VERSION = 1
-_REQUIRED_KEYS = ("format", "version", "layout", "obs", "acts", "next_obs", "dones", "episode_index")
-_OPTIONAL_KEYS = ("rewards", "truncated", "action_masks")
-#: Tolerance on Box action bounds: ``low - tol <= a <= high + tol`` with ``tol = 1e-5 * max(1, |bound|)``.
-BOX_BOUND_RTOL = 1e-5
-
-
-@dataclass(frozen=True)
-class Trajectory:
-    """One episode in imitation's ``Trajectory`` shape (without depending on imitation).
-
-    :param obs: observations, length ``T + 1`` (the last one is the state after the final action)
-    :param acts: actions, length ``T``
-    :param infos: optional per-step info dicts, length ``T``
-    :param terminal: whether the episode reached a terminal state (``False``: truncated)
-    :param rews: optional rewards, length ``T``
-    """
-
-    obs: np.ndarray
-    acts: np.ndarray
-    infos: Sequence[dict[str, Any]] | None = None
-    terminal: bool = True
-    rews: np.ndarray | None = None
-
-    def __len__(self) -> int:
-        return len(self.acts)
-
-
-@dataclass(frozen=True)
-class TransitionBatch:
-    """A batch of demonstration transitions drawn by :meth:`JointDemos.sample` (numpy arrays).
-
-    :param obs: global observations ``[B, global_obs_dim]``
-    :param acts: joint actions ``[B, joint_action_dim]``
-    :param next_obs: next global observations ``[B, global_obs_dim]``
-    :param dones: episode ended after this row ``[B]``
-    :param terminals: episode reached a terminal state after this row (``dones & ~truncated``) ``[B]``
-    :param indices: the rows drawn ``[B]``
-    :param action_masks: the joint action masks the demonstrator acted under ``[B, sum_i n_i]``, if recorded
-    """
-
-    obs: np.ndarray
-    acts: np.ndarray
-    next_obs: np.ndarray
-    dones: np.ndarray
-    terminals: np.ndarray
-    indices: np.ndarray
-    action_masks: np.ndarray | None = None
-
-
-# ---------------------------------------------------------------------- coercion / validation
-def _episode_ends(episode_index: np.ndarray) -> np.ndarray:
-    ends = np.ones(len(episode_index), dtype=bool)
-    ends[:-1] = episode_index[1:] != episode_index[:-1]
-    return ends
-
+from sb3_decairl.demos import corruption, formats, recording
+from sb3_decairl.demos.arrays import BOX_BOUND_RTOL, FORMAT_NAME, FORMAT_VERSION, Trajectory, TransitionBatch, episode_ends
 
 class JointDemos:
     """Demonstrations of a team of agents: global states, joint actions, next states, episode structure.
@@ -323,7 +266,7 @@ class JointDemos:
             raise ValueError(
                 f"episode_index must be non-decreasing, got {int(ep[row - 1])} then {int(ep[row])} at row {row}"
             )
-        ends = _episode_ends(ep)
+        ends = episode_ends(ep)
         mid_done = self.dones & ~ends
         if mid_done.any():
             row = int(np.argmax(mid_done))
@@ -353,7 +296,7 @@ class JointDemos:
         except ValueError as exc:
             raise ValueError(f"{source}: {exc}") from exc
 
-    # ------------------------------------------------------------------ recording (demo_recording.py)
+    # ------------------------------------------------------------------ recording (recording.py)
     @classmethod
     def record(
         cls,
@@ -367,39 +310,29 @@ class JointDemos:
     ) -> JointDemos:
         """Roll out ``policy`` on a joint env and record the team's transitions (with the env's action masks).
 
-        See :func:`~sb3_decairl.common.demo_recording.record_demos` for the arguments.
+        See :func:`~sb3_decairl.demos.recording.record_demos` for the arguments.
         """
-        from sb3_decairl.common.demo_recording import record_demos
+        return recording.record_demos(cls, env, policy, n_pairs=n_pairs, n_episodes=n_episodes, seed=seed,
+                                      deterministic=deterministic, progress_bar=progress_bar)
 
-        return record_demos(env, policy, n_pairs=n_pairs, n_episodes=n_episodes, seed=seed,
-                            deterministic=deterministic, progress_bar=progress_bar)
-
-    # ------------------------------------------------------------------ files and converters (demo_io.py)
+    # ------------------------------------------------------------------ files and converters (formats.py)
     def save(self, path: str | os.PathLike[str]) -> None:
-        """Write a compressed ``.npz`` without pickled objects, atomically (:func:`~sb3_decairl.common.demo_io.save_npz`)."""
-        from sb3_decairl.common.demo_io import save_npz
-
-        save_npz(self, path)
+        """Write a compressed ``.npz`` without pickled objects, atomically (:func:`~sb3_decairl.demos.formats.save_npz`)."""
+        formats.save_npz(self, path)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], layout: AgentLayout | None = None) -> JointDemos:
-        """Read and validate a file written by :meth:`save` (:func:`~sb3_decairl.common.demo_io.load_npz`)."""
-        from sb3_decairl.common.demo_io import load_npz
-
-        return load_npz(path, layout=layout)
+        """Read and validate a file written by :meth:`save` (:func:`~sb3_decairl.demos.formats.load_npz`)."""
+        return formats.load_npz(cls, path, layout=layout)
 
     @classmethod
     def from_trajectories(cls, trajectories: Sequence[Any], layout: AgentLayout) -> JointDemos:
-        """From imitation-style trajectories (:func:`~sb3_decairl.common.demo_io.from_trajectories`)."""
-        from sb3_decairl.common.demo_io import from_trajectories
-
-        return from_trajectories(trajectories, layout)
+        """From imitation-style trajectories (:func:`~sb3_decairl.demos.formats.from_trajectories`)."""
+        return formats.from_trajectories(cls, trajectories, layout)
 
     def to_trajectories(self) -> list[Any]:
-        """One trajectory per episode, imitation's types where installed (:func:`~sb3_decairl.common.demo_io.to_trajectories`)."""
-        from sb3_decairl.common.demo_io import to_trajectories
-
-        return to_trajectories(self)
+        """One trajectory per episode, imitation's types where installed (:func:`~sb3_decairl.demos.formats.to_trajectories`)."""
+        return formats.to_trajectories(self)
 
     @classmethod
     def from_agent_arrays(
@@ -411,30 +344,22 @@ class JointDemos:
         dones: np.ndarray | None = None,
         rewards: np.ndarray | None = None,
     ) -> JointDemos:
-        """From per-agent state and action columns (:func:`~sb3_decairl.common.demo_io.from_agent_arrays`)."""
-        from sb3_decairl.common.demo_io import from_agent_arrays
-
-        return from_agent_arrays(layout, agent_obs, agent_acts, episode_index=episode_index, dones=dones, rewards=rewards)
+        """From per-agent state and action columns (:func:`~sb3_decairl.demos.formats.from_agent_arrays`)."""
+        return formats.from_agent_arrays(cls, layout, agent_obs, agent_acts, episode_index=episode_index, dones=dones, rewards=rewards)
 
     @staticmethod
     def csv_columns(layout: AgentLayout) -> list[str]:
-        """The column names of the per-agent CSV format (:func:`~sb3_decairl.common.demo_io.csv_columns`)."""
-        from sb3_decairl.common.demo_io import csv_columns
-
-        return csv_columns(layout)
+        """The column names of the per-agent CSV format (:func:`~sb3_decairl.demos.formats.csv_columns`)."""
+        return formats.csv_columns(layout)
 
     @classmethod
     def from_agent_csv(cls, layout: AgentLayout, paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]) -> JointDemos:
-        """Read per-agent CSV files (:func:`~sb3_decairl.common.demo_io.from_agent_csv`)."""
-        from sb3_decairl.common.demo_io import from_agent_csv
-
-        return from_agent_csv(layout, paths)
+        """Read per-agent CSV files (:func:`~sb3_decairl.demos.formats.from_agent_csv`)."""
+        return formats.from_agent_csv(cls, layout, paths)
 
     def to_agent_csv(self, path: str | os.PathLike[str]) -> None:
-        """Write the per-agent CSV format, atomically (:func:`~sb3_decairl.common.demo_io.to_agent_csv`)."""
-        from sb3_decairl.common.demo_io import to_agent_csv
-
-        to_agent_csv(self, path)
+        """Write the per-agent CSV format, atomically (:func:`~sb3_decairl.demos.formats.to_agent_csv`)."""
+        formats.to_agent_csv(self, path)
 
     # ------------------------------------------------------------------ data-size studies
     def subsample(self, n_pairs: int, seed: int | None = None) -> JointDemos:
@@ -510,12 +435,10 @@ class JointDemos:
         action_noise_std: float = 0.1,
         return_indices: bool = False,
     ) -> JointDemos | tuple[JointDemos, np.ndarray, np.ndarray]:
-        """Relabel a fraction of the states and actions at random (:func:`~sb3_decairl.common.demo_corruption.corrupt_demos`)."""
-        from sb3_decairl.common.demo_corruption import corrupt_demos
-
-        return corrupt_demos(self, state_frac, action_frac, seed=seed, onehot_blocks=onehot_blocks,
-                             state_noise_std=state_noise_std, action_noise_std=action_noise_std,
-                             return_indices=return_indices)
+        """Relabel a fraction of the states and actions at random (:func:`~sb3_decairl.demos.corruption.corrupt_demos`)."""
+        return corruption.corrupt_demos(self, state_frac, action_frac, seed=seed, onehot_blocks=onehot_blocks,
+                                        state_noise_std=state_noise_std, action_noise_std=action_noise_std,
+                                        return_indices=return_indices)
 
 
 __all__ = ["BOX_BOUND_RTOL", "FORMAT_NAME", "FORMAT_VERSION", "JointDemos", "Trajectory", "TransitionBatch"]

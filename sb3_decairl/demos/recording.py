@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.demos import JointDemos
 from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env, vec_env_mask_getter
+
+if TYPE_CHECKING:
+    from sb3_decairl.demos import JointDemos
 
 
 def record_demos(
+    cls: type[JointDemos],
     env: Any,
     policy: Any,
     n_pairs: int | None = None,
@@ -31,6 +34,7 @@ def record_demos(
     ``action_masks``. Episode ends of a ``VecEnv`` take ``next_obs`` from
     ``infos[i]["terminal_observation"]`` and ``truncated`` from ``infos[i]["TimeLimit.truncated"]``.
 
+    :param cls: the container to build (:class:`~sb3_decairl.demos.joint_demos.JointDemos`, or a subclass)
     :param env: a joint gymnasium env, a ``VecEnv`` of them, a PettingZoo ``ParallelEnv`` or a
         registered env id (see :func:`~sb3_decairl.common.joint_env.as_vec_env`)
     :param policy: the expert: anything with SB3's ``predict(obs, state=None, episode_start=None, deterministic=...)``
@@ -112,10 +116,11 @@ def record_demos(
     episodes = list(finished)
     if n_pairs is not None:
         episodes += [r for i, r in enumerate(running) if r and (quota is None or done_counts[i] < quota[i])]
-    return _from_episode_rows(episodes, layout, n_pairs)
+    return _from_episode_rows(cls, episodes, layout, n_pairs)
+
 
 def _from_episode_rows(
-    episodes: list[list[tuple[Any, ...]]], layout: AgentLayout, n_pairs: int | None
+    cls: type[JointDemos], episodes: list[list[tuple[Any, ...]]], layout: AgentLayout, n_pairs: int | None
 ) -> JointDemos:
     rows: list[tuple[Any, ...]] = []
     ep_ids: list[int] = []
@@ -131,7 +136,7 @@ def _from_episode_rows(
         ends.extend([False] * (len(take) - 1) + [True])
         truncs.extend([False] * (len(take) - 1) + [cut or bool(take[-1][5])])
     obs, acts, next_obs, rewards, _, _, masks = (np.asarray(col) for col in zip(*rows))
-    return JointDemos(
+    return cls(
         obs,
         acts,
         next_obs,
