@@ -85,6 +85,19 @@ def _eval_env(offset: float, n_envs: int, seed: int) -> DummyVecEnv:
     return make_joint_vec_env(FeedingEnv, n_envs=n_envs, seed=seed, env_kwargs={"perception_offset": offset})
 
 
+def deployed_team(model: Any, venv: Any) -> Any:
+    """The model as deployed beside a person: actors that read the global state (the MMDP ablation, MA-AIRL, Co-GAIL)
+    act on the state as each agent perceives it (the robot's perceived head pose and spoon force in place of the
+    human's own, :func:`~sb3_decairl.envs.feeding.feeding_robot_view`); Dec-AIRL's local actors already do."""
+    from sb3_decairl.common.joint_env import agent_layout_of
+    from sb3_decairl.evaluation.perceived_views import ActorsOnPerceivedStates, agent_view_rules
+
+    policy = getattr(getattr(model, "trainer", model), "policy", None)
+    if getattr(policy, "actor_obs", "local") != "global":
+        return model
+    return ActorsOnPerceivedStates(model, agent_view_rules(venv), layout=agent_layout_of(venv))
+
+
 def evaluate(policy_factory, n_episodes: int, seed: int, n_envs: int) -> dict[str, dict[str, Any]]:
     """``evaluate_team`` with and without the offset; ``policy_factory(venv)`` gives the policy."""
     out = {}

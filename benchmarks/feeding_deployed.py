@@ -7,7 +7,9 @@ Run::
         [--output benchmarks/results/feeding_deployed.json]
 
 Each model is loaded with ``train_feeding_dec_airl.load_for_evaluation`` (its observation statistics applied) and run
-by ``evaluate_team`` on raw observations; the expert reads the simulator, so the offset cannot change it.
+by ``evaluate_team`` on raw observations; a model whose actors read the global state acts, for the robot, on the state
+as the robot perceives it (``feeding.deployed_team``), as in the paper. The expert reads the simulator, so the offset
+cannot change it.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from feeding import OFFSETS, evaluate, summary, tests  # noqa: E402
+from feeding import OFFSETS, deployed_team, evaluate, summary, tests  # noqa: E402
 from train_feeding_dec_airl import load_for_evaluation  # noqa: E402
 
 from sb3_decairl.common.files import write_json  # noqa: E402
@@ -47,7 +49,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     for item in args.model:
         name, path = item.split("=", 1)
         model = load_for_evaluation(path)
-        raw[name] = evaluate(lambda venv, m=model: m, args.episodes, args.seed, args.eval_envs)
+        raw[name] = evaluate(lambda venv, m=model: deployed_team(m, venv), args.episodes, args.seed, args.eval_envs)
     for name, by_offset in raw.items():
         result[name] = {cond: summary(res) for cond, res in by_offset.items()}
         for cond, res in result[name].items():

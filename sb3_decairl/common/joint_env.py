@@ -138,6 +138,12 @@ class JointEnv(gym.Env):
         return getattr(self.parallel_env, "perception_rule", None)
 
     @property
+    def agent_view_rules(self) -> dict[str, Callable[[np.ndarray], np.ndarray]]:
+        """The parallel env's ``agent -> (global obs -> the global state as that agent perceives it)``, for actors that
+        read the global state at deployment (empty where every agent sees the others as they are)."""
+        return dict(getattr(self.parallel_env, "agent_view_rules", None) or {})
+
+    @property
     def action_mask_rule(self) -> Callable[[np.ndarray], np.ndarray] | None:
         """The env's rule ``global obs [B, obs_dim] -> joint masks [B, sum_i n_i]``, when the parallel env has one.
 

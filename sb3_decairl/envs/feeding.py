@@ -72,6 +72,23 @@ def feeding_true_state(global_obs: np.ndarray) -> np.ndarray:
     return obs
 
 
+def feeding_robot_view(global_obs: np.ndarray) -> np.ndarray:
+    """The global state as the robot perceives it: the human's own head pose and spoon force (in the human's slice)
+    replaced by what the robot perceives of them (its entries 17-24). The inverse of :func:`feeding_true_state`.
+
+    An actor that reads the global state (the MMDP ablation, MA-AIRL, Co-GAIL) would otherwise read the human's true
+    head from the human's slice at deployment, which a robot beside a person cannot (docs/design.md, "Domains").
+
+    :param global_obs: joint observations ``[..., 48]`` whose robot part went through the perception model
+    :return: a copy with the human's head pose and spoon force as the robot perceives them
+    """
+    obs = np.array(global_obs, dtype=np.float32, copy=True)
+    human = obs[..., ROBOT_OBS_DIM:]
+    human[..., HUMAN_OWN_HEAD] = obs[..., ROBOT_PERCEIVED_HUMAN.start : ROBOT_PERCEIVED_HUMAN.start + 7]
+    human[..., HUMAN_OWN_SPOON_FORCE] = obs[..., ROBOT_PERCEIVED_HUMAN.stop - 1]
+    return obs
+
+
 @dataclass
 class ContactSummary:
     """Robot/spoon contacts with the human after one env step.
@@ -205,6 +222,9 @@ class FeedingEnv(ParallelEnv):
         self.true_state_rule = feeding_true_state if perturbed else None
         #: the perception model on true joint observations (DecAIRL's BC warm start fits the robot on them)
         self.perception_rule = self.perceive if perturbed else None
+        #: agent -> the global state as that agent perceives it, for actors that read the global state at deployment
+        #: (:class:`~sb3_decairl.evaluation.perceived_views.ActorsOnPerceivedStates`)
+        self.agent_view_rules = {"robot": feeding_robot_view} if perturbed else {}
         self.max_steps = int(max_steps)
         self.render_width = int(render_width)
         self.render_height = int(render_height)

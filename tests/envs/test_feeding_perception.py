@@ -109,3 +109,41 @@ def test_decairl_judges_true_states_and_warm_starts_on_perceived_ones():
     trainer.learn(32)
     assert judged and trainer.bc_done
     np.testing.assert_allclose(judged[-1], feeding_true_state(judged[-1]), atol=1e-6)  # no perception offset left
+
+
+def test_actors_on_the_global_state_act_on_the_robots_view_at_deployment():
+    """A global-state actor deployed beside a person: the robot's action comes from the state as the robot perceives it
+    (the human's head and spoon force as the robot sees them), the human's from the true state."""
+    from sb3_decairl.common.joint_env import make_joint_vec_env
+    from sb3_decairl.envs.feeding import ROBOT_OBS_DIM, feeding_robot_view, feeding_true_state
+    from sb3_decairl.evaluation.perceived_views import ActorsOnPerceivedStates, agent_view_rules
+
+    venv = make_joint_vec_env(FeedingEnv, n_envs=2, seed=0, env_kwargs={"perception_offset": 0.1})
+    obs = venv.reset()
+    view = feeding_robot_view(obs)
+    human_head = slice(ROBOT_OBS_DIM + HUMAN_HEAD.start, ROBOT_OBS_DIM + HUMAN_HEAD.stop)
+    np.testing.assert_allclose(view[:, human_head], obs[:, ROBOT_HEAD])  # the robot's perceived head, not the true one
+    assert np.abs(view[:, human_head] - obs[:, human_head]).max() > 0.05
+    # the robot's view and the true state are inverses on the human's slice: the view holds the perceived head there,
+    # and the true state of the view puts it back into the robot's perceived entries
+    np.testing.assert_allclose(feeding_true_state(view)[:, ROBOT_HEAD], obs[:, ROBOT_HEAD])
+    np.testing.assert_array_equal(view[:, :ROBOT_OBS_DIM], obs[:, :ROBOT_OBS_DIM])  # the robot's own slice unchanged
+    rules = agent_view_rules(venv)
+    assert set(rules) == {"robot"}
+    assert agent_view_rules(make_joint_vec_env(FeedingEnv, n_envs=1, seed=0)) == {}  # no perception model, no views
+
+    class Reader:
+        """A joint policy whose every action copies one entry of the human's head (so each agent's input shows)."""
+
+        def predict(self, observation, state=None, episode_start=None, deterministic=False):
+            head = np.asarray(observation)[:, ROBOT_OBS_DIM + HUMAN_HEAD.start : ROBOT_OBS_DIM + HUMAN_HEAD.start + 1]
+            return np.repeat(head, venv.action_space.shape[0], axis=1), state
+
+    team = ActorsOnPerceivedStates(Reader(), rules, layout=venv.get_attr("agent_layout", [0])[0])
+    acts, _ = team.predict(obs)
+    robot_dims = team.layout.action_dims[0]
+    np.testing.assert_allclose(acts[:, :robot_dims], view[:, human_head.start : human_head.start + 1].repeat(robot_dims, 1))
+    np.testing.assert_allclose(acts[:, robot_dims:], obs[:, human_head.start : human_head.start + 1].repeat(
+        acts.shape[1] - robot_dims, 1))
+    with pytest.raises(ValueError, match="not in the layout"):
+        ActorsOnPerceivedStates(Reader(), {"nurse": feeding_robot_view}, layout=team.layout)
