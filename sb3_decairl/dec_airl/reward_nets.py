@@ -189,24 +189,24 @@ class ShapedRewardNet(nn.Module):
         """The agent layout of the base net."""
         return self.base.layout
 
-    def forward(self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor, dones: th.Tensor) -> th.Tensor:
-        """``f`` of shape ``[batch]``; ``dones`` (terminal flags) zero the next state's potential."""
-        return self.forward_parts(obs, acts, next_obs, dones)[0]
+    def forward(self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor, terminated: th.Tensor) -> th.Tensor:
+        """``f`` of shape ``[batch]``; ``terminated`` flags (not time-limit ends) zero the next state's potential."""
+        return self.forward_parts(obs, acts, next_obs, terminated)[0]
 
     def forward_parts(
-        self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor, dones: th.Tensor
+        self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor, terminated: th.Tensor
     ) -> tuple[th.Tensor, th.Tensor]:
         """``(f, g)``: the shaped reward and the state-action reward it is built on, from one pass of each net."""
         g = self.base(obs, acts)
-        return g + self.shaping(obs, next_obs, dones), g
+        return g + self.shaping(obs, next_obs, terminated), g
 
-    def shaping(self, obs: th.Tensor, next_obs: th.Tensor, dones: th.Tensor) -> th.Tensor:
+    def shaping(self, obs: th.Tensor, next_obs: th.Tensor, terminated: th.Tensor) -> th.Tensor:
         """The potential-based term ``gamma (1 - d) h(s') - h(s)`` of ``f`` (``h`` of both states in one pass)."""
         if self.training:
             self.potential.update_stats(obs)
         h = self.potential(th.cat([obs, next_obs]))
         h_obs, h_next = h[: obs.shape[0]], h[obs.shape[0] :]
-        return self.gamma * (1.0 - dones.float()) * h_next - h_obs
+        return self.gamma * (1.0 - terminated.float()) * h_next - h_obs
 
     def config(self) -> dict[str, Any]:
         """Constructor arguments (JSON-compatible) to rebuild this net with :func:`build_reward_net`."""

@@ -621,6 +621,6 @@ class DecPPO(PPO):
         return local
 
     @property
-    def policies(self) -> list[LocalPolicy]:
-        """The vector of decentralized policies, in layout order."""
-        return [self.agent_policy(a) for a in self.agent_layout.agents]
+    def policies(self) -> dict[str, LocalPolicy]:
+        """The vector of decentralized policies, one :class:`LocalPolicy` per agent (in layout order), as the trainers'."""
+        return {agent: self.agent_policy(agent) for agent in self.agent_layout.agents}

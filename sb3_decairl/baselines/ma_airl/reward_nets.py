@@ -35,15 +35,15 @@ class PerAgentRewardNets(nn.Module):
         """The agent layout of the nets."""
         return self.nets[0].layout
 
-    def forward(self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor, dones: th.Tensor) -> th.Tensor:
+    def forward(self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor, terminated: th.Tensor) -> th.Tensor:
         """``f_k`` for every agent, ``[B, n_agents]``."""
-        return self.forward_parts(obs, acts, next_obs, dones)[0]
+        return self.forward_parts(obs, acts, next_obs, terminated)[0]
 
     def forward_parts(
-        self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor, dones: th.Tensor
+        self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor, terminated: th.Tensor
     ) -> tuple[th.Tensor, th.Tensor]:
         """``(f, g)``, each ``[B, n_agents]``."""
-        parts = [net.forward_parts(obs, acts, next_obs, dones) for net in self.nets]
+        parts = [net.forward_parts(obs, acts, next_obs, terminated) for net in self.nets]
         return th.stack([f for f, _ in parts], dim=1), th.stack([g for _, g in parts], dim=1)
 
     def base(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
