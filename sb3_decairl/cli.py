@@ -498,6 +498,7 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     train_time = time.perf_counter() - start
     print(f"[3/3] evaluating the policies of step {selector.best_timesteps} (held-out LBA {selector.best_score:.3f}; "
           f"training took {train_time:.1f} s, {trainer.num_timesteps} env steps)")
+    # demonstrations of other episodes than the training ones (those reset from seed, seed + 1, ... per env copy)
     evaluation_demos = record_onion_demos(n_pairs=2000, seed=args.seed + 1000)
     results = evaluate_onion(trainer, evaluation_demos, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
     _print_evaluation(results)

@@ -5,7 +5,7 @@
 #
 #   python -c "import sb3_decairl; from stable_baselines3.common.vec_env import DummyVecEnv; \
 #   from sb3_decairl.common.joint_env import make_joint_vec_env; from sb3_decairl.envs.feeding import FeedingEnv; \
-#   from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert; from sb3_decairl.common.demos import JointDemos; \
+#   from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert; from sb3_decairl.demos import JointDemos; \
 #   v = make_joint_vec_env(FeedingEnv, n_envs=4, seed=0); \
 #   JointDemos.record(v, FeedingScriptedExpert(v.envs), n_pairs=100000, seed=0).save('feeding_demos.npz')"
 #

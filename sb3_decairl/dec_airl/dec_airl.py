@@ -266,6 +266,7 @@ class DecAIRL(DemoTrainer):
             return
         obs = self.demos.obs
         if self._env_perception_rule is not None:
+            # a stream of its own for the perceived states (seed + 1: the generator and the demo sampling use seed)
             obs = self._env_perception_rule(obs, np.random.default_rng(None if self.seed is None else self.seed + 1))
         vec_normalize.obs_rms.update(np.asarray(obs, dtype=np.float64)[self._expert_rows])
         vec_normalize.training = False

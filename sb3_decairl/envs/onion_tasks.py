@@ -145,7 +145,7 @@ def evaluate_onion(
             onion_batch_vec_env(n_envs),
             mixed,
             n_episodes=max(5, n_episodes // 10),
-            seed=seed + 1,
+            seed=seed + 1,  # other episodes than the team's evaluation above
             use_action_masks=True,
         )
         row["team_precision"] = batch.get("precision", float("nan"))
