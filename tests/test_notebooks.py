@@ -1,4 +1,5 @@
-"""The tutorials run from top to bottom (small budgets; see each notebook's BUDGET)."""
+"""The tutorials run from top to bottom: every one at a small budget in the default run, the onion tutorial at its
+own (the headline run) under ``-m slow``, where it must end at the README's figures."""
 
 import os
 import pathlib
@@ -10,16 +11,24 @@ from nbclient import NotebookClient
 NOTEBOOKS = sorted((pathlib.Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
 
 
+def _run(path: pathlib.Path, folder: pathlib.Path) -> list[dict]:
+    """Execute the notebook in ``folder``; its code cells' outputs (none of them an error)."""
+    notebook = nbformat.read(path, as_version=4)
+    for module in notebook.metadata.get("sb3_decairl", {}).get("requires", []):
+        pytest.importorskip(module)  # e.g. the imitation notebook runs in the imitation lane only
+    NotebookClient(notebook, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(folder)}}).execute()
+    outputs = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.get("outputs", [])]
+    assert not [o for o in outputs if o.get("output_type") == "error"]
+    return outputs
+
+
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("TUTORIAL_BUDGET", os.environ.get("TUTORIAL_BUDGET", "40000"))
     monkeypatch.setenv("FEEDING_TUTORIAL_BUDGET", os.environ.get("FEEDING_TUTORIAL_BUDGET", "2048"))
-    notebook = nbformat.read(path, as_version=4)
-    for module in notebook.metadata.get("sb3_decairl", {}).get("requires", []):
-        pytest.importorskip(module)  # e.g. the imitation notebook runs in the imitation lane only
-    NotebookClient(notebook, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
-    outputs = [o for cell in notebook.cells if cell.cell_type == "code" for o in cell.get("outputs", [])]
-    assert not [o for o in outputs if o.get("output_type") == "error"]
+    outputs = _run(path, tmp_path)
+    if "onion" in path.stem:
+        assert (tmp_path / "onion_episode.png").stat().st_size > 0
     assert (tmp_path / "robot_policy.onnx").exists() or "onion" not in path.stem
     if "own_task" in path.stem:  # its whole budget: LBA 1.0 and the expert's reward (README "Your own task")
         text = "".join(o.get("text", "") for o in outputs)
@@ -28,3 +37,13 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
     if "feeding" in path.stem:
         assert (tmp_path / "feeding_demos.npz").exists() and (tmp_path / "feeding_episode.png").stat().st_size > 0
         assert any(o.get("output_type") == "display_data" for o in outputs), "the episode frames are shown"
+
+
+@pytest.mark.slow
+def test_onion_tutorial_at_its_own_budget_ends_at_the_headline(tmp_path, monkeypatch):
+    monkeypatch.delenv("TUTORIAL_BUDGET", raising=False)
+    outputs = _run(NOTEBOOKS[0].with_name("onion_sorting_tutorial.ipynb"), tmp_path)
+    text = "".join(o.get("text", "") for o in outputs)
+    assert "trained for 30" in text, text[-1500:]  # 300k steps (rounded up to whole rounds)
+    assert "learned: LBA on the reachable states robot 1.000 human 1.000" in text, text[-1500:]
+    assert "adverse reachable states 0\n" in text.split("untrained:")[0], text[-1500:]
