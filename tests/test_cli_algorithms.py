@@ -18,7 +18,9 @@ def demos_file(tmp_path_factory):
     return path
 
 
-@pytest.mark.parametrize("algo", sorted(ALGORITHMS))
+# Co-GAIL (its 30 BC epochs and 50-epoch discriminator warm-up) and MA-AIRL take a minute or more each: -m slow
+@pytest.mark.parametrize("algo", [pytest.param(a, marks=pytest.mark.slow) if a in ("co_gail", "ma_airl") else a
+                                  for a in sorted(ALGORITHMS)])
 def test_train_and_evaluate_every_algorithm(algo, demos_file, tmp_path, capsys):
     model = tmp_path / f"{algo}.zip"
     main(["train", str(demos_file), "--algo", algo, "--timesteps", "1024", "--n-envs", "4", "--output", str(model),

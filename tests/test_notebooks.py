@@ -26,13 +26,12 @@ def _run(path: pathlib.Path, folder: pathlib.Path) -> list[dict]:
 def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("TUTORIAL_BUDGET", os.environ.get("TUTORIAL_BUDGET", "40000"))
     monkeypatch.setenv("FEEDING_TUTORIAL_BUDGET", os.environ.get("FEEDING_TUTORIAL_BUDGET", "2048"))
+    monkeypatch.setenv("OWN_TASK_BUDGET", os.environ.get("OWN_TASK_BUDGET", "8192"))
     outputs = _run(path, tmp_path)
     if "onion" in path.stem:
         assert (tmp_path / "onion_episode.png").stat().st_size > 0
     assert (tmp_path / "robot_policy.onnx").exists() or "onion" not in path.stem
-    if "own_task" in path.stem:  # its whole budget: LBA 1.0 and the expert's reward (README "Your own task")
-        text = "".join(o.get("text", "") for o in outputs)
-        assert "{'robot': 1.0, 'human': 1.0}" in text and "team reward 40.0" in text, text[-1000:]
+    if "own_task" in path.stem:
         assert (tmp_path / "robot_policy.onnx").stat().st_size > 0
     if "feeding" in path.stem:
         assert (tmp_path / "feeding_demos.npz").exists() and (tmp_path / "feeding_episode.png").stat().st_size > 0
@@ -47,3 +46,11 @@ def test_onion_tutorial_at_its_own_budget_ends_at_the_headline(tmp_path, monkeyp
     assert "trained for 30" in text, text[-1500:]  # 300k steps (rounded up to whole rounds)
     assert "learned: LBA on the reachable states robot 1.000 human 1.000" in text, text[-1500:]
     assert "adverse reachable states 0\n" in text.split("untrained:")[0], text[-1500:]
+
+
+@pytest.mark.slow
+def test_own_task_tutorial_at_its_own_budget_reaches_the_expert(tmp_path, monkeypatch):
+    monkeypatch.delenv("OWN_TASK_BUDGET", raising=False)  # its whole budget: the README's "Your own task" figures
+    outputs = _run(NOTEBOOKS[0].with_name("own_task_tutorial.ipynb"), tmp_path)
+    text = "".join(o.get("text", "") for o in outputs)
+    assert "{'robot': 1.0, 'human': 1.0}" in text and "team reward 40.0" in text, text[-1000:]

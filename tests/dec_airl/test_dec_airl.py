@@ -309,6 +309,7 @@ def test_bad_demo_sources_and_options_are_refused(episode_demos, tmp_path):
 
 
 # ---------------------------------------------------------------------- 7. it learns
+@pytest.mark.slow  # a learning run (about a minute); the benchmarks measure learning at full budgets
 def test_small_budget_beats_random_policy_lba():
     demos = record_onion_demos(n_pairs=10_000, seed=0)
     held_out = record_onion_demos(n_pairs=2000, seed=1000)

@@ -32,6 +32,7 @@ def _train_and_evaluate(seed: int, total_timesteps: int) -> tuple[float, float]:
     return result["mean_reward"], OnionSortingExpert().mean_return()
 
 
+@pytest.mark.slow  # a learning run of about a minute
 def test_dec_ppo_reaches_90_percent_of_expert_fast():
     mean_return, expert = _train_and_evaluate(seed=0, total_timesteps=32_768)
     assert mean_return >= FRACTION * expert, f"DecPPO {mean_return:.2f} < {FRACTION:.0%} of expert {expert:.2f}"
