@@ -5,6 +5,8 @@ from __future__ import annotations
 import pathlib
 import re
 
+import pytest
+
 README = pathlib.Path(__file__).resolve().parents[1] / "README.md"
 
 
@@ -50,3 +52,14 @@ def test_readme_own_task_example_runs(tmp_path, monkeypatch, capsys):
     printed = capsys.readouterr().out.splitlines()
     assert printed[0].startswith("{'robot': ") and printed[1].startswith("reward ") and printed[2] in {"0", "1", "2", "3"}
     assert (tmp_path / "robot.onnx").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_readme_python_example_as_written_prints_what_the_readme_says(tmp_path, monkeypatch, capsys):
+    """The example at its own budget (300k steps): it prints exactly the dict the README shows below it."""
+    text = README.read_text()
+    claimed = re.search(r"prints `(\{'lba_reachable_robot'.*?\})`", text)
+    assert claimed, "the README states what the example prints"
+    monkeypatch.chdir(tmp_path)
+    exec(compile(_python_example(), "README.md", "exec"), {})
+    assert claimed.group(1) in capsys.readouterr().out

@@ -346,8 +346,10 @@ def test_lba_callback_logs_and_stops_at_target(demos):
     assert set(entry) == {"timesteps", "wall_time", "robot", "human"}
     assert entry["timesteps"] == 0, "the first measurement is of the untrained policy, at the first rollout start"
     assert entry["wall_time"] >= 0.0
-    assert all(0.0 <= entry[a] <= 1.0 for a in ("robot", "human"))
     assert trainer.num_timesteps < rollout, "training did not stop at the target before the first update"
+    # no update ran, so the logged figures are those of the policy as it is now
+    now = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout, action_masks=masks)
+    assert {a: entry[a] for a in ("robot", "human")} == pytest.approx(now)
     assert tracker.reached(0.0) is entry and tracker.reached(1.01) is None
 
 
