@@ -151,21 +151,30 @@ def _plot(results: dict[str, Any], path: pathlib.Path) -> None:
     import matplotlib.pyplot as plt
 
     entries = list(results["runs"])
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    entry_labels = {"snippet": "Dec-AIRL\n(README code)", "id": "Dec-AIRL\n(env id)", "gym": "Dec-AIRL\n(gym env)",
+              "cli": "Dec-AIRL\n(command line)", "ablation": "MMDP ablation\n(global actors)"}
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
     for k, entry in enumerate(entries):
         rows = results["runs"][entry]
         x = np.full(len(rows), k) + np.linspace(-0.15, 0.15, len(rows))
         axes[0].scatter(x, [r["lba_reachable_robot"] for r in rows], label="robot", color="C0", s=18)
         axes[0].scatter(x, [r["lba_reachable_human"] for r in rows], label="human", color="C1", s=18, marker="x")
         axes[1].scatter(x, [r["adverse_reachable"] for r in rows], color="C3", s=18)
-    for ax, title in zip(axes, ("LBA on every expert-reachable joint state", "adverse interactions (reachable states)")):
-        ax.set_xticks(range(len(entries)), entries)
-        ax.set_title(title, fontsize=10)
-    axes[0].axhline(0.99, color="gray", lw=0.8, ls="--")
+    for ax, title in zip(axes, ("learned behaviour accuracy (LBA) on every\nexpert-reachable joint state",
+                                "adverse interactions: reachable states where\nthe robot acts while the human has right of way")):
+        ax.set_xticks(range(len(entries)), [entry_labels.get(e, e) for e in entries], fontsize=8)
+        ax.set_title(title, fontsize=9)
+    axes[0].set_ylabel("LBA (fraction of states)")
+    axes[0].set_ylim(min(0.9, min(r["lba_reachable_robot"] for rows in results["runs"].values() for r in rows) - 0.01), 1.005)
+    axes[1].set_ylabel("states")
+    axes[1].set_ylim(bottom=-0.5)
+    axes[0].axhline(0.99, color="gray", lw=0.8, ls="--", label="goal 0.99")
     handles, labels = axes[0].get_legend_handles_labels()
-    axes[0].legend(handles[:2], labels[:2], fontsize=8)
-    fig.suptitle(f"Dec-AIRL, end of a {results['timesteps']:,}-step budget, {results['pairs']:,} demo pairs, one dot per seed",
-                 fontsize=10)
+    axes[0].legend(handles[:2] + handles[-1:], ["robot", "human", "goal 0.99"], fontsize=8)
+    demos = "noisy demonstrations (5% of states, 5% of actions relabelled)" if results.get("noisy_demos") else "clean demonstrations"
+    n_seeds = max(len(rows) for rows in results["runs"].values())
+    fig.suptitle(f"Onion line at the end of a {results['timesteps']:,}-step budget, {n_seeds} seeds (one dot each)\n"
+                 f"{results['pairs']:,} pairs of {demos}", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
 

@@ -59,9 +59,13 @@ class LocalPolicy(nn.Module):
             self._build_from_config()
 
     def _build_from_config(self) -> None:
-        activation = getattr(nn, self.config["activation_fn"], None)
+        from sb3_decairl.common.model_io import ACTIVATION_CLASSES
+
+        # only the activations the package writes (a config is data: it must not pick any torch module)
+        allowed = {cls.__name__: cls for cls in ACTIVATION_CLASSES}
+        activation = allowed.get(self.config["activation_fn"]) if isinstance(self.config["activation_fn"], str) else None
         if activation is None:
-            raise ValueError(f"activation_fn {self.config['activation_fn']!r} is not a torch.nn module name")
+            raise ValueError(f"activation_fn {self.config['activation_fn']!r} is not one of {sorted(allowed)}")
         agent_id = self.config["agent_id"]
         net_input = int(self.config["input_dim"]) + (int(agent_id[1]) if agent_id else 0)
         pi_arch = [int(n) for n in self.config["pi_arch"]]
