@@ -5,7 +5,7 @@ on every task), train ``DecAIRL(env, demos, seed=s)`` with the package defaults 
 budget (150,000 env steps by default; no early stopping, no model selection), and evaluate the policies as they are
 at the end:
 
-* discrete tasks: learned behaviour accuracy (LBA, ``sb3_decairl.common.metrics.lba``) of each agent on the states
+* discrete tasks: learned behaviour accuracy (LBA, ``sb3_decairl.evaluation.metrics.lba``) of each agent on the states
   of 100 held-out expert episodes (recorded with another seed than the training demonstrations; every state the
   expert visits there, repeats included), also on the robot's waiting states alone (where the expert robot waits),
   and the adverse interactions of the learned team over 100 episodes (``evaluate_team``). Goal: LBA >= 0.95 for
@@ -48,9 +48,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from small_dec_mdps import SUITE, Task  # noqa: E402
 
 from sb3_decairl import DecAIRL  # noqa: E402
-from sb3_decairl.common.demos import JointDemos  # noqa: E402
+from sb3_decairl.demos import JointDemos  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
-from sb3_decairl.common.metrics import evaluate_team, lba  # noqa: E402
+from sb3_decairl.evaluation.metrics import evaluate_team, lba  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 #: Demonstration pairs per task: the size of the package's headline onion results (10k pairs); it holds at least 50
@@ -219,13 +219,15 @@ def summarize(rows: list[dict[str, Any]], timesteps: int) -> dict[str, Any]:
             rets = np.array([r["learned"]["mean_reward"] for r in runs])
             entry["return_median"], entry["return_worst"] = float(np.median(rets)), float(rets.min())
             entry["random_return"] = runs[0]["random"]["mean_reward"]
-            entry["adverse_per_episode_median"] = float(np.median([r["learned"]["mean_adverse"] for r in runs]))
+            adv = [r["learned"]["mean_adverse"] for r in runs]
+            entry["adverse_per_episode_median"], entry["adverse_per_episode_worst"] = float(np.median(adv)), float(max(adv))
+            entry["expert_adverse_per_episode"] = runs[0]["expert"]["mean_adverse"]
         entry["per_seed"] = {str(r["seed"]): {k: r[k] for k in ("metric", "passed", "train_seconds")} for r in runs}
         tasks[name] = entry
     return tasks
 
 
-def plot(tasks: dict[str, Any], path: Path, rows: list[dict[str, Any]], title_extra: str) -> None:
+def plot(tasks: dict[str, Any], path: Path, rows: list[dict[str, Any]], title_extra: str, timesteps: int) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -270,13 +272,15 @@ def plot(tasks: dict[str, Any], path: Path, rows: list[dict[str, Any]], title_ex
     ax.axhline(FRACTION_GOAL, color="black", linestyle="--", linewidth=1, label=f"goal {FRACTION_GOAL}")
     ax.set_xticks(x)
     ax.set_xticklabels([f"{n}\n(H={tasks[n]['horizon']}, {tasks[n]['n_envs']} env{'s' if tasks[n]['n_envs'] > 1 else ''})\n"
+                        f"adverse/episode, median: {tasks[n]['adverse_per_episode_median']:.2f}\n"
                         f"goal met in {tasks[n]['seeds_passed']}/{tasks[n]['n_runs']} seeds" for n in cont], fontsize=8)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("fraction of the way from random to expert return\n(clipped to [0, 1])")
     ax.set_title("continuous tasks: return, random = 0, expert = 1")
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=3)
     fig.suptitle(f"Dec-AIRL with package defaults on small Dec-MDPs: {DEMO_PAIRS:,} demonstration pairs per task, "
-                 f"end of a {TIMESTEPS:,}-step budget, seeds {', '.join(map(str, SEEDS))}{title_extra}", fontsize=11)
+                 f"end of a {timesteps:,}-step budget, seeds {', '.join(map(str, sorted({r['seed'] for r in rows})))}"
+                 f"{title_extra}", fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -296,7 +300,9 @@ def report(variant: str | None, timesteps: int) -> None:
         "tasks": tasks,
     }
     (RESULTS / f"{stem}.json").write_text(json.dumps(out, indent=2) + "\n")
-    plot(tasks, RESULTS / f"{stem}.png", rows, f" (variant {variant}: {out['gen_kwargs']})" if variant else "")
+    rows = [r for r in rows if r["timesteps"] >= timesteps]
+    plot(tasks, RESULTS / f"{stem}.png", rows, f"\nvariant {variant!r}: DecAIRL{out['gen_kwargs']}" if variant else "",
+         timesteps)
     print(f"{'task':18s} {'kind':10s} runs  metric median / worst (goal)                 pass  s/run")
     for name, t in tasks.items():
         if not t.get("n_runs"):
@@ -306,7 +312,8 @@ def report(variant: str | None, timesteps: int) -> None:
             m = (f"LBA robot {t['lba_robot_median']:.3f}/{t['lba_robot_worst']:.3f} human {t['lba_human_median']:.3f}/"
                  f"{t['lba_human_worst']:.3f} adverse {t['adverse_median']:.0f}/{t['adverse_worst']}")
         else:
-            m = f"fraction {t['fraction_median']:.3f}/{t['fraction_worst']:.3f} (return {t['return_median']:.2f})"
+            m = (f"fraction {t['fraction_median']:.3f}/{t['fraction_worst']:.3f} (return {t['return_median']:.2f}; "
+                 f"adverse/ep {t['adverse_per_episode_median']:.2f})")
         print(f"{name:18s} {t['kind']:10s} {t['n_runs']}     {m:46s} {'yes' if t['passed'] else 'no':4s} "
               f"{t['seconds_per_run_median']:.0f}")
     print(f"wrote {RESULTS / (stem + '.json')} and {RESULTS / (stem + '.png')}")
