@@ -138,7 +138,7 @@ def test_reward_is_the_logit_and_the_round_scales_it(demos):
     aug = trainer.latent.add_code(demos.obs[:n], np.full((n, 2), 0.5, dtype=np.float32))
     dones = demos.dones[:n]
     expected = ReturnNormalizer(trainer.gen_algo.gamma, 4)(trainer.reward(demos.obs[:n], demos.acts[:n]), dones)
-    got = trainer._relabel(aug, demos.acts[:n], aug, dones)
+    got = trainer.gen_algo.reward_fn(aug, demos.acts[:n], aug, dones)
     np.testing.assert_allclose(got, expected, rtol=1e-5)
     assert trainer.n_rounds == 1
 

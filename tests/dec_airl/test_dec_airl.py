@@ -25,6 +25,13 @@ SMALL = {"n_steps": 32, "batch_size": 256, "n_epochs": 2}
 SMALL_NET = {"reward_hid_sizes": (32, 32), "policy_kwargs": {"net_arch": {"pi": [32], "vf": [32]}}}
 
 
+def as_tensors(trainer, obs, acts, next_obs, terminated):
+    """A batch as the reward net takes it: float states and flags, integer actions for discrete agents."""
+    act_dtype = th.long if trainer.layout.is_discrete else th.float32
+    return (th.as_tensor(np.asarray(obs), dtype=th.float32), th.as_tensor(np.asarray(acts), dtype=act_dtype),
+            th.as_tensor(np.asarray(next_obs), dtype=th.float32), th.as_tensor(np.asarray(terminated), dtype=th.float32))
+
+
 @pytest.fixture(scope="module")
 def demos(onion_demos) -> JointDemos:
     return onion_demos(2000)
@@ -59,7 +66,7 @@ def collect_batch(trainer: DecAIRL) -> tuple[np.ndarray, ...]:
 
 
 def tensors(trainer, batch):
-    return trainer._to_tensors(*batch)
+    return as_tensors(trainer, *batch)
 
 
 def shaped_by_hand(trainer: DecAIRL, obs, acts, next_obs, dones) -> th.Tensor:
@@ -87,7 +94,7 @@ def test_discriminator_accuracy_rises_on_separable_data(demos):
     batch = collect_batch(trainer)
     accs, losses = [], []
     for _ in range(200):
-        trainer._relabel(*batch)
+        trainer.gen_algo.reward_fn(*batch)
         accs.append(trainer._disc_stats["acc"])
         losses.append(trainer._disc_stats["loss"])
     assert set(trainer._disc_stats) == {"loss", "acc", "acc_expert", "acc_gen"}
@@ -102,7 +109,7 @@ def test_discriminator_accuracy_rises_on_separable_data(demos):
 def test_logits_are_shaped_reward_minus_joint_log_prob(demos):
     trainer = small_trainer(demos, n_disc_updates_per_round=3)
     batch = collect_batch(trainer)
-    trainer._relabel(*batch)  # non-trivial weights and running statistics
+    trainer.gen_algo.reward_fn(*batch)  # non-trivial weights and running statistics
     obs, acts, next_obs, dones = tensors(trainer, batch)
     dones = dones.clone()
     dones[::3] = 1.0  # exercise both branches of (1 - d)
@@ -133,7 +140,7 @@ def test_generator_reward_formulas(demos, gen_reward):
 
     batch = collect_batch(trainer)
     before = {k: v.clone() for k, v in trainer.reward_net.state_dict().items()}
-    rewards = trainer._relabel(*batch)
+    rewards = trainer.gen_algo.reward_fn(*batch)
     after = trainer.reward_net.state_dict()
     assert all(th.equal(before[k], after[k]) for k in before), "no discriminator update was asked for"
     assert trainer.reward_net.training, "the hook must leave the reward net in training mode"
@@ -385,7 +392,7 @@ def _record_hook_calls(monkeypatch) -> list[dict]:
     original = DecAIRL._relabel
 
     def observed(self, obs, acts, next_obs, dones, **extras):
-        gen = self._to_tensors(obs, acts, next_obs, dones)
+        gen = as_tensors(self, obs, acts, next_obs, dones)
         # log pi as the discriminator computes it for samples without rollout masks (the expert's path)
         rule_log_pi = self._log_policy(gen[0], gen[1], self._generator_masks(obs, None)).numpy()
         unmasked = self._log_policy(gen[0], gen[1], None).numpy()
