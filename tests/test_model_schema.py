@@ -253,3 +253,14 @@ def test_every_committed_model_passes_its_schema_and_loads(name):
     check_model_config(config, str(path), member)
     pytest.importorskip("pybullet")
     assert load_trainer(path).num_timesteps >= 0
+
+
+def test_a_tensorboard_folder_named_in_a_file_is_not_where_a_loaded_model_writes(onion_demos, tmp_path):
+    from sb3_decairl import DecAIRL
+
+    trainer = DecAIRL(OnionSortingVecEnv(2, seed=0), onion_demos(200), seed=0, n_steps=8, batch_size=16, n_epochs=1,
+                      tensorboard_log=str(tmp_path / "chosen_at_training"))
+    trainer.save(tmp_path / "m.zip")
+    assert DecAIRL.load(tmp_path / "m.zip").gen_algo.tensorboard_log is None
+    asked = DecAIRL.load(tmp_path / "m.zip", tensorboard_log=str(tmp_path / "asked"))
+    assert asked.gen_algo.tensorboard_log == str(tmp_path / "asked")

@@ -102,6 +102,9 @@ def dec_ppo_from_json(
     if unknown:
         raise ValueError(f"the generator's hyperparameters {unknown} are not arguments of DecPPO on this SB3")
     hyper = {name: value_from_json(value, name) for name, value in saved.items()}
+    if "tensorboard_log" in hyper:
+        # where learn() writes is the caller's choice, never the file's: pass tensorboard_log= to load to log again
+        hyper["tensorboard_log"] = None
     attributes = {}
     for name, value in (overrides or {}).items():
         if name in names:
