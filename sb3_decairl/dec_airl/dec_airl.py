@@ -36,10 +36,9 @@ from sb3_decairl.dec_ppo.json_state import dec_ppo_to_json
 from sb3_decairl.trainers.base import (
     DEFAULT_ROLLOUT_SIZE,
     DemoTrainer,
-    build_vec_env,
     check_members_hold,
+    dec_ppo_generator,
     generator_from_file,
-    generator_kwargs,
 )
 from sb3_decairl.trainers.rng_state import random_states_to_json, restore_random_states
 
@@ -208,23 +207,12 @@ class DecAIRL(DemoTrainer):
         self._rng = np.random.default_rng(seed)
         self._disc_stats: dict[str, float] = {}
 
-        if gen_algo is None:
-            venv = build_vec_env(env, n_envs, seed, env_kwargs, normalize_obs)
-            gen_algo = self.generator_class(
-                policy,
-                venv,
-                policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
-                seed=seed,
-                verbose=verbose,
-                tensorboard_log=tensorboard_log,
-                device=device,
-                **generator_kwargs(DEFAULT_GEN_KWARGS, gen_kwargs, venv.num_envs),
-            )
-        elif gen_kwargs or env_kwargs:
-            raise TypeError(f"{sorted(gen_kwargs) + (['env_kwargs'] if env_kwargs else [])} are for building a "
-                            "generator; gen_algo was given")
-        if not isinstance(gen_algo, self.generator_class):
-            raise TypeError(f"gen_algo must be a {self.generator_class.__name__}, got {type(gen_algo).__name__}")
+        gen_algo = dec_ppo_generator(
+            self.generator_class, gen_algo, policy, env, n_envs=n_envs, env_kwargs=env_kwargs, seed=seed,
+            normalize_obs=normalize_obs, policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
+            gen_kwargs=gen_kwargs, default_gen_kwargs=DEFAULT_GEN_KWARGS, verbose=verbose,
+            tensorboard_log=tensorboard_log, device=device,
+        )
         layout: AgentLayout = gen_algo.policy.agent_layout
         if reward_net is None:
             gamma = float(disc_gamma) if disc_gamma is not None else float(gen_algo.gamma)

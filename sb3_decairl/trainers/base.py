@@ -83,6 +83,42 @@ def build_vec_env(
     return venv
 
 
+def dec_ppo_generator(
+    algo_class: type,
+    gen_algo: Any,
+    policy: str | type,
+    env: Any,
+    *,
+    n_envs: int,
+    env_kwargs: dict[str, Any] | None,
+    seed: int | None,
+    normalize_obs: bool,
+    policy_kwargs: dict[str, Any],
+    gen_kwargs: dict[str, Any],
+    default_gen_kwargs: dict[str, Any],
+    verbose: int,
+    tensorboard_log: str | None,
+    device: th.device | str,
+) -> Any:
+    """The generator a trainer was handed (``gen_algo``, checked to be an ``algo_class``), or a new ``algo_class`` on
+    :func:`build_vec_env`'s env with ``policy_kwargs`` and the user's ``gen_kwargs`` over ``default_gen_kwargs``
+    (``n_steps`` and the batch size from :func:`generator_kwargs`).
+
+    :raises TypeError: for generator arguments given with a ready ``gen_algo``, or a ``gen_algo`` of another class
+    """
+    if gen_algo is None:
+        venv = build_vec_env(env, n_envs, seed, env_kwargs, normalize_obs)
+        gen_algo = algo_class(policy, venv, policy_kwargs=policy_kwargs, seed=seed, verbose=verbose,
+                              tensorboard_log=tensorboard_log, device=device,
+                              **generator_kwargs(default_gen_kwargs, gen_kwargs, venv.num_envs))
+    elif gen_kwargs or env_kwargs:
+        raise TypeError(f"{sorted(gen_kwargs) + (['env_kwargs'] if env_kwargs else [])} are for building a "
+                        "generator; gen_algo was given")
+    if not isinstance(gen_algo, algo_class):
+        raise TypeError(f"gen_algo must be a {algo_class.__name__}, got {type(gen_algo).__name__}")
+    return gen_algo
+
+
 class DemoTrainer(WrapsSB3Algorithm):
     """Base of the trainers: a generator trained on team demonstrations (see the module docstring).
 

@@ -22,7 +22,7 @@ from tqdm.auto import tqdm
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.json_state import dec_ppo_to_json
-from sb3_decairl.trainers.base import DemoTrainer, build_vec_env, check_members_hold, generator_from_file, generator_kwargs
+from sb3_decairl.trainers.base import DemoTrainer, check_members_hold, dec_ppo_generator, generator_from_file
 from sb3_decairl.trainers.callbacks import for_trainer
 
 _FORMAT = "sb3_decairl.BC/1"
@@ -85,23 +85,11 @@ class BC(DemoTrainer):
         self._set_bc_options(0, bc_batch_size, bc_lr)
         self.seed = seed
         self.verbose = verbose
-        if gen_algo is None:
-            venv = build_vec_env(env, n_envs, seed, env_kwargs, normalize_obs)
-            gen_algo = DecPPO(
-                policy,
-                venv,
-                policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
-                seed=seed,
-                verbose=verbose,
-                tensorboard_log=tensorboard_log,
-                device=device,
-                **generator_kwargs(DEFAULT_GEN_KWARGS, gen_kwargs, venv.num_envs),
-            )
-        elif gen_kwargs or env_kwargs:
-            raise TypeError(f"{sorted(gen_kwargs) + (['env_kwargs'] if env_kwargs else [])} are for building a "
-                            "generator; gen_algo was given")
-        if not isinstance(gen_algo, DecPPO):
-            raise TypeError(f"gen_algo must be a DecPPO, got {type(gen_algo).__name__}")
+        gen_algo = dec_ppo_generator(
+            DecPPO, gen_algo, policy, env, n_envs=n_envs, env_kwargs=env_kwargs, seed=seed, normalize_obs=normalize_obs,
+            policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})}, gen_kwargs=gen_kwargs,
+            default_gen_kwargs=DEFAULT_GEN_KWARGS, verbose=verbose, tensorboard_log=tensorboard_log, device=device,
+        )
         if gen_algo.policy.actor_obs != "local":
             raise ValueError("BC fits each agent on its own local observation; the given gen_algo's actors read the global state")
         self._attach(gen_algo, gen_algo.policy.agent_layout, demos, device, action_mask_fn)
