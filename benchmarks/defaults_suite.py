@@ -48,9 +48,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from small_dec_mdps import SUITE, Task  # noqa: E402
 
 from sb3_decairl import DecAIRL  # noqa: E402
-from sb3_decairl.demos import JointDemos  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
-from sb3_decairl.evaluation.metrics import evaluate_team, lba  # noqa: E402
+
+try:  # the package before its modules moved (dc1652e, which the committed runs used)
+    from sb3_decairl.common.demos import JointDemos
+    from sb3_decairl.common.metrics import evaluate_team, lba
+except ImportError:
+    from sb3_decairl.demos import JointDemos
+    from sb3_decairl.evaluation.metrics import evaluate_team, lba
 
 RESULTS = Path(__file__).resolve().parent / "results"
 #: Demonstration pairs per task: the size of the package's headline onion results (10k pairs); it holds at least 50
@@ -278,7 +283,7 @@ def plot(tasks: dict[str, Any], path: Path, rows: list[dict[str, Any]], title_ex
     ax.set_ylabel("fraction of the way from random to expert return\n(clipped to [0, 1])")
     ax.set_title("continuous tasks: return, random = 0, expert = 1")
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=3)
-    fig.suptitle(f"Dec-AIRL with package defaults on small Dec-MDPs: {DEMO_PAIRS:,} demonstration pairs per task, "
+    fig.suptitle(f"Dec-AIRL with {'one non-default setting' if title_extra else 'package defaults'} on small Dec-MDPs: {DEMO_PAIRS:,} demonstration pairs per task, "
                  f"end of a {timesteps:,}-step budget, seeds {', '.join(map(str, sorted({r['seed'] for r in rows})))}"
                  f"{title_extra}", fontsize=11)
     fig.tight_layout()

@@ -124,9 +124,9 @@ def test_seeded_resets_are_reproducible(name):
 @pytest.mark.parametrize("name", TASKS)
 def test_dec_airl_runs_briefly(name):
     from sb3_decairl import DecAIRL
-    from sb3_decairl.common.demos import JointDemos
+    from sb3_decairl.demos import JointDemos
     from sb3_decairl.common.joint_env import make_joint_vec_env
-    from sb3_decairl.common.metrics import evaluate_team, lba
+    from sb3_decairl.evaluation.metrics import evaluate_team, lba
 
     task = mdps.SUITE[name]
     n_envs = min(task.n_envs, 8)
@@ -155,7 +155,7 @@ def test_benchmark_report(tmp_path, monkeypatch):
             row = {"task": name, "seed": seed, "kind": task.kind, "timesteps": suite.TIMESTEPS, "gen_kwargs": {},
                    "train_seconds": 10.0, "eval_seconds": 1.0, "learned": {"total_adverse": 0, "mean_adverse": 0.0,
                                                                          "mean_reward": 1.0},
-                   "expert": {"mean_reward": 2.0}}
+                   "expert": {"mean_reward": 2.0, "mean_adverse": 0.0}}
             if task.kind == "discrete":
                 row.update({"lba_robot": 1.0 - 0.1 * seed, "lba_human": 1.0, "lba_robot_on_waits": 1.0,
                             "lba_states": 100, "metric": 1.0 - 0.1 * seed, "passed": seed == 0})
