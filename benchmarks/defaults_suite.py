@@ -50,12 +50,8 @@ from small_dec_mdps import SUITE, Task  # noqa: E402
 from sb3_decairl import DecAIRL  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
 
-try:  # the package before its modules moved (dc1652e, which the committed runs used)
-    from sb3_decairl.common.demos import JointDemos
-    from sb3_decairl.common.metrics import evaluate_team, lba
-except ImportError:
-    from sb3_decairl.demos import JointDemos
-    from sb3_decairl.evaluation.metrics import evaluate_team, lba
+from sb3_decairl.demos import JointDemos  # noqa: E402
+from sb3_decairl.evaluation.metrics import evaluate_team, lba  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 #: Demonstration pairs per task: the size of the package's headline onion results (10k pairs); it holds at least 50
