@@ -286,7 +286,7 @@ def test_save_load_keeps_layout_and_predictions(tmp_path):
     assert isinstance(local, LocalPolicy)
     joint, _ = loaded.predict(obs, deterministic=True)
     np.testing.assert_array_equal(local.predict(obs[:, 1:], deterministic=True)[0], joint[:, 1])
-    assert [p.agent for p in loaded.policies] == ["a", "b"]
+    assert list(loaded.policies) == ["a", "b"] and [p.agent for p in loaded.policies.values()] == ["a", "b"]
     masks = np.tile([True, False, True, True], (10, 1))
     assert np.all(loaded.predict(obs, deterministic=True, action_masks=masks)[0][:, 0] == 0)
     loaded.set_env(env)
