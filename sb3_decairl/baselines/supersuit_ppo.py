@@ -32,7 +32,13 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.joint_env import layout_of_parallel_env
-from sb3_decairl.dec_airl.airl import GEN_REWARDS, airl_discriminator_step, airl_generator_reward, learned_reward
+from sb3_decairl.dec_airl.airl import (
+    GEN_REWARDS,
+    airl_discriminator_step,
+    airl_generator_reward,
+    learned_reward,
+    reward_net_inputs,
+)
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, build_reward_net
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
@@ -281,15 +287,6 @@ class SuperSuitPPO(DemoTrainer):
                 per_entry = (per_dim * own.reshape(per_dim.shape)).sum(dim=-1)
         return per_entry.reshape(-1, self.layout.n_agents).sum(dim=1)
 
-    def _tensors(self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, terminated: np.ndarray) -> list[th.Tensor]:
-        act_dtype = th.long if self.layout.is_discrete else th.float32
-        return [
-            th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device),
-            th.as_tensor(np.asarray(acts), dtype=act_dtype, device=self.device),
-            th.as_tensor(np.asarray(next_obs), dtype=th.float32, device=self.device),
-            th.as_tensor(np.asarray(terminated), dtype=th.float32, device=self.device),
-        ]
-
     # ------------------------------------------------------------------ the round
     def _team_rollout(self) -> dict[str, np.ndarray]:
         """The recorded rollout as joint transitions, step-major over ``n_steps * n_copies``."""
@@ -314,7 +311,7 @@ class SuperSuitPPO(DemoTrainer):
     def _relabel(self, buffer: Any, last_values: th.Tensor, last_dones: np.ndarray) -> None:
         """Discriminator steps on the rollout, then its AIRL rewards, returns and advantages."""
         team = self._team_rollout()
-        gen = self._tensors(team["obs"], team["acts"], team["next_obs"], team["dones"])
+        gen = reward_net_inputs(self.layout, self.device, team["obs"], team["acts"], team["next_obs"], team["dones"])
         log_probs = th.as_tensor(buffer.log_probs, device=self.device).reshape(-1, self.layout.n_agents)
         if self.layout.is_discrete:
             gen_log_pi = log_probs.sum(dim=1)  # the behaviour policy's, as the rollout computed it
@@ -325,7 +322,7 @@ class SuperSuitPPO(DemoTrainer):
             gen_idx = self._rng.integers(0, len(team["dones"]), size=n)
             demo_idx = self._rng.choice(len(self.demos), size=n, replace=n > len(self.demos))
             d = self.demos
-            expert = self._tensors(d.obs[demo_idx], d.acts[demo_idx], d.next_obs[demo_idx], d.terminals[demo_idx])
+            expert = reward_net_inputs(self.layout, self.device, d.obs[demo_idx], d.acts[demo_idx], d.next_obs[demo_idx], d.terminals[demo_idx])
             expert_log_pi = self._joint_log_pi(d.obs[demo_idx], d.acts[demo_idx])
             self._disc_stats = airl_discriminator_step(self.reward_net, self.disc_optimizer, expert, expert_log_pi,
                                                        [x[gen_idx] for x in gen], gen_log_pi[gen_idx])

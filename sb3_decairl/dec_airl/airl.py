@@ -30,6 +30,29 @@ def airl_generator_reward(kind: str, f: th.Tensor, log_pi: th.Tensor) -> th.Tens
     return f
 
 
+def reward_net_inputs(
+    layout: AgentLayout,
+    device: th.device | str,
+    obs: np.ndarray,
+    acts: np.ndarray,
+    next_obs: np.ndarray,
+    terminated: np.ndarray,
+) -> tuple[th.Tensor, th.Tensor, th.Tensor, th.Tensor]:
+    """A batch of transitions as the reward nets take it: float states and terminated flags, and the joint actions as
+    integers for Discrete agents (one-hot inside the net) or floats for Box agents.
+
+    :param layout: the agent layout (Discrete or Box agents)
+    :param device: torch device of the tensors
+    """
+    act_dtype = th.long if layout.is_discrete else th.float32
+    return (
+        th.as_tensor(np.asarray(obs), dtype=th.float32, device=device),
+        th.as_tensor(np.asarray(acts), dtype=act_dtype, device=device),
+        th.as_tensor(np.asarray(next_obs), dtype=th.float32, device=device),
+        th.as_tensor(np.asarray(terminated), dtype=th.float32, device=device),
+    )
+
+
 def airl_discriminator_step(
     reward_net: nn.Module,
     optimizer: th.optim.Optimizer,

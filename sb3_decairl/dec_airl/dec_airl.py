@@ -29,7 +29,13 @@ from sb3_decairl.common.imitation_interop import make_imitation_reward_net
 from sb3_decairl.common.joint_env import as_vec_env
 from sb3_decairl.common.model_io import model_load_path, read_json_member, read_tensor_member
 from sb3_decairl.common.validation import check_float, check_int, check_regular_file
-from sb3_decairl.dec_airl.airl import GEN_REWARDS, airl_discriminator_step, airl_generator_reward, learned_reward
+from sb3_decairl.dec_airl.airl import (
+    GEN_REWARDS,
+    airl_discriminator_step,
+    airl_generator_reward,
+    learned_reward,
+    reward_net_inputs,
+)
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.json_state import dec_ppo_to_json
@@ -287,7 +293,7 @@ class DecAIRL(DemoTrainer):
         if terminated is None:
             terminated = dones
         # the reward net judges the true states; log pi is the policy's on what it perceived
-        gen = self._to_tensors(self._true_states(obs), acts, self._true_states(next_obs), terminated)
+        gen = reward_net_inputs(self.layout, self.device, self._true_states(obs), acts, self._true_states(next_obs), terminated)
         if self.action_mask_fn is not None or agent_log_probs is None:
             seen = gen[0] if self._env_state_rule is None else th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
             gen_log_pi = self._log_policy(seen, gen[1], self._generator_masks(obs, action_masks))
@@ -338,7 +344,7 @@ class DecAIRL(DemoTrainer):
             draws.append((gen_idx, rows[self._rng.choice(len(rows), size=n, replace=n > len(rows))]))
         demos = self.demos
         all_idx = np.concatenate([idx for _, idx in draws])
-        expert = self._to_tensors(demos.obs[all_idx], demos.acts[all_idx], demos.next_obs[all_idx], demos.terminals[all_idx])
+        expert = reward_net_inputs(self.layout, self.device, demos.obs[all_idx], demos.acts[all_idx], demos.next_obs[all_idx], demos.terminals[all_idx])
         masks = None if self._expert_masks is None else self._expert_masks[all_idx]
         expert_log_pi = self._log_policy(expert[0], expert[1], masks)
         for step, (gen_idx, _) in enumerate(draws):
@@ -365,17 +371,6 @@ class DecAIRL(DemoTrainer):
         with th.no_grad():
             _, log_probs, _ = self.gen_algo.policy.evaluate_actions_per_agent(policy_obs, acts, action_masks=masks)
         return self._combine_log_probs(log_probs)
-
-    def _to_tensors(
-        self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, terminated: np.ndarray
-    ) -> tuple[th.Tensor, ...]:
-        act_dtype = th.long if self.layout.is_discrete else th.float32
-        return (
-            th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device),
-            th.as_tensor(np.asarray(acts), dtype=act_dtype, device=self.device),
-            th.as_tensor(np.asarray(next_obs), dtype=th.float32, device=self.device),
-            th.as_tensor(np.asarray(terminated), dtype=th.float32, device=self.device),
-        )
 
     # ------------------------------------------------------------------ what the user gets
     def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:

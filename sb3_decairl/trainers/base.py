@@ -457,7 +457,7 @@ class DemoTrainer(WrapsSB3Algorithm):
     def set_env(self, env: VecEnv, force_reset: bool = True) -> None:
         """Train on another (compatible) env; a trainer loaded with observation statistics (and no env) wraps a raw env
         in a ``VecNormalize`` holding them."""
-        stats = getattr(self.gen_algo, "file_obs_normalization", None)
+        stats = self.gen_algo.file_obs_normalization
         if stats is not None and not isinstance(env, VecNormalize):
             env = stats.wrap(env)
         self.gen_algo.file_obs_normalization = None

@@ -8,18 +8,12 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.logger import configure
 
+from sb3_decairl.dec_airl.airl import reward_net_inputs
 from sb3_decairl.baselines import MAAIRL
 from sb3_decairl.baselines.ma_airl import PerAgentCriticPolicy, PerAgentCriticPPO, PerAgentRewardNets, PerAgentRolloutBuffer
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.dec_ppo.dec_ppo import dec_ppo_policy_loss
 from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
-
-def as_tensors(trainer, obs, acts, next_obs, terminated):
-    """A batch as the reward net takes it: float states and flags, integer actions for discrete agents."""
-    act_dtype = th.long if trainer.layout.is_discrete else th.float32
-    return (th.as_tensor(np.asarray(obs), dtype=th.float32), th.as_tensor(np.asarray(acts), dtype=act_dtype),
-            th.as_tensor(np.asarray(next_obs), dtype=th.float32), th.as_tensor(np.asarray(terminated), dtype=th.float32))
-
 
 SMALL = {"n_steps": 32, "batch_size": 128, "n_epochs": 2, "demo_batch_size": 128, "reward_hid_sizes": (16,),
          "policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}}}
@@ -50,7 +44,7 @@ def test_each_discriminator_uses_its_agents_own_log_prob(demos):
     """logit_k = f_k(s, a, s', d) - log pi_k(a_k | s), column by column, under the demonstrations' masks."""
     trainer = small(demos)
     rows = slice(0, 64)
-    batch = as_tensors(trainer, demos.obs[rows], demos.acts[rows], demos.next_obs[rows], demos.terminals[rows])
+    batch = reward_net_inputs(trainer.layout, trainer.device, demos.obs[rows], demos.acts[rows], demos.next_obs[rows], demos.terminals[rows])
     masks = trainer._expert_masks[rows]
     trainer.reward_net.eval()
     logits = trainer.discriminator_logits(*batch, action_masks=masks)
@@ -71,7 +65,7 @@ def test_rewards_are_per_agent_f_minus_own_log_pi(demos):
     assert rewards.shape == (40, 2)
     trainer.reward_net.eval()
     with th.no_grad():
-        f = trainer.reward_net(*as_tensors(trainer, obs, acts, next_obs, terminated)).numpy()
+        f = trainer.reward_net(*reward_net_inputs(trainer.layout, trainer.device, obs, acts, next_obs, terminated)).numpy()
     np.testing.assert_allclose(rewards, f - log_probs, atol=1e-5)
 
 

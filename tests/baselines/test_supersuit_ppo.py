@@ -7,6 +7,7 @@ import pytest
 import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_decairl.dec_airl.airl import reward_net_inputs
 from sb3_decairl.baselines import SuperSuitPPO
 
 ONION = "sb3_decairl/OnionSorting-v0"
@@ -48,7 +49,7 @@ def test_each_team_gets_f_minus_the_joint_log_prob_of_the_shared_network(demos):
     # entry c * 2 + i is agent i of copy c: the team's global state joins its two entries' local observations
     np.testing.assert_array_equal(team["obs"][:4], np.concatenate([obs0[0::2], obs0[1::2]], axis=1))
     np.testing.assert_array_equal(team["acts"][:4], np.stack([records[0][1][0::2], records[0][1][1::2]], axis=1))
-    gen = model._tensors(team["obs"], team["acts"], team["next_obs"], team["dones"])
+    gen = reward_net_inputs(model.layout, model.device, team["obs"], team["acts"], team["next_obs"], team["dones"])
     model.reward_net.eval()
     with th.no_grad():
         f = model.reward_net(*gen).numpy()

@@ -13,6 +13,7 @@ import pytest
 import torch as th
 
 from sb3_decairl import DecAIRL, DecPPO
+from sb3_decairl.dec_airl.airl import reward_net_inputs
 from sb3_decairl.common import compat
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.imitation_interop import (
@@ -109,7 +110,7 @@ def test_reward_fn_of_is_the_learned_reward_and_trains_a_fresh_learner(demos):
     f = reward_fn_of(trainer, shaped=True)(demos.obs, demos.acts, demos.next_obs, demos.dones, terminated=demos.terminals)
     trainer.reward_net.eval()  # in training mode a forward pass updates the input normalization
     with th.no_grad():
-        expected = trainer.reward_net(*(th.as_tensor(np.asarray(x), dtype=d) for x, d in ((demos.obs, th.float32), (demos.acts, th.long), (demos.next_obs, th.float32), (demos.terminals, th.float32)))).numpy()
+        expected = trainer.reward_net(*reward_net_inputs(trainer.layout, trainer.device, demos.obs, demos.acts, demos.next_obs, demos.terminals)).numpy()
     trainer.reward_net.train()
     np.testing.assert_allclose(f, expected, rtol=1e-5, atol=1e-6)
     assert not np.allclose(f, g(demos.obs, demos.acts, demos.next_obs, demos.dones))

@@ -10,6 +10,7 @@ import torch.nn.functional as F
 from stable_baselines3.common.logger import KVWriter, Logger
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
+from sb3_decairl.dec_airl.airl import reward_net_inputs
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.evaluation.callbacks import LBACallback
 from sb3_decairl.demos import JointDemos
@@ -23,13 +24,6 @@ from sb3_decairl.tasks import onion_action_masks, record_onion_demos
 #: DecPPO settings small enough for a 2-core CI machine
 SMALL = {"n_steps": 32, "batch_size": 256, "n_epochs": 2}
 SMALL_NET = {"reward_hid_sizes": (32, 32), "policy_kwargs": {"net_arch": {"pi": [32], "vf": [32]}}}
-
-
-def as_tensors(trainer, obs, acts, next_obs, terminated):
-    """A batch as the reward net takes it: float states and flags, integer actions for discrete agents."""
-    act_dtype = th.long if trainer.layout.is_discrete else th.float32
-    return (th.as_tensor(np.asarray(obs), dtype=th.float32), th.as_tensor(np.asarray(acts), dtype=act_dtype),
-            th.as_tensor(np.asarray(next_obs), dtype=th.float32), th.as_tensor(np.asarray(terminated), dtype=th.float32))
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +60,7 @@ def collect_batch(trainer: DecAIRL) -> tuple[np.ndarray, ...]:
 
 
 def tensors(trainer, batch):
-    return as_tensors(trainer, *batch)
+    return reward_net_inputs(trainer.layout, trainer.device, *batch)
 
 
 def shaped_by_hand(trainer: DecAIRL, obs, acts, next_obs, dones) -> th.Tensor:
@@ -392,7 +386,7 @@ def _record_hook_calls(monkeypatch) -> list[dict]:
     original = DecAIRL._relabel
 
     def observed(self, obs, acts, next_obs, dones, **extras):
-        gen = as_tensors(self, obs, acts, next_obs, dones)
+        gen = reward_net_inputs(self.layout, self.device, obs, acts, next_obs, dones)
         # log pi as the discriminator computes it for samples without rollout masks (the expert's path)
         rule_log_pi = self._log_policy(gen[0], gen[1], self._generator_masks(obs, None)).numpy()
         unmasked = self._log_policy(gen[0], gen[1], None).numpy()

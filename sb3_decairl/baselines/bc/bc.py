@@ -183,7 +183,7 @@ class BC(DemoTrainer):
         overrides: dict[str, Any],
     ) -> BC:
         check_members_hold(path, members, {"generator.pth": ("policy", "policy.optimizer")})
-        member = cls._file_layout_of(path)[0]
+        member = _DEC_AIRL_LAYOUT[0] if config.get("format") == _DEC_AIRL_LAYOUT[1] else cls.file_layout[0]  # for messages
         gen_algo = generator_from_file(config, members["generator.pth"], env, path, member, device, overrides, DecPPO)
         trainer = cls(None, demos, gen_algo=gen_algo, action_mask_fn=action_mask_fn, seed=config["seed"], device=device,
                       bc_batch_size=config.get("bc_batch_size", 256), bc_lr=config.get("bc_lr", 1e-3))
