@@ -45,7 +45,8 @@ def trainer_class_of(path: str | os.PathLike[str]) -> type:
             for member, class_name in _CONFIG_MEMBERS.items():
                 if member in names:
                     if class_name is None:
-                        config = read_json_member(archive, member, str(path))
+                        # only the class name is read here; the class's load checks the whole file against its schema
+                        config = read_json_member(archive, member, str(path), check_schema=False)
                         class_name = config.get("algorithm", "DecAIRL") if isinstance(config, dict) else None
                     if class_name not in ALGORITHMS.values():
                         raise ValueError(f"{str(path)!r} names an unknown trainer {class_name!r}")
