@@ -99,7 +99,7 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 def wilcoxon_against_dec_airl(runs: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
     """Rank-sum p-values of Dec-AIRL against each other method, per condition and measure, over seeds."""
-    from sb3_decairl.evaluation.metrics import wilcoxon_rank_sum
+    from sb3_decairl.evaluation import wilcoxon_rank_sum
 
     if "dec_airl" not in runs:
         return {}

@@ -38,7 +38,7 @@ import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_decairl.evaluation.metrics import evaluate_team
+from sb3_decairl.evaluation import evaluate_team
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.envs.onion_model import OnionSortingExpert
 from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv

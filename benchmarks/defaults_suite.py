@@ -5,7 +5,7 @@ on every task), train ``DecAIRL(env, demos, seed=s)`` with the package defaults 
 budget (150,000 env steps by default; no early stopping, no model selection), and evaluate the policies as they are
 at the end:
 
-* discrete tasks: learned behaviour accuracy (LBA, ``sb3_decairl.evaluation.metrics.lba``) of each agent on the states
+* discrete tasks: learned behaviour accuracy (LBA, ``sb3_decairl.evaluation.lba``) of each agent on the states
   of 100 held-out expert episodes (recorded with another seed than the training demonstrations; every state the
   expert visits there, repeats included), also on the robot's waiting states alone (where the expert robot waits),
   and the adverse interactions of the learned team over 100 episodes (``evaluate_team``). Goal: LBA >= 0.95 for
@@ -51,7 +51,7 @@ from sb3_decairl import DecAIRL  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
 
 from sb3_decairl.demos import JointDemos  # noqa: E402
-from sb3_decairl.evaluation.metrics import evaluate_team, lba  # noqa: E402
+from sb3_decairl.evaluation import evaluate_team, lba  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 #: Demonstration pairs per task: the size of the package's headline onion results (10k pairs); it holds at least 50

@@ -38,7 +38,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 from sb3_decairl.common.files import write_json
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import make_joint_vec_env
-from sb3_decairl.evaluation.metrics import evaluate_team, wilcoxon_rank_sum
+from sb3_decairl.evaluation import evaluate_team, wilcoxon_rank_sum
 from sb3_decairl.envs.feeding import FeedingEnv, make_joint_feeding_env
 from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
 

@@ -34,7 +34,7 @@ from train_feeding_dec_airl import load_for_evaluation  # noqa: E402
 
 from sb3_decairl.demos import JointDemos  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
-from sb3_decairl.evaluation.metrics import evaluate_team  # noqa: E402
+from sb3_decairl.evaluation import evaluate_team  # noqa: E402
 from sb3_decairl.envs.feeding import FeedingEnv  # noqa: E402
 from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert  # noqa: E402
 

@@ -85,7 +85,7 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     import torch
 
     torch.set_num_threads(1)
-    from sb3_decairl.evaluation.metrics import evaluate_team
+    from sb3_decairl.evaluation import evaluate_team
     from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
     from sb3_decairl.tasks import onion_static_metrics, record_onion_demos
 
@@ -127,7 +127,7 @@ def _wilcoxon(runs: dict[str, list[dict[str, Any]]]) -> dict[str, Any]:
     """Rank-sum tests of Dec-AIRL (the snippet) against the MMDP ablation, per measure, over seeds."""
     if "snippet" not in runs or "ablation" not in runs:
         return {}
-    from sb3_decairl.evaluation.metrics import wilcoxon_rank_sum
+    from sb3_decairl.evaluation import wilcoxon_rank_sum
 
     keys = ("lba_reachable_robot", "lba_reachable_human", "adverse_reachable", "adverse_combinations", "mean_reward")
     return {k: wilcoxon_rank_sum([r[k] for r in runs["snippet"]], [r[k] for r in runs["ablation"]]) for k in keys}

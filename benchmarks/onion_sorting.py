@@ -45,7 +45,7 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
 
     from sb3_decairl import DecAIRL
     from sb3_decairl.evaluation.callbacks import LBACallback
-    from sb3_decairl.evaluation.metrics import evaluate_team
+    from sb3_decairl.evaluation import evaluate_team
     from sb3_decairl.envs.onion_model import JOINT_OBS
     from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
     from sb3_decairl.tasks import onion_action_masks, onion_perceiving_team, onion_static_metrics, record_onion_demos
@@ -230,7 +230,7 @@ def main() -> None:
         args.seeds, args.sizes, args.timesteps, args.episodes = 2, [1000, 10000], 60_000, 10
         args.short_timesteps, args.runs_file = 30_000, str(RESULTS / "onion_sorting_quick_runs.jsonl")
 
-    from sb3_decairl.evaluation.metrics import wilcoxon_rank_sum
+    from sb3_decairl.evaluation import wilcoxon_rank_sum
 
     base = {"timesteps": args.timesteps, "max_seconds": args.max_seconds, "eps": args.eps, "episodes": args.episodes,
             "stop_at_reachable_lba": False}

@@ -46,7 +46,7 @@ REWARDS = ("g_maxent", "f_maxent", "g", "f", "env")
 
 
 def _evaluate(learner: Any, seed: int, episodes: int) -> dict[str, float]:
-    from sb3_decairl.evaluation.metrics import evaluate_team
+    from sb3_decairl.evaluation import evaluate_team
     from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
 
     out = evaluate_team(OnionSortingVecEnv(16, seed=10_000 + seed), learner, n_episodes=episodes, seed=10_000 + seed,

@@ -4,7 +4,7 @@ Every env is a PettingZoo ``ParallelEnv`` with agents ``"robot"`` and ``"human"`
 local observation per agent (``Box`` float32 in a bounded range; the two local observations side by side are the
 global state). Each env is seeded through a gymnasium ``np_random`` from ``reset(seed=...)`` and reports its adverse
 interactions per step as ``info[agent]["adverse"]`` (an int, the same in both agents' infos), which
-``sb3_decairl.evaluation.metrics.evaluate_team(..., adverse_key="adverse")`` reads.
+``sb3_decairl.evaluation.evaluate_team(..., adverse_key="adverse")`` reads.
 
 Each expert is deterministic and decentralized: a function of batched global observations that returns a
 PettingZoo-style dict ``{agent: actions}`` in which each agent's action depends on its own local observation only

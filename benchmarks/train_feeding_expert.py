@@ -192,7 +192,7 @@ def evaluate_against_expert(model: Any, n_episodes: int, seed: int) -> dict[str,
     """Mean episode reward (unnormalized env) of the trained model and of the scripted expert."""
     import sb3_decairl  # noqa: F401
     from sb3_decairl.common.joint_env import make_joint_vec_env
-    from sb3_decairl.evaluation.metrics import evaluate_team
+    from sb3_decairl.evaluation import evaluate_team
     from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
 
     out: dict[str, Any] = {}

@@ -291,7 +291,7 @@ def _expert_of(spec: str | None, venv: Any) -> Any:
 # ---------------------------------------------------------------------- commands
 def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
     """Record expert demonstrations to ``.npz`` and print the expert's table."""
-    from sb3_decairl.evaluation.metrics import evaluate_team, format_table
+    from sb3_decairl.evaluation import evaluate_team, format_table
     from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
     from sb3_decairl.tasks import record_onion_demos
 
@@ -417,7 +417,7 @@ def _evaluate_other_env(name: str, trainer: Any, args: argparse.Namespace) -> di
     learned team on a user's env, with its action masks where it has them."""
     from sb3_decairl.evaluation.masks import env_has_masks
     from sb3_decairl.common.joint_env import make_joint_vec_env
-    from sb3_decairl.evaluation.metrics import evaluate_team
+    from sb3_decairl.evaluation import evaluate_team
 
     venv = make_joint_vec_env(name, n_envs=4, seed=args.seed)
     row = evaluate_team(venv, trainer, n_episodes=args.episodes, seed=args.seed, use_action_masks=env_has_masks(venv))
@@ -425,7 +425,7 @@ def _evaluate_other_env(name: str, trainer: Any, args: argparse.Namespace) -> di
 
 
 def _print_evaluation(results: dict[str, dict[str, Any]]) -> None:
-    from sb3_decairl.evaluation.metrics import format_table
+    from sb3_decairl.evaluation import format_table
 
     columns = [
         "lba_demo_robot", "lba_demo_human", "lba_reachable_robot", "lba_reachable_human",

@@ -126,7 +126,7 @@ def test_dec_airl_runs_briefly(name):
     from sb3_decairl import DecAIRL
     from sb3_decairl.demos import JointDemos
     from sb3_decairl.common.joint_env import make_joint_vec_env
-    from sb3_decairl.evaluation.metrics import evaluate_team, lba
+    from sb3_decairl.evaluation import evaluate_team, lba
 
     task = mdps.SUITE[name]
     n_envs = min(task.n_envs, 8)

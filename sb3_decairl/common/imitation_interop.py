@@ -33,7 +33,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepR
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos
-from sb3_decairl.evaluation.metrics import accepts_action_masks
+from sb3_decairl.evaluation.predictions import accepts_action_masks
 from sb3_decairl.common.validation import field_array
 
 TIME_LIMIT_KEY = "TimeLimit.truncated"

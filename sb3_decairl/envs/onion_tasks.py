@@ -17,7 +17,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import layout_of_parallel_env
-from sb3_decairl.evaluation.metrics import adverse_interactions, evaluate_team, lba
+from sb3_decairl.evaluation import adverse_interactions, evaluate_team, lba
 from sb3_decairl.common.perception import PerceivingPolicy
 from sb3_decairl.envs import onion_model
 from sb3_decairl.envs.onion_model import joint_action_masks as onion_action_masks

@@ -16,7 +16,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos
-from sb3_decairl.evaluation.metrics import lba
+from sb3_decairl.evaluation.behaviour_accuracy import lba
 
 
 class LBACallback(BaseCallback):

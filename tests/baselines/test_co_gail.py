@@ -27,7 +27,7 @@ from sb3_decairl.baselines.co_gail import (
 from sb3_decairl.baselines.latent import LatentCodeLayout, LatentCodeVecEnv
 from sb3_decairl.evaluation.callbacks import LBACallback
 from sb3_decairl.demos import JointDemos
-from sb3_decairl.evaluation.metrics import evaluate_team, lba
+from sb3_decairl.evaluation import evaluate_team, lba
 from sb3_decairl.envs.onion_model import N_ACTIONS
 from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
 from sb3_decairl.tasks import onion_action_masks, onion_static_metrics

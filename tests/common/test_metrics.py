@@ -12,7 +12,7 @@ from scipy import stats
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.joint_env import JointEnv, make_joint_vec_env
-from sb3_decairl.evaluation.metrics import (
+from sb3_decairl.evaluation import (
     adverse_interaction_mask,
     adverse_interactions,
     count_adverse,

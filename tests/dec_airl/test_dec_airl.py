@@ -14,7 +14,7 @@ from sb3_decairl.dec_airl.airl import reward_net_inputs
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.evaluation.callbacks import LBACallback
 from sb3_decairl.demos import JointDemos
-from sb3_decairl.evaluation.metrics import lba
+from sb3_decairl.evaluation import lba
 from sb3_decairl.dec_airl import DecAIRL
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.envs.onion_model import JOINT_OBS, N_ACTIONS

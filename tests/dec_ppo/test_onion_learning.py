@@ -8,7 +8,7 @@ seeds and twice the budget.
 import pytest
 import torch as th
 
-from sb3_decairl.evaluation.metrics import evaluate_team
+from sb3_decairl.evaluation import evaluate_team
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.envs.onion_model import OnionSortingExpert
 from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
