@@ -84,6 +84,8 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
     else:
         trainer = DecAIRL(OnionSortingVecEnv(32, seed=seed), demos, seed=seed,
                           policy_kwargs={"actor_obs": job["actor_obs"]}, bc_epochs=job.get("bc_epochs", 0))
+    if job.get("bc_coef"):
+        _add_bc_term(trainer, job["bc_coef"], seed)
     start = time.perf_counter()
     trainer.learn(job["timesteps"], callback=[tracker, reach_tracker, WallClockLimit(job["max_seconds"])])
     wall = time.perf_counter() - start
@@ -112,6 +114,28 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _add_bc_term(trainer: Any, coef: float, seed: int, batch_size: int = 256) -> None:
+    """A tried change (not a package default): add ``coef`` times the behaviour-cloning loss of a batch of
+    demonstration rows to every generator minibatch loss (the BC-regularized adversarial imitation of Jena et al.
+    2020, DAPG, Co-GAIL), so that the actors keep the demonstrated actions while the learned reward shapes the rest."""
+    import torch as th
+
+    gen = trainer.gen_algo
+    original = gen._minibatch_loss
+    rows, masks = trainer._expert_rows, trainer._expert_masks
+    obs = th.as_tensor(trainer.demos.obs, dtype=th.float32)
+    acts = th.as_tensor(trainer.demos.acts, dtype=th.long)
+    rng = np.random.default_rng(seed + 1_000_003)
+
+    def loss_with_bc(batch: Any, clip_range: float, clip_range_vf: float | None) -> Any:
+        loss, stats = original(batch, clip_range, clip_range_vf)
+        idx = rows[rng.integers(len(rows), size=batch_size)]
+        _, log_probs, _ = gen.policy.evaluate_actions_per_agent(obs[idx], acts[idx], None if masks is None else masks[idx])
+        return loss - coef * log_probs.sum(dim=1).mean(), stats
+
+    gen._minibatch_loss = loss_with_bc
+
+
 def _goal_met(run: dict[str, Any]) -> bool:
     """Issue goal: LBA >= 0.99 for both agents on every expert-reachable state and no adverse interaction there."""
     clean = run["clean"]
@@ -119,7 +143,8 @@ def _goal_met(run: dict[str, Any]) -> bool:
 
 
 def _job_key(job: dict[str, Any]) -> str:
-    return f"{job['method']}|{job['pairs']}|{job['timesteps']}|{job['seed']}|{job['noisy_demos']}"
+    coef = f"|bc_coef={job['bc_coef']}" if job.get("bc_coef") else ""
+    return f"{job['method']}|{job['pairs']}|{job['timesteps']}|{job['seed']}|{job['noisy_demos']}{coef}"
 
 
 def _summary(runs: list[dict[str, Any]], keys: list[str]) -> dict[str, Any]:
@@ -161,7 +186,8 @@ def _plot(runs: list[dict[str, Any]], sizes: list[int], timesteps: int, path: pa
         ("adverse interactions\non the expert-reachable states", "adverse_reachable", max),
     ]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
-    colors = {"Dec-AIRL": "tab:blue", "MMDP ablation": "tab:red", "BC": "tab:green", "Dec-AIRL + BC warm start": "tab:purple"}
+    colors = {"Dec-AIRL": "tab:blue", "MMDP ablation": "tab:red", "BC": "tab:green", "Dec-AIRL + BC warm start": "tab:purple",
+              "Dec-AIRL + BC term": "tab:orange"}
     for ax, (title, key, worst) in zip(axes, panels):
         for method, color in colors.items():
             rows = [[r["clean"][key] for r in runs if r["method"] == method and r["pairs"] == n
@@ -208,6 +234,8 @@ def main() -> None:
     parser.add_argument("--output-name", default="onion_sorting", help="name of the JSON and PNG under results/")
     parser.add_argument("--bc-warm-start-epochs", type=int, default=20,
                         help="epochs of the 'Dec-AIRL + BC warm start' variant (a tried change, not the default)")
+    parser.add_argument("--bc-coef", type=float, default=1.0,
+                        help="weight of the BC loss of the 'Dec-AIRL + BC term' variant (a tried change; default: %(default)s)")
     parser.add_argument("--max-seconds", type=float, default=600.0,
                         help="wall-clock safety cap per run; a run that hits it is marked (default: %(default)s)")
     parser.add_argument("--eps", type=float, default=0.3, help="perception noise (default: %(default)s)")
@@ -234,11 +262,13 @@ def main() -> None:
 
     base = {"timesteps": args.timesteps, "max_seconds": args.max_seconds, "eps": args.eps, "episodes": args.episodes,
             "stop_at_reachable_lba": False}
-    methods = {"Dec-AIRL": "local", "MMDP ablation": "global", "BC": "local", "Dec-AIRL + BC warm start": "local"}
+    methods = {"Dec-AIRL": "local", "MMDP ablation": "global", "BC": "local", "Dec-AIRL + BC warm start": "local",
+               "Dec-AIRL + BC term": "local"}
     chosen = args.methods or ["Dec-AIRL", "MMDP ablation", "BC"]
     jobs = [
         {**base, "method": m, "actor_obs": methods[m], "pairs": n, "seed": s, "noisy_demos": False,
-         **({"bc_epochs": args.bc_warm_start_epochs} if m == "Dec-AIRL + BC warm start" else {})}
+         **({"bc_epochs": args.bc_warm_start_epochs} if m == "Dec-AIRL + BC warm start" else {}),
+         **({"bc_coef": args.bc_coef} if m == "Dec-AIRL + BC term" else {})}
         for s in range(args.seeds) for n in args.sizes for m in chosen
     ]
     if args.short_timesteps and "Dec-AIRL" in chosen:
