@@ -36,7 +36,7 @@ def algorithm_class(name: str) -> type:
 def trainer_class_of(path: str | os.PathLike[str]) -> type:
     """The trainer class a file written by one of the trainers' ``save`` holds (read from its JSON member)."""
     from sb3_decairl.common.model_io import model_load_path, read_json_member
-    from sb3_decairl.common.validation import open_regular_file
+    from sb3_decairl.common.file_reading import open_regular_file
 
     path = model_load_path(path, "trainer")
     try:

@@ -228,7 +228,7 @@ def read_model_file(
         earlier format or another class with a message of its own)
     :return: the settings and ``{member: content}``
     """
-    from sb3_decairl.common.validation import open_regular_file
+    from sb3_decairl.common.file_reading import open_regular_file
 
     target = model_load_path(path, kind)
     name = str(target)

@@ -28,7 +28,8 @@ from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.imitation_interop import make_imitation_reward_net
 from sb3_decairl.common.joint_env import as_vec_env
 from sb3_decairl.common.model_io import model_load_path, read_json_member, read_tensor_member
-from sb3_decairl.common.validation import check_float, check_int, check_regular_file
+from sb3_decairl.common.validation import check_float, check_int
+from sb3_decairl.common.file_reading import check_regular_file
 from sb3_decairl.dec_airl.airl import (
     GEN_REWARDS,
     airl_discriminator_step,
@@ -117,8 +118,13 @@ class DecAIRL(DemoTrainer):
         the masked categorical for Discrete ones) before the first adversarial round. ``0`` (default) is the
         paper's method. Only actor parameters change (the critic and the reward net do not), and each actor
         still reads only its agent's slice, so decentralization is kept. See :meth:`pretrain_bc`.
-    :param bc_batch_size: demonstration rows per behaviour-cloning gradient step
+    :param bc_batch_size: demonstration rows per behaviour-cloning gradient step (warm start) and per draw of the
+        behaviour-cloning term
     :param bc_lr: Adam learning rate of behaviour cloning
+    :param bc_coef: weight of the behaviour-cloning term: ``bc_coef`` times the behaviour-cloning loss of a fresh
+        batch of demonstration rows is added to every minibatch loss of the generator (see :meth:`bc_term`), so
+        that the actors keep the demonstrated actions while the learned reward shapes the rest. ``0`` is the
+        paper's method.
     :param normalize_obs: put the env under ``VecNormalize`` (observations only: the rewards are relabelled) when
         DecAIRL builds the generator; the statistics are saved in the trainer's file. For continuous domains whose
         observations mix metres, radians and newtons (feeding); the onion line's one-hot features need none.
@@ -173,6 +179,7 @@ class DecAIRL(DemoTrainer):
         bc_epochs: int = 0,
         bc_batch_size: int = 256,
         bc_lr: float = 1e-3,
+        bc_coef: float = 0.0,
         normalize_obs: bool = False,
         freeze_obs_stats: bool = False,
         normalize_gen_reward: bool = False,
@@ -185,7 +192,7 @@ class DecAIRL(DemoTrainer):
             raise ValueError(f"gen_reward must be one of {GEN_REWARDS}, got {gen_reward!r}")
         check_int("demo_batch_size", demo_batch_size, minimum=1)
         check_int("n_disc_updates_per_round", n_disc_updates_per_round, minimum=0)
-        self._set_bc_options(bc_epochs, bc_batch_size, bc_lr)
+        self._set_bc_options(bc_epochs, bc_batch_size, bc_lr, bc_coef)
         check_float("disc_lr", disc_lr, minimum=0.0, strict_minimum=True)
         check_int("n_envs", n_envs, minimum=1)
         check_int("actor_warmup_steps", actor_warmup_steps, minimum=0)
@@ -406,6 +413,7 @@ class DecAIRL(DemoTrainer):
             "bc_batch_size": self.bc_batch_size,
             "bc_lr": self.bc_lr,
             "bc_done": self.bc_done,
+            "bc_coef": self.bc_coef,
             "freeze_obs_stats": self.freeze_obs_stats,
             "normalize_gen_reward": self.normalize_gen_reward,
             "gen_reward_stats": {"mean": float(self._gen_reward_rms.mean), "var": float(self._gen_reward_rms.var),
@@ -554,6 +562,7 @@ class DecAIRL(DemoTrainer):
             bc_epochs=config.get("bc_epochs", 0),
             bc_batch_size=config.get("bc_batch_size", 256),
             bc_lr=config.get("bc_lr", 1e-3),
+            bc_coef=config.get("bc_coef", 0.0),  # files from before the term trained without it
             freeze_obs_stats=config.get("freeze_obs_stats", False),
             normalize_gen_reward=config.get("normalize_gen_reward", False),
             actor_warmup_steps=config.get("actor_warmup_steps", 0),

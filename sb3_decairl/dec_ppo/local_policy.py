@@ -27,7 +27,7 @@ from sb3_decairl.common.model_io import (
     tensors_do_not_fit,
     write_model_file,
 )
-from sb3_decairl.common.validation import open_regular_file
+from sb3_decairl.common.file_reading import open_regular_file
 from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution, apply_action_mask
 
 MaybeMasks = th.Tensor | np.ndarray | None

@@ -40,7 +40,8 @@ from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env, env_rule, vec_env_mask_getter
 from sb3_decairl.common.model_io import loading_from, model_load_path, read_model_file, write_model_file
 from sb3_decairl.common.obs_normalization import ObsNormalization
-from sb3_decairl.common.validation import check_float, check_int, open_regular_file
+from sb3_decairl.common.validation import check_float, check_int
+from sb3_decairl.common.file_reading import open_regular_file
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json
 from sb3_decairl.trainers.callbacks import for_trainer
 from sb3_decairl.trainers.sb3_face import WrapsSB3Algorithm
@@ -137,19 +138,23 @@ class DemoTrainer(WrapsSB3Algorithm):
     bc_epochs = 0
     bc_batch_size = 256
     bc_lr = 1e-3
+    bc_coef = 0.0
 
     # ------------------------------------------------------------------ construction
-    def _set_bc_options(self, bc_epochs: int, bc_batch_size: int, bc_lr: float) -> None:
-        """Check and keep the warm start's settings.
+    def _set_bc_options(self, bc_epochs: int, bc_batch_size: int, bc_lr: float, bc_coef: float = 0.0) -> None:
+        """Check and keep the behaviour-cloning settings (the warm start's and the term's).
 
         :param bc_epochs: passes over the demonstrations before the first round (``0``: none)
-        :param bc_batch_size: rows per gradient step
+        :param bc_batch_size: rows per gradient step of the warm start, and per draw of :meth:`bc_term`
         :param bc_lr: Adam learning rate of the actors' fit
+        :param bc_coef: weight of :meth:`bc_term` in every generator minibatch loss (``0``: none)
         """
         check_int("bc_epochs", bc_epochs, minimum=0)
         check_int("bc_batch_size", bc_batch_size, minimum=1)
         check_float("bc_lr", bc_lr, minimum=0.0, strict_minimum=True)
+        check_float("bc_coef", bc_coef, minimum=0.0)
         self.bc_epochs, self.bc_batch_size, self.bc_lr = int(bc_epochs), int(bc_batch_size), float(bc_lr)
+        self.bc_coef = float(bc_coef)
         #: whether the behaviour-cloning warm start has run (it runs once, before the first round)
         self.bc_done = False
         #: mean behaviour-cloning loss (negative joint log-likelihood per row) of each epoch of the last warm start
@@ -299,6 +304,8 @@ class DemoTrainer(WrapsSB3Algorithm):
         self._before_rounds()
         if self.bc_epochs > 0 and not self.bc_done:
             self.pretrain_bc()
+        if hasattr(self.gen_algo, "aux_loss_fn"):  # DecPPO's minibatch-loss hook
+            self.gen_algo.aux_loss_fn = self.bc_term if self.bc_coef > 0 else None
         self.gen_algo.learn(
             self._generator_steps(total_timesteps),
             callback=self._round_callbacks(for_trainer(self, callback)),
@@ -338,6 +345,43 @@ class DemoTrainer(WrapsSB3Algorithm):
         """The demonstration states as the actors read them, before the perception model and normalization."""
         return self.demos.obs
 
+    def _perceived_demo_obs(self, obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """With a perception model, what the actors would perceive of these demonstration states (drawn anew at each
+        call), so that behaviour cloning does not lean on perceived quantities that deployment perturbs."""
+        return obs if self._env_perception_rule is None else self._env_perception_rule(obs, rng)
+
+    def _actor_inputs(self, obs: np.ndarray, rng: np.random.Generator | None) -> th.Tensor:
+        """Demonstration states as the actors read them: perceived (unless ``rng`` is ``None``: already perceived),
+        then normalized with the generator's ``VecNormalize`` statistics where it normalizes observations."""
+        if rng is not None:
+            obs = self._perceived_demo_obs(obs, rng)
+        vec_normalize = self.gen_algo.get_vec_normalize_env()
+        if vec_normalize is not None and vec_normalize.norm_obs:
+            obs = vec_normalize.normalize_obs(obs)
+        return th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
+
+    def _demo_actions_tensor(self, acts: np.ndarray) -> th.Tensor:
+        return th.as_tensor(np.asarray(acts), dtype=th.long if self.layout.is_discrete else th.float32, device=self.device)
+
+    def bc_term(self) -> th.Tensor:
+        """``bc_coef`` times the behaviour-cloning loss of ``bc_batch_size`` demonstration rows drawn at random.
+
+        The loss is :meth:`pretrain_bc`'s (``-sum_i log pi_i(a_i | s_i)`` per row, under the rows' action masks, on
+        the states as the actors perceive them). With ``bc_coef > 0``, :meth:`learn` makes it the generator's
+        ``aux_loss_fn``, so DecPPO adds a fresh draw to every minibatch loss: the actors keep the demonstrated
+        actions while the learned reward shapes the rest (BC-regularized adversarial imitation, as in DAPG and
+        GAIL+BC). Rows are drawn from the trainer's demo-sampling stream (saved with the trainer, so a resumed run
+        draws as an uninterrupted one); each actor still reads only its agent's slice.
+        """
+        rows = self._expert_rows
+        idx = rows[self._rng.integers(len(rows), size=self.bc_batch_size)]
+        obs = self._actor_inputs(self._bc_demo_obs()[idx], self._rng)
+        masks = None if self._expert_masks is None else self._expert_masks[idx]
+        _, log_probs, _ = self.gen_algo.policy.evaluate_actions_per_agent(
+            obs, self._demo_actions_tensor(self.demos.acts[idx]), masks
+        )
+        return -self.bc_coef * log_probs.sum(dim=1).mean()
+
     def pretrain_bc(
         self, n_epochs: int | None = None, on_epoch: Callable[[int, float], bool] | None = None
     ) -> list[float]:
@@ -371,21 +415,16 @@ class DemoTrainer(WrapsSB3Algorithm):
         normalizes = vec_normalize is not None and vec_normalize.norm_obs
 
         def policy_inputs(update_statistics: bool) -> th.Tensor:
-            # with a perception model, what the actors would perceive of the demonstration states (drawn anew each
-            # epoch), so that the warm start does not lean on perceived quantities that deployment perturbs
-            obs = demo_obs if self._env_perception_rule is None else self._env_perception_rule(demo_obs, rng)
-            if normalizes:
-                if update_statistics and vec_normalize.training:
-                    # the demonstration states enter the running statistics first, so that the scaling the actors
-                    # are fitted under is (close to) the one they act under in the rounds that follow
-                    vec_normalize.obs_rms.update(np.asarray(obs, dtype=np.float64)[rows])
-                obs = vec_normalize.normalize_obs(obs)
-            return th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
+            if normalizes and update_statistics and vec_normalize.training:
+                # the demonstration states enter the running statistics first, so that the scaling the actors
+                # are fitted under is (close to) the one they act under in the rounds that follow
+                perceived = self._perceived_demo_obs(demo_obs, rng)
+                vec_normalize.obs_rms.update(np.asarray(perceived, dtype=np.float64)[rows])
+                return self._actor_inputs(perceived, None)
+            return self._actor_inputs(demo_obs, rng)
 
         obs_t = policy_inputs(update_statistics=True)
-        acts_t = th.as_tensor(
-            np.asarray(self.demos.acts), dtype=th.long if self.layout.is_discrete else th.float32, device=self.device
-        )
+        acts_t = self._demo_actions_tensor(self.demos.acts)
         masks = self._expert_masks
         policy.set_training_mode(True)
         losses: list[float] = []
