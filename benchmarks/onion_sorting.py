@@ -83,9 +83,8 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
         trainer = BC(OnionSortingVecEnv(32, seed=seed), demos, seed=seed)
     else:
         trainer = DecAIRL(OnionSortingVecEnv(32, seed=seed), demos, seed=seed,
-                          policy_kwargs={"actor_obs": job["actor_obs"]}, bc_epochs=job.get("bc_epochs", 0))
-    if job.get("bc_coef"):
-        _add_bc_term(trainer, job["bc_coef"], seed)
+                          policy_kwargs={"actor_obs": job["actor_obs"]}, bc_epochs=job.get("bc_epochs", 0),
+                          **({"bc_coef": job["bc_coef"]} if "bc_coef" in job else {}))
     start = time.perf_counter()
     trainer.learn(job["timesteps"], callback=[tracker, reach_tracker, WallClockLimit(job["max_seconds"])])
     wall = time.perf_counter() - start
@@ -112,28 +111,6 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
         row["mean_adverse_per_episode"] = rollout["mean_adverse"]
         out[label] = row
     return out
-
-
-def _add_bc_term(trainer: Any, coef: float, seed: int, batch_size: int = 256) -> None:
-    """A tried change (not a package default): add ``coef`` times the behaviour-cloning loss of a batch of
-    demonstration rows to every generator minibatch loss (the BC-regularized adversarial imitation of Jena et al.
-    2020, DAPG, Co-GAIL), so that the actors keep the demonstrated actions while the learned reward shapes the rest."""
-    import torch as th
-
-    gen = trainer.gen_algo
-    original = gen._minibatch_loss
-    rows, masks = trainer._expert_rows, trainer._expert_masks
-    obs = th.as_tensor(trainer.demos.obs, dtype=th.float32)
-    acts = th.as_tensor(trainer.demos.acts, dtype=th.long)
-    rng = np.random.default_rng(seed + 1_000_003)
-
-    def loss_with_bc(batch: Any, clip_range: float, clip_range_vf: float | None) -> Any:
-        loss, stats = original(batch, clip_range, clip_range_vf)
-        idx = rows[rng.integers(len(rows), size=batch_size)]
-        _, log_probs, _ = gen.policy.evaluate_actions_per_agent(obs[idx], acts[idx], None if masks is None else masks[idx])
-        return loss - coef * log_probs.sum(dim=1).mean(), stats
-
-    gen._minibatch_loss = loss_with_bc
 
 
 def _goal_met(run: dict[str, Any]) -> bool:
@@ -235,7 +212,7 @@ def main() -> None:
     parser.add_argument("--bc-warm-start-epochs", type=int, default=20,
                         help="epochs of the 'Dec-AIRL + BC warm start' variant (a tried change, not the default)")
     parser.add_argument("--bc-coef", type=float, default=1.0,
-                        help="weight of the BC loss of the 'Dec-AIRL + BC term' variant (a tried change; default: %(default)s)")
+                        help="DecAIRL's bc_coef in the 'Dec-AIRL + BC term' variant (default: %(default)s)")
     parser.add_argument("--max-seconds", type=float, default=600.0,
                         help="wall-clock safety cap per run; a run that hits it is marked (default: %(default)s)")
     parser.add_argument("--eps", type=float, default=0.3, help="perception noise (default: %(default)s)")

@@ -159,7 +159,9 @@ class DecPPO(PPO):
       env offers them: a VecEnv with an ``action_masks()`` method (preferred) or envs with one;
     - ``reward_fn(obs, actions, next_obs, dones) -> rewards`` (argument or attribute), when set, relabels the whole
       rollout in one call before advantages are computed; it may also take ``terminated``, ``truncated``,
-      ``action_masks`` and ``agent_log_probs`` by keyword (see :meth:`collect_rollouts`).
+      ``action_masks`` and ``agent_log_probs`` by keyword (see :meth:`collect_rollouts`);
+    - ``aux_loss_fn() -> scalar tensor`` (attribute), when set, is added to every minibatch loss (logged as
+      ``train/aux_loss``): the trainers' behaviour-cloning term.
 
     :param policy: ``"DecMlpPolicy"`` or a :class:`DecActorCriticPolicy` subclass
     :param env: the joint env (an SB3 ``VecEnv``, a gymnasium env or a registered id)
@@ -189,6 +191,9 @@ class DecPPO(PPO):
             env = as_vec_env(env)
         check_ppo_arguments(env, args, kwargs)
         self.reward_fn = reward_fn
+        #: optional extra loss, called once per minibatch and added to it (the trainers' behaviour-cloning term,
+        #: :meth:`sb3_decairl.trainers.base.DemoTrainer.bc_term`); not saved, as ``reward_fn``
+        self.aux_loss_fn: Callable[[], th.Tensor] | None = None
         self.last_rollout_true_rewards: np.ndarray | None = None
         super().__init__(policy, env, *args, **kwargs)
 
@@ -311,7 +316,7 @@ class DecPPO(PPO):
         return callback
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "reward_fn", "last_rollout_true_rewards"]
+        return [*super()._excluded_save_params(), "reward_fn", "aux_loss_fn", "last_rollout_true_rewards"]
 
     # ------------------------------------------------------------------ rollout
     def _env_actions(self, actions: np.ndarray) -> np.ndarray:
@@ -493,6 +498,9 @@ class DecPPO(PPO):
         value_loss = F.mse_loss(batch.returns, values)
         entropy_loss = dec_ppo_entropy_loss(entropies, log_probs)
         loss = policy_loss + self.ent_coef * entropy_loss + self.vf_coef * value_loss
+        aux_loss = None if self.aux_loss_fn is None else self.aux_loss_fn()
+        if aux_loss is not None:
+            loss = loss + aux_loss
         with th.no_grad():
             joint_log_ratio = log_probs.sum(dim=1) - batch.old_log_prob
             agent_log_ratio = log_probs - batch.old_agent_log_prob
@@ -506,6 +514,8 @@ class DecPPO(PPO):
             }
             if entropies is not None:
                 stats["agent_entropy"] = entropies.mean(dim=0)
+            if aux_loss is not None:
+                stats["aux_loss"] = aux_loss.detach()
         return loss, stats
 
     def train(self) -> None:
@@ -553,8 +563,9 @@ class DecPPO(PPO):
         """SB3 PPO's ``train/*`` records, plus each agent's entropy, clip fraction, approximate KL (and std)."""
         means = {key: th.stack([h[key] for h in history]).mean(dim=0).cpu().numpy() for key in history[0]}
         explained_var = explained_variance(self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten())
-        for key in ("entropy_loss", "policy_gradient_loss", "value_loss"):
-            self.logger.record(f"train/{key}", float(means[key]))
+        for key in ("entropy_loss", "policy_gradient_loss", "value_loss", "aux_loss"):
+            if key in means:
+                self.logger.record(f"train/{key}", float(means[key]))
         self.logger.record("train/approx_kl", float(th.stack(last_epoch_kls).mean()) if last_epoch_kls else float("nan"))
         self.logger.record("train/clip_fraction", float(np.mean(means["agent_clip_fraction"])))
         self.logger.record("train/loss", loss.item())

@@ -630,3 +630,41 @@ def test_bc_flag_survives_save_and_load(demos, tmp_path):
     trainer.save(tmp_path / "t.zip")
     loaded = DecAIRL.load(tmp_path / "t.zip", env=OnionSortingVecEnv(4, seed=0), demos=demos)
     assert loaded.bc_done and loaded.bc_epochs == 1
+
+
+def _demo_log_likelihood(trainer, demos) -> float:
+    masks = onion_action_masks(demos.obs)
+    with th.no_grad():
+        _, log_probs, _ = trainer.gen_algo.policy.evaluate_actions_per_agent(
+            th.as_tensor(demos.obs, dtype=th.float32), th.as_tensor(demos.acts, dtype=th.long), masks)
+    return float(log_probs.sum(dim=1).mean())
+
+
+def test_bc_term_enters_every_minibatch_loss_and_pulls_the_actors_to_the_demonstrations(demos):
+    """``bc_coef`` adds the BC loss of a demonstration batch to the generator's loss: logged as ``train/aux_loss``,
+    and after the same rounds the actors give the demonstrated actions a higher likelihood than without it."""
+    from stable_baselines3.common.logger import configure
+
+    with_term = small_trainer(demos, bc_coef=1.0)
+    with_term.gen_algo.set_logger(configure(None, []))
+    seen = []
+    original = with_term.bc_term
+    with_term.bc_term = lambda: seen.append(1) or original()  # type: ignore[method-assign]
+    with_term.learn(512)
+    without = small_trainer(demos)
+    without.learn(512)
+    gen = with_term.gen_algo
+    n_minibatches = gen.n_epochs * -(-gen.n_steps * gen.n_envs // gen.batch_size) * (gen.num_timesteps // (gen.n_steps * gen.n_envs))
+    assert len(seen) == n_minibatches > 0
+    assert _demo_log_likelihood(with_term, demos) > _demo_log_likelihood(without, demos) + 0.05
+    assert without.gen_algo.aux_loss_fn is None
+
+
+def test_bc_term_is_seeded_saved_and_checked(demos, tmp_path):
+    a, b = small_trainer(demos, bc_coef=0.5), small_trainer(demos, bc_coef=0.5)
+    assert th.equal(a.bc_term(), b.bc_term())
+    assert a.bc_term().item() > 0  # a negative log-likelihood, scaled by bc_coef
+    a.save(tmp_path / "t.zip")
+    assert DecAIRL.load(tmp_path / "t.zip", env=OnionSortingVecEnv(4, seed=0), demos=demos).bc_coef == 0.5
+    with pytest.raises(ValueError, match="bc_coef"):
+        small_trainer(demos, bc_coef=-1.0)
