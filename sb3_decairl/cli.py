@@ -353,7 +353,7 @@ def _train(demos_path: str, args: argparse.Namespace, callback: Any = None) -> A
     torch.set_num_threads(1)  # small nets: one thread is fastest (docs/design.md, 8), and two runs side by side don't thrash
     algo = getattr(args, "algo", "dec_airl")
     kwargs: dict[str, Any] = {"seed": args.seed, "verbose": args.verbose}
-    kwargs["n_copies" if algo == "supersuit_ppo" else "n_envs"] = args.n_envs
+    kwargs["n_envs"] = args.n_envs
     if "actor_obs" in _ALGO_OPTIONS[algo]:
         kwargs["policy_kwargs"] = {"actor_obs": args.actor_obs or "local"}
     if "gen_reward" in _ALGO_OPTIONS[algo]:

@@ -110,7 +110,7 @@ HOSTILE = [
     ("dec_airl", "demo_batch_size", 0, "must be an int >= 1, got 0"),
     ("dec_airl", "generator.hyperparameters.batch_size", 0, "must be an int >= 1"),
     ("co_gail", "bc_batch_size", -5, "must be an int >= 1"),
-    ("supersuit_ppo", "n_copies", 0, "must be an int >= 1"),
+    ("supersuit_ppo", "n_envs", 0, "must be an int >= 1"),
     ("dec_airl", "reward_net.gamma", 1.5, "must be a finite number in [0, 1], got 1.5"),
     ("dec_airl", "generator.hyperparameters.gamma", -0.1, "must be a finite number in [0, 1]"),
     ("dec_airl", "generator.hyperparameters.gae_lambda", 2, "must be a finite number in [0, 1]"),

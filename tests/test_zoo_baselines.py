@@ -18,7 +18,7 @@ SMALL = {
     "ma_airl": ["n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],
     "co_gail": ["n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64", "bc_epochs:1"],
     "bc": ["bc_batch_size:64"],
-    "supersuit_ppo": ["n_copies:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],
+    "supersuit_ppo": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],
 }
 
 

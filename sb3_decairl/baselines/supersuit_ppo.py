@@ -19,6 +19,7 @@ truncation into ``done``, so episode ends are all treated as terminal.
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -149,8 +150,9 @@ class SuperSuitPPO(DemoTrainer):
         VecEnv of joint envs (as rl-zoo3 builds; only its parallel env's class is used)
     :param demos: the expert demonstrations (as :class:`~sb3_decairl.DecAIRL` takes them)
     :param policy: SB3 PPO's policy (``"MlpPolicy"``)
-    :param n_copies: env copies (``n_copies * n_agents`` PPO entries); default: as many as a given VecEnv has (the
-        zoo's ``n_envs``), else 32
+    :param n_envs: joint env copies (``n_envs * n_agents`` PPO entries), as DecAIRL's ``n_envs``; default: as many as
+        a given VecEnv has (the zoo's ``n_envs``), else 32. Its earlier name ``n_copies`` is still taken, with a
+        ``DeprecationWarning``.
     :param demo_batch_size: expert rows (and as many rollout rows) per discriminator step
     :param n_disc_updates_per_round: discriminator steps per rollout
     :param disc_lr: Adam learning rate of the discriminator
@@ -162,7 +164,7 @@ class SuperSuitPPO(DemoTrainer):
     :param tensorboard_log: tensorboard folder
     :param device: torch device
     :param ppo_kwargs: further PPO arguments, over DecAIRL's ``DEFAULT_GEN_KWARGS``; ``n_steps`` defaults to
-        ``ceil(DEFAULT_ROLLOUT_SIZE / n_copies)``, so a round holds as many joint transitions as DecAIRL's
+        ``ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``, so a round holds as many joint transitions as DecAIRL's
     """
 
     file_layout = ("supersuit_ppo.json", _FORMAT, ("ppo.pth", "reward_net.pth"))
@@ -172,7 +174,7 @@ class SuperSuitPPO(DemoTrainer):
         env: str | ParallelEnv | Callable[[], ParallelEnv] | VecEnv,
         demos: Any,
         policy: str | type = "MlpPolicy",
-        n_copies: int | None = None,
+        n_envs: int | None = None,
         demo_batch_size: int = 1024,
         n_disc_updates_per_round: int = 2,
         disc_lr: float = 1e-3,
@@ -188,9 +190,15 @@ class SuperSuitPPO(DemoTrainer):
     ) -> None:
         if gen_reward not in GEN_REWARDS:
             raise ValueError(f"gen_reward must be one of {GEN_REWARDS}, got {gen_reward!r}")
-        if n_copies is None:
-            n_copies = env.num_envs if isinstance(env, VecEnv) else 32
-        for name, value, low in (("n_copies", n_copies, 1), ("demo_batch_size", demo_batch_size, 1),
+        if "n_copies" in ppo_kwargs:  # the earlier name of n_envs
+            warnings.warn("SuperSuitPPO's n_copies is now called n_envs, as DecAIRL's and SB3's; n_copies will be removed",
+                          DeprecationWarning, stacklevel=2)
+            if n_envs is not None:
+                raise TypeError("give n_envs only (n_copies is its earlier name)")
+            n_envs = ppo_kwargs.pop("n_copies")
+        if n_envs is None:
+            n_envs = env.num_envs if isinstance(env, VecEnv) else 32
+        for name, value, low in (("n_envs", n_envs, 1), ("demo_batch_size", demo_batch_size, 1),
                                  ("n_disc_updates_per_round", n_disc_updates_per_round, 0)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
                 raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
@@ -201,7 +209,8 @@ class SuperSuitPPO(DemoTrainer):
         self.layout: AgentLayout = layout_of_parallel_env(template)
         if self.layout.is_discrete and len(set(self.layout.action_dims)) > 1:
             raise ValueError(f"one shared network needs equal discrete action counts, got {self.layout.action_dims}")
-        self.n_copies = int(n_copies)
+        #: joint env copies (PPO runs ``n_envs * n_agents`` entries: ``gen_algo.n_envs``)
+        self.n_envs = int(n_envs)
         self.demo_batch_size = int(demo_batch_size)
         self.n_disc_updates_per_round = int(n_disc_updates_per_round)
         self.disc_lr = float(disc_lr)
@@ -217,7 +226,7 @@ class SuperSuitPPO(DemoTrainer):
             gen_algo = dec_ppo_from_json(data, tensors, venv, device=device, overrides=overrides, algo_class=PPO)
         else:
             # n_steps from the copies: a round holds as many joint transitions as DecAIRL's
-            kwargs = generator_kwargs(DEFAULT_GEN_KWARGS, ppo_kwargs, self.n_copies)
+            kwargs = generator_kwargs(DEFAULT_GEN_KWARGS, ppo_kwargs, self.n_envs)
             kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * venv.num_envs)
             gen_algo = PPO(policy, venv, policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
                            seed=seed, verbose=verbose, tensorboard_log=tensorboard_log, device=device, **kwargs)
@@ -226,12 +235,12 @@ class SuperSuitPPO(DemoTrainer):
         self._attach(gen_algo, self.layout, demos)
 
     def _supersuit_venv(self, template: ParallelEnv) -> VecEnv:
-        """``n_copies`` of the parallel env as SuperSuit's VecEnv of per-agent entries (padded to a common width),
+        """``n_envs`` copies of the parallel env as SuperSuit's VecEnv of per-agent entries (padded to a common width),
         recorded as joint transitions for the round."""
         import supersuit as ss
 
         padded = ss.pad_action_space_v0(ss.pad_observations_v0(template))
-        venv = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(padded), self.n_copies, num_cpus=0,
+        venv = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(padded), self.n_envs, num_cpus=0,
                                      base_class="stable_baselines3")
         self._recorder = _TeamTransitions(venv)
         self.obs_width = int(self._recorder.observation_space.shape[0])  # type: ignore[index]
@@ -289,22 +298,22 @@ class SuperSuitPPO(DemoTrainer):
 
     # ------------------------------------------------------------------ the round
     def _team_rollout(self) -> dict[str, np.ndarray]:
-        """The recorded rollout as joint transitions, step-major over ``n_steps * n_copies``."""
+        """The recorded rollout as joint transitions, step-major over ``n_steps * n_envs``."""
         obs, acts, next_obs, dones, rewards = (np.stack(x) for x in zip(*self._recorder.records))
         steps, n = obs.shape[0], self.layout.n_agents
 
         def joint_obs(x: np.ndarray) -> np.ndarray:
-            x = x.reshape(steps, self.n_copies, n, self.obs_width)
+            x = x.reshape(steps, self.n_envs, n, self.obs_width)
             return np.concatenate([x[:, :, i, :d] for i, d in enumerate(self.layout.obs_dims)], axis=-1).reshape(
-                steps * self.n_copies, -1
+                steps * self.n_envs, -1
             )
 
-        entry_acts = acts.reshape(steps * self.n_copies * n, *acts.shape[2:])
+        entry_acts = acts.reshape(steps * self.n_envs * n, *acts.shape[2:])
         return {
             "obs": joint_obs(obs),
             "acts": self._joint_actions(entry_acts),
             "next_obs": joint_obs(next_obs),
-            "dones": dones.reshape(steps, self.n_copies, n)[:, :, 0].reshape(-1),
+            "dones": dones.reshape(steps, self.n_envs, n)[:, :, 0].reshape(-1),
             "env_rewards": rewards,
         }
 
@@ -331,7 +340,7 @@ class SuperSuitPPO(DemoTrainer):
             f = self.reward_net(*gen)
             self.reward_net.train()
         rewards = airl_generator_reward(self.gen_reward, f, gen_log_pi)
-        team_rewards = rewards.cpu().numpy().reshape(buffer.buffer_size, self.n_copies, 1)
+        team_rewards = rewards.cpu().numpy().reshape(buffer.buffer_size, self.n_envs, 1)
         entry_rewards = np.repeat(team_rewards, self.layout.n_agents, axis=2).reshape(buffer.buffer_size, -1)
         bootstraps = buffer.rewards - team["env_rewards"]  # PPO's timeout bootstraps, if any
         buffer.rewards = (entry_rewards + bootstraps).astype(np.float32)
@@ -351,7 +360,7 @@ class SuperSuitPPO(DemoTrainer):
 
     def set_env(self, env: str | ParallelEnv | Callable[[], ParallelEnv] | VecEnv, force_reset: bool = True) -> None:
         """Train on another env of the same agents (an id, a parallel env or its factory, or a VecEnv of joint envs),
-        converted as the constructor converts it, with ``n_copies`` copies."""
+        converted as the constructor converts it, with ``n_envs`` copies."""
         factory = parallel_env_factory(env)
         template = factory()
         if layout_of_parallel_env(template) != self.layout:
@@ -365,6 +374,13 @@ class SuperSuitPPO(DemoTrainer):
     def num_timesteps(self) -> int:
         """Joint env steps collected so far."""
         return self.gen_algo.num_timesteps // self.layout.n_agents
+
+    @property
+    def n_copies(self) -> int:
+        """Deprecated: the earlier name of :attr:`n_envs` (read-only)."""
+        warnings.warn("SuperSuitPPO.n_copies is now called n_envs; n_copies will be removed", DeprecationWarning,
+                      stacklevel=2)
+        return self.n_envs
 
     def predict(
         self,
@@ -395,7 +411,7 @@ class SuperSuitPPO(DemoTrainer):
         ``ppo.pth`` (PPO's policy and optimizer) and ``reward_net.pth`` (discriminator and its optimizer). The env's
         state and the random generators are not in the file: a loaded model trains on from a reset env."""
         generator, ppo_tensors = dec_ppo_to_json(self.gen_algo)
-        config = {"format": _FORMAT, "n_copies": self.n_copies, "demo_batch_size": self.demo_batch_size,
+        config = {"format": _FORMAT, "n_envs": self.n_envs, "demo_batch_size": self.demo_batch_size,
                   "n_disc_updates_per_round": self.n_disc_updates_per_round, "disc_lr": self.disc_lr,
                   "gen_reward": self.gen_reward, "reward_hid_sizes": list(self.reward_hid_sizes), "seed": self.seed,
                   "layout": self.layout.to_dict(), "env_id": self.env_id, "ppo": generator}
@@ -428,7 +444,9 @@ class SuperSuitPPO(DemoTrainer):
             env = _registered_env_id(config.get("env_id"), path)
         if env is None:
             raise ValueError(f"{path} was built from a parallel env, not an id: pass env= (the env it trained on)")
-        model = cls(env, demos, n_copies=config["n_copies"], demo_batch_size=config["demo_batch_size"],
+        # files written before the rename name the copies n_copies
+        n_envs = config["n_envs"] if "n_envs" in config else config["n_copies"]
+        model = cls(env, demos, n_envs=n_envs, demo_batch_size=config["demo_batch_size"],
                     n_disc_updates_per_round=config["n_disc_updates_per_round"], disc_lr=config["disc_lr"],
                     gen_reward=config["gen_reward"], reward_hid_sizes=tuple(config["reward_hid_sizes"]),
                     seed=config["seed"], device=device, _saved_ppo=(config["ppo"], members["ppo.pth"], overrides))

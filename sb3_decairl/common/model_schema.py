@@ -529,7 +529,6 @@ BC = Record(
 SUPERSUIT_PPO = Record(
     {
         "format": Text(),
-        "n_copies": Int(1),
         "demo_batch_size": Int(1),
         "n_disc_updates_per_round": Int(0),
         "disc_lr": _LEARNING_RATE,
@@ -539,8 +538,14 @@ SUPERSUIT_PPO = Record(
         "layout": LAYOUT,
         "ppo": generator_spec(),
     },
-    # looked up in gymnasium's registry by supersuit_ppo._registered_env_id, which refuses anything else by name
-    {"env_id": Spec()},
+    {
+        # looked up in gymnasium's registry by supersuit_ppo._registered_env_id, which refuses anything else by name
+        "env_id": Spec(),
+        # the joint env copies: n_envs, named n_copies in files written before the rename (one of them, see
+        # _check_env_copies)
+        "n_envs": Int(1),
+        "n_copies": Int(1),
+    },
 )
 
 
@@ -592,12 +597,21 @@ def _check_rollout_size(generator_field: str) -> Callable[[dict[str, Any]], None
     return check
 
 
+def _check_env_copies(config: dict[str, Any]) -> None:
+    """A SuperSuitPPO file names its joint env copies once: ``n_envs``, or ``n_copies`` in files of before the rename."""
+    held = [key for key in ("n_envs", "n_copies") if key in config]
+    if not held:
+        raise _Invalid("n_envs", "is missing (every file of this format has it, or n_copies in earlier files)")
+    if len(held) > 1:
+        raise _Invalid("n_copies", "is the earlier name of n_envs; a file holds one of them, not both")
+
+
 #: format -> (schema of the member, checks across fields run after it)
 SCHEMAS: dict[str, tuple[Record, tuple[Callable[[dict[str, Any]], None], ...]]] = {
     "sb3_decairl.DecAIRL/2": (DEC_AIRL, (_check_rollout_size("generator"),)),
     "sb3_decairl.BC/1": (BC, (_check_rollout_size("generator"),)),
     "sb3_decairl.CoGAIL/1": (CO_GAIL, (_check_rollout_size("generator"), _check_co_gail_learning_rate)),
-    "sb3_decairl.SuperSuitPPO/1": (SUPERSUIT_PPO, (_check_rollout_size("ppo"),)),
+    "sb3_decairl.SuperSuitPPO/1": (SUPERSUIT_PPO, (_check_rollout_size("ppo"), _check_env_copies)),
     "sb3_decairl.LocalPolicy/2": (LOCAL_POLICY, ()),
 }
 

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import zipfile
+
 import numpy as np
 import pytest
 import torch as th
@@ -11,7 +14,7 @@ from sb3_decairl.dec_airl.airl import reward_net_inputs
 from sb3_decairl.baselines import SuperSuitPPO
 
 ONION = "sb3_decairl/OnionSorting-v0"
-SMALL = {"n_copies": 4, "n_steps": 32, "batch_size": 64, "n_epochs": 1, "demo_batch_size": 64, "reward_hid_sizes": (16,),
+SMALL = {"n_envs": 4, "n_steps": 32, "batch_size": 64, "n_epochs": 1, "demo_batch_size": 64, "reward_hid_sizes": (16,),
          "policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}}}
 
 
@@ -89,6 +92,57 @@ def test_seeded_repeat_and_save_load(demos, tmp_path):
         SuperSuitPPO.load(tmp_path / "missing.zip", ONION)
 
 
+def _rewrite_config(path, target, edit):
+    """A copy of the file at ``path`` whose ``supersuit_ppo.json`` is ``edit(config)``."""
+    with zipfile.ZipFile(path) as source, zipfile.ZipFile(target, "w") as out:
+        for info in source.infolist():
+            data = source.read(info)
+            if info.filename == "supersuit_ppo.json":
+                data = json.dumps(edit(json.loads(data))).encode()
+            out.writestr(info.filename, data)
+    return target
+
+
+def test_files_of_before_the_rename_name_the_copies_n_copies_and_still_load(demos, tmp_path):
+    model = SuperSuitPPO(ONION, demos, seed=0, **{**SMALL, "n_envs": 3})
+    model.save(tmp_path / "new.zip")
+    with zipfile.ZipFile(tmp_path / "new.zip") as archive:
+        config = json.loads(archive.read("supersuit_ppo.json"))
+    assert config["n_envs"] == 3 and "n_copies" not in config  # written under the current name
+
+    def old_key(c):  # the file as the code before the rename wrote it: same format, the key n_copies
+        return {("n_copies" if k == "n_envs" else k): v for k, v in c.items()}
+
+    old = _rewrite_config(tmp_path / "new.zip", tmp_path / "old.zip", old_key)
+    loaded = SuperSuitPPO.load(old, ONION, demos)
+    assert loaded.n_envs == 3 and loaded.gen_algo.n_envs == 6
+    np.testing.assert_array_equal(loaded.predict(demos.obs[:50], deterministic=True)[0],
+                                  model.predict(demos.obs[:50], deterministic=True)[0])
+    loaded.save(tmp_path / "resaved.zip")  # saved again: under the current name
+    with zipfile.ZipFile(tmp_path / "resaved.zip") as archive:
+        assert json.loads(archive.read("supersuit_ppo.json"))["n_envs"] == 3
+    both = _rewrite_config(tmp_path / "new.zip", tmp_path / "both.zip", lambda c: {**c, "n_copies": 3})
+    with pytest.raises(ValueError, match="field 'n_copies' is the earlier name of n_envs"):
+        SuperSuitPPO.load(both, ONION)
+    neither = _rewrite_config(tmp_path / "new.zip", tmp_path / "neither.zip",
+                              lambda c: {k: v for k, v in c.items() if k != "n_envs"})
+    with pytest.raises(ValueError, match="field 'n_envs' is missing"):
+        SuperSuitPPO.load(neither, ONION)
+
+
+def test_the_earlier_name_n_copies_still_works_with_a_deprecation_warning(demos):
+    small = {k: v for k, v in SMALL.items() if k != "n_envs"}
+    with pytest.warns(DeprecationWarning, match="n_copies is now called n_envs"):
+        model = SuperSuitPPO(ONION, demos, seed=0, n_copies=2, **small)
+    assert model.n_envs == 2 and model.gen_algo.n_envs == 4
+    with pytest.warns(DeprecationWarning, match="n_copies is now called n_envs"):
+        assert model.n_copies == 2
+    with pytest.raises(AttributeError):
+        model.n_copies = 3  # read-only
+    with pytest.raises(TypeError, match="give n_envs only"), pytest.warns(DeprecationWarning):
+        SuperSuitPPO(ONION, demos, n_envs=2, n_copies=2, **small)
+
+
 def test_padded_agents_on_the_continuous_domain():
     """Feeding's agents differ in widths (robot 25 obs / 7 actions, human 23 / 4): SuperSuit pads them; the padded
     action dims are not the human's choice, so they do not enter its log-prob."""
@@ -100,7 +154,7 @@ def test_padded_agents_on_the_continuous_domain():
     venv = make_joint_vec_env(FeedingEnv, n_envs=2, seed=0)
     feeding = JointDemos.record(venv, FeedingScriptedExpert(venv.envs), n_pairs=200, seed=0)
     venv.close()
-    model = SuperSuitPPO(FeedingEnv, feeding, seed=0, n_copies=2, n_steps=16, batch_size=32, n_epochs=1, demo_batch_size=32)
+    model = SuperSuitPPO(FeedingEnv, feeding, seed=0, n_envs=2, n_steps=16, batch_size=32, n_epochs=1, demo_batch_size=32)
     model.learn(64)
     assert model.num_timesteps == 64
     actions, _ = model.predict(feeding.obs[:5])
@@ -119,5 +173,5 @@ def test_reward_inputs_and_counts_are_checked(demos):
         model.reward(demos.obs[:3], demos.acts[:3] * 0 + 99)
     with pytest.raises(ValueError, match="integer dtype"):
         model.reward(demos.obs[:3], demos.acts[:3] + 0.5)
-    with pytest.raises(ValueError, match="n_copies must be an integer >= 1"):
-        SuperSuitPPO(ONION, demos, n_copies=1.5)
+    with pytest.raises(ValueError, match="n_envs must be an integer >= 1"):
+        SuperSuitPPO(ONION, demos, n_envs=1.5)

@@ -21,7 +21,7 @@ def demos(onion_demos):
 
 def _trainer(cls, demos):
     if cls is SuperSuitPPO:
-        return cls("sb3_decairl/OnionSorting-v0", demos, seed=0, n_copies=2, **SMALL)
+        return cls("sb3_decairl/OnionSorting-v0", demos, seed=0, n_envs=2, **SMALL)
     if cls is BC:
         return cls(OnionSortingVecEnv(2, seed=0), demos, seed=0)
     extra = {"bc_epochs": 0} if cls is CoGAIL else {}

@@ -154,7 +154,7 @@ def baseline_files(tmp_path_factory):
         "ma_airl": MAAIRL(OnionSortingVecEnv(2, seed=0), demos, seed=0, reward_hid_sizes=(8,), **small),
         "bc": BC(OnionSortingVecEnv(2, seed=0), demos, seed=0, policy_kwargs={"net_arch": {"pi": [8], "vf": [8]}}),
         "co_gail": CoGAIL(OnionSortingVecEnv(2, seed=0), demos, seed=0, bc_epochs=0, **small),
-        "supersuit_ppo": SuperSuitPPO("sb3_decairl/OnionSorting-v0", demos, seed=0, n_copies=2, reward_hid_sizes=(8,),
+        "supersuit_ppo": SuperSuitPPO("sb3_decairl/OnionSorting-v0", demos, seed=0, n_envs=2, reward_hid_sizes=(8,),
                                       **small),
     }
     files = {}
