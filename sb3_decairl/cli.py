@@ -488,7 +488,7 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
           f"{selection_demos.n_episodes} episodes held out for model selection")
     selector = HeldOutDemoCallback(selection_demos)
     reachable, expert_actions = onion_reachable_states()
-    reachable_tracker = LBACallback(reachable, expert_actions, demos.layout, onion_action_masks(reachable))
+    reachable_tracker = LBACallback(reachable, expert_actions, demos.agent_layout, onion_action_masks(reachable))
     print(f"[2/3] training Dec-AIRL for {args.timesteps} env steps, keeping the policies best on the held-out episodes")
     try:
         trainer = _train(str(train_path), args, callback=[selector, reachable_tracker])
@@ -507,7 +507,7 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     _write_json(out / "quickstart.json", summary)
     curves = {"held-out demonstration episodes (selection)": selector.history,
               "expert-reachable states (reported only)": reachable_tracker.history}
-    _plot_lba(curves, demos.layout.agents, out / "lba_curve.png", selected=selector.best_timesteps)
+    _plot_lba(curves, demos.agent_layout.agents, out / "lba_curve.png", selected=selector.best_timesteps)
     print(f"table -> {out / 'quickstart.json'}, plot -> {out / 'lba_curve.png'} "
           f"(total {time.perf_counter() - start:.1f} s)")
     return summary

@@ -36,7 +36,7 @@ def model_file(workdir, demos_file):
 def test_record_writes_the_requested_pairs(demos_file, capsys, workdir):
     demos = JointDemos.load(demos_file)
     assert len(demos) == 400
-    assert demos.layout.agents == ["robot", "human"]
+    assert demos.agent_layout.agents == ["robot", "human"]
     out = workdir / "again.npz"
     assert main(["record", "--pairs", "400", "--seed", "3", "--output", str(out)]) == 0
     assert "400" in capsys.readouterr().out

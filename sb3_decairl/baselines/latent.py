@@ -33,38 +33,38 @@ DEFAULT_CODE_SIZE = 2
 ArrayLike = np.ndarray | th.Tensor
 
 
-def default_code_agent(layout: AgentLayout) -> str:
+def default_code_agent(agent_layout: AgentLayout) -> str:
     """The agent whose slice carries ``z``: ``"human"`` when the layout has one, else the last agent."""
-    return "human" if "human" in layout.agents else layout.agents[-1]
+    return "human" if "human" in agent_layout.agents else agent_layout.agents[-1]
 
 
 class LatentCodeLayout:
     """The raw layout, the augmented one (``z`` appended to ``code_agent``'s slice) and the maps between them.
 
-    :param layout: the env's agent layout (global state ``s``)
+    :param agent_layout: the env's agent layout (global state ``s``)
     :param code_size: width of ``z``
     :param code_agent: the agent whose local observation gets ``z`` (default: :func:`default_code_agent`)
     """
 
-    def __init__(self, layout: AgentLayout, code_size: int = DEFAULT_CODE_SIZE, code_agent: str | None = None) -> None:
+    def __init__(self, agent_layout: AgentLayout, code_size: int = DEFAULT_CODE_SIZE, code_agent: str | None = None) -> None:
         if int(code_size) < 1:
             raise ValueError(f"code_size must be >= 1, got {code_size}")
-        code_agent = default_code_agent(layout) if code_agent is None else str(code_agent)
-        if code_agent not in layout.agents:
-            raise ValueError(f"code_agent {code_agent!r} is not an agent of the layout {layout.agents}")
-        self.raw = layout
+        code_agent = default_code_agent(agent_layout) if code_agent is None else str(code_agent)
+        if code_agent not in agent_layout.agents:
+            raise ValueError(f"code_agent {code_agent!r} is not an agent of the layout {agent_layout.agents}")
+        self.raw = agent_layout
         self.code_size = int(code_size)
         self.code_agent = code_agent
-        self.agent_index = layout.index(code_agent)
+        self.agent_index = agent_layout.index(code_agent)
         #: position in the augmented observation where ``z`` starts (the end of the code agent's raw slice)
-        self.code_start = int(layout.obs_slices[self.agent_index].stop)
+        self.code_start = int(agent_layout.obs_slices[self.agent_index].stop)
         code_space = spaces.Box(-1.0, 1.0, (self.code_size,), dtype=np.float32)
-        obs_spaces = list(layout.obs_spaces)
+        obs_spaces = list(agent_layout.obs_spaces)
         base = obs_spaces[self.agent_index]
         obs_spaces[self.agent_index] = spaces.Box(
             np.concatenate([base.low, code_space.low]), np.concatenate([base.high, code_space.high]), dtype=np.float32
         )
-        self.augmented = AgentLayout(layout.agents, obs_spaces, layout.action_spaces)
+        self.augmented = AgentLayout(agent_layout.agents, obs_spaces, agent_layout.action_spaces)
 
     @property
     def code_slice(self) -> slice:

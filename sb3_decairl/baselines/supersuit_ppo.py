@@ -32,6 +32,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.deprecation import renamed_attribute
 from sb3_decairl.common.joint_env import layout_of_parallel_env
 from sb3_decairl.dec_airl.airl import (
     GEN_REWARDS,
@@ -206,9 +207,9 @@ class SuperSuitPPO(DemoTrainer):
         self.env_id = env if isinstance(env, str) else _spec_id(env)
         self.env_factory = parallel_env_factory(env)
         template = self.env_factory()
-        self.layout: AgentLayout = layout_of_parallel_env(template)
-        if self.layout.is_discrete and len(set(self.layout.action_dims)) > 1:
-            raise ValueError(f"one shared network needs equal discrete action counts, got {self.layout.action_dims}")
+        self.agent_layout: AgentLayout = layout_of_parallel_env(template)
+        if self.agent_layout.is_discrete and len(set(self.agent_layout.action_dims)) > 1:
+            raise ValueError(f"one shared network needs equal discrete action counts, got {self.agent_layout.action_dims}")
         #: joint env copies (PPO runs ``n_envs * n_agents`` entries: ``gen_algo.n_envs``)
         self.n_envs = int(n_envs)
         self.demo_batch_size = int(demo_batch_size)
@@ -230,9 +231,9 @@ class SuperSuitPPO(DemoTrainer):
             kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * venv.num_envs)
             gen_algo = PPO(policy, venv, policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
                            seed=seed, verbose=verbose, tensorboard_log=tensorboard_log, device=device, **kwargs)
-        self.reward_net = build_reward_net(self.layout, hid_sizes=self.reward_hid_sizes, gamma=float(gen_algo.gamma)).to(gen_algo.device)
+        self.reward_net = build_reward_net(self.agent_layout, hid_sizes=self.reward_hid_sizes, gamma=float(gen_algo.gamma)).to(gen_algo.device)
         self.disc_optimizer = th.optim.Adam(self.reward_net.parameters(), lr=self.disc_lr)
-        self._attach(gen_algo, self.layout, demos)
+        self._attach(gen_algo, self.agent_layout, demos)
 
     def _supersuit_venv(self, template: ParallelEnv) -> VecEnv:
         """``n_envs`` copies of the parallel env as SuperSuit's VecEnv of per-agent entries (padded to a common width),
@@ -254,27 +255,27 @@ class SuperSuitPPO(DemoTrainer):
     # ------------------------------------------------------------------ between the joint and the per-agent view
     def _local_batch(self, obs: np.ndarray) -> np.ndarray:
         """Global observations ``[B, global]`` -> the entries' padded local observations ``[B * n_agents, width]``."""
-        parts = self.layout.split_obs(np.asarray(obs, dtype=np.float32))
-        out = np.zeros((len(obs), self.layout.n_agents, self.obs_width), dtype=np.float32)
+        parts = self.agent_layout.split_obs(np.asarray(obs, dtype=np.float32))
+        out = np.zeros((len(obs), self.agent_layout.n_agents, self.obs_width), dtype=np.float32)
         for i, part in enumerate(parts):
             out[:, i, : part.shape[-1]] = part
         return out.reshape(-1, self.obs_width)
 
     def _joint_actions(self, entry_actions: np.ndarray) -> np.ndarray:
         """The entries' (padded) actions ``[B * n_agents, ...]`` -> joint actions ``[B, joint_dim]``."""
-        n = self.layout.n_agents
-        if self.layout.is_discrete:
+        n = self.agent_layout.n_agents
+        if self.agent_layout.is_discrete:
             return np.asarray(entry_actions).reshape(-1, n).astype(np.int64)
         acts = np.asarray(entry_actions, dtype=np.float32).reshape(-1, n, entry_actions.shape[-1])
-        return self.layout.join_actions([acts[:, i, :d] for i, d in enumerate(self.layout.action_dims)])
+        return self.agent_layout.join_actions([acts[:, i, :d] for i, d in enumerate(self.agent_layout.action_dims)])
 
     def _entry_actions(self, joint_actions: np.ndarray) -> np.ndarray:
         """Joint actions ``[B, joint_dim]`` -> the entries' padded actions ``[B * n_agents, ...]``."""
-        parts = self.layout.split_actions(np.asarray(joint_actions))
-        if self.layout.is_discrete:
+        parts = self.agent_layout.split_actions(np.asarray(joint_actions))
+        if self.agent_layout.is_discrete:
             return np.stack(parts, axis=1).reshape(-1)
         width = int(self.gen_algo.action_space.shape[0])  # type: ignore[index]
-        out = np.zeros((len(joint_actions), self.layout.n_agents, width), dtype=np.float32)
+        out = np.zeros((len(joint_actions), self.agent_layout.n_agents, width), dtype=np.float32)
         for i, part in enumerate(parts):
             out[:, i, : part.shape[-1]] = part
         return out.reshape(-1, width)
@@ -286,25 +287,25 @@ class SuperSuitPPO(DemoTrainer):
         acts = th.as_tensor(self._entry_actions(joint_actions), device=self.device)
         with th.no_grad():
             dist = self.gen_algo.policy.get_distribution(local)
-            if self.layout.is_discrete:
+            if self.agent_layout.is_discrete:
                 per_entry = dist.log_prob(acts)
             else:
                 per_dim = dist.distribution.log_prob(acts)  # type: ignore[union-attr]
-                own = th.zeros_like(per_dim, dtype=th.bool).reshape(-1, self.layout.n_agents, per_dim.shape[-1])
-                for i, d in enumerate(self.layout.action_dims):
+                own = th.zeros_like(per_dim, dtype=th.bool).reshape(-1, self.agent_layout.n_agents, per_dim.shape[-1])
+                for i, d in enumerate(self.agent_layout.action_dims):
                     own[:, i, :d] = True
                 per_entry = (per_dim * own.reshape(per_dim.shape)).sum(dim=-1)
-        return per_entry.reshape(-1, self.layout.n_agents).sum(dim=1)
+        return per_entry.reshape(-1, self.agent_layout.n_agents).sum(dim=1)
 
     # ------------------------------------------------------------------ the round
     def _team_rollout(self) -> dict[str, np.ndarray]:
         """The recorded rollout as joint transitions, step-major over ``n_steps * n_envs``."""
         obs, acts, next_obs, dones, rewards = (np.stack(x) for x in zip(*self._recorder.records))
-        steps, n = obs.shape[0], self.layout.n_agents
+        steps, n = obs.shape[0], self.agent_layout.n_agents
 
         def joint_obs(x: np.ndarray) -> np.ndarray:
             x = x.reshape(steps, self.n_envs, n, self.obs_width)
-            return np.concatenate([x[:, :, i, :d] for i, d in enumerate(self.layout.obs_dims)], axis=-1).reshape(
+            return np.concatenate([x[:, :, i, :d] for i, d in enumerate(self.agent_layout.obs_dims)], axis=-1).reshape(
                 steps * self.n_envs, -1
             )
 
@@ -320,9 +321,9 @@ class SuperSuitPPO(DemoTrainer):
     def _relabel(self, buffer: Any, last_values: th.Tensor, last_dones: np.ndarray) -> None:
         """Discriminator steps on the rollout, then its AIRL rewards, returns and advantages."""
         team = self._team_rollout()
-        gen = reward_net_inputs(self.layout, self.device, team["obs"], team["acts"], team["next_obs"], team["dones"])
-        log_probs = th.as_tensor(buffer.log_probs, device=self.device).reshape(-1, self.layout.n_agents)
-        if self.layout.is_discrete:
+        gen = reward_net_inputs(self.agent_layout, self.device, team["obs"], team["acts"], team["next_obs"], team["dones"])
+        log_probs = th.as_tensor(buffer.log_probs, device=self.device).reshape(-1, self.agent_layout.n_agents)
+        if self.agent_layout.is_discrete:
             gen_log_pi = log_probs.sum(dim=1)  # the behaviour policy's, as the rollout computed it
         else:
             gen_log_pi = self._joint_log_pi(team["obs"], team["acts"])
@@ -331,7 +332,7 @@ class SuperSuitPPO(DemoTrainer):
             gen_idx = self._rng.integers(0, len(team["dones"]), size=n)
             demo_idx = self._rng.choice(len(self.demos), size=n, replace=n > len(self.demos))
             d = self.demos
-            expert = reward_net_inputs(self.layout, self.device, d.obs[demo_idx], d.acts[demo_idx], d.next_obs[demo_idx], d.terminals[demo_idx])
+            expert = reward_net_inputs(self.agent_layout, self.device, d.obs[demo_idx], d.acts[demo_idx], d.next_obs[demo_idx], d.terminals[demo_idx])
             expert_log_pi = self._joint_log_pi(d.obs[demo_idx], d.acts[demo_idx])
             self._disc_stats = airl_discriminator_step(self.reward_net, self.disc_optimizer, expert, expert_log_pi,
                                                        [x[gen_idx] for x in gen], gen_log_pi[gen_idx])
@@ -341,7 +342,7 @@ class SuperSuitPPO(DemoTrainer):
             self.reward_net.train()
         rewards = airl_generator_reward(self.gen_reward, f, gen_log_pi)
         team_rewards = rewards.cpu().numpy().reshape(buffer.buffer_size, self.n_envs, 1)
-        entry_rewards = np.repeat(team_rewards, self.layout.n_agents, axis=2).reshape(buffer.buffer_size, -1)
+        entry_rewards = np.repeat(team_rewards, self.agent_layout.n_agents, axis=2).reshape(buffer.buffer_size, -1)
         bootstraps = buffer.rewards - team["env_rewards"]  # PPO's timeout bootstraps, if any
         buffer.rewards = (entry_rewards + bootstraps).astype(np.float32)
         buffer.compute_returns_and_advantage(last_values=last_values, dones=last_dones)
@@ -352,7 +353,7 @@ class SuperSuitPPO(DemoTrainer):
 
     def _generator_steps(self, total_timesteps: int) -> int:
         """PPO counts ``n_agents`` entries per joint env step."""
-        return int(total_timesteps) * self.layout.n_agents
+        return int(total_timesteps) * self.agent_layout.n_agents
 
     def _round_callbacks(self, user: BaseCallback | None) -> BaseCallback:
         """The round's callback, which sees PPO (its rollout buffer), before the user's, which see this model."""
@@ -363,8 +364,8 @@ class SuperSuitPPO(DemoTrainer):
         converted as the constructor converts it, with ``n_envs`` copies."""
         factory = parallel_env_factory(env)
         template = factory()
-        if layout_of_parallel_env(template) != self.layout:
-            raise ValueError(f"the env's agents {layout_of_parallel_env(template).agents} are not this model's {self.layout.agents}")
+        if layout_of_parallel_env(template) != self.agent_layout:
+            raise ValueError(f"the env's agents {layout_of_parallel_env(template).agents} are not this model's {self.agent_layout.agents}")
         self.env_factory = factory
         self.env_id = env if isinstance(env, str) else _spec_id(env)
         self.gen_algo.set_env(self._supersuit_venv(template), force_reset=force_reset)
@@ -373,14 +374,10 @@ class SuperSuitPPO(DemoTrainer):
     @property
     def num_timesteps(self) -> int:
         """Joint env steps collected so far."""
-        return self.gen_algo.num_timesteps // self.layout.n_agents
+        return self.gen_algo.num_timesteps // self.agent_layout.n_agents
 
-    @property
-    def n_copies(self) -> int:
-        """Deprecated: the earlier name of :attr:`n_envs` (read-only)."""
-        warnings.warn("SuperSuitPPO.n_copies is now called n_envs; n_copies will be removed", DeprecationWarning,
-                      stacklevel=2)
-        return self.n_envs
+    #: the earlier name of :attr:`n_envs` (deprecated, read-only)
+    n_copies = renamed_attribute("n_copies", "n_envs")
 
     def predict(
         self,
@@ -392,18 +389,18 @@ class SuperSuitPPO(DemoTrainer):
         """Joint actions for global observations (batched or one): each agent's entry acts on its local slice."""
         obs = np.asarray(observation, dtype=np.float32)
         single = obs.ndim == 1
-        entry_actions, _ = self.gen_algo.predict(self._local_batch(obs.reshape(-1, self.layout.global_obs_dim)),
+        entry_actions, _ = self.gen_algo.predict(self._local_batch(obs.reshape(-1, self.agent_layout.global_obs_dim)),
                                             deterministic=deterministic)
         joint = self._joint_actions(entry_actions)
         return (joint[0] if single else joint), None
 
     def agent_policy(self, name: str) -> _SharedNetworkAgent:
         """One agent's policy on its local observation: the shared network, as SuperSuit trains it."""
-        return _SharedNetworkAgent(self, self.layout.index(name))
+        return _SharedNetworkAgent(self, self.agent_layout.index(name))
 
     def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
         """The learned common reward ``g(s, a)`` (inputs checked as :meth:`DecAIRL.reward` checks them)."""
-        return learned_reward(self.reward_net, self.layout, self.device, obs, acts)
+        return learned_reward(self.reward_net, self.agent_layout, self.device, obs, acts)
 
     # ------------------------------------------------------------------ persistence
     def _file_contents(self) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -414,7 +411,7 @@ class SuperSuitPPO(DemoTrainer):
         config = {"format": _FORMAT, "n_envs": self.n_envs, "demo_batch_size": self.demo_batch_size,
                   "n_disc_updates_per_round": self.n_disc_updates_per_round, "disc_lr": self.disc_lr,
                   "gen_reward": self.gen_reward, "reward_hid_sizes": list(self.reward_hid_sizes), "seed": self.seed,
-                  "layout": self.layout.to_dict(), "env_id": self.env_id, "ppo": generator}
+                  "layout": self.agent_layout.to_dict(), "env_id": self.env_id, "ppo": generator}
         nets = {"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()}
         return config, {"ppo.pth": ppo_tensors, "reward_net.pth": nets}
 
@@ -453,7 +450,7 @@ class SuperSuitPPO(DemoTrainer):
         saved_layout = AgentLayout.from_dict(config["layout"])
         model.reward_net.load_state_dict(members["reward_net.pth"]["reward_net"])
         model.disc_optimizer.load_state_dict(members["reward_net.pth"]["disc_optimizer"])
-        if model.layout != saved_layout:
+        if model.agent_layout != saved_layout:
             raise ValueError(f"{str(path)!r} was trained on agents {saved_layout.agents}, not on this env's layout")
         return model
 
@@ -482,13 +479,13 @@ class _SharedNetworkAgent:
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = False) -> tuple[np.ndarray, None]:
-        layout, t = self.trainer.layout, self.trainer
+        agent_layout, t = self.trainer.agent_layout, self.trainer
         obs = np.asarray(observation, dtype=np.float32)
         single = obs.ndim == 1
-        obs = obs.reshape(-1, layout.obs_dims[self.agent])
+        obs = obs.reshape(-1, agent_layout.obs_dims[self.agent])
         padded = np.zeros((len(obs), t.obs_width), dtype=np.float32)
         padded[:, : obs.shape[1]] = obs
         actions, _ = t.gen_algo.predict(padded, deterministic=deterministic)
-        if not layout.is_discrete:
-            actions = np.asarray(actions)[:, : layout.action_dims[self.agent]]
+        if not agent_layout.is_discrete:
+            actions = np.asarray(actions)[:, : agent_layout.action_dims[self.agent]]
         return (actions[0] if single else actions), None

@@ -13,6 +13,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.deprecation import renamed_attribute
 
 
 class FaultyEnvError(ValueError):
@@ -22,12 +23,14 @@ class FaultyEnvError(ValueError):
 class EnvStepChecker:
     """Checks of one joint VecEnv's observations, rewards and action masks (vectorized: a few microseconds a step).
 
-    :param layout: the agents' layout (to name the agent of an observation entry)
+    :param agent_layout: the agents' layout (to name the agent of an observation entry)
     :param observation_space: the joint observation space (its finite Box bounds are checked)
     """
 
-    def __init__(self, layout: AgentLayout, observation_space: spaces.Space) -> None:
-        self.layout = layout
+    layout = renamed_attribute("layout", "agent_layout")
+
+    def __init__(self, agent_layout: AgentLayout, observation_space: spaces.Space) -> None:
+        self.agent_layout = agent_layout
         self.low = self.high = None
         if isinstance(observation_space, spaces.Box):
             low = np.asarray(observation_space.low, dtype=np.float64).reshape(-1)
@@ -37,7 +40,7 @@ class EnvStepChecker:
             self.high = np.where(np.isfinite(high), high + 1e-5 * (1 + np.abs(high)), np.inf)
 
     def _entry(self, column: int) -> str:
-        for agent, part in zip(self.layout.agents, self.layout.obs_slices):
+        for agent, part in zip(self.agent_layout.agents, self.agent_layout.obs_slices):
             if part.start <= column < part.stop:
                 return f"agent {agent!r} observation entry {column - part.start}"
         return f"observation entry {column}"
@@ -80,9 +83,9 @@ class EnvStepChecker:
         """Raise :class:`FaultyEnvError` where a mask forbids every action of an agent."""
         if masks is None:
             return
-        arr = np.asarray(masks, dtype=bool).reshape(-1, sum(self.layout.action_dims))
+        arr = np.asarray(masks, dtype=bool).reshape(-1, sum(self.agent_layout.action_dims))
         start = 0
-        for agent, n in zip(self.layout.agents, self.layout.action_dims):
+        for agent, n in zip(self.agent_layout.agents, self.agent_layout.action_dims):
             none = ~arr[:, start : start + n].any(axis=1)
             if none.any():
                 raise FaultyEnvError(f"env step {step}, env {int(np.flatnonzero(none)[0])}: the action mask of agent "

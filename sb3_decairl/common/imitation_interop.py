@@ -32,6 +32,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.deprecation import renamed_attribute
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.evaluation.predictions import accepts_action_masks
 from sb3_decairl.common.validation import field_array
@@ -87,12 +88,12 @@ def _masks_from_infos(infos: list[Mapping[str, Any]] | None, name: str) -> np.nd
         raise ValueError(f"the {MASK_KEY!r} entries of {name} have inconsistent shapes: {exc}") from exc
 
 
-def joint_demos_from_transitions(transitions: Any, layout: AgentLayout) -> JointDemos:
+def joint_demos_from_transitions(transitions: Any, agent_layout: AgentLayout) -> JointDemos:
     """:class:`JointDemos` from imitation's ``Transitions`` / ``TransitionsWithRew`` (rules in the module doc).
 
     :param transitions: rows in time order with ``obs``, ``acts``, ``next_obs``, ``dones``, optional ``infos`` and
         ``rews``
-    :param layout: the agent layout of the joint env
+    :param agent_layout: the agent layout of the joint env
     :raises ValueError: naming the field, for shapes that do not fit the layout or an empty batch
     """
     obs = field_array("transitions.obs", transitions.obs, "float")
@@ -100,14 +101,14 @@ def joint_demos_from_transitions(transitions: Any, layout: AgentLayout) -> Joint
     n = len(obs) if obs.ndim else 0
     if n == 0:
         raise ValueError("transitions.obs has 0 rows: the demonstrations are empty")
-    if obs.ndim != 2 or obs.shape[1] != layout.global_obs_dim:
-        raise ValueError(f"transitions.obs must have shape [N, {layout.global_obs_dim}], got {obs.shape}")
+    if obs.ndim != 2 or obs.shape[1] != agent_layout.global_obs_dim:
+        raise ValueError(f"transitions.obs must have shape [N, {agent_layout.global_obs_dim}], got {obs.shape}")
     if next_obs.shape != obs.shape:
         raise ValueError(f"transitions.next_obs must have the shape of obs {obs.shape}, got {next_obs.shape}")
     dones = field_array("transitions.dones", transitions.dones, "bool")
     if dones.shape != (n,):
         raise ValueError(f"transitions.dones must have shape [{n}], got {dones.shape}")
-    acts = field_array("transitions.acts", transitions.acts, "int" if layout.is_discrete else "float")
+    acts = field_array("transitions.acts", transitions.acts, "int" if agent_layout.is_discrete else "float")
     if acts.ndim == 1:
         acts = acts.reshape(n, -1)
     infos = _info_list(getattr(transitions, "infos", None), n, "transitions.infos")
@@ -123,24 +124,24 @@ def joint_demos_from_transitions(transitions: Any, layout: AgentLayout) -> Joint
         next_obs,
         ends,
         np.concatenate([[0], np.cumsum(ends[:-1])]).astype(np.int64),
-        layout,
+        agent_layout,
         rewards=None if rews is None else np.asarray(rews),
         truncated=truncated,
         action_masks=_masks_from_infos(infos, "transitions.infos"),
     )
 
 
-def joint_demos_from_imitation(demos: Any, layout: AgentLayout) -> JointDemos:
+def joint_demos_from_imitation(demos: Any, agent_layout: AgentLayout) -> JointDemos:
     """:class:`JointDemos` from imitation's demonstration types.
 
     :param demos: ``Transitions`` / ``TransitionsWithRew``, a sequence of ``Trajectory`` / ``TrajectoryWithRew``
         (imitation's or any with ``obs``, ``acts``, ``terminal``), or an iterable (a generator) of them, read once
-    :param layout: the agent layout of the joint env
+    :param agent_layout: the agent layout of the joint env
     :raises TypeError: for anything else
     :raises ValueError: naming the field, for malformed content
     """
     if is_transitions_like(demos):
-        return joint_demos_from_transitions(demos, layout)
+        return joint_demos_from_transitions(demos, agent_layout)
     if isinstance(demos, (str, bytes, Mapping, np.ndarray)) or not isinstance(demos, Iterable):
         raise TypeError(
             "expected imitation Transitions or an iterable of imitation-style trajectories (obs, acts, terminal), "
@@ -154,7 +155,7 @@ def joint_demos_from_imitation(demos: Any, layout: AgentLayout) -> JointDemos:
         raise TypeError(
             f"trajectories[{bad[0]}] is a {type(items[bad[0]]).__name__}, not a trajectory (with obs, acts, terminal)"
         )
-    return JointDemos.from_trajectories(items, layout)
+    return JointDemos.from_trajectories(items, agent_layout)
 
 
 # ---------------------------------------------------------------------- out of JointDemos
@@ -261,7 +262,7 @@ class RolloutInfoVecWrapper(VecEnvWrapper):
 def rollout_joint_demos(
     policy: Any,
     venv: VecEnv,
-    layout: AgentLayout,
+    agent_layout: AgentLayout,
     min_episodes: int | None = None,
     min_timesteps: int | None = None,
     seed: int | None = None,
@@ -272,7 +273,7 @@ def rollout_joint_demos(
 
     :param policy: anything with SB3's ``predict`` (see :func:`as_imitation_policy`)
     :param venv: the joint VecEnv (not wrapped in :class:`RolloutInfoVecWrapper`: its own obs are the raw ones)
-    :param layout: the agent layout
+    :param agent_layout: the agent layout
     :param min_episodes: imitation's ``make_sample_until(min_episodes=...)``
     :param min_timesteps: imitation's ``make_sample_until(min_timesteps=...)``
     :param seed: seeds imitation's shuffling of the episodes
@@ -290,7 +291,7 @@ def rollout_joint_demos(
         exclude_infos=False,
         verbose=False,
     )
-    return joint_demos_from_imitation(trajectories, layout)
+    return joint_demos_from_imitation(trajectories, agent_layout)
 
 
 # ---------------------------------------------------------------------- the learned reward as a RewardNet
@@ -301,9 +302,9 @@ def _reward_net_base() -> type:
     return RewardNet
 
 
-def _one_hot_to_indices(action: th.Tensor, layout: AgentLayout) -> th.Tensor:
+def _one_hot_to_indices(action: th.Tensor, agent_layout: AgentLayout) -> th.Tensor:
     """Joint action indices ``[B, n_agents]`` from one-hot blocks ``[B, sum_i n_i]`` (imitation's preprocessing)."""
-    blocks = th.split(action, list(layout.action_dims), dim=-1)
+    blocks = th.split(action, list(agent_layout.action_dims), dim=-1)
     return th.stack([block.argmax(dim=-1) for block in blocks], dim=-1)
 
 
@@ -319,7 +320,7 @@ def make_imitation_reward_net(reward_net: Any, shaped: bool = False) -> Any:
     :param shaped: expose ``f`` instead of ``g``
     """
     net = getattr(reward_net, "reward_net", reward_net)
-    if not (hasattr(net, "base") and hasattr(net, "potential") and isinstance(getattr(net, "layout", None), AgentLayout)):
+    if not (hasattr(net, "base") and hasattr(net, "potential") and isinstance(getattr(net, "agent_layout", None), AgentLayout)):
         raise TypeError(f"reward_net must be a DecAIRL trainer or a ShapedRewardNet, got {type(reward_net).__name__}")
     return _imitation_reward_net_class()(net, shaped=shaped)
 
@@ -340,20 +341,22 @@ def _imitation_reward_net_class() -> type:
         :param shaped: expose ``f`` (``True``) or ``g`` (``False``)
         """
 
+        layout = renamed_attribute("layout", "agent_layout")
+
         def __init__(self, reward_net: Any, shaped: bool = False) -> None:
-            layout: AgentLayout = reward_net.layout
-            super().__init__(layout.observation_space, layout.action_space, normalize_images=False)
+            agent_layout: AgentLayout = reward_net.agent_layout
+            super().__init__(agent_layout.observation_space, agent_layout.action_space, normalize_images=False)
             self.net = reward_net
-            self.layout = layout
+            self.agent_layout = agent_layout
             self.shaped = bool(shaped)
 
         def _actions(self, action: th.Tensor) -> th.Tensor:
-            if not self.layout.is_discrete:
+            if not self.agent_layout.is_discrete:
                 return action.float()
-            width = int(sum(self.layout.action_dims))
-            if action.dim() == 2 and action.shape[1] == width and width != self.layout.n_agents:
-                return _one_hot_to_indices(action, self.layout)
-            return action.long().reshape(action.shape[0], self.layout.n_agents)
+            width = int(sum(self.agent_layout.action_dims))
+            if action.dim() == 2 and action.shape[1] == width and width != self.agent_layout.n_agents:
+                return _one_hot_to_indices(action, self.agent_layout)
+            return action.long().reshape(action.shape[0], self.agent_layout.n_agents)
 
         def forward(self, state: th.Tensor, action: th.Tensor, next_state: th.Tensor, done: th.Tensor) -> th.Tensor:
             """``g(s, a)`` (or ``f``) of shape ``[B]``; in training mode the net's input normalization is updated,
@@ -376,7 +379,7 @@ def _imitation_reward_net_class() -> type:
             """Tensors on the net's device: raw float observations, joint actions as given (integer indices for
             Discrete agents, not one-hot), ``done`` as float."""
             device = self.device
-            act_dtype = th.long if self.layout.is_discrete else th.float32
+            act_dtype = th.long if self.agent_layout.is_discrete else th.float32
             state_th = th.as_tensor(np.asarray(state), dtype=th.float32, device=device)
             next_th = th.as_tensor(np.asarray(next_state), dtype=th.float32, device=device)
             if state_th.shape != next_th.shape:
@@ -406,9 +409,9 @@ def reward_fn_of(reward_net: Any, shaped: bool = False, entropy_bonus: bool = Fa
         ``RewardVecEnvWrapper``)
     """
     net = getattr(reward_net, "reward_net", reward_net)
-    if not (hasattr(net, "base") and isinstance(getattr(net, "layout", None), AgentLayout)):
+    if not (hasattr(net, "base") and isinstance(getattr(net, "agent_layout", None), AgentLayout)):
         raise TypeError(f"reward_net must be a DecAIRL trainer or a ShapedRewardNet, got {type(reward_net).__name__}")
-    layout: AgentLayout = net.layout
+    agent_layout: AgentLayout = net.agent_layout
 
     def reward_fn(
         obs: np.ndarray,
@@ -419,7 +422,7 @@ def reward_fn_of(reward_net: Any, shaped: bool = False, entropy_bonus: bool = Fa
         agent_log_probs: np.ndarray | None = None,
     ) -> np.ndarray:
         device = next(net.parameters()).device
-        act_dtype = th.long if layout.is_discrete else th.float32
+        act_dtype = th.long if agent_layout.is_discrete else th.float32
         obs_t = th.as_tensor(np.asarray(obs), dtype=th.float32, device=device)
         acts_t = th.as_tensor(np.asarray(acts), dtype=act_dtype, device=device).reshape(len(obs_t), -1)
         was_training = net.training

@@ -211,15 +211,17 @@ def register_batched_vec_env(env_id: str, factory: Callable[..., VecEnv]) -> Non
 def agent_layout_of(obj: Any) -> AgentLayout:
     """The :class:`AgentLayout` of an env, a ``VecEnv``, or anything that carries one (a policy, a model).
 
-    Looked up, in order: ``obj.agent_layout`` (or ``obj.layout``); for a ``VecEnv`` its first env's ``agent_layout`` (through
+    Looked up, in order: ``obj.agent_layout`` (or ``obj.agent_layout``); for a ``VecEnv`` its first env's ``agent_layout`` (through
     wrappers); for a gymnasium env its wrapped ``agent_layout``; for a PettingZoo ``ParallelEnv`` the layout of
     its spaces; for a model, its ``policy.agent_layout``. This is the only place that knows where layouts live.
 
     :raises ValueError: when ``obj`` has no layout (wrap a PettingZoo ParallelEnv in :class:`JointEnv`)
     """
-    candidates = [getattr(obj, "agent_layout", None), getattr(obj, "layout", None),
-                  getattr(getattr(obj, "policy", None), "agent_layout", None)]
-    for found in candidates:
+    # lazily: an object of this package that still answers to ``layout`` (the earlier name) warns when it is read
+    candidates = (lambda: getattr(obj, "agent_layout", None), lambda: getattr(obj, "layout", None),
+                  lambda: getattr(getattr(obj, "policy", None), "agent_layout", None))
+    for candidate in candidates:
+        found = candidate()
         if isinstance(found, AgentLayout):
             return found
     found = None
@@ -298,13 +300,13 @@ def action_mask_rule(env: Any) -> Callable[[np.ndarray], np.ndarray] | None:
     return env_rule(env, "action_mask_rule")
 
 
-def vec_env_mask_getter(env: VecEnv, layout: AgentLayout) -> Callable[[], np.ndarray] | None:
+def vec_env_mask_getter(env: VecEnv, agent_layout: AgentLayout) -> Callable[[], np.ndarray] | None:
     """How to read the joint action masks of all envs of ``env`` (``[n_envs, sum_i n_i]`` bool), or ``None``.
 
     A VecEnv's own ``action_masks()`` method first (a batched env), else the envs' ``action_masks`` as
     sb3-contrib's ``get_action_masks`` reads them. Box agents have no masks.
     """
-    if not layout.is_discrete:
+    if not agent_layout.is_discrete:
         return None
     direct = getattr(env, "action_masks", None)
     if callable(direct):

@@ -31,7 +31,7 @@ def airl_generator_reward(kind: str, f: th.Tensor, log_pi: th.Tensor) -> th.Tens
 
 
 def reward_net_inputs(
-    layout: AgentLayout,
+    agent_layout: AgentLayout,
     device: th.device | str,
     obs: np.ndarray,
     acts: np.ndarray,
@@ -41,10 +41,10 @@ def reward_net_inputs(
     """A batch of transitions as the reward nets take it: float states and terminated flags, and the joint actions as
     integers for Discrete agents (one-hot inside the net) or floats for Box agents.
 
-    :param layout: the agent layout (Discrete or Box agents)
+    :param agent_layout: the agent layout (Discrete or Box agents)
     :param device: torch device of the tensors
     """
-    act_dtype = th.long if layout.is_discrete else th.float32
+    act_dtype = th.long if agent_layout.is_discrete else th.float32
     return (
         th.as_tensor(np.asarray(obs), dtype=th.float32, device=device),
         th.as_tensor(np.asarray(acts), dtype=act_dtype, device=device),
@@ -91,44 +91,44 @@ def airl_discriminator_step(
         }
 
 
-def check_state_actions(layout: AgentLayout, obs: Any, acts: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Global observations and joint actions as arrays, checked against ``layout`` (a ``ValueError`` naming ``obs``
+def check_state_actions(agent_layout: AgentLayout, obs: Any, acts: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Global observations and joint actions as arrays, checked against ``agent_layout`` (a ``ValueError`` naming ``obs``
     or ``acts``): shapes ``[B, global_obs_dim]`` / ``[B, joint_action_dim]`` (or one of each), finite numbers,
     integers in each agent's range for Discrete agents (a float such as ``1.7`` or a bool is refused, not truncated).
     """
     obs_arr = field_array("obs", obs, "float")
-    acts_arr = field_array("acts", acts, "int" if layout.is_discrete else "float")
-    if obs_arr.ndim not in (1, 2) or obs_arr.shape[-1:] != (layout.global_obs_dim,):
+    acts_arr = field_array("acts", acts, "int" if agent_layout.is_discrete else "float")
+    if obs_arr.ndim not in (1, 2) or obs_arr.shape[-1:] != (agent_layout.global_obs_dim,):
         raise ValueError(
-            f"obs must have shape [B, {layout.global_obs_dim}] or [{layout.global_obs_dim}] (global state of agents "
-            f"{layout.agents}), got {obs_arr.shape}"
+            f"obs must have shape [B, {agent_layout.global_obs_dim}] or [{agent_layout.global_obs_dim}] (global state of agents "
+            f"{agent_layout.agents}), got {obs_arr.shape}"
         )
-    expected_acts = obs_arr.shape[:-1] + (layout.joint_action_dim,)
+    expected_acts = obs_arr.shape[:-1] + (agent_layout.joint_action_dim,)
     if acts_arr.shape != expected_acts:
         raise ValueError(
-            f"acts must have shape {list(expected_acts)} (one joint action of agents {layout.agents} per "
+            f"acts must have shape {list(expected_acts)} (one joint action of agents {agent_layout.agents} per "
             f"observation), got {acts_arr.shape}"
         )
     check_finite("obs", obs_arr)
     check_finite("acts", acts_arr)
-    if layout.is_discrete:
-        flat = acts_arr.reshape(-1, layout.n_agents)
-        bad = (flat < 0) | (flat >= np.asarray(layout.action_dims))
+    if agent_layout.is_discrete:
+        flat = acts_arr.reshape(-1, agent_layout.n_agents)
+        bad = (flat < 0) | (flat >= np.asarray(agent_layout.action_dims))
         if bad.any():
             row, agent = (int(v) for v in np.argwhere(bad)[0])
             raise ValueError(
-                f"acts of agent {layout.agents[agent]!r} must lie in [0, {layout.action_dims[agent]}), got "
+                f"acts of agent {agent_layout.agents[agent]!r} must lie in [0, {agent_layout.action_dims[agent]}), got "
                 f"{int(flat[row, agent])} in row {row}"
             )
     return obs_arr, acts_arr
 
 
-def learned_reward(reward_net: nn.Module, layout: AgentLayout, device: th.device, obs: Any, acts: Any) -> np.ndarray:
+def learned_reward(reward_net: nn.Module, agent_layout: AgentLayout, device: th.device, obs: Any, acts: Any) -> np.ndarray:
     """``g(s, a)`` of a shaped reward net (its ``base``) for raw global observations and joint actions, checked
     with :func:`check_state_actions` (``[B]``, or a scalar for one state)."""
-    obs_arr, acts_arr = check_state_actions(layout, obs, acts)
+    obs_arr, acts_arr = check_state_actions(agent_layout, obs, acts)
     obs_t = th.as_tensor(obs_arr, dtype=th.float32, device=device)
-    acts_t = th.as_tensor(acts_arr, dtype=th.long if layout.is_discrete else th.float32, device=device)
+    acts_t = th.as_tensor(acts_arr, dtype=th.long if agent_layout.is_discrete else th.float32, device=device)
     single = obs_t.dim() == 1
     if single:
         obs_t, acts_t = obs_t[None], acts_t[None]

@@ -226,27 +226,27 @@ class DecAIRL(DemoTrainer):
             gen_kwargs=gen_kwargs, default_gen_kwargs=DEFAULT_GEN_KWARGS, verbose=verbose,
             tensorboard_log=tensorboard_log, device=device,
         )
-        layout: AgentLayout = gen_algo.policy.agent_layout
+        agent_layout: AgentLayout = gen_algo.policy.agent_layout
         if reward_net is None:
             gamma = float(disc_gamma) if disc_gamma is not None else float(gen_algo.gamma)
             reward_net = self._build_reward_net(
-                layout,
+                agent_layout,
                 hid_sizes=reward_hid_sizes,
                 potential_hid_sizes=potential_hid_sizes,
                 activation=reward_activation,
                 gamma=gamma,
             )
         self._check_reward_net(reward_net)
-        if reward_net.layout != layout:
-            raise ValueError(f"reward_net layout {reward_net.layout} differs from the env layout {layout}")
+        if reward_net.agent_layout != agent_layout:
+            raise ValueError(f"reward_net layout {reward_net.agent_layout} differs from the env layout {agent_layout}")
         self.reward_net = reward_net.to(gen_algo.device if device == "auto" else device)
         self.disc_optimizer = th.optim.Adam(self.reward_net.parameters(), lr=self.disc_lr)
-        self._attach(gen_algo, layout, demos, device, action_mask_fn)
+        self._attach(gen_algo, agent_layout, demos, device, action_mask_fn)
 
     @classmethod
-    def _build_reward_net(cls, layout: AgentLayout, **config: Any) -> nn.Module:
+    def _build_reward_net(cls, agent_layout: AgentLayout, **config: Any) -> nn.Module:
         """The discriminator's reward net from its configuration (:meth:`ShapedRewardNet.config`'s keys)."""
-        return build_reward_net(layout, **config)
+        return build_reward_net(agent_layout, **config)
 
     def _check_reward_net(self, reward_net: Any) -> None:
         if not isinstance(reward_net, ShapedRewardNet):
@@ -300,7 +300,7 @@ class DecAIRL(DemoTrainer):
         if terminated is None:
             terminated = dones
         # the reward net judges the true states; log pi is the policy's on what it perceived
-        gen = reward_net_inputs(self.layout, self.device, self._true_states(obs), acts, self._true_states(next_obs), terminated)
+        gen = reward_net_inputs(self.agent_layout, self.device, self._true_states(obs), acts, self._true_states(next_obs), terminated)
         if self.action_mask_fn is not None or agent_log_probs is None:
             seen = gen[0] if self._env_state_rule is None else th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
             gen_log_pi = self._log_policy(seen, gen[1], self._generator_masks(obs, action_masks))
@@ -351,7 +351,7 @@ class DecAIRL(DemoTrainer):
             draws.append((gen_idx, rows[self._rng.choice(len(rows), size=n, replace=n > len(rows))]))
         demos = self.demos
         all_idx = np.concatenate([idx for _, idx in draws])
-        expert = reward_net_inputs(self.layout, self.device, demos.obs[all_idx], demos.acts[all_idx], demos.next_obs[all_idx], demos.terminals[all_idx])
+        expert = reward_net_inputs(self.agent_layout, self.device, demos.obs[all_idx], demos.acts[all_idx], demos.next_obs[all_idx], demos.terminals[all_idx])
         masks = None if self._expert_masks is None else self._expert_masks[all_idx]
         expert_log_pi = self._log_policy(expert[0], expert[1], masks)
         for step, (gen_idx, _) in enumerate(draws):
@@ -388,7 +388,7 @@ class DecAIRL(DemoTrainer):
             agents (a float such as ``1.7`` or a bool is refused, not truncated), finite numbers for Box agents
         :raises ValueError: naming ``obs`` or ``acts``, for a wrong dtype, shape, range or a NaN
         """
-        return learned_reward(self.reward_net, self.layout, self.device, obs, acts)
+        return learned_reward(self.reward_net, self.agent_layout, self.device, obs, acts)
 
     def imitation_reward_net(self, shaped: bool = False) -> Any:
         """The learned reward as an imitation ``RewardNet`` (needs imitation), e.g. for ``RewardVecEnvWrapper``:
@@ -421,7 +421,7 @@ class DecAIRL(DemoTrainer):
             "actor_warmup_steps": self.actor_warmup_steps,
             "warmup_learning_rate": self.warmup_learning_rate,
             "reward_net": self.reward_net.config(),
-            "layout": self.layout.to_dict(),
+            "layout": self.agent_layout.to_dict(),
         }
 
     def _file_contents(self) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -536,10 +536,10 @@ class DecAIRL(DemoTrainer):
         action_mask_fn: Callable[[np.ndarray], np.ndarray] | None,
     ) -> DecAIRL:
         """The trainer around a loaded generator, with the reward net and discriminator optimizer of ``nets``."""
-        layout = AgentLayout.from_dict(config["layout"])
+        agent_layout = AgentLayout.from_dict(config["layout"])
         reward_cfg = config["reward_net"]
         reward_net = cls._build_reward_net(
-            layout,
+            agent_layout,
             hid_sizes=reward_cfg["hid_sizes"],
             potential_hid_sizes=reward_cfg["potential_hid_sizes"],
             activation=reward_cfg["activation"],

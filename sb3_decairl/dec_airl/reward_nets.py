@@ -16,6 +16,7 @@ import torch as th
 from torch import nn
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.deprecation import renamed_attribute
 
 #: Hidden sizes of ``g`` and ``h`` by default: the paper's onion-sorting size (it used 256x2 for feeding, as
 #: ``zoo_configs/dec_airl.yml`` does). One default for :class:`StateActionRewardNet`, :func:`build_reward_net`
@@ -102,35 +103,37 @@ class RunningNorm(nn.Module):
 class StateActionRewardNet(nn.Module):
     """The learned common reward ``g(s, a)``: an MLP on the global state and the joint action.
 
-    :param layout: the agent layout (global obs width, action kinds)
+    :param agent_layout: the agent layout (global obs width, action kinds)
     :param hid_sizes: hidden layer sizes
     :param activation: activation class or name (``"relu"``, ``"tanh"``, ...)
     :param normalize_input: normalize the global state with running statistics
     """
 
+    layout = renamed_attribute("layout", "agent_layout")
+
     def __init__(
         self,
-        layout: AgentLayout,
+        agent_layout: AgentLayout,
         hid_sizes: Sequence[int] = DEFAULT_REWARD_HID_SIZES,
         activation: str | type[nn.Module] = nn.ReLU,
         normalize_input: bool = True,
     ) -> None:
         super().__init__()
-        self.layout = layout
+        self.agent_layout = agent_layout
         self.hid_sizes = tuple(int(h) for h in hid_sizes)
         self.activation = resolve_activation(activation)
         self.normalize_input = normalize_input
-        self.obs_norm: nn.Module = RunningNorm(layout.global_obs_dim) if normalize_input else nn.Identity()
-        self.mlp = build_mlp(layout.global_obs_dim + layout.one_hot_action_dim, self.hid_sizes, self.activation)
+        self.obs_norm: nn.Module = RunningNorm(agent_layout.global_obs_dim) if normalize_input else nn.Identity()
+        self.mlp = build_mlp(agent_layout.global_obs_dim + agent_layout.one_hot_action_dim, self.hid_sizes, self.activation)
 
     def forward(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
         """``g(s, a)`` of shape ``[batch]`` from raw global obs ``[batch, obs_dim]`` and joint actions."""
-        self.layout.check_obs(obs, "obs")
-        self.layout.check_actions(acts, "acts")
+        self.agent_layout.check_obs(obs, "obs")
+        self.agent_layout.check_actions(acts, "acts")
         obs = obs.float()
         if self.training and isinstance(self.obs_norm, RunningNorm):
             self.obs_norm.update_stats(obs)
-        x = th.cat([self.obs_norm(obs), self.layout.one_hot_actions(acts)], dim=-1)
+        x = th.cat([self.obs_norm(obs), self.agent_layout.one_hot_actions(acts)], dim=-1)
         return self.mlp(x).squeeze(-1)
 
 
@@ -182,12 +185,14 @@ class ShapedRewardNet(nn.Module):
         self.gamma = float(gamma)
         self.potential_hid_sizes = tuple(potential_hid_sizes if potential_hid_sizes is not None else base.hid_sizes)
         act = resolve_activation(activation) if activation is not None else base.activation
-        self.potential = PotentialNet(base.layout.global_obs_dim, self.potential_hid_sizes, act, base.normalize_input)
+        self.potential = PotentialNet(base.agent_layout.global_obs_dim, self.potential_hid_sizes, act, base.normalize_input)
 
     @property
-    def layout(self) -> AgentLayout:
+    def agent_layout(self) -> AgentLayout:
         """The agent layout of the base net."""
-        return self.base.layout
+        return self.base.agent_layout
+
+    layout = renamed_attribute("layout", "agent_layout")
 
     def forward(self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor, terminated: th.Tensor) -> th.Tensor:
         """``f`` of shape ``[batch]``; ``terminated`` flags (not time-limit ends) zero the next state's potential."""
@@ -220,7 +225,7 @@ class ShapedRewardNet(nn.Module):
 
 
 def build_reward_net(
-    layout: AgentLayout,
+    agent_layout: AgentLayout,
     hid_sizes: Sequence[int] = DEFAULT_REWARD_HID_SIZES,
     potential_hid_sizes: Sequence[int] | None = None,
     activation: str | type[nn.Module] = "relu",
@@ -228,5 +233,5 @@ def build_reward_net(
     gamma: float = 0.99,
 ) -> ShapedRewardNet:
     """A :class:`ShapedRewardNet` around a new :class:`StateActionRewardNet`."""
-    base = StateActionRewardNet(layout, hid_sizes=hid_sizes, activation=activation, normalize_input=normalize_input)
+    base = StateActionRewardNet(agent_layout, hid_sizes=hid_sizes, activation=activation, normalize_input=normalize_input)
     return ShapedRewardNet(base, gamma=gamma, potential_hid_sizes=potential_hid_sizes)

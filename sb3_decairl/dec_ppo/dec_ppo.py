@@ -212,30 +212,30 @@ class DecPPO(PPO):
             raise ValueError(f"{error}; or give policy_kwargs['agent_layout']") from error
 
     def _setup_model(self) -> None:
-        layout = self.policy_kwargs.get("agent_layout")
-        if layout is None:
-            layout = self._layout_from_env()
-        elif isinstance(layout, dict):
-            layout = AgentLayout.from_dict(layout)
-        if not isinstance(layout, AgentLayout):
-            raise TypeError(f"agent_layout must be an AgentLayout, got {type(layout).__name__}")
+        agent_layout = self.policy_kwargs.get("agent_layout")
+        if agent_layout is None:
+            agent_layout = self._layout_from_env()
+        elif isinstance(agent_layout, dict):
+            agent_layout = AgentLayout.from_dict(agent_layout)
+        if not isinstance(agent_layout, AgentLayout):
+            raise TypeError(f"agent_layout must be an AgentLayout, got {type(agent_layout).__name__}")
         if self.env is not None:
             try:
                 env_layout = agent_layout_of(self.env)
             except ValueError:
                 env_layout = None
-            diff = None if env_layout is None else env_layout.difference(layout)
+            diff = None if env_layout is None else env_layout.difference(agent_layout)
             if diff is not None:
                 raise ValueError(
                     f"policy_kwargs['agent_layout'] does not match the env's agent layout: it has {diff}; leave it out "
                     "to take the env's"
                 )
-        self.policy_kwargs = {**self.policy_kwargs, "agent_layout": layout}
+        self.policy_kwargs = {**self.policy_kwargs, "agent_layout": agent_layout}
         if self.rollout_buffer_class is None:
             self.rollout_buffer_class = DecRolloutBuffer
         elif not issubclass(self.rollout_buffer_class, DecRolloutBuffer):
             raise TypeError(f"rollout_buffer_class must subclass DecRolloutBuffer, got {self.rollout_buffer_class.__name__}")
-        self.rollout_buffer_kwargs = {**self.rollout_buffer_kwargs, "agent_layout": layout}
+        self.rollout_buffer_kwargs = {**self.rollout_buffer_kwargs, "agent_layout": agent_layout}
         super()._setup_model()
         if not isinstance(self.policy, DecActorCriticPolicy):
             raise TypeError(f"DecPPO needs a DecActorCriticPolicy, got {type(self.policy).__name__}")

@@ -288,17 +288,17 @@ class DecActorCriticPolicy(ActorCriticPolicy):
 
     def _make_groups(self) -> None:
         """Assign each agent to an actor group (its own, or one shared with agents of equal spaces)."""
-        layout = self._layout
+        agent_layout = self._layout
         self.agent_groups: list[int] = []
         self.agent_group_positions: list[int] = []
         group_members: list[list[int]] = []
-        for i in range(layout.n_agents):
+        for i in range(agent_layout.n_agents):
             found = None
             if self.share_parameters:
                 for g, members in enumerate(group_members):
                     j = members[0]
-                    same_obs = self.actor_obs == "global" or layout.obs_dims[i] == layout.obs_dims[j]
-                    if same_obs and _same_action_space(layout.action_spaces[i], layout.action_spaces[j]):
+                    same_obs = self.actor_obs == "global" or agent_layout.obs_dims[i] == agent_layout.obs_dims[j]
+                    if same_obs and _same_action_space(agent_layout.action_spaces[i], agent_layout.action_spaces[j]):
                         found = g
                         break
             if found is None:
@@ -615,15 +615,15 @@ class DecActorCriticPolicy(ActorCriticPolicy):
         return local
 
 
-def _can_group(layout: AgentLayout, actor_obs: str, share_parameters: bool) -> bool:
+def _can_group(agent_layout: AgentLayout, actor_obs: str, share_parameters: bool) -> bool:
     """Whether all actors can run as one grouped pass (see ``group_actors``)."""
     return (
-        layout.n_agents > 1
-        and layout.is_discrete
+        agent_layout.n_agents > 1
+        and agent_layout.is_discrete
         and actor_obs == "local"
         and not share_parameters
-        and len(set(layout.obs_dims)) == 1
-        and all(_same_action_space(space, layout.action_spaces[0]) for space in layout.action_spaces)
+        and len(set(agent_layout.obs_dims)) == 1
+        and all(_same_action_space(space, agent_layout.action_spaces[0]) for space in agent_layout.action_spaces)
     )
 
 
@@ -653,16 +653,16 @@ def _stack_per_agent_weights(state_dict: Any, n_agents: int) -> Any:
     return out
 
 
-def _check_spaces(layout: AgentLayout, observation_space: spaces.Space, action_space: spaces.Space) -> None:
-    if not isinstance(observation_space, spaces.Box) or observation_space.shape != (layout.global_obs_dim,):
+def _check_spaces(agent_layout: AgentLayout, observation_space: spaces.Space, action_space: spaces.Space) -> None:
+    if not isinstance(observation_space, spaces.Box) or observation_space.shape != (agent_layout.global_obs_dim,):
         raise ValueError(
-            f"observation space must be a flat Box of shape ({layout.global_obs_dim},) for {layout}, got {observation_space}"
+            f"observation space must be a flat Box of shape ({agent_layout.global_obs_dim},) for {agent_layout}, got {observation_space}"
         )
-    if layout.is_discrete:
-        ok = isinstance(action_space, spaces.MultiDiscrete) and list(action_space.nvec) == layout.action_dims
-        expected = f"MultiDiscrete({layout.action_dims})"
+    if agent_layout.is_discrete:
+        ok = isinstance(action_space, spaces.MultiDiscrete) and list(action_space.nvec) == agent_layout.action_dims
+        expected = f"MultiDiscrete({agent_layout.action_dims})"
     else:
-        ok = isinstance(action_space, spaces.Box) and action_space.shape == (layout.joint_action_dim,)
-        expected = f"Box of shape ({layout.joint_action_dim},)"
+        ok = isinstance(action_space, spaces.Box) and action_space.shape == (agent_layout.joint_action_dim,)
+        expected = f"Box of shape ({agent_layout.joint_action_dim},)"
     if not ok:
-        raise ValueError(f"joint action space must be {expected} for {layout}, got {action_space}")
+        raise ValueError(f"joint action space must be {expected} for {agent_layout}, got {action_space}")

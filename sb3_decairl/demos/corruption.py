@@ -48,23 +48,23 @@ def corrupt_demos(
     for name, frac in (("state_frac", state_frac), ("action_frac", action_frac)):
         if not 0.0 <= frac <= 1.0:
             raise ValueError(f"{name} must be in [0, 1], got {frac}")
-    layout = demos.layout
+    agent_layout = demos.agent_layout
     blocks = dict(onehot_blocks or {})
     for agent, sizes in blocks.items():
-        i = layout.index(agent)
-        if sum(sizes) != layout.obs_dims[i] or any(int(s) < 1 for s in sizes):
+        i = agent_layout.index(agent)
+        if sum(sizes) != agent_layout.obs_dims[i] or any(int(s) < 1 for s in sizes):
             raise ValueError(
                 f"onehot_blocks[{agent!r}] = {list(sizes)} must be positive sizes summing to the agent's "
-                f"observation size {layout.obs_dims[i]}"
+                f"observation size {agent_layout.obs_dims[i]}"
             )
     rng = np.random.default_rng(seed)
     n = len(demos)
     obs, next_obs, acts = demos.obs.copy(), demos.next_obs.copy(), demos.acts.copy()
     state_rows = np.sort(rng.choice(n, size=int(round(state_frac * n)), replace=False))
     for row in state_rows:
-        agent_i = int(rng.integers(layout.n_agents))
-        agent = layout.agents[agent_i]
-        sl = layout.obs_slices[agent_i]
+        agent_i = int(rng.integers(agent_layout.n_agents))
+        agent = agent_layout.agents[agent_i]
+        sl = agent_layout.obs_slices[agent_i]
         local = obs[row, sl].copy()
         sizes = [int(s) for s in blocks.get(agent, [])]
         multi = [b for b, s in enumerate(sizes) if s > 1]
@@ -76,30 +76,30 @@ def corrupt_demos(
             local[start : start + sizes[b]] = 0.0
             local[start + others[int(rng.integers(len(others)))]] = 1.0
         else:
-            space = layout.obs_spaces[agent_i]
+            space = agent_layout.obs_spaces[agent_i]
             local = np.clip(local + rng.normal(0.0, state_noise_std, size=local.shape), space.low, space.high)
         original = obs[row].copy()
         obs[row, sl] = local
         if row > 0 and demos.episode_index[row - 1] == demos.episode_index[row] and np.array_equal(next_obs[row - 1], original):
             next_obs[row - 1] = obs[row]
-    discrete_agents = [i for i, d in enumerate(layout.action_dims) if not layout.is_discrete or d > 1]
+    discrete_agents = [i for i, d in enumerate(agent_layout.action_dims) if not agent_layout.is_discrete or d > 1]
     n_act = int(round(action_frac * n))
     if n_act and not discrete_agents:
         raise ValueError("action corruption needs an agent with at least two Discrete actions")
     action_rows = np.sort(rng.choice(n, size=n_act, replace=False))
     for row in action_rows:
         agent_i = discrete_agents[int(rng.integers(len(discrete_agents)))]
-        if layout.is_discrete:
+        if agent_layout.is_discrete:
             current = int(acts[row, agent_i])
-            others = [a for a in range(layout.action_dims[agent_i]) if a != current]
+            others = [a for a in range(agent_layout.action_dims[agent_i]) if a != current]
             acts[row, agent_i] = others[int(rng.integers(len(others)))]
         else:
-            sl = layout.action_slices[agent_i]
-            space = layout.action_spaces[agent_i]
+            sl = agent_layout.action_slices[agent_i]
+            space = agent_layout.action_spaces[agent_i]
             noisy = acts[row, sl] + rng.normal(0.0, action_noise_std, size=acts[row, sl].shape)
             acts[row, sl] = np.clip(noisy, space.low, space.high)
     out = type(demos)(
-        obs, acts, next_obs, demos.dones.copy(), demos.episode_index.copy(), layout,
+        obs, acts, next_obs, demos.dones.copy(), demos.episode_index.copy(), agent_layout,
         rewards=None if demos.rewards is None else demos.rewards.copy(),
         truncated=demos.truncated.copy(),
     )

@@ -40,7 +40,7 @@ def save_npz(demos: JointDemos, path: str | os.PathLike[str]) -> None:
     arrays: dict[str, np.ndarray] = {
         "format": np.array(FORMAT_NAME),
         "version": np.array(FORMAT_VERSION, dtype=np.int64),
-        "layout": np.array(json.dumps(demos.layout.to_dict())),
+        "layout": np.array(json.dumps(demos.agent_layout.to_dict())),
         "obs": demos.obs,
         "acts": demos.acts,
         "next_obs": demos.next_obs,
@@ -72,12 +72,12 @@ def _check_metadata_header(name: str, shape: tuple[int, ...], dtype: np.dtype) -
         raise ValueError(f"the field {name} must be a scalar of kind {_SCALAR_KINDS[name]!r}, got shape {shape} dtype {dtype}")
 
 
-def _array_header_check(layout: AgentLayout) -> Any:
-    """A ``read_npz`` header check of the array fields against ``layout`` (before any array is read)."""
-    acts_kinds = "iu" if layout.is_discrete else "iuf"
-    widths = {"obs": layout.global_obs_dim, "next_obs": layout.global_obs_dim, "acts": layout.joint_action_dim}
-    if layout.is_discrete:
-        widths["action_masks"] = int(sum(layout.action_dims))
+def _array_header_check(agent_layout: AgentLayout) -> Any:
+    """A ``read_npz`` header check of the array fields against ``agent_layout`` (before any array is read)."""
+    acts_kinds = "iu" if agent_layout.is_discrete else "iuf"
+    widths = {"obs": agent_layout.global_obs_dim, "next_obs": agent_layout.global_obs_dim, "acts": agent_layout.joint_action_dim}
+    if agent_layout.is_discrete:
+        widths["action_masks"] = int(sum(agent_layout.action_dims))
 
     def check(name: str, shape: tuple[int, ...], dtype: np.dtype) -> None:
         ndim, kinds = _ARRAY_HEADERS[name]
@@ -103,7 +103,7 @@ def _parse_layout(text: str) -> AgentLayout:
     return AgentLayout.from_dict(json.loads(text, parse_constant=refuse_nan))
 
 
-def load_npz(cls: type[JointDemos], path: str | os.PathLike[str], layout: AgentLayout | None = None) -> JointDemos:
+def load_npz(cls: type[JointDemos], path: str | os.PathLike[str], agent_layout: AgentLayout | None = None) -> JointDemos:
     """Read demonstrations written by :meth:`save` and validate them.
 
     The file is checked before it is read (:func:`~sb3_decairl.common.file_reading.read_npz`: a regular file, a zip of
@@ -112,13 +112,13 @@ def load_npz(cls: type[JointDemos], path: str | os.PathLike[str], layout: AgentL
 
     :param cls: the container to build
     :param path: the ``.npz`` file
-    :param layout: when given, the file's layout must equal it
+    :param agent_layout: when given, the file's layout must equal it
     :raises FileNotFoundError: when ``path`` does not exist
     :raises ValueError: naming the file, for a foreign, truncated or malformed file, or invalid content
     """
     path = check_regular_file(path, "demonstrations file")
-    if layout is not None and not isinstance(layout, AgentLayout):
-        raise TypeError(f"layout must be an AgentLayout or None, got {type(layout).__name__}")
+    if agent_layout is not None and not isinstance(agent_layout, AgentLayout):
+        raise TypeError(f"agent_layout must be an AgentLayout or None, got {type(agent_layout).__name__}")
     meta = read_npz(path, ("format", "version", "layout"), "demonstrations file", check=_check_metadata_header)
     missing = [k for k in ("format", "version", "layout") if k not in meta]
     if missing:
@@ -131,8 +131,8 @@ def load_npz(cls: type[JointDemos], path: str | os.PathLike[str], layout: AgentL
         file_layout = _parse_layout(str(meta["layout"]))
     except (ValueError, TypeError, RecursionError) as exc:
         raise ValueError(f"{path!r}: the field layout is not a valid agent layout ({exc})") from exc
-    if layout is not None:
-        diff = layout.difference(file_layout)
+    if agent_layout is not None:
+        diff = agent_layout.difference(file_layout)
         if diff is not None:
             raise ValueError(f"{path!r}: the file's layout does not match the expected layout: it has {diff}")
     content = read_npz(path, tuple(_ARRAY_HEADERS), "demonstrations file", check=_array_header_check(file_layout))
@@ -169,7 +169,7 @@ def _last_info_truncated(infos: Sequence[Any] | None) -> bool:
     return bool(flag)
 
 
-def from_trajectories(cls: type[JointDemos], trajectories: Sequence[Any], layout: AgentLayout) -> JointDemos:
+def from_trajectories(cls: type[JointDemos], trajectories: Sequence[Any], agent_layout: AgentLayout) -> JointDemos:
     """Build demonstrations from imitation-style trajectories (duck typed; imitation is not needed).
 
     Each trajectory has ``obs`` (``T + 1`` global observations), ``acts`` (``T`` joint actions),
@@ -179,8 +179,8 @@ def from_trajectories(cls: type[JointDemos], trajectories: Sequence[Any], layout
     tells a time limit apart). Where every step's info has an ``"action_mask"`` (as
     :meth:`to_trajectories` writes them), they become ``action_masks``.
     """
-    if not isinstance(layout, AgentLayout):
-        raise TypeError(f"layout must be an AgentLayout, got {type(layout).__name__}")
+    if not isinstance(agent_layout, AgentLayout):
+        raise TypeError(f"agent_layout must be an AgentLayout, got {type(agent_layout).__name__}")
     if isinstance(trajectories, (str, bytes, Mapping)) or not isinstance(trajectories, Sequence):
         raise TypeError(f"trajectories must be a sequence of trajectories, got {type(trajectories).__name__}")
     if len(trajectories) == 0:
@@ -194,24 +194,24 @@ def from_trajectories(cls: type[JointDemos], trajectories: Sequence[Any], layout
     obs, acts, next_obs, dones, truncs, ep, rews = [], [], [], [], [], [], []
     has_rews = all(getattr(t, "rews", None) is not None for t in trajectories)
     has_masks = all(_step_masks(t) is not None for t in trajectories)
-    act_kind = "int" if layout.is_discrete else "float"
+    act_kind = "int" if agent_layout.is_discrete else "float"
     for k, traj in enumerate(trajectories):
         t_obs = field_array(f"trajectories[{k}].obs", traj.obs, "float")
         t_acts = field_array(f"trajectories[{k}].acts", traj.acts, act_kind)
         if t_acts.ndim == 0 or t_acts.shape[0] == 0:
             raise ValueError(f"trajectories[{k}].acts is empty: a trajectory needs at least one action")
         n_t = t_acts.shape[0]
-        if t_obs.ndim != 2 or t_obs.shape != (n_t + 1, layout.global_obs_dim):
+        if t_obs.ndim != 2 or t_obs.shape != (n_t + 1, agent_layout.global_obs_dim):
             raise ValueError(
-                f"trajectories[{k}].obs must have shape [T + 1, {layout.global_obs_dim}] = [{n_t + 1}, "
-                f"{layout.global_obs_dim}] for T = {n_t} actions, got {t_obs.shape}"
+                f"trajectories[{k}].obs must have shape [T + 1, {agent_layout.global_obs_dim}] = [{n_t + 1}, "
+                f"{agent_layout.global_obs_dim}] for T = {n_t} actions, got {t_obs.shape}"
             )
-        if t_acts.ndim == 1 and layout.joint_action_dim == 1:
+        if t_acts.ndim == 1 and agent_layout.joint_action_dim == 1:
             t_acts = t_acts[:, None]
-        if t_acts.ndim != 2 or t_acts.shape[1] != layout.joint_action_dim:
+        if t_acts.ndim != 2 or t_acts.shape[1] != agent_layout.joint_action_dim:
             raise ValueError(
-                f"trajectories[{k}].acts must have shape [T, {layout.joint_action_dim}] (joint actions of agents "
-                f"{layout.agents}), got {t_acts.shape}"
+                f"trajectories[{k}].acts must have shape [T, {agent_layout.joint_action_dim}] (joint actions of agents "
+                f"{agent_layout.agents}), got {t_acts.shape}"
             )
         obs.append(t_obs[:-1])
         next_obs.append(t_obs[1:])
@@ -230,7 +230,7 @@ def from_trajectories(cls: type[JointDemos], trajectories: Sequence[Any], layout
             rews.append(r)
     masks = None
     if has_masks:
-        width = int(sum(layout.action_dims)) if layout.is_discrete else None
+        width = int(sum(agent_layout.action_dims)) if agent_layout.is_discrete else None
         parts = []
         for k, traj in enumerate(trajectories):
             m = field_array(f"the action_mask infos of trajectories[{k}]", _step_masks(traj), "bool")
@@ -247,7 +247,7 @@ def from_trajectories(cls: type[JointDemos], trajectories: Sequence[Any], layout
         np.concatenate(next_obs),
         np.concatenate(dones),
         np.concatenate(ep),
-        layout,
+        agent_layout,
         rewards=np.concatenate(rews) if has_rews else None,
         truncated=np.concatenate(truncs),
         action_masks=masks,
@@ -311,7 +311,7 @@ def to_trajectories(demos: JointDemos) -> list[Any]:
 # ---------------------------------------------------------------------- per-agent arrays and CSV
 def from_agent_arrays(
     cls: type[JointDemos],
-    layout: AgentLayout,
+    agent_layout: AgentLayout,
     agent_obs: Mapping[str, np.ndarray],
     agent_acts: Mapping[str, np.ndarray],
     episode_index: np.ndarray | None = None,
@@ -324,7 +324,7 @@ def from_agent_arrays(
     same episode; the final row of each episode is terminal (``dones=True``, ``truncated=False``)
     and its ``next_obs`` is its own ``obs``, since no later state was observed.
 
-    :param layout: the agent layout
+    :param agent_layout: the agent layout
     :param agent_obs: ``{agent: [N, d_i]}`` local states, exactly one entry per agent of the layout
     :param agent_acts: ``{agent: [N]}`` (Discrete, integers) or ``{agent: [N, a_i]}`` (Box)
     :param episode_index: ``[N]`` episode ids (non-decreasing); derived from ``dones`` when not given
@@ -333,30 +333,30 @@ def from_agent_arrays(
         given they must agree
     :param rewards: optional ``[N]``
     """
-    if not isinstance(layout, AgentLayout):
-        raise TypeError(f"layout must be an AgentLayout, got {type(layout).__name__}")
+    if not isinstance(agent_layout, AgentLayout):
+        raise TypeError(f"agent_layout must be an AgentLayout, got {type(agent_layout).__name__}")
     for name, mapping in (("agent_obs", agent_obs), ("agent_acts", agent_acts)):
         if not isinstance(mapping, Mapping):
             raise TypeError(f"{name} must be a dict {{agent: array}}, got {type(mapping).__name__}")
         keys = list(mapping.keys())
-        missing = [a for a in layout.agents if a not in mapping]
-        extra = [a for a in keys if a not in layout.agents]
+        missing = [a for a in agent_layout.agents if a not in mapping]
+        extra = [a for a in keys if a not in agent_layout.agents]
         if missing or extra:
             raise ValueError(
-                f"{name} must have one entry per agent {layout.agents}; missing {missing}, unexpected {extra}"
+                f"{name} must have one entry per agent {agent_layout.agents}; missing {missing}, unexpected {extra}"
             )
     obs_parts = []
-    for agent, dim in zip(layout.agents, layout.obs_dims):
+    for agent, dim in zip(agent_layout.agents, agent_layout.obs_dims):
         arr = field_array(f"agent_obs[{agent!r}]", agent_obs[agent], "float")
         if arr.ndim != 2 or arr.shape[1] != dim:
             raise ValueError(f"agent_obs[{agent!r}] must have shape [N, {dim}], got {arr.shape}")
         obs_parts.append(arr)
     n = obs_parts[0].shape[0]
     act_parts = []
-    for agent, dim in zip(layout.agents, layout.action_dims):
+    for agent, dim in zip(agent_layout.agents, agent_layout.action_dims):
         name = f"agent_acts[{agent!r}]"
-        arr = field_array(name, agent_acts[agent], "int" if layout.is_discrete else "float")
-        if layout.is_discrete:
+        arr = field_array(name, agent_acts[agent], "int" if agent_layout.is_discrete else "float")
+        if agent_layout.is_discrete:
             if arr.ndim == 2 and arr.shape[1] == 1:
                 arr = arr[:, 0]
             if arr.ndim != 1:
@@ -365,10 +365,10 @@ def from_agent_arrays(
         elif arr.ndim != 2 or arr.shape[1] != dim:
             raise ValueError(f"{name} must have shape [N, {dim}], got {arr.shape}")
         act_parts.append(arr)
-    for agent, part in zip(layout.agents, obs_parts):
+    for agent, part in zip(agent_layout.agents, obs_parts):
         if part.shape[0] != n:
-            raise ValueError(f"agent_obs[{agent!r}] has {part.shape[0]} rows, agent_obs[{layout.agents[0]!r}] has {n}")
-    for agent, part in zip(layout.agents, act_parts):
+            raise ValueError(f"agent_obs[{agent!r}] has {part.shape[0]} rows, agent_obs[{agent_layout.agents[0]!r}] has {n}")
+    for agent, part in zip(agent_layout.agents, act_parts):
         if part.shape[0] != n:
             raise ValueError(f"agent_acts[{agent!r}] has {part.shape[0]} rows but agent_obs has {n}")
     if n == 0:
@@ -400,18 +400,18 @@ def from_agent_arrays(
     obs = np.concatenate(obs_parts, axis=1)
     next_obs = obs.copy()
     next_obs[:-1][~ends[:-1]] = obs[1:][~ends[:-1]]
-    return cls(obs, np.concatenate(act_parts, axis=1), next_obs, ends, ep, layout, rewards=rewards)
+    return cls(obs, np.concatenate(act_parts, axis=1), next_obs, ends, ep, agent_layout, rewards=rewards)
 
-def csv_columns(layout: AgentLayout) -> list[str]:
+def csv_columns(agent_layout: AgentLayout) -> list[str]:
     """The column names of the per-agent CSV format (see :meth:`from_agent_csv`)."""
     cols = ["episode"]
-    for agent, dim, adim in zip(layout.agents, layout.obs_dims, layout.action_dims):
+    for agent, dim, adim in zip(agent_layout.agents, agent_layout.obs_dims, agent_layout.action_dims):
         cols += [f"{agent}_obs_{k}" for k in range(dim)]
-        cols += [f"{agent}_act"] if layout.is_discrete else [f"{agent}_act_{j}" for j in range(adim)]
+        cols += [f"{agent}_act"] if agent_layout.is_discrete else [f"{agent}_act_{j}" for j in range(adim)]
     return cols
 
 def from_agent_csv(
-    cls: type[JointDemos], layout: AgentLayout, paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]
+    cls: type[JointDemos], agent_layout: AgentLayout, paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]
 ) -> JointDemos:
     """Read per-agent state/action columns from CSV files.
 
@@ -426,18 +426,18 @@ def from_agent_csv(
     previous file's (ids renumbered 0, 1, ...). Episode structure as in :meth:`from_agent_arrays`
     (the last row of an episode is terminal with ``next_obs = obs``). :meth:`to_agent_csv` writes it.
 
-    :param layout: the agent layout
+    :param agent_layout: the agent layout
     :param paths: one CSV path or a sequence of them
     """
-    if not isinstance(layout, AgentLayout):
-        raise TypeError(f"layout must be an AgentLayout, got {type(layout).__name__}")
+    if not isinstance(agent_layout, AgentLayout):
+        raise TypeError(f"agent_layout must be an AgentLayout, got {type(agent_layout).__name__}")
     if isinstance(paths, (str, os.PathLike)):
         paths = [paths]
     if not isinstance(paths, Sequence):
         raise TypeError(f"paths must be a CSV path or a sequence of them, got {type(paths).__name__}")
     if len(paths) == 0:
         raise ValueError("from_agent_csv needs at least one CSV path")
-    expected = csv_columns(layout)
+    expected = csv_columns(agent_layout)
     all_rows: list[np.ndarray] = []
     all_eps: list[np.ndarray] = []
     rewards: list[np.ndarray] = []
@@ -471,10 +471,10 @@ def from_agent_csv(
     agent_obs: dict[str, np.ndarray] = {}
     agent_acts: dict[str, np.ndarray] = {}
     col = 1
-    for agent, dim, adim in zip(layout.agents, layout.obs_dims, layout.action_dims):
+    for agent, dim, adim in zip(agent_layout.agents, agent_layout.obs_dims, agent_layout.action_dims):
         agent_obs[agent] = table[:, col : col + dim]
         col += dim
-        if layout.is_discrete:
+        if agent_layout.is_discrete:
             agent_acts[agent] = _integer_column(table[:, col], f"{path!r}: the column {agent}_act")
             col += 1
         else:
@@ -483,7 +483,7 @@ def from_agent_csv(
     try:
         return from_agent_arrays(
             cls,
-            layout,
+            agent_layout,
             agent_obs,
             agent_acts,
             episode_index=np.concatenate(all_eps),
@@ -538,10 +538,10 @@ def to_agent_csv(demos: JointDemos, path: str | os.PathLike[str]) -> None:
     ``next_obs`` and ``truncated`` are not stored: the reader rebuilds them from the row order.
     Floats are written with ``repr``, so float32 values read back exactly.
     """
-    layout = demos.layout
-    header = csv_columns(layout) + (["reward"] if demos.rewards is not None else [])
-    obs_parts = layout.split_obs(demos.obs)
-    act_parts = layout.split_actions(demos.acts)
+    agent_layout = demos.agent_layout
+    header = csv_columns(agent_layout) + (["reward"] if demos.rewards is not None else [])
+    obs_parts = agent_layout.split_obs(demos.obs)
+    act_parts = agent_layout.split_actions(demos.acts)
 
     def write(f: Any) -> None:
         writer = csv.writer(f)
@@ -550,7 +550,7 @@ def to_agent_csv(demos: JointDemos, path: str | os.PathLike[str]) -> None:
             row: list[str] = [str(int(demos.episode_index[i]))]
             for o, a in zip(obs_parts, act_parts):
                 row += [repr(float(v)) for v in o[i]]
-                row += [str(int(a[i]))] if layout.is_discrete else [repr(float(v)) for v in a[i]]
+                row += [str(int(a[i]))] if agent_layout.is_discrete else [repr(float(v)) for v in a[i]]
             if demos.rewards is not None:
                 row.append(repr(float(demos.rewards[i])))
             writer.writerow(row)

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.deprecation import renamed_attribute
 from sb3_decairl.common.validation import check_finite, check_in_bounds, field_array
 from sb3_decairl.demos import corruption, formats, recording
 from sb3_decairl.demos.arrays import BOX_BOUND_RTOL, FORMAT_NAME, FORMAT_VERSION, Trajectory, TransitionBatch, episode_ends
@@ -48,7 +49,7 @@ class JointDemos:
     :param next_obs: next global observations ``[N, global_obs_dim]``
     :param dones: the episode ends after this row ``[N]``
     :param episode_index: episode id of each row ``[N]``, non-decreasing
-    :param layout: the agent layout the arrays follow
+    :param agent_layout: the agent layout the arrays follow
     :param rewards: optional env rewards ``[N]``
     :param truncated: optional ``[N]``: the episode ended here without a terminal state (implies
         ``dones``, e.g. a time limit); all ``False`` when not given, i.e. every episode end is terminal (the
@@ -66,17 +67,17 @@ class JointDemos:
         next_obs: np.ndarray,
         dones: np.ndarray,
         episode_index: np.ndarray,
-        layout: AgentLayout,
+        agent_layout: AgentLayout,
         rewards: np.ndarray | None = None,
         truncated: np.ndarray | None = None,
         action_masks: np.ndarray | None = None,
         validate: bool = True,
     ) -> None:
-        if not isinstance(layout, AgentLayout):
-            raise TypeError(f"layout must be an AgentLayout, got {type(layout).__name__}")
-        self.layout = layout
+        if not isinstance(agent_layout, AgentLayout):
+            raise TypeError(f"agent_layout must be an AgentLayout, got {type(agent_layout).__name__}")
+        self.agent_layout = agent_layout
         self.obs = field_array("obs", obs, "float")
-        self.acts = field_array("acts", acts, "int" if layout.is_discrete else "float")
+        self.acts = field_array("acts", acts, "int" if agent_layout.is_discrete else "float")
         self.next_obs = field_array("next_obs", next_obs, "float")
         self.dones = field_array("dones", dones, "bool")
         self.episode_index = field_array("episode_index", episode_index, "int")
@@ -88,15 +89,18 @@ class JointDemos:
         if validate:
             self.validate()
 
+    #: the earlier name of :attr:`agent_layout` (deprecated, read-only)
+    layout = renamed_attribute("layout", "agent_layout")
+
     # ------------------------------------------------------------------ basics
     def __len__(self) -> int:
         return int(self.obs.shape[0])
 
     def __repr__(self) -> str:
-        return f"JointDemos({len(self)} pairs, {self.n_episodes} episodes, {self.layout})"
+        return f"JointDemos({len(self)} pairs, {self.n_episodes} episodes, {self.agent_layout})"
 
     def __eq__(self, other: object) -> bool:
-        if not isinstance(other, JointDemos) or self.layout != other.layout:
+        if not isinstance(other, JointDemos) or self.agent_layout != other.agent_layout:
             return False
         if (self.rewards is None) != (other.rewards is None):
             return False
@@ -123,11 +127,11 @@ class JointDemos:
 
     def agent_obs(self, agent: str | int) -> np.ndarray:
         """One agent's local observations ``[N, d_i]``."""
-        return self.layout.local_obs(self.obs, agent)
+        return self.agent_layout.local_obs(self.obs, agent)
 
     def agent_acts(self, agent: str | int) -> np.ndarray:
         """One agent's actions: ``[N]`` (Discrete) or ``[N, a_i]`` (Box)."""
-        return self.layout.split_actions(self.acts)[self.layout.index(agent)]
+        return self.agent_layout.split_actions(self.acts)[self.agent_layout.index(agent)]
 
     def as_transitions(self) -> dict[str, np.ndarray]:
         """All fields as a dict of numpy arrays (``rewards`` only when present)."""
@@ -153,7 +157,7 @@ class JointDemos:
             self.next_obs[idx],
             self.dones[idx],
             self.episode_index[idx],
-            self.layout,
+            self.agent_layout,
             rewards=None if self.rewards is None else self.rewards[idx],
             truncated=self.truncated[idx],
             action_masks=None if self.action_masks is None else self.action_masks[idx],
@@ -167,25 +171,25 @@ class JointDemos:
 
         :raises ValueError: naming the offending field, with the expected and actual shape or value
         """
-        layout = self.layout
+        agent_layout = self.agent_layout
         n = self.obs.shape[0] if self.obs.ndim >= 1 else 0
         for name, dtype in (("obs", np.float32), ("next_obs", np.float32)):
             arr = getattr(self, name)
             if arr.dtype != dtype:
                 raise ValueError(f"{name} must have dtype {np.dtype(dtype)}, got {arr.dtype}")
-            if arr.ndim != 2 or arr.shape[1] != layout.global_obs_dim:
+            if arr.ndim != 2 or arr.shape[1] != agent_layout.global_obs_dim:
                 raise ValueError(
-                    f"{name} must have shape [N, {layout.global_obs_dim}] (global state of agents {layout.agents} "
-                    f"with local sizes {layout.obs_dims}), got {arr.shape}"
+                    f"{name} must have shape [N, {agent_layout.global_obs_dim}] (global state of agents {agent_layout.agents} "
+                    f"with local sizes {agent_layout.obs_dims}), got {arr.shape}"
                 )
         if n == 0:
             raise ValueError("the demonstrations are empty: obs has 0 rows")
-        acts_dtype = np.int64 if layout.is_discrete else np.float32
+        acts_dtype = np.int64 if agent_layout.is_discrete else np.float32
         if self.acts.dtype != acts_dtype:
             raise ValueError(f"acts must have dtype {np.dtype(acts_dtype)}, got {self.acts.dtype}")
-        if self.acts.ndim != 2 or self.acts.shape[1] != layout.joint_action_dim:
+        if self.acts.ndim != 2 or self.acts.shape[1] != agent_layout.joint_action_dim:
             raise ValueError(
-                f"acts must have shape [N, {layout.joint_action_dim}] (joint action of agents {layout.agents}), "
+                f"acts must have shape [N, {agent_layout.joint_action_dim}] (joint action of agents {agent_layout.agents}), "
                 f"got {self.acts.shape}"
             )
         one_d = [("dones", bool), ("episode_index", np.int64), ("truncated", bool)]
@@ -213,10 +217,10 @@ class JointDemos:
         masks = self.action_masks
         if masks is None:
             return
-        layout = self.layout
-        if not layout.is_discrete:
-            raise ValueError(f"action_masks exist only for Discrete agents; agents {layout.agents} have Box actions")
-        width = int(sum(layout.action_dims))
+        agent_layout = self.agent_layout
+        if not agent_layout.is_discrete:
+            raise ValueError(f"action_masks exist only for Discrete agents; agents {agent_layout.agents} have Box actions")
+        width = int(sum(agent_layout.action_dims))
         if masks.dtype != bool:
             raise ValueError(f"action_masks must have dtype bool, got {masks.dtype}")
         if masks.ndim != 2 or masks.shape != (len(self), width):
@@ -224,26 +228,26 @@ class JointDemos:
                 f"action_masks must have shape [N, {width}] = [{len(self)}, {width}] (agents' masks concatenated), "
                 f"got {masks.shape}"
             )
-        taken = layout.actions_allowed(masks, self.acts)
+        taken = agent_layout.actions_allowed(masks, self.acts)
         if not taken.all():
             row, agent = (int(v) for v in np.argwhere(~taken)[0])
             raise ValueError(
-                f"acts of agent {layout.agents[agent]!r} in row {row} is {int(self.acts[row, agent])}, which "
+                f"acts of agent {agent_layout.agents[agent]!r} in row {row} is {int(self.acts[row, agent])}, which "
                 "action_masks marks invalid"
             )
 
     def _check_obs_range(self) -> None:
         """``obs`` and ``next_obs`` inside each agent's (finite) observation bounds, up to :data:`BOX_BOUND_RTOL`."""
-        layout = self.layout
+        agent_layout = self.agent_layout
         for name in ("obs", "next_obs"):
             arr = getattr(self, name)
-            for agent, space, sl in zip(layout.agents, layout.obs_spaces, layout.obs_slices):
+            for agent, space, sl in zip(agent_layout.agents, agent_layout.obs_spaces, agent_layout.obs_slices):
                 check_in_bounds(name, arr[:, sl], space.low, space.high, BOX_BOUND_RTOL, what=f"of agent {agent!r}")
 
     def _check_action_range(self) -> None:
-        layout = self.layout
-        if layout.is_discrete:
-            for i, (agent, n_act) in enumerate(zip(layout.agents, layout.action_dims)):
+        agent_layout = self.agent_layout
+        if agent_layout.is_discrete:
+            for i, (agent, n_act) in enumerate(zip(agent_layout.agents, agent_layout.action_dims)):
                 col = self.acts[:, i]
                 bad = (col < 0) | (col >= n_act)
                 if bad.any():
@@ -253,7 +257,7 @@ class JointDemos:
                     )
             return
         check_finite("acts", self.acts)
-        for agent, space, sl in zip(layout.agents, layout.action_spaces, layout.action_slices):
+        for agent, space, sl in zip(agent_layout.agents, agent_layout.action_spaces, agent_layout.action_slices):
             check_in_bounds("acts", self.acts[:, sl], space.low, space.high, BOX_BOUND_RTOL, what=f"of agent {agent!r}")
 
     def _check_episodes(self) -> None:
@@ -279,16 +283,16 @@ class JointDemos:
             row = int(np.argmax(bad_trunc))
             raise ValueError(f"truncated is True at row {row} where dones is False; truncated implies dones")
 
-    def check_layout(self, layout: AgentLayout, source: str = "the demonstrations") -> None:
-        """Raise ``ValueError`` unless these demonstrations follow ``layout`` (same agents in the same order, same
+    def check_layout(self, agent_layout: AgentLayout, source: str = "the demonstrations") -> None:
+        """Raise ``ValueError`` unless these demonstrations follow ``agent_layout`` (same agents in the same order, same
         observation and action spaces), then :meth:`validate` them: an object changed after construction (acts
         set out of range, say) is caught here as a loaded file would be.
 
         :param source: what the demonstrations are, for the message (a path, ``"demos"``)
         """
-        if not isinstance(layout, AgentLayout):
-            raise TypeError(f"layout must be an AgentLayout, got {type(layout).__name__}")
-        diff = layout.difference(self.layout)
+        if not isinstance(agent_layout, AgentLayout):
+            raise TypeError(f"agent_layout must be an AgentLayout, got {type(agent_layout).__name__}")
+        diff = agent_layout.difference(self.agent_layout)
         if diff is not None:
             raise ValueError(f"{source} do not match the env's agent layout: they have {diff}")
         try:
@@ -321,14 +325,14 @@ class JointDemos:
         formats.save_npz(self, path)
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str], layout: AgentLayout | None = None) -> JointDemos:
+    def load(cls, path: str | os.PathLike[str], agent_layout: AgentLayout | None = None) -> JointDemos:
         """Read and validate a file written by :meth:`save` (:func:`~sb3_decairl.demos.formats.load_npz`)."""
-        return formats.load_npz(cls, path, layout=layout)
+        return formats.load_npz(cls, path, agent_layout=agent_layout)
 
     @classmethod
-    def from_trajectories(cls, trajectories: Sequence[Any], layout: AgentLayout) -> JointDemos:
+    def from_trajectories(cls, trajectories: Sequence[Any], agent_layout: AgentLayout) -> JointDemos:
         """From imitation-style trajectories (:func:`~sb3_decairl.demos.formats.from_trajectories`)."""
-        return formats.from_trajectories(cls, trajectories, layout)
+        return formats.from_trajectories(cls, trajectories, agent_layout)
 
     def to_trajectories(self) -> list[Any]:
         """One trajectory per episode, imitation's types where installed (:func:`~sb3_decairl.demos.formats.to_trajectories`)."""
@@ -337,7 +341,7 @@ class JointDemos:
     @classmethod
     def from_agent_arrays(
         cls,
-        layout: AgentLayout,
+        agent_layout: AgentLayout,
         agent_obs: Mapping[str, np.ndarray],
         agent_acts: Mapping[str, np.ndarray],
         episode_index: np.ndarray | None = None,
@@ -345,17 +349,17 @@ class JointDemos:
         rewards: np.ndarray | None = None,
     ) -> JointDemos:
         """From per-agent state and action columns (:func:`~sb3_decairl.demos.formats.from_agent_arrays`)."""
-        return formats.from_agent_arrays(cls, layout, agent_obs, agent_acts, episode_index=episode_index, dones=dones, rewards=rewards)
+        return formats.from_agent_arrays(cls, agent_layout, agent_obs, agent_acts, episode_index=episode_index, dones=dones, rewards=rewards)
 
     @staticmethod
-    def csv_columns(layout: AgentLayout) -> list[str]:
+    def csv_columns(agent_layout: AgentLayout) -> list[str]:
         """The column names of the per-agent CSV format (:func:`~sb3_decairl.demos.formats.csv_columns`)."""
-        return formats.csv_columns(layout)
+        return formats.csv_columns(agent_layout)
 
     @classmethod
-    def from_agent_csv(cls, layout: AgentLayout, paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]) -> JointDemos:
+    def from_agent_csv(cls, agent_layout: AgentLayout, paths: str | os.PathLike[str] | Sequence[str | os.PathLike[str]]) -> JointDemos:
         """Read per-agent CSV files (:func:`~sb3_decairl.demos.formats.from_agent_csv`)."""
-        return formats.from_agent_csv(cls, layout, paths)
+        return formats.from_agent_csv(cls, agent_layout, paths)
 
     def to_agent_csv(self, path: str | os.PathLike[str]) -> None:
         """Write the per-agent CSV format, atomically (:func:`~sb3_decairl.demos.formats.to_agent_csv`)."""

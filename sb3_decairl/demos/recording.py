@@ -55,7 +55,7 @@ def record_demos(
     if n_episodes is not None and n_episodes < 1:
         raise ValueError(f"n_episodes must be at least 1, got {n_episodes}")
     vec_env = as_vec_env(env)
-    layout = agent_layout_of(vec_env)
+    agent_layout = agent_layout_of(vec_env)
     policy = as_expert(policy)
     n_envs = vec_env.num_envs
     quota = None if n_episodes is None else np.array([(n_episodes + i) // n_envs for i in range(n_envs)])
@@ -82,12 +82,12 @@ def record_demos(
             return finished_rows + active >= n_pairs
         return False
 
-    get_masks = vec_env_mask_getter(vec_env, layout)
+    get_masks = vec_env_mask_getter(vec_env, agent_layout)
     while not enough():
         masks = get_masks() if get_masks is not None else np.ones((n_envs, 0), dtype=bool)
         actions, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
-        actions = _batched_actions(actions, n_envs, layout)
-        step_actions = actions if layout.is_discrete else actions.astype(np.float32)
+        actions = _batched_actions(actions, n_envs, agent_layout)
+        step_actions = actions if agent_layout.is_discrete else actions.astype(np.float32)
         new_obs, rewards, dones, infos = vec_env.step(step_actions)
         for i in range(n_envs):
             if quota is not None and done_counts[i] >= quota[i]:
@@ -116,11 +116,11 @@ def record_demos(
     episodes = list(finished)
     if n_pairs is not None:
         episodes += [r for i, r in enumerate(running) if r and (quota is None or done_counts[i] < quota[i])]
-    return _from_episode_rows(cls, episodes, layout, n_pairs)
+    return _from_episode_rows(cls, episodes, agent_layout, n_pairs)
 
 
 def _from_episode_rows(
-    cls: type[JointDemos], episodes: list[list[tuple[Any, ...]]], layout: AgentLayout, n_pairs: int | None
+    cls: type[JointDemos], episodes: list[list[tuple[Any, ...]]], agent_layout: AgentLayout, n_pairs: int | None
 ) -> JointDemos:
     rows: list[tuple[Any, ...]] = []
     ep_ids: list[int] = []
@@ -142,7 +142,7 @@ def _from_episode_rows(
         next_obs,
         np.asarray(ends),
         np.asarray(ep_ids, dtype=np.int64),
-        layout,
+        agent_layout,
         rewards=rewards,
         truncated=np.asarray(truncs),
         action_masks=masks if masks.shape[1] > 0 else None,
@@ -172,28 +172,28 @@ def as_expert(policy: Any) -> Any:
     )
 
 
-def _batched_actions(actions: Any, n: int, layout: AgentLayout) -> np.ndarray:
+def _batched_actions(actions: Any, n: int, agent_layout: AgentLayout) -> np.ndarray:
     if isinstance(actions, dict):
-        actions = _joint_from_agents(actions, n, layout)
+        actions = _joint_from_agents(actions, n, agent_layout)
     arr = np.asarray(actions)
     try:
-        return arr.reshape(n, layout.joint_action_dim)
+        return arr.reshape(n, agent_layout.joint_action_dim)
     except ValueError as exc:
         raise ValueError(
             f"policy.predict returned actions of shape {arr.shape}; expected {n} joint actions of size "
-            f"{layout.joint_action_dim} for agents {layout.agents} (the agents' actions side by side in that order, or "
+            f"{agent_layout.joint_action_dim} for agents {agent_layout.agents} (the agents' actions side by side in that order, or "
             f"a dict {{agent: actions}})"
         ) from exc
 
 
-def _joint_from_agents(actions: dict[str, Any], n: int, layout: AgentLayout) -> np.ndarray:
+def _joint_from_agents(actions: dict[str, Any], n: int, agent_layout: AgentLayout) -> np.ndarray:
     """Joint actions ``[n, joint_action_dim]`` from a PettingZoo-style dict of each agent's actions."""
-    missing = [a for a in layout.agents if a not in actions]
+    missing = [a for a in agent_layout.agents if a not in actions]
     if missing:
         raise ValueError(f"the expert's actions have no entry for agents {missing} (keys {sorted(actions)})")
-    widths = [1] * len(layout.agents) if layout.is_discrete else list(layout.action_dims)
+    widths = [1] * len(agent_layout.agents) if agent_layout.is_discrete else list(agent_layout.action_dims)
     parts = []
-    for agent, width in zip(layout.agents, widths):
+    for agent, width in zip(agent_layout.agents, widths):
         value = np.asarray(actions[agent])
         if value.size != n * width:
             raise ValueError(f"the expert's actions of agent {agent!r} have shape {value.shape}; expected {n} actions "

@@ -11,7 +11,7 @@ from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.imitation_interop import joint_demos_from_imitation
 
 
-def as_joint_demos(demos: JointDemos | str | os.PathLike | Iterable[Any] | Any, layout: AgentLayout) -> JointDemos:
+def as_joint_demos(demos: JointDemos | str | os.PathLike | Iterable[Any] | Any, agent_layout: AgentLayout) -> JointDemos:
     """Accept demonstrations as :class:`JointDemos`, a path to a ``.npz``, imitation's ``Transitions`` /
     ``TransitionsWithRew``, or a sequence or iterable (generator) of imitation-style trajectories (``Trajectory`` /
     ``TrajectoryWithRew``); the conversion rules are in :mod:`sb3_decairl.common.imitation_interop`.
@@ -23,14 +23,14 @@ def as_joint_demos(demos: JointDemos | str | os.PathLike | Iterable[Any] | Any, 
     :raises TypeError: for anything that is not demonstrations
     """
     if isinstance(demos, JointDemos):
-        demos.check_layout(layout, source="demos")
+        demos.check_layout(agent_layout, source="demos")
         return demos
     if isinstance(demos, (str, os.PathLike)):
-        return JointDemos.load(demos, layout=layout)
+        return JointDemos.load(demos, agent_layout=agent_layout)
     if isinstance(demos, Sequence) and len(demos) == 0:
         raise TypeError("demos must be non-empty demonstrations, got an empty sequence")
     try:
-        return joint_demos_from_imitation(demos, layout)
+        return joint_demos_from_imitation(demos, agent_layout)
     except TypeError as exc:
         raise TypeError(
             "demos must be JointDemos, a path to a .npz written by JointDemos.save, imitation Transitions, or a "

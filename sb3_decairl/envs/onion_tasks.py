@@ -84,7 +84,7 @@ def onion_static_metrics(
     With ``eps > 0`` each agent sees the states through its perception (the other's prediction mislabelled).
     """
     expert = OnionSortingExpert()
-    layout = _onion_layout()
+    agent_layout = _onion_layout()
     acting: PolicyLike = onion_perceiving_team(policy, eps, seed) if eps > 0 else policy
     out: dict[str, Any] = {}
     sets = {
@@ -93,18 +93,18 @@ def onion_static_metrics(
     }
     for name, states in sets.items():
         masks = onion_action_masks(states)
-        for agent, value in lba(acting, states, layout=layout, expert=expert, action_masks=masks).items():
+        for agent, value in lba(acting, states, agent_layout=agent_layout, expert=expert, action_masks=masks).items():
             out[f"lba_{name}_{agent}"] = value
     if demos is not None:
         masks = onion_action_masks(demos.obs)
-        for agent, value in lba(acting, demos.obs, expert_actions=demos.acts, layout=layout, action_masks=masks).items():
+        for agent, value in lba(acting, demos.obs, expert_actions=demos.acts, agent_layout=agent_layout, action_masks=masks).items():
             out[f"lba_demo_{agent}"] = value
     combos = onion_model.all_joint_combinations()
     out["adverse_combinations"] = adverse_interactions(
-        acting, combos, layout, _is_interaction, action_masks=onion_action_masks(combos)
+        acting, combos, agent_layout, _is_interaction, action_masks=onion_action_masks(combos)
     )
     out["adverse_reachable"] = adverse_interactions(
-        acting, sets["reachable"], layout, _is_interaction, action_masks=onion_action_masks(sets["reachable"])
+        acting, sets["reachable"], agent_layout, _is_interaction, action_masks=onion_action_masks(sets["reachable"])
     )
     return out
 

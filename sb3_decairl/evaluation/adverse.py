@@ -15,19 +15,19 @@ from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.evaluation.predictions import PolicyLike, joint_predict
 
 
-def _noop_per_agent(layout: AgentLayout, noop_action: int | Mapping[str, int]) -> list[int]:
+def _noop_per_agent(agent_layout: AgentLayout, noop_action: int | Mapping[str, int]) -> list[int]:
     if isinstance(noop_action, Mapping):
-        missing = [a for a in layout.agents if a not in noop_action]
+        missing = [a for a in agent_layout.agents if a not in noop_action]
         if missing:
             raise ValueError(f"noop_action has no entry for agents {missing}")
-        return [int(noop_action[a]) for a in layout.agents]
-    return [int(noop_action)] * layout.n_agents
+        return [int(noop_action[a]) for a in agent_layout.agents]
+    return [int(noop_action)] * agent_layout.n_agents
 
 
 def adverse_interaction_mask(
     policy: PolicyLike | Mapping[str, PolicyLike],
     joint_states: np.ndarray,
-    layout: AgentLayout,
+    agent_layout: AgentLayout,
     is_interaction: Callable[[np.ndarray], np.ndarray] | np.ndarray,
     noop_action: int | Mapping[str, int] = 0,
     action_masks: np.ndarray | None = None,
@@ -38,17 +38,17 @@ def adverse_interaction_mask(
 
     See :func:`adverse_interactions` for the parameters. :return: bool ``[B]``
     """
-    if not layout.is_discrete:
+    if not agent_layout.is_discrete:
         raise ValueError("adverse interactions over joint states need Discrete agents (a noop action)")
     states = np.asarray(joint_states, dtype=np.float32)
     if states.ndim != 2:
-        raise ValueError(f"joint_states must have shape [B, {layout.global_obs_dim}], got {states.shape}")
-    layout.check_obs(states, "joint_states")
+        raise ValueError(f"joint_states must have shape [B, {agent_layout.global_obs_dim}], got {states.shape}")
+    agent_layout.check_obs(states, "joint_states")
     flags = np.asarray(is_interaction(states) if callable(is_interaction) else is_interaction)
     if flags.shape != (states.shape[0],):
         raise ValueError(f"is_interaction must give one bool per state, shape [{states.shape[0]}], got {flags.shape}")
-    actions, _ = joint_predict(policy, states, layout, deterministic=deterministic, action_masks=action_masks)
-    noops = np.asarray(_noop_per_agent(layout, noop_action))
+    actions, _ = joint_predict(policy, states, agent_layout, deterministic=deterministic, action_masks=action_masks)
+    noops = np.asarray(_noop_per_agent(agent_layout, noop_action))
     all_act = np.all(actions != noops[None, :], axis=1)
     return flags.astype(bool) & all_act
 
@@ -56,7 +56,7 @@ def adverse_interaction_mask(
 def adverse_interactions(
     policy: PolicyLike | Mapping[str, PolicyLike],
     joint_states: np.ndarray,
-    layout: AgentLayout,
+    agent_layout: AgentLayout,
     is_interaction: Callable[[np.ndarray], np.ndarray] | np.ndarray,
     noop_action: int | Mapping[str, int] = 0,
     action_masks: np.ndarray | None = None,
@@ -68,7 +68,7 @@ def adverse_interactions(
 
     :param policy: the team policy (or ``{agent: policy}``)
     :param joint_states: global observations ``[B, global_obs_dim]``
-    :param layout: the agent layout (Discrete agents)
+    :param agent_layout: the agent layout (Discrete agents)
     :param is_interaction: a callable on the batch of states returning bool ``[B]``, or that array
     :param noop_action: the waiting action, one for all agents or ``{agent: action}``
     :param action_masks: optional joint action masks passed to the policy
@@ -76,7 +76,7 @@ def adverse_interactions(
     """
     return int(
         adverse_interaction_mask(
-            policy, joint_states, layout, is_interaction, noop_action, action_masks, deterministic
+            policy, joint_states, agent_layout, is_interaction, noop_action, action_masks, deterministic
         ).sum()
     )
 

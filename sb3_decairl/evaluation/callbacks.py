@@ -15,6 +15,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.deprecation import renamed_attribute
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.evaluation.behaviour_accuracy import lba
 
@@ -29,18 +30,20 @@ class LBACallback(BaseCallback):
 
     :param obs: global observations to evaluate on (e.g. held-out demonstration states)
     :param expert_actions: the expert's joint actions in those states
-    :param layout: the agent layout
+    :param agent_layout: the agent layout
     :param action_masks: joint action masks of those states (for envs with invalid-action masking)
     :param eval_freq: evaluate before every this many rollouts
     :param target: stop training once every agent's LBA reaches this value (``None``: never stop)
     :param verbose: print each measurement when > 0
     """
 
+    layout = renamed_attribute("layout", "agent_layout")
+
     def __init__(
         self,
         obs: np.ndarray,
         expert_actions: np.ndarray,
-        layout: AgentLayout,
+        agent_layout: AgentLayout,
         action_masks: np.ndarray | None = None,
         eval_freq: int = 1,
         target: float | None = None,
@@ -53,7 +56,7 @@ class LBACallback(BaseCallback):
             raise ValueError(f"obs ({len(obs)} rows) and expert_actions ({len(expert_actions)} rows) differ in length")
         self.obs = np.asarray(obs, dtype=np.float32)
         self.expert_actions = np.asarray(expert_actions)
-        self.layout = layout
+        self.agent_layout = agent_layout
         self.action_masks = None if action_masks is None else np.asarray(action_masks, dtype=bool)
         self.eval_freq = eval_freq
         self.target = target
@@ -85,7 +88,7 @@ class LBACallback(BaseCallback):
     def evaluate(self) -> dict[str, float]:
         """Measure LBA now, log it under ``eval/lba_<agent>`` and append it to :attr:`history`."""
         scores = lba(
-            self.model, self.obs, expert_actions=self.expert_actions, layout=self.layout, action_masks=self.action_masks
+            self.model, self.obs, expert_actions=self.expert_actions, agent_layout=self.agent_layout, action_masks=self.action_masks
         )
         self._updated_since_eval = False
         entry = {"timesteps": int(self.num_timesteps), "wall_time": time.perf_counter() - self._start, **scores}
@@ -100,7 +103,7 @@ class LBACallback(BaseCallback):
     def reached(self, target: float) -> dict[str, Any] | None:
         """The first measurement at which every agent's LBA was at least ``target``, if any."""
         for entry in self.history:
-            if all(entry[a] >= target for a in self.layout.agents):
+            if all(entry[a] >= target for a in self.agent_layout.agents):
                 return entry
         return None
 
@@ -123,7 +126,7 @@ class HeldOutDemoCallback(LBACallback):
     def __init__(self, held_out: JointDemos, eval_freq: int = 1, restore_best: bool = True, verbose: int = 0) -> None:
         if not isinstance(held_out, JointDemos):
             raise TypeError(f"held_out must be JointDemos, got {type(held_out).__name__}")
-        super().__init__(held_out.obs, held_out.acts, held_out.layout, held_out.action_masks, eval_freq=eval_freq,
+        super().__init__(held_out.obs, held_out.acts, held_out.agent_layout, held_out.action_masks, eval_freq=eval_freq,
                          verbose=verbose)
         self.restore_best = restore_best
         self.best_score = -np.inf

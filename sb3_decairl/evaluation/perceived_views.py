@@ -18,6 +18,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.deprecation import renamed_argument, renamed_attribute
 from sb3_decairl.common.joint_env import agent_layout_of
 
 ViewRule = Callable[[np.ndarray], np.ndarray]
@@ -42,15 +43,26 @@ class ActorsOnPerceivedStates:
 
     :param policy: anything with SB3's ``predict`` on global observations (a trainer, DecPPO)
     :param view_rules: agent -> global observation as that agent perceives it
-    :param layout: the agent layout (default: the policy's)
+    :param agent_layout: the agent layout (default: the policy's); ``layout=``, its earlier name, is still taken with a
+        ``DeprecationWarning``
     """
 
-    def __init__(self, policy: Any, view_rules: Mapping[str, ViewRule], layout: AgentLayout | None = None) -> None:
+    layout = renamed_attribute("layout", "agent_layout")
+
+    def __init__(
+        self,
+        policy: Any,
+        view_rules: Mapping[str, ViewRule],
+        agent_layout: AgentLayout | None = None,
+        *,
+        layout: AgentLayout | None = None,
+    ) -> None:
+        agent_layout = renamed_argument("ActorsOnPerceivedStates", "layout", "agent_layout", layout, agent_layout)
         self.policy = policy
-        self.layout = agent_layout_of(policy) if layout is None else layout
-        unknown = sorted(set(view_rules) - set(self.layout.agents))
+        self.agent_layout = agent_layout_of(policy) if agent_layout is None else agent_layout
+        unknown = sorted(set(view_rules) - set(self.agent_layout.agents))
         if unknown:
-            raise ValueError(f"view rules for agents {unknown} not in the layout's {list(self.layout.agents)}")
+            raise ValueError(f"view rules for agents {unknown} not in the layout's {list(self.agent_layout.agents)}")
         self.view_rules = dict(view_rules)
 
     def predict(
@@ -65,8 +77,8 @@ class ActorsOnPerceivedStates:
         actions, next_state = self.policy.predict(observation, state, episode_start, deterministic, **kwargs)
         if not self.view_rules:
             return actions, next_state
-        parts = list(self.layout.split_actions(np.asarray(actions)))
+        parts = list(self.agent_layout.split_actions(np.asarray(actions)))
         for agent, rule in self.view_rules.items():
             viewed, _ = self.policy.predict(rule(np.asarray(observation)), state, episode_start, deterministic, **kwargs)
-            parts[self.layout.index(agent)] = self.layout.split_actions(np.asarray(viewed))[self.layout.index(agent)]
-        return self.layout.join_actions(parts), next_state
+            parts[self.agent_layout.index(agent)] = self.agent_layout.split_actions(np.asarray(viewed))[self.agent_layout.index(agent)]
+        return self.agent_layout.join_actions(parts), next_state

@@ -32,7 +32,7 @@ def accepts_action_masks(policy: Any) -> bool:
 def _predict_one(
     policy: Any,
     obs: np.ndarray,
-    layout: AgentLayout,
+    agent_layout: AgentLayout,
     state: Any,
     episode_start: np.ndarray | None,
     deterministic: bool,
@@ -44,11 +44,11 @@ def _predict_one(
     actions, new_state = policy.predict(obs, **kwargs)
     arr = np.asarray(actions)
     try:
-        arr = arr.reshape(obs.shape[0], layout.joint_action_dim)
+        arr = arr.reshape(obs.shape[0], agent_layout.joint_action_dim)
     except ValueError as exc:
         raise ValueError(
             f"policy.predict returned actions of shape {np.asarray(actions).shape}; expected "
-            f"[{obs.shape[0]}, {layout.joint_action_dim}] joint actions for agents {layout.agents}"
+            f"[{obs.shape[0]}, {agent_layout.joint_action_dim}] joint actions for agents {agent_layout.agents}"
         ) from exc
     return arr, new_state
 
@@ -56,7 +56,7 @@ def _predict_one(
 def joint_predict(
     policy: PolicyLike | Mapping[str, PolicyLike],
     obs: np.ndarray,
-    layout: AgentLayout,
+    agent_layout: AgentLayout,
     state: Any = None,
     episode_start: np.ndarray | None = None,
     deterministic: bool = True,
@@ -67,7 +67,7 @@ def joint_predict(
     :param policy: a policy with SB3's ``predict``, or ``{agent: policy}`` with one entry per agent of
         the layout; each dict policy predicts a joint action and only its agent's part is used
     :param obs: global observations ``[B, global_obs_dim]``
-    :param layout: the agent layout
+    :param agent_layout: the agent layout
     :param state: recurrent state (a dict per agent for a dict of policies)
     :param episode_start: episode starts ``[B]``
     :param deterministic: most likely actions
@@ -78,21 +78,21 @@ def joint_predict(
     obs = np.asarray(obs, dtype=np.float32)
     if obs.ndim == 1:
         obs = obs[None]
-    layout.check_obs(obs)
+    agent_layout.check_obs(obs)
     if not isinstance(policy, Mapping):
-        return _predict_one(policy, obs, layout, state, episode_start, deterministic, action_masks)
-    missing = [a for a in layout.agents if a not in policy]
-    extra = [a for a in policy if a not in layout.agents]
+        return _predict_one(policy, obs, agent_layout, state, episode_start, deterministic, action_masks)
+    missing = [a for a in agent_layout.agents if a not in policy]
+    extra = [a for a in policy if a not in agent_layout.agents]
     if missing or extra:
-        raise ValueError(f"the policy dict must have one policy per agent {layout.agents}; missing {missing}, unexpected {extra}")
+        raise ValueError(f"the policy dict must have one policy per agent {agent_layout.agents}; missing {missing}, unexpected {extra}")
     states = dict(state) if isinstance(state, Mapping) else {}
-    out = np.zeros((obs.shape[0], layout.joint_action_dim), dtype=np.int64 if layout.is_discrete else np.float32)
+    out = np.zeros((obs.shape[0], agent_layout.joint_action_dim), dtype=np.int64 if agent_layout.is_discrete else np.float32)
     cache: dict[int, tuple[np.ndarray, Any]] = {}
-    for agent, sl in zip(layout.agents, layout.action_slices):
+    for agent, sl in zip(agent_layout.agents, agent_layout.action_slices):
         pol = policy[agent]
         if id(pol) not in cache:
             cache[id(pol)] = _predict_one(
-                pol, obs, layout, states.get(agent), episode_start, deterministic, action_masks
+                pol, obs, agent_layout, states.get(agent), episode_start, deterministic, action_masks
             )
         actions, new_state = cache[id(pol)]
         out[:, sl] = actions[:, sl]
@@ -100,13 +100,13 @@ def joint_predict(
     return out, states
 
 
-def _resolve_layout(policy: Any, layout: AgentLayout | None) -> AgentLayout:
-    if layout is not None:
-        return layout
+def _resolve_layout(policy: Any, agent_layout: AgentLayout | None) -> AgentLayout:
+    if agent_layout is not None:
+        return agent_layout
     try:
         return agent_layout_of(policy)
     except ValueError as error:
-        raise TypeError("pass layout= (the policy does not expose an agent_layout)") from error
+        raise TypeError("pass agent_layout= (the policy does not expose an agent_layout)") from error
 
 
 __all__ = ["PolicyLike", "accepts_action_masks", "joint_predict"]

@@ -65,8 +65,8 @@ def evaluate_team(
     if count_mode not in ("last", "sum"):
         raise ValueError(f"count_mode must be 'last' or 'sum', got {count_mode!r}")
     vec_env = as_vec_env(env)
-    layout = agent_layout_of(vec_env)
-    get_masks = vec_env_mask_getter(vec_env, layout) if use_action_masks else None
+    agent_layout = agent_layout_of(vec_env)
+    get_masks = vec_env_mask_getter(vec_env, agent_layout) if use_action_masks else None
     if use_action_masks and get_masks is None:
         raise ValueError("use_action_masks=True but the env offers no action masks")
     tally = _EpisodeTally(vec_env.num_envs, n_episodes, count_keys, count_mode)
@@ -83,10 +83,10 @@ def evaluate_team(
     episode_start = np.ones(vec_env.num_envs, dtype=bool)
     while not tally.complete:
         actions, state = joint_predict(
-            policy, _perceived(obs, perception, rng), layout, state=state, episode_start=episode_start,
+            policy, _perceived(obs, perception, rng), agent_layout, state=state, episode_start=episode_start,
             deterministic=deterministic, action_masks=None if get_masks is None else get_masks(),
         )
-        obs, rewards, dones, infos = vec_env.step(actions if layout.is_discrete else actions.astype(np.float32))
+        obs, rewards, dones, infos = vec_env.step(actions if agent_layout.is_discrete else actions.astype(np.float32))
         step_adverse = None
         if vec_adverse is not None:
             step_adverse = np.asarray(vec_adverse(vec_env)).reshape(vec_env.num_envs).astype(np.int64)

@@ -35,6 +35,7 @@ from stable_baselines3.common.utils import get_device, set_random_seed
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.deprecation import renamed_attribute
 from sb3_decairl.demos.sources import as_joint_demos
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env, env_rule, vec_env_mask_getter
@@ -132,7 +133,10 @@ class DemoTrainer(WrapsSB3Algorithm):
     earlier_file_layouts: ClassVar[tuple[FileLayout, ...]] = ()
 
     gen_algo: Any
-    layout: AgentLayout
+    #: the agent layout of the demonstrations, the metrics and the discriminator (the raw one)
+    agent_layout: AgentLayout
+    #: the earlier name of :attr:`agent_layout` (deprecated, read-only)
+    layout = renamed_attribute("layout", "agent_layout")
     seed: int | None
     #: behaviour-cloning warm start settings (see :meth:`_set_bc_options`)
     bc_epochs = 0
@@ -163,7 +167,7 @@ class DemoTrainer(WrapsSB3Algorithm):
     def _attach(
         self,
         gen_algo: Any,
-        layout: AgentLayout,
+        agent_layout: AgentLayout,
         demos: Any,
         device: th.device | str = "auto",
         action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
@@ -171,20 +175,20 @@ class DemoTrainer(WrapsSB3Algorithm):
         """Take the generator, read the env's rules, set the demonstrations and put the round in the reward hook.
 
         :param gen_algo: the generator
-        :param layout: the agent layout of the demonstrations, the metrics and the discriminator (the raw one)
+        :param agent_layout: the agent layout of the demonstrations, the metrics and the discriminator (the raw one)
         :param demos: demonstrations in any form :func:`as_joint_demos` takes, or ``None``
         :param device: torch device (``"auto"``: the generator's)
         :param action_mask_fn: override of the expert rows' masks (global obs -> joint masks)
         """
         self.gen_algo = gen_algo
-        self.layout = layout
+        self.agent_layout = agent_layout
         self.device = gen_algo.device if device == "auto" else get_device(device)
         self.action_mask_fn = action_mask_fn
         self._read_env_rules()
         self._demos: JointDemos | None = None
         self._expert_masks: np.ndarray | None = None
         self._expert_rows: np.ndarray | None = None
-        self.demos = None if demos is None else as_joint_demos(demos, layout)
+        self.demos = None if demos is None else as_joint_demos(demos, agent_layout)
         if hasattr(gen_algo, "reward_fn"):  # DecPPO's batched reward hook
             gen_algo.reward_fn = self._relabel
 
@@ -213,7 +217,7 @@ class DemoTrainer(WrapsSB3Algorithm):
         if demos is not None:
             if not isinstance(demos, JointDemos):
                 raise TypeError(f"demos must be JointDemos or None, got {type(demos).__name__}; see as_joint_demos")
-            demos.check_layout(self.layout, source="demos")
+            demos.check_layout(self.agent_layout, source="demos")
         self._demos = demos
         self._expert_masks = None if demos is None else self._masks_of_demos(demos)
         self._expert_rows = None if demos is None else self._usable_rows(demos, self._expert_masks)
@@ -231,7 +235,7 @@ class DemoTrainer(WrapsSB3Algorithm):
         """
         if masks is None:
             return np.arange(len(demos))
-        valid = self.layout.actions_allowed(masks, demos.acts).all(axis=1)
+        valid = self.agent_layout.actions_allowed(masks, demos.acts).all(axis=1)
         if not valid.any():
             raise ValueError("every demonstrated action is invalid under the action masks of its state")
         if not valid.all():
@@ -250,12 +254,12 @@ class DemoTrainer(WrapsSB3Algorithm):
             return demos.action_masks
         if self._env_mask_rule is not None:
             masks = np.asarray(self._env_mask_rule(demos.obs), dtype=bool)
-            width = int(sum(self.layout.action_dims))
+            width = int(sum(self.agent_layout.action_dims))
             if masks.shape != (len(demos), width):
                 raise ValueError(f"the env's action_mask_rule returned shape {masks.shape}, expected {(len(demos), width)}")
             return masks
         env = self._raw_env()
-        if env is not None and vec_env_mask_getter(env, self.layout) is not None:
+        if env is not None and vec_env_mask_getter(env, self.agent_layout) is not None:
             raise ValueError(
                 "the env masks invalid actions but the demonstrations have no action_masks and the env no "
                 "action_mask_rule, so log pi of the expert's actions cannot be the masked policy's: record the "
@@ -361,7 +365,7 @@ class DemoTrainer(WrapsSB3Algorithm):
         return th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
 
     def _demo_actions_tensor(self, acts: np.ndarray) -> th.Tensor:
-        return th.as_tensor(np.asarray(acts), dtype=th.long if self.layout.is_discrete else th.float32, device=self.device)
+        return th.as_tensor(np.asarray(acts), dtype=th.long if self.agent_layout.is_discrete else th.float32, device=self.device)
 
     def bc_term(self) -> th.Tensor:
         """``bc_coef`` times the behaviour-cloning loss of ``bc_batch_size`` demonstration rows drawn at random.
@@ -466,7 +470,7 @@ class DemoTrainer(WrapsSB3Algorithm):
     @property
     def policies(self) -> dict[str, Any]:
         """The learned vector of decentralized policies, one per agent (:meth:`agent_policy`)."""
-        return {agent: self.agent_policy(agent) for agent in self.layout.agents}
+        return {agent: self.agent_policy(agent) for agent in self.agent_layout.agents}
 
     def agent_policy(self, name: str) -> Any:
         """One agent's learned policy on its local observation (what a robot deploys)."""
@@ -535,9 +539,9 @@ class DemoTrainer(WrapsSB3Algorithm):
                 names = set(zipfile.ZipFile(stream).namelist())
         except zipfile.BadZipFile:
             return cls.file_layout  # the reader gives the message
-        for layout in (cls.file_layout, *cls.earlier_file_layouts):
-            if layout[0] in names:
-                return layout
+        for file_layout in (cls.file_layout, *cls.earlier_file_layouts):
+            if file_layout[0] in names:
+                return file_layout
         return cls.file_layout
 
     @classmethod

@@ -45,12 +45,12 @@ def test_fits_the_demonstrations_on_local_observations(demos):
     metrics = onion_static_metrics(model, demos)
     assert metrics["lba_demo_robot"] > 0.95 and metrics["lba_demo_human"] > 0.95
     actions, _ = model.predict(demos.obs, deterministic=True, action_masks=model._expert_masks)
-    assert model.layout.actions_allowed(model._expert_masks, actions).all()
+    assert model.agent_layout.actions_allowed(model._expert_masks, actions).all()
     # the robot's policy reads only its own slice: changing the human's slice leaves its action unchanged
     obs = demos.obs[:200].copy()
     before, _ = model.predict(obs, deterministic=True)
     shuffled = obs.copy()
-    human = model.layout.obs_slices[1]
+    human = model.agent_layout.obs_slices[1]
     shuffled[:, human] = obs[np.random.default_rng(0).permutation(len(obs)), human]
     after, _ = model.predict(shuffled, deterministic=True)
     np.testing.assert_array_equal(after[:, 0], before[:, 0])

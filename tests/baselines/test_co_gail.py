@@ -87,7 +87,7 @@ def test_disc_step_loss_is_bce_plus_the_penalty_on_one_hot_inputs(demos):
     e_obs, e_acts, g_obs = obs[:16], acts[:16], obs[16:32]
     g_acts = th.randint(0, N_ACTIONS, (16, 2), generator=th.Generator().manual_seed(1))
     inputs = disc.input_vectors(g_obs, g_acts)
-    d = trainer.layout.global_obs_dim
+    d = trainer.agent_layout.global_obs_dim
     assert inputs.shape == (16, d + 12) and th.equal(inputs[:, d : d + 6], F.one_hot(g_acts[:, 0], N_ACTIONS).float())
     w = linear.weight.detach().clone()
     disc.eval()
@@ -282,7 +282,7 @@ def test_rollouts_and_bc_act_under_the_onion_masks(demos):
     assert len(seen) == 3
     for obs, acts, masks in seen:
         np.testing.assert_array_equal(masks, onion_action_masks(trainer.latent.strip_code(obs)))
-        assert trainer.layout.actions_allowed(masks, acts).all()
+        assert trainer.agent_layout.actions_allowed(masks, acts).all()
 
 
 def test_demo_rows_with_forbidden_actions_are_left_out(demos):
@@ -291,7 +291,7 @@ def test_demo_rows_with_forbidden_actions_are_left_out(demos):
     bad = np.flatnonzero(~masks[:, :N_ACTIONS].all(axis=1))[:5]
     acts[bad, 0] = [np.flatnonzero(~m[:N_ACTIONS])[0] for m in masks[bad]]
     # without recorded masks (recorded ones would refuse these rows outright), so the env's mask rule judges them
-    corrupted = JointDemos(demos.obs, acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout,
+    corrupted = JointDemos(demos.obs, acts, demos.next_obs, demos.dones, demos.episode_index, demos.agent_layout,
                            truncated=demos.truncated, action_masks=None)
     with pytest.warns(UserWarning, match="forbids"):
         trainer = small_trainer(corrupted)
@@ -407,7 +407,7 @@ def test_callbacks_and_logging_run_through_the_generator(demos):
     trainer.set_logger(Logger(None, [capture]))
     counter = _CountSteps()
     held = demos.subsample(200, seed=1)
-    tracker = LBACallback(held.obs, held.acts, held.layout, onion_action_masks(held.obs))
+    tracker = LBACallback(held.obs, held.acts, held.agent_layout, onion_action_masks(held.obs))
     trainer.learn(2 * 4 * 32, callback=[counter, tracker])
     assert counter.steps == 2 * 32 and len(tracker.history) == 3
     assert all(0.0 <= h[agent] <= 1.0 for h in tracker.history for agent in ("robot", "human"))
@@ -424,7 +424,7 @@ def test_bc_warm_start_fits_the_onion_demonstrations(demos):
     masks = onion_action_masks(demos.obs)
 
     def human_lba() -> float:
-        return lba(trainer, demos.obs, expert_actions=demos.acts, layout=trainer.layout, action_masks=masks)["human"]
+        return lba(trainer, demos.obs, expert_actions=demos.acts, agent_layout=trainer.agent_layout, action_masks=masks)["human"]
 
     before = human_lba()
     losses = trainer.pretrain_bc()

@@ -44,7 +44,7 @@ def test_each_discriminator_uses_its_agents_own_log_prob(demos):
     """logit_k = f_k(s, a, s', d) - log pi_k(a_k | s), column by column, under the demonstrations' masks."""
     trainer = small(demos)
     rows = slice(0, 64)
-    batch = reward_net_inputs(trainer.layout, trainer.device, demos.obs[rows], demos.acts[rows], demos.next_obs[rows], demos.terminals[rows])
+    batch = reward_net_inputs(trainer.agent_layout, trainer.device, demos.obs[rows], demos.acts[rows], demos.next_obs[rows], demos.terminals[rows])
     masks = trainer._expert_masks[rows]
     trainer.reward_net.eval()
     logits = trainer.discriminator_logits(*batch, action_masks=masks)
@@ -65,15 +65,15 @@ def test_rewards_are_per_agent_f_minus_own_log_pi(demos):
     assert rewards.shape == (40, 2)
     trainer.reward_net.eval()
     with th.no_grad():
-        f = trainer.reward_net(*reward_net_inputs(trainer.layout, trainer.device, obs, acts, next_obs, terminated)).numpy()
+        f = trainer.reward_net(*reward_net_inputs(trainer.agent_layout, trainer.device, obs, acts, next_obs, terminated)).numpy()
     np.testing.assert_allclose(rewards, f - log_probs, atol=1e-5)
 
 
 def test_per_agent_gae_by_hand():
     """Each agent's GAE uses its own reward and value: gamma 0.9, lambda 0.5, one env, three steps, no ends."""
-    layout = AgentLayout(["a", "b"], [spaces.Box(0, 1, (1,))] * 2, [spaces.Discrete(2)] * 2)
+    agent_layout = AgentLayout(["a", "b"], [spaces.Box(0, 1, (1,))] * 2, [spaces.Discrete(2)] * 2)
     buffer = PerAgentRolloutBuffer(3, spaces.Box(0, 1, (2,)), spaces.MultiDiscrete([2, 2]), "cpu", gae_lambda=0.5,
-                                   gamma=0.9, n_envs=1, agent_layout=layout)
+                                   gamma=0.9, n_envs=1, agent_layout=agent_layout)
     values = np.array([[1.0, 0.0], [2.0, 1.0], [0.5, 3.0]], dtype=np.float32)
     for t in range(3):
         buffer.add(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros(1), np.array([t == 0]), th.as_tensor(values[t:t + 1]),
@@ -114,7 +114,7 @@ def test_learns_under_masks_and_repeats_with_a_seed(demos):
     assert buffer.has_masks
     masks = buffer.action_masks.reshape(-1, 12).astype(bool)
     acts = buffer.actions.reshape(-1, 2).astype(int)
-    assert a.layout.actions_allowed(masks, acts).all()
+    assert a.agent_layout.actions_allowed(masks, acts).all()
     assert buffer.advantages.shape[-1] == 2 and buffer.returns.shape[-1] == 2
 
 

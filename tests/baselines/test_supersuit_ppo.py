@@ -52,7 +52,7 @@ def test_each_team_gets_f_minus_the_joint_log_prob_of_the_shared_network(demos):
     # entry c * 2 + i is agent i of copy c: the team's global state joins its two entries' local observations
     np.testing.assert_array_equal(team["obs"][:4], np.concatenate([obs0[0::2], obs0[1::2]], axis=1))
     np.testing.assert_array_equal(team["acts"][:4], np.stack([records[0][1][0::2], records[0][1][1::2]], axis=1))
-    gen = reward_net_inputs(model.layout, model.device, team["obs"], team["acts"], team["next_obs"], team["dones"])
+    gen = reward_net_inputs(model.agent_layout, model.device, team["obs"], team["acts"], team["next_obs"], team["dones"])
     model.reward_net.eval()
     with th.no_grad():
         f = model.reward_net(*gen).numpy()

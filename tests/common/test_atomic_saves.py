@@ -60,7 +60,7 @@ def objects():
     obs = small.obs[:64]
     return {
         "npz": (lambda p: demos.save(p), lambda p: _demos_equal(JointDemos.load(p), demos)),
-        "csv": (lambda p: demos.to_agent_csv(p), lambda p: _same_rows(JointDemos.from_agent_csv(demos.layout, p), demos)),
+        "csv": (lambda p: demos.to_agent_csv(p), lambda p: _same_rows(JointDemos.from_agent_csv(demos.agent_layout, p), demos)),
         "json": (lambda p: write_json(p, results), lambda p: json.loads(pathlib.Path(p).read_text()) == results),
         "dec_ppo": (lambda p: ppo.save(p), lambda p: _state_equal(DecPPO.load(p).policy.state_dict(), ppo.policy.state_dict())),
         "local_policy": (lambda p: local.save(p), lambda p: _state_equal(LocalPolicy.load(p).state_dict(), local.state_dict())),

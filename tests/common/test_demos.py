@@ -120,17 +120,17 @@ class FnPolicy:
 class RandomPolicy:
     """Seeded random joint actions (stochastic policy for recording; Discrete: the second agent avoids 2)."""
 
-    def __init__(self, layout: AgentLayout, seed: int) -> None:
-        self.layout = layout
+    def __init__(self, agent_layout: AgentLayout, seed: int) -> None:
+        self.agent_layout = agent_layout
         self.rng = np.random.default_rng(seed)
 
     def predict(self, obs, state=None, episode_start=None, deterministic=True):
         n = np.asarray(obs).shape[0]
-        if self.layout.is_discrete:
+        if self.agent_layout.is_discrete:
             # the second agent never plays 2, so toy episodes never terminate early
-            highs = [k if i == 0 else min(k, 2) for i, k in enumerate(self.layout.action_dims)]
+            highs = [k if i == 0 else min(k, 2) for i, k in enumerate(self.agent_layout.action_dims)]
             return np.stack([self.rng.integers(0, k, n) for k in highs], axis=1), None
-        space = self.layout.action_space
+        space = self.agent_layout.action_space
         return self.rng.uniform(space.low, space.high, (n, space.shape[0])).astype(np.float32), None
 
 
@@ -237,14 +237,14 @@ def test_record_box_env_and_env_id():
     gym.register(id="ToyJointBoxDemos-v0", entry_point=lambda: JointEnv(ToyBoxEnv()), disable_env_checker=True)
     try:
         by_id = JointDemos.record("ToyJointBoxDemos-v0", always([0.5, -0.5, 1.0]), n_pairs=3, seed=0)
-        assert len(by_id) == 3 and by_id.layout == env.agent_layout
+        assert len(by_id) == 3 and by_id.agent_layout == env.agent_layout
     finally:
         gym.registry.pop("ToyJointBoxDemos-v0", None)
 
 
 def test_record_parallel_env_directly():
     demos = JointDemos.record(ToyDiscreteEnv(max_steps=2), always([1, 1]), n_episodes=1, seed=0)
-    assert len(demos) == 2 and demos.layout == discrete_layout()
+    assert len(demos) == 2 and demos.agent_layout == discrete_layout()
 
 
 # ---------------------------------------------------------------------- files
@@ -252,7 +252,7 @@ def test_save_load_round_trip(tmp_path):
     demos = record_discrete(n_pairs=13)
     path = tmp_path / "demos.npz"
     demos.save(path)
-    loaded = JointDemos.load(path, layout=demos.layout)
+    loaded = JointDemos.load(path, agent_layout=demos.agent_layout)
     assert loaded == demos
     np.testing.assert_array_equal(loaded.truncated, demos.truncated)
     assert os.listdir(tmp_path) == ["demos.npz"]  # no temporary file left behind
@@ -263,7 +263,7 @@ def test_save_load_round_trip(tmp_path):
 def test_save_load_box_without_rewards(tmp_path):
     env = JointEnv(ToyBoxEnv())
     demos = JointDemos.record(env, RandomPolicy(env.agent_layout, 3), n_episodes=2, seed=1)
-    bare = JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout)
+    bare = JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.agent_layout)
     bare.save(tmp_path / "box.npz")
     loaded = JointDemos.load(tmp_path / "box.npz")
     assert loaded == bare and loaded.rewards is None
@@ -282,7 +282,7 @@ def test_load_layout_mismatch(tmp_path):
     path = tmp_path / "d.npz"
     record_discrete(n_pairs=5).save(path)
     with pytest.raises(ValueError, match="layout"):
-        JointDemos.load(path, layout=discrete_layout(n_actions=4))
+        JointDemos.load(path, agent_layout=discrete_layout(n_actions=4))
 
 
 def _write_npz(path, **arrays):
@@ -373,19 +373,19 @@ def test_load_rejects_a_zip_with_a_corrupt_member(tmp_path):
 )
 def test_random_valid_demos_round_trip(tmp_path, lengths, seed, with_rewards, discrete):
     rng = np.random.default_rng(seed)
-    layout = discrete_layout() if discrete else box_layout()
+    agent_layout = discrete_layout() if discrete else box_layout()
     n = sum(lengths)
     ep = np.repeat(np.arange(len(lengths)), lengths)
     dones = np.zeros(n, dtype=bool)
     dones[np.cumsum(lengths) - 1] = True
     truncated = dones & (rng.random(n) < 0.5)
-    obs = rng.normal(size=(n, layout.global_obs_dim)).astype(np.float32)
+    obs = rng.normal(size=(n, agent_layout.global_obs_dim)).astype(np.float32)
     if discrete:
         acts = rng.integers(0, 3, size=(n, 2))
     else:
         acts = rng.uniform(-1, 1, size=(n, 3)).astype(np.float32)
     demos = JointDemos(
-        obs, acts, rng.normal(size=obs.shape), dones, ep, layout,
+        obs, acts, rng.normal(size=obs.shape), dones, ep, agent_layout,
         rewards=rng.normal(size=n) if with_rewards else None, truncated=truncated,
     )
     path = tmp_path / "h.npz"
@@ -413,11 +413,11 @@ def test_trajectories_round_trip():
     assert all(t.obs.shape[0] == len(t.acts) + 1 for t in trajs)
     assert [t.terminal for t in trajs] == [False, False, False]
     assert demos.action_masks is not None and demos.action_masks.shape == (12, 6)
-    assert JointDemos.from_trajectories(trajs, demos.layout) == demos  # masks travel in the step infos
+    assert JointDemos.from_trajectories(trajs, demos.agent_layout) == demos  # masks travel in the step infos
     duck = [ImitationLikeTrajectory(t.obs, t.acts, None, t.terminal, t.rews) for t in trajs]
-    without_masks = JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout,
+    without_masks = JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.agent_layout,
                                rewards=demos.rewards, truncated=demos.truncated)
-    assert JointDemos.from_trajectories(duck, demos.layout) == without_masks
+    assert JointDemos.from_trajectories(duck, demos.agent_layout) == without_masks
     assert without_masks != demos
 
 
@@ -433,23 +433,23 @@ def test_recorded_masks_are_the_env_masks_and_survive_a_file(tmp_path):
     bad = demos.action_masks.copy()
     bad[0, demos.acts[0, 0]] = False  # the robot's demonstrated action marked invalid
     with pytest.raises(ValueError, match="action_masks marks invalid"):
-        JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout, action_masks=bad)
+        JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.agent_layout, action_masks=bad)
     with pytest.raises(ValueError, match=r"action_masks must have shape \[N, 12\]"):
-        JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout,
+        JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.agent_layout,
                    action_masks=bad[:, :6])
 
 
 def test_from_trajectories_terminal_flag_and_errors():
-    layout = discrete_layout()
+    agent_layout = discrete_layout()
     obs = np.zeros((4, 6), dtype=np.float32)
-    demos = JointDemos.from_trajectories([ImitationLikeTrajectory(obs, np.zeros((3, 2), dtype=np.int64), None, True)], layout)
+    demos = JointDemos.from_trajectories([ImitationLikeTrajectory(obs, np.zeros((3, 2), dtype=np.int64), None, True)], agent_layout)
     assert demos.terminals.tolist() == [False, False, True] and demos.rewards is None
     with pytest.raises(ValueError, match=r"trajectories\[0\].obs"):
-        JointDemos.from_trajectories([ImitationLikeTrajectory(obs[:3], np.zeros((3, 2), dtype=np.int64), None, True)], layout)
+        JointDemos.from_trajectories([ImitationLikeTrajectory(obs[:3], np.zeros((3, 2), dtype=np.int64), None, True)], agent_layout)
     with pytest.raises(ValueError, match="empty"):
-        JointDemos.from_trajectories([], layout)
+        JointDemos.from_trajectories([], agent_layout)
     with pytest.raises(ValueError, match="acts"):
-        JointDemos.from_trajectories([ImitationLikeTrajectory(obs, np.zeros((3, 3), dtype=np.int64), None, True)], layout)
+        JointDemos.from_trajectories([ImitationLikeTrajectory(obs, np.zeros((3, 3), dtype=np.int64), None, True)], agent_layout)
 
 
 def test_to_trajectories_refuses_row_subsample():
@@ -458,95 +458,95 @@ def test_to_trajectories_refuses_row_subsample():
         demos.subsample(5, seed=0).to_trajectories()
 
 
-def _agent_arrays(layout, n, rng):
-    obs = {a: rng.normal(size=(n, d)).astype(np.float32) for a, d in zip(layout.agents, layout.obs_dims)}
-    if layout.is_discrete:
-        acts = {a: rng.integers(0, k, size=n) for a, k in zip(layout.agents, layout.action_dims)}
+def _agent_arrays(agent_layout, n, rng):
+    obs = {a: rng.normal(size=(n, d)).astype(np.float32) for a, d in zip(agent_layout.agents, agent_layout.obs_dims)}
+    if agent_layout.is_discrete:
+        acts = {a: rng.integers(0, k, size=n) for a, k in zip(agent_layout.agents, agent_layout.action_dims)}
     else:
-        acts = {a: rng.uniform(-1, 1, size=(n, d)).astype(np.float32) for a, d in zip(layout.agents, layout.action_dims)}
+        acts = {a: rng.uniform(-1, 1, size=(n, d)).astype(np.float32) for a, d in zip(agent_layout.agents, agent_layout.action_dims)}
     return obs, acts
 
 
 def test_from_agent_arrays_builds_next_obs_and_episodes():
-    layout = discrete_layout()
-    obs, acts = _agent_arrays(layout, 6, np.random.default_rng(0))
+    agent_layout = discrete_layout()
+    obs, acts = _agent_arrays(agent_layout, 6, np.random.default_rng(0))
     ep = np.array([0, 0, 0, 2, 2, 5])
-    demos = JointDemos.from_agent_arrays(layout, obs, acts, episode_index=ep)
+    demos = JointDemos.from_agent_arrays(agent_layout, obs, acts, episode_index=ep)
     np.testing.assert_array_equal(demos.agent_obs("b"), obs["b"])
     np.testing.assert_array_equal(demos.agent_acts("a"), acts["a"])
     np.testing.assert_array_equal(demos.dones, [False, False, True, False, True, True])
     np.testing.assert_array_equal(demos.next_obs[0], demos.obs[1])
     np.testing.assert_array_equal(demos.next_obs[2], demos.obs[2])  # episode end: itself
     np.testing.assert_array_equal(demos.next_obs[3], demos.obs[4])
-    from_dones = JointDemos.from_agent_arrays(layout, obs, acts, dones=demos.dones)
+    from_dones = JointDemos.from_agent_arrays(agent_layout, obs, acts, dones=demos.dones)
     np.testing.assert_array_equal(from_dones.episode_index, [0, 0, 0, 1, 1, 2])
     np.testing.assert_array_equal(from_dones.next_obs, demos.next_obs)
-    single = JointDemos.from_agent_arrays(layout, obs, acts)
+    single = JointDemos.from_agent_arrays(agent_layout, obs, acts)
     assert single.n_episodes == 1 and single.dones.tolist() == [False] * 5 + [True]
 
 
 def test_from_agent_arrays_errors():
-    layout = discrete_layout()
-    obs, acts = _agent_arrays(layout, 4, np.random.default_rng(0))
+    agent_layout = discrete_layout()
+    obs, acts = _agent_arrays(agent_layout, 4, np.random.default_rng(0))
     with pytest.raises(ValueError, match="agent_obs.*missing \\['b'\\]"):
-        JointDemos.from_agent_arrays(layout, {"a": obs["a"]}, acts)
+        JointDemos.from_agent_arrays(agent_layout, {"a": obs["a"]}, acts)
     with pytest.raises(ValueError, match="agent_acts.*unexpected \\['c'\\]"):
-        JointDemos.from_agent_arrays(layout, obs, {**acts, "c": acts["a"]})
+        JointDemos.from_agent_arrays(agent_layout, obs, {**acts, "c": acts["a"]})
     with pytest.raises(ValueError, match="agent_obs\\['a'\\]"):
-        JointDemos.from_agent_arrays(layout, {**obs, "a": obs["a"][:, :2]}, acts)
+        JointDemos.from_agent_arrays(agent_layout, {**obs, "a": obs["a"][:, :2]}, acts)
     with pytest.raises(ValueError, match="agent_acts\\['b'\\]"):
-        JointDemos.from_agent_arrays(layout, obs, {**acts, "b": acts["b"][:3]})
+        JointDemos.from_agent_arrays(agent_layout, obs, {**acts, "b": acts["b"][:3]})
     with pytest.raises(ValueError, match="agent_acts\\['a'\\].*integer"):
-        JointDemos.from_agent_arrays(layout, obs, {**acts, "a": acts["a"] + 0.5})
+        JointDemos.from_agent_arrays(agent_layout, obs, {**acts, "a": acts["a"] + 0.5})
     with pytest.raises(ValueError, match="dones disagrees"):
-        JointDemos.from_agent_arrays(layout, obs, acts, episode_index=[0, 0, 1, 1], dones=[True, False, False, True])
+        JointDemos.from_agent_arrays(agent_layout, obs, acts, episode_index=[0, 0, 1, 1], dones=[True, False, False, True])
     with pytest.raises(ValueError, match="episode_index must be non-decreasing"):
-        JointDemos.from_agent_arrays(layout, obs, acts, episode_index=[0, 1, 0, 1])
+        JointDemos.from_agent_arrays(agent_layout, obs, acts, episode_index=[0, 1, 0, 1])
     with pytest.raises(ValueError, match="acts of agent 'a'"):
-        JointDemos.from_agent_arrays(layout, obs, {**acts, "a": np.array([0, 1, 3, 0])})
+        JointDemos.from_agent_arrays(agent_layout, obs, {**acts, "a": np.array([0, 1, 3, 0])})
     with pytest.raises(ValueError, match="empty"):
-        JointDemos.from_agent_arrays(layout, {a: o[:0] for a, o in obs.items()}, {a: x[:0] for a, x in acts.items()})
+        JointDemos.from_agent_arrays(agent_layout, {a: o[:0] for a, o in obs.items()}, {a: x[:0] for a, x in acts.items()})
 
 
 @pytest.mark.parametrize("make_layout", [discrete_layout, box_layout])
 def test_agent_csv_round_trip(tmp_path, make_layout):
-    layout = make_layout()
-    obs, acts = _agent_arrays(layout, 7, np.random.default_rng(1))
-    demos = JointDemos.from_agent_arrays(layout, obs, acts, episode_index=[0, 0, 0, 1, 1, 1, 1], rewards=np.arange(7.0))
+    agent_layout = make_layout()
+    obs, acts = _agent_arrays(agent_layout, 7, np.random.default_rng(1))
+    demos = JointDemos.from_agent_arrays(agent_layout, obs, acts, episode_index=[0, 0, 0, 1, 1, 1, 1], rewards=np.arange(7.0))
     path = tmp_path / "team.csv"
     demos.to_agent_csv(path)
     header = path.read_text().splitlines()[0].split(",")
     assert header[0] == "episode" and "a_obs_0" in header and header[-1] == "reward"
-    assert JointDemos.from_agent_csv(layout, path) == demos
+    assert JointDemos.from_agent_csv(agent_layout, path) == demos
     assert os.listdir(tmp_path) == ["team.csv"]
-    both = JointDemos.from_agent_csv(layout, [path, path])
+    both = JointDemos.from_agent_csv(agent_layout, [path, path])
     assert len(both) == 14 and both.n_episodes == 4
     np.testing.assert_array_equal(both.obs[7:], demos.obs)
 
 
 def test_agent_csv_errors(tmp_path):
-    layout = discrete_layout()
+    agent_layout = discrete_layout()
     bad = tmp_path / "bad.csv"
     bad.write_text("episode,a_obs_0,a_obs_1,a_obs_2,a_act\n0,1,2,3,0\n")
     with pytest.raises(ValueError, match="missing \\['b_obs_0'"):
-        JointDemos.from_agent_csv(layout, bad)
-    cols = JointDemos.csv_columns(layout)
+        JointDemos.from_agent_csv(agent_layout, bad)
+    cols = JointDemos.csv_columns(agent_layout)
     extra = tmp_path / "extra.csv"
     extra.write_text(",".join(cols + ["c_obs_0"]) + "\n" + ",".join(["0"] * (len(cols) + 1)) + "\n")
     with pytest.raises(ValueError, match="unexpected \\['c_obs_0'\\]"):
-        JointDemos.from_agent_csv(layout, extra)
+        JointDemos.from_agent_csv(agent_layout, extra)
     short = tmp_path / "short.csv"
     short.write_text(",".join(cols) + "\n0,1\n")
     with pytest.raises(ValueError, match="short.csv' line 2"):
-        JointDemos.from_agent_csv(layout, short)
+        JointDemos.from_agent_csv(agent_layout, short)
     nan = tmp_path / "nan.csv"
     nan.write_text(",".join(cols) + "\n" + ",".join(["0", "nan"] + ["0"] * (len(cols) - 2)) + "\n")
     with pytest.raises(ValueError, match="obs contains NaN"):
-        JointDemos.from_agent_csv(layout, nan)
+        JointDemos.from_agent_csv(agent_layout, nan)
     header_only = tmp_path / "header_only.csv"
     header_only.write_text(",".join(cols) + "\n")
     with pytest.raises(ValueError, match="empty"):
-        JointDemos.from_agent_csv(layout, header_only)
+        JointDemos.from_agent_csv(agent_layout, header_only)
 
 
 # ---------------------------------------------------------------------- validation
@@ -554,7 +554,7 @@ def _valid_arrays():
     demos = record_discrete(n_pairs=8)
     return demos, dict(
         obs=demos.obs, acts=demos.acts, next_obs=demos.next_obs, dones=demos.dones,
-        episode_index=demos.episode_index, layout=demos.layout, rewards=demos.rewards, truncated=demos.truncated,
+        episode_index=demos.episode_index, agent_layout=demos.agent_layout, rewards=demos.rewards, truncated=demos.truncated,
     )
 
 
@@ -582,7 +582,7 @@ def _valid_arrays():
         (lambda d: {"obs": d["obs"][:0], "acts": d["acts"][:0], "next_obs": d["next_obs"][:0], "dones": d["dones"][:0],
                     "episode_index": d["episode_index"][:0], "rewards": None, "truncated": None}, r"empty"),
         (lambda d: {"obs": np.array(["x"] * 48).reshape(8, 6)}, r"obs must be a numeric array"),
-        (lambda d: {"layout": box_layout()}, r"obs must have shape \[N, 5\]"),
+        (lambda d: {"agent_layout": box_layout()}, r"obs must have shape \[N, 5\]"),
     ],
 )
 def test_validation_errors(change, match):
@@ -597,13 +597,13 @@ def test_box_action_bounds():
     demos = JointDemos.record(env, RandomPolicy(env.agent_layout, 0), n_episodes=1, seed=0)
     acts = demos.acts.copy()
     acts[1, 2] = 2.0 + 1e-7  # agent b's bound is 2: within tolerance
-    JointDemos(demos.obs, acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout)
+    JointDemos(demos.obs, acts, demos.next_obs, demos.dones, demos.episode_index, demos.agent_layout)
     acts[1, 2] = 2.1
     with pytest.raises(ValueError, match=r"acts of agent 'b' must lie in \[-2.0, 2.0\]"):
-        JointDemos(demos.obs, acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout)
+        JointDemos(demos.obs, acts, demos.next_obs, demos.dones, demos.episode_index, demos.agent_layout)
     acts[1, 2] = np.nan
     with pytest.raises(ValueError, match="acts contains NaN"):
-        JointDemos(demos.obs, acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout)
+        JointDemos(demos.obs, acts, demos.next_obs, demos.dones, demos.episode_index, demos.agent_layout)
 
 
 def test_validate_catches_later_mutation():
@@ -660,7 +660,7 @@ ONEHOT_BLOCKS = {"a": [4, 3], "b": [2, 2, 3]}
 
 def _onehot_demos(n=200, seed=0):
     rng = np.random.default_rng(seed)
-    layout = AgentLayout(
+    agent_layout = AgentLayout(
         ["a", "b"],
         [spaces.Box(0, 1, (7,), np.float32), spaces.Box(0, 1, (7,), np.float32)],
         [spaces.Discrete(4), spaces.Discrete(5)],
@@ -671,7 +671,7 @@ def _onehot_demos(n=200, seed=0):
         obs[agent] = np.concatenate(parts, axis=1)
     acts = {"a": rng.integers(0, 4, n), "b": rng.integers(0, 5, n)}
     ep = np.repeat(np.arange(n // 10), 10)
-    return JointDemos.from_agent_arrays(layout, obs, acts, episode_index=ep)
+    return JointDemos.from_agent_arrays(agent_layout, obs, acts, episode_index=ep)
 
 
 def test_corrupt_one_hot_states_and_actions():
@@ -684,10 +684,10 @@ def test_corrupt_one_hot_states_and_actions():
     np.testing.assert_array_equal(changed_acts, action_rows)
     for row in changed_states:
         diff = out.obs[row] != demos.obs[row]
-        agent_cols = [np.any(diff[s]) for s in demos.layout.obs_slices]
+        agent_cols = [np.any(diff[s]) for s in demos.agent_layout.obs_slices]
         assert sum(agent_cols) == 1  # one agent changed
         assert diff.sum() == 2  # one categorical variable moved to another category
-        for agent, sl in zip(demos.layout.agents, demos.layout.obs_slices):
+        for agent, sl in zip(demos.agent_layout.agents, demos.agent_layout.obs_slices):
             start = 0
             for k in ONEHOT_BLOCKS[agent]:
                 block = out.obs[row, sl][start : start + k]
@@ -738,10 +738,10 @@ def onion():
 def test_onion_expert_demos_round_trip(onion, tmp_path):
     mod, expert = onion
     demos = JointDemos.record(mod.make_joint_onion_sorting_env(), expert, n_episodes=3, seed=0)
-    assert demos.n_episodes == 3 and demos.layout.agents == ["robot", "human"] and demos.obs.shape[1] == 26
+    assert demos.n_episodes == 3 and demos.agent_layout.agents == ["robot", "human"] and demos.obs.shape[1] == 26
     np.testing.assert_array_equal(demos.acts, expert.predict(demos.obs)[0])
     demos.save(tmp_path / "onion.npz")
-    assert JointDemos.load(tmp_path / "onion.npz", layout=demos.layout) == demos
+    assert JointDemos.load(tmp_path / "onion.npz", agent_layout=demos.agent_layout) == demos
     again = JointDemos.record(mod.make_joint_onion_sorting_env(), expert, n_episodes=3, seed=0)
     assert again == demos
 

@@ -122,7 +122,7 @@ def onion() -> dict[str, Any]:
     """Tiny onion demonstrations (50 pairs, with masks), their env, a saved file and its arrays."""
     env = OnionSortingVecEnv(2, seed=0)
     demos = JointDemos.record(env, OnionSortingExpert(), n_pairs=50, seed=0)
-    return {"env": env, "demos": demos, "layout": demos.layout}
+    return {"env": env, "demos": demos, "layout": demos.agent_layout}
 
 
 @pytest.fixture(scope="module")
@@ -271,8 +271,8 @@ def test_fuzz_npz_fields(onion, saved, workdir, field, how, row, with_layout):
     arrays, invalid = mutate_field(saved["arrays"], field, how, row, str(marker))
     path = workdir / "fields.npz"
     write_npz(path, arrays)
-    layout = onion["layout"] if with_layout else None
-    result = outcome(lambda: JointDemos.load(path, layout=layout), [str(path)], must_fail=bool(invalid))
+    agent_layout = onion["layout"] if with_layout else None
+    result = outcome(lambda: JointDemos.load(path, agent_layout=agent_layout), [str(path)], must_fail=bool(invalid))
     assert not marker.exists(), "a pickled object from the file was executed"
     if result is not None:
         result.check_layout(onion["layout"])
@@ -349,12 +349,12 @@ def test_fuzz_npz_layout_and_metadata(onion, saved, workdir, base_layout, data, 
     label, change, valid = data.draw(metadata_case(base_layout))
     path = workdir / "layout.npz"
     write_npz(path, {**saved["arrays"], **change})
-    layout = onion["layout"] if with_layout else None
+    agent_layout = onion["layout"] if with_layout else None
     must_fail = valid is False or (label == "swapped" and with_layout)
-    result = outcome(lambda: JointDemos.load(path, layout=layout), [str(path)], must_fail=must_fail)
+    result = outcome(lambda: JointDemos.load(path, agent_layout=agent_layout), [str(path)], must_fail=must_fail)
     if result is not None:
         result.validate()
-        assert result.layout == AgentLayout.from_dict(json.loads(str(change["layout"])))
+        assert result.agent_layout == AgentLayout.from_dict(json.loads(str(change["layout"])))
 
 
 # ---------------------------------------------------------------------- npz: bytes
@@ -486,7 +486,7 @@ def special_paths(tmp_path: pathlib.Path) -> dict[str, pathlib.Path]:
 
 LOADERS: dict[str, Callable[[pathlib.Path, dict[str, Any]], Any]] = {
     "load": lambda p, o: JointDemos.load(p),
-    "load_layout": lambda p, o: JointDemos.load(p, layout=o["layout"]),
+    "load_layout": lambda p, o: JointDemos.load(p, agent_layout=o["layout"]),
     "csv": lambda p, o: JointDemos.from_agent_csv(o["layout"], p),
     "dec_airl": lambda p, o: DecAIRL(o["env"], p, n_steps=8, batch_size=16, n_epochs=1),
 }
@@ -677,7 +677,7 @@ def test_fuzz_from_trajectories(onion, data):
 def copy_demos(demos: JointDemos) -> JointDemos:
     return JointDemos(
         demos.obs.copy(), demos.acts.copy(), demos.next_obs.copy(), demos.dones.copy(), demos.episode_index.copy(),
-        demos.layout, rewards=demos.rewards.copy(), truncated=demos.truncated.copy(), action_masks=demos.action_masks.copy(),
+        demos.agent_layout, rewards=demos.rewards.copy(), truncated=demos.truncated.copy(), action_masks=demos.action_masks.copy(),
     )
 
 
@@ -690,7 +690,7 @@ def mutate_demos(demos: JointDemos, how: str, row: int) -> JointDemos:
     """A copy of ``demos`` changed in place after construction (as a user could)."""
     d = copy_demos(demos)
     row = row % len(d)
-    layout = d.layout
+    agent_layout = d.agent_layout
     if how == "acts_50":
         d.acts[row, 0] = 50
     elif how == "acts_negative":
@@ -708,9 +708,9 @@ def mutate_demos(demos: JointDemos, how: str, row: int) -> JointDemos:
     elif how == "truncated_not_done":
         d.truncated[np.flatnonzero(~d.dones)[row % int((~d.dones).sum())]] = True
     elif how == "layout_swapped":
-        d.layout = AgentLayout(layout.agents[::-1], layout.obs_spaces[::-1], layout.action_spaces[::-1])
+        d.agent_layout = AgentLayout(agent_layout.agents[::-1], agent_layout.obs_spaces[::-1], agent_layout.action_spaces[::-1])
     elif how == "layout_other_n":
-        d.layout = AgentLayout.from_dict({**layout.to_dict(), "action_spaces": [{"n": 7}, {"n": 6}]})
+        d.agent_layout = AgentLayout.from_dict({**agent_layout.to_dict(), "action_spaces": [{"n": 7}, {"n": 6}]})
     elif how == "mask_forbids":
         d.action_masks[row, int(d.acts[row, 0])] = False
     elif how == "mask_shape":
@@ -813,20 +813,20 @@ def valid_ppo_value(name: str, value: Any) -> bool:
 )
 def test_fuzz_dec_ppo_constructor(onion, ints, floats, layout_kind):
     count("dec_ppo")
-    layout = onion["layout"]
+    agent_layout = onion["layout"]
     policy_kwargs: dict[str, Any] = {"net_arch": [8]}
     if layout_kind == "same":
-        policy_kwargs["agent_layout"] = layout
+        policy_kwargs["agent_layout"] = agent_layout
     elif layout_kind == "swapped":
-        policy_kwargs["agent_layout"] = AgentLayout(layout.agents[::-1], layout.obs_spaces[::-1], layout.action_spaces[::-1])
+        policy_kwargs["agent_layout"] = AgentLayout(agent_layout.agents[::-1], agent_layout.obs_spaces[::-1], agent_layout.action_spaces[::-1])
     elif layout_kind == "other_n":
-        policy_kwargs["agent_layout"] = AgentLayout.from_dict({**layout.to_dict(), "action_spaces": [{"n": 7}, {"n": 6}]})
+        policy_kwargs["agent_layout"] = AgentLayout.from_dict({**agent_layout.to_dict(), "action_spaces": [{"n": 7}, {"n": 6}]})
     elif layout_kind == "other_bounds":
-        wider = layout.to_dict()
-        wider["obs_spaces"][0] = {"low": [-1.0] * layout.obs_dims[0], "high": [2.0] * layout.obs_dims[0]}
+        wider = agent_layout.to_dict()
+        wider["obs_spaces"][0] = {"low": [-1.0] * agent_layout.obs_dims[0], "high": [2.0] * agent_layout.obs_dims[0]}
         policy_kwargs["agent_layout"] = AgentLayout.from_dict(wider)
     elif layout_kind == "dict_bad":
-        policy_kwargs["agent_layout"] = {**layout.to_dict(), "agents": "rh"}
+        policy_kwargs["agent_layout"] = {**agent_layout.to_dict(), "agents": "rh"}
     elif layout_kind == "string":
         policy_kwargs["agent_layout"] = "robot,human"
     kwargs = {"n_steps": 8, "batch_size": 16, "n_epochs": 1, **ints, **floats}
@@ -835,7 +835,7 @@ def test_fuzz_dec_ppo_constructor(onion, ints, floats, layout_kind):
     result = outcome(lambda: DecPPO("DecMlpPolicy", onion["env"], policy_kwargs=policy_kwargs, **kwargs), names, must_fail=not valid)
     assert (result is not None) == valid
     if result is not None:
-        assert result.agent_layout == layout
+        assert result.agent_layout == agent_layout
         assert (result.n_steps, result.batch_size, result.n_epochs) == (kwargs["n_steps"], kwargs["batch_size"], kwargs["n_epochs"])
 
 

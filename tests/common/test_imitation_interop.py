@@ -62,24 +62,24 @@ def test_transitions_rules_episode_ends_and_truncation(demos):
     assert demos.truncated[demos.dones].all() and demos.n_episodes == 4
     infos = [{"TimeLimit.truncated": True} if t else {} for t in demos.truncated]
     # dones at every episode end, the time limit in the infos: the round trip is exact (masks aside)
-    got = joint_demos_from_transitions(DuckTransitions(demos.obs, demos.acts, demos.next_obs, demos.dones, _objects(infos)), demos.layout)
+    got = joint_demos_from_transitions(DuckTransitions(demos.obs, demos.acts, demos.next_obs, demos.dones, _objects(infos)), demos.agent_layout)
     for field in ("obs", "acts", "next_obs", "dones", "truncated", "episode_index"):
         np.testing.assert_array_equal(getattr(got, field), getattr(demos, field), err_msg=field)
     # without the flag a done is terminal
-    got = joint_demos_from_transitions(DuckTransitions(demos.obs, demos.acts, demos.next_obs, demos.dones), demos.layout)
+    got = joint_demos_from_transitions(DuckTransitions(demos.obs, demos.acts, demos.next_obs, demos.dones), demos.agent_layout)
     np.testing.assert_array_equal(got.dones, demos.dones)
     assert not got.truncated.any() and got.terminals.sum() == 4
     # imitation's flatten_trajectories of non-terminal trajectories: no done at all; the ends come from the
     # break between next_obs and the following obs, and they are truncated
     got = joint_demos_from_transitions(
-        DuckTransitions(demos.obs, demos.acts, demos.next_obs, np.zeros(len(demos), dtype=bool)), demos.layout
+        DuckTransitions(demos.obs, demos.acts, demos.next_obs, np.zeros(len(demos), dtype=bool)), demos.agent_layout
     )
     np.testing.assert_array_equal(got.dones, demos.dones)
     np.testing.assert_array_equal(got.truncated, demos.dones)
     with pytest.raises(ValueError, match="transitions.obs must have shape"):
-        joint_demos_from_transitions(DuckTransitions(demos.obs[:, :5], demos.acts, demos.next_obs[:, :5], demos.dones), demos.layout)
+        joint_demos_from_transitions(DuckTransitions(demos.obs[:, :5], demos.acts, demos.next_obs[:, :5], demos.dones), demos.agent_layout)
     with pytest.raises(ValueError, match="transitions.dones"):
-        joint_demos_from_transitions(DuckTransitions(demos.obs, demos.acts, demos.next_obs, demos.dones[:-1]), demos.layout)
+        joint_demos_from_transitions(DuckTransitions(demos.obs, demos.acts, demos.next_obs, demos.dones[:-1]), demos.agent_layout)
 
 
 def test_trajectories_time_limit_from_the_last_info(demos):
@@ -88,7 +88,7 @@ def test_trajectories_time_limit_from_the_last_info(demos):
     infos = [{} for _ in episode]
     flagged = DuckTrajectory(obs, demos.acts[episode], infos[:-1] + [{"TimeLimit.truncated": True}], terminal=True)
     terminal = DuckTrajectory(obs, demos.acts[episode], infos, terminal=True)
-    got = joint_demos_from_imitation([flagged, terminal], demos.layout)
+    got = joint_demos_from_imitation([flagged, terminal], demos.agent_layout)
     assert got.truncated.tolist().count(True) == 1 and got.truncated[len(episode) - 1]
     assert got.terminals[-1]
 
@@ -110,7 +110,7 @@ def test_reward_fn_of_is_the_learned_reward_and_trains_a_fresh_learner(demos):
     f = reward_fn_of(trainer, shaped=True)(demos.obs, demos.acts, demos.next_obs, demos.dones, terminated=demos.terminals)
     trainer.reward_net.eval()  # in training mode a forward pass updates the input normalization
     with th.no_grad():
-        expected = trainer.reward_net(*reward_net_inputs(trainer.layout, trainer.device, demos.obs, demos.acts, demos.next_obs, demos.terminals)).numpy()
+        expected = trainer.reward_net(*reward_net_inputs(trainer.agent_layout, trainer.device, demos.obs, demos.acts, demos.next_obs, demos.terminals)).numpy()
     trainer.reward_net.train()
     np.testing.assert_allclose(f, expected, rtol=1e-5, atol=1e-6)
     assert not np.allclose(f, g(demos.obs, demos.acts, demos.next_obs, demos.dones))
@@ -123,7 +123,7 @@ def test_reward_fn_of_is_the_learned_reward_and_trains_a_fresh_learner(demos):
 
     learner = DecPPO("DecMlpPolicy", OnionSortingVecEnv(2, seed=1), n_steps=32, batch_size=64, n_epochs=1, reward_fn=recording, seed=1)
     learner.learn(128)
-    assert len(calls) == 2 and calls[-1][0].shape == (64, demos.layout.global_obs_dim)
+    assert len(calls) == 2 and calls[-1][0].shape == (64, demos.agent_layout.global_obs_dim)
     obs, acts, out = calls[-1]
     np.testing.assert_allclose(out, trainer.reward(obs, acts), rtol=1e-6)
     assert not np.allclose(learner.last_rollout_true_rewards, out)  # the env's reward is kept apart, for logging
@@ -173,7 +173,7 @@ def test_to_trajectories_are_imitation_types_that_imitation_takes(demos):
                    gen_algo=DecPPO("DecMlpPolicy", env, n_steps=32, batch_size=64, seed=0),
                    reward_net=BasicShapedRewardNet(env.observation_space, env.action_space), allow_variable_horizon=True)
     batch = next(iter(trainer._demo_data_loader))
-    assert batch["obs"].shape == (64, demos.layout.global_obs_dim)
+    assert batch["obs"].shape == (64, demos.agent_layout.global_obs_dim)
 
 
 def test_dec_airl_takes_every_imitation_demo_type(demos):
@@ -197,7 +197,7 @@ def test_dec_airl_takes_every_imitation_demo_type(demos):
             np.testing.assert_array_equal(getattr(got, field), getattr(demos, field), err_msg=f"{name}: {field}")
         assert (got.rewards is None) == (name in ("Trajectory", "Transitions")), name
     assert isinstance(sources["TransitionsWithRew"], types.TransitionsWithRew)
-    assert JointDemos.from_trajectories(trajs, demos.layout) == demos
+    assert JointDemos.from_trajectories(trajs, demos.agent_layout) == demos
 
 
 def test_imitation_rollout_on_the_onion_vec_env():
@@ -235,7 +235,7 @@ def test_imitation_reward_net_adapter(demos):
 
     trainer = DecAIRL(OnionSortingVecEnv(2, seed=0), demos, seed=0, **SMALL).learn(128)
     net = trainer.imitation_reward_net()
-    assert isinstance(net, RewardNet) and net.observation_space == trainer.layout.observation_space
+    assert isinstance(net, RewardNet) and net.observation_space == trainer.agent_layout.observation_space
     r = net.predict_processed(demos.obs, demos.acts, demos.next_obs, demos.dones)
     assert r.shape == (len(demos),)
     np.testing.assert_allclose(r, trainer.reward(demos.obs, demos.acts), rtol=1e-6)

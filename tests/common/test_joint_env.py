@@ -56,9 +56,9 @@ class TwoAgentEnv(ParallelEnv):
 
 def test_layout_and_spaces():
     env = JointEnv(TwoAgentEnv())
-    layout = env.agent_layout
-    assert isinstance(layout, AgentLayout) and layout.agents == ["a", "b"]
-    assert layout.obs_dims == [2, 3] and env.observation_space.shape == (5,)
+    agent_layout = env.agent_layout
+    assert isinstance(agent_layout, AgentLayout) and agent_layout.agents == ["a", "b"]
+    assert agent_layout.obs_dims == [2, 3] and env.observation_space.shape == (5,)
     assert isinstance(env.action_space, spaces.MultiDiscrete) and list(env.action_space.nvec) == [2, 3]
     box = JointEnv(TwoAgentEnv({"a": spaces.Box(-1, 1, (2,)), "b": spaces.Box(-1, 1, (1,))}))
     assert isinstance(box.action_space, spaces.Box) and box.action_space.shape == (3,)

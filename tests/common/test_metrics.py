@@ -116,8 +116,8 @@ def test_lba_three_of_four():
     policy = FnPolicy(lambda obs: learned[(obs[:, 0] // 4).astype(int)])
     assert lba(policy, STATES, expert_actions, LAYOUT) == {"a": 0.75, "b": 1.0}
     expert = FnPolicy(lambda obs: expert_actions[(obs[:, 0] // 4).astype(int)])
-    assert lba(policy, STATES, layout=LAYOUT, expert=expert) == {"a": 0.75, "b": 1.0}
-    assert lba(expert, STATES, expert=policy, layout=LAYOUT)["a"] == 0.75
+    assert lba(policy, STATES, agent_layout=LAYOUT, expert=expert) == {"a": 0.75, "b": 1.0}
+    assert lba(expert, STATES, expert=policy, agent_layout=LAYOUT)["a"] == 0.75
 
 
 def test_lba_per_agent_policy_dict_and_masks():
@@ -134,7 +134,7 @@ def test_lba_per_agent_policy_dict_and_masks():
 
 def test_lba_errors():
     with pytest.raises(ValueError, match="exactly one of expert_actions or expert"):
-        lba(always([0, 0]), STATES, layout=LAYOUT)
+        lba(always([0, 0]), STATES, agent_layout=LAYOUT)
     with pytest.raises(ValueError, match="expert_actions must have shape"):
         lba(always([0, 0]), STATES, np.zeros((3, 2)), LAYOUT)
     with pytest.raises(ValueError, match="obs must have last dimension 4"):
@@ -335,21 +335,21 @@ class RobotAlways:
 
 def test_onion_lba_and_adverse_interactions(onion):
     mod, expert = onion
-    layout = mod.make_joint_onion_sorting_env().agent_layout
+    agent_layout = mod.make_joint_onion_sorting_env().agent_layout
     states = mod.valid_joint_states()
-    assert lba(expert, states, layout=layout, expert=expert) == {"robot": 1.0, "human": 1.0}
+    assert lba(expert, states, agent_layout=agent_layout, expert=expert) == {"robot": 1.0, "human": 1.0}
     waiting = RobotAlways(expert, 0)
     expert_acts = expert.predict(states)[0]
-    acc = lba(waiting, states, layout=layout, expert=expert)
+    acc = lba(waiting, states, agent_layout=agent_layout, expert=expert)
     assert acc["human"] == 1.0 and acc["robot"] == pytest.approx(np.mean(expert_acts[:, 0] == 0))
     combos = mod.all_joint_combinations()
     assert combos.shape == (2304, 26)
     inter = combos[:, 12] == 1  # the robot's interaction flag (same for both agents)
-    assert adverse_interactions(expert, combos, layout, inter) == 0  # the expert's robot waits
+    assert adverse_interactions(expert, combos, agent_layout, inter) == 0  # the expert's robot waits
     eager = RobotAlways(expert, 1)
     expected = int(np.sum(inter & (expert.predict(combos)[0][:, 1] != 0)))
-    assert expected > 0 and adverse_interactions(eager, combos, layout, inter) == expected
-    assert adverse_interactions(waiting, combos, layout, lambda s: s[:, 12] == 1) == 0
+    assert expected > 0 and adverse_interactions(eager, combos, agent_layout, inter) == expected
+    assert adverse_interactions(waiting, combos, agent_layout, lambda s: s[:, 12] == 1) == 0
 
 
 def test_onion_evaluate_team_batch_mode_precision_recall(onion):

@@ -77,7 +77,7 @@ def test_local_policy_and_dec_ppo_follow_the_rule(demos, tmp_path):
     robot.save(tmp_path / "robot.v1")
     robot.save(tmp_path / "robot")
     assert (tmp_path / "robot.v1").is_file() and (tmp_path / "robot.zip").is_file()
-    obs = demos.obs[:10, : trainer.layout.obs_dims[0]]
+    obs = demos.obs[:10, : trainer.agent_layout.obs_dims[0]]
     for name in ("robot.v1", "robot"):
         np.testing.assert_array_equal(LocalPolicy.load(tmp_path / name).predict(obs, deterministic=True)[0],
                                       robot.predict(obs, deterministic=True)[0])

@@ -38,6 +38,6 @@ def test_a_moved_class_keeps_its_name_and_a_clash_is_refused():
 def test_every_committed_model_loads_and_acts(name):
     pytest.importorskip("pybullet")
     trainer = load_trainer(RESULTS / name)
-    obs = np.zeros((3, trainer.layout.global_obs_dim), dtype=np.float32)
+    obs = np.zeros((3, trainer.agent_layout.global_obs_dim), dtype=np.float32)
     actions, _ = trainer.predict(obs, deterministic=True)
-    assert actions.shape == (3, sum(trainer.layout.action_dims)) and np.all(np.isfinite(actions))
+    assert actions.shape == (3, sum(trainer.agent_layout.action_dims)) and np.all(np.isfinite(actions))

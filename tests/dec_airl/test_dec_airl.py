@@ -60,7 +60,7 @@ def collect_batch(trainer: DecAIRL) -> tuple[np.ndarray, ...]:
 
 
 def tensors(trainer, batch):
-    return reward_net_inputs(trainer.layout, trainer.device, *batch)
+    return reward_net_inputs(trainer.agent_layout, trainer.device, *batch)
 
 
 def shaped_by_hand(trainer: DecAIRL, obs, acts, next_obs, dones) -> th.Tensor:
@@ -277,7 +277,7 @@ def test_every_demo_source_gives_the_same_expert_data(episode_demos, tmp_path):
         trainer = DecAIRL(env, source, seed=0, **SMALL, **SMALL_NET)
         got = trainer.demos
         assert isinstance(got, JointDemos), name
-        assert got.layout == env.agent_layout, name
+        assert got.agent_layout == env.agent_layout, name
         for field in ("obs", "acts", "next_obs", "dones", "truncated"):
             np.testing.assert_array_equal(getattr(got, field), getattr(episode_demos, field), err_msg=f"{name}: {field}")
         assert got.n_episodes == episode_demos.n_episodes, name
@@ -289,8 +289,8 @@ def test_bad_demo_sources_and_options_are_refused(episode_demos, tmp_path):
         DecAIRL(env, 42, **SMALL)
     with pytest.raises(TypeError, match="demos must be"):
         DecAIRL(env, [], **SMALL)
-    layout = env.agent_layout
-    other = AgentLayout(["alice", "bob"], layout.obs_spaces, layout.action_spaces)
+    agent_layout = env.agent_layout
+    other = AgentLayout(["alice", "bob"], agent_layout.obs_spaces, agent_layout.action_spaces)
     foreign = JointDemos(
         episode_demos.obs, episode_demos.acts, episode_demos.next_obs, episode_demos.dones,
         episode_demos.episode_index, other,
@@ -316,9 +316,9 @@ def test_small_budget_beats_random_policy_lba():
     held_out = record_onion_demos(n_pairs=2000, seed=1000)
     masks = onion_action_masks(held_out.obs)
     trainer = DecAIRL(OnionSortingVecEnv(32, seed=0), demos, seed=0)
-    before = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout, action_masks=masks)
+    before = lba(trainer, held_out.obs, expert_actions=held_out.acts, agent_layout=held_out.agent_layout, action_masks=masks)
     trainer.learn(LEARN_BUDGET)
-    after = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout, action_masks=masks)
+    after = lba(trainer, held_out.obs, expert_actions=held_out.acts, agent_layout=held_out.agent_layout, action_masks=masks)
     for agent in ("robot", "human"):
         assert after[agent] >= before[agent] + 0.3, (before, after)
 
@@ -339,7 +339,7 @@ def test_lba_callback_logs_and_stops_at_target(demos):
     held_out = record_onion_demos(n_pairs=300, seed=7)
     masks = onion_action_masks(held_out.obs)
     trainer = small_trainer(demos)
-    tracker = LBACallback(held_out.obs, held_out.acts, held_out.layout, masks, eval_freq=1, target=0.0)
+    tracker = LBACallback(held_out.obs, held_out.acts, held_out.agent_layout, masks, eval_freq=1, target=0.0)
     rollout = 32 * 4
     trainer.learn(20 * rollout, callback=tracker)
     assert len(tracker.history) == 1, tracker.history
@@ -349,7 +349,7 @@ def test_lba_callback_logs_and_stops_at_target(demos):
     assert entry["wall_time"] >= 0.0
     assert trainer.num_timesteps < rollout, "training did not stop at the target before the first update"
     # no update ran, so the logged figures are those of the policy as it is now
-    now = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout, action_masks=masks)
+    now = lba(trainer, held_out.obs, expert_actions=held_out.acts, agent_layout=held_out.agent_layout, action_masks=masks)
     assert {a: entry[a] for a in ("robot", "human")} == pytest.approx(now)
     assert tracker.reached(0.0) is entry and tracker.reached(1.01) is None
 
@@ -360,7 +360,7 @@ def test_lba_callback_without_target_tracks_every_eval_freq_rollouts(demos):
     trainer = small_trainer(demos)
     capture = _Capture()
     trainer.set_logger(Logger(None, [capture]))
-    tracker = LBACallback(held_out.obs, held_out.acts, held_out.layout, masks, eval_freq=2)
+    tracker = LBACallback(held_out.obs, held_out.acts, held_out.agent_layout, masks, eval_freq=2)
     rollout = 32 * 4
     trainer.learn(4 * rollout, callback=tracker)
     assert trainer.num_timesteps == 4 * rollout
@@ -370,13 +370,13 @@ def test_lba_callback_without_target_tracks_every_eval_freq_rollouts(demos):
     # before rollouts 1 and 3 (after 0 and 2 updates), and after the last update when training ends
     assert [h["timesteps"] for h in tracker.history] == [0, 2 * rollout, 4 * rollout]
     # evaluate() measures the current policy, exactly as metrics.lba does, and appends to the history
-    now = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout, action_masks=masks)
+    now = lba(trainer, held_out.obs, expert_actions=held_out.acts, agent_layout=held_out.agent_layout, action_masks=masks)
     assert tracker.evaluate() == now
     assert tracker.history[-1]["timesteps"] == 4 * rollout and len(tracker.history) == 4
     with pytest.raises(ValueError, match="eval_freq"):
-        LBACallback(held_out.obs, held_out.acts, held_out.layout, eval_freq=0)
+        LBACallback(held_out.obs, held_out.acts, held_out.agent_layout, eval_freq=0)
     with pytest.raises(ValueError, match="differ in length"):
-        LBACallback(held_out.obs, held_out.acts[:-1], held_out.layout)
+        LBACallback(held_out.obs, held_out.acts[:-1], held_out.agent_layout)
 
 
 # ---------------------------------------------------------------------- 9. masks on every entry point
@@ -386,7 +386,7 @@ def _record_hook_calls(monkeypatch) -> list[dict]:
     original = DecAIRL._relabel
 
     def observed(self, obs, acts, next_obs, dones, **extras):
-        gen = reward_net_inputs(self.layout, self.device, obs, acts, next_obs, dones)
+        gen = reward_net_inputs(self.agent_layout, self.device, obs, acts, next_obs, dones)
         # log pi as the discriminator computes it for samples without rollout masks (the expert's path)
         rule_log_pi = self._log_policy(gen[0], gen[1], self._generator_masks(obs, None)).numpy()
         unmasked = self._log_policy(gen[0], gen[1], None).numpy()
@@ -452,7 +452,7 @@ def test_discriminator_log_pi_is_the_rollouts_on_the_zoo_path(demos, tmp_path, m
 def test_demos_without_masks_on_a_masked_env_without_a_rule_are_refused(demos):
     from sb3_decairl.envs.onion_sorting import make_joint_onion_sorting_env
 
-    plain = JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.layout,
+    plain = JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.agent_layout,
                        truncated=demos.truncated)
     env = DummyVecEnv([lambda: _MasksWithoutRule(make_joint_onion_sorting_env())])
     with pytest.raises(ValueError, match="no action_masks and the env no action_mask_rule"):
@@ -478,7 +478,7 @@ def test_demo_rows_with_forbidden_actions_are_left_out_of_expert_batches(demos):
     forbidden = np.flatnonzero(~masks[:, :6].all(axis=1))[:7]
     for row in forbidden:
         bad[row, 0] = int(np.flatnonzero(~masks[row, :6])[0])
-    noisy = JointDemos(demos.obs, bad, demos.next_obs, demos.dones, demos.episode_index, demos.layout)
+    noisy = JointDemos(demos.obs, bad, demos.next_obs, demos.dones, demos.episode_index, demos.agent_layout)
     with pytest.warns(UserWarning, match="7 of 2000 demonstration rows"):
         trainer = small_trainer(noisy)
     assert len(trainer._expert_rows) == len(demos) - 7
@@ -545,7 +545,7 @@ def test_held_out_demo_callback_keeps_and_restores_the_best_policy(demos):
     best = max(i for i, s in enumerate(scores) if s == max(scores))
     assert selector.best_timesteps == selector.history[best]["timesteps"]
     assert all("disc_acc" in h for h in selector.history[1:]), "discriminator accuracy of the last round"
-    now = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout,
+    now = lba(trainer, held_out.obs, expert_actions=held_out.acts, agent_layout=held_out.agent_layout,
               action_masks=held_out.action_masks)
     assert min(now.values()) == selector.best_score, "training ended with the best held-out policy"
 
@@ -564,10 +564,10 @@ def test_bc_warm_start_raises_lba_and_touches_only_the_actors(demos):
     held_out = record_onion_demos(n_pairs=500, seed=11)
     masks = onion_action_masks(held_out.obs)
     trainer = small_trainer(demos, bc_epochs=5, bc_batch_size=128)
-    before = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout, action_masks=masks)
+    before = lba(trainer, held_out.obs, expert_actions=held_out.acts, agent_layout=held_out.agent_layout, action_masks=masks)
     actor_before, other_before = _actor_and_other_params(trainer)
     losses = trainer.pretrain_bc()
-    after = lba(trainer, held_out.obs, expert_actions=held_out.acts, layout=held_out.layout, action_masks=masks)
+    after = lba(trainer, held_out.obs, expert_actions=held_out.acts, agent_layout=held_out.agent_layout, action_masks=masks)
     assert len(losses) == 5 and losses[-1] < losses[0]
     for agent in ("robot", "human"):
         assert after[agent] >= before[agent] + 0.3, (before, after)

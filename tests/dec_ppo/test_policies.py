@@ -34,10 +34,10 @@ def equal_layout() -> AgentLayout:
     )
 
 
-def make_policy(layout: AgentLayout, **kwargs) -> DecActorCriticPolicy:
+def make_policy(agent_layout: AgentLayout, **kwargs) -> DecActorCriticPolicy:
     th.manual_seed(0)
     kwargs.setdefault("net_arch", dict(pi=[16, 16], vf=[16]))
-    return DecActorCriticPolicy(layout.observation_space, layout.action_space, lambda _: 1e-3, agent_layout=layout, **kwargs)
+    return DecActorCriticPolicy(agent_layout.observation_space, agent_layout.action_space, lambda _: 1e-3, agent_layout=agent_layout, **kwargs)
 
 
 def dist_params(policy: DecActorCriticPolicy, obs: th.Tensor, agent: int) -> list[th.Tensor]:
@@ -47,8 +47,8 @@ def dist_params(policy: DecActorCriticPolicy, obs: th.Tensor, agent: int) -> lis
     return [dist.distribution.mean, dist.distribution.stddev]
 
 
-def random_obs(layout: AgentLayout, n: int = 8) -> th.Tensor:
-    return th.rand(n, layout.global_obs_dim) * 2 - 1
+def random_obs(agent_layout: AgentLayout, n: int = 8) -> th.Tensor:
+    return th.rand(n, agent_layout.global_obs_dim) * 2 - 1
 
 
 POLICY_CASES = [
@@ -63,60 +63,60 @@ POLICY_CASES = [
 
 @pytest.mark.parametrize(("layout_fn", "kwargs"), POLICY_CASES)
 def test_other_slices_do_not_change_an_agents_distribution(layout_fn, kwargs):
-    layout = layout_fn()
-    policy = make_policy(layout, **kwargs)
+    agent_layout = layout_fn()
+    policy = make_policy(agent_layout, **kwargs)
     if kwargs.get("use_sde"):
         policy.reset_noise(8)
-    obs = random_obs(layout)
-    for i in range(layout.n_agents):
+    obs = random_obs(agent_layout)
+    for i in range(agent_layout.n_agents):
         perturbed = obs.clone()
-        for j in range(layout.n_agents):
+        for j in range(agent_layout.n_agents):
             if j != i:
-                perturbed[:, layout.obs_slices[j]] += th.randn_like(perturbed[:, layout.obs_slices[j]]) * 3
+                perturbed[:, agent_layout.obs_slices[j]] += th.randn_like(perturbed[:, agent_layout.obs_slices[j]]) * 3
         for a, b in zip(dist_params(policy, obs, i), dist_params(policy, perturbed, i)):
             assert th.equal(a, b)
         if kwargs.get("use_sde"):
             # the sampled actions (noise included) of agent i do not depend on the others' slices either
-            s1 = layout.split_actions(policy._predict(obs, deterministic=False))[i]
-            s2 = layout.split_actions(policy._predict(perturbed, deterministic=False))[i]
+            s1 = agent_layout.split_actions(policy._predict(obs, deterministic=False))[i]
+            s2 = agent_layout.split_actions(policy._predict(perturbed, deterministic=False))[i]
             assert th.allclose(s1, s2)
 
 
 @pytest.mark.parametrize(("layout_fn", "kwargs"), POLICY_CASES)
 def test_log_prob_gradient_wrt_other_slices_is_zero(layout_fn, kwargs):
-    layout = layout_fn()
-    policy = make_policy(layout, **kwargs)
-    obs = random_obs(layout).requires_grad_(True)
+    agent_layout = layout_fn()
+    policy = make_policy(agent_layout, **kwargs)
+    obs = random_obs(agent_layout).requires_grad_(True)
     actions, _, _ = policy.forward_per_agent(obs.detach())
     _, log_probs, _ = policy.evaluate_actions_per_agent(obs, actions)
-    for i in range(layout.n_agents):
+    for i in range(agent_layout.n_agents):
         (grad,) = th.autograd.grad(log_probs[:, i].sum(), obs, retain_graph=True)
-        own = th.zeros(layout.global_obs_dim, dtype=th.bool)
-        own[layout.obs_slices[i]] = True
+        own = th.zeros(agent_layout.global_obs_dim, dtype=th.bool)
+        own[agent_layout.obs_slices[i]] = True
         assert th.count_nonzero(grad[:, ~own]) == 0
         assert th.count_nonzero(grad[:, own]) > 0
 
 
 def test_global_actor_obs_sees_the_other_slices():
     """The same check fails for actors on the global state: the test can fail."""
-    layout = discrete_layout()
-    policy = make_policy(layout, actor_obs="global")
-    obs = random_obs(layout).requires_grad_(True)
+    agent_layout = discrete_layout()
+    policy = make_policy(agent_layout, actor_obs="global")
+    obs = random_obs(agent_layout).requires_grad_(True)
     actions, _, _ = policy.forward_per_agent(obs.detach())
     _, log_probs, _ = policy.evaluate_actions_per_agent(obs, actions)
     (grad,) = th.autograd.grad(log_probs[:, 0].sum(), obs)
-    assert th.count_nonzero(grad[:, layout.obs_slices[1]]) > 0
+    assert th.count_nonzero(grad[:, agent_layout.obs_slices[1]]) > 0
 
 
 @pytest.mark.parametrize(("layout_fn", "kwargs"), POLICY_CASES)
 def test_joint_log_prob_and_entropy_are_sums(layout_fn, kwargs):
-    layout = layout_fn()
-    policy = make_policy(layout, **kwargs)
-    obs = random_obs(layout)
+    agent_layout = layout_fn()
+    policy = make_policy(agent_layout, **kwargs)
+    obs = random_obs(agent_layout)
     actions, values, joint_log_prob = policy(obs)
     v, log_prob, entropy = policy.evaluate_actions(obs, actions)
     v2, log_probs, entropies = policy.evaluate_actions_per_agent(obs, actions)
-    n = layout.n_agents
+    n = agent_layout.n_agents
     assert log_probs.shape == (8, n) and entropies.shape == (8, n) and v.shape == (8, 1)
     assert th.allclose(log_prob, log_probs.sum(1)) and th.allclose(entropy, entropies.sum(1))
     assert th.allclose(joint_log_prob, log_prob, atol=1e-5) and th.allclose(values, v)
@@ -127,22 +127,22 @@ def test_joint_log_prob_and_entropy_are_sums(layout_fn, kwargs):
 
 
 def test_squashed_gsde_has_no_entropy():
-    layout = box_layout()
-    policy = make_policy(layout, use_sde=True, squash_output=True)
-    obs = random_obs(layout)
+    agent_layout = box_layout()
+    policy = make_policy(agent_layout, use_sde=True, squash_output=True)
+    obs = random_obs(agent_layout)
     actions, _, _ = policy(obs)
     assert actions.abs().max() <= 1
     _, log_prob, entropy = policy.evaluate_actions(obs, actions)
     assert entropy is None and th.isfinite(log_prob).all()
     acts, _ = policy.predict(obs.numpy(), deterministic=True)
-    space = layout.action_space
+    space = agent_layout.action_space
     assert np.all(acts >= space.low) and np.all(acts <= space.high)
 
 
 def test_masked_actions_get_zero_probability():
-    layout = discrete_layout()
-    policy = make_policy(layout)
-    obs = random_obs(layout, 64)
+    agent_layout = discrete_layout()
+    policy = make_policy(agent_layout)
+    obs = random_obs(agent_layout, 64)
     masks = np.ones((64, 7), dtype=bool)
     masks[:, 0] = False  # robot: action 0 invalid
     masks[:, 3:6] = False  # human: only action 3 valid
@@ -168,17 +168,17 @@ def test_masked_actions_get_zero_probability():
     [*POLICY_CASES, (box_layout, {"use_sde": True, "squash_output": True}), (discrete_layout, {"actor_obs": "global"})],
 )
 def test_local_policy_matches_joint_policy_and_round_trips(layout_fn, kwargs, tmp_path):
-    layout = layout_fn()
-    policy = make_policy(layout, **kwargs)
-    obs = random_obs(layout, 16).numpy()
+    agent_layout = layout_fn()
+    policy = make_policy(agent_layout, **kwargs)
+    obs = random_obs(agent_layout, 16).numpy()
     joint, _ = policy.predict(obs, deterministic=True)
-    for i, agent in enumerate(layout.agents):
+    for i, agent in enumerate(agent_layout.agents):
         local = policy.local_policy(agent)
-        local_obs = obs if kwargs.get("actor_obs") == "global" else layout.local_obs(obs, agent)
+        local_obs = obs if kwargs.get("actor_obs") == "global" else agent_layout.local_obs(obs, agent)
         assert local.input_is_global == (kwargs.get("actor_obs") == "global")
         acts, state = local.predict(local_obs, deterministic=True)
         assert state is None
-        np.testing.assert_allclose(acts, layout.split_actions(joint)[i], rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(acts, agent_layout.split_actions(joint)[i], rtol=1e-6, atol=1e-6)
         single, _ = local.predict(local_obs[0], deterministic=True)
         np.testing.assert_allclose(single, acts[0], atol=1e-6)
         path = tmp_path / f"{agent}.pt"
@@ -193,8 +193,8 @@ def test_local_policy_matches_joint_policy_and_round_trips(layout_fn, kwargs, tm
 
 
 def test_local_policy_masks():
-    layout = discrete_layout()
-    local = make_policy(layout).local_policy("human")
+    agent_layout = discrete_layout()
+    local = make_policy(agent_layout).local_policy("human")
     mask = np.array([False, False, True, False])
     acts, _ = local.predict(np.zeros((5, 5), dtype=np.float32), action_mask=np.tile(mask, (5, 1)))
     assert np.all(acts == 2)
@@ -206,9 +206,9 @@ def test_local_policy_masks():
 )
 def test_onnx_export_matches_torch(layout_fn, kwargs, tmp_path):
     ort = pytest.importorskip("onnxruntime")
-    layout = layout_fn()
-    policy = make_policy(layout, **kwargs)
-    for agent in layout.agents:
+    agent_layout = layout_fn()
+    policy = make_policy(agent_layout, **kwargs)
+    for agent in agent_layout.agents:
         local = policy.local_policy(agent)
         path = str(tmp_path / f"{agent}.onnx")
         local.export_onnx(path)
@@ -233,49 +233,49 @@ def test_onnx_export_with_mask(tmp_path):
 
 
 def test_share_parameters_groups_equal_agents():
-    layout = AgentLayout(
+    agent_layout = AgentLayout(
         ["a", "b", "c"],
         [spaces.Box(-1, 1, (3,)), spaces.Box(-1, 1, (3,)), spaces.Box(-1, 1, (2,))],
         [spaces.Discrete(2), spaces.Discrete(2), spaces.Discrete(2)],
     )
-    shared = make_policy(layout, share_parameters=True)
-    separate = make_policy(layout)
+    shared = make_policy(agent_layout, share_parameters=True)
+    separate = make_policy(agent_layout)
     assert len(shared.mlp_extractor.actor_nets) == 2 and len(separate.mlp_extractor.actor_nets) == 3
     assert shared.mlp_extractor.actor_nets[0][0].in_features == 3 + 2  # local obs + one-hot id
-    obs = th.zeros(1, layout.global_obs_dim)
+    obs = th.zeros(1, agent_layout.global_obs_dim)
     logits = [d.distribution.logits for d in shared.agent_distributions(obs)]
     assert not th.allclose(logits[0], logits[1])  # same input, different ids
 
 
 def test_constructor_parameters_rebuild_the_policy(tmp_path):
-    layout = box_layout()
-    policy = make_policy(layout, use_sde=True, actor_obs="global", share_parameters=True)
+    agent_layout = box_layout()
+    policy = make_policy(agent_layout, use_sde=True, actor_obs="global", share_parameters=True)
     path = str(tmp_path / "policy.zip")
     policy.save(path)
     loaded = DecActorCriticPolicy.load(path)
-    assert loaded.agent_layout == layout and loaded.actor_obs == "global" and loaded.share_parameters
-    obs = random_obs(layout).numpy()
+    assert loaded.agent_layout == agent_layout and loaded.actor_obs == "global" and loaded.share_parameters
+    obs = random_obs(agent_layout).numpy()
     np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], policy.predict(obs, deterministic=True)[0])
 
 
 def test_bad_arguments_raise():
-    layout = discrete_layout()
+    agent_layout = discrete_layout()
     with pytest.raises(ValueError, match="agent_layout"):
-        DecActorCriticPolicy(layout.observation_space, layout.action_space, lambda _: 1e-3)
+        DecActorCriticPolicy(agent_layout.observation_space, agent_layout.action_space, lambda _: 1e-3)
     with pytest.raises(ValueError, match="actor_obs"):
-        make_policy(layout, actor_obs="joint")
+        make_policy(agent_layout, actor_obs="joint")
     with pytest.raises(ValueError, match="observation space"):
-        DecActorCriticPolicy(spaces.Box(-1, 1, (4,)), layout.action_space, lambda _: 1e-3, agent_layout=layout)
+        DecActorCriticPolicy(spaces.Box(-1, 1, (4,)), agent_layout.action_space, lambda _: 1e-3, agent_layout=agent_layout)
     with pytest.raises(ValueError, match="joint action space"):
-        DecActorCriticPolicy(layout.observation_space, spaces.MultiDiscrete([3, 3]), lambda _: 1e-3, agent_layout=layout)
+        DecActorCriticPolicy(agent_layout.observation_space, spaces.MultiDiscrete([3, 3]), lambda _: 1e-3, agent_layout=agent_layout)
     with pytest.raises(ValueError, match="use_sde"):
-        make_policy(layout, use_sde=True)
+        make_policy(agent_layout, use_sde=True)
     with pytest.raises(TypeError, match="net_arch"):
-        make_policy(layout, net_arch="big")
+        make_policy(agent_layout, net_arch="big")
     with pytest.raises(ValueError, match="last dimension"):
-        make_policy(layout).predict_values(th.zeros(2, 5))
+        make_policy(agent_layout).predict_values(th.zeros(2, 5))
     with pytest.raises(NotImplementedError, match="agent_distributions"):
-        make_policy(layout).get_distribution(th.zeros(2, 8))
+        make_policy(agent_layout).get_distribution(th.zeros(2, 8))
 
 
 # ---------------------------------------------------------------------- grouped actors
@@ -300,14 +300,14 @@ def _masks(n: int, rng: np.random.Generator) -> np.ndarray:
 
 
 def test_grouped_actors_equal_the_per_agent_path():
-    layout = equal_layout()
-    grouped, separate = make_policy(layout), make_policy(layout, group_actors=False)
+    agent_layout = equal_layout()
+    grouped, separate = make_policy(agent_layout), make_policy(agent_layout, group_actors=False)
     assert grouped.group_actors and not separate.group_actors
     # same initial weights (built per agent with the same RNG draws, then stacked), fewer parameter tensors
     assert sum(p.numel() for p in grouped.parameters()) == sum(p.numel() for p in separate.parameters())
     assert len(list(grouped.parameters())) < len(list(separate.parameters()))
     rng = np.random.default_rng(0)
-    obs = random_obs(layout, 32)
+    obs = random_obs(agent_layout, 32)
     for masks in (None, _masks(32, rng)):
         actions, _, _ = separate(obs, action_masks=masks)
         vg, lg, eg = grouped.evaluate_actions_per_agent(obs, actions, masks)
@@ -326,9 +326,9 @@ def test_grouped_actors_equal_the_per_agent_path():
 
 
 def test_grouped_actors_respect_masks():
-    layout = equal_layout()
-    policy = make_policy(layout)
-    obs = random_obs(layout, 256)
+    agent_layout = equal_layout()
+    policy = make_policy(agent_layout)
+    obs = random_obs(agent_layout, 256)
     masks = _masks(256, np.random.default_rng(1))
     actions, _, log_probs = policy.forward_per_agent(obs, action_masks=masks)
     chosen = masks.reshape(256, 3, 5)[np.arange(256)[:, None], np.arange(3)[None], actions.numpy()]
@@ -347,17 +347,17 @@ def test_grouped_actors_respect_masks():
 
 
 def test_grouped_policy_loads_per_agent_weights():
-    layout = equal_layout()
-    separate = make_policy(layout, group_actors=False)
+    agent_layout = equal_layout()
+    separate = make_policy(agent_layout, group_actors=False)
     for p in separate.parameters():
         p.data.normal_()
-    grouped = make_policy(layout)
+    grouped = make_policy(agent_layout)
     grouped.load_state_dict(separate.state_dict())
-    obs = random_obs(layout, 16)
+    obs = random_obs(agent_layout, 16)
     np.testing.assert_array_equal(
         grouped.predict(obs.numpy(), deterministic=True)[0], separate.predict(obs.numpy(), deterministic=True)[0]
     )
-    for agent in layout.agents:
+    for agent in agent_layout.agents:
         a, b = grouped.local_policy(agent), separate.local_policy(agent)
         for (ka, va), (kb, vb) in zip(a.state_dict().items(), b.state_dict().items(), strict=True):
             assert ka == kb and th.equal(va, vb)

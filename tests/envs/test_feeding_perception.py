@@ -139,11 +139,11 @@ def test_actors_on_the_global_state_act_on_the_robots_view_at_deployment():
             head = np.asarray(observation)[:, ROBOT_OBS_DIM + HUMAN_HEAD.start : ROBOT_OBS_DIM + HUMAN_HEAD.start + 1]
             return np.repeat(head, venv.action_space.shape[0], axis=1), state
 
-    team = ActorsOnPerceivedStates(Reader(), rules, layout=venv.get_attr("agent_layout", [0])[0])
+    team = ActorsOnPerceivedStates(Reader(), rules, agent_layout=venv.get_attr("agent_layout", [0])[0])
     acts, _ = team.predict(obs)
-    robot_dims = team.layout.action_dims[0]
+    robot_dims = team.agent_layout.action_dims[0]
     np.testing.assert_allclose(acts[:, :robot_dims], view[:, human_head.start : human_head.start + 1].repeat(robot_dims, 1))
     np.testing.assert_allclose(acts[:, robot_dims:], obs[:, human_head.start : human_head.start + 1].repeat(
         acts.shape[1] - robot_dims, 1))
     with pytest.raises(ValueError, match="not in the layout"):
-        ActorsOnPerceivedStates(Reader(), {"nurse": feeding_robot_view}, layout=team.layout)
+        ActorsOnPerceivedStates(Reader(), {"nurse": feeding_robot_view}, agent_layout=team.agent_layout)

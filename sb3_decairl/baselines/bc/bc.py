@@ -156,7 +156,7 @@ class BC(DemoTrainer):
             "bc_batch_size": self.bc_batch_size,
             "bc_lr": self.bc_lr,
             "bc_done": self.bc_done,
-            "layout": self.layout.to_dict(),
+            "layout": self.agent_layout.to_dict(),
             "generator": generator,
             "obs_normalization": None if stats is None else stats.to_json(),
         }

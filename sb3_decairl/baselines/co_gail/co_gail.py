@@ -234,13 +234,13 @@ class CoGAIL(DemoTrainer):
             raise TypeError(f"gen_algo must be a CoGAILPPO, got {type(gen_algo).__name__}")
         self.latent: LatentCodeLayout = gen_algo.policy.latent
         #: the raw layout (demonstrations, metrics, the discriminator); the policy's is ``latent.augmented``
-        layout: AgentLayout = self.latent.raw
-        self.discriminator = GAILDiscriminator(layout, disc_hid_sizes, disc_activation).to(
+        agent_layout: AgentLayout = self.latent.raw
+        self.discriminator = GAILDiscriminator(agent_layout, disc_hid_sizes, disc_activation).to(
             gen_algo.device if device == "auto" else get_device(device))
         self.disc_optimizer = th.optim.Adam(self.discriminator.parameters(), lr=self.disc_lr)
         self.normalizer = ReturnNormalizer(gen_algo.gamma, gen_algo.n_envs)
         self._expert_tensors: tuple[th.Tensor, th.Tensor] | None = None
-        self._attach(gen_algo, layout, demos, device, action_mask_fn)
+        self._attach(gen_algo, agent_layout, demos, device, action_mask_fn)
         self.gen_algo.expert_batch_fn = self._expert_batch
 
     # ------------------------------------------------------------------ env and demonstrations
@@ -277,11 +277,6 @@ class CoGAIL(DemoTrainer):
         super().set_env(venv, force_reset=force_reset)
         self.normalizer = ReturnNormalizer(self.gen_algo.gamma, venv.num_envs)
 
-    @property
-    def agent_layout(self) -> AgentLayout:
-        """The raw agent layout (what ``predict`` and the metrics read)."""
-        return self.layout
-
     def _expert_batch(self, n: int) -> tuple[th.Tensor, th.Tensor, np.ndarray | None]:
         """``n`` usable expert rows for the inverse loss: raw states, the human's actions and the joint masks."""
         if self._expert_tensors is None or self._expert_rows is None:
@@ -290,7 +285,7 @@ class CoGAIL(DemoTrainer):
         idx = self._inv_rng.choice(rows, size=n, replace=n > len(rows))
         obs, acts = self._expert_tensors[0], self._expert_tensors[1]
         idx_t = th.as_tensor(idx, device=self.device)
-        human = self.layout.split_actions(acts[idx_t])[self.latent.agent_index]
+        human = self.agent_layout.split_actions(acts[idx_t])[self.latent.agent_index]
         return obs[idx_t], human, None if self._expert_masks is None else self._expert_masks[idx]
 
     # ------------------------------------------------------------------ behaviour cloning
@@ -380,7 +375,7 @@ class CoGAIL(DemoTrainer):
 
     # ------------------------------------------------------------------ what the user gets
     def _state_action_tensors(self, obs: np.ndarray, acts: np.ndarray) -> tuple[th.Tensor, th.Tensor]:
-        act_dtype = th.long if self.layout.is_discrete else th.float32
+        act_dtype = th.long if self.agent_layout.is_discrete else th.float32
         return (
             th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device),
             th.as_tensor(np.asarray(acts), dtype=act_dtype, device=self.device),
@@ -390,16 +385,16 @@ class CoGAIL(DemoTrainer):
         obs = np.asarray(observation, dtype=np.float32)
         if obs.shape[-1:] == (self.latent.augmented.global_obs_dim,):
             return self.latent.strip_code(obs)
-        self.layout.check_obs(obs, "obs")
+        self.agent_layout.check_obs(obs, "obs")
         return obs
 
     def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
         """The GAIL reward ``log D - log(1 - D)`` (the discriminator's logit, unscaled) of raw states and joint actions,
         checked as :meth:`~sb3_decairl.DecAIRL.reward` checks them (observations may carry the code; it is dropped)."""
-        raw, acts = check_state_actions(self.layout, self._raw_obs(obs), acts)
+        raw, acts = check_state_actions(self.agent_layout, self._raw_obs(obs), acts)
         single = raw.ndim == 1
         obs_t, acts_t = self._state_action_tensors(
-            raw.reshape(-1, raw.shape[-1]), np.asarray(acts).reshape(-1, self.layout.joint_action_dim)
+            raw.reshape(-1, raw.shape[-1]), np.asarray(acts).reshape(-1, self.agent_layout.joint_action_dim)
         )
         out = self.disc_logits(obs_t, acts_t).cpu().numpy()
         return out[0] if single else out
@@ -433,7 +428,7 @@ class CoGAIL(DemoTrainer):
         See :class:`CoGAILAgentPolicy` (not decentralized: the actor reads the whole global state).
         """
         recognition = RecognitionNet(
-            self.layout.global_obs_dim, self.layout.action_spaces[self.latent.agent_index], self.latent.code_size,
+            self.agent_layout.global_obs_dim, self.agent_layout.action_spaces[self.latent.agent_index], self.latent.code_size,
             self.gen_algo.policy.recognition_hidden,
         )
         recognition.load_state_dict({k: v.detach().cpu().clone() for k, v in self.gen_algo.policy.recognition.state_dict().items()})
@@ -442,7 +437,7 @@ class CoGAIL(DemoTrainer):
     @property
     def policies(self) -> dict[str, CoGAILAgentPolicy]:  # type: ignore[override]
         """Every agent's deployment policy (:meth:`agent_policy`)."""
-        return {agent: self.agent_policy(agent) for agent in self.layout.agents}
+        return {agent: self.agent_policy(agent) for agent in self.agent_layout.agents}
 
     # ------------------------------------------------------------------ persistence
     def _file_contents(self) -> tuple[dict[str, Any], dict[str, Any]]:

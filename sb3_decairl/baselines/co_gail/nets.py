@@ -16,6 +16,7 @@ from torch import nn
 
 from sb3_decairl.baselines.latent import DEFAULT_CODE_SIZE
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.deprecation import renamed_attribute
 from sb3_decairl.dec_airl.reward_nets import StateActionRewardNet, activation_name
 
 
@@ -94,7 +95,7 @@ class GAILDiscriminator(nn.Module):
     The logit net is a :class:`~sb3_decairl.dec_airl.reward_nets.StateActionRewardNet` (discrete actions one-hot per
     agent, its own running input normalization of ``s``).
 
-    :param layout: the raw agent layout (no ``z``)
+    :param agent_layout: the raw agent layout (no ``z``)
     :param hid_sizes: hidden sizes (the official 2x64)
     :param activation: activation (the official Tanh)
     :param normalize_input: normalize ``s`` with running statistics
@@ -102,18 +103,20 @@ class GAILDiscriminator(nn.Module):
 
     def __init__(
         self,
-        layout: AgentLayout,
+        agent_layout: AgentLayout,
         hid_sizes: Sequence[int] = (64, 64),
         activation: str | type[nn.Module] = "tanh",
         normalize_input: bool = True,
     ) -> None:
         super().__init__()
-        self.net = StateActionRewardNet(layout, hid_sizes=hid_sizes, activation=activation, normalize_input=normalize_input)
+        self.net = StateActionRewardNet(agent_layout, hid_sizes=hid_sizes, activation=activation, normalize_input=normalize_input)
 
     @property
-    def layout(self) -> AgentLayout:
+    def agent_layout(self) -> AgentLayout:
         """The raw agent layout."""
-        return self.net.layout
+        return self.net.agent_layout
+
+    layout = renamed_attribute("layout", "agent_layout")
 
     def forward(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
         """The logit ``log D - log(1 - D)`` ``[B]`` (in training mode the input statistics are updated)."""
@@ -121,7 +124,7 @@ class GAILDiscriminator(nn.Module):
 
     def input_vectors(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
         """The logit MLP's inputs: normalized state and joint action (one-hot per discrete agent)."""
-        return th.cat([self.net.obs_norm(obs.float()), self.layout.one_hot_actions(acts)], dim=-1)
+        return th.cat([self.net.obs_norm(obs.float()), self.agent_layout.one_hot_actions(acts)], dim=-1)
 
     def logits_from_inputs(self, inputs: th.Tensor) -> th.Tensor:
         """The logit of input vectors (see :meth:`input_vectors`)."""

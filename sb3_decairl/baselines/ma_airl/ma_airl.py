@@ -48,8 +48,8 @@ class MAAIRL(DecAIRL):
             raise ValueError("MA-AIRL's actors read the global state; the given gen_algo's policy has actor_obs='local'")
 
     @classmethod
-    def _build_reward_net(cls, layout: AgentLayout, **config: Any) -> PerAgentRewardNets:
-        return build_per_agent_reward_nets(layout, **config)
+    def _build_reward_net(cls, agent_layout: AgentLayout, **config: Any) -> PerAgentRewardNets:
+        return build_per_agent_reward_nets(agent_layout, **config)
 
     def _check_reward_net(self, reward_net: Any) -> None:
         if not isinstance(reward_net, PerAgentRewardNets):

@@ -13,6 +13,7 @@ import torch as th
 from torch import nn
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.deprecation import renamed_attribute
 from sb3_decairl.dec_airl.reward_nets import ShapedRewardNet, build_reward_net
 
 
@@ -26,14 +27,16 @@ class PerAgentRewardNets(nn.Module):
         super().__init__()
         if not nets or any(not isinstance(n, ShapedRewardNet) for n in nets):
             raise TypeError("PerAgentRewardNets needs one ShapedRewardNet per agent")
-        if any(n.layout != nets[0].layout for n in nets) or len(nets) != nets[0].layout.n_agents:
-            raise ValueError(f"PerAgentRewardNets needs {nets[0].layout.n_agents} nets of the same layout, got {len(nets)}")
+        if any(n.agent_layout != nets[0].agent_layout for n in nets) or len(nets) != nets[0].agent_layout.n_agents:
+            raise ValueError(f"PerAgentRewardNets needs {nets[0].agent_layout.n_agents} nets of the same layout, got {len(nets)}")
         self.nets = nn.ModuleList(nets)
 
     @property
-    def layout(self) -> AgentLayout:
+    def agent_layout(self) -> AgentLayout:
         """The agent layout of the nets."""
-        return self.nets[0].layout
+        return self.nets[0].agent_layout
+
+    layout = renamed_attribute("layout", "agent_layout")
 
     def forward(self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor, terminated: th.Tensor) -> th.Tensor:
         """``f_k`` for every agent, ``[B, n_agents]``."""
@@ -55,6 +58,6 @@ class PerAgentRewardNets(nn.Module):
         return self.nets[0].config()
 
 
-def build_per_agent_reward_nets(layout: AgentLayout, **config: Any) -> PerAgentRewardNets:
+def build_per_agent_reward_nets(agent_layout: AgentLayout, **config: Any) -> PerAgentRewardNets:
     """One :func:`~sb3_decairl.dec_airl.reward_nets.build_reward_net` per agent, with the same ``config``."""
-    return PerAgentRewardNets([build_reward_net(layout, **config) for _ in range(layout.n_agents)])
+    return PerAgentRewardNets([build_reward_net(agent_layout, **config) for _ in range(agent_layout.n_agents)])
