@@ -223,6 +223,7 @@ def main() -> None:
                         help="finished runs, one JSON a line, appended as they end and skipped on a restart")
     parser.add_argument("--timing-only", action="store_true",
                         help="only the sequential timing runs, to benchmarks/results/onion_sorting_timing.json")
+    parser.add_argument("--title-note", default="", help="appended to the plot's title (e.g. which defaults the runs had)")
     parser.add_argument("--replot", action="store_true", help="redraw the PNG from the existing JSON and stop")
     parser.add_argument("--report", action="store_true",
                         help="write the JSON and PNG from the runs already in --runs-file, running none (a partial sweep)")
@@ -327,7 +328,7 @@ def main() -> None:
 
     name = f"{args.output_name}_quick" if args.quick else args.output_name
     write_json(RESULTS / f"{name}.json", result)
-    note = "" if len(runs) == len(jobs) else f" (partial sweep: {len(runs)} of {len(jobs)} runs)"
+    note = args.title_note + ("" if len(runs) == len(jobs) else f" (partial sweep: {len(runs)} of {len(jobs)} runs)")
     _plot(runs, args.sizes, args.timesteps, RESULTS / f"{name}.png", note)
     print(json.dumps({"summary": summary, "wilcoxon": tests}, indent=1, default=float))
     print(f"-> {RESULTS / (name + '.json')}, {RESULTS / (name + '.png')}")

@@ -123,8 +123,11 @@ class DecAIRL(DemoTrainer):
     :param bc_lr: Adam learning rate of behaviour cloning
     :param bc_coef: weight of the behaviour-cloning term: ``bc_coef`` times the behaviour-cloning loss of a fresh
         batch of demonstration rows is added to every minibatch loss of the generator (see :meth:`bc_term`), so
-        that the actors keep the demonstrated actions while the learned reward shapes the rest. ``0`` is the
-        paper's method.
+        that the actors keep the demonstrated actions while the learned reward shapes the rest (BC-regularized
+        adversarial imitation, as in DAPG and GAIL+BC). ``1.0`` (default): on the onion line it keeps the
+        10k-pair headline and lifts small-data runs (1,000 pairs: robot LBA 0.85-0.96 without it, 0.995-1.0
+        with it), and it is what makes the defaults meet their goals on the six small Dec-MDPs of the defaults
+        suite (docs/design.md, "The behaviour-cloning term"). ``0`` is the paper's method.
     :param normalize_obs: put the env under ``VecNormalize`` (observations only: the rewards are relabelled) when
         DecAIRL builds the generator; the statistics are saved in the trainer's file. For continuous domains whose
         observations mix metres, radians and newtons (feeding); the onion line's one-hot features need none.
@@ -179,7 +182,7 @@ class DecAIRL(DemoTrainer):
         bc_epochs: int = 0,
         bc_batch_size: int = 256,
         bc_lr: float = 1e-3,
-        bc_coef: float = 0.0,
+        bc_coef: float = 1.0,
         normalize_obs: bool = False,
         freeze_obs_stats: bool = False,
         normalize_gen_reward: bool = False,

@@ -651,7 +651,7 @@ def test_bc_term_enters_every_minibatch_loss_and_pulls_the_actors_to_the_demonst
     original = with_term.bc_term
     with_term.bc_term = lambda: seen.append(1) or original()  # type: ignore[method-assign]
     with_term.learn(512)
-    without = small_trainer(demos)
+    without = small_trainer(demos, bc_coef=0.0)  # the paper's method
     without.learn(512)
     gen = with_term.gen_algo
     n_minibatches = gen.n_epochs * -(-gen.n_steps * gen.n_envs // gen.batch_size) * (gen.num_timesteps // (gen.n_steps * gen.n_envs))
@@ -661,6 +661,7 @@ def test_bc_term_enters_every_minibatch_loss_and_pulls_the_actors_to_the_demonst
 
 
 def test_bc_term_is_seeded_saved_and_checked(demos, tmp_path):
+    assert small_trainer(demos).bc_coef == 1.0  # the package default
     a, b = small_trainer(demos, bc_coef=0.5), small_trainer(demos, bc_coef=0.5)
     assert th.equal(a.bc_term(), b.bc_term())
     assert a.bc_term().item() > 0  # a negative log-likelihood, scaled by bc_coef
