@@ -40,4 +40,4 @@ def test_every_committed_model_loads_and_acts(name):
     trainer = load_trainer(RESULTS / name)
     obs = np.zeros((3, trainer.agent_layout.global_obs_dim), dtype=np.float32)
     actions, _ = trainer.predict(obs, deterministic=True)
-    assert actions.shape == (3, sum(trainer.agent_layout.action_dims)) and np.all(np.isfinite(actions))
+    assert actions.shape == (3, trainer.agent_layout.joint_action_dim) and np.all(np.isfinite(actions))  # Box and Discrete teams
