@@ -15,7 +15,6 @@ cannot change it.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path

@@ -10,7 +10,7 @@ end early. Variants (``--variants``):
   onion line masks invalid actions), and the generator's reward is ``f`` alone (``f <= 0`` at AIRL's optimum: with
   no entropy term, ending an episode early pays);
 - ``masked``: the same with ``log pi`` under the masks the env's ``action_mask_rule`` gives
-  (:func:`sb3_decairl.common.imitation_interop.masked_airl`);
+  (:func:`sb3_decairl.interop.imitation.masked_airl`);
 - ``masked_fixed_horizon``: ``masked`` on the onion line without its early end on a wrong placement
   (``terminate_on_negative_reward=False``: every episode lasts 100 steps, which is what imitation's AIRL assumes
   without ``allow_variable_horizon``); the expert's demonstrations are the same (it never places wrongly);
@@ -81,7 +81,7 @@ def run(variant: str, seed: int, args: argparse.Namespace) -> dict[str, Any]:
     from imitation.rewards.reward_nets import BasicShapedRewardNet
     from imitation.util.networks import RunningNorm
 
-    from sb3_decairl.common.imitation_interop import masked_airl
+    from sb3_decairl.interop.imitation import masked_airl
 
     env_kwargs = {"terminate_on_negative_reward": False} if variant == "masked_fixed_horizon" else {}
     venv = OnionSortingVecEnv(32, seed=seed, **env_kwargs)

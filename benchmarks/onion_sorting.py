@@ -68,13 +68,13 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
         demos = demos.corrupt(0.05, 0.05, seed=seed, onehot_blocks=blocks)
     held_out = record_onion_demos(n_pairs=2000, seed=10_000 + seed)
     masks = onion_action_masks(held_out.obs)
-    tracker = LBACallback(held_out.obs, held_out.acts, held_out.layout, masks, eval_freq=1)
+    tracker = LBACallback(held_out.obs, held_out.acts, held_out.agent_layout, masks, eval_freq=1)
     expert = OnionSortingExpert()
     reachable = JOINT_OBS[expert.reachable_state_indices()]
     # Stop once every expert-reachable joint state gets the expert's action (= every reachable local state,
     # since the policies are decentralized): the goal's "LBA 1.0 on all reachable local states".
     reach_tracker = LBACallback(
-        reachable, expert.predict(reachable)[0], held_out.layout, onion_action_masks(reachable), eval_freq=1,
+        reachable, expert.predict(reachable)[0], held_out.agent_layout, onion_action_masks(reachable), eval_freq=1,
         target=1.0 if job["stop_at_reachable_lba"] else None,
     )
     if job["method"] == "BC":

@@ -64,7 +64,7 @@ def _fresh_learner(env: Any, seed: int, reward_fn: Any) -> Any:
 
 
 def _transfer(trainer: Any, reward: str, route: str, seed: int, steps: int, episodes: int) -> dict[str, Any]:
-    from sb3_decairl.common.imitation_interop import reward_fn_of
+    from sb3_decairl.interop.imitation import reward_fn_of
     from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
 
     learner_seed = 1_000 + seed

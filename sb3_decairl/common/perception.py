@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from sb3_decairl.common.joint_env import agent_layout_of
-from sb3_decairl.evaluation.predictions import accepts_action_masks
+from sb3_decairl.common.predict_signature import accepts_action_masks
 
 
 def as_generator(rng: np.random.Generator | int | None) -> np.random.Generator:

@@ -25,7 +25,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos
-from sb3_decairl.common.imitation_interop import make_imitation_reward_net
+from sb3_decairl.interop.imitation import make_imitation_reward_net
 from sb3_decairl.common.joint_env import as_vec_env
 from sb3_decairl.common.model_io import model_load_path, read_json_member, read_tensor_member
 from sb3_decairl.common.validation import check_float, check_int
@@ -396,7 +396,7 @@ class DecAIRL(DemoTrainer):
     def imitation_reward_net(self, shaped: bool = False) -> Any:
         """The learned reward as an imitation ``RewardNet`` (needs imitation), e.g. for ``RewardVecEnvWrapper``:
         ``g(s, a)`` as :meth:`reward` gives it, or with ``shaped=True`` the shaped ``f``. It shares this trainer's
-        parameters. See :func:`~sb3_decairl.common.imitation_interop.make_imitation_reward_net`.
+        parameters. See :func:`~sb3_decairl.interop.imitation.make_imitation_reward_net`.
 
         :param shaped: expose ``f = g + gamma (1 - done) h(s') - h(s)`` instead of ``g``
         """

@@ -8,13 +8,13 @@ from typing import Any
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos
-from sb3_decairl.common.imitation_interop import joint_demos_from_imitation
+from sb3_decairl.interop.imitation import joint_demos_from_imitation
 
 
 def as_joint_demos(demos: JointDemos | str | os.PathLike | Iterable[Any] | Any, agent_layout: AgentLayout) -> JointDemos:
     """Accept demonstrations as :class:`JointDemos`, a path to a ``.npz``, imitation's ``Transitions`` /
     ``TransitionsWithRew``, or a sequence or iterable (generator) of imitation-style trajectories (``Trajectory`` /
-    ``TrajectoryWithRew``); the conversion rules are in :mod:`sb3_decairl.common.imitation_interop`.
+    ``TrajectoryWithRew``); the conversion rules are in :mod:`sb3_decairl.interop.imitation`.
 
     A :class:`JointDemos` handed over is checked as a loaded file is (:meth:`JointDemos.check_layout`): the env's
     agents in the same order, the same spaces, and every field valid now (arrays changed after construction too).

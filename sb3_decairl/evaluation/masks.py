@@ -38,7 +38,7 @@ def env_action_masks(env: Any) -> Any:
 
 def model_takes_masks(model: Any) -> bool:
     """Whether ``model.predict`` takes ``action_masks`` (DecPPO, every trainer, MaskablePPO)."""
-    from sb3_decairl.evaluation.predictions import accepts_action_masks
+    from sb3_decairl.common.predict_signature import accepts_action_masks
 
     return model is not None and accepts_action_masks(model)
 

@@ -8,7 +8,6 @@ expert and the robot the learned policy).
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Mapping
 from typing import Any
 
@@ -16,17 +15,9 @@ import numpy as np
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.joint_env import agent_layout_of
+from sb3_decairl.common.predict_signature import accepts_action_masks
 
 PolicyLike = Any
-
-
-def accepts_action_masks(policy: Any) -> bool:
-    """Whether ``policy.predict`` takes an ``action_masks`` argument."""
-    try:
-        params = inspect.signature(policy.predict).parameters
-    except (TypeError, ValueError):
-        return False
-    return "action_masks" in params or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
 
 
 def _predict_one(

@@ -59,3 +59,14 @@ def test_actors_on_perceived_states_takes_layout_by_its_earlier_name(trainer):
     assert team.predict(obs, deterministic=True)[0].shape == (2, trainer.agent_layout.joint_action_dim)
     with pytest.raises(TypeError, match="give ActorsOnPerceivedStates agent_layout only"), pytest.warns(DeprecationWarning):
         ActorsOnPerceivedStates(trainer, {}, agent_layout=trainer.agent_layout, layout=trainer.agent_layout)
+
+
+def test_the_earlier_imitation_module_still_gives_its_names_with_a_warning() -> None:
+    import sb3_decairl.common.imitation_interop as earlier
+    from sb3_decairl.interop import imitation
+
+    with pytest.warns(DeprecationWarning, match="sb3_decairl.interop.imitation"):
+        moved = earlier.joint_demos_from_imitation
+    assert moved is imitation.joint_demos_from_imitation
+    with pytest.raises(AttributeError):
+        earlier.no_such_name  # noqa: B018 - the attribute access is the test

@@ -1,6 +1,5 @@
 """Reward nets: g(s, a) on the raw global state and one-hot joint actions, shaping, running normalization."""
 
-import numpy as np
 import pytest
 import torch as th
 from gymnasium import spaces

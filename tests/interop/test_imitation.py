@@ -6,7 +6,7 @@ not installed (the current-stack lane) and run in the imitation lane (``pip inst
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -16,7 +16,7 @@ from sb3_decairl import DecAIRL, DecPPO
 from sb3_decairl.dec_airl.airl import reward_net_inputs
 from sb3_decairl.common import compat
 from sb3_decairl.demos import JointDemos
-from sb3_decairl.common.imitation_interop import (
+from sb3_decairl.interop.imitation import (
     RolloutInfoVecWrapper,
     as_imitation_policy,
     joint_demos_from_imitation,
@@ -180,7 +180,7 @@ def test_dec_airl_takes_every_imitation_demo_type(demos):
     pytest.importorskip("imitation")
     from imitation.data import rollout, types
 
-    from sb3_decairl.common.imitation_interop import to_imitation_transitions
+    from sb3_decairl.interop.imitation import to_imitation_transitions
 
     trajs = demos.to_trajectories()
     without_rews = [types.Trajectory(obs=t.obs, acts=t.acts, infos=t.infos, terminal=t.terminal) for t in trajs]
@@ -204,7 +204,7 @@ def test_imitation_rollout_on_the_onion_vec_env():
     pytest.importorskip("imitation")
     from imitation.data import rollout
 
-    from sb3_decairl.common.imitation_interop import rollout_joint_demos
+    from sb3_decairl.interop.imitation import rollout_joint_demos
 
     venv = OnionSortingVecEnv(3, seed=2)
     expert = OnionSortingExpert()

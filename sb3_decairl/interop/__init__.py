@@ -1,0 +1,1 @@
+"""Bridges to other libraries' types (imitation's demonstrations, policies and reward nets)."""
