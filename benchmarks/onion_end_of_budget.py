@@ -149,6 +149,7 @@ def _plot(results: dict[str, Any], path: pathlib.Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     entries = list(results["runs"])
     entry_labels = {"snippet": "Dec-AIRL\n(README code)", "id": "Dec-AIRL\n(env id)", "gym": "Dec-AIRL\n(gym env)",
@@ -167,7 +168,9 @@ def _plot(results: dict[str, Any], path: pathlib.Path) -> None:
     axes[0].set_ylabel("LBA (fraction of states)")
     axes[0].set_ylim(min(0.9, min(r["lba_reachable_robot"] for rows in results["runs"].values() for r in rows) - 0.01), 1.005)
     axes[1].set_ylabel("states")
-    axes[1].set_ylim(bottom=-0.5)
+    most = max(r["adverse_reachable"] for rows in results["runs"].values() for r in rows)
+    axes[1].set_ylim(-0.5, max(2.0, most) + 0.5)  # counts: nothing below 0 shown, whole states as ticks
+    axes[1].yaxis.set_major_locator(MaxNLocator(integer=True))
     axes[0].axhline(0.99, color="gray", lw=0.8, ls="--", label="goal 0.99")
     handles, labels = axes[0].get_legend_handles_labels()
     axes[0].legend(handles[:2] + handles[-1:], ["robot", "human", "goal 0.99"], fontsize=8)
@@ -191,7 +194,13 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--output", default=str(RESULTS / "onion_end_of_budget.json"))
     parser.add_argument("--no-plot", action="store_true")
+    parser.add_argument("--merge", nargs="+", default=None, metavar="JSON",
+                        help="write the union of these results' runs (same pairs, budget, demos) to --output and stop")
     args = parser.parse_args()
+    if args.merge:
+        results = merge_results([json.loads(pathlib.Path(p).read_text()) for p in args.merge])
+        _write(results, pathlib.Path(args.output), plot=not args.no_plot)
+        return
     extra = _parse_set(args.set)
     jobs = [
         {"entry": e, "seed": s, "pairs": args.pairs, "timesteps": args.timesteps, "noisy": args.noisy, "set": extra}
@@ -213,12 +222,45 @@ def main() -> None:
         "runs": runs,
         "wall_seconds": time.perf_counter() - start,
     }
-    out = pathlib.Path(args.output)
+    _write(results, pathlib.Path(args.output), plot=not args.no_plot)
+
+
+def _write(results: dict[str, Any], out: pathlib.Path, plot: bool) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2))
     print(json.dumps(results["summary"], indent=2))
-    if not args.no_plot:
+    if plot:
         _plot(results, out.with_suffix(".png"))
+
+
+def merge_results(parts: list[dict[str, Any]]) -> dict[str, Any]:
+    """One result from several runs of this script on disjoint seeds (e.g. a sweep resumed with ``--first-seed``).
+
+    The parts must agree on what was run (pairs, budget, demonstrations, extra arguments); a seed found twice for one
+    entry point is refused rather than counted twice.
+    """
+    same = ("what", "pairs", "timesteps", "noisy_demos", "extra_arguments")
+    for part in parts[1:]:
+        differing = [k for k in same if part.get(k) != parts[0].get(k)]
+        if differing:
+            raise ValueError(f"cannot merge results that differ in {differing}")
+    runs: dict[str, list[dict[str, Any]]] = {}
+    for part in parts:
+        for entry, rows in part["runs"].items():
+            runs.setdefault(entry, []).extend(rows)
+    for entry, rows in runs.items():
+        seeds = [r["seed"] for r in rows]
+        if len(seeds) != len(set(seeds)):
+            raise ValueError(f"entry {entry!r}: a seed appears in more than one part: {sorted(seeds)}")
+        rows.sort(key=lambda r: r["seed"])
+    return {
+        **{k: parts[0][k] for k in same},
+        "summary": {e: summarize(r) for e, r in runs.items()},
+        "wilcoxon_dec_airl_vs_ablation": _wilcoxon(runs),
+        "runs": runs,
+        "wall_seconds": sum(p["wall_seconds"] for p in parts),
+        "merged_from": len(parts),
+    }
 
 
 if __name__ == "__main__":
