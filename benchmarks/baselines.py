@@ -21,7 +21,8 @@ reward), each run only if the package has it.
 ``onion_end_of_budget.py --noisy`` does.
 
 Rows are appended to ``<output>.jsonl`` as they finish, so a cut run resumes (``--resume``) where it stopped.
-Writes ``benchmarks/results/baselines.json`` and a PNG of the per-seed robot LBA and adverse counts.
+Writes ``benchmarks/results/baselines.json`` and a PNG of the per-seed robot LBA, adverse counts and rewards;
+``--replot results.json [--note TEXT]`` redraws that PNG from the JSON alone.
 """
 
 from __future__ import annotations
@@ -119,30 +120,72 @@ def wilcoxon_against_dec_airl(runs: dict[str, list[dict[str, Any]]]) -> dict[str
     return out
 
 
-def _plot(results: dict[str, Any], path: pathlib.Path) -> None:
+METHOD_LABELS = {"dec_airl": "Dec-AIRL", "ma_airl": "MA-AIRL", "co_gail": "Co-GAIL", "bc": "BC",
+                 "supersuit_ppo": "SB3 PPO over\nSuperSuit"}
+PANELS = (
+    ("lba_reachable_robot", "robot's learned behaviour accuracy (LBA)\non every expert-reachable joint state",
+     "robot LBA (fraction of states)"),
+    ("adverse_combinations", "adverse interactions: joint states where the robot\nacts while the human has right of way",
+     "adverse states (count, of 2,304)"),
+    ("mean_reward", "episode reward of the learned team\n(mean over 100 episodes per seed)", "mean episode reward"),
+)
+
+
+def _seed_range(results: dict[str, Any]) -> str:
+    """The seeds of the runs, as ``seeds 0-9`` when they are consecutive."""
+    seeds = sorted({r["seed"] for rows in results["runs"].values() for r in rows})
+    if seeds == list(range(seeds[0], seeds[-1] + 1)) and len(seeds) > 2:
+        return f"{len(seeds)} seeds ({seeds[0]}-{seeds[-1]})"
+    return f"{len(seeds)} seed{'s' if len(seeds) > 1 else ''} ({', '.join(map(str, seeds))})"
+
+
+def _plot_panel(ax: Any, results: dict[str, Any], key: str, title: str, ylabel: str) -> None:
+    """One measure, one column per method: a dot per seed, without (left) and with (right) perception noise."""
+    from matplotlib.ticker import MaxNLocator
+
+    methods = list(results["runs"])
+    for k, method in enumerate(methods):
+        rows = results["runs"][method]
+        x = np.full(len(rows), k) + np.linspace(-0.12, 0.12, len(rows))
+        ax.scatter(x - 0.18, [r["clean"][key] for r in rows], s=14, color="C0", label="no perception noise: one seed")
+        ax.scatter(x + 0.18, [r["noisy"][key] for r in rows], s=14, color="C3", marker="x",
+                   label=f"perception noise {results['eps']} (the other's prediction mislabelled): one seed")
+    ax.set_xticks(range(len(methods)), [METHOD_LABELS.get(m, m) for m in methods], fontsize=8)
+    ax.set_xlabel("method (package defaults)", fontsize=9)
+    ax.set_ylabel(ylabel, fontsize=9)
+    ax.set_title(title, fontsize=9)
+    if key.startswith("lba"):
+        ax.set_ylim(top=1.01)
+    if key.startswith("adverse"):
+        ax.set_ylim(bottom=-0.03 * max(1.0, ax.get_ylim()[1]))
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+
+
+def _plot(results: dict[str, Any], path: pathlib.Path, note: str = "") -> None:
+    """Per-seed robot LBA, adverse interactions and episode reward of each method, without and with perception noise."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    methods = list(results["runs"])
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    panels = (("lba_reachable_robot", "robot LBA, expert-reachable states"), ("adverse_combinations", "adverse interactions, 2,304 combinations"),
-              ("mean_reward", "episode reward"))
-    for ax, (key, title) in zip(axes, panels):
-        for k, method in enumerate(methods):
-            rows = results["runs"][method]
-            x = np.full(len(rows), k) + np.linspace(-0.12, 0.12, len(rows))
-            ax.scatter(x - 0.18, [r["clean"][key] for r in rows], s=14, color="C0", label="no noise" if k == 0 else None)
-            ax.scatter(x + 0.18, [r["noisy"][key] for r in rows], s=14, color="C3", marker="x",
-                       label=f"perception noise {results['eps']}" if k == 0 else None)
-        ax.set_xticks(range(len(methods)), methods, fontsize=8)
-        ax.set_title(title, fontsize=10)
-    axes[0].legend(fontsize=8)
-    demos = f"{results['pairs']:,} demo pairs" + (" (5% of state and action labels corrupted)" if results.get("noisy_demos") else "")
-    fig.suptitle(f"onion line, end of a {results['timesteps']:,}-step budget, {demos}, one dot per seed", fontsize=10)
-    fig.tight_layout()
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.8))
+    for ax, panel in zip(axes, PANELS):
+        _plot_panel(ax, results, *panel)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles[:2], labels[:2], loc="lower center", ncol=2, fontsize=8, frameon=False)
+    demos = f"{results['pairs']:,} demonstration pairs per seed" + (
+        " (5% of state and action labels corrupted)" if results.get("noisy_demos") else " (clean)")
+    title = f"Onion line, each method at the end of a {results['timesteps']:,}-step budget, {demos}, {_seed_range(results)}"
+    fig.suptitle(title + (f"\n{note}" if note else ""), fontsize=10)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def replot(path: pathlib.Path, note: str = "") -> None:
+    """Redraw the PNG next to a results JSON this script wrote (no training)."""
+    _plot(json.loads(path.read_text()), path.with_suffix(".png"), note)
+    print(f"-> {path.with_suffix('.png')}")
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
@@ -159,7 +202,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--output", default=str(RESULTS / "baselines.json"))
     parser.add_argument("--resume", action="store_true", help="keep the rows already in <output>.jsonl")
     parser.add_argument("--no-plot", action="store_true")
+    parser.add_argument("--replot", default=None, metavar="JSON", help="only redraw the PNG of this results JSON and stop")
+    parser.add_argument("--note", default="", help="a second title line for --replot (e.g. what the defaults were)")
     args = parser.parse_args(argv)
+    if args.replot:
+        replot(pathlib.Path(args.replot), args.note)
+        return json.loads(pathlib.Path(args.replot).read_text())
     methods = []
     for name in args.methods:
         try:
