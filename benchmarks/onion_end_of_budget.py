@@ -21,7 +21,7 @@ return is 86.44) and Wilcoxon rank-sum tests of Dec-AIRL (``snippet``) against t
     python benchmarks/onion_end_of_budget.py --entry snippet id cli --seeds 10
 
 Writes ``benchmarks/results/onion_end_of_budget.json`` (``--output`` to change) and a PNG of the
-per-seed robot LBA and adverse counts.
+per-seed robot LBA and adverse counts; ``--replot results.json [--note TEXT]`` redraws that PNG from the JSON alone.
 """
 
 from __future__ import annotations
@@ -144,42 +144,75 @@ def _parse_set(items: list[str]) -> dict[str, Any]:
     return extra
 
 
-def _plot(results: dict[str, Any], path: pathlib.Path) -> None:
+ENTRY_LABELS = {"snippet": "Dec-AIRL\n(README code)", "id": "Dec-AIRL\n(env id)", "gym": "Dec-AIRL\n(gym env)",
+                "cli": "Dec-AIRL\n(command line)", "ablation": "MMDP ablation\n(global actors)"}
+
+
+def _title(results: dict[str, Any], note: str) -> str:
+    """What was run: budget, seeds, demonstrations, DecAIRL's arguments (and ``note``, a line of context)."""
+    seeds = sorted({r["seed"] for rows in results["runs"].values() for r in rows})
+    span = f"{seeds[0]}-{seeds[-1]}" if seeds == list(range(seeds[0], seeds[-1] + 1)) else ", ".join(map(str, seeds))
+    demos = "noisy demonstrations (5% of states, 5% of actions relabelled)" if results.get("noisy_demos") else "clean demonstrations"
+    extra = results.get("extra_arguments") or {}
+    setting = f"DecAIRL with {', '.join(f'{k}={v!r}' for k, v in extra.items())}" if extra else "DecAIRL package defaults"
+    return (f"Onion line at the end of a {results['timesteps']:,}-step budget, {len(seeds)} seeds ({span}), one dot per seed\n"
+            f"{results['pairs']:,} pairs of {demos}; {setting}" + (f"\n{note}" if note else ""))
+
+
+def _plot_lba(ax: Any, results: dict[str, Any]) -> None:
+    """Robot and human LBA on every expert-reachable joint state, a dot per seed, and the goal line."""
+    for k, rows in enumerate(results["runs"].values()):
+        x = np.full(len(rows), k) + np.linspace(-0.15, 0.15, len(rows))
+        ax.scatter(x, [r["lba_reachable_robot"] for r in rows], label="robot: one seed" if k == 0 else None, color="C0", s=18)
+        ax.scatter(x, [r["lba_reachable_human"] for r in rows], label="human: one seed" if k == 0 else None, color="C1",
+                   s=18, marker="x")
+    ax.axhline(0.99, color="gray", lw=0.8, ls="--", label="goal 0.99")
+    lowest = min(min(r["lba_reachable_robot"], r["lba_reachable_human"]) for rows in results["runs"].values() for r in rows)
+    ax.set_ylim(min(0.9, lowest - 0.01), 1.005)
+    ax.set_ylabel("LBA (fraction of reachable joint states)")
+    ax.set_title("learned behaviour accuracy (LBA) on every\nexpert-reachable joint state", fontsize=9)
+    ax.legend(fontsize=8, loc="best")
+
+
+def _plot_adverse(ax: Any, results: dict[str, Any]) -> None:
+    """Adverse interactions over the reachable states, a dot per seed; counts, so the axis starts at 0."""
+    from matplotlib.ticker import MaxNLocator
+
+    for k, rows in enumerate(results["runs"].values()):
+        x = np.full(len(rows), k) + np.linspace(-0.15, 0.15, len(rows))
+        ax.scatter(x, [r["adverse_reachable"] for r in rows], color="C3", s=18, label="one seed" if k == 0 else None)
+    most = max(r["adverse_reachable"] for rows in results["runs"].values() for r in rows)
+    ax.set_ylim(-0.05 * max(2.0, most) - 0.2, max(2.0, most) * 1.05 + 0.2)
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_ylabel("adverse reachable joint states (count)")
+    ax.set_title("adverse interactions: reachable states where\nthe robot acts while the human has right of way", fontsize=9)
+    ax.legend(fontsize=8, loc="best")
+
+
+def _plot(results: dict[str, Any], path: pathlib.Path, note: str = "") -> None:
+    """Per-seed LBA and adverse interactions of every entry point, titled with what was run."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import MaxNLocator
 
     entries = list(results["runs"])
-    entry_labels = {"snippet": "Dec-AIRL\n(README code)", "id": "Dec-AIRL\n(env id)", "gym": "Dec-AIRL\n(gym env)",
-              "cli": "Dec-AIRL\n(command line)", "ablation": "MMDP ablation\n(global actors)"}
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4.2))
-    for k, entry in enumerate(entries):
-        rows = results["runs"][entry]
-        x = np.full(len(rows), k) + np.linspace(-0.15, 0.15, len(rows))
-        axes[0].scatter(x, [r["lba_reachable_robot"] for r in rows], label="robot", color="C0", s=18)
-        axes[0].scatter(x, [r["lba_reachable_human"] for r in rows], label="human", color="C1", s=18, marker="x")
-        axes[1].scatter(x, [r["adverse_reachable"] for r in rows], color="C3", s=18)
-    for ax, title in zip(axes, ("learned behaviour accuracy (LBA) on every\nexpert-reachable joint state",
-                                "adverse interactions: reachable states where\nthe robot acts while the human has right of way")):
-        ax.set_xticks(range(len(entries)), [entry_labels.get(e, e) for e in entries], fontsize=8)
-        ax.set_title(title, fontsize=9)
-    axes[0].set_ylabel("LBA (fraction of states)")
-    axes[0].set_ylim(min(0.9, min(r["lba_reachable_robot"] for rows in results["runs"].values() for r in rows) - 0.01), 1.005)
-    axes[1].set_ylabel("states")
-    most = max(r["adverse_reachable"] for rows in results["runs"].values() for r in rows)
-    axes[1].set_ylim(-0.5, max(2.0, most) + 0.5)  # counts: nothing below 0 shown, whole states as ticks
-    axes[1].yaxis.set_major_locator(MaxNLocator(integer=True))
-    axes[0].axhline(0.99, color="gray", lw=0.8, ls="--", label="goal 0.99")
-    handles, labels = axes[0].get_legend_handles_labels()
-    axes[0].legend(handles[:2] + handles[-1:], ["robot", "human", "goal 0.99"], fontsize=8)
-    demos = "noisy demonstrations (5% of states, 5% of actions relabelled)" if results.get("noisy_demos") else "clean demonstrations"
-    n_seeds = max(len(rows) for rows in results["runs"].values())
-    fig.suptitle(f"Onion line at the end of a {results['timesteps']:,}-step budget, {n_seeds} seeds (one dot each)\n"
-                 f"{results['pairs']:,} pairs of {demos}", fontsize=10)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.6 if note else 4.2))
+    _plot_lba(axes[0], results)
+    _plot_adverse(axes[1], results)
+    for ax in axes:
+        ax.set_xticks(range(len(entries)), [ENTRY_LABELS.get(e, e) for e in entries], fontsize=8)
+        ax.set_xlim(-0.5, len(entries) - 0.5)
+    fig.suptitle(_title(results, note), fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def replot(path: pathlib.Path, note: str = "") -> None:
+    """Redraw the PNG next to a results JSON this script wrote (no training)."""
+    _plot(json.loads(path.read_text()), path.with_suffix(".png"), note)
+    print(f"-> {path.with_suffix('.png')}")
 
 
 def main() -> None:
@@ -196,7 +229,12 @@ def main() -> None:
     parser.add_argument("--no-plot", action="store_true")
     parser.add_argument("--merge", nargs="+", default=None, metavar="JSON",
                         help="write the union of these results' runs (same pairs, budget, demos) to --output and stop")
+    parser.add_argument("--replot", default=None, metavar="JSON", help="only redraw the PNG of this results JSON and stop")
+    parser.add_argument("--note", default="", help="a last title line for --replot (e.g. what the defaults were)")
     args = parser.parse_args()
+    if args.replot:
+        replot(pathlib.Path(args.replot), args.note)
+        return
     if args.merge:
         results = merge_results([json.loads(pathlib.Path(p).read_text()) for p in args.merge])
         _write(results, pathlib.Path(args.output), plot=not args.no_plot)
