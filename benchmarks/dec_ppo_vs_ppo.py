@@ -16,7 +16,8 @@ cProfile and the top functions are saved.
 rollouts the deterministic policy is evaluated with ``evaluate_team`` (masks, 50 episodes, fixed seed) on a
 separate ``OnionSortingVecEnv``. The expert's exact mean return is drawn as a horizontal line.
 
-Writes ``benchmarks/results/dec_ppo_vs_ppo.json`` and ``benchmarks/results/dec_ppo_learning_curve.png``.
+Writes ``benchmarks/results/dec_ppo_vs_ppo.json`` and ``benchmarks/results/dec_ppo_learning_curve.png``;
+``--replot`` redraws the PNG from that JSON alone.
 """
 
 from __future__ import annotations
@@ -128,25 +129,47 @@ def learning_curve(seed: int, steps: int, n_envs: int, every: int, n_episodes: i
     return {"seed": seed, "steps": callback.steps, "mean_return": callback.returns, "wall_s_incl_eval": elapsed}
 
 
-def plot(curves: list[dict[str, Any]], expert: float, path: Path) -> None:
+def _curve_title(record: dict[str, Any]) -> str:
+    """What the learning curve shows: seeds, budget, hyperparameters and how each point was measured."""
+    hp, ev, curves = record["hparams"], record["eval"], record["curves"]
+    seeds = ", ".join(str(c["seed"]) for c in curves)
+    budget = max(c["steps"][-1] for c in curves)
+    return (f"DecPPO on onion sorting, true reward: {len(curves)} seed{'s' if len(curves) > 1 else ''} ({seeds}), "
+            f"{budget:,} env steps each\nlr {hp['learning_rate']:g}, {hp['n_envs']} envs x {hp['n_steps']} steps per rollout\n"
+            f"every {ev['every_rollouts']} rollouts: mean of {ev['n_episodes']} deterministic episodes with action masks "
+            f"(eval seed {ev['seed']})")
+
+
+def plot(record: dict[str, Any], path: Path) -> None:
+    """DecPPO's evaluation return against env steps, one line per seed, with the expert's exact mean return."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import StrMethodFormatter
 
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    for c in curves:
+    expert = record["expert_mean_return"]
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    for c in record["curves"]:
         ax.plot(c["steps"], c["mean_return"], marker=".", label=f"DecPPO seed {c['seed']}")
-    ax.axhline(expert, color="k", ls="--", label=f"expert {expert:.2f}")
-    ax.axhline(0.9 * expert, color="gray", ls=":", label="90% of expert")
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("mean deterministic episode return (masks)")
-    ax.set_title("DecPPO on onion sorting (true reward, lr 1e-3, 16 envs)")
+    ax.axhline(expert, color="k", ls="--", label=f"scripted expert {expert:.2f} (exact mean)")
+    ax.axhline(0.9 * expert, color="gray", ls=":", label="90% of the expert")
+    ax.set_xlabel("env steps (all envs together)")
+    ax.set_ylabel("mean episode return (reward per episode)")
+    ax.xaxis.set_major_formatter(StrMethodFormatter("{x:,.0f}"))
+    ax.set_title(_curve_title(record), fontsize=9)
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def replot() -> None:
+    """Redraw the learning curve from the committed JSON (no training)."""
+    record = json.loads((RESULTS / "dec_ppo_vs_ppo.json").read_text())["learning_curve"]
+    plot(record, RESULTS / "dec_ppo_learning_curve.png")
+    print(f"-> {RESULTS / 'dec_ppo_learning_curve.png'}")
 
 
 def main() -> None:
@@ -156,8 +179,12 @@ def main() -> None:
     parser.add_argument("--n-steps", type=int, default=128)
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--n-epochs", type=int, default=10)
+    parser.add_argument("--replot", action="store_true", help="only redraw the learning curve from the committed JSON")
     parser.add_argument("--eval-every", type=int, default=2, help="rollouts between curve evaluations")
     args = parser.parse_args()
+    if args.replot:
+        replot()
+        return
     th.set_num_threads(1)
 
     cfg = dict(n_envs=args.n_envs, n_steps=args.n_steps, batch_size=args.batch_size, n_epochs=args.n_epochs)
@@ -251,7 +278,7 @@ def main() -> None:
         },
     }
     (RESULTS / "dec_ppo_vs_ppo.json").write_text(json.dumps(out, indent=2))
-    plot(curves, expert, RESULTS / "dec_ppo_learning_curve.png")
+    plot(out["learning_curve"], RESULTS / "dec_ppo_learning_curve.png")
     print(f"wrote {RESULTS / 'dec_ppo_vs_ppo.json'} and {RESULTS / 'dec_ppo_learning_curve.png'}")
 
 
