@@ -235,7 +235,7 @@ def plot(tasks: dict[str, Any], path: Path, rows: list[dict[str, Any]], title_ex
 
     disc = [n for n, t in tasks.items() if t["kind"] == "discrete" and t.get("n_runs")]
     cont = [n for n, t in tasks.items() if t["kind"] == "continuous" and t.get("n_runs")]
-    fig, axes = plt.subplots(1, 2, figsize=(13, 6.2), gridspec_kw={"width_ratios": [max(len(disc), 1), max(len(cont), 1)]})
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.8), gridspec_kw={"width_ratios": [max(len(disc), 1), max(len(cont), 1)]})
     rng = np.random.default_rng(0)
 
     def seeds_of(name, key):
@@ -254,12 +254,12 @@ def plot(tasks: dict[str, Any], path: Path, rows: list[dict[str, Any]], title_ex
     ax.axhline(LBA_GOAL, color="black", linestyle="--", linewidth=1, label=f"goal {LBA_GOAL}")
     ax.set_xticks(np.arange(len(disc)))
     ax.set_xticklabels([f"{n}\n(H={tasks[n]['horizon']}, {tasks[n]['n_envs']} env{'s' if tasks[n]['n_envs'] > 1 else ''})\n"
-                        f"adverse, worst seed: {tasks[n]['adverse_worst']}\n"
+                        f"adverse interactions in {EVAL_EPISODES}\nepisodes, worst seed: {tasks[n]['adverse_worst']}\n"
                         f"goal met in {tasks[n]['seeds_passed']}/{tasks[n]['n_runs']} seeds" for n in disc], fontsize=8)
     ax.set_ylim(0, 1.05)
-    ax.set_ylabel("learned behaviour accuracy (LBA)\non held-out expert episodes' states")
+    ax.set_ylabel("learned behaviour accuracy (LBA): fraction of\nheld-out expert episodes' states")
     ax.set_title("discrete tasks: LBA per agent")
-    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=3)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=3)
 
     ax = axes[1]
     x = np.arange(len(cont))
@@ -272,18 +272,23 @@ def plot(tasks: dict[str, Any], path: Path, rows: list[dict[str, Any]], title_ex
     ax.axhline(FRACTION_GOAL, color="black", linestyle="--", linewidth=1, label=f"goal {FRACTION_GOAL}")
     ax.set_xticks(x)
     ax.set_xticklabels([f"{n}\n(H={tasks[n]['horizon']}, {tasks[n]['n_envs']} env{'s' if tasks[n]['n_envs'] > 1 else ''})\n"
-                        f"adverse/episode, median: {tasks[n]['adverse_per_episode_median']:.2f}\n"
+                        f"adverse interactions per\nepisode, median: {tasks[n]['adverse_per_episode_median']:.2f}\n"
                         f"goal met in {tasks[n]['seeds_passed']}/{tasks[n]['n_runs']} seeds" for n in cont], fontsize=8)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("fraction of the way from random to expert return\n(clipped to [0, 1])")
     ax.set_title("continuous tasks: return, random = 0, expert = 1")
-    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=3)
+    ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=3)
     fig.suptitle(f"Dec-AIRL with {'one non-default setting' if title_extra else 'package defaults'} on small Dec-MDPs: {DEMO_PAIRS:,} demonstration pairs per task, "
                  f"end of a {timesteps:,}-step budget, seeds {', '.join(map(str, sorted({r['seed'] for r in rows})))}"
                  f"{title_extra}", fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def _call(gen_kwargs: dict[str, Any]) -> str:
+    """DecAIRL's keyword arguments as a call, ``DecAIRL(env, demos, bc_coef=0.0)``."""
+    return f"DecAIRL(env, demos, {', '.join(f'{k}={v!r}' for k, v in gen_kwargs.items())})"
 
 
 def report(variant: str | None, timesteps: int) -> None:
@@ -301,7 +306,7 @@ def report(variant: str | None, timesteps: int) -> None:
     }
     (RESULTS / f"{stem}.json").write_text(json.dumps(out, indent=2) + "\n")
     rows = [r for r in rows if r["timesteps"] >= timesteps]
-    plot(tasks, RESULTS / f"{stem}.png", rows, f"\nvariant {variant!r}: DecAIRL{out['gen_kwargs']}" if variant else "",
+    plot(tasks, RESULTS / f"{stem}.png", rows, f"\nvariant {variant!r}: {_call(out['gen_kwargs'])}" if variant else "",
          timesteps)
     print(f"{'task':18s} {'kind':10s} runs  metric median / worst (goal)                 pass  s/run")
     for name, t in tasks.items():
