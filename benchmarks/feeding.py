@@ -171,7 +171,8 @@ def episode_frames(policy_factory, seed: int, n_frames: int) -> tuple[list[np.nd
     return [frames[i] for i in idx if i in frames], [i for i in idx if i in frames]
 
 
-def save_strip(strips: dict[str, tuple[list[np.ndarray], list[int]]], path: Path) -> None:
+def save_strip(strips: dict[str, tuple[list[np.ndarray], list[int]]], path: Path, title: str = "") -> None:
+    """One row of frames per policy, each frame titled with its policy and step; ``title`` says what was run."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -185,7 +186,9 @@ def save_strip(strips: dict[str, tuple[list[np.ndarray], list[int]]], path: Path
             ax.axis("off")
             if col < len(frames):
                 ax.imshow(frames[col])
-                ax.set_title(f"{name} t={steps[col]}", fontsize=7)
+                ax.set_title(f"{name}, step {steps[col]}", fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     tmp = path.with_name(path.stem + ".tmp.png")
     fig.savefig(tmp, dpi=100)
@@ -336,7 +339,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         strips[name] = episode_frames(lambda venv, tr=m["trainer"]: tr, args.seed + 3, args.frames)
     png = Path(args.png)
     png.parent.mkdir(parents=True, exist_ok=True)
-    save_strip(strips, png)
+    save_strip(strips, png, f"Feeding without the perception offset: one episode per policy (env seed {args.seed + 3}, "
+                            f"deterministic actions), {args.frames} evenly spaced frames; budgets and scores in "
+                            f"{Path(args.output).name}")
     timings["frames_s"] = time.perf_counter() - t
     timings["total_s"] = time.perf_counter() - start
     result["timings"] = timings

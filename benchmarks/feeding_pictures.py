@@ -92,7 +92,7 @@ def main(argv: list[str] | None = None) -> None:
             ax.set_xlabel(f"step {t}", fontsize=8)
         axes[r][0].set_title(f"{name}: episode reward {total:.1f}", fontsize=9, loc="left")
     fig.suptitle(f"Feeding with the robot's view of the human offset by {args.offset} (the paper's deployment test), "
-                 "close camera", fontsize=10)
+                 f"close camera: one episode per policy (env seed {args.seed}, deterministic actions)", fontsize=10)
     fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=100)
