@@ -156,6 +156,7 @@ def _plot(runs: list[dict[str, Any]], sizes: list[int], timesteps: int, path: pa
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     panels = [
         ("robot: learned behaviour accuracy (LBA)\non every expert-reachable state", "lba_reachable_robot", min),
@@ -181,9 +182,13 @@ def _plot(runs: list[dict[str, Any]], sizes: list[int], timesteps: int, path: pa
         ax.set_xlabel("demonstration pairs")
         ax.set_title(title, fontsize=10)
         if key.startswith("lba"):
+            ax.axhline(0.99, color="gray", lw=0.8, ls="--", label="goal: LBA 0.99")
             ax.set_ylim(min(0.5, ax.get_ylim()[0]), 1.02)
+            ax.set_ylabel("LBA (fraction of states)")
         else:
-            ax.set_ylim(bottom=0)
+            ax.set_ylim(bottom=-0.5)  # counts: nothing below 0
+            ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+            ax.set_ylabel("reachable joint states (count)")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, loc="lower right")
     counts = [sum(1 for r in runs if r["method"] == m and r["pairs"] == n and r["timesteps"] == timesteps

@@ -479,6 +479,7 @@ DEC_AIRL = Record(
         "bc_lr": _LEARNING_RATE,
         "bc_done": Bool(),
         "bc_coef": Real(0.0),
+        "bc_balance_states": Bool(),
         "freeze_obs_stats": Bool(),
         "normalize_gen_reward": Bool(),
         "gen_reward_stats": Nullable(Record({"mean": Real(), "var": Real(0.0), "count": Real(0.0)})),

@@ -128,6 +128,11 @@ class DecAIRL(DemoTrainer):
         10k-pair headline and lifts small-data runs (1,000 pairs: robot LBA 0.85-0.96 without it, 0.995-1.0
         with it), and it is what makes the defaults meet their goals on the six small Dec-MDPs of the defaults
         suite (docs/design.md, "The behaviour-cloning term"). ``0`` is the paper's method.
+    :param bc_balance_states: draw the behaviour-cloning term's rows so that every distinct demonstrated state is
+        equally likely (a row's weight is one over the copies of its state; see :meth:`bc_row_probabilities`).
+        ``True`` (default): in small discrete demonstration sets the rare interaction states then weigh as much as
+        the states repeated at every step (onion line, 1,000 pairs: the seeds that missed a rare joint state reach
+        it). On continuous states no state repeats, and the draws are the uniform ones.
     :param normalize_obs: put the env under ``VecNormalize`` (observations only: the rewards are relabelled) when
         DecAIRL builds the generator; the statistics are saved in the trainer's file. For continuous domains whose
         observations mix metres, radians and newtons (feeding); the onion line's one-hot features need none.
@@ -183,6 +188,7 @@ class DecAIRL(DemoTrainer):
         bc_batch_size: int = 256,
         bc_lr: float = 1e-3,
         bc_coef: float = 1.0,
+        bc_balance_states: bool = True,
         normalize_obs: bool = False,
         freeze_obs_stats: bool = False,
         normalize_gen_reward: bool = False,
@@ -195,7 +201,7 @@ class DecAIRL(DemoTrainer):
             raise ValueError(f"gen_reward must be one of {GEN_REWARDS}, got {gen_reward!r}")
         check_int("demo_batch_size", demo_batch_size, minimum=1)
         check_int("n_disc_updates_per_round", n_disc_updates_per_round, minimum=0)
-        self._set_bc_options(bc_epochs, bc_batch_size, bc_lr, bc_coef)
+        self._set_bc_options(bc_epochs, bc_batch_size, bc_lr, bc_coef, bc_balance_states)
         check_float("disc_lr", disc_lr, minimum=0.0, strict_minimum=True)
         check_int("n_envs", n_envs, minimum=1)
         check_int("actor_warmup_steps", actor_warmup_steps, minimum=0)
@@ -417,6 +423,7 @@ class DecAIRL(DemoTrainer):
             "bc_lr": self.bc_lr,
             "bc_done": self.bc_done,
             "bc_coef": self.bc_coef,
+            "bc_balance_states": self.bc_balance_states,
             "freeze_obs_stats": self.freeze_obs_stats,
             "normalize_gen_reward": self.normalize_gen_reward,
             "gen_reward_stats": {"mean": float(self._gen_reward_rms.mean), "var": float(self._gen_reward_rms.var),
@@ -566,6 +573,7 @@ class DecAIRL(DemoTrainer):
             bc_batch_size=config.get("bc_batch_size", 256),
             bc_lr=config.get("bc_lr", 1e-3),
             bc_coef=config.get("bc_coef", 0.0),  # files from before the term trained without it
+            bc_balance_states=config.get("bc_balance_states", False),  # and files from before the option drew uniformly
             freeze_obs_stats=config.get("freeze_obs_stats", False),
             normalize_gen_reward=config.get("normalize_gen_reward", False),
             actor_warmup_steps=config.get("actor_warmup_steps", 0),

@@ -143,22 +143,30 @@ class DemoTrainer(WrapsSB3Algorithm):
     bc_batch_size = 256
     bc_lr = 1e-3
     bc_coef = 0.0
+    bc_balance_states = False
 
     # ------------------------------------------------------------------ construction
-    def _set_bc_options(self, bc_epochs: int, bc_batch_size: int, bc_lr: float, bc_coef: float = 0.0) -> None:
+    def _set_bc_options(
+        self, bc_epochs: int, bc_batch_size: int, bc_lr: float, bc_coef: float = 0.0, bc_balance_states: bool = False
+    ) -> None:
         """Check and keep the behaviour-cloning settings (the warm start's and the term's).
 
         :param bc_epochs: passes over the demonstrations before the first round (``0``: none)
         :param bc_batch_size: rows per gradient step of the warm start, and per draw of :meth:`bc_term`
         :param bc_lr: Adam learning rate of the actors' fit
         :param bc_coef: weight of :meth:`bc_term` in every generator minibatch loss (``0``: none)
+        :param bc_balance_states: draw :meth:`bc_term`'s rows so that every distinct demonstrated state is equally
+            likely (see :meth:`bc_row_probabilities`)
         """
         check_int("bc_epochs", bc_epochs, minimum=0)
         check_int("bc_batch_size", bc_batch_size, minimum=1)
         check_float("bc_lr", bc_lr, minimum=0.0, strict_minimum=True)
         check_float("bc_coef", bc_coef, minimum=0.0)
+        if not isinstance(bc_balance_states, (bool, np.bool_)):
+            raise TypeError(f"bc_balance_states must be a bool, got {type(bc_balance_states).__name__}")
         self.bc_epochs, self.bc_batch_size, self.bc_lr = int(bc_epochs), int(bc_batch_size), float(bc_lr)
         self.bc_coef = float(bc_coef)
+        self.bc_balance_states = bool(bc_balance_states)
         #: whether the behaviour-cloning warm start has run (it runs once, before the first round)
         self.bc_done = False
         #: mean behaviour-cloning loss (negative joint log-likelihood per row) of each epoch of the last warm start
@@ -221,6 +229,7 @@ class DemoTrainer(WrapsSB3Algorithm):
         self._demos = demos
         self._expert_masks = None if demos is None else self._masks_of_demos(demos)
         self._expert_rows = None if demos is None else self._usable_rows(demos, self._expert_masks)
+        self._bc_probabilities: np.ndarray | None | bool = False  # False: not computed for these demonstrations
         self._demos_changed()
 
     def _demos_changed(self) -> None:
@@ -378,13 +387,38 @@ class DemoTrainer(WrapsSB3Algorithm):
         draws as an uninterrupted one); each actor still reads only its agent's slice.
         """
         rows = self._expert_rows
-        idx = rows[self._rng.integers(len(rows), size=self.bc_batch_size)]
+        probabilities = self.bc_row_probabilities()
+        if probabilities is None:
+            idx = rows[self._rng.integers(len(rows), size=self.bc_batch_size)]
+        else:
+            idx = rows[self._rng.choice(len(rows), size=self.bc_batch_size, p=probabilities)]
         obs = self._actor_inputs(self._bc_demo_obs()[idx], self._rng)
         masks = None if self._expert_masks is None else self._expert_masks[idx]
         _, log_probs, _ = self.gen_algo.policy.evaluate_actions_per_agent(
             obs, self._demo_actions_tensor(self.demos.acts[idx]), masks
         )
         return -self.bc_coef * log_probs.sum(dim=1).mean()
+
+    def bc_row_probabilities(self) -> np.ndarray | None:
+        """The probability of each usable demonstration row in a draw of :meth:`bc_term` (``None``: uniform).
+
+        With ``bc_balance_states``, a row's probability is ``1 / (number of distinct states * copies of its state)``,
+        so every distinct demonstrated state is drawn equally often: a state the expert passes through rarely
+        (an interaction between the agents) weighs as much in the term as one it repeats at every step. On
+        continuous states, where no state repeats, or without the option, draws are uniform (and the same draws
+        as without the option).
+        """
+        if not self.bc_balance_states or self._expert_rows is None:
+            return None
+        if self._bc_probabilities is False:
+            states = np.asarray(self._bc_demo_obs())[self._expert_rows].reshape(len(self._expert_rows), -1)
+            _, inverse, counts = np.unique(states, axis=0, return_inverse=True, return_counts=True)
+            if counts.max() == 1:
+                self._bc_probabilities = None
+            else:
+                weights = 1.0 / counts[inverse.reshape(-1)]
+                self._bc_probabilities = weights / weights.sum()
+        return self._bc_probabilities
 
     def pretrain_bc(
         self, n_epochs: int | None = None, on_epoch: Callable[[int, float], bool] | None = None

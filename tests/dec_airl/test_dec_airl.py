@@ -669,3 +669,60 @@ def test_bc_term_is_seeded_saved_and_checked(demos, tmp_path):
     assert DecAIRL.load(tmp_path / "t.zip", env=OnionSortingVecEnv(4, seed=0), demos=demos).bc_coef == 0.5
     with pytest.raises(ValueError, match="bc_coef"):
         small_trainer(demos, bc_coef=-1.0)
+
+
+def _with_obs(demos: JointDemos, obs: np.ndarray) -> JointDemos:
+    return JointDemos(obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.agent_layout,
+                      truncated=demos.truncated)
+
+
+def test_bc_balance_states_draws_every_distinct_state_equally(demos):
+    trainer = small_trainer(demos)
+    assert trainer.bc_balance_states is True  # the package default
+    probabilities = trainer.bc_row_probabilities()
+    rows = trainer._expert_rows
+    states = demos.obs[rows]
+    _, inverse, counts = np.unique(states, axis=0, return_inverse=True, return_counts=True)
+    assert counts.max() > 1  # the onion line repeats its states
+    per_state = np.bincount(inverse.reshape(-1), weights=probabilities)
+    np.testing.assert_allclose(per_state, 1.0 / len(counts))
+    assert probabilities.sum() == pytest.approx(1.0)
+    # the draws follow the probabilities: a state the expert repeats is drawn less often than its share of the rows
+    common = int(np.argmax(counts))
+    assert per_state[common] < counts[common] / len(rows)
+    assert small_trainer(demos, bc_balance_states=False).bc_row_probabilities() is None
+
+
+def test_bc_balance_states_changes_nothing_where_no_state_repeats(demos):
+    rng = np.random.default_rng(0)
+    jitter = rng.uniform(0.0, 1e-3, size=demos.obs.shape)
+    unique = _with_obs(demos, (demos.obs * (1 - 1e-3) + jitter).astype(np.float32))  # within [0, 1], no repeats
+    balanced, uniform = small_trainer(unique), small_trainer(unique, bc_balance_states=False)
+    assert balanced.bc_row_probabilities() is None
+    assert th.equal(balanced.bc_term(), uniform.bc_term())  # the same draws as the uniform ones
+    repeated = small_trainer(demos)
+    assert not th.equal(repeated.bc_term(), small_trainer(demos, bc_balance_states=False).bc_term())
+
+
+def test_bc_balance_states_is_saved_checked_and_false_in_earlier_files(demos, tmp_path):
+    import json
+    import zipfile
+
+    trainer = small_trainer(demos, bc_balance_states=False)
+    trainer.save(tmp_path / "t.zip")
+    env = OnionSortingVecEnv(4, seed=0)
+    assert DecAIRL.load(tmp_path / "t.zip", env=env, demos=demos).bc_balance_states is False
+    small_trainer(demos).save(tmp_path / "u.zip")
+    assert DecAIRL.load(tmp_path / "u.zip", env=env, demos=demos).bc_balance_states is True
+    # a file written before the option has no key: it drew uniformly, and loads so
+    with zipfile.ZipFile(tmp_path / "u.zip") as src, zipfile.ZipFile(tmp_path / "old.zip", "w") as dst:
+        for item in src.infolist():
+            data = src.read(item.filename)
+            if item.filename == "dec_airl.json":
+                config = json.loads(data)
+                del config["bc_balance_states"]
+                data = json.dumps(config).encode()
+            dst.writestr(item, data)
+    assert DecAIRL.load(tmp_path / "old.zip", env=env, demos=demos).bc_balance_states is False
+    with pytest.raises(TypeError, match="bc_balance_states must be a bool"):
+        small_trainer(demos, bc_balance_states="yes")
