@@ -132,7 +132,7 @@ class DecAIRL(DemoTrainer):
         equally likely (a row's weight is one over the copies of its state; see :meth:`bc_row_probabilities`).
         ``True`` (default): in small discrete demonstration sets the rare interaction states then weigh as much as
         the states repeated at every step (onion line, 1,000 pairs: the seeds that missed a rare joint state reach
-        it). On continuous states no state repeats, and the draws are the uniform ones.
+        it). Where no state repeats (continuous states rarely do exactly), the draws are the uniform ones.
     :param normalize_obs: put the env under ``VecNormalize`` (observations only: the rewards are relabelled) when
         DecAIRL builds the generator; the statistics are saved in the trainer's file. For continuous domains whose
         observations mix metres, radians and newtons (feeding); the onion line's one-hot features need none.

@@ -404,9 +404,8 @@ class DemoTrainer(WrapsSB3Algorithm):
 
         With ``bc_balance_states``, a row's probability is ``1 / (number of distinct states * copies of its state)``,
         so every distinct demonstrated state is drawn equally often: a state the expert passes through rarely
-        (an interaction between the agents) weighs as much in the term as one it repeats at every step. On
-        continuous states, where no state repeats, or without the option, draws are uniform (and the same draws
-        as without the option).
+        (an interaction between the agents) weighs as much in the term as one it repeats at every step. Where no
+        state repeats, or without the option, draws are uniform (and the same draws as without the option).
         """
         if not self.bc_balance_states or self._expert_rows is None:
             return None
