@@ -680,8 +680,8 @@ def test_bc_balance_states_draws_every_distinct_state_equally(demos):
     trainer = small_trainer(demos)
     assert trainer.bc_balance_states is True  # the package default
     probabilities = trainer.bc_row_probabilities()
-    rows = trainer._expert_rows
-    states = demos.obs[rows]
+    states = demos.obs  # the expert's rows are all usable (each action valid under its mask)
+    assert len(probabilities) == len(states)
     _, inverse, counts = np.unique(states, axis=0, return_inverse=True, return_counts=True)
     assert counts.max() > 1  # the onion line repeats its states
     per_state = np.bincount(inverse.reshape(-1), weights=probabilities)
@@ -689,7 +689,7 @@ def test_bc_balance_states_draws_every_distinct_state_equally(demos):
     assert probabilities.sum() == pytest.approx(1.0)
     # the draws follow the probabilities: a state the expert repeats is drawn less often than its share of the rows
     common = int(np.argmax(counts))
-    assert per_state[common] < counts[common] / len(rows)
+    assert per_state[common] < counts[common] / len(states)
     assert small_trainer(demos, bc_balance_states=False).bc_row_probabilities() is None
 
 
