@@ -130,9 +130,11 @@ class DecAIRL(DemoTrainer):
         suite (docs/design.md, "The behaviour-cloning term"). ``0`` is the paper's method.
     :param bc_balance_states: draw the behaviour-cloning term's rows so that every distinct demonstrated state is
         equally likely (a row's weight is one over the copies of its state; see :meth:`bc_row_probabilities`).
-        ``True`` (default): in small discrete demonstration sets the rare interaction states then weigh as much as
-        the states repeated at every step (onion line, 1,000 pairs: the seeds that missed a rare joint state reach
-        it). Where no state repeats (continuous states rarely do exactly), the draws are the uniform ones.
+        For small, clean, discrete demonstration sets: the rare interaction states then weigh as much as the states
+        repeated at every step (onion line, 1,000 pairs: 10/10 seeds at the goal, against 8/10 with uniform draws).
+        ``False`` (default) because it also weighs up every recording error: a mislabelled state is rare too (onion
+        line, 10k pairs with 5% of states and of actions corrupted: 0/7 seeds at the goal, against 3/4 uniform).
+        Where no state repeats, the draws are the uniform ones.
     :param normalize_obs: put the env under ``VecNormalize`` (observations only: the rewards are relabelled) when
         DecAIRL builds the generator; the statistics are saved in the trainer's file. For continuous domains whose
         observations mix metres, radians and newtons (feeding); the onion line's one-hot features need none.
@@ -188,7 +190,7 @@ class DecAIRL(DemoTrainer):
         bc_batch_size: int = 256,
         bc_lr: float = 1e-3,
         bc_coef: float = 1.0,
-        bc_balance_states: bool = True,
+        bc_balance_states: bool = False,
         normalize_obs: bool = False,
         freeze_obs_stats: bool = False,
         normalize_gen_reward: bool = False,

@@ -677,8 +677,8 @@ def _with_obs(demos: JointDemos, obs: np.ndarray) -> JointDemos:
 
 
 def test_bc_balance_states_draws_every_distinct_state_equally(demos):
-    trainer = small_trainer(demos)
-    assert trainer.bc_balance_states is True  # the package default
+    assert small_trainer(demos).bc_balance_states is False  # the package default
+    trainer = small_trainer(demos, bc_balance_states=True)
     probabilities = trainer.bc_row_probabilities()
     states = demos.obs  # the expert's rows are all usable (each action valid under its mask)
     assert len(probabilities) == len(states)
@@ -697,22 +697,22 @@ def test_bc_balance_states_changes_nothing_where_no_state_repeats(demos):
     rng = np.random.default_rng(0)
     jitter = rng.uniform(0.0, 1e-3, size=demos.obs.shape)
     unique = _with_obs(demos, (demos.obs * (1 - 1e-3) + jitter).astype(np.float32))  # within [0, 1], no repeats
-    balanced, uniform = small_trainer(unique), small_trainer(unique, bc_balance_states=False)
+    balanced, uniform = small_trainer(unique, bc_balance_states=True), small_trainer(unique)
     assert balanced.bc_row_probabilities() is None
     assert th.equal(balanced.bc_term(), uniform.bc_term())  # the same draws as the uniform ones
-    repeated = small_trainer(demos)
-    assert not th.equal(repeated.bc_term(), small_trainer(demos, bc_balance_states=False).bc_term())
+    repeated = small_trainer(demos, bc_balance_states=True)
+    assert not th.equal(repeated.bc_term(), small_trainer(demos).bc_term())
 
 
 def test_bc_balance_states_is_saved_checked_and_false_in_earlier_files(demos, tmp_path):
     import json
     import zipfile
 
-    trainer = small_trainer(demos, bc_balance_states=False)
+    trainer = small_trainer(demos)
     trainer.save(tmp_path / "t.zip")
     env = OnionSortingVecEnv(4, seed=0)
     assert DecAIRL.load(tmp_path / "t.zip", env=env, demos=demos).bc_balance_states is False
-    small_trainer(demos).save(tmp_path / "u.zip")
+    small_trainer(demos, bc_balance_states=True).save(tmp_path / "u.zip")
     assert DecAIRL.load(tmp_path / "u.zip", env=env, demos=demos).bc_balance_states is True
     # a file written before the option has no key: it drew uniformly, and loads so
     with zipfile.ZipFile(tmp_path / "u.zip") as src, zipfile.ZipFile(tmp_path / "old.zip", "w") as dst:
