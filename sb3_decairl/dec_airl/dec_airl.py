@@ -133,7 +133,7 @@ class DecAIRL(DemoTrainer):
         For small, clean, discrete demonstration sets: the rare interaction states then weigh as much as the states
         repeated at every step (onion line, 1,000 pairs: 10/10 seeds at the goal, against 8/10 with uniform draws).
         ``False`` (default) because it also weighs up every recording error: a mislabelled state is rare too (onion
-        line, 10k pairs with 5% of states and of actions corrupted: 0/7 seeds at the goal, against 3/4 uniform).
+        line, 10k pairs with 5% of states and of actions corrupted: 0/7 seeds at the goal, against 8/10 uniform).
         Where no state repeats, the draws are the uniform ones.
     :param normalize_obs: put the env under ``VecNormalize`` (observations only: the rewards are relabelled) when
         DecAIRL builds the generator; the statistics are saved in the trainer's file. For continuous domains whose
