@@ -14,8 +14,9 @@ Run ``python benchmarks/feeding.py`` (full: 100 evaluation episodes, 1e5 demonst
     ablation (``actor_obs="global"``) trained on them with the same budget (``--timesteps``); both
     evaluated with and without the offset; Wilcoxon rank-sum tests on episode rewards and adverse
     contacts (DecAIRL vs expert, DecAIRL vs ablation);
-(d) ``benchmarks/results/feeding.json`` and ``benchmarks/results/feeding_episodes.png`` (6 frames of
-    one episode of each policy).
+(d) ``benchmarks/results/feeding.json`` and, with ``--png PATH``, a strip of 6 frames of one episode of each
+    policy (the committed ``feeding_episodes.png``, close camera, median episodes, is drawn from the committed
+    models by ``feeding_pictures.py --offset 0``).
 
 Goals (paper): DecAIRL reward >= 97% of the expert's, adverse contacts <= expert + 1, steps <= 1.2x
 the expert's. A small budget does not reach them; the JSON records the budget used.
@@ -219,7 +220,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                         help="JSON written by train_feeding_dec_airl.py for a method, stored with its row")
     parser.add_argument("--skip-throughput", action="store_true", help="no env throughput measurement")
     parser.add_argument("--output", default=str(RESULTS / "feeding.json"))
-    parser.add_argument("--png", default=str(RESULTS / "feeding_episodes.png"))
+    parser.add_argument("--png", default=None, help="also draw a frame strip of one episode per policy here")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     q = args.quick
@@ -333,24 +334,25 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 if name != "dec_airl":
                     result["wilcoxon"][cond][f"dec_airl_vs_{name}"] = tests(methods["dec_airl"]["eval"][cond], m["eval"][cond])
 
-    t = time.perf_counter()
-    strips = {"expert": episode_frames(expert_factory, args.seed + 3, args.frames)}
-    for name, m in methods.items():
-        strips[name] = episode_frames(lambda venv, tr=m["trainer"]: tr, args.seed + 3, args.frames)
-    png = Path(args.png)
-    png.parent.mkdir(parents=True, exist_ok=True)
-    save_strip(strips, png, f"Feeding without the perception offset: one episode per policy (env seed {args.seed + 3}, "
-                            f"deterministic actions), {args.frames} evenly spaced frames; budgets and scores in "
-                            f"{Path(args.output).name}")
-    timings["frames_s"] = time.perf_counter() - t
+    if args.png is not None:
+        t = time.perf_counter()
+        strips = {"expert": episode_frames(expert_factory, args.seed + 3, args.frames)}
+        for name, m in methods.items():
+            strips[name] = episode_frames(lambda venv, tr=m["trainer"]: tr, args.seed + 3, args.frames)
+        png = Path(args.png)
+        png.parent.mkdir(parents=True, exist_ok=True)
+        save_strip(strips, png, f"Feeding without the perception offset: one episode per policy (env seed "
+                                f"{args.seed + 3}, deterministic actions), {args.frames} evenly spaced frames; budgets "
+                                f"and scores in {Path(args.output).name}")
+        timings["frames_s"] = time.perf_counter() - t
+        result["png"] = _display_path(png)
     timings["total_s"] = time.perf_counter() - start
     result["timings"] = timings
-    result["png"] = _display_path(png)
 
     out = Path(args.output)
     write_json(out, result)
     print_table(result)
-    print(f"wrote {out} and {png} in {timings['total_s']:.1f}s")
+    print(f"wrote {out} in {timings['total_s']:.1f}s")
     return result
 
 
