@@ -84,7 +84,7 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
     else:
         trainer = DecAIRL(OnionSortingVecEnv(32, seed=seed), demos, seed=seed,
                           policy_kwargs={"actor_obs": job["actor_obs"]}, bc_epochs=job.get("bc_epochs", 0),
-                          **({"bc_coef": job["bc_coef"]} if "bc_coef" in job else {}))
+                          **({"bc_coef": job["bc_coef"]} if "bc_coef" in job else {}), **job.get("dec_airl_kwargs", {}))
     start = time.perf_counter()
     trainer.learn(job["timesteps"], callback=[tracker, reach_tracker, WallClockLimit(job["max_seconds"])])
     wall = time.perf_counter() - start
@@ -121,7 +121,8 @@ def _goal_met(run: dict[str, Any]) -> bool:
 
 def _job_key(job: dict[str, Any]) -> str:
     coef = f"|bc_coef={job['bc_coef']}" if job.get("bc_coef") else ""
-    return f"{job['method']}|{job['pairs']}|{job['timesteps']}|{job['seed']}|{job['noisy_demos']}{coef}"
+    extra = f"|{json.dumps(job['dec_airl_kwargs'], sort_keys=True)}" if job.get("dec_airl_kwargs") else ""
+    return f"{job['method']}|{job['pairs']}|{job['timesteps']}|{job['seed']}|{job['noisy_demos']}{coef}{extra}"
 
 
 def _summary(runs: list[dict[str, Any]], keys: list[str]) -> dict[str, Any]:
@@ -228,6 +229,8 @@ def main() -> None:
                         help="finished runs, one JSON a line, appended as they end and skipped on a restart")
     parser.add_argument("--timing-only", action="store_true",
                         help="only the sequential timing runs, to benchmarks/results/onion_sorting_timing.json")
+    parser.add_argument("--dec-airl-kwargs", type=json.loads, default={}, metavar="JSON",
+                        help="extra DecAIRL arguments of the Dec-AIRL and ablation runs, e.g. '{\"bc_state_weights\": \"visited\"}'")
     parser.add_argument("--title-note", default="", help="appended to the plot's title (e.g. which defaults the runs had)")
     parser.add_argument("--replot", action="store_true", help="redraw the PNG from the existing JSON and stop")
     parser.add_argument("--report", action="store_true",
@@ -243,20 +246,23 @@ def main() -> None:
 
     from sb3_decairl.evaluation import wilcoxon_rank_sum
 
+    if not isinstance(args.dec_airl_kwargs, dict):
+        raise ValueError(f"--dec-airl-kwargs must be a JSON object, got {args.dec_airl_kwargs!r}")
     base = {"timesteps": args.timesteps, "max_seconds": args.max_seconds, "eps": args.eps, "episodes": args.episodes,
             "stop_at_reachable_lba": False}
+    dec_airl_extra = {"dec_airl_kwargs": args.dec_airl_kwargs} if args.dec_airl_kwargs else {}
     methods = {"Dec-AIRL": "local", "MMDP ablation": "global", "BC": "local", "Dec-AIRL + BC warm start": "local",
                "Dec-AIRL + BC term": "local"}
     chosen = args.methods or ["Dec-AIRL", "MMDP ablation", "BC"]
     jobs = [
         {**base, "method": m, "actor_obs": methods[m], "pairs": n, "seed": s, "noisy_demos": False,
          **({"bc_epochs": args.bc_warm_start_epochs} if m == "Dec-AIRL + BC warm start" else {}),
-         **({"bc_coef": args.bc_coef} if m == "Dec-AIRL + BC term" else {})}
+         **({"bc_coef": args.bc_coef} if m == "Dec-AIRL + BC term" else {}), **({} if m == "BC" else dec_airl_extra)}
         for s in range(args.seeds) for n in args.sizes for m in chosen
     ]
     if args.short_timesteps and "Dec-AIRL" in chosen:
         jobs += [{**base, "timesteps": args.short_timesteps, "method": "Dec-AIRL", "actor_obs": "local", "pairs": 10_000,
-                  "seed": s, "noisy_demos": False} for s in range(args.seeds)]
+                  "seed": s, "noisy_demos": False, **dec_airl_extra} for s in range(args.seeds)]
     if args.noisy:
         jobs += [
             {**base, "method": m, "actor_obs": a, "pairs": 10_000, "seed": s, "noisy_demos": True}

@@ -22,6 +22,8 @@ import math
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+from sb3_decairl.common.bc_row_weights import BC_STATE_WEIGHTS
+
 #: activation names the reward nets and discriminators write (``reward_nets.activation_name``)
 REWARD_NET_ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu", "silu")
 #: generator rewards DecAIRL and SuperSuitPPO write (``dec_airl.airl.GEN_REWARDS``)
@@ -479,7 +481,8 @@ DEC_AIRL = Record(
         "bc_lr": _LEARNING_RATE,
         "bc_done": Bool(),
         "bc_coef": Real(0.0),
-        "bc_balance_states": Bool(),
+        "bc_balance_states": Bool(),  # the earlier form of bc_state_weights
+        "bc_state_weights": Text(BC_STATE_WEIGHTS),
         "freeze_obs_stats": Bool(),
         "normalize_gen_reward": Bool(),
         "gen_reward_stats": Nullable(Record({"mean": Real(), "var": Real(0.0), "count": Real(0.0)})),

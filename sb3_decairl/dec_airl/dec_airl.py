@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import io
 import os
+import warnings
 import zipfile
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any, ClassVar
@@ -55,6 +56,16 @@ _CONFIG_MEMBER = "dec_airl.json"
 _GENERATOR_MEMBER = "generator.pth"
 _LEGACY_GENERATOR_MEMBER = "generator.zip"
 _NETS_MEMBER = "reward_net.pth"
+
+
+
+def _bc_state_weights_of(config: dict[str, Any]) -> str:
+    """A file's ``bc_state_weights``: files of the option's earlier form say ``bc_balance_states``, files from before
+    either drew uniformly."""
+    if "bc_state_weights" in config:
+        return config["bc_state_weights"]
+    return "balanced" if config.get("bc_balance_states", False) else "uniform"
+
 
 __all__ = ["DEFAULT_GEN_KWARGS", "DEFAULT_POLICY_KWARGS", "DEFAULT_ROLLOUT_SIZE", "ActorWarmup", "DecAIRL"]
 
@@ -128,13 +139,15 @@ class DecAIRL(DemoTrainer):
         10k-pair headline and lifts small-data runs (1,000 pairs: robot LBA 0.85-0.96 without it, 0.995-1.0
         with it), and it is what makes the defaults meet their goals on the six small Dec-MDPs of the defaults
         suite (docs/design.md, "The behaviour-cloning term"). ``0`` is the paper's method.
-    :param bc_balance_states: draw the behaviour-cloning term's rows so that every distinct demonstrated state is
-        equally likely (a row's weight is one over the copies of its state; see :meth:`bc_row_probabilities`).
-        For small, clean, discrete demonstration sets: the rare interaction states then weigh as much as the states
-        repeated at every step (onion line, 1,000 pairs: 10/10 seeds at the goal, against 8/10 with uniform draws).
-        ``False`` (default) because it also weighs up every recording error: a mislabelled state is rare too (onion
-        line, 10k pairs with 5% of states and of actions corrupted: 0/7 seeds at the goal, against 8/10 uniform).
-        Where no state repeats, the draws are the uniform ones.
+    :param bc_state_weights: how the behaviour-cloning term draws its rows (see :meth:`bc_row_probabilities` and
+        :mod:`sb3_decairl.common.bc_row_weights`): ``"uniform"`` (default), every row alike; ``"balanced"``,
+        every distinct demonstrated state alike, so the rare interaction states weigh as much as the states repeated
+        at every step (onion line, 1,000 pairs: 10/10 seeds at the goal, against 8/10 uniform), but so does every
+        recording error, a mislabelled state being rare too (10k pairs with 5% of states and of actions corrupted:
+        0/7); ``"visited"``, balanced over the demonstrated states the learner reaches in its rollouts, a row at a
+        state it never reaches (a corrupted state the env does not produce) weighing as an average row. Where no
+        state repeats (continuous observations), every mode gives the uniform draws.
+    :param bc_balance_states: deprecated: ``True`` is ``bc_state_weights="balanced"``
     :param normalize_obs: put the env under ``VecNormalize`` (observations only: the rewards are relabelled) when
         DecAIRL builds the generator; the statistics are saved in the trainer's file. For continuous domains whose
         observations mix metres, radians and newtons (feeding); the onion line's one-hot features need none.
@@ -190,7 +203,8 @@ class DecAIRL(DemoTrainer):
         bc_batch_size: int = 256,
         bc_lr: float = 1e-3,
         bc_coef: float = 1.0,
-        bc_balance_states: bool = False,
+        bc_state_weights: str = "uniform",
+        bc_balance_states: bool | None = None,
         normalize_obs: bool = False,
         freeze_obs_stats: bool = False,
         normalize_gen_reward: bool = False,
@@ -203,7 +217,15 @@ class DecAIRL(DemoTrainer):
             raise ValueError(f"gen_reward must be one of {GEN_REWARDS}, got {gen_reward!r}")
         check_int("demo_batch_size", demo_batch_size, minimum=1)
         check_int("n_disc_updates_per_round", n_disc_updates_per_round, minimum=0)
-        self._set_bc_options(bc_epochs, bc_batch_size, bc_lr, bc_coef, bc_balance_states)
+        if bc_balance_states is not None:
+            warnings.warn('DecAIRL\'s bc_balance_states is deprecated: bc_balance_states=True is bc_state_weights="balanced"',
+                          DeprecationWarning, stacklevel=2)
+            if bc_state_weights != "uniform":
+                raise TypeError("give DecAIRL bc_state_weights only (bc_balance_states is its earlier form)")
+            if not isinstance(bc_balance_states, (bool, np.bool_)):
+                raise TypeError(f"bc_balance_states must be a bool, got {type(bc_balance_states).__name__}")
+            bc_state_weights = "balanced" if bc_balance_states else "uniform"
+        self._set_bc_options(bc_epochs, bc_batch_size, bc_lr, bc_coef, bc_state_weights)
         check_float("disc_lr", disc_lr, minimum=0.0, strict_minimum=True)
         check_int("n_envs", n_envs, minimum=1)
         check_int("actor_warmup_steps", actor_warmup_steps, minimum=0)
@@ -311,7 +333,9 @@ class DecAIRL(DemoTrainer):
         if terminated is None:
             terminated = dones
         # the reward net judges the true states; log pi is the policy's on what it perceived
-        gen = reward_net_inputs(self.agent_layout, self.device, self._true_states(obs), acts, self._true_states(next_obs), terminated)
+        states = self._true_states(obs)
+        self.note_reached_states(states)
+        gen = reward_net_inputs(self.agent_layout, self.device, states, acts, self._true_states(next_obs), terminated)
         if self.action_mask_fn is not None or agent_log_probs is None:
             seen = gen[0] if self._env_state_rule is None else th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
             gen_log_pi = self._log_policy(seen, gen[1], self._generator_masks(obs, action_masks))
@@ -425,7 +449,7 @@ class DecAIRL(DemoTrainer):
             "bc_lr": self.bc_lr,
             "bc_done": self.bc_done,
             "bc_coef": self.bc_coef,
-            "bc_balance_states": self.bc_balance_states,
+            "bc_state_weights": self.bc_state_weights,
             "freeze_obs_stats": self.freeze_obs_stats,
             "normalize_gen_reward": self.normalize_gen_reward,
             "gen_reward_stats": {"mean": float(self._gen_reward_rms.mean), "var": float(self._gen_reward_rms.var),
@@ -454,8 +478,14 @@ class DecAIRL(DemoTrainer):
         }
         return config, {
             _GENERATOR_MEMBER: {**gen_tensors, "torch_rng_state": th.get_rng_state()},
-            _NETS_MEMBER: {"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()},
+            _NETS_MEMBER: {"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict(),
+                           **self._reached_states_tensors()},
         }
+
+    def _reached_states_tensors(self) -> dict[str, th.Tensor]:
+        """The demonstrated states the learner has reached, where ``bc_state_weights="visited"`` draws by them."""
+        reached = self.reached_demo_states()
+        return {} if reached is None else {"bc_reached_states": th.as_tensor(reached)}
 
     @classmethod
     def _check_file_config(cls, config: dict[str, Any], name: str) -> None:
@@ -575,7 +605,7 @@ class DecAIRL(DemoTrainer):
             bc_batch_size=config.get("bc_batch_size", 256),
             bc_lr=config.get("bc_lr", 1e-3),
             bc_coef=config.get("bc_coef", 0.0),  # files from before the term trained without it
-            bc_balance_states=config.get("bc_balance_states", False),  # and files from before the option drew uniformly
+            bc_state_weights=_bc_state_weights_of(config),
             freeze_obs_stats=config.get("freeze_obs_stats", False),
             normalize_gen_reward=config.get("normalize_gen_reward", False),
             actor_warmup_steps=config.get("actor_warmup_steps", 0),
@@ -587,6 +617,11 @@ class DecAIRL(DemoTrainer):
             trainer._gen_reward_rms.var = float(stats["var"])
             trainer._gen_reward_rms.count = float(stats["count"])
         trainer.bc_done = bool(config.get("bc_done", False))
+        reached = nets.get("bc_reached_states")
+        if reached is not None and not (isinstance(reached, th.Tensor) and reached.ndim == 2 and reached.is_floating_point()):
+            raise ValueError(f"member {_NETS_MEMBER!r}: 'bc_reached_states' must be a 2-D float tensor of states, "
+                             f"got {type(reached).__name__}")
+        trainer.restore_reached_demo_states(None if reached is None else reached.cpu().numpy())
         trainer.disc_optimizer.load_state_dict(nets["disc_optimizer"])
         return trainer
 

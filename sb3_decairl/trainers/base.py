@@ -44,6 +44,7 @@ from sb3_decairl.common.obs_normalization import ObsNormalization
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.common.file_reading import open_regular_file
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json
+from sb3_decairl.common.bc_row_weights import BC_STATE_WEIGHTS, BCRowWeights
 from sb3_decairl.trainers.callbacks import for_trainer
 from sb3_decairl.trainers.sb3_face import WrapsSB3Algorithm
 
@@ -143,11 +144,13 @@ class DemoTrainer(WrapsSB3Algorithm):
     bc_batch_size = 256
     bc_lr = 1e-3
     bc_coef = 0.0
-    bc_balance_states = False
+    bc_state_weights = "uniform"
+    #: reached demonstration states waiting for the row weights to be built (from a file, or earlier demonstrations)
+    _bc_reached_pending: np.ndarray | None = None
 
     # ------------------------------------------------------------------ construction
     def _set_bc_options(
-        self, bc_epochs: int, bc_batch_size: int, bc_lr: float, bc_coef: float = 0.0, bc_balance_states: bool = False
+        self, bc_epochs: int, bc_batch_size: int, bc_lr: float, bc_coef: float = 0.0, bc_state_weights: str = "uniform"
     ) -> None:
         """Check and keep the behaviour-cloning settings (the warm start's and the term's).
 
@@ -155,18 +158,18 @@ class DemoTrainer(WrapsSB3Algorithm):
         :param bc_batch_size: rows per gradient step of the warm start, and per draw of :meth:`bc_term`
         :param bc_lr: Adam learning rate of the actors' fit
         :param bc_coef: weight of :meth:`bc_term` in every generator minibatch loss (``0``: none)
-        :param bc_balance_states: draw :meth:`bc_term`'s rows so that every distinct demonstrated state is equally
-            likely (see :meth:`bc_row_probabilities`)
+        :param bc_state_weights: how :meth:`bc_term` draws its rows, one of
+            :data:`~sb3_decairl.common.bc_row_weights.BC_STATE_WEIGHTS` (see :meth:`bc_row_probabilities`)
         """
         check_int("bc_epochs", bc_epochs, minimum=0)
         check_int("bc_batch_size", bc_batch_size, minimum=1)
         check_float("bc_lr", bc_lr, minimum=0.0, strict_minimum=True)
         check_float("bc_coef", bc_coef, minimum=0.0)
-        if not isinstance(bc_balance_states, (bool, np.bool_)):
-            raise TypeError(f"bc_balance_states must be a bool, got {type(bc_balance_states).__name__}")
+        if not isinstance(bc_state_weights, str) or bc_state_weights not in BC_STATE_WEIGHTS:
+            raise ValueError(f"bc_state_weights must be one of {BC_STATE_WEIGHTS}, got {bc_state_weights!r}")
         self.bc_epochs, self.bc_batch_size, self.bc_lr = int(bc_epochs), int(bc_batch_size), float(bc_lr)
         self.bc_coef = float(bc_coef)
-        self.bc_balance_states = bool(bc_balance_states)
+        self.bc_state_weights = bc_state_weights
         #: whether the behaviour-cloning warm start has run (it runs once, before the first round)
         self.bc_done = False
         #: mean behaviour-cloning loss (negative joint log-likelihood per row) of each epoch of the last warm start
@@ -229,7 +232,11 @@ class DemoTrainer(WrapsSB3Algorithm):
         self._demos = demos
         self._expert_masks = None if demos is None else self._masks_of_demos(demos)
         self._expert_rows = None if demos is None else self._usable_rows(demos, self._expert_masks)
-        self._bc_probabilities: np.ndarray | None | bool = False  # False: not computed for these demonstrations
+        # the reached states carry over to new demonstrations (and come from a file before any are set)
+        old = getattr(self, "_bc_weights", None)
+        if old is not None:
+            self._bc_reached_pending = old.visited_states()
+        self._bc_weights: BCRowWeights | None = None  # built on first use for these demonstrations
         self._demos_changed()
 
     def _demos_changed(self) -> None:
@@ -402,22 +409,53 @@ class DemoTrainer(WrapsSB3Algorithm):
     def bc_row_probabilities(self) -> np.ndarray | None:
         """The probability of each usable demonstration row in a draw of :meth:`bc_term` (``None``: uniform).
 
-        With ``bc_balance_states``, a row's probability is ``1 / (number of distinct states * copies of its state)``,
-        so every distinct demonstrated state is drawn equally often: a state the expert passes through rarely
-        (an interaction between the agents) weighs as much in the term as one it repeats at every step. Where no
-        state repeats, or without the option, draws are uniform (and the same draws as without the option).
+        Per ``bc_state_weights`` (:mod:`sb3_decairl.common.bc_row_weights`): ``"uniform"``; ``"balanced"``, a
+        row's probability ``1 / (number of distinct states * copies of its state)``, so every distinct demonstrated
+        state is drawn equally often; ``"visited"``, the same over the demonstrated states the learner has reached
+        in its rollouts (:meth:`note_reached_states`), a row at a state it has not reached weighing as an average row
+        of the reached ones. Where no state repeats, draws are uniform (and the same draws as ``"uniform"``).
         """
-        if not self.bc_balance_states or self._expert_rows is None:
+        weights = self._bc_row_weights()
+        return None if weights is None else weights.probabilities()
+
+    def _bc_row_weights(self) -> BCRowWeights | None:
+        if self.bc_state_weights == "uniform" or self._expert_rows is None:
             return None
-        if self._bc_probabilities is False:
-            states = np.asarray(self._bc_demo_obs())[self._expert_rows].reshape(len(self._expert_rows), -1)
-            _, inverse, counts = np.unique(states, axis=0, return_inverse=True, return_counts=True)
-            if counts.max() == 1:
-                self._bc_probabilities = None
-            else:
-                weights = 1.0 / counts[inverse.reshape(-1)]
-                self._bc_probabilities = weights / weights.sum()
-        return self._bc_probabilities
+        if self._bc_weights is None:
+            states = np.asarray(self._bc_demo_obs())[self._expert_rows]
+            self._bc_weights = BCRowWeights(self.bc_state_weights, states)
+            if self._bc_reached_pending is not None:
+                self._bc_weights.note_visited(self._bc_reached_pending)
+                self._bc_reached_pending = None
+        return self._bc_weights
+
+    def note_reached_states(self, states: np.ndarray) -> None:
+        """Mark the demonstrated states among a rollout's true joint states as reached by the learner (what
+        ``bc_state_weights="visited"`` balances over; nothing in the other modes). The trainer's round calls it.
+
+        :param states: the rollout's true joint states, one row each
+        """
+        weights = self._bc_row_weights()
+        if weights is not None:
+            weights.note_visited(states)
+
+    def reached_demo_states(self) -> np.ndarray | None:
+        """The demonstrated states the learner has reached (``bc_state_weights="visited"``), for the trainer's file;
+        ``None`` in the other modes or where no demonstrated state repeats."""
+        weights = self._bc_row_weights()
+        if weights is None or not weights.tracks_visits:
+            return self._bc_reached_pending
+        return weights.visited_states()
+
+    def restore_reached_demo_states(self, states: np.ndarray | None) -> None:
+        """Take back the reached states a file kept (:meth:`reached_demo_states`), so that a resumed run draws as an
+        uninterrupted one."""
+        if states is None:
+            return
+        self._bc_reached_pending = np.asarray(states, dtype=np.float32)
+        if self._bc_weights is not None:
+            self._bc_weights.note_visited(self._bc_reached_pending)
+            self._bc_reached_pending = None
 
     def pretrain_bc(
         self, n_epochs: int | None = None, on_epoch: Callable[[int, float], bool] | None = None

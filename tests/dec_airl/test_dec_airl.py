@@ -676,9 +676,9 @@ def _with_obs(demos: JointDemos, obs: np.ndarray) -> JointDemos:
                       truncated=demos.truncated)
 
 
-def test_bc_balance_states_draws_every_distinct_state_equally(demos):
-    assert small_trainer(demos).bc_balance_states is False  # the package default
-    trainer = small_trainer(demos, bc_balance_states=True)
+def test_bc_state_weights_balanced_draws_every_distinct_state_equally(demos):
+    assert small_trainer(demos).bc_state_weights == "uniform"  # the package default
+    trainer = small_trainer(demos, bc_state_weights="balanced")
     probabilities = trainer.bc_row_probabilities()
     states = demos.obs  # the expert's rows are all usable (each action valid under its mask)
     assert len(probabilities) == len(states)
@@ -690,39 +690,105 @@ def test_bc_balance_states_draws_every_distinct_state_equally(demos):
     # the draws follow the probabilities: a state the expert repeats is drawn less often than its share of the rows
     common = int(np.argmax(counts))
     assert per_state[common] < counts[common] / len(states)
-    assert small_trainer(demos, bc_balance_states=False).bc_row_probabilities() is None
+    assert small_trainer(demos, bc_state_weights="uniform").bc_row_probabilities() is None
 
 
-def test_bc_balance_states_changes_nothing_where_no_state_repeats(demos):
+def test_bc_state_weights_visited_balances_only_the_states_the_learner_reached(demos):
+    trainer = small_trainer(demos, bc_state_weights="visited")
+    assert trainer.bc_row_probabilities() is None  # nothing reached yet: uniform
+    distinct, inverse, counts = np.unique(demos.obs, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    reached = [int(np.argmax(counts)), int(np.argmin(counts))]  # the most and the least repeated state
+    outside = np.random.default_rng(0).uniform(size=(5, demos.obs.shape[1])).astype(np.float32)  # not demonstrated
+    trainer.note_reached_states(np.concatenate([distinct[reached], distinct[reached[:1]], outside]))
+    probabilities = trainer.bc_row_probabilities()
+    per_state = np.bincount(inverse, weights=probabilities, minlength=len(counts))
+    # each reached state weighs as much as the others in all, whatever its copies
+    assert per_state[reached[0]] == pytest.approx(per_state[reached[1]])
+    # a row elsewhere weighs as an average row of the reached states
+    rows_reached = counts[reached].sum()
+    others = ~np.isin(inverse, reached)
+    np.testing.assert_allclose(probabilities[others] / per_state[reached[0]], len(reached) / rows_reached)
+    assert probabilities.sum() == pytest.approx(1.0)
+    np.testing.assert_array_equal(np.sort(trainer.reached_demo_states(), axis=0), np.sort(distinct[reached], axis=0))
+
+
+def test_bc_state_weights_visited_learns_the_states_its_rollouts_reach(demos):
+    trainer = small_trainer(demos, bc_state_weights="visited")
+    trainer.learn(256)
+    reached = trainer.reached_demo_states()
+    assert 0 < len(reached) < len(np.unique(demos.obs, axis=0))  # a short run reaches some demonstrated states
+    demo_rows = {row.tobytes() for row in np.asarray(demos.obs, dtype=np.float32)}
+    assert all(row.tobytes() in demo_rows for row in reached)
+    assert trainer.bc_row_probabilities() is not None
+
+
+@pytest.mark.parametrize("mode", ["balanced", "visited"])
+def test_bc_state_weights_change_nothing_where_no_state_repeats(demos, mode):
     rng = np.random.default_rng(0)
     jitter = rng.uniform(0.0, 1e-3, size=demos.obs.shape)
     unique = _with_obs(demos, (demos.obs * (1 - 1e-3) + jitter).astype(np.float32))  # within [0, 1], no repeats
-    balanced, uniform = small_trainer(unique, bc_balance_states=True), small_trainer(unique)
-    assert balanced.bc_row_probabilities() is None
-    assert th.equal(balanced.bc_term(), uniform.bc_term())  # the same draws as the uniform ones
-    repeated = small_trainer(demos, bc_balance_states=True)
+    weighted, uniform = small_trainer(unique, bc_state_weights=mode), small_trainer(unique)
+    weighted.note_reached_states(unique.obs[:10])
+    assert weighted.bc_row_probabilities() is None
+    assert weighted.reached_demo_states() is None  # nothing to track, nothing in the file
+    assert th.equal(weighted.bc_term(), uniform.bc_term())  # the same draws as the uniform ones
+    repeated = small_trainer(demos, bc_state_weights=mode)
+    repeated.note_reached_states(demos.obs[:10])
     assert not th.equal(repeated.bc_term(), small_trainer(demos).bc_term())
 
 
-def test_bc_balance_states_is_saved_checked_and_false_in_earlier_files(demos, tmp_path):
+def _rewrite_config(src_path, dst_path, edit) -> None:
     import json
     import zipfile
 
-    trainer = small_trainer(demos)
-    trainer.save(tmp_path / "t.zip")
-    env = OnionSortingVecEnv(4, seed=0)
-    assert DecAIRL.load(tmp_path / "t.zip", env=env, demos=demos).bc_balance_states is False
-    small_trainer(demos, bc_balance_states=True).save(tmp_path / "u.zip")
-    assert DecAIRL.load(tmp_path / "u.zip", env=env, demos=demos).bc_balance_states is True
-    # a file written before the option has no key: it drew uniformly, and loads so
-    with zipfile.ZipFile(tmp_path / "u.zip") as src, zipfile.ZipFile(tmp_path / "old.zip", "w") as dst:
+    with zipfile.ZipFile(src_path) as src, zipfile.ZipFile(dst_path, "w") as dst:
         for item in src.infolist():
             data = src.read(item.filename)
             if item.filename == "dec_airl.json":
                 config = json.loads(data)
-                del config["bc_balance_states"]
+                edit(config)
                 data = json.dumps(config).encode()
             dst.writestr(item, data)
-    assert DecAIRL.load(tmp_path / "old.zip", env=env, demos=demos).bc_balance_states is False
-    with pytest.raises(TypeError, match="bc_balance_states must be a bool"):
+
+
+def test_bc_state_weights_are_saved_checked_and_read_from_earlier_files(demos, tmp_path):
+    env = OnionSortingVecEnv(4, seed=0)
+    small_trainer(demos).save(tmp_path / "t.zip")
+    assert DecAIRL.load(tmp_path / "t.zip", env=env, demos=demos).bc_state_weights == "uniform"
+    small_trainer(demos, bc_state_weights="balanced").save(tmp_path / "u.zip")
+    assert DecAIRL.load(tmp_path / "u.zip", env=env, demos=demos).bc_state_weights == "balanced"
+    # files of the option's earlier form (bc_balance_states) and from before it load as they drew
+    for old_value, expected in ((True, "balanced"), (False, "uniform"), (None, "uniform")):
+        def edit(config, old_value=old_value):
+            del config["bc_state_weights"]
+            if old_value is not None:
+                config["bc_balance_states"] = old_value
+        _rewrite_config(tmp_path / "u.zip", tmp_path / "old.zip", edit)
+        assert DecAIRL.load(tmp_path / "old.zip", env=env, demos=demos).bc_state_weights == expected
+    _rewrite_config(tmp_path / "u.zip", tmp_path / "bad.zip", lambda config: config.update(bc_state_weights="rare"))
+    with pytest.raises(ValueError, match="bc_state_weights"):
+        DecAIRL.load(tmp_path / "bad.zip", env=env, demos=demos)
+    with pytest.raises(ValueError, match="bc_state_weights must be one of"):
+        small_trainer(demos, bc_state_weights="yes")
+    # the earlier argument still works, with a warning, and not together with the new one
+    with pytest.warns(DeprecationWarning, match="bc_balance_states"):
+        assert small_trainer(demos, bc_balance_states=True).bc_state_weights == "balanced"
+    with pytest.warns(DeprecationWarning), pytest.raises(TypeError, match="bc_state_weights only"):
+        small_trainer(demos, bc_balance_states=True, bc_state_weights="visited")
+    with pytest.warns(DeprecationWarning), pytest.raises(TypeError, match="bc_balance_states must be a bool"):
         small_trainer(demos, bc_balance_states="yes")
+
+
+def test_bc_state_weights_visited_resumes_with_the_states_it_reached(demos, tmp_path):
+    trainer = small_trainer(demos, bc_state_weights="visited")
+    trainer.learn(256)
+    trainer.save(tmp_path / "t.zip")
+    loaded = DecAIRL.load(tmp_path / "t.zip", env=OnionSortingVecEnv(4, seed=0), demos=demos)
+    np.testing.assert_array_equal(np.sort(loaded.reached_demo_states(), axis=0),
+                                  np.sort(trainer.reached_demo_states(), axis=0))
+    np.testing.assert_allclose(loaded.bc_row_probabilities(), trainer.bc_row_probabilities())
+    # a file loaded without demonstrations keeps them until some are given
+    bare = DecAIRL.load(tmp_path / "t.zip")
+    bare.demos = demos
+    np.testing.assert_allclose(bare.bc_row_probabilities(), trainer.bc_row_probabilities())

@@ -1,0 +1,98 @@
+"""How the behaviour-cloning term draws its demonstration rows (``bc_state_weights``; docs/design.md, "The
+behaviour-cloning term").
+
+- ``"uniform"``: every usable row equally likely.
+- ``"balanced"``: every distinct demonstrated state equally likely (a row's weight is one over the copies of its
+  state), so a state the expert passes through rarely (an interaction between the agents) weighs as much as one it
+  repeats at every step. A recording error makes a rare state too, so this also weighs up every mislabelled state.
+- ``"visited"``: balanced over the demonstrated states the learner itself has reached in its rollouts (the states it
+  must act right in), while a row whose state it has never reached keeps the weight of an average row of the
+  reached ones. A corrupted state the env never produces is then not weighed up; a rare state the team does reach
+  is. Before the first rollout the draws are uniform.
+
+Where no demonstrated state repeats (continuous observations), every mode draws uniformly, with the same draws as
+``"uniform"``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: the ways :meth:`~sb3_decairl.trainers.base.DemoTrainer.bc_term` can draw its rows
+BC_STATE_WEIGHTS = ("uniform", "balanced", "visited")
+
+
+def _as_rows(states: np.ndarray) -> np.ndarray:
+    states = np.asarray(states, dtype=np.float32)
+    return np.ascontiguousarray(states.reshape(len(states), -1))
+
+
+class BCRowWeights:
+    """The draw probabilities of the usable demonstration rows under one ``bc_state_weights`` mode.
+
+    :param mode: one of :data:`BC_STATE_WEIGHTS`
+    :param states: the states of the usable rows, one row each (any shape after the first axis)
+    """
+
+    def __init__(self, mode: str, states: np.ndarray) -> None:
+        if mode not in BC_STATE_WEIGHTS:
+            raise ValueError(f"bc_state_weights must be one of {BC_STATE_WEIGHTS}, got {mode!r}")
+        self.mode = mode
+        self._n_rows = len(states)
+        self._repeats = False
+        self._keys: dict[bytes, int] = {}
+        if mode != "uniform" and self._n_rows:
+            distinct, inverse, counts = np.unique(_as_rows(states), axis=0, return_inverse=True, return_counts=True)
+            self._repeats = bool(counts.max() > 1)
+            self._inverse, self._counts = inverse.reshape(-1), counts
+            if self._repeats and mode == "visited":
+                self._keys = {row.tobytes(): i for i, row in enumerate(distinct)}
+        self._visited = np.zeros(len(self._keys), dtype=bool)
+        self._probabilities: np.ndarray | None | bool = False  # False: not computed since the last change
+
+    @property
+    def tracks_visits(self) -> bool:
+        """Whether rollouts change the draws (``"visited"`` with repeated demonstrated states)."""
+        return bool(self._keys)
+
+    def note_visited(self, states: np.ndarray) -> None:
+        """Mark the demonstrated states among ``states`` (a rollout's true joint states) as reached by the learner.
+
+        :param states: states, one row each (any shape after the first axis)
+        """
+        if not self.tracks_visits or len(states) == 0:
+            return
+        for row in np.unique(_as_rows(states), axis=0):
+            index = self._keys.get(row.tobytes())
+            if index is not None and not self._visited[index]:
+                self._visited[index] = True
+                self._probabilities = False
+
+    def visited_states(self) -> np.ndarray:
+        """The demonstrated states marked as reached (float32, one row each), for a file to keep."""
+        rows = [np.frombuffer(key, dtype=np.float32) for key, i in self._keys.items() if self._visited[i]]
+        width = len(next(iter(self._keys), b"")) // 4
+        return np.stack(rows) if rows else np.zeros((0, width), dtype=np.float32)
+
+    def probabilities(self) -> np.ndarray | None:
+        """The probability of each usable row in a draw (``None``: uniform)."""
+        if self._probabilities is False:
+            self._probabilities = self._compute()
+        return self._probabilities
+
+    def _compute(self) -> np.ndarray | None:
+        if self.mode == "uniform" or not self._repeats:
+            return None
+        per_copy = 1.0 / self._counts[self._inverse]
+        if self.mode == "balanced":
+            weights = per_copy
+        else:
+            reached = self._visited[self._inverse]
+            if not reached.any():
+                return None
+            # each reached state weighs 1 in all; a row elsewhere weighs as an average row of the reached states
+            weights = np.where(reached, per_copy, self._visited.sum() / reached.sum())
+        return weights / weights.sum()
+
+
+__all__ = ["BC_STATE_WEIGHTS", "BCRowWeights"]
