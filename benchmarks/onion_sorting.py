@@ -82,9 +82,10 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
 
         trainer = BC(OnionSortingVecEnv(32, seed=seed), demos, seed=seed)
     else:
+        kwargs = {"bc_epochs": job.get("bc_epochs", 0), **({"bc_coef": job["bc_coef"]} if "bc_coef" in job else {}),
+                  **job.get("dec_airl_kwargs", {})}
         trainer = DecAIRL(OnionSortingVecEnv(32, seed=seed), demos, seed=seed,
-                          policy_kwargs={"actor_obs": job["actor_obs"]}, bc_epochs=job.get("bc_epochs", 0),
-                          **({"bc_coef": job["bc_coef"]} if "bc_coef" in job else {}), **job.get("dec_airl_kwargs", {}))
+                          policy_kwargs={"actor_obs": job["actor_obs"]}, **kwargs)
     start = time.perf_counter()
     trainer.learn(job["timesteps"], callback=[tracker, reach_tracker, WallClockLimit(job["max_seconds"])])
     wall = time.perf_counter() - start
@@ -265,7 +266,8 @@ def main() -> None:
                   "seed": s, "noisy_demos": False, **dec_airl_extra} for s in range(args.seeds)]
     if args.noisy:
         jobs += [
-            {**base, "method": m, "actor_obs": a, "pairs": 10_000, "seed": s, "noisy_demos": True}
+            {**base, "method": m, "actor_obs": a, "pairs": 10_000, "seed": s, "noisy_demos": True,
+             **({} if m == "BC" else dec_airl_extra)}
             for m, a in methods.items() for s in range(args.seeds)
         ]
     runs_file = pathlib.Path(args.runs_file)

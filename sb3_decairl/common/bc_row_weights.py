@@ -23,8 +23,10 @@ BC_STATE_WEIGHTS = ("uniform", "balanced", "visited")
 
 
 def _as_rows(states: np.ndarray) -> np.ndarray:
+    """One float32 row per state, with -0.0 made 0.0 (the rows are compared by their bytes, as ``np.unique`` compares
+    values)."""
     states = np.asarray(states, dtype=np.float32)
-    return np.ascontiguousarray(states.reshape(len(states), -1))
+    return np.ascontiguousarray(states.reshape(len(states), -1) + np.float32(0.0))
 
 
 class BCRowWeights:

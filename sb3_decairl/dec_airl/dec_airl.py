@@ -67,6 +67,26 @@ def _bc_state_weights_of(config: dict[str, Any]) -> str:
     return "balanced" if config.get("bc_balance_states", False) else "uniform"
 
 
+def _reached_states_of(nets: dict[str, Any], agent_layout: AgentLayout) -> np.ndarray | None:
+    """The reached demonstration states a file keeps (``bc_state_weights="visited"``), checked: a float32 or float64
+    tensor of global states, ``[n, global_obs_dim]``, without gradient."""
+    reached = nets.get("bc_reached_states")
+    if reached is None:
+        return None
+    shape = tuple(reached.shape) if isinstance(reached, th.Tensor) else None
+    if (
+        shape is None
+        or reached.dtype not in (th.float32, th.float64)
+        or reached.requires_grad
+        or len(shape) != 2
+        or shape[1] != agent_layout.global_obs_dim
+    ):
+        got = f"a {reached.dtype} tensor of shape {list(shape)}" if shape is not None else type(reached).__name__
+        raise ValueError(f"member {_NETS_MEMBER!r}: 'bc_reached_states' must be a float32 tensor of global states, "
+                         f"shape [n, {agent_layout.global_obs_dim}], without gradient; got {got}")
+    return reached.detach().cpu().numpy().astype(np.float32)
+
+
 __all__ = ["DEFAULT_GEN_KWARGS", "DEFAULT_POLICY_KWARGS", "DEFAULT_ROLLOUT_SIZE", "ActorWarmup", "DecAIRL"]
 
 #: Default DecPPO policy arguments of the generator (merged under the user's ``policy_kwargs``).
@@ -617,11 +637,7 @@ class DecAIRL(DemoTrainer):
             trainer._gen_reward_rms.var = float(stats["var"])
             trainer._gen_reward_rms.count = float(stats["count"])
         trainer.bc_done = bool(config.get("bc_done", False))
-        reached = nets.get("bc_reached_states")
-        if reached is not None and not (isinstance(reached, th.Tensor) and reached.ndim == 2 and reached.is_floating_point()):
-            raise ValueError(f"member {_NETS_MEMBER!r}: 'bc_reached_states' must be a 2-D float tensor of states, "
-                             f"got {type(reached).__name__}")
-        trainer.restore_reached_demo_states(None if reached is None else reached.cpu().numpy())
+        trainer.restore_reached_demo_states(_reached_states_of(nets, agent_layout))
         trainer.disc_optimizer.load_state_dict(nets["disc_optimizer"])
         return trainer
 

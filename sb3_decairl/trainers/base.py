@@ -442,6 +442,8 @@ class DemoTrainer(WrapsSB3Algorithm):
     def reached_demo_states(self) -> np.ndarray | None:
         """The demonstrated states the learner has reached (``bc_state_weights="visited"``), for the trainer's file;
         ``None`` in the other modes or where no demonstrated state repeats."""
+        if self.bc_state_weights != "visited":
+            return None
         weights = self._bc_row_weights()
         if weights is None or not weights.tracks_visits:
             return self._bc_reached_pending

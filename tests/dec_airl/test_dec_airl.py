@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -792,3 +793,37 @@ def test_bc_state_weights_visited_resumes_with_the_states_it_reached(demos, tmp_
     bare = DecAIRL.load(tmp_path / "t.zip")
     bare.demos = demos
     np.testing.assert_allclose(bare.bc_row_probabilities(), trainer.bc_row_probabilities())
+
+
+def test_bc_state_weights_visited_refuses_a_malformed_reached_states_tensor(demos, tmp_path):
+    import zipfile
+
+    trainer = small_trainer(demos, bc_state_weights="visited")
+    trainer.note_reached_states(demos.obs[:50])
+    trainer.save(tmp_path / "t.zip")
+    width = demos.obs.shape[1]
+    for bad in (th.zeros(3, width + 1), th.zeros(3, width, dtype=th.bfloat16), th.zeros(3, width, dtype=th.int64),
+                th.zeros(width), th.zeros(3, width, requires_grad=True)):
+        with zipfile.ZipFile(tmp_path / "t.zip") as src, zipfile.ZipFile(tmp_path / "bad.zip", "w") as dst:
+            for item in src.infolist():
+                data = src.read(item.filename)
+                if item.filename == "reward_net.pth":
+                    nets = th.load(io.BytesIO(data), weights_only=True)
+                    nets["bc_reached_states"] = bad
+                    buffer = io.BytesIO()
+                    th.save(nets, buffer)
+                    data = buffer.getvalue()
+                dst.writestr(item, data)
+        with pytest.raises(ValueError, match=rf"bc_reached_states.*shape \[n, {width}\]"):
+            DecAIRL.load(tmp_path / "bad.zip", env=OnionSortingVecEnv(4, seed=0), demos=demos)
+
+
+def test_bc_row_weights_match_negative_and_positive_zero():
+    from sb3_decairl.common.bc_row_weights import BCRowWeights
+
+    states = np.array([[0.0, 1.0], [0.0, 1.0], [0.5, 1.0]], dtype=np.float32)
+    weights = BCRowWeights("visited", states)
+    weights.note_visited(np.array([[-0.0, 1.0]], dtype=np.float32))  # the same state as np.unique sees it
+    np.testing.assert_allclose(weights.visited_states(), [[0.0, 1.0]])
+    with pytest.raises(ValueError, match="bc_state_weights must be one of"):
+        BCRowWeights("rare", states)
