@@ -27,8 +27,9 @@ from sb3_decairl.tasks import record_onion_demos
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def steps_per_second(demos, seed: int, bc_coef: float, steps: int) -> float:
-    trainer = DecAIRL(OnionSortingVecEnv(32, seed=seed), demos, seed=seed, bc_coef=bc_coef)
+def steps_per_second(demos, seed: int, bc_coef: float, steps: int, **kwargs) -> float:
+    """Env steps per second of one ``learn(steps)`` of ``DecAIRL(..., bc_coef=bc_coef, **kwargs)`` on the onion line."""
+    trainer = DecAIRL(OnionSortingVecEnv(32, seed=seed), demos, seed=seed, bc_coef=bc_coef, **kwargs)
     start = time.perf_counter()
     trainer.learn(steps)
     return trainer.num_timesteps / (time.perf_counter() - start)

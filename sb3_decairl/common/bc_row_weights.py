@@ -51,6 +51,7 @@ class BCRowWeights:
                 self._keys = {row.tobytes(): i for i, row in enumerate(distinct)}
         self._visited = np.zeros(len(self._keys), dtype=bool)
         self._probabilities: np.ndarray | None | bool = False  # False: not computed since the last change
+        self._cdf: np.ndarray | None = None
 
     @property
     def tracks_visits(self) -> bool:
@@ -68,7 +69,7 @@ class BCRowWeights:
             index = self._keys.get(row.tobytes())
             if index is not None and not self._visited[index]:
                 self._visited[index] = True
-                self._probabilities = False
+                self._probabilities, self._cdf = False, None
 
     def visited_states(self) -> np.ndarray:
         """The demonstrated states marked as reached (float32, one row each), for a file to keep."""
@@ -81,6 +82,22 @@ class BCRowWeights:
         if self._probabilities is False:
             self._probabilities = self._compute()
         return self._probabilities
+
+    def draw(self, rng: np.random.Generator, size: int) -> np.ndarray:
+        """``size`` row positions drawn with :meth:`probabilities`: the same numbers as ``rng.integers(n_rows, size)``
+        when uniform and as ``rng.choice(n_rows, size, p=probabilities)`` otherwise, whose cumulative sum is kept
+        between draws (``choice`` recomputes it at each call, about ten times the cost of the draw itself).
+
+        :param rng: the stream to draw from
+        :param size: rows per draw
+        """
+        probabilities = self.probabilities()
+        if probabilities is None:
+            return rng.integers(self._n_rows, size=size)
+        if self._cdf is None:
+            cdf = probabilities.cumsum()
+            self._cdf = cdf / cdf[-1]
+        return self._cdf.searchsorted(rng.random(size), side="right")
 
     def _compute(self) -> np.ndarray | None:
         if self.mode == "uniform" or not self._repeats:

@@ -394,11 +394,11 @@ class DemoTrainer(WrapsSB3Algorithm):
         draws as an uninterrupted one); each actor still reads only its agent's slice.
         """
         rows = self._expert_rows
-        probabilities = self.bc_row_probabilities()
-        if probabilities is None:
+        weights = self._bc_row_weights()
+        if weights is None:
             idx = rows[self._rng.integers(len(rows), size=self.bc_batch_size)]
         else:
-            idx = rows[self._rng.choice(len(rows), size=self.bc_batch_size, p=probabilities)]
+            idx = rows[weights.draw(self._rng, self.bc_batch_size)]
         obs = self._actor_inputs(self._bc_demo_obs()[idx], self._rng)
         masks = None if self._expert_masks is None else self._expert_masks[idx]
         _, log_probs, _ = self.gen_algo.policy.evaluate_actions_per_agent(

@@ -827,3 +827,25 @@ def test_bc_row_weights_match_negative_and_positive_zero():
     np.testing.assert_allclose(weights.visited_states(), [[0.0, 1.0]])
     with pytest.raises(ValueError, match="bc_state_weights must be one of"):
         BCRowWeights("rare", states)
+
+
+@pytest.mark.parametrize("mode", ["uniform", "balanced", "visited"])
+def test_bc_row_weights_draw_the_numbers_numpy_would(demos, mode):
+    from sb3_decairl.common.bc_row_weights import BCRowWeights
+
+    weights = BCRowWeights(mode, demos.obs)
+    weights.note_visited(demos.obs[:300])
+    probabilities = weights.probabilities()
+    a, b = np.random.default_rng(7), np.random.default_rng(7)
+    for _ in range(3):  # the kept cumulative sum gives choice's draws call after call
+        drawn = weights.draw(a, 256)
+        expected = b.integers(len(demos.obs), size=256) if probabilities is None else b.choice(len(demos.obs), 256, p=probabilities)
+        np.testing.assert_array_equal(drawn, expected)
+    assert (probabilities is None) == (mode == "uniform")
+    weights.note_visited(demos.obs[300:2000])  # newly reached states: new probabilities, a new cumulative sum
+    if mode == "visited":
+        assert not np.allclose(weights.probabilities(), probabilities)
+    probabilities = weights.probabilities()
+    drawn = weights.draw(a, 256)
+    expected = b.integers(len(demos.obs), size=256) if probabilities is None else b.choice(len(demos.obs), 256, p=probabilities)
+    np.testing.assert_array_equal(drawn, expected)
