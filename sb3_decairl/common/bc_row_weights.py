@@ -65,7 +65,9 @@ class BCRowWeights:
         """
         if not self.tracks_visits or len(states) == 0:
             return
-        for row in np.unique(_as_rows(states), axis=0):
+        rows = _as_rows(states)
+        # one opaque item per row: np.unique over those is several times faster than over rows (axis=0)
+        for row in np.unique(rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1]))).ravel()):
             index = self._keys.get(row.tobytes())
             if index is not None and not self._visited[index]:
                 self._visited[index] = True
