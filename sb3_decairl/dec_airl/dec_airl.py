@@ -87,7 +87,17 @@ def _reached_states_of(nets: dict[str, Any], agent_layout: AgentLayout) -> np.nd
     return reached.detach().cpu().numpy().astype(np.float32)
 
 
-__all__ = ["DEFAULT_GEN_KWARGS", "DEFAULT_POLICY_KWARGS", "DEFAULT_ROLLOUT_SIZE", "ActorWarmup", "DecAIRL"]
+__all__ = [
+    "DEFAULT_BC_STATE_WEIGHTS",
+    "DEFAULT_GEN_KWARGS",
+    "DEFAULT_POLICY_KWARGS",
+    "DEFAULT_ROLLOUT_SIZE",
+    "ActorWarmup",
+    "DecAIRL",
+]
+
+#: How the behaviour-cloning term draws its rows by default (``bc_state_weights``).
+DEFAULT_BC_STATE_WEIGHTS = "uniform"
 
 #: Default DecPPO policy arguments of the generator (merged under the user's ``policy_kwargs``).
 DEFAULT_POLICY_KWARGS: dict[str, Any] = {"net_arch": {"pi": [64, 64], "vf": [64, 64]}}
@@ -160,13 +170,16 @@ class DecAIRL(DemoTrainer):
         with it), and it is what makes the defaults meet their goals on the six small Dec-MDPs of the defaults
         suite (docs/design.md, "The behaviour-cloning term"). ``0`` is the paper's method.
     :param bc_state_weights: how the behaviour-cloning term draws its rows (see :meth:`bc_row_probabilities` and
-        :mod:`sb3_decairl.common.bc_row_weights`): ``"uniform"`` (default), every row alike; ``"balanced"``,
-        every distinct demonstrated state alike, so the rare interaction states weigh as much as the states repeated
-        at every step (onion line, 1,000 pairs: 10/10 seeds at the goal, against 8/10 uniform), but so does every
-        recording error, a mislabelled state being rare too (10k pairs with 5% of states and of actions corrupted:
-        0/7); ``"visited"``, balanced over the demonstrated states the learner reaches in its rollouts, a row at a
-        state it never reaches (a corrupted state the env does not produce) weighing as an average row. Where no
-        state repeats (continuous observations), every mode gives the uniform draws.
+        :mod:`sb3_decairl.common.bc_row_weights`). ``"uniform"`` (default): every row alike. ``"visited"``: balanced
+        over the demonstrated states the learner reaches in its rollouts (each reached state weighs alike, however
+        often the expert repeats it), a row at a state it never reaches (a corrupted state the env does not produce)
+        weighing as an average row; for discrete demonstrations: on the onion line it lifts 1,000 clean pairs to
+        10/10 seeds at the goal (uniform 8/10) and 10k pairs with 5% of states and of actions corrupted to 10/10
+        (uniform 8/10). It is not the default because on the defaults suite's continuous ``crossing_flow`` one seed
+        of three fell short (93.4% of the way, goal 95%), its weights there being within 0.2% of uniform: the other
+        random draws alone moved that marginal task (docs/design.md, "The behaviour-cloning term").
+        ``"balanced"``: every distinct demonstrated state alike, which weighs up recording errors too (the noisy
+        onion demonstrations: 0/7). Where no state repeats, every mode gives the uniform draws.
     :param bc_balance_states: deprecated: ``True`` is ``bc_state_weights="balanced"``
     :param normalize_obs: put the env under ``VecNormalize`` (observations only: the rewards are relabelled) when
         DecAIRL builds the generator; the statistics are saved in the trainer's file. For continuous domains whose
@@ -223,7 +236,7 @@ class DecAIRL(DemoTrainer):
         bc_batch_size: int = 256,
         bc_lr: float = 1e-3,
         bc_coef: float = 1.0,
-        bc_state_weights: str = "uniform",
+        bc_state_weights: str = DEFAULT_BC_STATE_WEIGHTS,
         bc_balance_states: bool | None = None,
         normalize_obs: bool = False,
         freeze_obs_stats: bool = False,
@@ -240,7 +253,7 @@ class DecAIRL(DemoTrainer):
         if bc_balance_states is not None:
             warnings.warn('DecAIRL\'s bc_balance_states is deprecated: bc_balance_states=True is bc_state_weights="balanced"',
                           DeprecationWarning, stacklevel=2)
-            if bc_state_weights != "uniform":
+            if bc_state_weights != DEFAULT_BC_STATE_WEIGHTS:
                 raise TypeError("give DecAIRL bc_state_weights only (bc_balance_states is its earlier form)")
             if not isinstance(bc_balance_states, (bool, np.bool_)):
                 raise TypeError(f"bc_balance_states must be a bool, got {type(bc_balance_states).__name__}")
