@@ -1,21 +1,13 @@
 """benchmarks/feeding_pictures.py: a strip shows each policy's median-reward episode, not whichever a seed gives."""
 
-import importlib.util
-import pathlib
-
 import pytest
 
 pytest.importorskip("pybullet")
 
-SCRIPT = pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / "feeding_pictures.py"
-
 
 @pytest.fixture()
-def feeding_pictures():
-    spec = importlib.util.spec_from_file_location("feeding_pictures", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def feeding_pictures(benchmark_script):
+    return benchmark_script("feeding_pictures")
 
 
 @pytest.mark.parametrize(

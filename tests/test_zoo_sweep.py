@@ -1,6 +1,5 @@
 """benchmarks/zoo_sweep.py: a (tiny) 2-trial sweep exports the study to CSV and plots the best trial's curve."""
 
-import importlib.util
 import json
 import pathlib
 
@@ -12,15 +11,11 @@ pd = pytest.importorskip("pandas")
 
 from sb3_decairl.zoo_samplers import reset_search_space  # noqa: E402
 
-SCRIPT = pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / "zoo_sweep.py"
 
 
 @pytest.fixture()
-def zoo_sweep():
-    spec = importlib.util.spec_from_file_location("zoo_sweep", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    yield module
+def zoo_sweep(benchmark_script):
+    yield benchmark_script("zoo_sweep")
     reset_search_space()
 
 

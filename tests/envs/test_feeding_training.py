@@ -1,6 +1,5 @@
 """The feeding expert's training config (``zoo_configs/dec_ppo.yml``) and ``benchmarks/train_feeding_expert.py``."""
 
-import importlib.util
 from pathlib import Path
 
 import pytest
@@ -10,7 +9,6 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 ROOT = Path(__file__).resolve().parents[2]
 CONF = ROOT / "zoo_configs" / "dec_ppo.yml"
-SCRIPT = ROOT / "benchmarks" / "train_feeding_expert.py"
 
 #: rl-baselines3-zoo's gSDE PPO PyBullet settings (HalfCheetahBulletEnv-v0, "&pybullet-defaults") with the
 #: update sized for 2 cores (8 envs, batch 512, 5 epochs, lr 1e-4; see the YAML's comment)
@@ -41,11 +39,8 @@ EXPECTED_POLICY_KWARGS = {
 
 
 @pytest.fixture(scope="module")
-def script():
-    spec = importlib.util.spec_from_file_location("train_feeding_expert", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def script(benchmark_script):
+    return benchmark_script("train_feeding_expert")
 
 
 #: where the feeding entry departs from rl-zoo3's pybullet gSDE entry, and why (2 cores: fewer envs, larger, fewer
