@@ -151,9 +151,11 @@ def _summary(runs: list[dict[str, Any]], keys: list[str]) -> dict[str, Any]:
     return out
 
 
-def _plot(runs: list[dict[str, Any]], sizes: list[int], timesteps: int, path: pathlib.Path, note: str = "") -> None:
+def _plot(runs: list[dict[str, Any]], sizes: list[int], timesteps: int, path: pathlib.Path, note: str = "",
+          settings: str = "package defaults") -> None:
     """Learned behaviour accuracy on every expert-reachable state (robot, human) and adverse interactions there, by
-    the number of demonstration pairs, at the end of the budget: median over seeds (line) and worst seed (marker)."""
+    the number of demonstration pairs, at the end of the budget: median over seeds (line) and worst seed (marker).
+    ``settings`` says what the runs had; ``note`` goes on a second title line."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -197,8 +199,9 @@ def _plot(runs: list[dict[str, Any]], sizes: list[int], timesteps: int, path: pa
                   and not r["noisy_demos"]) for m in colors for n in sizes]
     counts = [c for c in counts if c] or [0]
     seeds = f"{min(counts)}" if min(counts) == max(counts) else f"{min(counts)}-{max(counts)}"
-    fig.suptitle(f"Onion line: end of the {timesteps // 1000}k-step budget, package defaults, {seeds} seeds per point"
-                 f"{note}", fontsize=11)
+    note = note.lstrip(", ")
+    fig.suptitle(f"Onion line: end of the {timesteps // 1000}k-step budget, {settings}, {seeds} seeds per point"
+                 + (f"\n{note}" if note else ""), fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -342,7 +345,9 @@ def main() -> None:
     name = f"{args.output_name}_quick" if args.quick else args.output_name
     write_json(RESULTS / f"{name}.json", result)
     note = args.title_note + ("" if len(runs) == len(jobs) else f" (partial sweep: {len(runs)} of {len(jobs)} runs)")
-    _plot(runs, args.sizes, args.timesteps, RESULTS / f"{name}.png", note)
+    settings = "package defaults" if not args.dec_airl_kwargs else "Dec-AIRL and the ablation with " + ", ".join(
+        f"{k}={v!r}" for k, v in args.dec_airl_kwargs.items())
+    _plot(runs, args.sizes, args.timesteps, RESULTS / f"{name}.png", note, settings)
     print(json.dumps({"summary": summary, "wilcoxon": tests}, indent=1, default=float))
     print(f"-> {RESULTS / (name + '.json')}, {RESULTS / (name + '.png')}")
 
