@@ -99,10 +99,12 @@ def plot_curves(study: Any, best: Any, n_timesteps: int, n_evaluations: int, tit
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
+    label = "every other trial"
     for trial in study.trials:
         if trial.number != best.number and trial.intermediate_values:
             x, y = learning_curve(trial, n_timesteps, n_evaluations)
-            ax.plot(x, y, color="0.75", lw=1, marker=".")
+            ax.plot(x, y, color="0.75", lw=1, marker=".", label=label)
+            label = None
     x, y = learning_curve(best, n_timesteps, n_evaluations)
     ax.plot(x, y, color="C0", lw=2, marker="o", label=f"best trial {best.number} ({best.value:.2f})")
     ax.set_xlabel("env steps")
@@ -198,12 +200,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if study.user_attrs.get(key, value) != value:
             raise ValueError(f"study {study_name!r} was run with {key}={study.user_attrs[key]}, not {value}")
         study.set_user_attr(key, value)
+    # a resumed study gets a seed of its own: the sampler (and the trials' envs) seeded as in the first run would draw
+    # the first run's start points again, so a stopped and resumed sweep repeated its trials
+    seed = args.seed + len(study.trials)
 
     zoo_args = ["train", "--algo", args.algo, "--env", env_id, "--conf-file", str(ROOT / "zoo_configs" / f"{args.algo}.yml"),
                 "-optimize", "--n-trials", str(args.n_trials), "-n", str(args.timesteps),
                 "--n-evaluations", str(args.n_evaluations), "--eval-episodes", str(args.eval_episodes),
                 "--sampler", args.sampler, "--pruner", args.pruner, "--storage", storage, "--study-name", study_name,
-                "--no-optim-plots", "--num-threads", "1", "--seed", str(args.seed), "-f", args.log_folder]
+                "--no-optim-plots", "--num-threads", "1", "--seed", str(seed), "-f", args.log_folder]
     if params:
         zoo_args += ["-params", *params]
     if args.search_space:
@@ -222,7 +227,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     best = max(complete, key=lambda t: t.value)
     png = out / f"{stem}_best.png"
     plot_curves(study, best, args.timesteps, args.n_evaluations,
-                f"{args.algo} on {env_id}: {len(study.trials)} trials of {args.timesteps} steps", png)
+                f"{args.algo} on {env_id}: {len(study.trials)} trials of {args.timesteps} env steps\n"
+                f"objective: mean reward of {args.eval_episodes} evaluation episodes, {args.n_evaluations} evaluations per trial",
+                png)
     steps, rewards = learning_curve(best, args.timesteps, args.n_evaluations)
     timings["total_s"] = time.perf_counter() - start
     result = {
@@ -232,7 +239,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "storage": _display_storage(storage),
         "budget": {"n_trials_this_run": args.n_trials, "timesteps_per_trial": args.timesteps,
                    "n_evaluations": args.n_evaluations, "eval_episodes": args.eval_episodes,
-                   "sampler": args.sampler, "pruner": args.pruner, "seed": args.seed,
+                   "sampler": args.sampler, "pruner": args.pruner, "seed": args.seed, "seed_this_run": seed,
                    "search_space_overrides": args.search_space},
         "trials": {state: states.count(state) for state in sorted(set(states))},
         "best": {"number": best.number, "value": float(best.value), "params": best.params,

@@ -38,6 +38,14 @@ def test_two_trial_dec_airl_sweep_on_the_onion_line(zoo_sweep, tmp_path):
     assert saved["best"]["curve"]["steps"] == [64, 128]  # evaluations every 128 / 2 env steps
     assert saved["trials"] == {"COMPLETE": 2} and result["env_id"] == "sb3_decairl/OnionSorting-v0"
     assert saved["storage"].startswith("sqlite:///") and saved["files"]["png"].endswith("_best.png")
+    # resumed, the study draws new trials rather than the first run's again (its sampler seeded anew)
+    zoo_sweep.main(["--algo", "dec_airl", "--domain", "onion", "--n-trials", "1", "--timesteps", "128",
+                    "--n-evaluations", "2", "--eval-episodes", "1", "--n-envs", "2", "--pruner", "none",
+                    "--output-dir", str(tmp_path), "--log-folder", str(tmp_path / "logs"), "--search-space", "n_steps:[16]",
+                    "batch_size:[32]", "n_epochs:[1]", "net_arch:['64']", "demo_batch_size:[64]", "reward_hid_sizes:['64']"])
+    resumed = pd.read_csv(f"{stem}.csv")
+    assert len(resumed) == 3 and resumed["params_learning_rate"].nunique() == 3
+    assert json.loads(pathlib.Path(f"{stem}.json").read_text())["budget"]["seed_this_run"] == 2
 
 
 def test_bad_budgets_are_refused(zoo_sweep):
