@@ -10,8 +10,11 @@ behaviour-cloning term").
   reached ones. A corrupted state the env never produces is then not weighed up; a rare state the team does reach
   is. Before the first rollout the draws are uniform.
 
-Where no demonstrated state repeats (continuous observations), every mode draws uniformly, with the same draws as
-``"uniform"``.
+Where no demonstrated state repeats, or where the weights move less than :data:`NEGLIGIBLE_REWEIGHTING` of the
+draw mass away from uniform (a continuous task whose learner reaches a handful of demonstrated states exactly, say),
+every mode draws uniformly, with the same draws as ``"uniform"``: drawing by weights reads the random stream
+differently (``rng.random`` rather than ``rng.integers``), so a reweighting too small to matter would otherwise still
+make the run another run, as a change of seed does.
 """
 
 from __future__ import annotations
@@ -20,6 +23,8 @@ import numpy as np
 
 #: the ways :meth:`~sb3_decairl.trainers.base.DemoTrainer.bc_term` can draw its rows
 BC_STATE_WEIGHTS = ("uniform", "balanced", "visited")
+#: total variation distance from uniform below which the draws stay uniform (the same draws as ``"uniform"``)
+NEGLIGIBLE_REWEIGHTING = 0.01
 
 
 def _as_rows(states: np.ndarray) -> np.ndarray:
@@ -80,7 +85,8 @@ class BCRowWeights:
         return np.stack(rows) if rows else np.zeros((0, width), dtype=np.float32)
 
     def probabilities(self) -> np.ndarray | None:
-        """The probability of each usable row in a draw (``None``: uniform)."""
+        """The probability of each usable row in a draw (``None``: uniform, also where the weights are within
+        :data:`NEGLIGIBLE_REWEIGHTING` of it)."""
         if self._probabilities is False:
             self._probabilities = self._compute()
         return self._probabilities
@@ -113,7 +119,10 @@ class BCRowWeights:
                 return None
             # each reached state weighs 1 in all; a row elsewhere weighs as an average row of the reached states
             weights = np.where(reached, per_copy, self._visited.sum() / reached.sum())
-        return weights / weights.sum()
+        probabilities = weights / weights.sum()
+        if 0.5 * np.abs(probabilities - 1.0 / self._n_rows).sum() < NEGLIGIBLE_REWEIGHTING:
+            return None
+        return probabilities
 
 
-__all__ = ["BC_STATE_WEIGHTS", "BCRowWeights"]
+__all__ = ["BC_STATE_WEIGHTS", "BCRowWeights", "NEGLIGIBLE_REWEIGHTING"]

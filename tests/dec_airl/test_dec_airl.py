@@ -849,3 +849,21 @@ def test_bc_row_weights_draw_the_numbers_numpy_would(demos, mode):
     drawn = weights.draw(a, 256)
     expected = b.integers(len(demos.obs), size=256) if probabilities is None else b.choice(len(demos.obs), 256, p=probabilities)
     np.testing.assert_array_equal(drawn, expected)
+
+
+def test_bc_row_weights_stay_uniform_where_the_reweighting_is_negligible():
+    from sb3_decairl.common.bc_row_weights import NEGLIGIBLE_REWEIGHTING, BCRowWeights
+
+    distinct = np.arange(1000, dtype=np.float32)[:, None]
+    # state 0 held twice and state 1 three times by the expert, every other state once (a continuous task's few
+    # exact repeats): reaching states 0 and 1 moves 0.05% of the draw mass
+    few = BCRowWeights("visited", np.concatenate([distinct[:1], distinct[:2], distinct[1:2], distinct[2:998]]))
+    few.note_visited(distinct[:2])
+    assert len(few.visited_states()) == 2
+    assert few.probabilities() is None
+    np.testing.assert_array_equal(few.draw(np.random.default_rng(3), 64), np.random.default_rng(3).integers(1000, size=64))
+    # state 0 held 500 times: reaching it and state 1 moves far more than the threshold
+    many = BCRowWeights("visited", np.concatenate([np.repeat(distinct[:1], 500, axis=0), distinct[1:501]]))
+    many.note_visited(distinct[:2])
+    probabilities = many.probabilities()
+    assert 0.5 * np.abs(probabilities - 1 / 1000).sum() > NEGLIGIBLE_REWEIGHTING
