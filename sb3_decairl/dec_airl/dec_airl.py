@@ -97,7 +97,7 @@ __all__ = [
 ]
 
 #: How the behaviour-cloning term draws its rows by default (``bc_state_weights``).
-DEFAULT_BC_STATE_WEIGHTS = "uniform"
+DEFAULT_BC_STATE_WEIGHTS = "visited"
 
 #: Default DecPPO policy arguments of the generator (merged under the user's ``policy_kwargs``).
 DEFAULT_POLICY_KWARGS: dict[str, Any] = {"net_arch": {"pi": [64, 64], "vf": [64, 64]}}
@@ -170,16 +170,16 @@ class DecAIRL(DemoTrainer):
         with it), and it is what makes the defaults meet their goals on the six small Dec-MDPs of the defaults
         suite (docs/design.md, "The behaviour-cloning term"). ``0`` is the paper's method.
     :param bc_state_weights: how the behaviour-cloning term draws its rows (see :meth:`bc_row_probabilities` and
-        :mod:`sb3_decairl.common.bc_row_weights`). ``"uniform"`` (default): every row alike. ``"visited"``: balanced
-        over the demonstrated states the learner reaches in its rollouts (each reached state weighs alike, however
-        often the expert repeats it), a row at a state it never reaches (a corrupted state the env does not produce)
-        weighing as an average row; for discrete demonstrations: on the onion line it lifts 1,000 clean pairs to
-        10/10 seeds at the goal (uniform 8/10) and 10k pairs with 5% of states and of actions corrupted to 10/10
-        (uniform 8/10). It is not the default because on the defaults suite's continuous ``crossing_flow`` one seed
-        of three fell short (93.4% of the way, goal 95%), its weights there being within 0.2% of uniform: the other
-        random draws alone moved that marginal task (docs/design.md, "The behaviour-cloning term").
-        ``"balanced"``: every distinct demonstrated state alike, which weighs up recording errors too (the noisy
-        onion demonstrations: 0/7). Where no state repeats, every mode gives the uniform draws.
+        :mod:`sb3_decairl.common.bc_row_weights`). ``"visited"`` (default): balanced over the demonstrated states
+        the learner reaches in its rollouts (each reached state weighs alike, however often the expert repeats it),
+        a row at a state it never reaches (a corrupted state the env does not produce) weighing as an average row.
+        On the onion line it lifts 1,000 clean pairs to 10/10 seeds at the goal (uniform draws 8/10) and 10k pairs
+        with 5% of states and of actions corrupted to 10/10 (uniform 8/10); on the defaults suite it meets every
+        goal in every seed, as uniform draws do (docs/design.md, "The behaviour-cloning term"). Where the learner
+        reaches too few demonstrated states to move the weights (continuous states, mostly), the draws are the
+        uniform ones. ``"uniform"``: every row alike (files from before the option draw so). ``"balanced"``: every
+        distinct demonstrated state alike, which weighs up recording errors too (the noisy onion demonstrations:
+        0/7).
     :param bc_balance_states: deprecated: ``True`` is ``bc_state_weights="balanced"``
     :param normalize_obs: put the env under ``VecNormalize`` (observations only: the rewards are relabelled) when
         DecAIRL builds the generator; the statistics are saved in the trainer's file. For continuous domains whose

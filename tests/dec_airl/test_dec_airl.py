@@ -678,7 +678,7 @@ def _with_obs(demos: JointDemos, obs: np.ndarray) -> JointDemos:
 
 
 def test_bc_state_weights_balanced_draws_every_distinct_state_equally(demos):
-    assert small_trainer(demos).bc_state_weights == "uniform"  # the package default
+    assert small_trainer(demos).bc_state_weights == "visited"  # the package default
     trainer = small_trainer(demos, bc_state_weights="balanced")
     probabilities = trainer.bc_row_probabilities()
     states = demos.obs  # the expert's rows are all usable (each action valid under its mask)
@@ -729,14 +729,14 @@ def test_bc_state_weights_change_nothing_where_no_state_repeats(demos, mode):
     rng = np.random.default_rng(0)
     jitter = rng.uniform(0.0, 1e-3, size=demos.obs.shape)
     unique = _with_obs(demos, (demos.obs * (1 - 1e-3) + jitter).astype(np.float32))  # within [0, 1], no repeats
-    weighted, uniform = small_trainer(unique, bc_state_weights=mode), small_trainer(unique)
+    weighted, uniform = small_trainer(unique, bc_state_weights=mode), small_trainer(unique, bc_state_weights="uniform")
     weighted.note_reached_states(unique.obs[:10])
     assert weighted.bc_row_probabilities() is None
     assert weighted.reached_demo_states() is None  # nothing to track, nothing in the file
     assert th.equal(weighted.bc_term(), uniform.bc_term())  # the same draws as the uniform ones
     repeated = small_trainer(demos, bc_state_weights=mode)
     repeated.note_reached_states(demos.obs[:10])
-    assert not th.equal(repeated.bc_term(), small_trainer(demos).bc_term())
+    assert not th.equal(repeated.bc_term(), small_trainer(demos, bc_state_weights="uniform").bc_term())
 
 
 def _rewrite_config(src_path, dst_path, edit) -> None:
@@ -756,7 +756,7 @@ def _rewrite_config(src_path, dst_path, edit) -> None:
 def test_bc_state_weights_are_saved_checked_and_read_from_earlier_files(demos, tmp_path):
     env = OnionSortingVecEnv(4, seed=0)
     small_trainer(demos).save(tmp_path / "t.zip")
-    assert DecAIRL.load(tmp_path / "t.zip", env=env, demos=demos).bc_state_weights == "uniform"
+    assert DecAIRL.load(tmp_path / "t.zip", env=env, demos=demos).bc_state_weights == "visited"
     small_trainer(demos, bc_state_weights="balanced").save(tmp_path / "u.zip")
     assert DecAIRL.load(tmp_path / "u.zip", env=env, demos=demos).bc_state_weights == "balanced"
     # files of the option's earlier form (bc_balance_states) and from before it load as they drew
@@ -776,7 +776,7 @@ def test_bc_state_weights_are_saved_checked_and_read_from_earlier_files(demos, t
     with pytest.warns(DeprecationWarning, match="bc_balance_states"):
         assert small_trainer(demos, bc_balance_states=True).bc_state_weights == "balanced"
     with pytest.warns(DeprecationWarning), pytest.raises(TypeError, match="bc_state_weights only"):
-        small_trainer(demos, bc_balance_states=True, bc_state_weights="visited")
+        small_trainer(demos, bc_balance_states=True, bc_state_weights="uniform")
     with pytest.warns(DeprecationWarning), pytest.raises(TypeError, match="bc_balance_states must be a bool"):
         small_trainer(demos, bc_balance_states="yes")
 
