@@ -23,6 +23,9 @@ Afterwards it writes to ``--output-dir`` (default ``benchmarks/results/``):
   curve, wall-clock time;
 - ``zoo_sweep_<algo>_<domain>.db``: the study itself (with the default SQLite storage).
 
+``--report`` runs no trial and writes these files from the study as it stands (a sweep stopped part way; a trial
+cut short stays ``RUNNING`` in the study and is counted as such).
+
 The zoo's own outputs (monitor files, its report) go to ``--log-folder`` (default ``logs/``, not committed).
 
 The learning curves come from the study itself (each evaluation is an Optuna intermediate value), so
@@ -152,6 +155,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--log-folder", default="logs", help="the zoo's log folder (monitor files, its own report)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--search-space", nargs="+", default=[], help="name:value overrides (sb3_decairl.zoo_samplers)")
+    parser.add_argument("--report", action="store_true",
+                        help="run no trial: write the CSV, PNG and JSON of the study as it stands (a stopped sweep)")
     args = parser.parse_args(argv)
     for name in ("n_trials", "timesteps", "n_evaluations", "eval_episodes", "demo_pairs"):
         if getattr(args, name) < 1:
@@ -187,7 +192,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     params = []
     if args.n_envs is not None:
         params.append(f"n_envs:{args.n_envs}")
-    if args.algo == "dec_airl":
+    if args.algo == "dec_airl" and not args.report:
         demos = Path(args.demos) if args.demos else out / f"zoo_sweep_{args.domain}_demos.npz"
         if not demos.exists():
             t = time.perf_counter()
@@ -213,9 +218,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         zoo_args += ["-params", *params]
     if args.search_space:
         zoo_args += ["--search-space", *args.search_space]
-    t = time.perf_counter()
-    zoo_main(zoo_args)
-    timings["sweep_s"] = time.perf_counter() - t
+    if not args.report:
+        t = time.perf_counter()
+        zoo_main(zoo_args)
+        timings["sweep_s"] = time.perf_counter() - t
 
     study = optuna.load_study(study_name=study_name, storage=storage)
     states = [t.state.name for t in study.trials]
@@ -237,7 +243,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "env_id": env_id,
         "study_name": study_name,
         "storage": _display_storage(storage),
-        "budget": {"n_trials_this_run": args.n_trials, "timesteps_per_trial": args.timesteps,
+        "budget": {"n_trials_this_run": 0 if args.report else args.n_trials, "timesteps_per_trial": args.timesteps,
                    "n_evaluations": args.n_evaluations, "eval_episodes": args.eval_episodes,
                    "sampler": args.sampler, "pruner": args.pruner, "seed": args.seed, "seed_this_run": seed,
                    "search_space_overrides": args.search_space},

@@ -46,6 +46,12 @@ def test_two_trial_dec_airl_sweep_on_the_onion_line(zoo_sweep, tmp_path):
     resumed = pd.read_csv(f"{stem}.csv")
     assert len(resumed) == 3 and resumed["params_learning_rate"].nunique() == 3
     assert json.loads(pathlib.Path(f"{stem}.json").read_text())["budget"]["seed_this_run"] == 2
+    # a stopped sweep is reported as it stands: no new trial, the files rewritten from the study
+    pathlib.Path(f"{stem}.csv").unlink()
+    reported = zoo_sweep.main(["--algo", "dec_airl", "--domain", "onion", "--timesteps", "128", "--n-evaluations", "2",
+                               "--eval-episodes", "1", "--output-dir", str(tmp_path), "--report"])
+    assert len(pd.read_csv(f"{stem}.csv")) == 3 and reported["trials"] == {"COMPLETE": 3}
+    assert reported["budget"]["n_trials_this_run"] == 0 and "sweep_s" not in reported["timings"]
 
 
 def test_bad_budgets_are_refused(zoo_sweep):
