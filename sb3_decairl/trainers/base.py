@@ -413,7 +413,9 @@ class DemoTrainer(WrapsSB3Algorithm):
         row's probability ``1 / (number of distinct states * copies of its state)``, so every distinct demonstrated
         state is drawn equally often; ``"visited"``, the same over the demonstrated states the learner has reached
         in its rollouts (:meth:`note_reached_states`), a row at a state it has not reached weighing as an average row
-        of the reached ones. Where no state repeats, draws are uniform (and the same draws as ``"uniform"``).
+        of the reached ones. Where no state repeats, or the weights are within
+        :data:`~sb3_decairl.common.bc_row_weights.NEGLIGIBLE_REWEIGHTING` of uniform, draws are uniform (and the
+        same draws as ``"uniform"``).
         """
         weights = self._bc_row_weights()
         return None if weights is None else weights.probabilities()
