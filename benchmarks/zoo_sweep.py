@@ -168,6 +168,32 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     return args
 
 
+def _budget(args: argparse.Namespace) -> dict[str, Any]:
+    """What every trial of a study must share, kept in the study (its user attributes) so that a resumed sweep is
+    checked against it and ``--report`` describes the trials as they ran."""
+    return {"n_timesteps": args.timesteps, "n_evaluations": args.n_evaluations, "eval_episodes": args.eval_episodes,
+            "sampler": args.sampler, "pruner": args.pruner, "search_space_overrides": list(args.search_space)}
+
+
+def _budget_from_study(args: argparse.Namespace, study: Any) -> None:
+    """Take the study's own budget over the command line's (``--report``); a study from before a key was kept
+    leaves the command line's value."""
+    names = {"n_timesteps": "timesteps", "search_space_overrides": "search_space"}
+    for key in _budget(args):
+        if key in study.user_attrs:
+            setattr(args, names.get(key, key), study.user_attrs[key])
+
+
+def _existing_study(optuna: Any, storage: str, study_name: str, default_sqlite: bool) -> Any:
+    """The study ``--report`` reads, which must exist (loading a missing one would create an empty database)."""
+    if default_sqlite and not Path(storage.removeprefix("sqlite:///")).exists():
+        raise ValueError(f"--report: no sweep database {_display_storage(storage)} (run the sweep first)")
+    try:
+        return optuna.load_study(study_name=study_name, storage=storage)
+    except KeyError:
+        raise ValueError(f"--report: no study {study_name!r} in {_display_storage(storage)}") from None
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     """Run the sweep and write the CSV, the PNG and the JSON; return the JSON's content.
 
@@ -200,25 +226,33 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             timings["demo_recording_s"] = time.perf_counter() - t
         params.append(f"demos:{str(demos)!r}")
 
-    study = optuna.create_study(storage=storage, study_name=study_name, direction="maximize", load_if_exists=True)
-    for key, value in (("n_timesteps", args.timesteps), ("n_evaluations", args.n_evaluations), ("env_id", env_id)):
-        if study.user_attrs.get(key, value) != value:
-            raise ValueError(f"study {study_name!r} was run with {key}={study.user_attrs[key]}, not {value}")
-        study.set_user_attr(key, value)
+    if args.report:
+        study = _existing_study(optuna, storage, study_name, args.storage is None)
+        _budget_from_study(args, study)
+    else:
+        study = optuna.create_study(storage=storage, study_name=study_name, direction="maximize", load_if_exists=True)
+        for key, value in _budget(args).items():
+            if study.user_attrs.get(key, value) != value:
+                raise ValueError(f"study {study_name!r} was run with {key}={study.user_attrs[key]}, not {value}")
+            study.set_user_attr(key, value)
+        if study.user_attrs.get("env_id", env_id) != env_id:
+            raise ValueError(f"study {study_name!r} was run on {study.user_attrs['env_id']}, not {env_id}")
+        study.set_user_attr("env_id", env_id)
     # a resumed study gets a seed of its own: the sampler (and the trials' envs) seeded as in the first run would draw
     # the first run's start points again, so a stopped and resumed sweep repeated its trials
-    seed = args.seed + len(study.trials)
+    seed = None if args.report else args.seed + len(study.trials)
 
-    zoo_args = ["train", "--algo", args.algo, "--env", env_id, "--conf-file", str(ROOT / "zoo_configs" / f"{args.algo}.yml"),
-                "-optimize", "--n-trials", str(args.n_trials), "-n", str(args.timesteps),
-                "--n-evaluations", str(args.n_evaluations), "--eval-episodes", str(args.eval_episodes),
-                "--sampler", args.sampler, "--pruner", args.pruner, "--storage", storage, "--study-name", study_name,
-                "--no-optim-plots", "--num-threads", "1", "--seed", str(seed), "-f", args.log_folder]
-    if params:
-        zoo_args += ["-params", *params]
-    if args.search_space:
-        zoo_args += ["--search-space", *args.search_space]
     if not args.report:
+        zoo_args = ["train", "--algo", args.algo, "--env", env_id, "--conf-file",
+                    str(ROOT / "zoo_configs" / f"{args.algo}.yml"), "-optimize", "--n-trials", str(args.n_trials),
+                    "-n", str(args.timesteps), "--n-evaluations", str(args.n_evaluations),
+                    "--eval-episodes", str(args.eval_episodes), "--sampler", args.sampler, "--pruner", args.pruner,
+                    "--storage", storage, "--study-name", study_name, "--no-optim-plots", "--num-threads", "1",
+                    "--seed", str(seed), "-f", args.log_folder]
+        if params:
+            zoo_args += ["-params", *params]
+        if args.search_space:
+            zoo_args += ["--search-space", *args.search_space]
         t = time.perf_counter()
         zoo_main(zoo_args)
         timings["sweep_s"] = time.perf_counter() - t
@@ -237,7 +271,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 f"objective: mean reward of {args.eval_episodes} evaluation episodes, {args.n_evaluations} evaluations per trial",
                 png)
     steps, rewards = learning_curve(best, args.timesteps, args.n_evaluations)
-    timings["total_s"] = time.perf_counter() - start
+    path = out / f"{stem}.json"
+    if args.report:  # the sweep's own times stay as its last run wrote them
+        earlier = json.loads(path.read_text()).get("timings", {}) if path.exists() else {}
+        timings = {**earlier, "report_s": time.perf_counter() - start}
+    else:
+        timings["total_s"] = time.perf_counter() - start
     result = {
         "algo": args.algo,
         "env_id": env_id,
@@ -254,13 +293,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "timings": timings,
         "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(), "torch_threads": 1},
     }
-    path = out / f"{stem}.json"
     tmp = path.with_name(path.stem + ".tmp.json")
     with open(tmp, "w", encoding="utf-8") as f:
         json.dump(result, f, indent=2, default=str)
     os.replace(tmp, path)
     print(f"best trial {best.number}: {best.value:.3f} {best.params}")
-    print(f"wrote {csv}, {png} and {path} in {timings['total_s']:.1f}s")
+    print(f"wrote {csv}, {png} and {path} in {time.perf_counter() - start:.1f}s")
     return result
 
 

@@ -46,12 +46,24 @@ def test_two_trial_dec_airl_sweep_on_the_onion_line(zoo_sweep, tmp_path):
     resumed = pd.read_csv(f"{stem}.csv")
     assert len(resumed) == 3 and resumed["params_learning_rate"].nunique() == 3
     assert json.loads(pathlib.Path(f"{stem}.json").read_text())["budget"]["seed_this_run"] == 2
-    # a stopped sweep is reported as it stands: no new trial, the files rewritten from the study
+    # a stopped sweep is reported as it stands: no new trial, the files rewritten from the study, its budget the
+    # study's own (not the command line's defaults)
     pathlib.Path(f"{stem}.csv").unlink()
-    reported = zoo_sweep.main(["--algo", "dec_airl", "--domain", "onion", "--timesteps", "128", "--n-evaluations", "2",
-                               "--eval-episodes", "1", "--output-dir", str(tmp_path), "--report"])
+    sweep_seconds = json.loads(pathlib.Path(f"{stem}.json").read_text())["timings"]["sweep_s"]
+    reported = zoo_sweep.main(["--algo", "dec_airl", "--domain", "onion", "--output-dir", str(tmp_path), "--report"])
     assert len(pd.read_csv(f"{stem}.csv")) == 3 and reported["trials"] == {"COMPLETE": 3}
-    assert reported["budget"]["n_trials_this_run"] == 0 and "sweep_s" not in reported["timings"]
+    budget = reported["budget"]
+    assert budget["n_trials_this_run"] == 0 and budget["seed_this_run"] is None
+    assert (budget["timesteps_per_trial"], budget["n_evaluations"], budget["eval_episodes"], budget["pruner"]) == (128, 2, 1, "none")
+    assert budget["search_space_overrides"][0] == "n_steps:[16]"
+    assert reported["timings"]["sweep_s"] == sweep_seconds  # the sweep's time is kept
+    # nothing to report: a clear error, and no empty database left behind
+    with pytest.raises(ValueError, match="no sweep database"):
+        zoo_sweep.main(["--algo", "dec_ppo", "--domain", "onion", "--output-dir", str(tmp_path), "--report"])
+    assert not (tmp_path / "zoo_sweep_dec_ppo_onion.db").exists()
+    with pytest.raises(ValueError, match="no study 'elsewhere'"):
+        zoo_sweep.main(["--algo", "dec_airl", "--domain", "onion", "--output-dir", str(tmp_path), "--report",
+                        "--study-name", "elsewhere"])
 
 
 def test_bad_budgets_are_refused(zoo_sweep):

@@ -170,7 +170,8 @@ class DecAIRL(DemoTrainer):
         with it), and it is what makes the defaults meet their goals on the six small Dec-MDPs of the defaults
         suite (docs/design.md, "The behaviour-cloning term"). ``0`` is the paper's method.
     :param bc_state_weights: how the behaviour-cloning term draws its rows (see :meth:`bc_row_probabilities` and
-        :mod:`sb3_decairl.common.bc_row_weights`). ``"visited"`` (default): balanced over the demonstrated states
+        :mod:`sb3_decairl.common.bc_row_weights`); ``None`` is :data:`DEFAULT_BC_STATE_WEIGHTS`. ``"visited"``
+        (default): balanced over the demonstrated states
         the learner reaches in its rollouts (each reached state weighs alike, however often the expert repeats it),
         a row at a state it never reaches (a corrupted state the env does not produce) weighing as an average row.
         On the onion line it lifts 1,000 clean pairs to 10/10 seeds at the goal (uniform draws 8/10) and 10k pairs
@@ -180,7 +181,8 @@ class DecAIRL(DemoTrainer):
         uniform ones. ``"uniform"``: every row alike (files from before the option draw so). ``"balanced"``: every
         distinct demonstrated state alike, which weighs up recording errors too (the noisy onion demonstrations:
         0/7).
-    :param bc_balance_states: deprecated: ``True`` is ``bc_state_weights="balanced"``
+    :param bc_balance_states: deprecated: ``True`` is ``bc_state_weights="balanced"``, ``False``
+        ``bc_state_weights="uniform"`` (what they drew; not with ``bc_state_weights``)
     :param normalize_obs: put the env under ``VecNormalize`` (observations only: the rewards are relabelled) when
         DecAIRL builds the generator; the statistics are saved in the trainer's file. For continuous domains whose
         observations mix metres, radians and newtons (feeding); the onion line's one-hot features need none.
@@ -236,7 +238,7 @@ class DecAIRL(DemoTrainer):
         bc_batch_size: int = 256,
         bc_lr: float = 1e-3,
         bc_coef: float = 1.0,
-        bc_state_weights: str = DEFAULT_BC_STATE_WEIGHTS,
+        bc_state_weights: str | None = None,
         bc_balance_states: bool | None = None,
         normalize_obs: bool = False,
         freeze_obs_stats: bool = False,
@@ -253,11 +255,13 @@ class DecAIRL(DemoTrainer):
         if bc_balance_states is not None:
             warnings.warn('DecAIRL\'s bc_balance_states is deprecated: bc_balance_states=True is bc_state_weights="balanced"',
                           DeprecationWarning, stacklevel=2)
-            if bc_state_weights != DEFAULT_BC_STATE_WEIGHTS:
+            if bc_state_weights is not None:
                 raise TypeError("give DecAIRL bc_state_weights only (bc_balance_states is its earlier form)")
             if not isinstance(bc_balance_states, (bool, np.bool_)):
                 raise TypeError(f"bc_balance_states must be a bool, got {type(bc_balance_states).__name__}")
             bc_state_weights = "balanced" if bc_balance_states else "uniform"
+        if bc_state_weights is None:
+            bc_state_weights = DEFAULT_BC_STATE_WEIGHTS
         self._set_bc_options(bc_epochs, bc_batch_size, bc_lr, bc_coef, bc_state_weights)
         check_float("disc_lr", disc_lr, minimum=0.0, strict_minimum=True)
         check_int("n_envs", n_envs, minimum=1)

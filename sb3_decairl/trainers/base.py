@@ -421,7 +421,8 @@ class DemoTrainer(WrapsSB3Algorithm):
         return None if weights is None else weights.probabilities()
 
     def _bc_row_weights(self) -> BCRowWeights | None:
-        if self.bc_state_weights == "uniform" or self._expert_rows is None:
+        # without the term (bc_coef=0) nothing is drawn: no weights to build, no reached states to track or save
+        if self.bc_state_weights == "uniform" or self.bc_coef == 0 or self._expert_rows is None:
             return None
         if self._bc_weights is None:
             states = np.asarray(self._bc_demo_obs())[self._expert_rows]

@@ -775,8 +775,11 @@ def test_bc_state_weights_are_saved_checked_and_read_from_earlier_files(demos, t
     # the earlier argument still works, with a warning, and not together with the new one
     with pytest.warns(DeprecationWarning, match="bc_balance_states"):
         assert small_trainer(demos, bc_balance_states=True).bc_state_weights == "balanced"
-    with pytest.warns(DeprecationWarning), pytest.raises(TypeError, match="bc_state_weights only"):
-        small_trainer(demos, bc_balance_states=True, bc_state_weights="uniform")
+    for given in ("uniform", "visited"):  # the default named explicitly conflicts too
+        with pytest.warns(DeprecationWarning), pytest.raises(TypeError, match="bc_state_weights only"):
+            small_trainer(demos, bc_balance_states=False, bc_state_weights=given)
+    with pytest.warns(DeprecationWarning):
+        assert small_trainer(demos, bc_balance_states=False).bc_state_weights == "uniform"  # what False drew
     with pytest.warns(DeprecationWarning), pytest.raises(TypeError, match="bc_balance_states must be a bool"):
         small_trainer(demos, bc_balance_states="yes")
 
@@ -855,15 +858,31 @@ def test_bc_row_weights_stay_uniform_where_the_reweighting_is_negligible():
     from sb3_decairl.common.bc_row_weights import NEGLIGIBLE_REWEIGHTING, BCRowWeights
 
     distinct = np.arange(1000, dtype=np.float32)[:, None]
-    # state 0 held twice and state 1 three times by the expert, every other state once (a continuous task's few
-    # exact repeats): reaching states 0 and 1 moves 0.05% of the draw mass
-    few = BCRowWeights("visited", np.concatenate([distinct[:1], distinct[:2], distinct[1:2], distinct[2:998]]))
-    few.note_visited(distinct[:2])
-    assert len(few.visited_states()) == 2
+    assert NEGLIGIBLE_REWEIGHTING == 0.01
+
+    def reached(copies: int) -> BCRowWeights:
+        """1,000 rows: state 0 held ``copies`` times, every other state once; the learner reaches states 0 and 1."""
+        weights = BCRowWeights("visited", np.concatenate([np.repeat(distinct[:1], copies, axis=0), distinct[1:1001 - copies]]))
+        weights.note_visited(distinct[:2])
+        assert len(weights.visited_states()) == 2
+        return weights
+
+    # 10 copies: the weights move 0.45% of the draw mass (a continuous task's few exact repeats): uniform draws
+    few = reached(10)
     assert few.probabilities() is None
     np.testing.assert_array_equal(few.draw(np.random.default_rng(3), 64), np.random.default_rng(3).integers(1000, size=64))
-    # state 0 held 500 times: reaching it and state 1 moves far more than the threshold
-    many = BCRowWeights("visited", np.concatenate([np.repeat(distinct[:1], 500, axis=0), distinct[1:501]]))
-    many.note_visited(distinct[:2])
-    probabilities = many.probabilities()
-    assert 0.5 * np.abs(probabilities - 1 / 1000).sum() > NEGLIGIBLE_REWEIGHTING
+    # 30 copies: 1.45%, drawn by the weights; 500 copies: far more
+    for copies in (30, 500):
+        probabilities = reached(copies).probabilities()
+        assert probabilities is not None
+        assert 0.5 * np.abs(probabilities - 1 / 1000).sum() > NEGLIGIBLE_REWEIGHTING
+
+
+def test_bc_state_weights_track_nothing_without_the_term(demos):
+    trainer = small_trainer(demos, bc_coef=0.0)
+    assert trainer.bc_state_weights == "visited"
+    trainer.learn(256)
+    assert trainer.reached_demo_states() is None and trainer.bc_row_probabilities() is None
+    with_term = small_trainer(demos)
+    with_term.learn(256)
+    assert len(with_term.reached_demo_states()) > 0
