@@ -33,6 +33,14 @@ from typing import Any
 import numpy as np
 
 RESULTS = pathlib.Path(__file__).resolve().parent / "results"
+ROOT = RESULTS.parent.parent
+
+
+def _settings(args: Any) -> dict[str, Any]:
+    """The command line as the results keep it: the runs file relative to the repository (no path of this machine)."""
+    runs_file = pathlib.Path(args.runs_file).resolve()
+    shown = runs_file.relative_to(ROOT) if runs_file.is_relative_to(ROOT) else pathlib.Path(runs_file.name)
+    return {**vars(args), "runs_file": str(shown)}
 AGENTS = ("robot", "human")
 
 
@@ -241,8 +249,8 @@ def main() -> None:
                         help="write the JSON and PNG from the runs already in --runs-file, running none (a partial sweep)")
     args = parser.parse_args()
     if args.replot:
-        saved = json.loads((RESULTS / "onion_sorting.json").read_text())
-        _plot(saved["runs"], saved["settings"]["sizes"], saved["settings"]["timesteps"], RESULTS / "onion_sorting.png")
+        saved = json.loads((RESULTS / f"{args.output_name}.json").read_text())
+        _plot(saved["runs"], saved["settings"]["sizes"], saved["settings"]["timesteps"], RESULTS / f"{args.output_name}.png")
         return
     if args.quick:
         args.seeds, args.sizes, args.timesteps, args.episodes = 2, [1000, 10000], 60_000, 10
@@ -295,7 +303,7 @@ def main() -> None:
             for name in ("lba", "reachable_lba") for t in (0.95, 1.0)
         }
         (RESULTS / "onion_sorting_timing.json").write_text(
-            json.dumps({"settings": vars(args), "summary": summary, "runs": timing}, indent=2, default=float)
+            json.dumps({"settings": _settings(args), "summary": summary, "runs": timing}, indent=2, default=float)
         )
         print(json.dumps(summary, indent=1))
         return
@@ -329,7 +337,7 @@ def main() -> None:
         tests[f"Dec-AIRL vs ablation noisy reward, {n} pairs"] = wilcoxon_rank_sum(
             [r["noisy"]["mean_reward"] for r in dec], [r["noisy"]["mean_reward"] for r in abl])
     result = {
-        "settings": vars(args),
+        "settings": _settings(args),
         "complete": len(runs) == len(jobs),
         "runs_done": len(runs),
         "runs_planned": len(jobs),

@@ -1,0 +1,16 @@
+"""benchmarks/onion_sorting.py: what its results keep of the command line."""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+
+
+def test_the_results_keep_the_runs_file_without_this_machines_paths(benchmark_script, tmp_path):
+    sweep = benchmark_script("onion_sorting")
+    inside = sweep.RESULTS / "onion_sorting_runs.jsonl"
+    settings = sweep._settings(argparse.Namespace(runs_file=str(inside), seeds=10))
+    assert settings == {"runs_file": "benchmarks/results/onion_sorting_runs.jsonl", "seeds": 10}
+    outside = tmp_path / "elsewhere" / "my_runs.jsonl"
+    assert sweep._settings(argparse.Namespace(runs_file=str(outside)))["runs_file"] == "my_runs.jsonl"
+    assert not pathlib.Path(settings["runs_file"]).is_absolute()
