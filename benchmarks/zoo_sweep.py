@@ -224,7 +224,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             t = time.perf_counter()
             record_demos(args.domain, args.demo_pairs, demos, seed=args.seed)
             timings["demo_recording_s"] = time.perf_counter() - t
-        params.append(f"demos:{str(demos)!r}")
+        # relative to the working directory: the zoo keeps it in the study, which must not hold this machine's paths
+        params.append(f"demos:{os.path.relpath(demos)!r}")
 
     if args.report:
         study = _existing_study(optuna, storage, study_name, args.storage is None)
