@@ -35,7 +35,8 @@ def test_two_trial_dec_airl_sweep_on_the_onion_line(zoo_sweep, tmp_path):
     study = optuna.load_study(study_name="dec_airl_onion", storage=f"sqlite:///{stem}.db")
     assert saved["best"]["value"] == pytest.approx(study.best_value) == pytest.approx(table["value"].max())
     assert saved["best"]["params"] == study.best_params
-    assert not pathlib.Path(study.user_attrs["demos"]).is_absolute()  # the study keeps no path of this machine
+    # the study keeps no path of this machine (rl-zoo3 2.9 stores the demos path there; 2.2.1 does not)
+    assert not pathlib.Path(study.user_attrs.get("demos", "")).is_absolute()
     assert saved["best"]["curve"]["steps"] == [64, 128]  # evaluations every 128 / 2 env steps
     assert saved["trials"] == {"COMPLETE": 2} and result["env_id"] == "sb3_decairl/OnionSorting-v0"
     assert saved["storage"].startswith("sqlite:///") and saved["files"]["png"].endswith("_best.png")
