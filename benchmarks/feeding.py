@@ -28,6 +28,7 @@ import argparse
 import json
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -42,6 +43,11 @@ from sb3_decairl.common.joint_env import make_joint_vec_env
 from sb3_decairl.evaluation import evaluate_team, wilcoxon_rank_sum
 from sb3_decairl.envs.feeding import FeedingEnv, make_joint_feeding_env
 from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from repo_paths import display_path  # noqa: E402
+from train_feeding_dec_airl import load_for_evaluation  # noqa: E402
 
 RESULTS = Path(__file__).parent / "results"
 OFFSETS = {"no_offset": 0.0, "offset_0.1": 0.1}
@@ -257,11 +263,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     result["expert"] = {k: summary(v) for k, v in expert.items()}
     print("expert", {k: {m: v[m] for m in SUMMARY_KEYS} for k, v in expert.items()})
 
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from train_feeding_dec_airl import load_for_evaluation
-
     from sb3_decairl.dec_airl import DecAIRL
 
     pretrained = {"dec_airl": args.dec_airl_model, "mmdp_ablation": args.ablation_model}
@@ -285,7 +286,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         t = time.perf_counter()
         if pretrained[name] is not None:
             trainer = load_for_evaluation(pretrained[name])
-            methods[name] = {"trainer": trainer, "model": _display_path(Path(pretrained[name])),
+            methods[name] = {"trainer": trainer, "model": display_path(Path(pretrained[name])),
                              "timesteps": int(trainer.num_timesteps)}
         else:
             train_env = make_joint_vec_env(FeedingEnv, n_envs=args.n_envs, seed=args.seed + 10)
@@ -303,7 +304,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     for item in args.extra_model:
         name, path = item.split("=", 1)
         trainer = load_for_evaluation(path)
-        methods[name] = {"trainer": trainer, "model": _display_path(Path(path)), "timesteps": int(trainer.num_timesteps)}
+        methods[name] = {"trainer": trainer, "model": display_path(Path(path)), "timesteps": int(trainer.num_timesteps)}
     for name, m in methods.items():
         t = time.perf_counter()
         m["eval"] = evaluate(lambda venv, tr=m["trainer"]: tr, episodes, args.seed + 1, args.eval_envs)
@@ -345,7 +346,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                                 f"{args.seed + 3}, deterministic actions), {args.frames} evenly spaced frames; budgets "
                                 f"and scores in {Path(args.output).name}")
         timings["frames_s"] = time.perf_counter() - t
-        result["png"] = _display_path(png)
+        result["png"] = display_path(png)
     timings["total_s"] = time.perf_counter() - start
     result["timings"] = timings
 
@@ -354,14 +355,6 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     print_table(result)
     print(f"wrote {out} in {timings['total_s']:.1f}s")
     return result
-
-
-def _display_path(path: Path) -> str:
-    """``path`` relative to the repository when inside it (no machine paths in results)."""
-    try:
-        return str(Path(path).resolve().relative_to(Path(__file__).resolve().parent.parent))
-    except ValueError:
-        return str(path)
 
 
 def print_table(result: dict[str, Any]) -> None:

@@ -27,20 +27,21 @@ import argparse
 import json
 import multiprocessing as mp
 import pathlib
+import sys
 import time
 from typing import Any
 
 import numpy as np
 
 RESULTS = pathlib.Path(__file__).resolve().parent / "results"
-ROOT = RESULTS.parent.parent
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+
+from repo_paths import display_path  # noqa: E402
 
 
 def _settings(args: Any) -> dict[str, Any]:
     """The command line as the results keep it: the runs file relative to the repository (no path of this machine)."""
-    runs_file = pathlib.Path(args.runs_file).resolve()
-    shown = runs_file.relative_to(ROOT) if runs_file.is_relative_to(ROOT) else pathlib.Path(runs_file.name)
-    return {**vars(args), "runs_file": str(shown)}
+    return {**vars(args), "runs_file": display_path(args.runs_file)}
 AGENTS = ("robot", "human")
 
 

@@ -22,6 +22,7 @@ import argparse
 import ast
 import json
 import os
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -32,7 +33,10 @@ from stable_baselines3.common.callbacks import CheckpointCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
 ENV_ID = "sb3_decairl/Feeding-v0"
-ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from repo_paths import ROOT, display_path  # noqa: E402
+
 DEFAULT_CONF = ROOT / "zoo_configs" / "dec_ppo.yml"
 DEFAULT_OUTPUT = ROOT / "benchmarks" / "results" / "feeding_expert"
 
@@ -208,14 +212,6 @@ def evaluate_against_expert(model: Any, n_episodes: int, seed: int) -> dict[str,
     return out
 
 
-def _display_path(path: Path) -> str:
-    """``path`` relative to the repository when it lies inside it (no machine paths in results)."""
-    try:
-        return str(Path(path).resolve().relative_to(ROOT))
-    except ValueError:
-        return str(path)
-
-
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--conf-file", default=str(DEFAULT_CONF))
@@ -257,8 +253,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "wall_clock_s": elapsed,
         "train_steps_per_s": steps_per_s,
         "full_run_estimate_s": float(config["n_timesteps"]) / steps_per_s,
-        "model": _display_path(zip_path),
-        "vecnormalize": None if vec_path is None else _display_path(vec_path),
+        "model": display_path(zip_path),
+        "vecnormalize": None if vec_path is None else display_path(vec_path),
         "cpu_count": os.cpu_count(),
     }
     if args.eval_episodes > 0:

@@ -38,13 +38,17 @@ import argparse
 import json
 import os
 import platform
+import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from repo_paths import ROOT, display_path  # noqa: E402
+
 RESULTS = ROOT / "benchmarks" / "results"
 DOMAINS = {"onion": "sb3_decairl/OnionSorting-v0", "feeding": "sb3_decairl/Feeding-v0"}
 ALGOS = ("dec_ppo", "dec_airl")
@@ -121,17 +125,9 @@ def plot_curves(study: Any, best: Any, n_timesteps: int, n_evaluations: int, tit
     os.replace(tmp, path)
 
 
-def _display_path(path: Path | str) -> str:
-    """``path`` relative to the repository when inside it (no machine paths in results)."""
-    try:
-        return str(Path(path).resolve().relative_to(ROOT))
-    except ValueError:
-        return str(path)
-
-
 def _display_storage(storage: str) -> str:
     if storage.startswith("sqlite:///"):
-        return "sqlite:///" + _display_path(storage[len("sqlite:///"):])
+        return "sqlite:///" + display_path(storage[len("sqlite:///"):])
     # a server URL may carry a password: keep only the dialect
     return storage.split("://", 1)[0] + "://..."
 
@@ -290,7 +286,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "trials": {state: states.count(state) for state in sorted(set(states))},
         "best": {"number": best.number, "value": float(best.value), "params": best.params,
                  "user_attrs": best.user_attrs, "curve": {"steps": steps, "mean_reward": rewards}},
-        "files": {"csv": _display_path(csv), "png": _display_path(png)},
+        "files": {"csv": display_path(csv), "png": display_path(png)},
         "timings": timings,
         "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(), "torch_threads": 1},
     }

@@ -1,0 +1,56 @@
+"""benchmarks/zoo_entry_check.py: a study's trial and the zoo_configs entry, trained side by side by the zoo."""
+
+import json
+import pathlib
+
+import pytest
+
+pytest.importorskip("rl_zoo3")
+pytest.importorskip("optuna")
+
+from sb3_decairl.zoo_samplers import reset_search_space  # noqa: E402
+
+
+@pytest.fixture()
+def scripts(benchmark_script):
+    yield benchmark_script("zoo_sweep"), benchmark_script("zoo_entry_check")
+    reset_search_space()
+
+
+@pytest.mark.slow
+def test_trial_and_entry_trained_side_by_side_on_the_onion_line(scripts, tmp_path):
+    zoo_sweep, check = scripts
+    if not check.zoo_loads_trials():
+        pytest.skip("this rl-zoo3 has no train --trial-id")
+    zoo_sweep.main(["--algo", "dec_ppo", "--domain", "onion", "--n-trials", "2", "--timesteps", "128",
+                    "--n-evaluations", "2", "--eval-episodes", "1", "--n-envs", "2", "--pruner", "none",
+                    "--output-dir", str(tmp_path), "--log-folder", str(tmp_path / "sweep_logs"),
+                    "--search-space", "n_steps:[16]", "batch_size:[32]", "n_epochs:[1]", "net_arch:['64']"])
+    with pytest.raises(ValueError, match="trial 0"):
+        check.main(["--algo", "dec_ppo", "--domain", "onion", "--trial", "0", "--seeds", "0",
+                    "--output-dir", str(tmp_path), "--log-folder", str(tmp_path / "logs")])
+    args = ["--algo", "dec_ppo", "--domain", "onion", "--trial", "1", "--seeds", "0", "--workers", "2",
+            "--output-dir", str(tmp_path), "--log-folder", str(tmp_path / "logs")]
+    result = check.main(args)
+    assert set(result["arms"]) == {"zoo_configs entry", "trial 1"}
+    runs_file = tmp_path / "zoo_entry_check_dec_ppo_onion_runs.jsonl"
+    runs = [json.loads(line) for line in runs_file.read_text().splitlines()]
+    assert sorted(r["arm"] for r in runs) == ["trial 1", "zoo_configs entry"]
+    for run in runs:  # the figure is the evaluation at the end of the study's budget
+        assert run["final_step"] >= 128 and run["final"] == run["mean_reward"][-1]
+    # the trial's arm trained with the trial's parameters, the entry's with the entry's (zoo_configs/dec_ppo.yml)
+    import optuna
+
+    study = optuna.load_study(study_name="dec_ppo_onion", storage=f"sqlite:///{tmp_path / 'zoo_sweep_dec_ppo_onion.db'}")
+    trial_lr = study.trials[1].params["learning_rate"]
+    configs = {arm: next((tmp_path / "logs" / f"{arm}_seed0").rglob("config.yml")).read_text()
+               for arm in ("trial 1", "zoo_configs entry")}
+    assert repr(trial_lr)[:8] in configs["trial 1"] and "0.001" in configs["zoo_configs entry"]
+    assert repr(trial_lr)[:8] not in configs["zoo_configs entry"]
+    # restarted, nothing runs again; --report rewrites the files from the runs
+    check.main(args)
+    assert len(runs_file.read_text().splitlines()) == 2
+    (tmp_path / "zoo_entry_check_dec_ppo_onion.png").unlink()
+    reported = check.main([*args, "--report"])
+    assert reported["arms"] == result["arms"]
+    assert pathlib.Path(tmp_path / "zoo_entry_check_dec_ppo_onion.png").stat().st_size > 0
