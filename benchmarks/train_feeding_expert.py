@@ -1,4 +1,4 @@
-"""Train the DecPPO feeding expert with the gSDE PPO PyBullet settings of ``zoo_configs/dec_ppo.yml``.
+"""Train the DecPPO feeding expert with the feeding settings of ``zoo_configs/dec_ppo.yml`` (an Optuna study's trial).
 
 Run::
 

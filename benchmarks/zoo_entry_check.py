@@ -11,7 +11,8 @@ seed per arm.
 
     python benchmarks/zoo_entry_check.py --algo dec_ppo --domain feeding --seeds 1 2 3 --workers 2
 
-Each finished (arm, seed) run is appended to ``results/zoo_entry_check_<algo>_<domain>_runs.jsonl`` and skipped on
+Each run keeps the hyperparameters the zoo trained it with (its saved ``config.yml``, read without building any Python
+object), so the results say what the entry was when it was checked. Each finished (arm, seed) run is appended to ``results/zoo_entry_check_<algo>_<domain>_runs.jsonl`` and skipped on
 restart; ``--report`` writes ``zoo_entry_check_<algo>_<domain>.json`` / ``.png`` from that file. The zoo's logs and
 models go to ``--log-folder`` (not committed).
 """
@@ -29,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -62,11 +64,36 @@ def zoo_loads_trials() -> bool:
     return "trial_id" in inspect.signature(ExperimentManager.__init__).parameters
 
 
+class _ZooConfigLoader(yaml.SafeLoader):
+    """Reads the ``config.yml`` the zoo saves beside a run without building any Python object: its
+    ``collections.OrderedDict`` becomes a dict, a ``!!python/name:`` tag (an activation class) its dotted name."""
+
+
+def _ordered_dict(loader: yaml.SafeLoader, node: yaml.Node) -> dict[str, Any]:
+    return {key: value for key, value in loader.construct_sequence(node.value[0], deep=True)}
+
+
+def _python_tag(loader: yaml.SafeLoader, suffix: str, node: yaml.Node) -> str:
+    return suffix.removeprefix("name:")
+
+
+_ZooConfigLoader.add_constructor("tag:yaml.org,2002:python/object/apply:collections.OrderedDict", _ordered_dict)
+_ZooConfigLoader.add_multi_constructor("tag:yaml.org,2002:python/", _python_tag)
+
+
+def used_hyperparams(log: Path) -> dict[str, Any] | None:
+    """The hyperparameters the zoo trained a run with (its saved ``config.yml`` under ``log``), or ``None``."""
+    found = sorted(Path(log).rglob("config.yml"))
+    if not found:
+        return None
+    return yaml.load(found[-1].read_text(encoding="utf-8"), Loader=_ZooConfigLoader)
+
+
 def run_one(job: dict[str, Any]) -> dict[str, Any]:
     """Train one arm for one seed with the zoo in a subprocess; return its evaluations."""
     log = Path(job["log_folder"]) / f"{job['arm']}_seed{job['seed']}"
     cmd = [sys.executable, "-m", "sb3_decairl.zoo", "train", "--algo", job["algo"], "--env", job["env_id"],
-           "--conf-file", str(ROOT / "zoo_configs" / f"{job['algo']}.yml"), "-n", str(job["timesteps"]),
+           "--conf-file", job["conf_file"], "-n", str(job["timesteps"]),
            "--eval-freq", str(job["timesteps"] // job["n_evaluations"]), "--eval-episodes", str(job["eval_episodes"]),
            "--seed", str(job["seed"]), "-f", str(log), "--num-threads", "1", "--verbose", "0"]
     if job["trial"] is not None:
@@ -83,8 +110,9 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     with np.load(found[-1], allow_pickle=False) as data:
         steps, results = data["timesteps"].tolist(), data["results"].mean(axis=1).tolist()
     return {"arm": job["arm"], "trial": job["trial"], "seed": job["seed"], "timesteps": job["timesteps"],
+            "conf_file": display_path(job["conf_file"]),
             "steps": steps, "mean_reward": results, "final": results[-1], "final_step": steps[-1],
-            "seconds": time.perf_counter() - start}
+            "seconds": time.perf_counter() - start, "hyperparams": used_hyperparams(log)}
 
 
 def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:
@@ -93,8 +121,10 @@ def summarize(runs: list[dict[str, Any]]) -> dict[str, Any]:
     for arm in sorted({r["arm"] for r in runs}):
         finals = [r["final"] for r in runs if r["arm"] == arm]
         seeds = [r["seed"] for r in runs if r["arm"] == arm]
+        used = [r.get("hyperparams") for r in runs if r["arm"] == arm]
         out[arm] = {"seeds": seeds, "final_mean_reward": finals, "median": float(np.median(finals)),
-                    "worst": float(np.min(finals)), "best": float(np.max(finals))}
+                    "worst": float(np.min(finals)), "best": float(np.max(finals)),
+                    "hyperparams": used[0] if all(u == used[0] for u in used) else used}
     return out
 
 
@@ -131,6 +161,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     parser.add_argument("--trial", type=int, default=None, help="trial number (default: the study's best)")
     parser.add_argument("--workers", type=int, default=1, help="runs at once (one core each)")
+    parser.add_argument("--conf-file", default=None,
+                        help="the entry's YAML for both arms (default: zoo_configs/ALGO.yml; a copy keeps a run's entry "
+                             "fixed while the file in the repository changes)")
     parser.add_argument("--demos", default=None, help="DecAIRL demonstrations (default: the study's)")
     parser.add_argument("--output-dir", default=str(RESULTS))
     parser.add_argument("--log-folder", default="logs/zoo_entry_check")
@@ -154,7 +187,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     runs = [json.loads(line) for line in runs_file.read_text().splitlines()] if runs_file.exists() else []
     base = {"algo": args.algo, "env_id": DOMAINS[args.domain], "timesteps": attrs["n_timesteps"],
             "n_evaluations": attrs["n_evaluations"], "eval_episodes": attrs["eval_episodes"], "storage": storage,
-            "study_name": study_name, "demos": demos, "log_folder": args.log_folder}
+            "study_name": study_name, "demos": demos, "log_folder": args.log_folder,
+            "conf_file": str(Path(args.conf_file) if args.conf_file else ROOT / "zoo_configs" / f"{args.algo}.yml")}
     arms = {"zoo_configs entry": None, f"trial {trial.number}": trial.number}
     done = {(r["arm"], r["seed"]) for r in runs}
     jobs = [{**base, "arm": arm, "trial": number, "seed": seed}
@@ -168,6 +202,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                     f.write(json.dumps(run) + "\n")
                 print(f"{run['arm']} seed {run['seed']}: final {run['final']:.2f} at {run['final_step']} steps "
                       f"({run['seconds']:.0f}s)", flush=True)
+    missing = [run for run in runs if run.get("hyperparams") is None]
+    for run in missing:  # runs written before the hyperparameters were kept: read them from the zoo's log, if still there
+        run["hyperparams"] = used_hyperparams(Path(args.log_folder) / f"{run['arm']}_seed{run['seed']}")
+    if any(run["hyperparams"] is not None for run in missing):
+        tmp = runs_file.with_name(runs_file.name + ".tmp")
+        tmp.write_text("".join(json.dumps(run) + "\n" for run in runs), encoding="utf-8")
+        os.replace(tmp, runs_file)
     if not runs:
         raise ValueError(f"no runs in {display_path(runs_file)} (run without --report first)")
     summary = summarize(runs)

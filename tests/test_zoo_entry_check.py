@@ -47,6 +47,9 @@ def test_trial_and_entry_trained_side_by_side_on_the_onion_line(scripts, tmp_pat
                for arm in ("trial 1", "zoo_configs entry")}
     assert repr(trial_lr)[:8] in configs["trial 1"] and "0.001" in configs["zoo_configs entry"]
     assert repr(trial_lr)[:8] not in configs["zoo_configs entry"]
+    used = {arm: result["arms"][arm]["hyperparams"] for arm in result["arms"]}  # and the results say so
+    assert used["trial 1"]["learning_rate"] == pytest.approx(trial_lr) and used["zoo_configs entry"]["learning_rate"] == 0.001
+    assert used["trial 1"]["policy_kwargs"]["net_arch"] == {"pi": [64], "vf": [64]}
     # restarted, nothing runs again; --report rewrites the files from the runs
     check.main(args)
     assert len(runs_file.read_text().splitlines()) == 2

@@ -1,35 +1,32 @@
 # rl-zoo3 hyperparameters for DecPPO (``python -m sb3_decairl.zoo train --algo dec_ppo ...``).
 #
-# Feeding: rl-baselines3-zoo's gSDE-tuned PPO settings for PyBullet (hyperparams/ppo.yml, the
-# HalfCheetahBulletEnv-v0 "&pybullet-defaults" entry: gSDE with sde_sample_freq 4, log_std_init -2,
-# ReLU 256x256, no ortho init, gamma 0.99, gae_lambda 0.9, clip 0.4, normalized observations and
-# rewards), with SB3's MlpPolicy replaced by the decentralized DecMlpPolicy, and the update sized for a
-# 2-core machine: the zoo's n_envs 16 / n_steps 512 / batch 128 / 20 epochs spends 1,280 gradient steps
-# on every 8,192 env steps, which on one core costs more than the simulation itself (DecPPO at 0.2x of
-# the env's speed, benchmarks/feeding_throughput.py). Here 8 envs in one process (DummyVecEnv: subprocess
-# workers lose on 2 cores), batch 512 and 5 epochs (40 gradient steps per 4,096 env steps) with a
-# learning rate raised from 3e-5 to 1e-4 to make up for the fewer steps.
+# Feeding: trial 12 of the Optuna study benchmarks/results/zoo_sweep_dec_ppo_feeding.* (20 trials of 200k env
+# steps, objective the mean reward of 10 deterministic evaluation episodes at the end of the trial). It replaced
+# rl-baselines3-zoo's gSDE PPO settings for PyBullet (the HalfCheetahBulletEnv-v0 "&pybullet-defaults" entry
+# with the update sized for 2 cores, 2M steps) after both were trained side by side on three fresh seeds for the
+# study's budget (benchmarks/zoo_entry_check.py, results in benchmarks/results/zoo_entry_check_dec_ppo_feeding.*):
+# at the end of 200k steps this entry's team is at the scripted expert's reward (about 150) in every seed; the old
+# entry's was below zero. No gSDE: the study drew use_sde=False for its best trials. n_timesteps is the budget the
+# entry was checked at; n_envs stays 8 in one process (DummyVecEnv: subprocess workers lose on 2 cores).
 sb3_decairl/Feeding-v0:
   normalize: true
   n_envs: 8
   policy: 'DecMlpPolicy'
-  n_timesteps: !!float 2e6
-  batch_size: 512
+  n_timesteps: !!float 2e5
+  batch_size: 1024
   n_steps: 512
-  gamma: 0.99
-  gae_lambda: 0.9
-  n_epochs: 5
-  ent_coef: 0.0
-  sde_sample_freq: 4
+  gamma: 0.95
+  gae_lambda: 0.99
+  n_epochs: 10
+  ent_coef: 0.0011019400512470845
   max_grad_norm: 0.5
   vf_coef: 0.5
-  learning_rate: !!float 1e-4
-  use_sde: True
-  clip_range: 0.4
-  policy_kwargs: "dict(log_std_init=-2,
-                       ortho_init=False,
-                       activation_fn=nn.ReLU,
-                       net_arch=dict(pi=[256, 256], vf=[256, 256])
+  learning_rate: !!float 1.2579525957660714e-4
+  use_sde: False
+  clip_range: 0.2
+  policy_kwargs: "dict(log_std_init=-1.2950238645723098,
+                       activation_fn=nn.Tanh,
+                       net_arch=dict(pi=[128, 128], vf=[128, 128])
                        )"
 
 # Onion sorting: discrete (MultiDiscrete, masked) actions, so no gSDE and no observation normalization

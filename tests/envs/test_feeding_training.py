@@ -1,5 +1,6 @@
 """The feeding expert's training config (``zoo_configs/dec_ppo.yml``) and ``benchmarks/train_feeding_expert.py``."""
 
+import json
 from pathlib import Path
 
 import pytest
@@ -10,31 +11,30 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 ROOT = Path(__file__).resolve().parents[2]
 CONF = ROOT / "zoo_configs" / "dec_ppo.yml"
 
-#: rl-baselines3-zoo's gSDE PPO PyBullet settings (HalfCheetahBulletEnv-v0, "&pybullet-defaults") with the
-#: update sized for 2 cores (8 envs, batch 512, 5 epochs, lr 1e-4; see the YAML's comment)
+RESULTS = ROOT / "benchmarks" / "results"
+
+#: trial 12 of the dec_ppo feeding study (benchmarks/results/zoo_sweep_dec_ppo_feeding.*), as the YAML writes it
 EXPECTED = {
     "normalize": True,
     "n_envs": 8,
     "n_steps": 512,
-    "batch_size": 512,
-    "gamma": 0.99,
-    "gae_lambda": 0.9,
-    "n_epochs": 5,
-    "ent_coef": 0.0,
-    "learning_rate": 1e-4,
-    "clip_range": 0.4,
-    "use_sde": True,
-    "sde_sample_freq": 4,
+    "batch_size": 1024,
+    "gamma": 0.95,
+    "gae_lambda": 0.99,
+    "n_epochs": 10,
+    "ent_coef": 0.0011019400512470845,
+    "learning_rate": 1.2579525957660714e-4,
+    "clip_range": 0.2,
+    "use_sde": False,
     "max_grad_norm": 0.5,
     "vf_coef": 0.5,
     "policy": "DecMlpPolicy",
-    "n_timesteps": 2e6,
+    "n_timesteps": 2e5,
 }
 EXPECTED_POLICY_KWARGS = {
-    "log_std_init": -2,
-    "ortho_init": False,
-    "activation_fn": torch.nn.ReLU,
-    "net_arch": {"pi": [256, 256], "vf": [256, 256]},
+    "log_std_init": -1.2950238645723098,
+    "activation_fn": torch.nn.Tanh,
+    "net_arch": {"pi": [128, 128], "vf": [128, 128]},
 }
 
 
@@ -43,34 +43,40 @@ def script(benchmark_script):
     return benchmark_script("train_feeding_expert")
 
 
-#: where the feeding entry departs from rl-zoo3's pybullet gSDE entry, and why (2 cores: fewer envs, larger, fewer
-#: epochs per update at a higher rate); everything else must be the zoo's
-DEPARTURES = {"n_envs": (8, 16), "batch_size": (512, 128), "n_epochs": (5, 20), "learning_rate": (1e-4, 3e-5),
-              "policy": ("DecMlpPolicy", "MlpPolicy")}
+def test_yaml_is_the_study_trial_that_beat_the_old_entry_side_by_side(script):
+    """The feeding entry is the study's best trial, converted as the zoo's ``--trial-id`` loads it, on the study's
+    base settings; and the side-by-side check on fresh seeds (``zoo_entry_check.py``) kept it: its median and its worst
+    seed above the old entry's, at the end of the same budget."""
+    optuna = pytest.importorskip("optuna")
+    from sb3_decairl.zoo_samplers import convert_dec_ppo_params
 
-
-def test_yaml_is_the_zoos_pybullet_entry_but_for_the_documented_departures(script):
-    """Against rl-zoo3's own ``hyperparams/ppo.yml`` (HalfCheetahBulletEnv-v0, ``&pybullet-defaults``) as installed."""
-    rl_zoo3 = pytest.importorskip("rl_zoo3")
-    zoo = yaml.load((Path(rl_zoo3.__file__).parent / "hyperparams" / "ppo.yml").read_text(), Loader=yaml.SafeLoader)
-    theirs = zoo["HalfCheetahBulletEnv-v0"]
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.load_study(study_name="dec_ppo_feeding", storage=f"sqlite:///{RESULTS / 'zoo_sweep_dec_ppo_feeding.db'}")
+    check = json.loads((RESULTS / "zoo_entry_check_dec_ppo_feeding.json").read_text())
+    complete = [t for t in study.trials if t.state.name == "COMPLETE"]
+    best = max(complete, key=lambda t: t.value)
+    assert check["trial"] == best.number and len(study.trials) >= 20
+    arms = check["arms"]
+    chosen, old = arms[f"trial {best.number}"], arms["zoo_configs entry"]
+    assert len(chosen["seeds"]) >= 3 and chosen["seeds"] == old["seeds"]
+    assert chosen["median"] > old["median"] and chosen["worst"] > old["worst"]
     with open(CONF, encoding="utf-8") as f:
-        table = yaml.safe_load(f)
-    entry = table["sb3_decairl/Feeding-v0"]
-    assert set(entry) == set(theirs)
-    for key, value in entry.items():
+        entry = yaml.safe_load(f)["sb3_decairl/Feeding-v0"]
+    config = script.load_config(CONF)
+    tuned = convert_dec_ppo_params(best.params, n_envs=entry["n_envs"])
+    for key, value in tuned.items():
         if key == "policy_kwargs":
-            continue
-        expected = DEPARTURES[key][1] if key in DEPARTURES else value
-        assert theirs[key] == expected, (key, theirs[key])
-        if key in DEPARTURES:
-            assert value == DEPARTURES[key][0], key
-    zoo_kwargs = script.parse_policy_kwargs(" ".join(theirs["policy_kwargs"].split()))
-    assert script.load_config(CONF)["policy_kwargs"] == {**zoo_kwargs, "activation_fn": torch.nn.ReLU}
+            assert config["policy_kwargs"] == value
+        elif key != "sde_sample_freq" or entry.get("use_sde"):
+            assert entry[key] == value, key
+    for key in ("max_grad_norm", "vf_coef", "policy"):  # not searched: the study's base, the old entry's
+        assert str(entry[key]) == study.user_attrs[key] == str(old["hyperparams"][key]), key
+    assert entry["n_timesteps"] == check["budget"]["n_timesteps"]  # the budget it was checked at
     for key, value in EXPECTED.items():  # and what the benchmark and the README state
         assert entry[key] == value, key
     assert isinstance(entry["policy_kwargs"], str)
-    assert "sb3_decairl/OnionSorting-v0" in table
+    with open(CONF, encoding="utf-8") as f:
+        table = yaml.safe_load(f)
     assert "use_sde" not in table["sb3_decairl/OnionSorting-v0"]  # discrete actions: no gSDE
 
 
@@ -91,18 +97,19 @@ def test_build_learn_and_save(script, tmp_path):
     assert type(model).__name__ == "DecPPO"
     assert isinstance(model.get_env(), VecNormalize)
     assert model.get_env().num_envs == 2
-    assert model.get_vec_normalize_env().gamma == pytest.approx(0.99)
-    assert model.use_sde and model.sde_sample_freq == 4
-    assert model.n_steps == 64 and model.batch_size == 128 and model.n_epochs == 5  # batch capped at 2 x 64
-    assert model.gamma == pytest.approx(0.99) and model.gae_lambda == pytest.approx(0.9)
-    assert model.ent_coef == 0.0 and model.vf_coef == pytest.approx(0.5) and model.max_grad_norm == pytest.approx(0.5)
-    assert model.learning_rate == pytest.approx(1e-4)
-    assert model.clip_range(1.0) == pytest.approx(0.4)
+    assert model.get_vec_normalize_env().gamma == pytest.approx(0.95)
+    assert not model.use_sde
+    assert model.n_steps == 64 and model.batch_size == 128 and model.n_epochs == 10  # batch capped at 2 x 64
+    assert model.gamma == pytest.approx(0.95) and model.gae_lambda == pytest.approx(0.99)
+    assert model.ent_coef == pytest.approx(0.0011019400512470845)
+    assert model.vf_coef == pytest.approx(0.5) and model.max_grad_norm == pytest.approx(0.5)
+    assert model.learning_rate == pytest.approx(1.2579525957660714e-4)
+    assert model.clip_range(1.0) == pytest.approx(0.2)
     params = model.policy._get_constructor_parameters()
-    assert params["use_sde"] is True
-    assert params["log_std_init"] == -2 and params["ortho_init"] is False
-    assert params["activation_fn"] is torch.nn.ReLU
-    assert params["net_arch"] == {"pi": [256, 256], "vf": [256, 256]}
+    assert params["use_sde"] is False
+    assert params["log_std_init"] == pytest.approx(-1.2950238645723098)
+    assert params["activation_fn"] is torch.nn.Tanh
+    assert params["net_arch"] == {"pi": [128, 128], "vf": [128, 128]}
     model.learn(128)
     assert model.num_timesteps == 128
     zip_path, vec_path = script.save_expert(model, tmp_path / "feeding_expert")
@@ -114,6 +121,6 @@ def test_build_learn_and_save(script, tmp_path):
     from sb3_decairl.dec_ppo import DecPPO
 
     loaded = DecPPO.load(zip_path)
-    assert loaded.use_sde and loaded.n_epochs == 5
+    assert not loaded.use_sde and loaded.n_epochs == 10
     stats = VecNormalize.load(str(vec_path), DummyVecEnv([lambda: model.get_env().unwrapped.envs[0]]))
     assert stats.obs_rms.mean.shape == (48,)
