@@ -46,6 +46,7 @@ from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from figures import save_figure  # noqa: E402
 from repo_paths import display_path  # noqa: E402
 from train_feeding_dec_airl import load_for_evaluation  # noqa: E402
 
@@ -197,10 +198,7 @@ def save_strip(strips: dict[str, tuple[list[np.ndarray], list[int]]], path: Path
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    os.replace(tmp, path)
+    save_figure(fig, path)
 
 
 # ---------------------------------------------------------------------- main

@@ -34,6 +34,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from figures import finish_reward_curves  # noqa: E402
 from repo_paths import ROOT, display_path  # noqa: E402
 from zoo_sweep import DOMAINS, RESULTS  # noqa: E402
 
@@ -143,15 +144,7 @@ def plot(runs: list[dict[str, Any]], title: str, path: Path) -> None:
         common = min(len(r["steps"]) for r in arm_runs)
         median = np.median([r["mean_reward"][:common] for r in arm_runs], axis=0)
         ax.plot(arm_runs[0]["steps"][:common], median, color=f"C{i}", lw=2.5, label=f"{arm}: median over seeds")
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("mean evaluation episode reward")
-    ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    os.replace(tmp, path)
+    finish_reward_curves(fig, ax, title, path, legend_size=7)
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:

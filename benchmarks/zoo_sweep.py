@@ -47,6 +47,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from figures import finish_reward_curves  # noqa: E402
 from repo_paths import ROOT, display_path  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
@@ -114,15 +115,7 @@ def plot_curves(study: Any, best: Any, n_timesteps: int, n_evaluations: int, tit
             label = None
     x, y = learning_curve(best, n_timesteps, n_evaluations)
     ax.plot(x, y, color="C0", lw=2, marker="o", label=f"best trial {best.number} ({best.value:.2f})")
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("mean evaluation episode reward")
-    ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=100)
-    plt.close(fig)
-    os.replace(tmp, path)
+    finish_reward_curves(fig, ax, title, path, legend_size=8)
 
 
 def _display_storage(storage: str) -> str:
