@@ -161,13 +161,14 @@ def _budget(args: argparse.Namespace) -> dict[str, Any]:
     """What every trial of a study must share, kept in the study (its user attributes) so that a resumed sweep is
     checked against it and ``--report`` describes the trials as they ran."""
     return {"n_timesteps": args.timesteps, "n_evaluations": args.n_evaluations, "eval_episodes": args.eval_episodes,
-            "sampler": args.sampler, "pruner": args.pruner, "search_space_overrides": list(args.search_space)}
+            "sampler": args.sampler, "pruner": args.pruner, "search_space_overrides": list(args.search_space),
+            "sweep_n_envs": args.n_envs}
 
 
 def _budget_from_study(args: argparse.Namespace, study: Any) -> None:
     """Take the study's own budget over the command line's (``--report``); a study from before a key was kept
     leaves the command line's value."""
-    names = {"n_timesteps": "timesteps", "search_space_overrides": "search_space"}
+    names = {"n_timesteps": "timesteps", "search_space_overrides": "search_space", "sweep_n_envs": "n_envs"}
     for key in _budget(args):
         if key in study.user_attrs:
             setattr(args, names.get(key, key), study.user_attrs[key])

@@ -50,6 +50,14 @@ def test_trial_and_entry_trained_side_by_side_on_the_onion_line(scripts, tmp_pat
     used = {arm: result["arms"][arm]["hyperparams"] for arm in result["arms"]}  # and the results say so
     assert used["trial 1"]["learning_rate"] == pytest.approx(trial_lr) and used["zoo_configs entry"]["learning_rate"] == 0.001
     assert used["trial 1"]["policy_kwargs"]["net_arch"] == {"pi": [64], "vf": [64]}
+    assert used["trial 1"]["n_envs"] == used["zoo_configs entry"]["n_envs"] == 2  # the study's --n-envs, both arms
+    assert used["trial 1"]["n_timesteps"] == 128  # the budget trained, not the YAML's
+    # another entry is refused before anything trains (the runs file holds one comparison)
+    other = tmp_path / "other.yml"
+    other.write_text(pathlib.Path(check.ROOT / "zoo_configs" / "dec_ppo.yml").read_text().replace(
+        "learning_rate: !!float 1e-3", "learning_rate: !!float 2e-3"))
+    with pytest.raises(ValueError, match="another entry"):
+        check.main([*args, "--conf-file", str(other)])
     # restarted, nothing runs again; --report rewrites the files from the runs
     check.main(args)
     assert len(runs_file.read_text().splitlines()) == 2
@@ -57,3 +65,30 @@ def test_trial_and_entry_trained_side_by_side_on_the_onion_line(scripts, tmp_pat
     reported = check.main([*args, "--report"])
     assert reported["arms"] == result["arms"]
     assert pathlib.Path(tmp_path / "zoo_entry_check_dec_ppo_onion.png").stat().st_size > 0
+
+
+def _run(arm, seed, final, **hyperparams):
+    return {"arm": arm, "seed": seed, "trial": None, "timesteps": 100, "final": final, "steps": [100],
+            "mean_reward": [final], "hyperparams": {"n_timesteps": 2e6, "use_sde": False, **hyperparams}}
+
+
+def test_an_arm_whose_seeds_trained_with_other_settings_is_not_reported(scripts):
+    _, check = scripts
+    same = [_run("entry", 2, 1.0, learning_rate=1e-4, sde_sample_freq=4), _run("entry", 1, 3.0, learning_rate=1e-4)]
+    summary = check.summarize(same)["entry"]  # the YAML budget and an unused sde_sample_freq do not count
+    assert summary["seeds"] == [1, 2] and summary["final_mean_reward"] == [3.0, 1.0] and summary["worst"] == 1.0
+    assert summary["hyperparams"]["n_timesteps"] == 100
+    with pytest.raises(ValueError, match=r"seed 2 .*\['learning_rate'\]"):
+        check.summarize([_run("entry", 1, 3.0, learning_rate=1e-4), _run("entry", 2, 1.0, learning_rate=3e-4)])
+
+
+def test_zoo_config_reader_builds_no_python_object(scripts, tmp_path):
+    _, check = scripts
+    path = tmp_path / "config.yml"
+    path.write_text("!!python/object/apply:collections.OrderedDict\n- - - reward_hid_sizes\n    - !!python/tuple [64, 64]\n"
+                    "  - - policy_kwargs\n    - activation_fn: !!python/name:torch.nn.modules.activation.Tanh ''\n")
+    assert check.read_zoo_config(path) == {"reward_hid_sizes": [64, 64],
+                                           "policy_kwargs": {"activation_fn": "torch.nn.modules.activation.Tanh"}}
+    path.write_text("!!python/object/apply:os.system ['true']\n")
+    with pytest.raises(ValueError, match="Python object"):
+        check.read_zoo_config(path)

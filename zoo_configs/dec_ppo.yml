@@ -5,8 +5,8 @@
 # rl-baselines3-zoo's gSDE PPO settings for PyBullet (the HalfCheetahBulletEnv-v0 "&pybullet-defaults" entry
 # with the update sized for 2 cores, 2M steps) after both were trained side by side on three fresh seeds for the
 # study's budget (benchmarks/zoo_entry_check.py, results in benchmarks/results/zoo_entry_check_dec_ppo_feeding.*):
-# at the end of 200k steps this entry's team is at the scripted expert's reward (about 150) in every seed; the old
-# entry's was below zero. No gSDE: the study drew use_sde=False for its best trials. n_timesteps is the budget the
+# at the end of 200k steps this entry's team is at the scripted expert's reward (about 150) in each of the three
+# seeds checked; the old entry's below zero (at a tenth of its own 2M-step budget). No gSDE: the study drew use_sde=False for its best trials. n_timesteps is the budget the
 # entry was checked at; n_envs stays 8 in one process (DummyVecEnv: subprocess workers lose on 2 cores).
 sb3_decairl/Feeding-v0:
   normalize: true

@@ -71,6 +71,17 @@ def test_yaml_is_the_study_trial_that_beat_the_old_entry_side_by_side(script):
             assert entry[key] == value, key
     for key in ("max_grad_norm", "vf_coef", "policy"):  # not searched: the study's base, the old entry's
         assert str(entry[key]) == study.user_attrs[key] == str(old["hyperparams"][key]), key
+    # each arm trained with what it stands for: the old arm with the study's base (the entry before the study), the
+    # trial's with the trial's parameters
+    for key in ("n_steps", "batch_size", "n_epochs", "gamma", "gae_lambda", "use_sde", "sde_sample_freq", "ent_coef"):
+        assert str(old["hyperparams"][key]) == study.user_attrs[key], key
+    for key, value in tuned.items():
+        if key == "policy_kwargs":
+            assert chosen["hyperparams"][key]["net_arch"] == value["net_arch"]
+            assert chosen["hyperparams"][key]["log_std_init"] == value["log_std_init"]
+            assert chosen["hyperparams"][key]["activation_fn"].endswith(value["activation_fn"].__name__)
+        elif key != "sde_sample_freq":
+            assert chosen["hyperparams"][key] == value, key
     assert entry["n_timesteps"] == check["budget"]["n_timesteps"]  # the budget it was checked at
     for key, value in EXPECTED.items():  # and what the benchmark and the README state
         assert entry[key] == value, key
