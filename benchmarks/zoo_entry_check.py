@@ -44,7 +44,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from figures import finish_reward_curves  # noqa: E402
 from repo_paths import ROOT, display_path  # noqa: E402
-from zoo_sweep import DOMAINS, RESULTS  # noqa: E402
+from zoo_sweep import DOMAINS, RESULTS, parse_args as sweep_args  # noqa: E402
 
 
 def _study(algo: str, domain: str, results: Path) -> tuple[str, str, Any]:
@@ -289,7 +289,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     env_id = DOMAINS[args.domain]
     storage, study_name, study = _study(args.algo, args.domain, out)
     trial = chosen_trial(study, args.trial)
-    attrs = study.user_attrs
+    # a study from before a budget key was kept ran with zoo_sweep.py's default for it
+    defaults = sweep_args(["--algo", args.algo, "--domain", args.domain])
+    attrs = {"n_timesteps": defaults.timesteps, "n_evaluations": defaults.n_evaluations,
+             "eval_episodes": defaults.eval_episodes, **study.user_attrs}
     timesteps = int(attrs["n_timesteps"])
     conf_file = Path(args.conf_file) if args.conf_file else ROOT / "zoo_configs" / f"{args.algo}.yml"
     sha = entry_hash(conf_file, env_id)
