@@ -42,6 +42,8 @@ from repo_paths import display_path  # noqa: E402
 def _settings(args: Any) -> dict[str, Any]:
     """The command line as the results keep it: the runs file relative to the repository (no path of this machine)."""
     return {**vars(args), "runs_file": display_path(args.runs_file)}
+
+
 AGENTS = ("robot", "human")
 
 

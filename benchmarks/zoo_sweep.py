@@ -184,6 +184,15 @@ def _existing_study(optuna: Any, storage: str, study_name: str, default_sqlite: 
         raise ValueError(f"--report: no study {study_name!r} in {_display_storage(storage)}") from None
 
 
+def trial_counts(states: list[str]) -> str:
+    """The trials as the figure's title counts them: those that ran to their end or were pruned, then the rest
+    (failed or cut, which have no curve) apart, so a cut trial does not pass for one of the sweep's trials."""
+    finished = [s for s in states if s in ("COMPLETE", "PRUNED")]
+    text = f"{len(finished)} trials ({finished.count('PRUNED')} pruned)"
+    others = len(states) - len(finished)
+    return text + (f", {others} failed or cut not drawn" if others else "")
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     """Run the sweep and write the CSV, the PNG and the JSON; return the JSON's content.
 
@@ -258,7 +267,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     best = max(complete, key=lambda t: t.value)
     png = out / f"{stem}_best.png"
     plot_curves(study, best, args.timesteps, args.n_evaluations,
-                f"{args.algo} on {env_id}: {len(study.trials)} trials of {args.timesteps} env steps\n"
+                f"{args.algo} on {env_id}, {args.timesteps} env steps per trial\n{trial_counts(states)}\n"
                 f"objective: mean reward of {args.eval_episodes} evaluation episodes, {args.n_evaluations} evaluations per trial",
                 png)
     steps, rewards = learning_curve(best, args.timesteps, args.n_evaluations)

@@ -75,3 +75,9 @@ def test_bad_budgets_are_refused(zoo_sweep):
         zoo_sweep.parse_args(["--timesteps", "4", "--n-evaluations", "8"])
     with pytest.raises(ValueError, match="domain must be one of"):
         zoo_sweep.record_demos("kitchen", 10, pathlib.Path("x.npz"))
+
+
+def test_the_title_counts_cut_trials_apart(zoo_sweep):
+    states = ["COMPLETE"] * 16 + ["PRUNED"] * 4 + ["FAIL"]
+    assert zoo_sweep.trial_counts(states) == "20 trials (4 pruned), 1 failed or cut not drawn"
+    assert zoo_sweep.trial_counts(["COMPLETE", "PRUNED"]) == "2 trials (1 pruned)"
