@@ -14,6 +14,9 @@
 # its own file. The feeding entry is the package's feeding run, sb3_decairl.envs.feeding_training's
 # FEEDING_TRAINING_ENV_KWARGS (the robot's perception model, in env_kwargs) and FEEDING_DEC_AIRL_CONFIG (the tests
 # check that they agree): a BC warm start, then adversarial fine-tuning that keeps it (docs/design.md, 3.1).
+# The 20-trial Optuna study of 200k-step trials (benchmarks/results/zoo_sweep_dec_airl_feeding.*) did not replace
+# it: its best trial won at 200k steps, but in the deployment condition this entry at its own budget has the
+# better median and worst seed (zoo_entry_check_dec_airl_feeding_deployed_*.json, README).
 sb3_decairl/Feeding-v0:
   normalize: false
   n_timesteps: 746672
