@@ -33,6 +33,7 @@ import json
 import platform
 import subprocess
 import sys
+import textwrap
 import time
 from pathlib import Path
 from typing import Any
@@ -278,7 +279,7 @@ def plot(tasks: dict[str, Any], path: Path, rows: list[dict[str, Any]], title_ex
     ax.set_ylabel("fraction of the way from random to expert return\n(clipped to [0, 1])")
     ax.set_title("continuous tasks: return, random = 0, expert = 1")
     ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=3)
-    fig.suptitle(f"Dec-AIRL with {'one non-default setting' if title_extra else 'package defaults'} on small Dec-MDPs: {DEMO_PAIRS:,} demonstration pairs per task, "
+    fig.suptitle(f"Dec-AIRL with {'non-default settings' if title_extra else 'package defaults'} on small Dec-MDPs: {DEMO_PAIRS:,} demonstration pairs per task, "
                  f"end of a {timesteps:,}-step budget, seeds {', '.join(map(str, sorted({r['seed'] for r in rows})))}"
                  f"{title_extra}", fontsize=11)
     fig.tight_layout()
@@ -296,7 +297,8 @@ def report(variant: str | None, timesteps: int) -> None:
     tasks = summarize(rows, timesteps)
     stem = f"defaults_suite_{variant}" if variant else "defaults_suite"
     out = {
-        "what": "Dec-AIRL with package defaults at the end of the budget on the small Dec-MDPs of benchmarks/small_dec_mdps.py",
+        "what": f"Dec-AIRL with {'the package defaults and gen_kwargs over them' if variant else 'package defaults'} at the "
+                "end of the budget on the small Dec-MDPs of benchmarks/small_dec_mdps.py",
         "demo_pairs": DEMO_PAIRS, "timesteps": timesteps, "seeds": list(SEEDS), "eval_episodes": EVAL_EPISODES,
         "lba_states": "every state of 100 held-out expert episodes (seed 10000; training demos: seed 0)",
         "variant": variant, "gen_kwargs": rows[0]["gen_kwargs"] if rows else {},
@@ -306,7 +308,8 @@ def report(variant: str | None, timesteps: int) -> None:
     }
     (RESULTS / f"{stem}.json").write_text(json.dumps(out, indent=2) + "\n")
     rows = [r for r in rows if r["timesteps"] >= timesteps]
-    plot(tasks, RESULTS / f"{stem}.png", rows, f"\nvariant {variant!r}: {_call(out['gen_kwargs'])}" if variant else "",
+    plot(tasks, RESULTS / f"{stem}.png", rows,
+         "\n" + textwrap.fill(f"variant {variant!r}: {_call(out['gen_kwargs'])}", 160) if variant else "",
          timesteps)
     print(f"{'task':18s} {'kind':10s} runs  metric median / worst (goal)                 pass  s/run")
     for name, t in tasks.items():
