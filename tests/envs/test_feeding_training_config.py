@@ -80,5 +80,9 @@ def test_the_entry_was_kept_over_the_studys_best_trial_on_the_deployed_figures()
     trial_deployed = deployed("zoo_entry_check_dec_airl_feeding_deployed_trial19.json",
                               [f"trial{best.number}_s{s}" for s in trial_arm["seeds"]])
     entry_deployed = deployed("feeding_deployed_seeds.json", ["dec_airl_seed0", "dec_airl_seed1_public_path"])
-    # ... deployed, the entry at the end of its own budget has the better median and the better worst seed
-    assert np.median(entry_deployed) > np.median(trial_deployed) and min(entry_deployed) > min(trial_deployed)
+    # ... deployed, the entry at the end of its own budget has the better median and the better worst seed, both over
+    # the trial at 200k steps and over the trial given the entry's whole budget
+    trial_at_entry_budget = deployed("zoo_entry_check_dec_airl_feeding_deployed_trial19_746k.json",
+                                     [f"trial{best.number}_746k_s{s}" for s in trial_arm["seeds"][:2]])
+    for trial_figures in (trial_deployed, trial_at_entry_budget):
+        assert np.median(entry_deployed) > np.median(trial_figures) and min(entry_deployed) > min(trial_figures)
