@@ -9,12 +9,14 @@ training per run. Then ``benchmarks/feeding_deployed.py`` evaluates every model,
 
 Run::
 
-    python benchmarks/feeding_table1.py --methods dec_airl --seeds 0 [--timesteps 746672] [--minutes 40]
+    python benchmarks/feeding_table1.py --methods dec_airl --seeds 0 [--timesteps 746672] [--minutes 40] \
+        [--set bc_coef=1.0] [--out runs/table1]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -47,12 +49,13 @@ class TimeLimit(BaseCallback):
         return time.perf_counter() - self.start < self.seconds
 
 
-def trainer_for(method: str, demos: JointDemos, seed: int):
-    """A fresh trainer of ``method`` on the feeding env trained as deployed."""
+def trainer_for(method: str, demos: JointDemos, seed: int, overrides: dict | None = None):
+    """A fresh trainer of ``method`` on the feeding env trained as deployed (``overrides`` over the recipe's
+    settings, for a DecAIRL-based method)."""
     if method == "co_gail":
         env = make_joint_vec_env(FEEDING, n_envs=8, seed=seed + 10, env_kwargs=FEEDING_TRAINING_ENV_KWARGS)
         return algorithm_class("co_gail")(env, demos, seed=seed)
-    config = dict(FEEDING_DEC_AIRL_CONFIG)
+    config = {**FEEDING_DEC_AIRL_CONFIG, **(overrides or {})}
     if method == "ablation":
         config["policy_kwargs"] = {**config["policy_kwargs"], "actor_obs": "global"}
     cls = algorithm_class(ALGO_OF.get(method, method))
@@ -68,8 +71,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--minutes", type=float, default=60.0, help="training wall-clock per run (this call)")
     parser.add_argument("--checkpoint-freq", type=int, default=50_000)
     parser.add_argument("--out", default=str(ROOT / "runs" / "table1"))
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=JSON",
+                        help="a recipe setting to change for this run, e.g. --set bc_coef=1.0")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
+    overrides = {key: json.loads(value) for key, value in (item.split("=", 1) for item in args.set)}
     demos = JointDemos.load(args.demos)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -87,7 +93,7 @@ def main(argv: list[str] | None = None) -> None:
                 trainer = algorithm_class(ALGO_OF.get(method, method)).load(latest, env=env, demos=demos)
                 print(f"{method} seed {seed}: resumed at {trainer.num_timesteps} steps", flush=True)
             else:
-                trainer = trainer_for(method, demos, seed)
+                trainer = trainer_for(method, demos, seed, overrides)
             saver = CheckpointCallback(args.checkpoint_freq // 8, str(out), name_prefix=f"{method}_{seed}_ckpt")
             start = time.perf_counter()
             trainer.learn(max(args.timesteps - trainer.num_timesteps, 0),

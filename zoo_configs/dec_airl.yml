@@ -49,7 +49,9 @@ sb3_decairl/Feeding-v0:
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
-  policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]))"
+  use_sde: true
+  sde_sample_freq: 16
+  policy_kwargs: "dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), activation_fn=nn.ReLU, log_std_init=-3.2)"
 
 # The onion line with the package defaults (record demos with `sb3-decairl record --pairs 10000 --output onion_demos.npz`).
 sb3_decairl/OnionSorting-v0:

@@ -10,12 +10,15 @@ from __future__ import annotations
 
 from typing import Any
 
+from torch import nn
+
 #: the robot's perception model in training (docs/design.md, 5.2): an offset per episode, uniform in +-0.15 on what
 #: the robot perceives of the human (the paper's deployment offset of 0.1 lies inside it), and per-step noise
 FEEDING_TRAINING_ENV_KWARGS: dict[str, Any] = {"perception_episode_offset": 0.15, "perception_noise": 0.01}
 
-#: DecAIRL on feeding: 256x2 nets, the paper's reward-net size, lr and discounts (4.1), then what keeps the BC warm
-#: start through the adversarial rounds: observation statistics fitted to the demonstrations and fixed, standardized
+#: DecAIRL on feeding: 128x2 ReLU actors and critic with gSDE and an initial log standard deviation of -3.2 (the
+#: actor whose BC warm start deploys best, benchmarks/feeding_bc_start.py), the paper's reward-net size, lr and
+#: discounts (4.1), then what keeps the BC warm start through the adversarial rounds: observation statistics fitted to the demonstrations and fixed, standardized
 #: generator rewards (the shaped reward f), an actor warm-up of 60k steps while the critic fits at 3e-4, then small
 #: PPO steps (3e-5, target KL 0.02). Without the warm-up and the reward standardization the adversarial rounds wreck
 #: the narrow warm-started policies within a few rounds.
@@ -44,5 +47,8 @@ FEEDING_DEC_AIRL_CONFIG: dict[str, Any] = {
     "clip_range": 0.2,
     "ent_coef": 0.0,
     "max_grad_norm": 0.5,
-    "policy_kwargs": {"net_arch": {"pi": [256, 256], "vf": [256, 256]}},
+    "use_sde": True,
+    "sde_sample_freq": 16,
+    "policy_kwargs": {"net_arch": {"pi": [128, 128], "vf": [128, 128]}, "activation_fn": nn.ReLU,
+                      "log_std_init": -3.2},
 }

@@ -9,6 +9,7 @@ import pathlib
 
 import numpy as np
 import pytest
+import torch as th
 import yaml
 
 pytest.importorskip("pybullet")
@@ -30,7 +31,7 @@ def test_the_zoo_entry_is_the_packages_feeding_run():
     for zoo_only in ("normalize", "n_timesteps", "policy", "demos"):
         entry.pop(zoo_only)
     # rl-zoo3 evaluates this string itself (our own file, as the zoo reads it)
-    entry["policy_kwargs"] = eval(entry["policy_kwargs"], {"__builtins__": {}, "dict": dict})
+    entry["policy_kwargs"] = eval(entry["policy_kwargs"], {"__builtins__": {}, "dict": dict, "nn": th.nn})
     expected = {k: list(v) if isinstance(v, tuple) else v for k, v in FEEDING_DEC_AIRL_CONFIG.items()}
     assert entry == expected
 
