@@ -41,6 +41,7 @@ from sb3_decairl.dec_airl.airl import (
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.json_state import dec_ppo_to_json
+from sb3_decairl.evaluation.reward_quality import expert_ranking
 from sb3_decairl.trainers.base import (
     DEFAULT_ROLLOUT_SIZE,
     DemoTrainer,
@@ -95,6 +96,9 @@ __all__ = [
     "ActorWarmup",
     "DecAIRL",
 ]
+
+#: demonstration states on which the learned reward's ranking of the expert's actions is logged every round
+RANKING_STATES = 256
 
 #: How the behaviour-cloning term draws its rows by default (``bc_state_weights``).
 DEFAULT_BC_STATE_WEIGHTS = "visited"
@@ -389,7 +393,23 @@ class DecAIRL(DemoTrainer):
             logger.record(f"disc/{key}", value)
         logger.record("disc/learned_reward_mean", float(g.mean()))
         logger.record("disc/gen_reward_mean", float(rewards.mean()))
+        for key, value in self.reward_ranking().items():
+            logger.record(f"reward/{key}", value)
         return rewards.cpu().numpy().astype(np.float32)
+
+    def reward_ranking(self, n_states: int = RANKING_STATES, n_random: int = 10) -> dict[str, float]:
+        """How the learned reward ranks the expert's actions now (:func:`~sb3_decairl.evaluation.reward_quality.
+        expert_ranking` on ``n_states`` demonstration rows), logged every round as ``reward/expert_ranked_first`` and
+        ``reward/expert_above_alternative``. Its draws come from a stream of their own (seeded by the seed and the
+        step count), so logging it changes no training draw."""
+        rows = self._expert_rows
+        seed = [0 if self.seed is None else int(self.seed), int(self.num_timesteps), 7_919]
+        rng = np.random.default_rng(seed)
+        idx = np.sort(rows[rng.choice(len(rows), size=min(n_states, len(rows)), replace=False)])
+        masks = None if self._expert_masks is None else self._expert_masks[idx]
+        ranking = expert_ranking(self.reward, self.agent_layout, self.demos.obs[idx], self.demos.acts[idx], masks,
+                                 n_random, rng)
+        return {key: ranking[key] for key in ("expert_ranked_first", "expert_above_alternative")}
 
     def generator_reward(self, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
         """The generator's reward from the shaped reward ``f`` and the joint log-prob, per ``gen_reward``."""
