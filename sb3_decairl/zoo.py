@@ -37,7 +37,7 @@ from typing import Any
 from sb3_decairl.evaluation.masks import env_action_masks, with_env_action_masks  # noqa: F401  (part of this module's API)
 from sb3_decairl.evaluation.masks import env_has_masks as _env_has_masks
 from sb3_decairl.evaluation.masks import model_takes_masks as _model_takes_masks
-from sb3_decairl.zoo_safety import UnsafeZooFile, safe_zoo_log_files
+from sb3_decairl.zoo_safety import RefusedZooFile, safe_zoo_log_files
 from sb3_decairl.zoo_samplers import (
     convert_dec_airl_params,
     convert_dec_ppo_params,
@@ -331,7 +331,7 @@ def main(argv: list[str] | None = None) -> None:
             # create_test_env from rl_zoo3.utils at that moment
             with _test_time_masks([rl_zoo3.utils]), safe_zoo_log_files():
                 runpy.run_module("rl_zoo3.record_video", run_name="__main__", alter_sys=False)
-    except UnsafeZooFile as error:
+    except RefusedZooFile as error:
         raise SystemExit(f"python -m sb3_decairl.zoo {command}: {error}") from None
     finally:
         sys.argv = saved_argv
