@@ -19,6 +19,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from sb3_decairl.algorithms import ALGORITHMS
+from sb3_decairl.common.files import special_file_kind, system_path_on_the_way
 
 #: the package's own domain by its short name; any other registered gymnasium id of a joint env is taken as it is
 DOMAINS = {"onion": "sb3_decairl/OnionSorting-v0"}
@@ -85,13 +86,17 @@ QUICKSTART_PAIRS = _number(int, 2, 10**7, what="must be an integer in [2, 1e7]: 
 
 
 def check_input_file(path: str, what: str) -> None:
-    """Raise :class:`UsageError` unless ``path`` is an existing, readable file.
+    """Raise :class:`UsageError` unless ``path`` is an existing, readable file (a FIFO, device or socket is named as
+    such, not as missing).
 
     :param path: the path given
     :param what: what the file is, for the message
     """
     if os.path.isdir(path):
         raise UsageError(f"{what} {path!r} is a directory, not a file")
+    kind = special_file_kind(path)
+    if kind is not None:
+        raise UsageError(f"{what} {path!r} is {kind}, not a file")
     if not os.path.isfile(path):
         raise UsageError(f"{what} {path!r} does not exist")
     if not os.access(path, os.R_OK):
@@ -122,9 +127,20 @@ def _check_name_fits(target: pathlib.Path, what: str) -> None:
                          f"{limit - _ADDED_TO_NAMES})")
 
 
+def _check_not_a_system_file(path: str | os.PathLike[str], what: str) -> None:
+    """Refuse a path that leads, as given or through any symbolic link, ``//`` or ``/proc/self/fd/N`` on the way to its
+    real path, into ``/dev``, ``/proc`` or ``/sys`` (``/dev/shm``, shared memory, is an ordinary folder): a device or
+    a process's file (``/dev/stdout`` is whatever the output is redirected to), never a file to write."""
+    system_path = system_path_on_the_way(path)
+    if system_path is not None:
+        shown = "" if system_path == os.path.abspath(path) else f" (it leads to {system_path!r})"
+        raise UsageError(f"{what} {str(path)!r} names a device or a process's file{shown}, not a file to write")
+
+
 def check_output_file(path: str | os.PathLike[str], what: str) -> None:
     """Raise :class:`UsageError` unless ``path`` can be written as a file: not a directory, in an existing
-    writable folder.
+    writable folder, not leading into ``/dev``, ``/proc`` or ``/sys`` (``/dev/shm`` is taken) and not a FIFO, device
+    or socket.
 
     :param path: the path given
     :param what: what the file is, for the message
@@ -136,10 +152,11 @@ def check_output_file(path: str | os.PathLike[str], what: str) -> None:
     if not parent.is_dir():
         raise UsageError(f"the folder of {what} {str(path)!r} does not exist")
     _check_name_fits(target, what)
-    if os.path.abspath(target).startswith(("/dev/", "/proc/")):
-        raise UsageError(f"{what} {str(path)!r} names a device or a process's file, not a file to write")
-    if target.exists() and not target.is_file():
-        raise UsageError(f"{what} {str(path)!r} is not a regular file (a FIFO, device or socket); it is never replaced")
+    _check_not_a_system_file(path, what)
+    kind = special_file_kind(target)
+    if kind is not None or (target.exists() and not target.is_file()):
+        raise UsageError(f"{what} {str(path)!r} is not a regular file (it is {kind or 'a special file'}); it is never "
+                         "replaced")
     if target.exists() and not os.access(target, os.W_OK):
         raise UsageError(f"{what} {str(path)!r} exists and cannot be written")
     if not os.access(parent, os.W_OK | os.X_OK):
@@ -147,14 +164,17 @@ def check_output_file(path: str | os.PathLike[str], what: str) -> None:
 
 
 def check_output_dir(path: str, what: str) -> None:
-    """Raise :class:`UsageError` unless ``path`` is a directory or can be created as one (writable).
+    """Raise :class:`UsageError` unless ``path`` is a directory or can be created as one (writable), not leading into
+    ``/dev``, ``/proc`` or ``/sys`` (``/dev/shm`` is taken).
 
     :param path: the path given
     :param what: what the folder is, for the message
     """
     target = pathlib.Path(path)
+    _check_not_a_system_file(path, what)
     if target.exists() and not target.is_dir():
-        raise UsageError(f"{what} {path!r} exists and is not a directory")
+        kind = special_file_kind(target)
+        raise UsageError(f"{what} {path!r} exists and is not a directory{f' (it is {kind})' if kind else ''}")
     existing = target
     while not existing.exists():
         existing = existing.parent

@@ -1,6 +1,8 @@
 """The command line's reliability: quickstart sizes that cannot work are refused before recording, the plot is written
 atomically, and a model whose output folder cannot be written goes to the current folder, then to the temporary
-folder, the path written printed."""
+folder, the path written printed; an output is judged by every path on the way to its real path (``//dev/stdout``,
+a symbolic link to ``/dev/stdout`` or ``/proc/self/fd/1`` are refused, ``/dev/shm/...`` is taken), and a FIFO or a
+device given as an input is named as such."""
 
 from __future__ import annotations
 
@@ -226,3 +228,117 @@ def test_a_read_only_output_folder_sends_the_model_to_the_working_folder(folders
     assert exit_info.value.code == 1
     written = folders["work"].resolve() / "model.recovered.zip"
     assert written.read_bytes() == b"model" and f"saved to {str(written)!r}" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------- outputs resolved to their real path
+class _Worked(Exception):
+    """Raised by the stubbed recording: the command got past its checks."""
+
+
+@pytest.fixture()
+def stub_work(monkeypatch):
+    """Recording and training stubbed: a command that passes its checks raises _Worked."""
+    def stub(*args, **kwargs):
+        raise _Worked
+
+    monkeypatch.setattr("sb3_decairl.tasks.record_onion_demos", stub)
+    monkeypatch.setattr(cli, "_train", stub)
+
+
+def _refused_line(argv, capsys) -> str:
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 2, argv
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return err
+
+
+def _shm_folder(tmp_path) -> pathlib.Path:
+    if not os.path.isdir("/dev/shm") or not os.access("/dev/shm", os.W_OK | os.X_OK):
+        pytest.skip("no writable /dev/shm here")
+    return pathlib.Path("/dev/shm") / f"sb3_decairl_test_{os.getpid()}_{tmp_path.name}"
+
+
+@pytest.mark.parametrize("target", [
+    "/dev/stdout", "//dev/stdout", "///dev/stdout", "//proc/self/fd/1", "/proc/self/fd/1", "/dev/fd/1", "/dev/null",
+    "/dev/shm/../null", "{tmp}/link_to_stdout", "{tmp}/link_to_fd", "{tmp}/link_to_link", "{tmp}/dev_link/stdout",
+    "{tmp}/shm_link_to_null",
+])
+def test_an_output_leading_into_dev_or_proc_is_refused_before_any_work(target, tmp_path, capsys, stub_work):
+    # under pytest standard output is captured to a regular temporary file: os.path.realpath("/dev/stdout") is that
+    # file, so only the steps on the way tell that these paths name a process's file
+    (tmp_path / "link_to_stdout").symlink_to("/dev/stdout")
+    (tmp_path / "link_to_fd").symlink_to("/proc/self/fd/1")
+    (tmp_path / "link_to_link").symlink_to(tmp_path / "link_to_stdout")
+    (tmp_path / "dev_link").symlink_to("/dev")
+    if "shm_link" in target:
+        shm = _shm_folder(tmp_path)
+        shm.mkdir()
+        (shm / "null").symlink_to("/dev/null")
+        (tmp_path / "shm_link_to_null").symlink_to(shm / "null")
+    try:
+        err = _refused_line(["record", "--pairs", "50", "--output", target.format(tmp=tmp_path)], capsys)
+    finally:
+        if "shm_link" in target:
+            (shm / "null").unlink()
+            shm.rmdir()
+    assert "names a device or a process's file" in err, err
+
+
+@pytest.mark.parametrize("target", ["/dev", "//dev/x", "/proc/self/out", "/sys/out", "{tmp}/dev_link/out"])
+def test_an_output_folder_leading_into_dev_proc_or_sys_is_refused(target, tmp_path, capsys, stub_work):
+    (tmp_path / "dev_link").symlink_to("/dev")
+    err = _refused_line(["quickstart", "--output-dir", target.format(tmp=tmp_path)], capsys)
+    assert "names a device or a process's file" in err, err
+
+
+def test_an_output_in_dev_shm_is_taken_and_written(tmp_path, stub_work):
+    from sb3_decairl.common.files import atomic_write, system_path_on_the_way
+
+    shm = _shm_folder(tmp_path)
+    try:
+        with pytest.raises(_Worked):
+            main(["quickstart", "--output-dir", str(shm / "out")])  # checked, then the recording (stubbed) starts
+        with pytest.raises(_Worked):
+            main(["record", "--pairs", "50", "--output", str(shm / "demos.npz")])
+        atomic_write(shm / "out" / "f.bin", b"data")
+        assert (shm / "out" / "f.bin").read_bytes() == b"data"
+        assert system_path_on_the_way("//dev/shm/x") is None and system_path_on_the_way("//dev/x") == "/dev/x"
+    finally:
+        for path in sorted(shm.rglob("*"), reverse=True):
+            path.rmdir() if path.is_dir() else path.unlink()
+        if shm.exists():
+            shm.rmdir()
+
+
+def test_atomic_write_refuses_the_same_paths(tmp_path):
+    from sb3_decairl.common.files import atomic_write
+
+    (tmp_path / "link").symlink_to("/dev/stdout")
+    for target in ("//dev/stdout", "/proc/self/fd/1", tmp_path / "link"):
+        with pytest.raises(ValueError, match="names a device or a process's file"):
+            atomic_write(target, b"data")
+    assert (tmp_path / "link").is_symlink() and os.readlink(tmp_path / "link") == "/dev/stdout"
+
+
+def test_a_fifo_or_a_device_given_as_an_input_is_named_as_such(tmp_path, capsys, stub_work):
+    fifo = tmp_path / "demos.npz"
+    os.mkfifo(fifo)
+    err = _refused_line(["train", str(fifo), "--output", str(tmp_path / "m.zip")], capsys)
+    assert f"demonstrations {str(fifo)!r} is a FIFO, not a file" in err, err
+    err = _refused_line(["evaluate", "/dev/null", "--json", str(tmp_path / "e.json")], capsys)
+    assert "model '/dev/null' is a character device, not a file" in err, err
+    (tmp_path / "model.zip").write_bytes(b"model")
+    err = _refused_line(["evaluate", str(tmp_path / "model.zip"), "--demos", str(fifo), "--json",
+                         str(tmp_path / "e.json")], capsys)
+    assert "is a FIFO, not a file" in err and "does not exist" not in err, err
+
+
+def test_a_fifo_output_says_what_it_is(tmp_path, capsys, stub_work):
+    fifo = tmp_path / "out.npz"
+    os.mkfifo(fifo)
+    err = _refused_line(["record", "--pairs", "50", "--output", str(fifo)], capsys)
+    assert "is not a regular file (it is a FIFO)" in err, err
+    err = _refused_line(["quickstart", "--output-dir", str(fifo)], capsys)
+    assert "exists and is not a directory (it is a FIFO)" in err, err

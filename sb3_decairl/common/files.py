@@ -21,6 +21,79 @@ from typing import IO, Any
 
 #: suffix of the temporary files written by :func:`atomic_write`
 TEMP_SUFFIX = ".tmp"
+#: folders whose entries are devices or kernel / process state, never files to write: :func:`system_path_on_the_way`
+SYSTEM_FOLDERS = ("/dev", "/proc", "/sys")
+#: folders inside :data:`SYSTEM_FOLDERS` that hold ordinary files (``/dev/shm``: shared memory, a tmpfs)
+ORDINARY_SYSTEM_FOLDERS = ("/dev/shm",)
+#: symbolic links followed at most from a path to its real path (the kernel's own limit, ``ELOOP``)
+_MAX_LINKS = 40
+_KINDS = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISSOCK, "a socket"))
+
+
+def special_file_kind(path: str | os.PathLike[str]) -> str | None:
+    """What ``path`` is (symbolic links followed) when it exists and is neither a regular file nor a directory:
+    ``"a FIFO"``, ``"a character device"``, ``"a block device"``, ``"a socket"`` (or ``"a special file"``); ``None``
+    for a regular file, a directory, and a path that does not exist or cannot be examined.
+
+    :param path: the path to look at
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):
+        return None
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return None
+    return next((kind for test, kind in _KINDS if test(mode)), "a special file")
+
+
+def _in_system_folder(path: str) -> bool:
+    def under(folder: str) -> bool:
+        return path == folder or path.startswith(folder + "/")
+
+    return any(map(under, SYSTEM_FOLDERS)) and not any(map(under, ORDINARY_SYSTEM_FOLDERS))
+
+
+def _without_double_slash(path: str) -> str:
+    """POSIX keeps a leading ``//`` (``os.path.abspath("//dev/x") == "//dev/x"``); Linux reads it as ``/``."""
+    return "/" + path.lstrip("/") if path.startswith("//") else path
+
+
+def resolution_chain(path: str | os.PathLike[str]) -> list[str]:
+    """The paths ``path`` leads through to the file it names: itself (absolute, a leading ``//`` read as ``/``), then,
+    its folder resolved, each symbolic link's target in turn, and last its real path (``os.path.realpath``: every
+    link, ``//``, ``..`` and ``/proc/self/fd/N`` followed). Without duplicates, in that order.
+
+    :param path: the path given
+    """
+    given = os.fspath(path)
+    current = _without_double_slash(os.path.abspath(given))
+    chain = [current]
+    for _ in range(_MAX_LINKS):
+        folder = os.path.realpath(os.path.dirname(current))
+        current = os.path.join(folder, os.path.basename(current))
+        chain.append(current)
+        try:
+            if not os.path.islink(current):
+                break
+            current = _without_double_slash(os.path.normpath(os.path.join(folder, os.readlink(current))))
+        except (OSError, ValueError):
+            break
+        chain.append(current)
+    chain.append(os.path.realpath(given))
+    return list(dict.fromkeys(chain))
+
+
+def system_path_on_the_way(path: str | os.PathLike[str]) -> str | None:
+    """The first path of :func:`resolution_chain` that lies in :data:`SYSTEM_FOLDERS` (``/dev``, ``/proc``, ``/sys``)
+    but not in :data:`ORDINARY_SYSTEM_FOLDERS` (``/dev/shm``), or ``None``.
+
+    So ``/dev/stdout``, ``//dev/stdout``, ``/proc/self/fd/1`` and a symbolic link to any of them are found even where
+    the real path is an ordinary file (standard output redirected to a log), and ``/dev/shm/x`` is not.
+
+    :param path: the path given
+    """
+    return next((hop for hop in resolution_chain(path) if _in_system_folder(hop)), None)
 
 
 def temp_prefix(path: str | os.PathLike[str]) -> str:
@@ -39,20 +112,25 @@ def atomic_write(
     The temporary file is removed on any failure (``BaseException`` included); see the module docstring for
     what a ``SIGKILL`` can leave. The folder of ``path`` must exist.
 
-    :param path: the target file (through a symlink: the file it points to; its permissions are kept)
+    :param path: the target file (through a symlink: the file it points to; its permissions are kept); refused with
+        ``ValueError`` when it leads into ``/dev``, ``/proc`` or ``/sys`` (:func:`system_path_on_the_way`;
+        ``/dev/shm`` is taken) or is a FIFO, device or socket
     :param write: called with the open temporary file to write the content, or the content itself as bytes
     :param binary: open the temporary file in binary mode (text mode writes with ``newline=""``)
     """
-    given = os.path.abspath(os.fspath(path))
-    if given.startswith(("/dev/", "/proc/")):  # /dev/stdout would resolve to (and replace) whatever it is redirected to
-        raise ValueError(f"{os.fspath(path)!r} names a device or a process's file, not a file to write; refused")
+    # /dev/stdout would resolve to (and replace) whatever it is redirected to: every step on the way is looked at
+    system_path = system_path_on_the_way(path)
+    if system_path is not None:
+        raise ValueError(f"{os.fspath(path)!r} names a device or a process's file ({system_path!r}), not a file to "
+                         "write; refused")
     # through a symlink the file it names is replaced (the link stays), as a plain write would
     target = os.path.realpath(os.fspath(path))
     directory = os.path.dirname(target)
     if os.path.isdir(target):
         raise IsADirectoryError(f"{os.fspath(path)!r} is a directory, not a file path")
-    if os.path.exists(target) and not stat.S_ISREG(os.stat(target).st_mode):
-        raise ValueError(f"{os.fspath(path)!r} is not a regular file (a FIFO, device or socket); it is never replaced")
+    kind = special_file_kind(target)
+    if kind is not None:
+        raise ValueError(f"{os.fspath(path)!r} is not a regular file (it is {kind}); it is never replaced")
     if os.path.exists(target) and not os.access(target, os.W_OK):
         raise PermissionError(f"{os.fspath(path)!r} cannot be written (a plain write could not open it); not replaced")
     if isinstance(write, (bytes, bytearray, memoryview)):
