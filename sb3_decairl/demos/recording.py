@@ -1,4 +1,9 @@
-"""Recording demonstrations: roll a policy or an expert out on a joint env and keep the team's transitions."""
+"""Recording demonstrations: roll a policy or an expert out on a joint env and keep the team's transitions.
+
+The expert's forms (an object with ``predict``, a plain callable, either answering joint actions or ``{agent:
+actions}``) are brought to one by :mod:`sb3_decairl.common.expert_forms`, which evaluation shares; ``as_expert`` and
+the earlier private names are still importable from here.
+"""
 
 from __future__ import annotations
 
@@ -7,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.expert_forms import CallableExpert, as_expert, batched_joint_actions, joint_from_agents
 from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env, vec_env_mask_getter
 
 if TYPE_CHECKING:
@@ -86,7 +92,7 @@ def record_demos(
     while not enough():
         masks = get_masks() if get_masks is not None else np.ones((n_envs, 0), dtype=bool)
         actions, state = policy.predict(obs, state=state, episode_start=episode_start, deterministic=deterministic)
-        actions = _batched_actions(actions, n_envs, agent_layout)
+        actions = batched_joint_actions(actions, n_envs, agent_layout)
         step_actions = actions if agent_layout.is_discrete else actions.astype(np.float32)
         new_obs, rewards, dones, infos = vec_env.step(step_actions)
         for i in range(n_envs):
@@ -149,54 +155,9 @@ def _from_episode_rows(
     )
 
 
-class _CallableExpert:
-    """A plain callable ``global obs -> actions`` with SB3's ``predict`` face."""
+# the adapter's earlier home: the names stay importable from here
+_CallableExpert = CallableExpert
+_batched_actions = batched_joint_actions
+_joint_from_agents = joint_from_agents
 
-    def __init__(self, fn: Any) -> None:
-        self.fn = fn
-
-    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[Any, None]:
-        return self.fn(observation), None
-
-
-def as_expert(policy: Any) -> Any:
-    """``policy`` with SB3's ``predict``: as it is when it has one, a plain callable wrapped."""
-    if callable(getattr(policy, "predict", None)):
-        return policy
-    if callable(policy):
-        return _CallableExpert(policy)
-    raise TypeError(
-        f"the expert must have SB3's predict(obs, state=None, episode_start=None, deterministic=True) or be a "
-        f"callable obs -> actions; got a {type(policy).__name__}"
-    )
-
-
-def _batched_actions(actions: Any, n: int, agent_layout: AgentLayout) -> np.ndarray:
-    if isinstance(actions, dict):
-        actions = _joint_from_agents(actions, n, agent_layout)
-    arr = np.asarray(actions)
-    try:
-        return arr.reshape(n, agent_layout.joint_action_dim)
-    except ValueError as exc:
-        raise ValueError(
-            f"policy.predict returned actions of shape {arr.shape}; expected {n} joint actions of size "
-            f"{agent_layout.joint_action_dim} for agents {agent_layout.agents} (the agents' actions side by side in that order, or "
-            f"a dict {{agent: actions}})"
-        ) from exc
-
-
-def _joint_from_agents(actions: dict[str, Any], n: int, agent_layout: AgentLayout) -> np.ndarray:
-    """Joint actions ``[n, joint_action_dim]`` from a PettingZoo-style dict of each agent's actions."""
-    missing = [a for a in agent_layout.agents if a not in actions]
-    if missing:
-        raise ValueError(f"the expert's actions have no entry for agents {missing} (keys {sorted(actions)})")
-    widths = [1] * len(agent_layout.agents) if agent_layout.is_discrete else list(agent_layout.action_dims)
-    parts = []
-    for agent, width in zip(agent_layout.agents, widths):
-        value = np.asarray(actions[agent])
-        if value.size != n * width:
-            raise ValueError(f"the expert's actions of agent {agent!r} have shape {value.shape}; expected {n} actions "
-                             f"of size {width}")
-        parts.append(value.reshape(n, width))
-    return np.concatenate(parts, axis=1)
+__all__ = ["as_expert", "record_demos"]
