@@ -11,7 +11,8 @@ at the end:
   and the adverse interactions of the learned team over 100 episodes (``evaluate_team``). Goal: LBA >= 0.95 for
   both agents and 0 adverse interactions, in every seed.
 * continuous tasks: the learned team's mean return over 100 episodes and its fraction of the way from a uniformly
-  random policy's return to the expert's (both measured on the same 100 episodes). Goal: >= 0.95 in every seed.
+  random team's return to the expert's (``sb3_decairl.evaluation.RandomTeam`` and ``fraction_of_expert``; all three
+  measured on the same 100 episodes). Goal: >= 0.95 in every seed.
 
 The env given to DecAIRL: the raw PettingZoo env for a task with ``n_envs == 1`` (DecAIRL wraps it), else a VecEnv of
 ``n_envs`` copies from ``make_joint_vec_env``. ``n_steps`` is the package's default ``ceil(4096 / n_envs)``.
@@ -51,7 +52,7 @@ from sb3_decairl import DecAIRL  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
 
 from sb3_decairl.demos import JointDemos  # noqa: E402
-from sb3_decairl.evaluation import evaluate_team, lba  # noqa: E402
+from sb3_decairl.evaluation import RandomTeam, evaluate_team, fraction_of_expert, lba  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 #: Demonstration pairs per task: the size of the package's headline onion results (10k pairs); it holds at least 50
@@ -64,32 +65,6 @@ FRACTION_GOAL = 0.95
 EVAL_EPISODES = 100
 DEMO_SEED, HELD_OUT_SEED, EVAL_SEED = 0, 10_000, 20_000
 WAIT_ACTION = 0  # the robot's wait action on every discrete task of the suite
-
-
-class ExpertPolicy:
-    """A suite expert (batched global obs -> ``{agent: actions}``) with SB3's ``predict`` on joint actions."""
-
-    def __init__(self, task: Task) -> None:
-        self.task = task
-
-    def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        acts = self.task.expert(np.asarray(obs, dtype=np.float32))
-        n = len(obs)
-        return np.concatenate([np.asarray(acts[a]).reshape(n, -1) for a in ("robot", "human")], axis=1), state
-
-
-class RandomPolicy:
-    """Uniformly random joint actions (the continuous tasks' lower reference), seeded."""
-
-    def __init__(self, task: Task, seed: int) -> None:
-        env = task.make_env()
-        self.spaces = [env.action_space(a) for a in ("robot", "human")]
-        self.rng = np.random.default_rng(seed)
-
-    def predict(self, obs, state=None, episode_start=None, deterministic=True):
-        n = len(obs)
-        parts = [self.rng.uniform(s.low, s.high, size=(n,) + s.shape) for s in self.spaces]
-        return np.concatenate(parts, axis=1).astype(np.float32), state
 
 
 def vec_env(task: Task, n_envs: int, seed: int):
@@ -132,7 +107,7 @@ def run_one(task: Task, seed: int, timesteps: int, gen_kwargs: dict[str, Any]) -
         "train_seconds": round(train_seconds, 1),
     }
     learned = team_eval(task, trainer)
-    expert = team_eval(task, ExpertPolicy(task))
+    expert = team_eval(task, task.expert)  # batched global obs -> {agent: actions}, as evaluate_team takes it
     row.update({"learned": learned, "expert": expert})
     if task.kind == "discrete":
         held = JointDemos.record(vec_env(task, 8, HELD_OUT_SEED), task.expert, n_episodes=EVAL_EPISODES,
@@ -147,9 +122,8 @@ def run_one(task: Task, seed: int, timesteps: int, gen_kwargs: dict[str, Any]) -
         })
         row["passed"] = bool(row["metric"] >= LBA_GOAL and learned["total_adverse"] == 0)
     else:
-        random = team_eval(task, RandomPolicy(task, EVAL_SEED))
-        span = expert["mean_reward"] - random["mean_reward"]
-        fraction = (learned["mean_reward"] - random["mean_reward"]) / span
+        random = team_eval(task, RandomTeam(task.make_env(), EVAL_SEED))
+        fraction = fraction_of_expert(learned, random, expert)
         row.update({"random": random, "fraction": float(fraction), "metric": float(fraction)})
         row["passed"] = bool(fraction >= FRACTION_GOAL)
     row.update({"eval_seconds": round(time.time() - t0 - train_seconds, 1), "package_commit": package_commit(),

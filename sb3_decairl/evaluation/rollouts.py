@@ -1,7 +1,8 @@
 """Rolling a team out for whole episodes and measuring it: reward, steps, adverse interactions, batch counts.
 
-A policy may be a dict ``{agent: policy}`` (see :mod:`sb3_decairl.evaluation.predictions`); perception noise comes
-in as an argument and is applied to what the policies see, never to the env's true state.
+The team is any form an expert for ``JointDemos.record`` takes, or a dict ``{agent: policy}`` that may mix agents'
+``LocalPolicy`` objects with experts (see :mod:`sb3_decairl.evaluation.predictions`); perception noise comes in as an
+argument and is applied to what the policies see, never to the env's true state.
 """
 
 from __future__ import annotations
@@ -38,7 +39,12 @@ def evaluate_team(
     favoured. Rewards are the env's step rewards summed (pass an env without reward normalization).
 
     :param env: a joint gymnasium env, a ``VecEnv`` of them, a ``ParallelEnv`` or an env id
-    :param policy: a joint policy, or ``{agent: policy}`` (each agent's part from its own policy)
+    :param policy: the team: an object with SB3's ``predict`` on batched global observations (a model, an expert,
+        :class:`~sb3_decairl.evaluation.random_team.RandomTeam`) or a plain callable ``obs -> actions``, either
+        answering joint actions ``[B, joint_action_dim]`` or ``{agent: actions}`` (the forms ``JointDemos.record``
+        takes); or ``{agent: policy}``, each agent's part from its own policy, which is one of those forms or that
+        agent's ``LocalPolicy`` (fed the agent's local observation and its part of the masks; see
+        :func:`~sb3_decairl.evaluation.predictions.joint_predict`)
     :param n_episodes: number of complete episodes
     :param seed: seeds the env (``VecEnv.seed``) and the perception rng ``np.random.default_rng(seed)``
     :param perception: ``(global_obs_batch, rng) -> perceived_obs_batch``, applied to the observations
