@@ -345,12 +345,18 @@ def _check_algo_options(args: argparse.Namespace) -> None:
             raise UsageError(f"--{option.replace('_', '-')} does not apply to --algo {algo}")
 
 
-def _train(demos_path: str, args: argparse.Namespace, callback: Any = None) -> Any:
+def _one_torch_thread() -> None:
+    """Run torch on one thread: the package's nets are small, so one thread is fastest (docs/design.md, 8), and two
+    runs side by side don't thrash. ``train``, ``evaluate`` and ``quickstart`` call it before their work."""
     import torch
 
+    torch.set_num_threads(1)
+
+
+def _train(demos_path: str, args: argparse.Namespace, callback: Any = None) -> Any:
     from sb3_decairl.algorithms import algorithm_class
 
-    torch.set_num_threads(1)  # small nets: one thread is fastest (docs/design.md, 8), and two runs side by side don't thrash
+    _one_torch_thread()
     algo = getattr(args, "algo", "dec_airl")
     kwargs: dict[str, Any] = {"seed": args.seed, "verbose": args.verbose}
     kwargs["n_envs"] = args.n_envs
@@ -437,7 +443,7 @@ def _print_evaluation(results: dict[str, dict[str, Any]]) -> None:
 
 def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
     """Evaluate a trained model (of any algorithm: the file says which) with the docs/design.md, 6 metrics, with and
-    without perception noise."""
+    without perception noise (on one torch thread, as ``train``)."""
     from sb3_decairl.algorithms import load_trainer
     from sb3_decairl.demos import JointDemos
     from sb3_decairl.tasks import evaluate_onion
@@ -448,6 +454,7 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
     if args.json:
         check_output_file(args.json, "--json")
     name = env_id(args)
+    _one_torch_thread()
     trainer = load_trainer(args.model)
     if name != DOMAINS["onion"]:
         results = _evaluate_other_env(name, trainer, args)
@@ -468,13 +475,11 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     episodes held out from training (what a user without the optimal policy can do). LBA against the optimal
     policy on every expert-reachable state is tracked and reported, never used to stop or select.
     """
-    import torch
-
     from sb3_decairl.evaluation.callbacks import HeldOutDemoCallback, LBACallback
     from sb3_decairl.tasks import evaluate_onion, onion_action_masks, onion_reachable_states, record_onion_demos
 
     check_output_dir(args.output_dir, "--output-dir")
-    torch.set_num_threads(1)
+    _one_torch_thread()
     out = pathlib.Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
