@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -156,6 +156,38 @@ def check_finite(name: str, arr: np.ndarray) -> None:
         raise ValueError(f"{name} contains NaN or inf ({int(bad.sum())} values, first in row {row})")
 
 
+def nonfinite_rows(arr: np.ndarray) -> np.ndarray:
+    """Which rows of ``arr`` (``[N]`` or ``[N, ...]``) hold NaN or an infinity: bool ``[N]``."""
+    bad = ~np.isfinite(np.asarray(arr))
+    if bad.ndim == 0:
+        return bad.reshape(1)
+    return bad.reshape(bad.shape[0], -1).any(axis=1)
+
+
+def check_finite_fields(fields: Mapping[str, np.ndarray], hint: str = "") -> None:
+    """Raise ``ValueError`` naming **every** field of ``fields`` (name -> array of ``N`` rows) that holds NaN or an
+    infinity, each with its number of bad rows and its first bad row, and the number of bad rows over all fields.
+
+    :param hint: a sentence appended to the message (what to do about it)
+    """
+    rows = {name: nonfinite_rows(arr) for name, arr in fields.items()}
+    bad = {name: r for name, r in rows.items() if r.any()}
+    if not bad:
+        return
+    parts = []
+    for name, r in bad.items():
+        count = int(r.sum())
+        parts.append(f"{name} contains NaN or inf in {count} row{'' if count == 1 else 's'} "
+                     f"(first row {int(np.argmax(r))})")
+    n = max(len(r) for r in rows.values())
+    union = np.zeros(n, dtype=bool)
+    for r in bad.values():
+        union[: len(r)] |= r
+    message = (f"{'; '.join(parts)}: {int(union.sum())} of {n} rows hold NaN or inf"
+               + (f". {hint}" if hint else ""))
+    raise ValueError(message)
+
+
 def check_in_bounds(name: str, arr: np.ndarray, low: np.ndarray, high: np.ndarray, rtol: float, what: str = "") -> None:
     """Raise ``ValueError`` when a value of ``arr [N, d]`` lies outside ``[low - tol, high + tol]`` (finite bounds
     only; ``tol = rtol * max(1, |bound|)``), naming the field, the row, the component and the bounds.
@@ -178,10 +210,12 @@ def check_in_bounds(name: str, arr: np.ndarray, low: np.ndarray, high: np.ndarra
 __all__ = [
     "check_bounds",
     "check_finite",
+    "check_finite_fields",
     "check_float",
     "check_in_bounds",
     "check_int",
     "check_keys",
     "check_names",
     "field_array",
+    "nonfinite_rows",
 ]

@@ -2,7 +2,8 @@
 
 Recording lives in :mod:`~sb3_decairl.demos.recording`, file formats and converters in
 :mod:`~sb3_decairl.demos.formats`, the label noise used by experiments in
-:mod:`~sb3_decairl.demos.corruption`; :class:`JointDemos` offers each as a method.
+:mod:`~sb3_decairl.demos.corruption`, dropping NaN or inf rows in :mod:`~sb3_decairl.demos.nonfinite`;
+:class:`JointDemos` offers each as a method.
 
 A :class:`JointDemos` holds ``N`` transitions of the team, row by row, in episode order:
 
@@ -37,8 +38,8 @@ import numpy as np
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.deprecation import renamed_attribute
-from sb3_decairl.common.validation import check_finite, check_in_bounds, field_array
-from sb3_decairl.demos import corruption, formats, recording
+from sb3_decairl.common.validation import check_finite_fields, check_in_bounds, field_array
+from sb3_decairl.demos import corruption, formats, nonfinite, recording
 from sb3_decairl.demos.arrays import BOX_BOUND_RTOL, FORMAT_NAME, FORMAT_VERSION, Trajectory, TransitionBatch, episode_ends
 
 class JointDemos:
@@ -167,7 +168,9 @@ class JointDemos:
     def validate(self) -> None:
         """Check dtypes, shapes against the layout, finiteness, action ranges and episode structure.
 
-        Box actions may exceed their bounds by :data:`BOX_BOUND_RTOL` ``* max(1, |bound|)``.
+        Box actions may exceed their bounds by :data:`BOX_BOUND_RTOL` ``* max(1, |bound|)``. NaN and infinities in
+        ``obs``, ``next_obs``, Box ``acts`` and ``rewards`` are refused in one message naming every such field with
+        its number of bad rows (:meth:`drop_nonfinite` removes them).
 
         :raises ValueError: naming the offending field, with the expected and actual shape or value
         """
@@ -206,8 +209,7 @@ class JointDemos:
         ):
             if getattr(self, name).shape[0] != n:
                 raise ValueError(f"{name} has {getattr(self, name).shape[0]} rows but obs has {n}")
-        for name in ("obs", "next_obs") + (("rewards",) if self.rewards is not None else ()):
-            check_finite(name, getattr(self, name))
+        check_finite_fields(nonfinite.finite_fields(self), hint=nonfinite.DROP_HINT)
         self._check_obs_range()
         self._check_action_range()
         self._check_masks()
@@ -256,7 +258,6 @@ class JointDemos:
                         f"acts of agent {agent!r} must lie in [0, {n_act}), got {int(col[row])} in row {row}"
                     )
             return
-        check_finite("acts", self.acts)
         for agent, space, sl in zip(agent_layout.agents, agent_layout.action_spaces, agent_layout.action_slices):
             check_in_bounds("acts", self.acts[:, sl], space.low, space.high, BOX_BOUND_RTOL, what=f"of agent {agent!r}")
 
@@ -364,6 +365,23 @@ class JointDemos:
     def to_agent_csv(self, path: str | os.PathLike[str]) -> None:
         """Write the per-agent CSV format, atomically (:func:`~sb3_decairl.demos.formats.to_agent_csv`)."""
         formats.to_agent_csv(self, path)
+
+    # ------------------------------------------------------------------ NaN and inf (nonfinite.py)
+    def nonfinite_rows(self) -> np.ndarray:
+        """Bool ``[N]``: the rows holding NaN or an infinity in ``obs``, ``next_obs``, Box ``acts`` or ``rewards``
+        (:func:`~sb3_decairl.demos.nonfinite.nonfinite_row_mask`); useful on demonstrations built with
+        ``validate=False``."""
+        return nonfinite.nonfinite_row_mask(self)
+
+    def drop_nonfinite(self, by: str = "row") -> JointDemos:
+        """These demonstrations without the rows holding NaN or inf (``by="row"``: an episode they cut is split
+        there, the part before ending truncated) or without the whole episodes holding one (``by="episode"``),
+        validated (:func:`~sb3_decairl.demos.nonfinite.drop_nonfinite`).
+
+        For demonstrations that :meth:`validate` refuses for NaN or inf: build them with ``validate=False`` first,
+        e.g. ``JointDemos(obs, acts, next_obs, dones, episode_index, agent_layout, validate=False).drop_nonfinite()``.
+        """
+        return nonfinite.drop_nonfinite(self, by=by)
 
     # ------------------------------------------------------------------ data-size studies
     def subsample(self, n_pairs: int, seed: int | None = None) -> JointDemos:
