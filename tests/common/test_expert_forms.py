@@ -43,3 +43,15 @@ def test_malformed_experts_are_named():
         _record(lambda obs: {"robot": np.zeros(len(obs), dtype=np.int64)})
     with pytest.raises(ValueError, match="agent 'human' have shape"):
         _record(lambda obs: {"robot": np.zeros(len(obs), dtype=np.int64), "human": np.zeros(3, dtype=np.int64)})
+
+
+def test_recording_and_evaluation_share_one_adapter_and_its_old_names_import():
+    from sb3_decairl.common import expert_forms
+    from sb3_decairl.demos import recording
+    from sb3_decairl.demos.recording import _batched_actions, _CallableExpert, _joint_from_agents, as_expert
+    from sb3_decairl.evaluation import predictions
+
+    assert as_expert is expert_forms.as_expert is predictions.as_expert
+    assert _batched_actions is expert_forms.batched_joint_actions is recording.batched_joint_actions
+    assert _joint_from_agents is expert_forms.joint_from_agents and _CallableExpert is expert_forms.CallableExpert
+    assert predictions.batched_joint_actions is expert_forms.batched_joint_actions
