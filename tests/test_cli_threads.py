@@ -1,4 +1,5 @@
-"""`sb3-decairl evaluate` runs on one torch thread, as `train` does (the work itself stubbed: this checks the setting)."""
+"""`sb3-decairl evaluate` runs on one torch thread, as `train` does (the work itself stubbed: this checks the
+setting)."""
 
 from __future__ import annotations
 

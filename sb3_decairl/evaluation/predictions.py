@@ -87,7 +87,8 @@ def _predict_local(
     mask = None
     if action_masks is not None and agent_layout.is_discrete:
         start = int(sum(agent_layout.action_dims[:i]))
-        mask = np.asarray(action_masks, dtype=bool).reshape(obs.shape[0], -1)[:, start : start + agent_layout.action_dims[i]]
+        joint_masks = np.asarray(action_masks, dtype=bool).reshape(obs.shape[0], -1)
+        mask = joint_masks[:, start : start + agent_layout.action_dims[i]]
     actions, _ = policy.predict(seen, deterministic=deterministic, action_mask=mask)
     width = 1 if agent_layout.is_discrete else agent_layout.action_dims[i]
     return np.asarray(actions).reshape(obs.shape[0], width)
