@@ -93,19 +93,11 @@ def package_commit() -> str | None:
         return None
 
 
-def run_one(task: Task, seed: int, timesteps: int, gen_kwargs: dict[str, Any]) -> dict[str, Any]:
-    demos = record_demos(task)
-    env = task.make_env() if task.n_envs == 1 else vec_env(task, task.n_envs, 100 + seed)
-    t0 = time.time()
-    trainer = DecAIRL(env, demos, seed=seed, **gen_kwargs)
-    trainer.learn(timesteps)
-    train_seconds = time.time() - t0
-    row: dict[str, Any] = {
-        "task": task.name, "seed": seed, "kind": task.kind, "horizon": task.horizon, "n_envs": task.n_envs,
-        "n_steps": int(trainer.gen_algo.n_steps), "timesteps": int(trainer.gen_algo.num_timesteps),
-        "demo_pairs": len(demos), "demo_episodes": int(demos.n_episodes), "gen_kwargs": gen_kwargs,
-        "train_seconds": round(train_seconds, 1),
-    }
+def policy_metrics(task: Task, trainer: Any) -> dict[str, Any]:
+    """The suite's measures of a trained team: its and the expert's returns, then LBA on held-out expert states
+    (discrete tasks) or the fraction of the way from a random team's return to the expert's (continuous tasks);
+    ``metric`` and ``passed`` say how it stands against the task's goal."""
+    row: dict[str, Any] = {}
     learned = team_eval(task, trainer)
     expert = team_eval(task, task.expert)  # batched global obs -> {agent: actions}, as evaluate_team takes it
     row.update({"learned": learned, "expert": expert})
@@ -126,6 +118,23 @@ def run_one(task: Task, seed: int, timesteps: int, gen_kwargs: dict[str, Any]) -
         fraction = fraction_of_expert(learned, random, expert)
         row.update({"random": random, "fraction": float(fraction), "metric": float(fraction)})
         row["passed"] = bool(fraction >= FRACTION_GOAL)
+    return row
+
+
+def run_one(task: Task, seed: int, timesteps: int, gen_kwargs: dict[str, Any]) -> dict[str, Any]:
+    demos = record_demos(task)
+    env = task.make_env() if task.n_envs == 1 else vec_env(task, task.n_envs, 100 + seed)
+    t0 = time.time()
+    trainer = DecAIRL(env, demos, seed=seed, **gen_kwargs)
+    trainer.learn(timesteps)
+    train_seconds = time.time() - t0
+    row: dict[str, Any] = {
+        "task": task.name, "seed": seed, "kind": task.kind, "horizon": task.horizon, "n_envs": task.n_envs,
+        "n_steps": int(trainer.gen_algo.n_steps), "timesteps": int(trainer.gen_algo.num_timesteps),
+        "demo_pairs": len(demos), "demo_episodes": int(demos.n_episodes), "gen_kwargs": gen_kwargs,
+        "train_seconds": round(train_seconds, 1),
+    }
+    row.update(policy_metrics(task, trainer))
     row.update({"eval_seconds": round(time.time() - t0 - train_seconds, 1), "package_commit": package_commit(),
                 "torch_threads": torch.get_num_threads(), "python": platform.python_version(),
                 "finished": time.strftime("%Y-%m-%dT%H:%M:%S")})

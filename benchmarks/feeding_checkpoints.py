@@ -44,8 +44,7 @@ def main(argv: list[str] | None = None) -> dict:
     if not (args.bc and args.checkpoints):
         parser.error("--bc and --checkpoints are required (unless --replot)")
     torch.set_num_threads(1)
-    paths = [Path(args.bc)] + sorted((Path(p) for p in glob.glob(args.checkpoints)),
-                                     key=lambda p: int(p.stem.split("_")[-1]))
+    paths = [Path(args.bc)] + sorted(Path(p) for p in glob.glob(args.checkpoints))
     rows = []
     expert = evaluate(lambda venv: FeedingScriptedExpert(venv.envs), args.episodes, args.seed, 4)
     for path in paths:
@@ -57,6 +56,7 @@ def main(argv: list[str] | None = None) -> dict:
         rows.append(row)
         print(f"{row['timesteps']:>8d} steps: reward {row['offset_0.1']['mean_reward']:7.1f} with the offset, "
               f"{row['no_offset']['mean_reward']:7.1f} without", flush=True)
+    rows.sort(key=lambda row: row["timesteps"])  # the files' names need not sort by step (..._50000_steps.zip)
     result = {"episodes": args.episodes, "seed": args.seed, "rows": rows,
               "expert": {cond: float(expert[cond]["mean_reward"]) for cond in OFFSETS}}
     write_json(args.output, result)

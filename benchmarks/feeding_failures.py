@@ -1,0 +1,147 @@
+"""Where feeding episodes fail in the paper's deployment condition: each episode's reward against its start pose.
+
+Each model (``--model NAME=PATH``, loaded with ``load_for_evaluation`` and run on raw observations; global-state
+actors act on the state as the robot perceives it, ``feeding.deployed_team``) and the scripted expert run
+``--episodes`` episodes, one env, env seed ``--seed + i`` for episode ``i`` (the same start poses for every policy),
+with the robot's view of the human offset by ``--offset`` (0.1, the paper's). An episode **fails** when no food is
+delivered or its reward is below 0. Recorded per episode: reward, steps, adverse contacts, food eaten, and the start
+pose (the head's three start angles, drawn in ``+-HEAD_START_RANGE``, and the spoon's start position).
+
+Run::
+
+    python benchmarks/feeding_failures.py --model dec_airl_seed0=runs/table1_bc/dec_airl_0.zip [--model ...] \
+        [--episodes 100] [--offset 0.1] [--output-name feeding_failures]
+
+Writes ``benchmarks/results/<output-name>.json`` and a figure ``<output-name>.png`` (reward against each start
+coordinate; failed episodes in red).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from feeding import deployed_team  # noqa: E402
+from figures import save_figure  # noqa: E402
+from train_feeding_dec_airl import load_for_evaluation  # noqa: E402
+
+from sb3_decairl.common.files import write_json  # noqa: E402
+from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
+from sb3_decairl.envs.feeding import ROBOT_OBS_DIM, FeedingEnv  # noqa: E402
+from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert  # noqa: E402
+from sb3_decairl.evaluation import count_adverse  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+#: the human's joint angles in its observation (after the 10 shared entries); entries 1-3 are the head's start draw
+HUMAN_Q = slice(ROBOT_OBS_DIM + 10, ROBOT_OBS_DIM + 14)
+START_COORDINATES = ("head angle 1 (rad)", "head angle 2 (rad)", "head angle 3 (rad)", "spoon start x (m)",
+                     "spoon start y (m)")
+
+
+def start_pose(global_obs: np.ndarray) -> list[float]:
+    """The episode's start draw read from its first joint observation: head angles 1-3, spoon x and y."""
+    q = global_obs[HUMAN_Q]
+    return [float(q[1]), float(q[2]), float(q[3]), float(global_obs[0]), float(global_obs[1])]
+
+
+def run_episodes(policy_factory: Any, episodes: int, seed: int, offset: float) -> dict[str, Any]:
+    """``episodes`` deployed episodes, episode ``i`` from env seed ``seed + i``; per-episode lists."""
+    venv = make_joint_vec_env(FeedingEnv, n_envs=1, seed=seed, env_kwargs={"perception_offset": offset})
+    policy = policy_factory(venv)
+    out: dict[str, list] = {"rewards": [], "steps": [], "adverse": [], "food_eaten": [], "start_pose": []}
+    for i in range(episodes):
+        venv.seed(seed + i)
+        obs = venv.reset()
+        out["start_pose"].append(start_pose(np.asarray(obs[0])))
+        total, steps, adverse, done, info = 0.0, 0, 0, False, {}
+        while not done:
+            action, _ = policy.predict(obs, deterministic=True)
+            obs, reward, dones, infos = venv.step(np.asarray(action, dtype=np.float32).reshape(1, -1))
+            total += float(reward[0])
+            steps += 1
+            info = infos[0]
+            adverse += count_adverse(info, "adverse")
+            done = bool(dones[0])
+        out["rewards"].append(total)
+        out["steps"].append(steps)
+        out["adverse"].append(adverse)
+        out["food_eaten"].append(int(info.get("food_eaten", info.get("agents", {}).get("robot", {}).get("food_eaten", 0))))
+    venv.close()
+    failed = (np.asarray(out["food_eaten"]) <= 0) | (np.asarray(out["rewards"]) < 0)
+    out["failed"] = failed.tolist()
+    out.update(mean_reward=float(np.mean(out["rewards"])), median_reward=float(np.median(out["rewards"])),
+               mean_steps=float(np.mean(out["steps"])), mean_adverse=float(np.mean(out["adverse"])),
+               failed_episodes=int(failed.sum()), n_episodes=episodes)
+    return out
+
+
+def plot(result: dict[str, Any], path: Path) -> None:
+    """One row per policy, one column per start coordinate: episode reward against it, failed episodes in red."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(result["policies"])
+    fig, axes = plt.subplots(len(names), len(START_COORDINATES), figsize=(15, 2.4 * len(names)), squeeze=False,
+                             sharey=True)
+    for row, name in enumerate(names):
+        res = result["policies"][name]
+        poses = np.asarray(res["start_pose"])
+        rewards = np.asarray(res["rewards"])
+        failed = np.asarray(res["failed"])
+        for col, label in enumerate(START_COORDINATES):
+            ax = axes[row][col]
+            ax.scatter(poses[~failed, col], rewards[~failed], s=8, color="tab:blue", label="delivered")
+            ax.scatter(poses[failed, col], rewards[failed], s=12, color="tab:red", label="failed")
+            if row == len(names) - 1:
+                ax.set_xlabel(label, fontsize=8)
+            if col == 0:
+                ax.set_ylabel(f"{name}\nfailed {res['failed_episodes']}/{res['n_episodes']}\nepisode reward", fontsize=8)
+            if row == 0 and col == 0:
+                ax.legend(fontsize=7)
+    fig.suptitle(f"Feeding, deployed (robot's view of the human offset by {result['offset']}): episode reward against "
+                 f"the episode's start pose; episode i from env seed {result['seed']} + i, the same for every policy",
+                 fontsize=9)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--model", action="append", default=[], metavar="NAME=PATH")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=1000)
+    parser.add_argument("--offset", type=float, default=0.1)
+    parser.add_argument("--output-name", default="feeding_failures")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    t = time.perf_counter()
+    policies = {"scripted expert": run_episodes(lambda venv: FeedingScriptedExpert(venv.envs), args.episodes,
+                                                args.seed, args.offset)}
+    for item in args.model:
+        name, model_path = item.split("=", 1)
+        model = load_for_evaluation(model_path)
+        policies[name] = run_episodes(lambda venv, m=model: deployed_team(m, venv), args.episodes, args.seed,
+                                      args.offset)
+    for name, res in policies.items():
+        print(f"{name:>28s}: reward {res['mean_reward']:7.1f} (median {res['median_reward']:6.1f}), failed "
+              f"{res['failed_episodes']:3d}/{res['n_episodes']}, steps {res['mean_steps']:5.1f}, adverse "
+              f"{res['mean_adverse']:4.1f}", flush=True)
+    result = {"what": __doc__.splitlines()[0], "episodes": args.episodes, "seed": args.seed, "offset": args.offset,
+              "models": dict(item.split("=", 1) for item in args.model), "policies": policies,
+              "seconds": time.perf_counter() - t}
+    write_json(RESULTS / f"{args.output_name}.json", result)
+    plot(result, RESULTS / f"{args.output_name}.png")
+    return result
+
+
+if __name__ == "__main__":
+    main()
