@@ -12,6 +12,11 @@ Run::
     python benchmarks/feeding_failures.py --model dec_airl_seed0=runs/table1_bc/dec_airl_0.zip [--model ...] \
         [--episodes 100] [--offset 0.1] [--output-name feeding_failures]
 
+Models named ``<method>_seed<k>`` are grouped into Table 1 rows (``table`` in the JSON): per method, each seed's
+reward, steps, adverse contacts and failed episodes, median and worst seed, the goals checked in every seed against
+the expert (reward >= 0.964x, steps <= 1.43x, adverse contacts <= expert + 3, failed <= 2%), and the Wilcoxon
+rank-sum test of Dec-AIRL's episode rewards (seeds pooled) against each other method's.
+
 Writes ``benchmarks/results/<output-name>.json`` and a figure ``<output-name>.png`` (reward against each start
 coordinate; failed episodes in red).
 """
@@ -36,7 +41,7 @@ from sb3_decairl.common.files import write_json  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
 from sb3_decairl.envs.feeding import ROBOT_OBS_DIM, FeedingEnv  # noqa: E402
 from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert  # noqa: E402
-from sb3_decairl.evaluation import count_adverse  # noqa: E402
+from sb3_decairl.evaluation import count_adverse, wilcoxon_rank_sum  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 #: the human's joint angles in its observation (after the 10 shared entries); entries 1-3 are the head's start draw
@@ -80,6 +85,54 @@ def run_episodes(policy_factory: Any, episodes: int, seed: int, offset: float) -
                mean_steps=float(np.mean(out["steps"])), mean_adverse=float(np.mean(out["adverse"])),
                failed_episodes=int(failed.sum()), n_episodes=episodes)
     return out
+
+
+#: the issue's goals in every seed, against the scripted expert in the same condition
+GOALS = {"reward_ratio": 0.964, "steps_ratio": 1.43, "adverse_over_expert": 3.0, "failed_share": 0.02}
+
+
+def method_of(name: str) -> str:
+    """``dec_airl_seed0`` -> ``dec_airl``: a policy's method, its name without the seed suffix."""
+    head, _, tail = name.rpartition("_seed")
+    return head if head and tail.isdigit() else name
+
+
+def table(policies: dict[str, Any], reference: str = "dec_airl") -> dict[str, Any]:
+    """Table 1 rows: per method, each seed's reward, steps, adverse contacts and failed episodes, their median and
+    worst seed, the goals checked in every seed against the expert, and the Wilcoxon rank-sum test of the episode
+    rewards (all seeds pooled) of ``reference`` against each other method."""
+    expert = policies["scripted expert"]
+    methods: dict[str, list[str]] = {}
+    for name in policies:
+        if name != "scripted expert":
+            methods.setdefault(method_of(name), []).append(name)
+    rows: dict[str, Any] = {}
+    for method, names in methods.items():
+        per_seed = {n: {k: policies[n][k] for k in ("mean_reward", "mean_steps", "mean_adverse", "failed_episodes")}
+                    for n in names}
+        rewards = [v["mean_reward"] for v in per_seed.values()]
+        row: dict[str, Any] = {"seeds": per_seed,
+                               "median": {k: float(np.median([v[k] for v in per_seed.values()]))
+                                          for k in ("mean_reward", "mean_steps", "mean_adverse", "failed_episodes")},
+                               "worst_seed_reward": float(np.min(rewards)),
+                               "worst_seed_failed": int(max(v["failed_episodes"] for v in per_seed.values()))}
+        row["goals_every_seed"] = {
+            "reward_ratio": all(v["mean_reward"] >= GOALS["reward_ratio"] * expert["mean_reward"] for v in per_seed.values()),
+            "steps_ratio": all(v["mean_steps"] <= GOALS["steps_ratio"] * expert["mean_steps"] for v in per_seed.values()),
+            "adverse": all(v["mean_adverse"] <= expert["mean_adverse"] + GOALS["adverse_over_expert"]
+                           for v in per_seed.values()),
+            "failed": all(v["failed_episodes"] <= GOALS["failed_share"] * policies[n]["n_episodes"]
+                          for n, v in per_seed.items()),
+        }
+        rows[method] = row
+    if reference in methods:
+        pooled = np.concatenate([policies[n]["rewards"] for n in methods[reference]])
+        for method, names in methods.items():
+            if method != reference:
+                other = np.concatenate([policies[n]["rewards"] for n in names])
+                rows[method]["wilcoxon_rewards_vs_" + reference] = wilcoxon_rank_sum(pooled, other)
+    return {"expert": {k: expert[k] for k in ("mean_reward", "mean_steps", "mean_adverse", "failed_episodes")},
+            "goals": GOALS, "methods": rows}
 
 
 def plot(result: dict[str, Any], path: Path) -> None:
@@ -136,8 +189,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
               f"{res['failed_episodes']:3d}/{res['n_episodes']}, steps {res['mean_steps']:5.1f}, adverse "
               f"{res['mean_adverse']:4.1f}", flush=True)
     result = {"what": __doc__.splitlines()[0], "episodes": args.episodes, "seed": args.seed, "offset": args.offset,
-              "models": dict(item.split("=", 1) for item in args.model), "policies": policies,
-              "seconds": time.perf_counter() - t}
+              "models": dict(item.split("=", 1) for item in args.model), "table": table(policies),
+              "policies": policies, "seconds": time.perf_counter() - t}
+    for method, row in result["table"]["methods"].items():
+        med = row["median"]
+        print(f"{method:>20s}: median seed reward {med['mean_reward']:7.1f} (worst {row['worst_seed_reward']:7.1f}), "
+              f"steps {med['mean_steps']:5.1f}, adverse {med['mean_adverse']:4.1f}, failed {med['failed_episodes']:4.1f} "
+              f"(worst {row['worst_seed_failed']}); goals in every seed {row['goals_every_seed']}")
     write_json(RESULTS / f"{args.output_name}.json", result)
     plot(result, RESULTS / f"{args.output_name}.png")
     return result

@@ -159,11 +159,11 @@ def read_runs() -> list[dict[str, Any]]:
 def describe(row: dict[str, Any]) -> str:
     q = row["reward"]
     control = f", control {row['control_fraction']:.3f}" if "control_fraction" in row else ""
+    share = f" ({row['transfer_of_expert_return']:.3f} of the expert's return)" if row["task"] == "onion" else ""
     return (f"{row['variant']:>12s} {row['task']:>18s} seed {row['seed']}: policy {row['policy_metric']:.3f} "
             f"({'pass' if row['policy_passed'] else 'FAIL'}), expert ranked first {q['expert_ranked_first']:.3f}, "
             f"disc acc expert {q['disc_acc_expert']:.2f} / gen {q['disc_acc_gen']:.2f}, transfer "
-            f"{row['transfer_fraction']:.3f} of the way ({row['transfer_of_expert_return']:.3f} of the expert's "
-            f"return){control}  {row['seconds']:.0f} s")
+            f"{row['transfer_fraction']:.3f} of the way{share}{control}  {row['seconds']:.0f} s")
 
 
 def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
