@@ -163,7 +163,7 @@ def plot(result: dict[str, Any], path: Path) -> None:
     fig.suptitle(f"Feeding, deployed (robot's view of the human offset by {result['offset']}): episode reward against "
                  f"the episode's start pose; episode i from env seed {result['seed']} + i, the same for every policy",
                  fontsize=9)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.98))
     save_figure(fig, path)
 
 
