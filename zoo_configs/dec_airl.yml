@@ -28,7 +28,7 @@ sb3_decairl/Feeding-v0:
   n_envs: 8
   bc_epochs: 20
   bc_lr: !!float 1e-3
-  bc_coef: 0.0
+  bc_coef: 1.0
   normalize_obs: true
   freeze_obs_stats: true
   normalize_gen_reward: true

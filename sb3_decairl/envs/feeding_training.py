@@ -26,7 +26,7 @@ FEEDING_DEC_AIRL_CONFIG: dict[str, Any] = {
     "n_envs": 8,
     "bc_epochs": 20,
     "bc_lr": 1e-3,
-    "bc_coef": 0.0,  # the setting the committed feeding figures were measured with (the term is untried there)
+    "bc_coef": 1.0,  # the behaviour-cloning term through the adversarial rounds (it keeps the BC start)
     "normalize_obs": True,
     "freeze_obs_stats": True,
     "normalize_gen_reward": True,
