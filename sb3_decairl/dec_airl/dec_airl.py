@@ -407,9 +407,13 @@ class DecAIRL(DemoTrainer):
         rng = np.random.default_rng(seed)
         idx = np.sort(rows[rng.choice(len(rows), size=min(n_states, len(rows)), replace=False)])
         masks = None if self._expert_masks is None else self._expert_masks[idx]
-        ranking = expert_ranking(self.reward, self.agent_layout, self.demos.obs[idx], self.demos.acts[idx], masks,
+        ranking = expert_ranking(self._team_reward, self.agent_layout, self.demos.obs[idx], self.demos.acts[idx], masks,
                                  n_random, rng)
         return {key: ranking[key] for key in ("expert_ranked_first", "expert_above_alternative")}
+
+    def _team_reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
+        """:meth:`reward` as one score per row, ``[B]``: per-agent rewards (MAAIRL's ``[B, n_agents]``) summed."""
+        return np.asarray(self.reward(obs, acts), dtype=np.float64).reshape(len(obs), -1).sum(axis=1)
 
     def generator_reward(self, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
         """The generator's reward from the shaped reward ``f`` and the joint log-prob, per ``gen_reward``."""
