@@ -1,6 +1,7 @@
 """sb3-decairl: decentralized adversarial inverse reinforcement learning (Dec-AIRL) for Stable-Baselines3."""
 
 from sb3_decairl import envs as _envs  # noqa: F401  (registers the gymnasium ids)
+from sb3_decairl import registry as _registry  # noqa: F401  (hands common/ the file schemas and the class table)
 from sb3_decairl.version import __version__
 
 __all__ = ["DecAIRL", "DecPPO", "__version__"]

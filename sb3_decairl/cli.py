@@ -18,7 +18,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from sb3_decairl.algorithms import ALGORITHMS
+from sb3_decairl import registry
 from sb3_decairl.common.files import special_file_kind, system_path_on_the_way
 
 #: the package's own domain by its short name; any other registered gymnasium id of a joint env is taken as it is
@@ -346,21 +346,15 @@ def _record_other_env(name: str, args: argparse.Namespace) -> dict[str, Any]:
     return {"pairs": len(demos), "episodes": demos.n_episodes, "expert_mean_return": float(np.mean(returns))}
 
 
-#: the options of ``train`` each algorithm takes (the others are refused before any work)
-_ALGO_OPTIONS = {
-    "dec_airl": {"actor_obs", "gen_reward"},
-    "ma_airl": {"gen_reward"},
-    "co_gail": set(),
-    "bc": set(),
-    "supersuit_ppo": {"gen_reward"},
-}
+#: the options of ``train`` each algorithm takes (the others are refused before any work): the registry's
+_ALGO_OPTIONS: dict[str, set[str]] = {a.key: set(a.cli_options or ()) for a in registry.cli_algorithms()}
 
 
 def _check_algo_options(args: argparse.Namespace) -> None:
     """Refuse options the chosen algorithm has no use for (MA-AIRL's and Co-GAIL's actors read the global state,
     Co-GAIL's reward is GAIL's, BC has none)."""
     algo = getattr(args, "algo", "dec_airl")
-    for option in ("actor_obs", "gen_reward"):
+    for option in registry.CLI_OPTIONS:
         if getattr(args, option) is not None and option not in _ALGO_OPTIONS[algo]:
             raise UsageError(f"--{option.replace('_', '-')} does not apply to --algo {algo}")
 
@@ -577,9 +571,12 @@ def _add_train_options(parser: argparse.ArgumentParser, timesteps: int) -> None:
     parser.add_argument("--timesteps", type=TIMESTEPS, default=timesteps, help="env steps of training (default: %(default)s)")
     parser.add_argument("--n-envs", type=N_ENVS, default=32, help="parallel env copies (default: %(default)s)")
     parser.add_argument("--actor-obs", choices=("local", "global"), default=None,
-                        help="local: Dec-AIRL (default); global: the MMDP ablation (dec_airl only)")
+                        help="local: Dec-AIRL (default); global: the MMDP ablation ("
+                             + ", ".join(k for k, options in _ALGO_OPTIONS.items() if "actor_obs" in options) + ")")
     parser.add_argument("--gen-reward", choices=("airl", "softplus", "shaped"), default=None,
-                        help="generator reward of the AIRL algorithms (default: airl)")
+                        help="generator reward of the AIRL algorithms ("
+                             + ", ".join(k for k, options in _ALGO_OPTIONS.items() if "gen_reward" in options)
+                             + "; default: airl)")
     parser.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     parser.add_argument("--verbose", type=VERBOSE, default=0, help="SB3 verbosity (default: %(default)s)")
 
@@ -601,8 +598,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     tr = sub.add_parser("train", help="train Dec-AIRL (or a baseline) from a demonstrations file", description=cmd_train.__doc__)
     tr.add_argument("demos", help="demonstrations .npz (from `sb3-decairl record`)")
-    tr.add_argument("--algo", choices=sorted(ALGORITHMS), default="dec_airl",
-                    help="dec_airl (default) or a baseline: ma_airl, co_gail, bc, supersuit_ppo")
+    tr.add_argument("--algo", choices=sorted(_ALGO_OPTIONS), default="dec_airl",
+                    help="dec_airl (default) or a baseline: " + ", ".join(k for k in _ALGO_OPTIONS if k != "dec_airl"))
     tr.add_argument("--env", default="onion", help="'onion' or a registered gymnasium id of a joint env (default: %(default)s)")
     tr.add_argument("--gym-packages", nargs="+", default=[], help="packages to import first (they register your envs)")
     tr.add_argument("--seed", type=SEED, default=0, help="seed (default: %(default)s)")

@@ -34,6 +34,7 @@ from collections.abc import Callable, Iterator
 from types import ModuleType
 from typing import Any
 
+from sb3_decairl import registry
 from sb3_decairl.evaluation.masks import env_action_masks, with_env_action_masks  # noqa: F401  (part of this module's API)
 from sb3_decairl.evaluation.masks import env_has_masks as _env_has_masks
 from sb3_decairl.evaluation.masks import model_takes_masks as _model_takes_masks
@@ -47,9 +48,9 @@ from sb3_decairl.zoo_samplers import (
     set_search_space,
 )
 
-#: zoo key -> class: DecPPO, DecAIRL and the baselines (``sb3_decairl.algorithms``)
-ZOO_ALGOS = {"dec_ppo": "DecPPO", "dec_airl": "DecAIRL", "ma_airl": "MAAIRL", "co_gail": "CoGAIL", "bc": "BC",
-             "supersuit_ppo": "SuperSuitPPO"}
+#: zoo key -> class name: DecPPO, DecAIRL and the baselines, every algorithm the registry offers the zoo
+#: (:mod:`sb3_decairl.registry`)
+ZOO_ALGOS: dict[str, str] = {a.key: a.class_name for a in registry.zoo_algorithms()}
 ZOO_SAMPLERS: dict[str, Callable[..., dict[str, Any]]] = {"dec_ppo": sample_dec_ppo_params, "dec_airl": sample_dec_airl_params}
 ZOO_CONVERTERS: dict[str, Callable[..., dict[str, Any]]] = {"dec_ppo": convert_dec_ppo_params, "dec_airl": convert_dec_airl_params}
 COMMANDS = ("train", "enjoy", "record-video")
@@ -78,8 +79,9 @@ def _import_zoo() -> dict[str, ModuleType]:
 
 
 def register_zoo_algos() -> None:
-    """Add ``dec_ppo``, ``dec_airl`` and the baselines (``ma_airl``, ``co_gail``, ``bc``, ``supersuit_ppo``) to
-    rl-zoo3's tables (idempotent). Hyperparameter samplers exist for ``dec_ppo`` and ``dec_airl`` (``-optimize``).
+    """Add ``dec_ppo``, ``dec_airl`` and the baselines (``ma_airl``, ``co_gail``, ``bc``, ``supersuit_ppo``:
+    :data:`ZOO_ALGOS`, the registry's) to rl-zoo3's tables (idempotent). Hyperparameter samplers
+    exist for ``dec_ppo`` and ``dec_airl`` (``-optimize``).
 
     Algorithms go to ``ALGOS`` (shared by the zoo's modules), samplers and converters to
     ``HYPERPARAMS_SAMPLER``/``HYPERPARAMS_CONVERTER`` in every module that holds them, and the zoo's
@@ -89,13 +91,11 @@ def register_zoo_algos() -> None:
         missing module, e.g. ``"requests"``)
     """
     modules = _import_zoo()
-    from sb3_decairl import DecPPO
-    from sb3_decairl.algorithms import algorithm_class
     from sb3_decairl.common import compat
 
     zoo = modules["rl_zoo3"]
-    for key, name in ZOO_ALGOS.items():
-        zoo.ALGOS[key] = DecPPO if name == "DecPPO" else algorithm_class(name)
+    for key in ZOO_ALGOS:
+        zoo.ALGOS[key] = registry.get(key).load_class()
     for module in modules.values():
         if hasattr(module, "ALGOS"):
             module.ALGOS = zoo.ALGOS

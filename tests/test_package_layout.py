@@ -1,10 +1,13 @@
 """The package's layering (docs/design.md, 3): no import circle between modules, and ``common/`` imports nothing of
-the package above it. Read from the source (module-level imports), so a new import that breaks either fails here."""
+the package above it, neither at module level nor by a module name handed to ``importlib`` (what it needs from above,
+the file schemas and the class table, is handed in by ``sb3_decairl.registry``). Read from the source, so a new
+import that breaks either fails here."""
 
 from __future__ import annotations
 
 import ast
 import pathlib
+import textwrap
 
 import sb3_decairl
 
@@ -94,6 +97,71 @@ def test_common_imports_nothing_above_it() -> None:
         if module.startswith("sb3_decairl.common")
     }
     assert {m: d for m, d in above.items() if d} == {}
+
+
+def _is_above_common(module: str) -> bool:
+    return (module == "sb3_decairl" or module.startswith("sb3_decairl.")) and not (
+        module == "sb3_decairl.common" or module.startswith("sb3_decairl.common."))
+
+
+_DYNAMIC_IMPORTS = {"import_module", "__import__", "find_spec", "spec_from_file_location"}
+
+
+def _called_name(func: ast.expr) -> str:
+    return func.attr if isinstance(func, ast.Attribute) else func.id if isinstance(func, ast.Name) else ""
+
+
+def _imports_above_common(source: str, modules: dict[str, pathlib.Path]) -> list[str]:
+    """What a module of ``common/`` imports from above it by name anywhere in its source (inside functions too):
+    module names handed to ``importlib.import_module``/``__import__`` as literals and, in a module that imports by name
+    at all, every string literal that names a module of the package above ``common/`` (a name kept in a tuple and
+    handed over in a loop). (Two lazy ``import`` statements are the layering's known exceptions: the deprecated
+    ``common.imitation_interop`` shim and ``joint_env``'s subprocess factory, which imports ``sb3_decairl`` to
+    register the envs.)"""
+    found: list[str] = []
+    dynamic = False
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and _called_name(node.func) in _DYNAMIC_IMPORTS:
+            dynamic = True
+            first = node.args[0] if node.args else None
+            if isinstance(first, ast.Constant) and isinstance(first.value, str) and _is_above_common(first.value):
+                found.append(f"{_called_name(node.func)}({first.value!r})")
+    if dynamic:
+        found += [f"{node.value!r} handed to importlib" for node in ast.walk(tree)
+                  if isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in modules
+                  and _is_above_common(node.value)]
+    return found
+
+
+def test_common_imports_nothing_above_it_by_name() -> None:
+    modules = _modules()
+    found = {name: _imports_above_common(path.read_text(encoding="utf-8"), modules)
+             for name, path in modules.items() if name.startswith("sb3_decairl.common")}
+    assert {m: f for m, f in found.items() if f} == {}
+
+
+def test_the_reader_sees_imports_by_name() -> None:
+    # Guards the test above: each way common/ could reach above it is seen (the model_io of before the registry
+    # imported the policies and baselines by name in a loop).
+    modules = _modules()
+    by_name_in_a_loop = textwrap.dedent("""
+        import importlib
+
+        def classes():
+            for module in ("sb3_decairl.dec_ppo.policies", "sb3_decairl.baselines"):
+                importlib.import_module(module)
+    """)
+    assert _imports_above_common(by_name_in_a_loop, modules) == [
+        "'sb3_decairl.dec_ppo.policies' handed to importlib", "'sb3_decairl.baselines' handed to importlib"]
+    assert _imports_above_common("import importlib\nimportlib.import_module('sb3_decairl.registry')\n", modules)[0] == \
+        "import_module('sb3_decairl.registry')"
+    assert _imports_above_common("def f():\n    return __import__('sb3_decairl.baselines')\n", modules)[0] == \
+        "__import__('sb3_decairl.baselines')"
+    # names of classes (stable names, earlier import paths) and of common/'s own modules are not imports above it
+    fine = "import importlib\nALIASES = {'sb3_decairl.dec_ppo.policies.DecActorCriticPolicy': 'sb3_decairl.X'}\n" \
+           "importlib.import_module('sb3_decairl.common.agents')\n"
+    assert _imports_above_common(fine, modules) == []
 
 
 def test_the_reader_sees_imports() -> None:

@@ -13,9 +13,11 @@ import shutil
 
 import pytest
 
+from sb3_decairl import registry
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-ZOO_ALGOS = ("dec_airl", "dec_ppo", "ma_airl", "co_gail", "bc", "supersuit_ppo")
+ZOO_ALGOS = tuple(a.key for a in registry.zoo_algorithms())  # sb3_decairl.zoo.ZOO_ALGOS
 #: small generator settings per zoo algorithm (their own argument names)
 SMALL_PARAMS = {
     "dec_airl": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],

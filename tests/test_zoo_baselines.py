@@ -1,4 +1,5 @@
-"""The baselines through rl-zoo3: `python -m sb3_decairl.zoo train --algo ma_airl|co_gail|bc|supersuit_ppo ...`."""
+"""The baselines through rl-zoo3: `python -m sb3_decairl.zoo train --algo ma_airl|co_gail|bc|supersuit_ppo ...`
+(every trainer the registry offers the zoo besides DecAIRL, which tests/test_zoo.py covers)."""
 
 import pathlib
 
@@ -6,13 +7,14 @@ import pytest
 
 pytest.importorskip("rl_zoo3")
 
+from sb3_decairl import registry  # noqa: E402
 from sb3_decairl.algorithms import algorithm_class, load_trainer  # noqa: E402
 from sb3_decairl.tasks import record_onion_demos  # noqa: E402
 from sb3_decairl.zoo import ZOO_SAMPLERS, main, register_zoo_algos  # noqa: E402
 
 CONFIGS = pathlib.Path(__file__).resolve().parents[1] / "zoo_configs"
 ONION = "sb3_decairl/OnionSorting-v0"
-BASELINES = ("ma_airl", "co_gail", "bc", "supersuit_ppo")
+BASELINES = tuple(a.key for a in registry.zoo_algorithms() if a.is_trainer and a.key != "dec_airl")
 #: small settings per baseline (their own argument names)
 SMALL = {
     "ma_airl": ["n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],

@@ -12,7 +12,6 @@ tables hold only what the package's trainers save. The settings of each format a
 from __future__ import annotations
 
 import contextlib
-import importlib
 import io
 import json
 import math
@@ -289,6 +288,23 @@ CLASS_NAME_ALIASES: dict[str, str] = {
 }
 
 
+#: functions that make the package's model classes known (each imports modules whose classes register with
+#: :func:`register_model_class`), called before the class table is read. The layer above hands them in
+#: (:mod:`sb3_decairl.registry` hands in one that imports every registered algorithm), so that this module imports
+#: nothing above ``common/``, not even by a module name
+_CLASS_SOURCES: list[Callable[[], object]] = []
+
+
+def add_model_class_source(source: Callable[[], object]) -> None:
+    """Call ``source`` before every look-up in the class table, so that the classes it imports (and that register
+    themselves) are known to the reader and the writer (idempotent).
+
+    :param source: a function without arguments; it should be cheap after its first call
+    """
+    if source not in _CLASS_SOURCES:
+        _CLASS_SOURCES.append(source)
+
+
 def stable_class_name(cls: type) -> str:
     """The name a file gives a class of the package: ``sb3_decairl.<ClassName>``, whatever module defines it."""
     return f"sb3_decairl.{cls.__qualname__}"
@@ -333,10 +349,11 @@ def _classes_of(role: str) -> dict[str, type]:
     from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
-    # the package's classes register when their modules are imported; a file may name any of them, so all are
-    # imported (a MAAIRL file read by DecAIRL.load must reach its own "holds a MAAIRL trainer" message)
-    for module in ("sb3_decairl.dec_ppo.policies", "sb3_decairl.dec_ppo.buffers", "sb3_decairl.baselines"):
-        importlib.import_module(module)
+    # the package's classes register when their modules are imported; a file may name any of them, so the sources
+    # handed in from above make them all known (a MAAIRL file read by DecAIRL.load must reach its own "holds a MAAIRL
+    # trainer" message)
+    for source in tuple(_CLASS_SOURCES):
+        source()
 
     if role == "activation":
         return {f"torch.nn.{cls.__name__}": cls for cls in ACTIVATION_CLASSES}

@@ -3,7 +3,9 @@ member is read, before anything is built from it.
 
 :func:`~sb3_decairl.common.model_io.read_json_member` (hence every trainer's ``load`` through
 :func:`~sb3_decairl.common.model_io.read_model_file`, and ``LocalPolicy.load``) calls :func:`check_model_config`
-on each settings object whose ``format`` names one of :data:`SCHEMAS`. Every field gets its type and range checked
+on each settings object whose ``format`` names one of :data:`SCHEMAS` (which format each algorithm writes, and
+with which schema, is the algorithm registry's, :mod:`sb3_decairl.registry`, which registers them here with
+:func:`register_schema`: this module imports nothing above ``common/``). Every field gets its type and range checked
 (``num_timesteps`` an int >= 0, ``bc_done`` a real bool, a learning rate a finite number >= 0, a seed an int or
 null, hidden sizes lists of positive ints, activations and ``gen_reward`` from the short lists the package
 writes, classes only from the table of :func:`~sb3_decairl.common.model_io.allowed_class_names`), and top-level
@@ -510,7 +512,7 @@ CO_GAIL = Record(
         "bc_lr": _LEARNING_RATE,
         "bc_done": Bool(),
         "n_rounds": Int(0),
-        # the learning rate is checked by _check_co_gail_learning_rate, which knows learning_rate_decay_from
+        # the learning rate is checked by check_co_gail_learning_rate, which knows learning_rate_decay_from
         "generator": generator_spec(learning_rate=OneOf(Real(), Wrapped("__schedule__", ListOf(Real(0.0), min_len=2)),
                                                         expected="a finite number or a schedule")),
         "code_coef": Real(0.0),
@@ -546,7 +548,7 @@ SUPERSUIT_PPO = Record(
         # looked up in gymnasium's registry by supersuit_ppo._registered_env_id, which refuses anything else by name
         "env_id": Spec(),
         # the joint env copies: n_envs, named n_copies in files written before the rename (one of them, see
-        # _check_env_copies)
+        # check_env_copies)
         "n_envs": Int(1),
         "n_copies": Int(1),
     },
@@ -580,7 +582,7 @@ LOCAL_POLICY = Record({
 })
 
 
-def _check_co_gail_learning_rate(config: dict[str, Any]) -> None:
+def check_co_gail_learning_rate(config: dict[str, Any]) -> None:
     """A CoGAIL file's generator learning rate is >= 0, except in files with ``learning_rate_decay_from``: there the
     stored constant is the decay's last value, replaced on load by the decay, and may have run below 0 (the
     committed ``feeding_co_gail.zip`` holds -1.2e-06)."""
@@ -589,7 +591,7 @@ def _check_co_gail_learning_rate(config: dict[str, Any]) -> None:
                              "generator.hyperparameters.learning_rate")
 
 
-def _check_rollout_size(generator_field: str) -> Callable[[dict[str, Any]], None]:
+def check_rollout_size(generator_field: str) -> Callable[[dict[str, Any]], None]:
     """SB3's PPO asserts (an ``AssertionError``, not a ``ValueError``) that a rollout has more than one step when
     advantages are normalized."""
     def check(config: dict[str, Any]) -> None:
@@ -601,7 +603,7 @@ def _check_rollout_size(generator_field: str) -> Callable[[dict[str, Any]], None
     return check
 
 
-def _check_env_copies(config: dict[str, Any]) -> None:
+def check_env_copies(config: dict[str, Any]) -> None:
     """A SuperSuitPPO file names its joint env copies once: ``n_envs``, or ``n_copies`` in files of before the rename."""
     held = [key for key in ("n_envs", "n_copies") if key in config]
     if not held:
@@ -610,14 +612,36 @@ def _check_env_copies(config: dict[str, Any]) -> None:
         raise _Invalid("n_copies", "is the earlier name of n_envs; a file holds one of them, not both")
 
 
-#: format -> (schema of the member, checks across fields run after it)
-SCHEMAS: dict[str, tuple[Record, tuple[Callable[[dict[str, Any]], None], ...]]] = {
-    "sb3_decairl.DecAIRL/2": (DEC_AIRL, (_check_rollout_size("generator"),)),
-    "sb3_decairl.BC/1": (BC, (_check_rollout_size("generator"),)),
-    "sb3_decairl.CoGAIL/1": (CO_GAIL, (_check_rollout_size("generator"), _check_co_gail_learning_rate)),
-    "sb3_decairl.SuperSuitPPO/1": (SUPERSUIT_PPO, (_check_rollout_size("ppo"), _check_env_copies)),
-    "sb3_decairl.LocalPolicy/2": (LOCAL_POLICY, ()),
-}
+#: a file format's schema: the member's record and the checks across fields run after it
+FileSchema = tuple[Record, tuple[Callable[[dict[str, Any]], None], ...]]
+
+_GENERATOR_ROLLOUT = check_rollout_size("generator")
+#: the schemas of the trainers' files, one per format; :mod:`sb3_decairl.registry` names each algorithm's and
+#: registers it (:func:`register_schema`)
+DEC_AIRL_FILE: FileSchema = (DEC_AIRL, (_GENERATOR_ROLLOUT,))
+BC_FILE: FileSchema = (BC, (_GENERATOR_ROLLOUT,))
+CO_GAIL_FILE: FileSchema = (CO_GAIL, (_GENERATOR_ROLLOUT, check_co_gail_learning_rate))
+SUPERSUIT_PPO_FILE: FileSchema = (SUPERSUIT_PPO, (check_rollout_size("ppo"), check_env_copies))
+LOCAL_POLICY_FILE: FileSchema = (LOCAL_POLICY, ())
+
+#: format -> its schema: LocalPolicy's (not an algorithm's: it is here from the start) and the trainers' formats,
+#: which :mod:`sb3_decairl.registry` registers from its table when the package is imported (a view of the registry;
+#: change the registry, not this dict)
+SCHEMAS: dict[str, FileSchema] = {"sb3_decairl.LocalPolicy/2": LOCAL_POLICY_FILE}
+
+
+def register_schema(file_format: str, schema: FileSchema) -> None:
+    """Check files of ``file_format`` against ``schema`` from now on (idempotent; the registry's entries that share a
+    format share its schema).
+
+    :param file_format: the ``format`` the file's JSON member names (``"sb3_decairl.DecAIRL/2"``)
+    :param schema: its record and cross-field checks
+    :raises ValueError: when the format already has another schema
+    """
+    known = SCHEMAS.get(file_format)
+    if known is not None and known is not schema:
+        raise ValueError(f"the file format {file_format!r} already has another schema")
+    SCHEMAS[file_format] = schema
 
 
 def check_model_config(config: Any, path: str, member: str) -> None:

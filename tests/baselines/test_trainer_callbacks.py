@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 
-from sb3_decairl import DecAIRL
+from sb3_decairl import registry
 from sb3_decairl.algorithms import load_trainer
-from sb3_decairl.baselines import BC, MAAIRL, CoGAIL, SuperSuitPPO
+from sb3_decairl.baselines import BC, CoGAIL, SuperSuitPPO
 from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
 
 SMALL = {"n_steps": 16, "batch_size": 64, "n_epochs": 1, "demo_batch_size": 64}
@@ -28,7 +28,7 @@ def _trainer(cls, demos):
     return cls(OnionSortingVecEnv(2, seed=0), demos, seed=0, **SMALL, **extra)
 
 
-@pytest.mark.parametrize("cls", [DecAIRL, MAAIRL, BC, CoGAIL, SuperSuitPPO])
+@pytest.mark.parametrize("cls", [a.load_class() for a in registry.trainers()], ids=lambda cls: cls.__name__)
 def test_checkpoints_are_whole_trainers_and_evaluation_acts_on_joint_states(cls, demos, tmp_path):
     trainer = _trainer(cls, demos)
     seen = []

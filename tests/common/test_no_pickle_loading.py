@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import torch as th
 
+from sb3_decairl import registry
 from sb3_decairl.dec_airl import DecAIRL
 from sb3_decairl.dec_ppo.policies import LocalPolicy
 from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
@@ -165,7 +166,7 @@ def baseline_files(tmp_path_factory):
     return files
 
 
-@pytest.mark.parametrize("algo", ["ma_airl", "bc", "co_gail", "supersuit_ppo"])
+@pytest.mark.parametrize("algo", [a.key for a in registry.trainers() if a.key != "dec_airl"])  # DecAIRL's: above
 @pytest.mark.parametrize("how", ["raw pickle", "torch file of a payload"])
 def test_every_baselines_file_refuses_a_payload_in_any_member(baseline_files, tmp_path, algo, how):
     """Also through ``load_trainer`` (what ``sb3-decairl evaluate`` calls): nothing in a trainer's file is unpickled."""
