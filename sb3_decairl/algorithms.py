@@ -54,7 +54,7 @@ def trainer_class_of(path: str | os.PathLike[str]) -> type:
 
 
 def load_trainer(path: str | os.PathLike[str], env: Any = None, demos: Any = None, **kwargs: Any) -> Any:
-    """Load whichever trainer ``path`` holds (any of :data:`ALGORITHMS`: DecAIRL, MAAIRL, CoGAIL, BC or
+    """Load whichever trainer ``path`` holds (any of :data:`ALGORITHMS`: DecAIRL, MAAIRL, DecGAIL, CoGAIL, BC or
     SuperSuitPPO) with its class's ``load``.
 
     :param path: the zip

@@ -352,7 +352,7 @@ _ALGO_OPTIONS: dict[str, set[str]] = {a.key: set(a.cli_options or ()) for a in r
 
 def _check_algo_options(args: argparse.Namespace) -> None:
     """Refuse options the chosen algorithm has no use for (MA-AIRL's and Co-GAIL's actors read the global state,
-    Co-GAIL's reward is GAIL's, BC has none)."""
+    Co-GAIL's and DecGAIL's reward is GAIL's, BC has none)."""
     algo = getattr(args, "algo", "dec_airl")
     for option in registry.CLI_OPTIONS:
         if getattr(args, option) is not None and option not in _ALGO_OPTIONS[algo]:

@@ -109,6 +109,8 @@ ALGORITHM_TABLE: tuple[Algorithm, ...] = (
               frozenset({"actor_obs", "gen_reward"})),
     Algorithm("ma_airl", "sb3_decairl.baselines.ma_airl.ma_airl:MAAIRL", _FAMILY, "sb3_decairl.DecAIRL/2",
               _S.DEC_AIRL_FILE, frozenset({"gen_reward"})),
+    Algorithm("dec_gail", "sb3_decairl.baselines.dec_gail.dec_gail:DecGAIL", _FAMILY, "sb3_decairl.DecGAIL/1",
+              _S.DEC_GAIL_FILE, frozenset({"actor_obs"})),
     Algorithm("co_gail", "sb3_decairl.baselines.co_gail.co_gail:CoGAIL", "co_gail.json", "sb3_decairl.CoGAIL/1",
               _S.CO_GAIL_FILE),
     Algorithm("bc", "sb3_decairl.baselines.bc.bc:BC", "bc.json", "sb3_decairl.BC/1", _S.BC_FILE),

@@ -79,8 +79,8 @@ def _import_zoo() -> dict[str, ModuleType]:
 
 
 def register_zoo_algos() -> None:
-    """Add ``dec_ppo``, ``dec_airl`` and the baselines (``ma_airl``, ``co_gail``, ``bc``, ``supersuit_ppo``:
-    :data:`ZOO_ALGOS`, the registry's) to rl-zoo3's tables (idempotent). Hyperparameter samplers
+    """Add ``dec_ppo``, ``dec_airl`` and the baselines (``ma_airl``, ``dec_gail``, ``co_gail``, ``bc``,
+    ``supersuit_ppo``: :data:`ZOO_ALGOS`, the registry's) to rl-zoo3's tables (idempotent). Hyperparameter samplers
     exist for ``dec_ppo`` and ``dec_airl`` (``-optimize``).
 
     Algorithms go to ``ALGOS`` (shared by the zoo's modules), samplers and converters to

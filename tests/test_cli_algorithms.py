@@ -41,7 +41,8 @@ def test_train_and_evaluate_every_algorithm(algo, demos_file, tmp_path, capsys):
 
 
 @pytest.mark.parametrize(("algo", "option"), [("co_gail", "--gen-reward"), ("bc", "--gen-reward"), ("bc", "--actor-obs"), ("ma_airl", "--actor-obs"),
-                                              ("co_gail", "--actor-obs"), ("supersuit_ppo", "--actor-obs")])
+                                              ("co_gail", "--actor-obs"), ("supersuit_ppo", "--actor-obs"),
+                                              ("dec_gail", "--gen-reward")])
 def test_options_an_algorithm_has_no_use_for_are_refused_before_any_work(algo, option, demos_file, tmp_path, capsys):
     value = "airl" if option == "--gen-reward" else "global"
     with pytest.raises(SystemExit) as info:

@@ -143,6 +143,12 @@ HOSTILE = [
     ("dec_airl", "generator.counters.num_timesteps", ..., "field 'generator.counters.num_timesteps' is missing"),
     ("dec_airl", "generator.counters.evil", 1, "generator.counters"),
     ("local_policy", "config.evil", 1, "config"),
+    ("dec_gail", "grad_penalty", -1, "must be a finite number >= 0, got -1"),
+    ("dec_gail", "grad_penalty", ..., "field 'grad_penalty' is missing"),
+    ("dec_gail", "gen_reward", "airl", "must be one of ['softplus'], got 'airl'"),
+    ("dec_gail", "reward_net.evil", 1, "reward_net"),
+    ("dec_gail", "reward_net.hid_sizes", [0], "reward_net.hid_sizes[0]"),
+    ("dec_gail", "bc_coef", ..., "field 'bc_coef' is missing"),  # a format of its own: no earlier files to default
 ]
 
 
@@ -171,7 +177,7 @@ def test_the_rollout_must_have_more_than_one_step_with_normalized_advantages(sav
         check_model_config(config, "m.zip", "dec_airl.json")
 
 
-@pytest.mark.parametrize("kind", ["dec_airl", "co_gail", "supersuit_ppo", "local_policy"])
+@pytest.mark.parametrize("kind", ["dec_airl", "dec_gail", "co_gail", "supersuit_ppo", "local_policy"])
 def test_unknown_top_level_keys_are_refused_by_name(kind, saved):
     member = _member(saved[kind])
     config = {**_config(saved[kind], member), "evil": 1, "also_evil": None}
@@ -208,6 +214,7 @@ def test_a_co_gail_file_with_the_earlier_decay_keeps_its_stale_constant(saved):
     ("co_gail", "disc_epochs", -1),
     ("supersuit_ppo", "ppo.hyperparameters.policy_kwargs.activation_fn", {"__class__": "torch.nn.Identity"}),
     ("bc", "seed", "zero"),
+    ("dec_gail", "grad_penalty", "10"),
 ])
 def test_load_refuses_before_building_and_names_the_field(kind, field, value, saved, tmp_path):
     member = _member(saved[kind])

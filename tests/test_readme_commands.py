@@ -23,6 +23,7 @@ SMALL_PARAMS = {
     "dec_airl": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],
     "dec_ppo": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1"],
     "ma_airl": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],
+    "dec_gail": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],
     "co_gail": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64", "bc_epochs:1"],
     "bc": ["n_envs:2", "bc_batch_size:64"],
     "supersuit_ppo": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],

@@ -69,7 +69,7 @@ def test_the_old_tables_are_views_of_the_registry():
         assert entry.load_class().__name__ == entry.class_name
     for entry in registry.trainers():
         assert algorithm_class(entry.key) is algorithm_class(entry.class_name) is entry.load_class()
-    assert "dec_ppo" in ZOO_ALGOS and "dec_ppo" not in ALGORITHMS
+    assert "dec_gail" in ALGORITHMS and "dec_ppo" in ZOO_ALGOS and "dec_ppo" not in ALGORITHMS
     with pytest.raises(ValueError, match="unknown algorithm 'dec_ppo'"):
         algorithm_class("dec_ppo")  # not a trainer from demonstrations
 
@@ -121,7 +121,7 @@ def test_the_ground_floor_gets_schemas_and_classes_from_the_registry_alone():
         "from sb3_decairl.common.model_io import allowed_class_names\n"
         "from sb3_decairl.common.model_schema import SCHEMAS\n"
         "assert 'sb3_decairl.baselines' not in sys.modules\n"
-        "assert {'sb3_decairl.DecAIRL/2', 'sb3_decairl.CoGAIL/1'} <= set(SCHEMAS), SCHEMAS\n"
+        "assert {'sb3_decairl.DecAIRL/2', 'sb3_decairl.DecGAIL/1', 'sb3_decairl.CoGAIL/1'} <= set(SCHEMAS), SCHEMAS\n"
         "names = allowed_class_names('policy')\n"
         "assert {'sb3_decairl.PerAgentCriticPolicy', 'sb3_decairl.CoGAILPolicy', 'sb3_decairl.DecActorCriticPolicy'}"
         " <= set(names), names\n"

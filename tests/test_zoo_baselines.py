@@ -1,4 +1,4 @@
-"""The baselines through rl-zoo3: `python -m sb3_decairl.zoo train --algo ma_airl|co_gail|bc|supersuit_ppo ...`
+"""The baselines through rl-zoo3: `python -m sb3_decairl.zoo train --algo ma_airl|dec_gail|co_gail|bc|supersuit_ppo ...`
 (every trainer the registry offers the zoo besides DecAIRL, which tests/test_zoo.py covers)."""
 
 import pathlib
@@ -18,6 +18,7 @@ BASELINES = tuple(a.key for a in registry.zoo_algorithms() if a.is_trainer and a
 #: small settings per baseline (their own argument names)
 SMALL = {
     "ma_airl": ["n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],
+    "dec_gail": ["n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],
     "co_gail": ["n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64", "bc_epochs:1"],
     "bc": ["bc_batch_size:64"],
     "supersuit_ppo": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],

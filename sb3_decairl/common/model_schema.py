@@ -494,6 +494,18 @@ DEC_AIRL = Record(
     },
 )
 
+#: DecGAIL's file (``sb3_decairl.DecGAIL/1``): DecAIRL's settings, every field of them written (a format of its own has no
+#: earlier files), with the GAIL discriminator in place of the shaped reward net, its gradient penalty, and the GAIL
+#: generator reward
+DEC_GAIL = Record({
+    **DEC_AIRL.required,
+    **{key: spec for key, spec in DEC_AIRL.optional.items() if key != "bc_balance_states"},
+    "gen_reward": Text(("softplus",)),
+    "reward_net": Record({"hid_sizes": _hidden_sizes(), "activation": Text(REWARD_NET_ACTIVATIONS),
+                          "normalize_input": Bool()}),
+    "grad_penalty": Real(0.0),
+})
+
 CO_GAIL = Record(
     {
         "format": Text(),
@@ -619,6 +631,7 @@ _GENERATOR_ROLLOUT = check_rollout_size("generator")
 #: the schemas of the trainers' files, one per format; :mod:`sb3_decairl.registry` names each algorithm's and
 #: registers it (:func:`register_schema`)
 DEC_AIRL_FILE: FileSchema = (DEC_AIRL, (_GENERATOR_ROLLOUT,))
+DEC_GAIL_FILE: FileSchema = (DEC_GAIL, (_GENERATOR_ROLLOUT,))
 BC_FILE: FileSchema = (BC, (_GENERATOR_ROLLOUT,))
 CO_GAIL_FILE: FileSchema = (CO_GAIL, (_GENERATOR_ROLLOUT, check_co_gail_learning_rate))
 SUPERSUIT_PPO_FILE: FileSchema = (SUPERSUIT_PPO, (check_rollout_size("ppo"), check_env_copies))

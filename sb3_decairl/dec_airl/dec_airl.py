@@ -60,6 +60,14 @@ _NETS_MEMBER = "reward_net.pth"
 
 
 
+def _family_formats() -> tuple[str, ...]:
+    """The formats of the trainers whose files hold :data:`_CONFIG_MEMBER` (the DecAIRL family: DecAIRL, MAAIRL,
+    DecGAIL), from the registry: a file of any of them read by another's ``load`` says which trainer it holds."""
+    from sb3_decairl import registry
+
+    return tuple(a.file_format for a in registry.owners_of_member(_CONFIG_MEMBER) if a.file_format is not None)
+
+
 def _bc_state_weights_of(config: dict[str, Any]) -> str:
     """A file's ``bc_state_weights``: files of the option's earlier form say ``bc_balance_states``, files from before
     either drew uniformly."""
@@ -560,7 +568,7 @@ class DecAIRL(DemoTrainer):
                 "save it again with DecAIRL.save"
             )
         saved = config.get("algorithm", "DecAIRL")
-        if config.get("format") == _FORMAT and saved != cls.__name__:
+        if config.get("format") in (_FORMAT, cls.file_layout[1], *_family_formats()) and saved != cls.__name__:
             raise ValueError(
                 f"{name!r} holds a {saved} trainer, not a {cls.__name__}: load it with {saved}.load "
                 "(or sb3_decairl.algorithms.load_trainer, which reads the kind from the file)"
@@ -640,15 +648,8 @@ class DecAIRL(DemoTrainer):
     ) -> DecAIRL:
         """The trainer around a loaded generator, with the reward net and discriminator optimizer of ``nets``."""
         agent_layout = AgentLayout.from_dict(config["layout"])
-        reward_cfg = config["reward_net"]
-        reward_net = cls._build_reward_net(
-            agent_layout,
-            hid_sizes=reward_cfg["hid_sizes"],
-            potential_hid_sizes=reward_cfg["potential_hid_sizes"],
-            activation=reward_cfg["activation"],
-            normalize_input=reward_cfg["normalize_input"],
-            gamma=reward_cfg["gamma"],
-        )
+        # the net's configuration as its config() wrote it (the schema of the file's format checked its keys)
+        reward_net = cls._build_reward_net(agent_layout, **config["reward_net"])
         reward_net.load_state_dict(nets["reward_net"])
         trainer = cls(
             None,
@@ -671,6 +672,7 @@ class DecAIRL(DemoTrainer):
             normalize_gen_reward=config.get("normalize_gen_reward", False),
             actor_warmup_steps=config.get("actor_warmup_steps", 0),
             warmup_learning_rate=config.get("warmup_learning_rate"),
+            **cls._init_kwargs_of_file(config),
         )
         stats = config.get("gen_reward_stats")
         if stats is not None:
@@ -681,6 +683,11 @@ class DecAIRL(DemoTrainer):
         trainer.restore_reached_demo_states(_reached_states_of(nets, agent_layout))
         trainer.disc_optimizer.load_state_dict(nets["disc_optimizer"])
         return trainer
+
+    @classmethod
+    def _init_kwargs_of_file(cls, config: dict[str, Any]) -> dict[str, Any]:
+        """Constructor arguments of a subclass's own that its file holds (none for DecAIRL)."""
+        return {}
 
     @classmethod
     def load_legacy_format(

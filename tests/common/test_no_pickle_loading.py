@@ -145,7 +145,7 @@ def test_files_hold_only_json_and_tensors(saved):
 @pytest.fixture(scope="module")
 def baseline_files(tmp_path_factory):
     """One small saved file of each baseline, with the names of its members."""
-    from sb3_decairl.baselines import BC, MAAIRL, CoGAIL, SuperSuitPPO
+    from sb3_decairl.baselines import BC, MAAIRL, CoGAIL, DecGAIL, SuperSuitPPO
 
     folder = tmp_path_factory.mktemp("baselines")
     demos = record_onion_demos(n_pairs=300, seed=0)
@@ -153,6 +153,7 @@ def baseline_files(tmp_path_factory):
              "policy_kwargs": {"net_arch": {"pi": [8], "vf": [8]}}}
     trainers = {
         "ma_airl": MAAIRL(OnionSortingVecEnv(2, seed=0), demos, seed=0, reward_hid_sizes=(8,), **small),
+        "dec_gail": DecGAIL(OnionSortingVecEnv(2, seed=0), demos, seed=0, reward_hid_sizes=(8,), **small),
         "bc": BC(OnionSortingVecEnv(2, seed=0), demos, seed=0, policy_kwargs={"net_arch": {"pi": [8], "vf": [8]}}),
         "co_gail": CoGAIL(OnionSortingVecEnv(2, seed=0), demos, seed=0, bc_epochs=0, **small),
         "supersuit_ppo": SuperSuitPPO("sb3_decairl/OnionSorting-v0", demos, seed=0, n_envs=2, reward_hid_sizes=(8,),

@@ -1,0 +1,201 @@
+"""Decentralized GAIL: DecAIRL's round, local actors and DecPPO generator with a GAIL discriminator in place of AIRL's.
+
+The one difference from :class:`~sb3_decairl.DecAIRL` is the discriminator (docs/design.md, 7):
+
+- ``D(s, a) = sigmoid(d(s, a))``, with ``d`` a state-action net on the joint (global) state and the joint action
+  (:class:`DecGAILDiscriminator`, a :class:`~sb3_decairl.dec_airl.reward_nets.StateActionRewardNet` inside): no
+  shaping potential and no ``log pi`` term in the logit;
+- its loss is the binary cross-entropy (expert rows 1, rollout rows 0) plus a gradient penalty
+  ``grad_penalty * mean((||grad_x d(x_mix)||_2 - 1)^2)`` at interpolates of expert and rollout inputs
+  (:func:`gail_discriminator_step`; Co-GAIL's :func:`~sb3_decairl.baselines.co_gail.gradient_penalty`);
+- the generator's reward is GAIL's ``-log(1 - D(s, a)) = softplus(d(s, a))``.
+
+The actors (each on its agent's local observation), the centralized critic, the behaviour-cloning options, the round
+(discriminator steps on each rollout, then the relabelled rewards) and the file (DecAIRL's member ``dec_airl.json``,
+format ``sb3_decairl.DecGAIL/1``, checked against its schema on load, nothing unpickled) are DecAIRL's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch as th
+import torch.nn.functional as F
+
+from sb3_decairl.baselines.co_gail.nets import GAILDiscriminator, gradient_penalty
+from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.validation import check_float
+from sb3_decairl.dec_airl.dec_airl import DecAIRL
+from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, StateActionRewardNet
+
+_FORMAT = "sb3_decairl.DecGAIL/1"
+#: weight of the gradient penalty by default (WGAN-GP's and Co-GAIL's 10)
+DEFAULT_GRAD_PENALTY = 10.0
+
+
+class DecGAILDiscriminator(GAILDiscriminator):
+    """GAIL's ``d(s, a)`` on the raw global state and the joint action, with the face of DecAIRL's reward nets: it takes
+    ``(obs, acts, next_obs, terminated)`` and reads ``(obs, acts)`` only.
+
+    :param agent_layout: the agent layout
+    :param hid_sizes: hidden sizes of the state-action net
+    :param activation: its activation
+    :param normalize_input: normalize the state with running statistics
+    """
+
+    def __init__(
+        self,
+        agent_layout: AgentLayout,
+        hid_sizes: Sequence[int] = DEFAULT_REWARD_HID_SIZES,
+        activation: str = "relu",
+        normalize_input: bool = True,
+    ) -> None:
+        super().__init__(agent_layout, hid_sizes=hid_sizes, activation=activation, normalize_input=normalize_input)
+
+    @property
+    def base(self) -> StateActionRewardNet:
+        """The state-action score ``d(s, a)`` (what :meth:`DecGAIL.reward` reports)."""
+        return self.net
+
+    def forward(self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor | None = None,
+                terminated: th.Tensor | None = None) -> th.Tensor:
+        """The logit ``d(s, a)`` ``[B]`` (the next state and the end flag are not read)."""
+        return self.net(obs, acts)
+
+    def forward_parts(self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor,
+                      terminated: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """``(d, d)``: the logit in the places of AIRL's shaped ``f`` and learned ``g``."""
+        logits = self.net(obs, acts)
+        return logits, logits
+
+
+def gail_discriminator_step(
+    disc: GAILDiscriminator,
+    optimizer: th.optim.Optimizer,
+    expert: Sequence[th.Tensor],
+    gen: Sequence[th.Tensor],
+    alpha: th.Tensor,
+    grad_penalty: float,
+) -> dict[str, float]:
+    """One GAIL discriminator step: binary cross-entropy on the logits ``d(s, a)`` of expert rows (label 1) and as many
+    rollout rows (label 0), plus ``grad_penalty`` times the penalty at ``alpha x_E + (1 - alpha) x_G`` of their input
+    vectors (normalized state, one-hot discrete actions).
+
+    :param disc: the discriminator
+    :param optimizer: its optimizer
+    :param expert: expert ``(obs, acts, ...)`` tensors (only the first two are read)
+    :param gen: rollout ``(obs, acts, ...)`` tensors, as many rows
+    :param alpha: mixing weights ``[B]`` in ``[0, 1]``
+    :param grad_penalty: the penalty's weight (0: none)
+    :return: the cross-entropy (``loss``), the penalty and the accuracies (overall, expert rows, rollout rows)
+    """
+    n = expert[0].shape[0]
+    logits = disc(th.cat([expert[0], gen[0]]), th.cat([expert[1], gen[1]]))  # in training mode: input statistics updated
+    labels = th.cat([th.ones(n, device=logits.device), th.zeros(gen[0].shape[0], device=logits.device)])
+    bce = F.binary_cross_entropy_with_logits(logits, labels)
+    if grad_penalty > 0:
+        penalty = gradient_penalty(disc.logits_from_inputs, disc.input_vectors(expert[0], expert[1]),
+                                   disc.input_vectors(gen[0], gen[1]), alpha, grad_penalty)
+    else:
+        penalty = th.zeros((), device=logits.device)
+    optimizer.zero_grad()
+    (bce + penalty).backward()
+    optimizer.step()
+    with th.no_grad():
+        correct = (logits > 0).float() == labels
+        return {
+            "loss": float(bce),
+            "grad_penalty": float(penalty),
+            "acc": float(correct.float().mean()),
+            "acc_expert": float(correct[:n].float().mean()),
+            "acc_gen": float(correct[n:].float().mean()),
+        }
+
+
+class DecGAIL(DecAIRL):
+    """Decentralized GAIL: DecAIRL with GAIL's discriminator ``D(s, a)`` on the joint state and action.
+
+    Same arguments and face as :class:`~sb3_decairl.DecAIRL` (``DecGAIL(env, demos).learn(T)``, ``predict``,
+    ``save``/``load``, ``agent_policy``, callbacks, the behaviour-cloning options), except:
+
+    :param grad_penalty: weight of the gradient penalty on expert/rollout interpolates (>= 0; 0: none)
+    :param gen_reward: ``"softplus"`` only: GAIL's ``-log(1 - D)``
+    :param reward_hid_sizes: hidden sizes of ``d(s, a)`` (DecAIRL's argument)
+    :param reward_activation: its activation (DecAIRL's argument)
+
+    ``potential_hid_sizes`` and ``disc_gamma`` (AIRL's shaping) do not apply. :meth:`reward` returns the learned
+    state-action score, the logit ``d(s, a)``.
+    """
+
+    file_layout = ("dec_airl.json", _FORMAT, ("generator.pth", "reward_net.pth"))
+
+    def __init__(
+        self,
+        env: Any,
+        demos: Any,
+        policy: str | type = "DecMlpPolicy",
+        *,
+        grad_penalty: float = DEFAULT_GRAD_PENALTY,
+        gen_reward: str = "softplus",
+        potential_hid_sizes: Sequence[int] | None = None,
+        disc_gamma: float | None = None,
+        **kwargs: Any,
+    ) -> None:
+        if gen_reward != "softplus":
+            raise ValueError(f"DecGAIL's generator reward is GAIL's -log(1 - D), gen_reward='softplus'; got {gen_reward!r}")
+        if potential_hid_sizes is not None or disc_gamma is not None:
+            raise TypeError("DecGAIL's discriminator D(s, a) has no shaping potential: potential_hid_sizes and "
+                            "disc_gamma do not apply")
+        self.grad_penalty = check_float("grad_penalty", grad_penalty, minimum=0.0)
+        super().__init__(env, demos, policy, gen_reward="softplus", **kwargs)
+
+    @classmethod
+    def _build_reward_net(cls, agent_layout: AgentLayout, **config: Any) -> DecGAILDiscriminator:
+        config.pop("gamma", None)  # DecAIRL's shaping discount: no shaping here
+        if config.pop("potential_hid_sizes", None) is not None:
+            raise TypeError("DecGAIL's discriminator has no shaping potential (potential_hid_sizes)")
+        return DecGAILDiscriminator(agent_layout, **config)
+
+    def _check_reward_net(self, reward_net: Any) -> None:
+        if not isinstance(reward_net, DecGAILDiscriminator):
+            raise TypeError(f"DecGAIL's reward_net must be a DecGAILDiscriminator, got {type(reward_net).__name__}")
+
+    # ------------------------------------------------------------------ the round: no log pi, GAIL's loss and reward
+    def _log_policy(self, obs: th.Tensor, acts: th.Tensor, masks: np.ndarray | None) -> th.Tensor:
+        """GAIL's logit has no ``log pi`` term: zeros (the policy is not evaluated)."""
+        return th.zeros(obs.shape[0], device=obs.device)
+
+    def _combine_log_probs(self, agent_log_probs: th.Tensor) -> th.Tensor:
+        return th.zeros(agent_log_probs.shape[0], device=agent_log_probs.device)
+
+    def _disc_step(
+        self, expert: list[th.Tensor], expert_log_pi: th.Tensor, gen: list[th.Tensor], gen_log_pi: th.Tensor
+    ) -> None:
+        """One GAIL discriminator step (:func:`gail_discriminator_step`), the mixing weights drawn from the trainer's
+        demo-sampling stream (saved with it)."""
+        alpha = th.as_tensor(self._rng.uniform(size=expert[0].shape[0]), dtype=th.float32, device=self.device)
+        self._disc_stats = gail_discriminator_step(self.reward_net, self.disc_optimizer, expert, gen, alpha,
+                                                   self.grad_penalty)
+
+    def generator_reward(self, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
+        """GAIL's generator reward ``-log(1 - D(s, a)) = softplus(d(s, a))`` from the logit ``f = d(s, a)``."""
+        return F.softplus(f)
+
+    def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
+        """The learned state-action score ``d(s, a)`` (the discriminator's logit) for raw global observations and joint
+        actions, ``[B]`` (a scalar for one state); the checks are :meth:`DecAIRL.reward`'s."""
+        return super().reward(obs, acts)
+
+    def imitation_reward_net(self, shaped: bool = False) -> Any:
+        """Not for DecGAIL: imitation's bridge takes AIRL's shaped reward nets; :meth:`reward` is its score."""
+        raise TypeError("DecGAIL's discriminator is GAIL's D(s, a), not a shaped reward net; use DecGAIL.reward")
+
+    # ------------------------------------------------------------------ persistence
+    def _config(self) -> dict[str, Any]:
+        return {**super()._config(), "format": _FORMAT, "grad_penalty": self.grad_penalty}
+
+    @classmethod
+    def _init_kwargs_of_file(cls, config: dict[str, Any]) -> dict[str, Any]:
+        return {"grad_penalty": config["grad_penalty"]}
