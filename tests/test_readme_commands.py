@@ -13,14 +13,17 @@ import shutil
 
 import pytest
 
+from sb3_decairl import registry
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-ZOO_ALGOS = ("dec_airl", "dec_ppo", "ma_airl", "co_gail", "bc", "supersuit_ppo")
+ZOO_ALGOS = tuple(a.key for a in registry.zoo_algorithms())  # sb3_decairl.zoo.ZOO_ALGOS
 #: small generator settings per zoo algorithm (their own argument names)
 SMALL_PARAMS = {
     "dec_airl": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],
     "dec_ppo": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1"],
     "ma_airl": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],
+    "dec_gail": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],
     "co_gail": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64", "bc_epochs:1"],
     "bc": ["n_envs:2", "bc_batch_size:64"],
     "supersuit_ppo": ["n_envs:2", "n_steps:32", "batch_size:64", "n_epochs:1", "demo_batch_size:64"],
