@@ -66,7 +66,7 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
     import torch
 
     torch.set_num_threads(1)
-    from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+    from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
     from sb3_decairl.tasks import evaluate_onion, record_onion_demos
 
     seed = job["seed"]

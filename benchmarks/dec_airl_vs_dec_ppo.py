@@ -28,7 +28,7 @@ import torch as th
 
 from sb3_decairl import DecAIRL, DecPPO
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 from sb3_decairl.tasks import record_onion_demos
 
 RESULTS = Path(__file__).parent / "results"

@@ -41,8 +41,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_decairl.evaluation import evaluate_team
 from sb3_decairl.dec_ppo import DecPPO
-from sb3_decairl.envs.onion_model import OnionSortingExpert
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.model import OnionSortingExpert
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
 RESULTS = Path(__file__).parent / "results"
 NET_ARCH = dict(pi=[64, 64], vf=[64, 64])

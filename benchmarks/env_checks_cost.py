@@ -22,7 +22,7 @@ from sb3_decairl.common import env_checks
 from sb3_decairl.common.compat import stack_description
 from sb3_decairl.common.files import write_json
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS, DEFAULT_ROLLOUT_SIZE
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 from sb3_decairl.tasks import record_onion_demos
 
 RESULTS = Path(__file__).resolve().parent / "results"

@@ -42,7 +42,7 @@ from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import make_joint_vec_env
 from sb3_decairl.evaluation import evaluate_team, wilcoxon_rank_sum
 from sb3_decairl.envs.feeding import FeedingEnv, make_joint_feeding_env
-from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 

@@ -44,8 +44,8 @@ from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
 from sb3_decairl.dec_airl import DecAIRL  # noqa: E402
 from sb3_decairl.demos import JointDemos  # noqa: E402
 from sb3_decairl.envs.feeding import FeedingEnv  # noqa: E402
-from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert  # noqa: E402
-from sb3_decairl.envs.feeding_training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS  # noqa: E402
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
+from sb3_decairl.envs.feeding.training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS  # noqa: E402
 from sb3_decairl.evaluation import evaluate_team  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"

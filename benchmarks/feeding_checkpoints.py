@@ -25,7 +25,7 @@ from feeding import OFFSETS, evaluate  # noqa: E402
 
 from sb3_decairl.algorithms import load_trainer  # noqa: E402
 from sb3_decairl.common.files import atomic_write, write_json  # noqa: E402
-from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert  # noqa: E402
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

@@ -28,7 +28,7 @@ from feeding import OFFSETS, deployed_team, evaluate, summary, tests  # noqa: E4
 from train_feeding_dec_airl import load_for_evaluation  # noqa: E402
 
 from sb3_decairl.common.files import write_json  # noqa: E402
-from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert  # noqa: E402
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

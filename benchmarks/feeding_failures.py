@@ -35,7 +35,7 @@ from train_feeding_dec_airl import load_for_evaluation  # noqa: E402
 from sb3_decairl.common.files import write_json  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
 from sb3_decairl.envs.feeding import ROBOT_OBS_DIM, FeedingEnv  # noqa: E402
-from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert  # noqa: E402
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
 from sb3_decairl.evaluation import count_adverse  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"

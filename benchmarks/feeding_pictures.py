@@ -25,7 +25,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.envs.feeding import make_joint_feeding_env
-from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
 RESULTS = Path(__file__).resolve().parent / "results"
 DEPLOYMENT_OFFSET = 0.1

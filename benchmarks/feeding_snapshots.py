@@ -36,7 +36,7 @@ from sb3_decairl.demos import JointDemos  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
 from sb3_decairl.evaluation import evaluate_team  # noqa: E402
 from sb3_decairl.envs.feeding import FeedingEnv  # noqa: E402
-from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert  # noqa: E402
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
 
 
 def held_out_fit(model: Any, demos: JointDemos) -> dict[str, float]:

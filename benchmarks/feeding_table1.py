@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from sb3_decairl.algorithms import algorithm_class  # noqa: E402
 from sb3_decairl.demos import JointDemos  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
-from sb3_decairl.envs.feeding_training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS  # noqa: E402
+from sb3_decairl.envs.feeding.training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS  # noqa: E402
 
 FEEDING = "sb3_decairl/Feeding-v0"
 #: method -> trainer (the MMDP ablation is DecAIRL with actors on the global state)

@@ -45,7 +45,7 @@ from sb3_decairl.common.files import write_json
 from sb3_decairl.demos import JointDemos  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
 from sb3_decairl.envs.feeding import FeedingEnv  # noqa: E402
-from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert  # noqa: E402
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

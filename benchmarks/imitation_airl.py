@@ -45,7 +45,7 @@ VARIANTS = ("as_is", "masked", "masked_fixed_horizon", "masked_logit", "dec_airl
 
 def _measure(policy_owner: Any, seed: int, episode_lengths: list[float]) -> dict[str, Any]:
     from sb3_decairl.evaluation import evaluate_team
-    from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+    from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
     from sb3_decairl.tasks import onion_static_metrics
 
     static = onion_static_metrics(policy_owner)

@@ -58,7 +58,7 @@ def _train(job: dict[str, Any], demos: Any, workdir: pathlib.Path) -> Any:
     import gymnasium as gym
 
     from sb3_decairl import DecAIRL
-    from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+    from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
     seed, steps, extra = job["seed"], job["timesteps"], job["set"]
     if job["entry"] == "cli":
@@ -86,7 +86,7 @@ def run_one(job: dict[str, Any]) -> dict[str, Any]:
 
     torch.set_num_threads(1)
     from sb3_decairl.evaluation import evaluate_team
-    from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+    from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
     from sb3_decairl.tasks import onion_static_metrics, record_onion_demos
 
     demos = _demos(job["pairs"], job["seed"], job["noisy"])

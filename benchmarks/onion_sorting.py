@@ -57,7 +57,7 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
     from sb3_decairl import DecAIRL
     from sb3_decairl.evaluation.callbacks import LBACallback
     from sb3_decairl.evaluation import evaluate_team
-    from sb3_decairl.envs.onion_model import JOINT_OBS
+    from sb3_decairl.envs.onion.model import JOINT_OBS
     from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
     from sb3_decairl.tasks import onion_action_masks, onion_perceiving_team, onion_static_metrics, record_onion_demos
 

@@ -8,7 +8,7 @@ seed=0).learn(300_000)``. It is loaded from ``benchmarks/results/onion_dec_airl_
 The learned team then plays ``--episodes`` episodes of the single env ``OnionSortingEnv`` (seeded ``--seed`` at
 the first reset), each agent's action the most likely one under the env's action masks (as the team is trained
 and evaluated, ``evaluate_team(..., use_action_masks=True)``). Each state is drawn with
-:func:`sb3_decairl.envs.onion_render.render_frame` (the env's 160x120 picture 3 times larger, 480x492, a caption
+:func:`sb3_decairl.envs.onion.render.render_frame` (the env's 160x120 picture 3 times larger, 480x492, a caption
 with the episode, step, reward and both actions, and a legend strip).
 
 Frame rate: 2 frames per second, each step shown for 0.5 s (the env's ``render_fps`` of 4 is too fast to read).
@@ -65,7 +65,7 @@ def play(trainer: Any, n_episodes: int, seed: int, max_shown: int) -> list[dict[
     """Whole episodes of the team on ``OnionSortingEnv`` (masked, deterministic); the states of the shown steps."""
     from sb3_decairl.common.joint_env import layout_of_parallel_env
     from sb3_decairl.envs import OnionSortingEnv
-    from sb3_decairl.envs.onion_model import AGENTS
+    from sb3_decairl.envs.onion.model import AGENTS
     from sb3_decairl.evaluation.predictions import joint_predict
 
     env = OnionSortingEnv()
@@ -95,7 +95,7 @@ def play(trainer: Any, n_episodes: int, seed: int, max_shown: int) -> list[dict[
 
 def frames_of(episodes: list[dict[str, Any]], scale: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Every frame of the video (holds included), and the first episode's frames without holds (for the strip)."""
-    from sb3_decairl.envs.onion_render import render_frame, step_caption
+    from sb3_decairl.envs.onion.render import render_frame, step_caption
 
     video, first = [], []
     for k, ep in enumerate(episodes):

@@ -47,7 +47,7 @@ REWARDS = ("g_maxent", "f_maxent", "g", "f", "env")
 
 def _evaluate(learner: Any, seed: int, episodes: int) -> dict[str, float]:
     from sb3_decairl.evaluation import evaluate_team
-    from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+    from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
     out = evaluate_team(OnionSortingVecEnv(16, seed=10_000 + seed), learner, n_episodes=episodes, seed=10_000 + seed,
                         use_action_masks=True, vec_adverse=lambda venv: venv.last_adverse)
@@ -65,7 +65,7 @@ def _fresh_learner(env: Any, seed: int, reward_fn: Any) -> Any:
 
 def _transfer(trainer: Any, reward: str, route: str, seed: int, steps: int, episodes: int) -> dict[str, Any]:
     from sb3_decairl.interop.imitation import reward_fn_of
-    from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+    from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
     learner_seed = 1_000 + seed
     env: Any = OnionSortingVecEnv(32, seed=learner_seed)
@@ -98,7 +98,7 @@ class _PairRewardVecEnv:
         import supersuit as ss
         from stable_baselines3.common.vec_env import VecEnvWrapper, VecMonitor
 
-        from sb3_decairl.envs.onion_sorting import OnionSortingEnv
+        from sb3_decairl.envs.onion.env import OnionSortingEnv
 
         class PairReward(VecEnvWrapper):
             def seed(self, seed: int | None = None) -> list[int | None]:
@@ -252,7 +252,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     if args.sb3_ppo == []:
         args.sb3_ppo = ["g_maxent"]
     if args.expert_return is None:
-        from sb3_decairl.envs.onion_sorting import OnionSortingExpert
+        from sb3_decairl.envs.onion.env import OnionSortingExpert
 
         args.expert_return = float(OnionSortingExpert().mean_return())
     from sb3_decairl.common.compat import stack_description

@@ -49,12 +49,12 @@ from stable_baselines3.common.vec_env import VecNormalize
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import make_joint_vec_env
 from sb3_decairl.envs.feeding import FeedingEnv
-from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
-from sb3_decairl.envs.feeding_training import FEEDING_DEC_AIRL_CONFIG
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
+from sb3_decairl.envs.feeding.training import FEEDING_DEC_AIRL_CONFIG
 
 ROOT = Path(__file__).resolve().parent.parent
 
-#: DecAIRL settings of this script's first stage (the package's feeding settings, sb3_decairl.envs.feeding_training,
+#: DecAIRL settings of this script's first stage (the package's feeding settings, sb3_decairl.envs.feeding.training,
 #: at the paper's learning rate 3e-4 and the AIRL reward; the fine-tuning flags below give the rest of the recipe)
 FEEDING_DEC_AIRL_KWARGS: dict[str, Any] = {
     **{key: FEEDING_DEC_AIRL_CONFIG[key] for key in (

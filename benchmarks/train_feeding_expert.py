@@ -197,7 +197,7 @@ def evaluate_against_expert(model: Any, n_episodes: int, seed: int) -> dict[str,
     import sb3_decairl  # noqa: F401
     from sb3_decairl.common.joint_env import make_joint_vec_env
     from sb3_decairl.evaluation import evaluate_team
-    from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+    from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
     out: dict[str, Any] = {}
     venv = make_joint_vec_env(ENV_ID, n_envs=1, seed=seed, vec_env_cls=DummyVecEnv)

@@ -73,7 +73,7 @@ def record_demos(domain: str, n_pairs: int, path: Path, seed: int = 0) -> Path:
         from sb3_decairl.demos import JointDemos
         from sb3_decairl.common.joint_env import make_joint_vec_env
         from sb3_decairl.envs.feeding import FeedingEnv
-        from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+        from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
         venv = make_joint_vec_env(FeedingEnv, n_envs=4, seed=seed)
         demos = JointDemos.record(venv, FeedingScriptedExpert(venv.envs), n_pairs=n_pairs, seed=seed)

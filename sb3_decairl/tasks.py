@@ -1,11 +1,11 @@
 """The paper's experiments as reusable pieces, by domain (the onion line's live in
-:mod:`sb3_decairl.envs.onion_tasks`; the generic perception wrapper in :mod:`sb3_decairl.common.perception`).
+:mod:`sb3_decairl.envs.onion.tasks`; the generic perception wrapper in :mod:`sb3_decairl.common.perception`).
 
 The command line, the quickstart and the benchmarks import them from here.
 """
 
 from sb3_decairl.common.perception import PerceivingPolicy
-from sb3_decairl.envs.onion_tasks import (
+from sb3_decairl.envs.onion.tasks import (
     ONION_AGENTS,
     evaluate_onion,
     onion_action_masks,

@@ -15,7 +15,7 @@ PACKAGE = '''
 import gymnasium as gym
 
 from sb3_decairl.common.joint_env import JointEnv
-from sb3_decairl.envs.onion_sorting import OnionSortingEnv, OnionSortingExpert
+from sb3_decairl.envs.onion.env import OnionSortingEnv, OnionSortingExpert
 
 
 def make_env(**kwargs):

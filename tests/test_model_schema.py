@@ -22,7 +22,7 @@ from sb3_decairl.common.model_io import (
 )
 from sb3_decairl.common.model_schema import SCHEMAS, check_model_config
 from sb3_decairl.dec_ppo import LocalPolicy
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
 RESULTS = pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / "results"
 COMMITTED = sorted(p.name for p in RESULTS.glob("*.zip") if p.name != "feeding_expert.zip")  # that one is SB3's

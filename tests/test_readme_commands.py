@@ -209,7 +209,7 @@ def _record_small_feeding_demos(path: pathlib.Path) -> None:
     from sb3_decairl.demos import JointDemos
     from sb3_decairl.common.joint_env import make_joint_vec_env
     from sb3_decairl.envs.feeding import FeedingEnv
-    from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+    from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
     venv = make_joint_vec_env(FeedingEnv, n_envs=1, seed=0)
     JointDemos.record(venv, FeedingScriptedExpert(venv.envs), n_pairs=300, seed=0).save(path)

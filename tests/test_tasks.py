@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from sb3_decairl.envs import onion_model
-from sb3_decairl.envs.onion_sorting import OnionSortingExpert, perceive_global_state
+from sb3_decairl.envs.onion import model as onion_model
+from sb3_decairl.envs.onion.env import OnionSortingExpert, perceive_global_state
 from sb3_decairl.tasks import (
     PerceivingPolicy,
     evaluate_onion,

@@ -5,13 +5,13 @@
 #
 #   python -c "import sb3_decairl; from stable_baselines3.common.vec_env import DummyVecEnv; \
 #   from sb3_decairl.common.joint_env import make_joint_vec_env; from sb3_decairl.envs.feeding import FeedingEnv; \
-#   from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert; from sb3_decairl.demos import JointDemos; \
+#   from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert; from sb3_decairl.demos import JointDemos; \
 #   v = make_joint_vec_env(FeedingEnv, n_envs=4, seed=0); \
 #   JointDemos.record(v, FeedingScriptedExpert(v.envs), n_pairs=100000, seed=0).save('feeding_demos.npz')"
 #
 # normalize must stay false: the zoo's VecNormalize would scale the rewards DecAIRL relabels and put its
 # statistics in a pickle; DecAIRL normalizes the observations itself (normalize_obs) and keeps the statistics in
-# its own file. The feeding entry is the package's feeding run, sb3_decairl.envs.feeding_training's
+# its own file. The feeding entry is the package's feeding run, sb3_decairl.envs.feeding.training's
 # FEEDING_TRAINING_ENV_KWARGS (the robot's perception model, in env_kwargs) and FEEDING_DEC_AIRL_CONFIG (the tests
 # check that they agree): a BC warm start, then adversarial fine-tuning that keeps it (docs/design.md, 3.1).
 # The 20-trial Optuna study of 200k-step trials (benchmarks/results/zoo_sweep_dec_airl_feeding.*) did not replace

@@ -3,7 +3,7 @@
 A policy that reads the global state sees the other agent's variables through a sensor (the paper's
 YOLO view from the opposite camera), which makes mistakes. The helpers here corrupt one-hot coded
 categorical features of batched observations; each domain decides which features are noisy (e.g.
-:func:`sb3_decairl.envs.onion_sorting.perceive_global_state`). Decentralized policies read only their
+:func:`sb3_decairl.envs.onion.env.perceive_global_state`). Decentralized policies read only their
 own slice and are untouched by such noise.
 """
 

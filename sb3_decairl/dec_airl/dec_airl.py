@@ -151,7 +151,7 @@ class DecAIRL(DemoTrainer):
         demonstrations without them, the env's ``action_mask_rule``. Not saved; pass it again to :meth:`load`.
     :param n_envs: copies when ``env`` is an id (an id with a batched VecEnv, such as the onion line, gets it)
     :param env_kwargs: the env's constructor arguments when ``env`` is an id (e.g. the feeding robot's perception
-        model, ``sb3_decairl.envs.feeding_training.FEEDING_TRAINING_ENV_KWARGS``)
+        model, ``sb3_decairl.envs.feeding.training.FEEDING_TRAINING_ENV_KWARGS``)
     :param policy_kwargs: DecPPO policy kwargs, merged over ``DEFAULT_POLICY_KWARGS``
         (``net_arch=dict(pi=[64, 64], vf=[64, 64])``)
     :param seed: seed of the generator, the discriminator and the demo sampling

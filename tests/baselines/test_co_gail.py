@@ -28,8 +28,8 @@ from sb3_decairl.baselines.latent import LatentCodeLayout, LatentCodeVecEnv
 from sb3_decairl.evaluation.callbacks import LBACallback
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.evaluation import evaluate_team, lba
-from sb3_decairl.envs.onion_model import N_ACTIONS
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.model import N_ACTIONS
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 from sb3_decairl.tasks import onion_action_masks, onion_static_metrics
 
 #: a tiny budget: 4 envs x 32 steps per round, small nets, short warm-ups
@@ -442,7 +442,7 @@ def test_learns_on_the_feeding_env_id():
     """The continuous path: Box agents, the Gaussian mode in the code loss, the L2 inverse loss, the id as env."""
     from sb3_decairl.common.joint_env import make_joint_vec_env
     from sb3_decairl.envs.feeding import FeedingEnv
-    from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+    from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
     venv = make_joint_vec_env(FeedingEnv, n_envs=1, seed=0)
     feeding = JointDemos.record(venv, FeedingScriptedExpert(venv.envs), n_pairs=100, seed=0)

@@ -13,7 +13,7 @@ from sb3_decairl.baselines import MAAIRL
 from sb3_decairl.baselines.ma_airl import PerAgentCriticPolicy, PerAgentCriticPPO, PerAgentRewardNets, PerAgentRolloutBuffer
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.dec_ppo.dec_ppo import dec_ppo_policy_loss
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
 SMALL = {"n_steps": 32, "batch_size": 128, "n_epochs": 2, "demo_batch_size": 128, "reward_hid_sizes": (16,),
          "policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}}}
@@ -134,7 +134,7 @@ def test_trains_on_the_continuous_domain():
     from sb3_decairl.demos import JointDemos
     from sb3_decairl.common.joint_env import make_joint_vec_env
     from sb3_decairl.envs.feeding import FeedingEnv
-    from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+    from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
     venv = make_joint_vec_env(FeedingEnv, n_envs=2, seed=0)
     feeding = JointDemos.record(venv, FeedingScriptedExpert(venv.envs), n_pairs=200, seed=0)

@@ -149,7 +149,7 @@ def test_padded_agents_on_the_continuous_domain():
     from sb3_decairl.demos import JointDemos
     from sb3_decairl.common.joint_env import make_joint_vec_env
     from sb3_decairl.envs.feeding import FeedingEnv
-    from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+    from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
     venv = make_joint_vec_env(FeedingEnv, n_envs=2, seed=0)
     feeding = JointDemos.record(venv, FeedingScriptedExpert(venv.envs), n_pairs=200, seed=0)

@@ -9,7 +9,7 @@ from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 from sb3_decairl import DecAIRL
 from sb3_decairl.algorithms import load_trainer
 from sb3_decairl.baselines import BC, MAAIRL, CoGAIL, SuperSuitPPO
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
 SMALL = {"n_steps": 16, "batch_size": 64, "n_epochs": 1, "demo_batch_size": 64}
 

@@ -27,7 +27,7 @@ from sb3_decairl.common.files import atomic_write, temp_prefix, write_json
 from sb3_decairl.dec_airl import DecAIRL
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.policies import LocalPolicy
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 from sb3_decairl.tasks import record_onion_demos
 
 KILLS_PER_KIND = 4

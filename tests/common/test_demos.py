@@ -728,7 +728,7 @@ def test_corrupt_argument_errors():
 # ---------------------------------------------------------------------- onion sorting (when available)
 @pytest.fixture(scope="module")
 def onion():
-    mod = pytest.importorskip("sb3_decairl.envs.onion_sorting")
+    mod = pytest.importorskip("sb3_decairl.envs.onion.env")
     for name in ("OnionSortingExpert", "OnionSortingVecEnv", "make_joint_onion_sorting_env"):
         if not hasattr(mod, name):
             pytest.skip(f"onion_sorting has no {name}")

@@ -10,7 +10,7 @@ import pytest
 from sb3_decairl import DecAIRL
 from sb3_decairl.common.joint_env import agent_layout_of
 from sb3_decairl.dec_airl.reward_nets import build_reward_net
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 from sb3_decairl.evaluation.callbacks import LBACallback
 from sb3_decairl.evaluation.perceived_views import ActorsOnPerceivedStates
 

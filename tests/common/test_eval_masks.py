@@ -14,7 +14,7 @@ from stable_baselines3.common.evaluation import evaluate_policy
 from sb3_decairl import DecAIRL, DecPPO
 from sb3_decairl.baselines import BC
 from sb3_decairl.evaluation import evaluate_team
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
 
 @pytest.fixture(scope="module")

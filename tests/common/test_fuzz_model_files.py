@@ -11,7 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from sb3_decairl.algorithms import load_trainer
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 from sb3_decairl.tasks import record_onion_demos
 
 #: examples of the default run, and of the full run behind the ``slow`` marker (``python -m pytest -m slow``)

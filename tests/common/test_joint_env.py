@@ -8,7 +8,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.joint_env import JointEnv, make_joint_vec_env
-from sb3_decairl.envs.onion_sorting import OnionSortingEnv
+from sb3_decairl.envs.onion.env import OnionSortingEnv
 
 
 class TwoAgentEnv(ParallelEnv):

@@ -315,7 +315,7 @@ def test_format_table():
 def onion():
     from types import SimpleNamespace
 
-    from sb3_decairl.envs import onion_sorting, onion_vec_env
+    from sb3_decairl.envs.onion import env as onion_sorting, vec_env as onion_vec_env
 
     mod = SimpleNamespace(**vars(onion_sorting), OnionSortingVecEnv=onion_vec_env.OnionSortingVecEnv)
     return mod, mod.OnionSortingExpert()

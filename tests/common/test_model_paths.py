@@ -11,7 +11,7 @@ from sb3_decairl.algorithms import ALGORITHMS, algorithm_class, load_trainer
 from sb3_decairl.cli import main
 from sb3_decairl.common.model_io import model_load_path, model_save_path
 from sb3_decairl.dec_ppo import LocalPolicy
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 from sb3_decairl.tasks import record_onion_demos
 
 ONION = "sb3_decairl/OnionSorting-v0"

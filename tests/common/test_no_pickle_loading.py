@@ -19,7 +19,7 @@ import torch as th
 
 from sb3_decairl.dec_airl import DecAIRL
 from sb3_decairl.dec_ppo.policies import LocalPolicy
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 from sb3_decairl.tasks import record_onion_demos
 
 

@@ -7,7 +7,7 @@ import numpy as np
 
 from sb3_decairl import DecAIRL, DecPPO
 from sb3_decairl.demos import JointDemos
-from sb3_decairl.envs.onion_sorting import OnionSortingEnv, OnionSortingExpert
+from sb3_decairl.envs.onion.env import OnionSortingEnv, OnionSortingExpert
 
 
 def test_a_parallel_env_is_taken_by_every_entry_point():

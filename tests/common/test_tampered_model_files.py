@@ -13,7 +13,7 @@ import torch as th
 from sb3_decairl import DecAIRL
 from sb3_decairl.algorithms import ALGORITHMS, algorithm_class, load_trainer
 from sb3_decairl.dec_ppo import LocalPolicy
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
 ONION = "sb3_decairl/OnionSorting-v0"
 

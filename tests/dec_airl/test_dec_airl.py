@@ -18,7 +18,7 @@ from sb3_decairl.demos import JointDemos
 from sb3_decairl.evaluation import lba
 from sb3_decairl.dec_airl import DecAIRL
 from sb3_decairl.dec_ppo import DecPPO
-from sb3_decairl.envs.onion_model import JOINT_OBS, N_ACTIONS
+from sb3_decairl.envs.onion.model import JOINT_OBS, N_ACTIONS
 from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
 from sb3_decairl.tasks import onion_action_masks, record_onion_demos
 
@@ -451,7 +451,7 @@ def test_discriminator_log_pi_is_the_rollouts_on_the_zoo_path(demos, tmp_path, m
 
 
 def test_demos_without_masks_on_a_masked_env_without_a_rule_are_refused(demos):
-    from sb3_decairl.envs.onion_sorting import make_joint_onion_sorting_env
+    from sb3_decairl.envs.onion.env import make_joint_onion_sorting_env
 
     plain = JointDemos(demos.obs, demos.acts, demos.next_obs, demos.dones, demos.episode_index, demos.agent_layout,
                        truncated=demos.truncated)
@@ -596,7 +596,7 @@ def test_bc_on_box_agents_fits_the_demonstrated_actions():
     """Gaussian max-likelihood on the feeding domain (Box agents): the mean actions move to the expert's."""
     from sb3_decairl.common.joint_env import make_joint_vec_env
     from sb3_decairl.envs.feeding import FeedingEnv
-    from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+    from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
     venv = make_joint_vec_env(FeedingEnv, n_envs=2, seed=0)
     feeding_demos = JointDemos.record(venv, FeedingScriptedExpert(venv.envs), n_pairs=400, seed=0)

@@ -11,7 +11,7 @@ import pytest
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_decairl import DecAIRL
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
 
 @pytest.fixture(scope="module")

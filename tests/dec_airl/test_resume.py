@@ -14,7 +14,7 @@ import torch as th
 
 import sb3_decairl
 from sb3_decairl.dec_airl import DecAIRL
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
 SETTINGS = {"n_steps": 32, "batch_size": 64, "n_epochs": 2, "demo_batch_size": 128, "reward_hid_sizes": (16,),
             "policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}}}
@@ -87,7 +87,7 @@ def test_a_fresh_process_continues_as_this_one(demos, tmp_path):
         import sys, torch as th
         th.set_num_threads(1)
         from sb3_decairl.dec_airl import DecAIRL
-        from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+        from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
         trainer = DecAIRL.load(sys.argv[1], env=OnionSortingVecEnv(4, seed=3), demos=sys.argv[2])
         trainer.learn({ROUND}, reset_num_timesteps=False)
         th.save({{**{{"g." + k: v for k, v in trainer.gen_algo.policy.state_dict().items()}},

@@ -11,7 +11,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from sb3_decairl import DecAIRL, DecPPO
 from sb3_decairl.common.env_checks import FaultyEnvError
 from sb3_decairl.common.joint_env import JointEnv
-from sb3_decairl.envs.onion_sorting import OnionSortingEnv
+from sb3_decairl.envs.onion.env import OnionSortingEnv
 from sb3_decairl.tasks import record_onion_demos
 
 BAD_STEP = 7

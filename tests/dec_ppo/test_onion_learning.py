@@ -10,8 +10,8 @@ import torch as th
 
 from sb3_decairl.evaluation import evaluate_team
 from sb3_decairl.dec_ppo import DecPPO
-from sb3_decairl.envs.onion_model import OnionSortingExpert
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.model import OnionSortingExpert
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
 # lr 1e-3 (instead of SB3's 3e-4) reaches 90% of the expert in 8k-25k steps on seeds 0-4 with 16 envs.
 HPARAMS = dict(learning_rate=1e-3, n_steps=128, batch_size=256, n_epochs=10, ent_coef=0.01)

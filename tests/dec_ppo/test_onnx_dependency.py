@@ -8,7 +8,7 @@ import importlib.util
 import pytest
 
 from sb3_decairl import DecPPO
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
 
 def test_the_exporter_dependencies_are_installed_with_the_package():

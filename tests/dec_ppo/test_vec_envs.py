@@ -5,7 +5,7 @@ from stable_baselines3.common.vec_env import SubprocVecEnv
 
 from sb3_decairl import DecPPO
 from sb3_decairl.common.joint_env import make_joint_vec_env
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
 
 def test_dec_ppo_learns_on_subprocess_workers():

@@ -12,9 +12,9 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import sb3_decairl  # noqa: F401  (registers the gymnasium ids)
 from sb3_decairl.common.compat import gymnasium_check_env_kwargs
 from sb3_decairl.common.joint_env import JointEnv
-from sb3_decairl.envs import feeding_scene as fs
+from sb3_decairl.envs.feeding import scene as fs
 from sb3_decairl.envs.feeding import ROBOT_PERCEIVED_HUMAN, FeedingEnv, make_joint_feeding_env
-from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
 ZERO = {"robot": np.zeros(7, dtype=np.float32), "human": np.zeros(4, dtype=np.float32)}
 
@@ -165,8 +165,8 @@ def test_gymnasium_check_env_passes_without_a_display(monkeypatch, unwrapped):
     import gymnasium.utils.env_checker
 
     monkeypatch.delenv("DISPLAY", raising=False)
-    monkeypatch.setattr("sb3_decairl.envs.feeding.os.name", "posix")
-    monkeypatch.setattr("sb3_decairl.envs.feeding.sys.platform", "linux")
+    monkeypatch.setattr("sb3_decairl.envs.feeding.env.os.name", "posix")
+    monkeypatch.setattr("sb3_decairl.envs.feeding.env.sys.platform", "linux")
     env = gymnasium.make("sb3_decairl/Feeding-v0")
     assert env.metadata["render_modes"] == ["rgb_array"]
     gymnasium.utils.env_checker.check_env(env.unwrapped if unwrapped else env)

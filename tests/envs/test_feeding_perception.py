@@ -92,7 +92,7 @@ def test_decairl_judges_true_states_and_warm_starts_on_perceived_ones():
     from sb3_decairl.demos import JointDemos
     from sb3_decairl.common.joint_env import make_joint_vec_env
     from sb3_decairl.envs.feeding import feeding_true_state
-    from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert
+    from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
     clean = make_joint_vec_env(FeedingEnv, n_envs=1, seed=0)
     demos = JointDemos.record(clean, FeedingScriptedExpert(clean.envs), n_pairs=64, seed=0)

@@ -18,8 +18,8 @@ from sb3_decairl import DecAIRL  # noqa: E402
 from sb3_decairl.demos import JointDemos  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
 from sb3_decairl.envs.feeding import FeedingEnv, feeding_true_state  # noqa: E402
-from sb3_decairl.envs.feeding_expert import FeedingScriptedExpert  # noqa: E402
-from sb3_decairl.envs.feeding_training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS  # noqa: E402
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
+from sb3_decairl.envs.feeding.training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS  # noqa: E402
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FEEDING = "sb3_decairl/Feeding-v0"

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sb3_decairl.envs.onion_model import (
+from sb3_decairl.envs.onion.model import (
     E_BIN,
     E_FRONT,
     E_HOME,
@@ -14,7 +14,7 @@ from sb3_decairl.envs.onion_model import (
     UNKNOWN,
     encode_joint,
 )
-from sb3_decairl.envs.onion_render import (
+from sb3_decairl.envs.onion.render import (
     _COLORS,
     _PANEL,
     frame_layout,

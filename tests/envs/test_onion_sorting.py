@@ -12,9 +12,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 import sb3_decairl  # noqa: F401  (registers the gymnasium ids)
 from sb3_decairl.common.joint_env import JointEnv
-from sb3_decairl.envs import onion_model as model
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
-from sb3_decairl.envs.onion_sorting import (
+from sb3_decairl.envs.onion import model
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.env import (
     OnionSortingEnv,
     OnionSortingExpert,
     all_joint_combinations,

@@ -2,7 +2,7 @@
 
 A KUKA iiwa holding a spoon with 8 food spheres feeds a seated human who can move the head (4 joints).
 Both agents act every step and share one reward; see :class:`FeedingEnv` for the exact observation,
-action and reward definitions and :mod:`sb3_decairl.envs.feeding_scene` for the scene.
+action and reward definitions and :mod:`sb3_decairl.envs.feeding.scene` for the scene.
 ``gymnasium.make("sb3_decairl/Feeding-v0")`` gives the joint env (:func:`make_joint_feeding_env`).
 """
 
@@ -21,7 +21,7 @@ from gymnasium.utils import seeding
 from pettingzoo.utils.env import ParallelEnv
 
 from sb3_decairl.common.joint_env import JointEnv
-from sb3_decairl.envs import feeding_scene as fs
+from sb3_decairl.envs.feeding import scene as fs
 
 AGENTS = ("robot", "human")
 N_SUBSTEPS = 5

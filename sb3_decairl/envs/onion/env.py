@@ -5,9 +5,9 @@
   quality, for team precision and recall).
 - :func:`make_joint_onion_sorting_env`: its :class:`~sb3_decairl.common.joint_env.JointEnv`
   (registered as ``sb3_decairl/OnionSorting-v0``).
-- :class:`~sb3_decairl.envs.onion_vec_env.OnionSortingVecEnv` (its own module): an SB3 ``VecEnv`` of the joint env, all copies stepped as numpy arrays.
-- :class:`~sb3_decairl.envs.onion_model.OnionSortingExpert` and the tabular model (re-exported from
-  :mod:`sb3_decairl.envs.onion_model`).
+- :class:`~sb3_decairl.envs.onion.vec_env.OnionSortingVecEnv` (its own module): an SB3 ``VecEnv`` of the joint env, all copies stepped as numpy arrays.
+- :class:`~sb3_decairl.envs.onion.model.OnionSortingExpert` and the tabular model (re-exported from
+  :mod:`sb3_decairl.envs.onion.model`).
 - :func:`perceive_global_state`: the deployment perception noise on the other agent's variables.
 """
 
@@ -24,8 +24,8 @@ from pettingzoo.utils.env import ParallelEnv
 
 from sb3_decairl.common.joint_env import JointEnv
 from sb3_decairl.common.perception import as_generator, check_probability, mislabel_one_hot
-from sb3_decairl.envs.onion_render import render_rgb
-from sb3_decairl.envs.onion_model import (
+from sb3_decairl.envs.onion.render import render_rgb
+from sb3_decairl.envs.onion.model import (
     ACTIONS,
     AGENTS,
     BAD,
@@ -140,7 +140,7 @@ class OnionSortingEnv(ParallelEnv):
     (4), prediction (3), interaction flag (2), ``Box(0, 1, (13,), float32)``; actions ``Discrete(6)``:
     0 noop, 1 detect, 2 pick, 3 inspect, 4 place on conveyor, 5 place in bin. The rules (valid actions,
     transitions, interaction flag, the common reward, episode end) are those of docs/design.md, 5.1 and live in
-    :mod:`sb3_decairl.envs.onion_model`.
+    :mod:`sb3_decairl.envs.onion.model`.
 
     Both agents get the same reward. The episode ends (all agents terminated) on a negative step reward
     or an invalid action, the latter with the all-ones sink observation for both agents and reward 0; it
@@ -159,7 +159,7 @@ class OnionSortingEnv(ParallelEnv):
     once all onions are sorted. Default ``max_steps`` there is ``20 * n_onions``.
 
     Random draws come from ``self.np_random`` (seeded by ``reset(seed=...)``), through a counter-based
-    stream (:func:`~sb3_decairl.envs.onion_model.counter_uniforms`) so that :class:`OnionSortingVecEnv`
+    stream (:func:`~sb3_decairl.envs.onion.model.counter_uniforms`) so that :class:`OnionSortingVecEnv`
     reproduces this env exactly.
 
     :param max_steps: episode length (truncation); ``None``: 100 (reference) or ``20 * n_onions`` (batch)
@@ -228,7 +228,7 @@ class OnionSortingEnv(ParallelEnv):
     # ------------------------------------------------------------------ state views
     @property
     def joint_state_index(self) -> int:
-        """Index of the current joint state (256 for the sink); see :mod:`sb3_decairl.envs.onion_model`."""
+        """Index of the current joint state (256 for the sink); see :mod:`sb3_decairl.envs.onion.model`."""
         if self._combos is None:
             raise ValueError("the env has no state yet; call reset() first")
         return SINK if self._sink else self._combos[0] * N_COMBOS + self._combos[1]

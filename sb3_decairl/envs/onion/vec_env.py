@@ -15,7 +15,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
 from sb3_decairl.common.joint_env import layout_of_parallel_env
-from sb3_decairl.envs.onion_model import (
+from sb3_decairl.envs.onion.model import (
     EEF_LOCATIONS,
     INTERACTION,
     JOINT_MASK,
@@ -38,8 +38,8 @@ from sb3_decairl.envs.onion_model import (
     episode_streams,
     key_from_generator,
 )
-from sb3_decairl.envs.onion_render import render_rgb
-from sb3_decairl.envs.onion_sorting import _AGENT_DRAWS, OnionSortingEnv
+from sb3_decairl.envs.onion.render import render_rgb
+from sb3_decairl.envs.onion.env import _AGENT_DRAWS, OnionSortingEnv
 
 
 class OnionSortingVecEnv(VecEnv):

@@ -14,8 +14,8 @@ from typing import Any
 import numpy as np
 import pybullet as p
 
-from sb3_decairl.envs import feeding_scene as fs
-from sb3_decairl.envs.feeding import MAX_DELTA, FeedingEnv
+from sb3_decairl.envs.feeding import scene as fs
+from sb3_decairl.envs.feeding.env import MAX_DELTA, FeedingEnv
 
 #: fastest spoon motion the expert commands (m per env step) and its slow-down near the mouth
 MAX_SPOON_STEP = 0.04

@@ -12,8 +12,8 @@ lexicographic order). A valid joint state is a pair of combos (256 of them, inde
 c_human``); its interaction flag follows from the rule. Index 256 is the absorbing sink reached by an
 invalid joint action (all-ones observation, value 0). Joint actions are indexed ``6 * a_robot + a_human``.
 
-All rule tables here are shared by :class:`~sb3_decairl.envs.onion_sorting.OnionSortingEnv`,
-:class:`~sb3_decairl.envs.onion_vec_env.OnionSortingVecEnv` and the expert, so the three agree by
+All rule tables here are shared by :class:`~sb3_decairl.envs.onion.env.OnionSortingEnv`,
+:class:`~sb3_decairl.envs.onion.vec_env.OnionSortingVecEnv` and the expert, so the three agree by
 construction. Random draws come from a counter-based generator (:func:`counter_uniforms`) keyed by the
 env's ``np_random``: a copy of the batched VecEnv seeded ``s`` draws exactly what the single env seeded
 ``s`` draws.

@@ -19,10 +19,10 @@ from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import layout_of_parallel_env
 from sb3_decairl.evaluation import adverse_interactions, evaluate_team, lba
 from sb3_decairl.common.perception import PerceivingPolicy
-from sb3_decairl.envs import onion_model
-from sb3_decairl.envs.onion_model import joint_action_masks as onion_action_masks
-from sb3_decairl.envs.onion_vec_env import OnionSortingVecEnv
-from sb3_decairl.envs.onion_sorting import (
+from sb3_decairl.envs.onion import model as onion_model
+from sb3_decairl.envs.onion.model import joint_action_masks as onion_action_masks
+from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
+from sb3_decairl.envs.onion.env import (
     OnionSortingEnv,
     OnionSortingExpert,
     make_joint_onion_sorting_env,

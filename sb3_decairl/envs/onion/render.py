@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from sb3_decairl.envs.onion_model import (
+from sb3_decairl.envs.onion.model import (
     ACTIONS,
     AGENTS,
     E_BIN,
