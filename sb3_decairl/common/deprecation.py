@@ -4,12 +4,32 @@ does), so that user code written against them keeps working.
 Renamed so far: ``layout`` -> ``agent_layout`` (trainers, ``JointDemos``, reward nets and discriminators, the LBA
 callbacks, ``ActorsOnPerceivedStates``, ``EnvStepChecker``; ``ActorsOnPerceivedStates(layout=...)``) and
 SuperSuitPPO's ``n_copies`` -> ``n_envs``.
+
+Moved modules (:func:`moved_module`): the domains' flat modules ``sb3_decairl.envs.onion_*`` and
+``sb3_decairl.envs.feeding_*`` (now ``sb3_decairl.envs.onion.*`` and ``sb3_decairl.envs.feeding.*``, see
+:data:`MOVED_MODULES`) and ``sb3_decairl.common.demos`` (now :mod:`sb3_decairl.demos`).
 """
 
 from __future__ import annotations
 
+import importlib
 import warnings
+from collections.abc import Mapping, MutableMapping
 from typing import Any
+
+#: earlier module path -> the module that holds its names now (each earlier path is a module of its own that
+#: warns when imported, :func:`moved_module`)
+MOVED_MODULES: dict[str, str] = {
+    "sb3_decairl.common.demos": "sb3_decairl.demos",
+    "sb3_decairl.envs.onion_model": "sb3_decairl.envs.onion.model",
+    "sb3_decairl.envs.onion_render": "sb3_decairl.envs.onion.render",
+    "sb3_decairl.envs.onion_sorting": "sb3_decairl.envs.onion.env",
+    "sb3_decairl.envs.onion_tasks": "sb3_decairl.envs.onion.tasks",
+    "sb3_decairl.envs.onion_vec_env": "sb3_decairl.envs.onion.vec_env",
+    "sb3_decairl.envs.feeding_expert": "sb3_decairl.envs.feeding.expert",
+    "sb3_decairl.envs.feeding_scene": "sb3_decairl.envs.feeding.scene",
+    "sb3_decairl.envs.feeding_training": "sb3_decairl.envs.feeding.training",
+}
 
 
 def renamed_attribute(old: str, new: str) -> property:
@@ -46,4 +66,34 @@ def renamed_argument(owner: str, old: str, new: str, old_value: Any, new_value: 
     return old_value
 
 
-__all__ = ["renamed_argument", "renamed_attribute"]
+def moved_module(namespace: MutableMapping[str, Any], extra: Mapping[str, str] | None = None) -> None:
+    """Fill the module left at an earlier path with the names of the module that replaced it, with a
+    ``DeprecationWarning`` naming the new path (call it as the module's only statement: ``moved_module(globals())``).
+
+    Every name of the new module is copied (its private ones too, and its ``__all__``), so that what was importable
+    from the earlier path still is; the warning is raised once, when the earlier path is first imported, and is
+    attributed to the importing code (shown by default in a script). The new module is imported here, at the call,
+    so ``common`` imports nothing above it (docs/design.md, 3).
+
+    :param namespace: the earlier module's ``globals()``; its ``__name__`` must be a key of :data:`MOVED_MODULES`
+    :param extra: further names the earlier module gave, ``name -> "module:attribute"`` of where each lives now
+    """
+    old = namespace["__name__"]
+    new = MOVED_MODULES[old]
+    elsewhere: dict[str, list[str]] = {}
+    for name, where in (extra or {}).items():
+        elsewhere.setdefault(where.split(":")[0], []).append(name)
+    also = "".join(f" ({', '.join(names)}: {module_name})" for module_name, names in elsewhere.items())
+    warnings.warn(f"{old} moved to {new}{also}; import from there ({old} will be removed in a later release)",
+                  DeprecationWarning, stacklevel=3)
+    module = importlib.import_module(new)
+    namespace.update({k: v for k, v in vars(module).items() if not (k.startswith("__") and k.endswith("__"))})
+    names = list(getattr(module, "__all__", [k for k in vars(module) if not k.startswith("_")]))
+    for name, where in (extra or {}).items():
+        module_name, attribute = where.split(":")
+        namespace[name] = getattr(importlib.import_module(module_name), attribute)
+        names.append(name)
+    namespace["__all__"] = names
+
+
+__all__ = ["MOVED_MODULES", "moved_module", "renamed_argument", "renamed_attribute"]

@@ -11,6 +11,10 @@ give the joint (single-agent view) envs; the PettingZoo parallel envs are import
 :class:`~sb3_decairl.envs.onion.vec_env.OnionSortingVecEnv` (same transitions as copies of the id). The onion line's
 classes are importable from here (``from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv``); the
 feeding env's from :mod:`sb3_decairl.envs.feeding` (it imports pybullet when they are first used).
+
+The modules the domains lived in before (``sb3_decairl.envs.onion_sorting``, ``sb3_decairl.envs.feeding_expert``,
+...; :data:`sb3_decairl.common.deprecation.MOVED_MODULES`) still import for a release, with a ``DeprecationWarning``
+naming the new module.
 """
 
 from typing import Any

@@ -1,0 +1,7 @@
+"""Earlier home of :mod:`sb3_decairl.envs.feeding.scene`: importing it still works for a release, with a
+``DeprecationWarning`` naming the new path (:func:`sb3_decairl.common.deprecation.moved_module`).
+"""
+
+from sb3_decairl.common.deprecation import moved_module
+
+moved_module(globals())
