@@ -26,6 +26,56 @@ def test_readme_python_example_runs(tmp_path, monkeypatch, capsys):
     assert (tmp_path / "onion_demos.npz").exists() and (tmp_path / "robot.onnx").stat().st_size > 0
 
 
+#: the imports of the README's Python examples before the package's folders were split (commit a447d7f): user code
+#: copied from it must still run for a release, warning where a path moved. (Its own-task example's
+#: ``from sb3_decairl.common.metrics import evaluate_team, lba`` is left out: that module was removed without a shim
+#: when evaluation/metrics.py was split, commit 9e7dca8; ``sb3_decairl.evaluation`` gives both.)
+PREVIOUS_README_IMPORTS = """
+import torch
+torch.set_num_threads(1)
+
+import sb3_decairl
+from sb3_decairl import DecAIRL, DecPPO
+from sb3_decairl.common.demos import JointDemos
+from sb3_decairl.envs.onion_sorting import OnionSortingExpert, OnionSortingVecEnv
+from sb3_decairl.tasks import onion_static_metrics
+
+from sb3_decairl.common.joint_env import make_joint_vec_env
+
+from sb3_decairl.baselines import MAAIRL, CoGAIL, BC, SuperSuitPPO
+from sb3_decairl.algorithms import load_trainer
+"""
+
+
+def test_the_previous_readme_imports_still_work_with_a_warning_naming_the_new_path(monkeypatch):
+    import sys
+    import warnings
+
+    import sb3_decairl
+    from sb3_decairl.algorithms import load_trainer
+    from sb3_decairl.demos import JointDemos
+    from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
+
+    for moved in ("sb3_decairl.common.demos", "sb3_decairl.envs.onion_sorting"):
+        monkeypatch.delitem(sys.modules, moved, raising=False)  # their warning is raised at the first import
+    namespace: dict = {"__name__": "__main__"}
+    with warnings.catch_warnings(record=True) as caught:
+        # Python's default filters: DeprecationWarnings are shown only where the script's own code raises them
+        warnings.resetwarnings()
+        warnings.simplefilter("ignore", DeprecationWarning)
+        warnings.filterwarnings("default", category=DeprecationWarning, module="__main__")
+        exec(compile(PREVIOUS_README_IMPORTS, "previous README.md", "exec"), namespace)
+    messages = [str(w.message) for w in caught if issubclass(w.category, DeprecationWarning)]
+    assert len(messages) == 2, messages
+    assert messages[0].startswith("sb3_decairl.common.demos moved to sb3_decairl.demos")
+    assert messages[1].startswith("sb3_decairl.envs.onion_sorting moved to sb3_decairl.envs.onion.env")
+    assert "OnionSortingVecEnv: sb3_decairl.envs.onion.vec_env" in messages[1]
+    assert all(w.filename == "previous README.md" for w in caught)  # the user's import lines
+    assert namespace["JointDemos"] is JointDemos and namespace["OnionSortingVecEnv"] is OnionSortingVecEnv
+    assert namespace["OnionSortingExpert"] is OnionSortingExpert and namespace["load_trainer"] is load_trainer
+    assert namespace["sb3_decairl"] is sb3_decairl
+
+
 def test_readme_baselines_example_runs(tmp_path, monkeypatch):
     """The Baselines section's example, on a small budget and small demonstrations."""
     from sb3_decairl.tasks import record_onion_demos
