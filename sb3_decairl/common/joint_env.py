@@ -23,6 +23,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 from sb3_decairl.common.env_checks import FaultyEnvError
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.env_rules import ActionMaskRule, ObsRule, ViewRule, check_env_rules, check_rule, rule_attribute
 
 RewardReduction = str | Callable[[dict[str, float]], float] | None
 _REDUCTIONS: dict[str, Callable[[list[float]], float]] = {
@@ -46,6 +47,10 @@ class JointEnv(gym.Env):
     :param reward_reduction: how to combine the agents' rewards when they differ: ``"mean"``,
         ``"sum"``, ``"first"`` or a callable on the reward dict. ``None`` (default) requires a common
         reward, as a Dec-MDP has, and raises when the agents' rewards differ.
+
+    The parallel env's optional rules (:mod:`sb3_decairl.common.env_rules`: ``action_mask_rule``, ``true_state_rule``,
+    ``perception_rule``, ``agent_view_rules``) are checked against their Protocols here (a rule of the wrong shape is
+    a ``TypeError``) and offered by the joint env under the same names.
     """
 
     def __init__(self, parallel_env: ParallelEnv, reward_reduction: RewardReduction = None) -> None:
@@ -54,6 +59,7 @@ class JointEnv(gym.Env):
             raise TypeError(f"JointEnv needs a PettingZoo ParallelEnv, got {type(parallel_env).__name__}")
         if isinstance(reward_reduction, str) and reward_reduction not in _REDUCTIONS:
             raise ValueError(f"reward_reduction must be one of {sorted(_REDUCTIONS)} or a callable, got {reward_reduction!r}")
+        check_env_rules(parallel_env)
         self.parallel_env = parallel_env
         self.reward_reduction = reward_reduction
         self.agent_layout = layout_of_parallel_env(parallel_env)
@@ -125,27 +131,30 @@ class JointEnv(gym.Env):
         return np.concatenate(masks)
 
     @property
-    def true_state_rule(self) -> Callable[[np.ndarray], np.ndarray] | None:
-        """The env's rule ``global obs [B, obs_dim] -> true global state [B, obs_dim]``, when the parallel env has one:
-        where an agent perceives the others imperfectly (the feeding robot's perception model), the true state the
-        discriminator judges, recovered from the observation."""
+    def true_state_rule(self) -> ObsRule | None:
+        """The parallel env's :class:`~sb3_decairl.common.env_rules.TrueStateRule` (``global obs [B, obs_dim] -> true
+        global state [B, obs_dim]``), or ``None``: where an agent perceives the others imperfectly (the feeding
+        robot's perception model), the true state the discriminator judges, recovered from the observation."""
         return getattr(self.parallel_env, "true_state_rule", None)
 
     @property
     def perception_rule(self) -> Callable[[np.ndarray, np.random.Generator], np.ndarray] | None:
-        """The env's perception model on a batch of true global states (``(obs [B, obs_dim], rng) -> obs``), when the
-        parallel env has one: what the agents would perceive of those states (for the BC warm start's inputs)."""
+        """The parallel env's :class:`~sb3_decairl.common.env_rules.PerceptionRule` on a batch of true global states
+        (``(states [B, obs_dim], rng) -> obs``), or ``None``: what the agents would perceive of those states (for the
+        BC warm start's inputs)."""
         return getattr(self.parallel_env, "perception_rule", None)
 
     @property
-    def agent_view_rules(self) -> dict[str, Callable[[np.ndarray], np.ndarray]]:
-        """The parallel env's ``agent -> (global obs -> the global state as that agent perceives it)``, for actors that
-        read the global state at deployment (empty where every agent sees the others as they are)."""
+    def agent_view_rules(self) -> dict[str, ViewRule]:
+        """The parallel env's :class:`~sb3_decairl.common.env_rules.AgentViewRules`, ``agent -> (global obs -> the
+        global state as that agent perceives it)``, for actors that read the global state at deployment (empty where
+        every agent sees the others as they are)."""
         return dict(getattr(self.parallel_env, "agent_view_rules", None) or {})
 
     @property
-    def action_mask_rule(self) -> Callable[[np.ndarray], np.ndarray] | None:
-        """The env's rule ``global obs [B, obs_dim] -> joint masks [B, sum_i n_i]``, when the parallel env has one.
+    def action_mask_rule(self) -> ObsRule | None:
+        """The parallel env's :class:`~sb3_decairl.common.env_rules.ActionMaskRule` (``global obs [B, obs_dim] ->
+        joint masks [B, sum_i n_i]``), or ``None``.
 
         It lets the discriminator compute the masks of demonstrations recorded without them.
         """
@@ -272,32 +281,45 @@ def as_vec_env(env: Any, n_envs: int = 1, seed: int | None = None, env_kwargs: d
     )
 
 
-def env_rule(env: Any, name: str) -> Callable[..., np.ndarray] | None:
-    """A rule an env offers by attribute (``action_mask_rule``, ``true_state_rule``, ``perception_rule``), if any.
+def env_rule(env: Any, rule: type | str) -> Any:
+    """An optional rule an env offers (:mod:`sb3_decairl.common.env_rules`), checked against its Protocol, or ``None``.
+
+    Looked up on ``env`` itself, else on the first env of a ``VecEnv``, else through a gymnasium env's wrappers.
 
     :param env: a joint gymnasium env (through wrappers) or a ``VecEnv`` of them
-    :param name: the attribute
+    :param rule: the rule's Protocol (:class:`~sb3_decairl.common.env_rules.ActionMaskRule`,
+        :class:`~sb3_decairl.common.env_rules.TrueStateRule`, :class:`~sb3_decairl.common.env_rules.PerceptionRule`,
+        :class:`~sb3_decairl.common.env_rules.AgentViewRules`) or its attribute name
+    :return: the callable (for ``AgentViewRules`` the dict agent -> view rule), ``None`` where the env offers none
+    :raises TypeError: when the env's attribute does not have the Protocol's shape
     """
-    rule = getattr(env, name, None)
-    if rule is None and isinstance(env, VecEnv):
+    name = rule_attribute(rule)
+    owner = type(env).__name__
+    found = getattr(env, name, None)
+    if found is None and isinstance(env, VecEnv):
         try:
-            rule = env.get_attr(name, indices=[0])[0]
+            found = env.get_attr(name, indices=[0])[0]
         except AttributeError:
-            rule = None
-    elif rule is None and isinstance(env, gym.Env):
+            found = None
+        copies = getattr(getattr(env, "unwrapped", env), "envs", None)  # a DummyVecEnv's (behind VecEnv wrappers)
+        inner = f"{type(copies[0].unwrapped).__name__} in " if copies and hasattr(copies[0], "unwrapped") else "the envs of "
+        owner = f"{inner}{owner}"
+    elif found is None and isinstance(env, gym.Env):
         try:
-            rule = env.get_wrapper_attr(name)
+            found = env.get_wrapper_attr(name)
         except AttributeError:
-            rule = None
-    return rule if callable(rule) else None
+            found = None
+        owner = type(env.unwrapped).__name__
+    return check_rule(found, name, owner)
 
 
-def action_mask_rule(env: Any) -> Callable[[np.ndarray], np.ndarray] | None:
-    """An env's rule from global observations to joint action masks (``action_mask_rule`` attribute), if any.
+def action_mask_rule(env: Any) -> ObsRule | None:
+    """An env's :class:`~sb3_decairl.common.env_rules.ActionMaskRule`, global observations to joint action masks, if
+    any.
 
     :param env: a joint gymnasium env (through wrappers) or a ``VecEnv`` of them
     """
-    return env_rule(env, "action_mask_rule")
+    return env_rule(env, ActionMaskRule)
 
 
 def vec_env_mask_getter(env: VecEnv, agent_layout: AgentLayout) -> Callable[[], np.ndarray] | None:

@@ -4,36 +4,31 @@ as that agent perceives it.
 Dec-AIRL's actors read their own local observation, which already holds what the robot perceives of the human. The
 global-state methods (the MMDP ablation, MA-AIRL, Co-GAIL) read the human's slice too, which holds the human's true
 state: deployed beside a person, the robot has only its perception of it. An env with a perception model offers
-``agent_view_rules`` (agent -> global state as that agent perceives it; the feeding env's robot:
-:func:`~sb3_decairl.envs.feeding.feeding_robot_view`), and :class:`ActorsOnPerceivedStates` gives each agent with a
+``agent_view_rules`` (:class:`~sb3_decairl.common.env_rules.AgentViewRules`: agent -> global state as that agent
+perceives it; the feeding env's robot: :func:`~sb3_decairl.envs.feeding.env.feeding_robot_view`), and :class:`ActorsOnPerceivedStates` gives each agent with a
 rule its action on its view.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.deprecation import renamed_argument, renamed_attribute
-from sb3_decairl.common.joint_env import agent_layout_of
-
-ViewRule = Callable[[np.ndarray], np.ndarray]
+from sb3_decairl.common.env_rules import AgentViewRules, ViewRule
+from sb3_decairl.common.joint_env import agent_layout_of, env_rule
 
 
 def agent_view_rules(env: Any) -> dict[str, ViewRule]:
-    """The ``agent_view_rules`` a joint env (through wrappers) or a VecEnv of them offers; empty when it has none."""
-    if isinstance(env, VecEnv):
-        try:
-            rules = env.get_attr("agent_view_rules", indices=[0])[0]
-        except AttributeError:
-            rules = None
-    else:
-        rules = getattr(getattr(env, "unwrapped", env), "agent_view_rules", None)
-    return dict(rules) if rules else {}
+    """The :class:`~sb3_decairl.common.env_rules.AgentViewRules` a joint env (through wrappers) or a VecEnv of them
+    offers, checked; empty when it has none.
+
+    :raises TypeError: when the env's ``agent_view_rules`` is not a mapping agent -> one-argument rule
+    """
+    return env_rule(env, AgentViewRules) or {}
 
 
 class ActorsOnPerceivedStates:

@@ -38,6 +38,7 @@ from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.deprecation import renamed_attribute
 from sb3_decairl.demos.sources import as_joint_demos
 from sb3_decairl.demos import JointDemos
+from sb3_decairl.common.env_rules import PerceptionRule, TrueStateRule
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env, env_rule, vec_env_mask_getter
 from sb3_decairl.common.model_io import loading_from, model_load_path, read_model_file, write_model_file
 from sb3_decairl.common.obs_normalization import ObsNormalization
@@ -209,13 +210,14 @@ class DemoTrainer(WrapsSB3Algorithm):
 
     def _read_env_rules(self) -> None:
         """The env's action-mask rule and, where agents perceive each other imperfectly (the feeding robot's
-        perception model), its ``true_state_rule`` and ``perception_rule``: the discriminator judges the true state
-        behind each rollout observation, as the demonstrations hold it, and the BC warm start fits the actors on
-        perceived demonstration states."""
+        perception model), its ``true_state_rule`` and ``perception_rule`` (:mod:`sb3_decairl.common.env_rules`; a
+        rule of the wrong shape is a ``TypeError`` here): the discriminator judges the true state behind each
+        rollout observation, as the demonstrations hold it, and the BC warm start fits the actors on perceived
+        demonstration states."""
         env = self._raw_env()
         self._env_mask_rule = None if env is None else action_mask_rule(env)
-        self._env_state_rule = None if env is None else env_rule(env, "true_state_rule")
-        self._env_perception_rule = None if env is None else env_rule(env, "perception_rule")
+        self._env_state_rule = None if env is None else env_rule(env, TrueStateRule)
+        self._env_perception_rule = None if env is None else env_rule(env, PerceptionRule)
 
     # ------------------------------------------------------------------ demonstrations
     @property

@@ -20,6 +20,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo.utils.env import ParallelEnv
 
+from sb3_decairl.common.env_rules import AgentViewRules, PerceptionRule, TrueStateRule
 from sb3_decairl.common.joint_env import JointEnv
 from sb3_decairl.envs.feeding import scene as fs
 
@@ -129,7 +130,7 @@ def _obs_space(n_joints: int, n_forces: int) -> spaces.Box:
     return _box(low, [-x for x in low])
 
 
-class FeedingEnv(ParallelEnv):
+class FeedingEnv(ParallelEnv, TrueStateRule, PerceptionRule, AgentViewRules):
     """The two-agent feeding Dec-MDP (agents ``["robot", "human"]``), a PettingZoo ``ParallelEnv``.
 
     Physics: dt 0.02 s, 5 substeps per env step (0.1 s), world gravity 0 with gravity applied to the
@@ -217,8 +218,9 @@ class FeedingEnv(ParallelEnv):
         self.perception_noise = float(perception_noise)
         self._episode_perception_offset = np.zeros(ROBOT_PERCEIVED_HUMAN.stop - ROBOT_PERCEIVED_HUMAN.start)
         perturbed = self._perception_model_on or self.perception_offset != 0.0
-        #: the true state behind a perturbed joint observation (DecAIRL's discriminator judges it); None when the
-        #: robot perceives the human as it is
+        # The rules of sb3_decairl.common.env_rules, offered only where the robot's perception is perturbed (None / {}
+        # without: the robot perceives the human as it is).
+        #: the true state behind a perturbed joint observation (DecAIRL's discriminator judges it)
         self.true_state_rule = feeding_true_state if perturbed else None
         #: the perception model on true joint observations (DecAIRL's BC warm start fits the robot on them)
         self.perception_rule = self.perceive if perturbed else None

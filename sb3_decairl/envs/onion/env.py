@@ -22,6 +22,7 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo.utils.env import ParallelEnv
 
+from sb3_decairl.common.env_rules import ActionMaskRule
 from sb3_decairl.common.joint_env import JointEnv
 from sb3_decairl.common.perception import as_generator, check_probability, mislabel_one_hot
 from sb3_decairl.envs.onion.render import render_rgb
@@ -133,7 +134,7 @@ def _check_env_kwargs(
     return int(max_steps)
 
 
-class OnionSortingEnv(ParallelEnv):
+class OnionSortingEnv(ParallelEnv, ActionMaskRule):
     """Two sorters, ``"robot"`` and ``"human"``, sort onions on a conveyor (PettingZoo parallel API).
 
     Each agent observes its own local state, one-hot coded: onion location (4), end-effector location
@@ -173,7 +174,8 @@ class OnionSortingEnv(ParallelEnv):
     """
 
     metadata = {"name": "onion_sorting_v0", "render_modes": list(RENDER_MODES), "render_fps": 4, "is_parallelizable": True}
-    #: global obs -> joint masks (the discriminator uses it for demonstrations recorded without masks)
+    #: global obs -> joint masks (:class:`~sb3_decairl.common.env_rules.ActionMaskRule`; the discriminator uses it for
+    #: demonstrations recorded without masks)
     action_mask_rule = staticmethod(joint_action_masks)
 
     def __init__(

@@ -14,6 +14,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from sb3_decairl.common.env_rules import ActionMaskRule
 from sb3_decairl.common.joint_env import layout_of_parallel_env
 from sb3_decairl.envs.onion.model import (
     EEF_LOCATIONS,
@@ -42,7 +43,7 @@ from sb3_decairl.envs.onion.render import render_rgb
 from sb3_decairl.envs.onion.env import _AGENT_DRAWS, OnionSortingEnv
 
 
-class OnionSortingVecEnv(VecEnv):
+class OnionSortingVecEnv(VecEnv, ActionMaskRule):
     """``n_envs`` copies of the joint onion-sorting env (reference mode) stepped together as numpy arrays.
 
     Behaves like ``DummyVecEnv([lambda: Monitor(make_joint_onion_sorting_env(**env_kwargs))] * n_envs)``:
@@ -186,7 +187,8 @@ class OnionSortingVecEnv(VecEnv):
         obs[idx] = JOINT_OBS[self._cr[idx] * N_COMBOS + self._ch[idx]]
 
     # ------------------------------------------------------------------ masks, views
-    #: global obs -> joint masks, as :attr:`OnionSortingEnv.action_mask_rule`
+    #: global obs -> joint masks (:class:`~sb3_decairl.common.env_rules.ActionMaskRule`), as
+    #: :attr:`OnionSortingEnv.action_mask_rule`
     action_mask_rule = staticmethod(joint_action_masks)
 
     def joint_state_indices(self) -> np.ndarray:
