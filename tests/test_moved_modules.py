@@ -12,13 +12,18 @@ import warnings
 
 import gymnasium as gym
 import pytest
-from gymnasium.envs.registration import load_env_creator
 
 import sb3_decairl
 from sb3_decairl.common.deprecation import MOVED_MODULES
 from sb3_decairl.envs import FEEDING_ID, ONION_SORTING_ID
 
 OLD_PATHS = sorted(MOVED_MODULES)
+
+
+def load_env_creator(entry_point: str):
+    """What gymnasium makes of an entry-point string ``"module:attribute"``."""
+    module, attribute = entry_point.split(":")
+    return getattr(importlib.import_module(module), attribute)
 
 
 def _fresh_import(name: str, monkeypatch) -> tuple[object, list[warnings.WarningMessage]]:
@@ -124,7 +129,15 @@ def test_the_package_imports_none_of_its_earlier_paths():
     skipped = set(MOVED_MODULES) | {"sb3_decairl.common.imitation_interop"}
     names = sorted(m.name for m in pkgutil.walk_packages([str(package_dir)], "sb3_decairl.") if m.name not in skipped)
     assert "sb3_decairl.envs.onion.tasks" in names and "sb3_decairl.envs.feeding.expert" in names
-    code = "import importlib\nfor name in %r:\n    importlib.import_module(name)\n" % names
+    code = (
+        "import importlib\n"
+        "for name in %r:\n"
+        "    try:\n"
+        "        importlib.import_module(name)\n"
+        "    except ModuleNotFoundError as error:  # an optional dependency (the zoo's) that is not installed\n"
+        "        if (error.name or '').startswith('sb3_decairl'):\n"
+        "            raise\n" % names
+    )
     result = subprocess.run([sys.executable, "-W", "error:sb3_decairl:DeprecationWarning", "-c", code],
                             capture_output=True, text=True)
     assert result.returncode == 0, result.stderr[-2000:]
