@@ -9,7 +9,7 @@ defaults, or ``--set KEY=JSON`` settings over them):
 2. **the policies**: the small tasks' goal of ``defaults_suite.py`` (discrete: LBA >= 0.95 for both agents and 0
    adverse interactions; continuous: >= 0.95 of the way from a random team's return to the expert's); the onion line:
    the team's return over 100 masked episodes, goal >= 0.99 of the expert's 86.44;
-3. **the reward**: ``sb3_decairl.evaluation.reward_quality`` on 1,000 demonstration states (the expert's action ranked
+3. **the reward**: ``sb3_decairl.evaluation.learned_reward`` on 1,000 demonstration states (the expert's action ranked
    first against every other valid joint action, or 10 uniformly random ones; the discriminator's accuracy on expert
    rows and on 2,048 of the learner's own transitions);
 4. **transfer**: a fresh DecPPO (DecAIRL's generator defaults, new weights, seed ``1000 + s``) trained from scratch
@@ -51,7 +51,7 @@ from small_dec_mdps import SUITE  # noqa: E402
 from sb3_decairl import DecAIRL, DecPPO  # noqa: E402
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS, DEFAULT_ROLLOUT_SIZE  # noqa: E402
 from sb3_decairl.evaluation import RandomTeam, evaluate_team, fraction_of_expert  # noqa: E402
-from sb3_decairl.evaluation.reward_quality import reward_quality  # noqa: E402
+from sb3_decairl.evaluation.learned_reward import reward_quality  # noqa: E402
 from sb3_decairl.interop.imitation import reward_fn_of  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"

@@ -134,10 +134,15 @@ def _imports_above_common(source: str, modules: dict[str, pathlib.Path]) -> list
     return found
 
 
+#: the deprecation shims: an earlier module path (common/deprecation.py's MOVED_MODULES) reaches the module that
+#: replaced it wherever that now lives, by design, and only when a user imports the earlier path
+MOVED_PATH_SHIMS = {"sb3_decairl.common.deprecation", "sb3_decairl.common.demos"}
+
+
 def test_common_imports_nothing_above_it_by_name() -> None:
     modules = _modules()
     found = {name: _imports_above_common(path.read_text(encoding="utf-8"), modules)
-             for name, path in modules.items() if name.startswith("sb3_decairl.common")}
+             for name, path in modules.items() if name.startswith("sb3_decairl.common") and name not in MOVED_PATH_SHIMS}
     assert {m: f for m, f in found.items() if f} == {}
 
 

@@ -41,7 +41,7 @@ from sb3_decairl.dec_airl.airl import (
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.json_state import dec_ppo_to_json
-from sb3_decairl.evaluation.reward_quality import expert_ranking
+from sb3_decairl.evaluation.learned_reward import expert_ranking
 from sb3_decairl.trainers.base import (
     DEFAULT_ROLLOUT_SIZE,
     DemoTrainer,
@@ -406,7 +406,7 @@ class DecAIRL(DemoTrainer):
         return rewards.cpu().numpy().astype(np.float32)
 
     def reward_ranking(self, n_states: int = RANKING_STATES, n_random: int = 10) -> dict[str, float]:
-        """How the learned reward ranks the expert's actions now (:func:`~sb3_decairl.evaluation.reward_quality.
+        """How the learned reward ranks the expert's actions now (:func:`~sb3_decairl.evaluation.learned_reward.
         expert_ranking` on ``n_states`` demonstration rows), logged every round as ``reward/expert_ranked_first`` and
         ``reward/expert_above_alternative``. Its draws come from a stream of their own (seeded by the seed and the
         step count), so logging it changes no training draw."""

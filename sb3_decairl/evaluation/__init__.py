@@ -17,6 +17,7 @@ expert, its perception noise) come in as arguments.
 
 from sb3_decairl.evaluation.adverse import adverse_interaction_mask, adverse_interactions, count_adverse
 from sb3_decairl.evaluation.behaviour_accuracy import lba
+from sb3_decairl.evaluation.learned_reward import expert_ranking, reward_quality
 from sb3_decairl.evaluation.precision_recall import COUNT_KEYS, team_precision_recall
 from sb3_decairl.evaluation.predictions import PolicyLike, accepts_action_masks, joint_predict
 from sb3_decairl.evaluation.random_team import RandomTeam, fraction_of_expert
@@ -33,10 +34,12 @@ __all__ = [
     "adverse_interactions",
     "count_adverse",
     "evaluate_team",
+    "expert_ranking",
     "format_table",
     "fraction_of_expert",
     "joint_predict",
     "lba",
+    "reward_quality",
     "team_precision_recall",
     "wilcoxon_rank_sum",
 ]

@@ -1,4 +1,4 @@
-"""Checks of a learned reward (sb3_decairl.evaluation.reward_quality): alternatives, ranking, discriminator accuracy,
+"""Checks of a learned reward (sb3_decairl.evaluation.learned_reward): alternatives, ranking, discriminator accuracy,
 rank correlation, and the ranking DecAIRL logs every round."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from stable_baselines3.common.logger import KVWriter, Logger
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.dec_airl import DecAIRL
 from sb3_decairl.envs import OnionSortingVecEnv
-from sb3_decairl.evaluation.reward_quality import alternative_actions, expert_ranking, reward_quality
+from sb3_decairl.evaluation.learned_reward import alternative_actions, expert_ranking, reward_quality
 
 SMALL = {"n_steps": 32, "batch_size": 128, "n_epochs": 1, "demo_batch_size": 128, "reward_hid_sizes": (16, 16),
          "policy_kwargs": {"net_arch": {"pi": [16], "vf": [16]}}}
