@@ -304,3 +304,38 @@ def test_fraction_of_expert_on_the_three_agent_team():
     assert random["mean_reward"] < mixed["mean_reward"] < expert["mean_reward"]
     assert fraction_of_expert(expert, random, expert) == 1.0 and fraction_of_expert(random, random, expert) == 0.0
     assert 0.0 < fraction_of_expert(mixed, random, expert) < 1.0
+
+
+@pytest.mark.parametrize("discrete", [False, True])
+def test_dec_airl_trains_saves_and_hands_out_local_policies_for_three_agents_of_unequal_sizes(discrete, tmp_path):
+    """More than two agents with unequal observation and action sizes: DecAIRL trains (the BC term on), its file
+    loads, each agent's policy reads only its own slice, and the learned reward scores joint actions."""
+    from sb3_decairl import DecAIRL
+    from sb3_decairl.demos import JointDemos
+
+    def expert(obs):
+        n = len(obs)
+        if not discrete:
+            return np.repeat(TARGET[None], n, axis=0)
+        t = np.rint(obs[:, 0] * 10).astype(int)
+        b = np.where(t % 2 == 0, 3, 1)
+        return np.stack([np.full(n, 1), b, np.full(n, 2)], axis=1)
+
+    demos = JointDemos.record(UnequalTeamEnv(discrete=discrete), expert, n_episodes=16, seed=0)
+    small = {"n_steps": 16, "batch_size": 32, "n_epochs": 1, "demo_batch_size": 32, "reward_hid_sizes": (8,),
+             "policy_kwargs": {"net_arch": {"pi": [8], "vf": [8]}}}
+    trainer = DecAIRL(make_joint_vec_env(UnequalTeamEnv, n_envs=2, seed=0, env_kwargs={"discrete": discrete}),
+                      demos, seed=0, **small)
+    trainer.learn(64)
+    trainer.save(tmp_path / "team.zip")
+    loaded = DecAIRL.load(tmp_path / "team.zip")
+    np.testing.assert_allclose(loaded.reward(demos.obs[:5], demos.acts[:5]), trainer.reward(demos.obs[:5], demos.acts[:5]),
+                               atol=1e-6)
+    start = 0
+    for agent in AGENTS:
+        policy = loaded.agent_policy(agent)
+        local = demos.obs[:5, start:start + OBS_DIMS[agent]]
+        action, _ = policy.predict(local, deterministic=True)
+        assert np.asarray(action).shape[0] == 5
+        start += OBS_DIMS[agent]
+    assert start == demos.obs.shape[1]
