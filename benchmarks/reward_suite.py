@@ -203,9 +203,9 @@ def plot(summary: dict[str, Any], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     variants = list(summary)
-    keys = (("policy_metric", "policy (LBA / fraction / share of expert return)", 0.95),
-            ("expert_ranked_first", "learned reward ranks the expert first (share of states)", RANK_GOAL),
-            ("transfer_fraction", "fresh learner on the learned reward: fraction random -> expert", TRANSFER_GOAL))
+    keys = (("policy_metric", "policy\n(LBA, fraction or\nshare of expert return)", 0.95),
+            ("expert_ranked_first", "expert ranked first\n(share of states)", RANK_GOAL),
+            ("transfer_fraction", "fresh learner on g alone\n(fraction random -> expert)", TRANSFER_GOAL))
     fig, axes = plt.subplots(len(keys), 1, figsize=(12, 9.5), sharex=True)
     names = [n for n in TASKS if any(n in summary[v]["tasks"] for v in variants)]
     width = 0.8 / max(len(variants), 1)
@@ -227,7 +227,7 @@ def plot(summary: dict[str, Any], path: Path) -> None:
                     ax.plot([i - 0.4, i + 0.4], [ctrl["median"]] * 2, color="tab:green", lw=2,
                             label="control: the same learner on the env's reward" if i == 0 else None)
         ax.axhline(goal, color="black", ls="--", lw=1)
-        ax.set_ylabel(label, fontsize=8)
+        ax.set_ylabel(label, fontsize=9)
         ax.set_ylim(-0.2, 1.08)
         ax.legend(fontsize=7, loc="lower left")
     axes[-1].set_xticks(np.arange(len(names)), names, fontsize=8)
