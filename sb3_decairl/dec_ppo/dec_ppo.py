@@ -191,8 +191,8 @@ class DecPPO(PPO):
             env = as_vec_env(env)
         check_ppo_arguments(env, args, kwargs)
         self.reward_fn = reward_fn
-        #: optional extra loss, called once per minibatch and added to it (the trainers' behaviour-cloning term,
-        #: :meth:`sb3_decairl.trainers.base.DemoTrainer.bc_term`); not saved, as ``reward_fn``
+        #: optional extra loss, called once per minibatch and added to it (the trainers' behaviour-cloning term, a
+        #: :class:`sb3_decairl.trainers.bc_loss.BCLoss`); not saved, as ``reward_fn``
         self.aux_loss_fn: Callable[[], th.Tensor] | None = None
         self.last_rollout_true_rewards: np.ndarray | None = None
         super().__init__(policy, env, *args, **kwargs)

@@ -46,6 +46,7 @@ from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.common.file_reading import open_regular_file
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json
 from sb3_decairl.common.bc_row_weights import BC_STATE_WEIGHTS, BCRowWeights
+from sb3_decairl.trainers.bc_loss import BCLoss
 from sb3_decairl.trainers.callbacks import for_trainer
 from sb3_decairl.trainers.sb3_face import WrapsSB3Algorithm
 
@@ -326,8 +327,8 @@ class DemoTrainer(WrapsSB3Algorithm):
         self._before_rounds()
         if self.bc_epochs > 0 and not self.bc_done:
             self.pretrain_bc()
-        if hasattr(self.gen_algo, "aux_loss_fn"):  # DecPPO's minibatch-loss hook
-            self.gen_algo.aux_loss_fn = self.bc_term if self.bc_coef > 0 else None
+        if hasattr(self.gen_algo, "aux_loss_fn"):  # DecPPO's minibatch-loss hook: the behaviour-cloning term, if any
+            self.gen_algo.aux_loss_fn = self.bc_loss()
         self.gen_algo.learn(
             self._generator_steps(total_timesteps),
             callback=self._round_callbacks(for_trainer(self, callback)),
@@ -385,16 +386,29 @@ class DemoTrainer(WrapsSB3Algorithm):
     def _demo_actions_tensor(self, acts: np.ndarray) -> th.Tensor:
         return th.as_tensor(np.asarray(acts), dtype=th.long if self.agent_layout.is_discrete else th.float32, device=self.device)
 
+    def bc_loss(self) -> BCLoss | None:
+        """The behaviour-cloning term :meth:`learn` hands to the generator (``None`` without it, ``bc_coef=0``).
+
+        A :class:`~sb3_decairl.trainers.bc_loss.BCLoss` of weight ``bc_coef`` whose draws are :meth:`_bc_batch`'s:
+        DecPPO adds a fresh draw of it to every minibatch loss (its ``aux_loss_fn``), so that the actors keep the
+        demonstrated actions while the learned reward shapes the rest (BC-regularized adversarial imitation, as in
+        DAPG and GAIL+BC).
+        """
+        return BCLoss(self.bc_coef, self.gen_algo, self._bc_batch) if self.bc_coef > 0 else None
+
     def bc_term(self) -> th.Tensor:
-        """``bc_coef`` times the behaviour-cloning loss of ``bc_batch_size`` demonstration rows drawn at random.
+        """``bc_coef`` times the behaviour-cloning loss of ``bc_batch_size`` demonstration rows drawn at random: one
+        call of the term :meth:`bc_loss` hands to the generator.
 
         The loss is :meth:`pretrain_bc`'s (``-sum_i log pi_i(a_i | s_i)`` per row, under the rows' action masks, on
-        the states as the actors perceive them). With ``bc_coef > 0``, :meth:`learn` makes it the generator's
-        ``aux_loss_fn``, so DecPPO adds a fresh draw to every minibatch loss: the actors keep the demonstrated
-        actions while the learned reward shapes the rest (BC-regularized adversarial imitation, as in DAPG and
-        GAIL+BC). Rows are drawn from the trainer's demo-sampling stream (saved with the trainer, so a resumed run
-        draws as an uninterrupted one); each actor still reads only its agent's slice.
+        the states as the actors perceive them). Rows are drawn from the trainer's demo-sampling stream (saved with
+        the trainer, so a resumed run draws as an uninterrupted one); each actor still reads only its agent's slice.
         """
+        return BCLoss(self.bc_coef, self.gen_algo, self._bc_batch)()
+
+    def _bc_batch(self) -> tuple[th.Tensor, th.Tensor, np.ndarray | None]:
+        """``bc_batch_size`` demonstration rows for the behaviour-cloning term (drawn as ``bc_state_weights`` says,
+        from the demo-sampling stream): the states as the actors perceive them, the demonstrated actions, the masks."""
         rows = self._expert_rows
         weights = self._bc_row_weights()
         if weights is None:
@@ -403,10 +417,7 @@ class DemoTrainer(WrapsSB3Algorithm):
             idx = rows[weights.draw(self._rng, self.bc_batch_size)]
         obs = self._actor_inputs(self._bc_demo_obs()[idx], self._rng)
         masks = None if self._expert_masks is None else self._expert_masks[idx]
-        _, log_probs, _ = self.gen_algo.policy.evaluate_actions_per_agent(
-            obs, self._demo_actions_tensor(self.demos.acts[idx]), masks
-        )
-        return -self.bc_coef * log_probs.sum(dim=1).mean()
+        return obs, self._demo_actions_tensor(self.demos.acts[idx]), masks
 
     def bc_row_probabilities(self) -> np.ndarray | None:
         """The probability of each usable demonstration row in a draw of :meth:`bc_term` (``None``: uniform).

@@ -18,6 +18,7 @@ from sb3_decairl.demos import JointDemos
 from sb3_decairl.evaluation import lba
 from sb3_decairl.dec_airl import DecAIRL
 from sb3_decairl.dec_ppo import DecPPO
+from sb3_decairl.trainers.bc_loss import BCLoss
 from sb3_decairl.envs.onion.model import JOINT_OBS, N_ACTIONS
 from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
 from sb3_decairl.tasks import onion_action_masks, record_onion_demos
@@ -641,7 +642,7 @@ def _demo_log_likelihood(trainer, demos) -> float:
     return float(log_probs.sum(dim=1).mean())
 
 
-def test_bc_term_enters_every_minibatch_loss_and_pulls_the_actors_to_the_demonstrations(demos):
+def test_bc_term_enters_every_minibatch_loss_and_pulls_the_actors_to_the_demonstrations(demos, monkeypatch):
     """``bc_coef`` adds the BC loss of a demonstration batch to the generator's loss: logged as ``train/aux_loss``,
     and after the same rounds the actors give the demonstrated actions a higher likelihood than without it."""
     from stable_baselines3.common.logger import configure
@@ -649,9 +650,12 @@ def test_bc_term_enters_every_minibatch_loss_and_pulls_the_actors_to_the_demonst
     with_term = small_trainer(demos, bc_coef=1.0)
     with_term.gen_algo.set_logger(configure(None, []))
     seen = []
-    original = with_term.bc_term
-    with_term.bc_term = lambda: seen.append(1) or original()  # type: ignore[method-assign]
+    term = with_term.bc_loss()  # the loss-term object learn hands to the generator
+    assert isinstance(term, BCLoss) and term.coef == 1.0 and term.generator is with_term.gen_algo
+    original = BCLoss.__call__
+    monkeypatch.setattr(BCLoss, "__call__", lambda self: seen.append(self.coef) or original(self))
     with_term.learn(512)
+    assert isinstance(with_term.gen_algo.aux_loss_fn, BCLoss)
     without = small_trainer(demos, bc_coef=0.0)  # the paper's method
     without.learn(512)
     gen = with_term.gen_algo
