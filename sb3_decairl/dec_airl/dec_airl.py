@@ -1,10 +1,12 @@
 """Dec-AIRL (the paper's Algorithm 1) as an ``imitation``-style adversarial trainer around DecPPO.
 
-One round: DecPPO collects a rollout with the current decentralized policies -> the discriminator
-``D = sigmoid(f - log pi)`` is trained on that rollout (label 0) and on expert demonstrations
-(label 1) -> the rollout is relabelled with the generator reward -> DecPPO updates its actors and
-centralized critic. The round runs inside DecPPO's own ``learn`` through its batched reward hook,
-so callbacks, progress bars, logging and ``VecNormalize`` behave exactly as in SB3.
+One round (:meth:`~sb3_decairl.trainers.adversarial.AdversarialTrainer._round`): DecPPO collects a rollout with the
+current decentralized policies -> the discriminator ``D = sigmoid(f - log pi)``
+(:class:`~sb3_decairl.dec_airl.discriminator.AIRLDiscriminator`) is trained on that rollout (label 0) and on expert
+demonstrations (label 1) -> the rollout is relabelled with the generator reward -> DecPPO updates its actors and
+centralized critic, with the behaviour-cloning term (:class:`~sb3_decairl.trainers.bc_loss.BCLoss`) where set. The
+round runs inside DecPPO's own ``learn`` through its batched reward hook (:meth:`DecAIRL._relabel`), so callbacks,
+progress bars, logging and ``VecNormalize`` behave exactly as in SB3.
 """
 
 from __future__ import annotations
@@ -31,20 +33,15 @@ from sb3_decairl.common.joint_env import as_vec_env
 from sb3_decairl.common.model_io import model_load_path, read_json_member, read_tensor_member
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.common.file_reading import check_regular_file
-from sb3_decairl.dec_airl.airl import (
-    GEN_REWARDS,
-    airl_discriminator_step,
-    airl_generator_reward,
-    learned_reward,
-    reward_net_inputs,
-)
+from sb3_decairl.dec_airl.airl import GEN_REWARDS, learned_reward, reward_net_inputs
+from sb3_decairl.dec_airl.discriminator import AIRLDiscriminator
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.json_state import dec_ppo_to_json
 from sb3_decairl.evaluation.learned_reward import expert_ranking
+from sb3_decairl.trainers.adversarial import AdversarialTrainer, Batch, Discriminator
 from sb3_decairl.trainers.base import (
     DEFAULT_ROLLOUT_SIZE,
-    DemoTrainer,
     check_members_hold,
     dec_ppo_generator,
     generator_from_file,
@@ -132,7 +129,7 @@ DEFAULT_GEN_KWARGS: dict[str, Any] = {
 }
 
 
-class DecAIRL(DemoTrainer):
+class DecAIRL(AdversarialTrainer):
     """Decentralized adversarial inverse RL: a common reward and one local policy per agent from team demos.
 
     :param env: the joint env (an SB3 ``VecEnv``, a gymnasium env, a registered id such as
@@ -296,11 +293,9 @@ class DecAIRL(DemoTrainer):
         self.demo_batch_size = int(demo_batch_size)
         self.n_disc_updates_per_round = int(n_disc_updates_per_round)
         self.disc_lr = float(disc_lr)
-        self.gen_reward = gen_reward
         self.seed = seed
         self.verbose = verbose
         self._rng = np.random.default_rng(seed)
-        self._disc_stats: dict[str, float] = {}
 
         gen_algo = dec_ppo_generator(
             self.generator_class, gen_algo, policy, env, n_envs=n_envs, env_kwargs=env_kwargs, seed=seed,
@@ -321,9 +316,23 @@ class DecAIRL(DemoTrainer):
         self._check_reward_net(reward_net)
         if reward_net.agent_layout != agent_layout:
             raise ValueError(f"reward_net layout {reward_net.agent_layout} differs from the env layout {agent_layout}")
-        self.reward_net = reward_net.to(gen_algo.device if device == "auto" else device)
-        self.disc_optimizer = th.optim.Adam(self.reward_net.parameters(), lr=self.disc_lr)
+        reward_net = reward_net.to(gen_algo.device if device == "auto" else device)
+        self.discriminator = self._build_discriminator(reward_net, th.optim.Adam(reward_net.parameters(), lr=self.disc_lr),
+                                                       gen_reward)
         self._attach(gen_algo, agent_layout, demos, device, action_mask_fn)
+
+    def _build_discriminator(self, reward_net: nn.Module, optimizer: th.optim.Optimizer, gen_reward: str) -> Discriminator:
+        """The round's discriminator part: AIRL's ``D = sigmoid(f - log pi)`` with the joint ``log pi``."""
+        return AIRLDiscriminator(reward_net, optimizer, gen_reward)
+
+    @property
+    def gen_reward(self) -> str:
+        """The generator's reward (see the ``gen_reward`` argument); the discriminator's."""
+        return self.discriminator.gen_reward
+
+    @gen_reward.setter
+    def gen_reward(self, kind: str) -> None:
+        self.discriminator.gen_reward = kind
 
     @classmethod
     def _build_reward_net(cls, agent_layout: AgentLayout, **config: Any) -> nn.Module:
@@ -374,36 +383,58 @@ class DecAIRL(DemoTrainer):
         action_masks: np.ndarray | None = None,
         agent_log_probs: np.ndarray | None = None,
     ) -> np.ndarray:
-        """DecPPO's reward hook: discriminator updates on this rollout, then the generator reward for it.
-
-        ``log pi`` of the rollout's samples is the behaviour policy's, as the rollout computed it (under the
-        masks it acted with); the shaping term uses ``terminated`` (time-limit ends keep ``gamma h(s')``).
-        """
-        if terminated is None:
-            terminated = dones
-        # the reward net judges the true states; log pi is the policy's on what it perceived
-        states = self._true_states(obs)
-        self.note_reached_states(states)
-        gen = reward_net_inputs(self.agent_layout, self.device, states, acts, self._true_states(next_obs), terminated)
-        if self.action_mask_fn is not None or agent_log_probs is None:
-            seen = gen[0] if self._env_state_rule is None else th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
-            gen_log_pi = self._log_policy(seen, gen[1], self._generator_masks(obs, action_masks))
-        else:
-            gen_log_pi = self._combine_log_probs(th.as_tensor(np.asarray(agent_log_probs), dtype=th.float32, device=self.device))
-        self._disc_steps(gen, gen_log_pi)
-        with th.no_grad():
-            self.reward_net.eval()
-            f, g = self.reward_net.forward_parts(*gen)
-            self.reward_net.train()
-        rewards = self._standardized(self.generator_reward(f, gen_log_pi))
+        """DecPPO's reward hook: the rollout as the discriminator reads it (:meth:`_rollout`), the round on it
+        (:meth:`~sb3_decairl.trainers.adversarial.AdversarialTrainer._round`: discriminator updates, then the
+        generator's rewards), standardized with ``normalize_gen_reward``; the round's measures logged."""
+        rollout = self._rollout(obs, acts, next_obs, dones, terminated, action_masks, agent_log_probs)
+        rewards = self._standardized(self._round(rollout))
         logger = self.gen_algo.logger
-        for key, value in self._disc_stats.items():
+        for key, value in self.discriminator.stats.items():
             logger.record(f"disc/{key}", value)
-        logger.record("disc/learned_reward_mean", float(g.mean()))
+        logger.record("disc/learned_reward_mean", self.discriminator.relabel_stats["learned_reward_mean"])
         logger.record("disc/gen_reward_mean", float(rewards.mean()))
         for key, value in self.reward_ranking().items():
             logger.record(f"reward/{key}", value)
         return rewards.cpu().numpy().astype(np.float32)
+
+    def _rollout(
+        self,
+        obs: np.ndarray,
+        acts: np.ndarray,
+        next_obs: np.ndarray,
+        dones: np.ndarray,
+        terminated: np.ndarray | None,
+        action_masks: np.ndarray | None,
+        agent_log_probs: np.ndarray | None,
+    ) -> Batch:
+        """The rollout's rows as the discriminator reads them, and its true states noted as reached
+        (:meth:`note_reached_states`).
+
+        The reward net judges the true states behind the observations (the env's ``true_state_rule``); ``log pi`` is
+        the behaviour policy's, as the rollout computed it on what it perceived, under the masks it acted with (with
+        ``action_mask_fn``, or without the rollout's log-probs, the current policy's under the generator masks); the
+        shaping term uses ``terminated`` (time-limit ends keep ``gamma h(s')``).
+        """
+        if terminated is None:
+            terminated = dones
+        states = self._true_states(obs)
+        self.note_reached_states(states)
+        inputs = reward_net_inputs(self.agent_layout, self.device, states, acts, self._true_states(next_obs), terminated)
+        if self.action_mask_fn is not None or agent_log_probs is None:
+            seen = inputs[0] if self._env_state_rule is None else th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
+            log_pi = self._log_policy(seen, inputs[1], self._generator_masks(obs, action_masks))
+        else:
+            log_pi = self._combine_log_probs(th.as_tensor(np.asarray(agent_log_probs), dtype=th.float32, device=self.device))
+        return Batch(inputs, log_pi)
+
+    def _expert_batch(self, idx: np.ndarray) -> Batch:
+        """Demonstration rows ``idx`` as the discriminator reads them, with the current policy's ``log pi`` under the
+        masks they were recorded under."""
+        demos = self.demos
+        inputs = reward_net_inputs(self.agent_layout, self.device, demos.obs[idx], demos.acts[idx], demos.next_obs[idx],
+                                   demos.terminals[idx])
+        masks = None if self._expert_masks is None else self._expert_masks[idx]
+        return Batch(inputs, self._log_policy(inputs[0], inputs[1], masks))
 
     def reward_ranking(self, n_states: int = RANKING_STATES, n_random: int = 10) -> dict[str, float]:
         """How the learned reward ranks the expert's actions now (:func:`~sb3_decairl.evaluation.learned_reward.
@@ -424,8 +455,9 @@ class DecAIRL(DemoTrainer):
         return np.asarray(self.reward(obs, acts), dtype=np.float64).reshape(len(obs), -1).sum(axis=1)
 
     def generator_reward(self, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
-        """The generator's reward from the shaped reward ``f`` and the joint log-prob, per ``gen_reward``."""
-        return airl_generator_reward(self.gen_reward, f, log_pi)
+        """The generator's reward from the shaped reward ``f`` and the joint log-prob, per ``gen_reward`` (the
+        discriminator's)."""
+        return self.discriminator.generator_reward(f, log_pi)
 
     def discriminator_logits(
         self,
@@ -439,42 +471,17 @@ class DecAIRL(DemoTrainer):
         ``log pi`` under ``action_masks`` (joint, ``[B, sum_i n_i]``; ``None``: unmasked)."""
         return self.reward_net(obs, acts, next_obs, terminated) - self._log_policy(obs, acts, action_masks)
 
-    def _disc_steps(self, gen: tuple[th.Tensor, ...], gen_log_pi: th.Tensor) -> None:
-        """``n_disc_updates_per_round`` discriminator steps, each on ``demo_batch_size`` expert rows and as many
-        rollout rows. The policy does not change during them, so the expert rows' ``log pi`` of all steps is
-        computed in one pass."""
-        k = self.n_disc_updates_per_round
-        if k == 0:
-            return
-        n_gen = gen[0].shape[0]
-        n = min(self.demo_batch_size, n_gen)
-        rows = self._expert_rows
-        draws = []
-        for _ in range(k):
-            gen_idx = th.as_tensor(self._rng.integers(0, n_gen, size=n), device=self.device)
-            draws.append((gen_idx, rows[self._rng.choice(len(rows), size=n, replace=n > len(rows))]))
-        demos = self.demos
-        all_idx = np.concatenate([idx for _, idx in draws])
-        expert = reward_net_inputs(self.agent_layout, self.device, demos.obs[all_idx], demos.acts[all_idx], demos.next_obs[all_idx], demos.terminals[all_idx])
-        masks = None if self._expert_masks is None else self._expert_masks[all_idx]
-        expert_log_pi = self._log_policy(expert[0], expert[1], masks)
-        for step, (gen_idx, _) in enumerate(draws):
-            part = slice(step * n, (step + 1) * n)
-            self._disc_step([x[part] for x in expert], expert_log_pi[part], [x[gen_idx] for x in gen], gen_log_pi[gen_idx])
-
-    def _disc_step(
-        self, expert: list[th.Tensor], expert_log_pi: th.Tensor, gen: list[th.Tensor], gen_log_pi: th.Tensor
-    ) -> None:
-        """One discriminator step (:func:`airl_discriminator_step`)."""
-        self._disc_stats = airl_discriminator_step(self.reward_net, self.disc_optimizer, expert, expert_log_pi, gen, gen_log_pi)
-
     def _combine_log_probs(self, agent_log_probs: th.Tensor) -> th.Tensor:
-        """The ``log pi`` of the discriminator from per-agent log-probs ``[B, n_agents]``: the joint one (their sum)."""
-        return agent_log_probs.sum(dim=1)
+        """The ``log pi`` of the discriminator from per-agent log-probs ``[B, n_agents]`` (the discriminator's: the joint
+        one, their sum, for AIRL's)."""
+        return self.discriminator.log_pi(agent_log_probs)
 
     def _log_policy(self, obs: th.Tensor, acts: th.Tensor, masks: np.ndarray | None) -> th.Tensor:
         """``log pi`` of the discriminator (:meth:`_combine_log_probs`) under the current policies and ``masks``,
-        on the observations the policy sees (normalized if so)."""
+        on the observations the policy sees (normalized if so); zeros, the policy not evaluated, for a discriminator
+        whose logit has no ``log pi`` term (GAIL's)."""
+        if not self.discriminator.reads_log_pi:
+            return th.zeros(obs.shape[0], device=obs.device)
         policy_obs = obs
         vec_normalize = self.gen_algo.get_vec_normalize_env()
         if vec_normalize is not None and vec_normalize.norm_obs:
@@ -530,7 +537,7 @@ class DecAIRL(DemoTrainer):
         }
 
     def _file_contents(self) -> tuple[dict[str, Any], dict[str, Any]]:
-        """The file :meth:`save` writes (:meth:`DemoTrainer.save`): ``dec_airl.json`` (the trainer's settings, the reward
+        """The file :meth:`save` writes (:meth:`~sb3_decairl.trainers.base.DemoTrainer.save`): ``dec_airl.json`` (the trainer's settings, the reward
         net's config, the agent layout, the generator's constructor hyperparameters, spaces and training counters, the
         observation statistics under ``VecNormalize(norm_obs=True)``, and the random states: demo sampling, numpy's and
         Python's global generators), ``generator.pth`` (the generator's policy and optimizer state dicts and torch's CPU
@@ -585,7 +592,7 @@ class DecAIRL(DemoTrainer):
         action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
         **kwargs: Any,
     ) -> DecAIRL:
-        """Load a trainer written by :meth:`save`, without unpickling anything (:meth:`DemoTrainer.load`).
+        """Load a trainer written by :meth:`save`, without unpickling anything (:meth:`~sb3_decairl.trainers.base.DemoTrainer.load`).
 
         The generator is rebuilt from its hyperparameters on ``env``. Files of the earlier format (format 1, whose
         generator is SB3's pickled data) are refused with a message pointing to :meth:`load_legacy_format`.

@@ -1,11 +1,9 @@
-"""Co-GAIL's networks and losses: the recognition net q(z | s, a_human), the code consistency loss, the GAIL
-discriminator with its gradient penalty, and the running normalizer of the generator's returns."""
+"""Co-GAIL's networks and losses: the recognition net q(z | s, a_human), the code consistency loss and the running
+normalizer of the generator's returns. The GAIL discriminator and its gradient penalty, which decentralized GAIL shares,
+are :mod:`sb3_decairl.baselines.gail`'s (imported here too, where they were before)."""
 
 
 from __future__ import annotations
-
-from collections.abc import Callable, Sequence
-from typing import Any
 
 import numpy as np
 import torch as th
@@ -14,10 +12,10 @@ from gymnasium import spaces
 from stable_baselines3.common.running_mean_std import RunningMeanStd
 from torch import nn
 
+from sb3_decairl.baselines.gail import GAILDiscriminator, gradient_penalty
 from sb3_decairl.baselines.latent import DEFAULT_CODE_SIZE
-from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.deprecation import renamed_attribute
-from sb3_decairl.dec_airl.reward_nets import StateActionRewardNet, activation_name
+
+__all__ = ["GAILDiscriminator", "RecognitionNet", "ReturnNormalizer", "code_consistency_loss", "gradient_penalty"]
 
 
 class RecognitionNet(nn.Module):
@@ -62,81 +60,6 @@ def code_consistency_loss(predicted: th.Tensor, codes: th.Tensor, coef: float = 
     :param coef: weight (0.1 in the official code)
     """
     return coef * th.linalg.vector_norm(predicted - codes, dim=-1).mean()
-
-
-def gradient_penalty(
-    logit_fn: Callable[[th.Tensor], th.Tensor],
-    expert_inputs: th.Tensor,
-    gen_inputs: th.Tensor,
-    alpha: th.Tensor,
-    lam: float = 10.0,
-) -> th.Tensor:
-    """WGAN-style penalty ``lam * mean((||grad_x D(x_mix)||_2 - 1)^2)`` at ``x_mix = alpha x_E + (1 - alpha) x_G``.
-
-    As the official ``compute_grad_pen``, on the discriminator's input vectors (state and action concatenated;
-    discrete actions one-hot, so their interpolates lie between one-hot vectors).
-
-    :param logit_fn: the discriminator on input vectors ``[B, d] -> [B]``
-    :param expert_inputs: expert input vectors ``[B, d]``
-    :param gen_inputs: generator input vectors ``[B, d]``
-    :param alpha: mixing weights ``[B]`` or ``[B, 1]`` in ``[0, 1]``
-    :param lam: the penalty weight lambda
-    """
-    alpha = alpha.reshape(-1, 1).to(expert_inputs)
-    mix = (alpha * expert_inputs.detach() + (1.0 - alpha) * gen_inputs.detach()).requires_grad_(True)
-    out = logit_fn(mix)
-    (grad,) = th.autograd.grad(out.sum(), mix, create_graph=True)
-    return lam * (th.linalg.vector_norm(grad, dim=1) - 1.0).pow(2).mean()
-
-
-class GAILDiscriminator(nn.Module):
-    """``D(s, a) = sigmoid(logit(s, a))`` on the raw global state and the joint action.
-
-    The logit net is a :class:`~sb3_decairl.dec_airl.reward_nets.StateActionRewardNet` (discrete actions one-hot per
-    agent, its own running input normalization of ``s``).
-
-    :param agent_layout: the raw agent layout (no ``z``)
-    :param hid_sizes: hidden sizes (the official 2x64)
-    :param activation: activation (the official Tanh)
-    :param normalize_input: normalize ``s`` with running statistics
-    """
-
-    def __init__(
-        self,
-        agent_layout: AgentLayout,
-        hid_sizes: Sequence[int] = (64, 64),
-        activation: str | type[nn.Module] = "tanh",
-        normalize_input: bool = True,
-    ) -> None:
-        super().__init__()
-        self.net = StateActionRewardNet(agent_layout, hid_sizes=hid_sizes, activation=activation, normalize_input=normalize_input)
-
-    @property
-    def agent_layout(self) -> AgentLayout:
-        """The raw agent layout."""
-        return self.net.agent_layout
-
-    layout = renamed_attribute("layout", "agent_layout")
-
-    def forward(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
-        """The logit ``log D - log(1 - D)`` ``[B]`` (in training mode the input statistics are updated)."""
-        return self.net(obs, acts)
-
-    def input_vectors(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
-        """The logit MLP's inputs: normalized state and joint action (one-hot per discrete agent)."""
-        return th.cat([self.net.obs_norm(obs.float()), self.agent_layout.one_hot_actions(acts)], dim=-1)
-
-    def logits_from_inputs(self, inputs: th.Tensor) -> th.Tensor:
-        """The logit of input vectors (see :meth:`input_vectors`)."""
-        return self.net.mlp(inputs).squeeze(-1)
-
-    def config(self) -> dict[str, Any]:
-        """Constructor arguments (JSON-compatible)."""
-        return {
-            "hid_sizes": list(self.net.hid_sizes),
-            "activation": activation_name(self.net.activation),
-            "normalize_input": self.net.normalize_input,
-        }
 
 
 class ReturnNormalizer:

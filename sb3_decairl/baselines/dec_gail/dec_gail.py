@@ -7,8 +7,12 @@ The one difference from :class:`~sb3_decairl.DecAIRL` is the discriminator (docs
   shaping potential and no ``log pi`` term in the logit;
 - its loss is the binary cross-entropy (expert rows 1, rollout rows 0) plus a gradient penalty
   ``grad_penalty * mean((||grad_x d(x_mix)||_2 - 1)^2)`` at interpolates of expert and rollout inputs
-  (:func:`gail_discriminator_step`; Co-GAIL's :func:`~sb3_decairl.baselines.co_gail.gradient_penalty`);
+  (:func:`~sb3_decairl.baselines.gail.gail_discriminator_step`, with the :func:`~sb3_decairl.baselines.gail.gradient_penalty`
+  Co-GAIL uses too);
 - the generator's reward is GAIL's ``-log(1 - D(s, a)) = softplus(d(s, a))``.
+
+In DecAIRL's round (:meth:`~sb3_decairl.trainers.adversarial.AdversarialTrainer._round`) the discriminator part is
+GAIL's, :class:`~sb3_decairl.baselines.gail.PenalizedGAILDiscriminator`, in place of AIRL's.
 
 The actors (each on its agent's local observation), the centralized critic, the behaviour-cloning options, the round
 (discriminator steps on each rollout, then the relabelled rewards) and the file (DecAIRL's member ``dec_airl.json``,
@@ -22,9 +26,13 @@ from typing import Any
 
 import numpy as np
 import torch as th
-import torch.nn.functional as F
+from torch import nn
 
-from sb3_decairl.baselines.co_gail.nets import GAILDiscriminator, gradient_penalty
+from sb3_decairl.baselines.gail import (  # noqa: F401  (gail_discriminator_step: exported here, where it was)
+    GAILDiscriminator,
+    PenalizedGAILDiscriminator,
+    gail_discriminator_step,
+)
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.validation import check_float
 from sb3_decairl.dec_airl.dec_airl import DecAIRL
@@ -69,49 +77,6 @@ class DecGAILDiscriminator(GAILDiscriminator):
         """``(d, d)``: the logit in the places of AIRL's shaped ``f`` and learned ``g``."""
         logits = self.net(obs, acts)
         return logits, logits
-
-
-def gail_discriminator_step(
-    disc: GAILDiscriminator,
-    optimizer: th.optim.Optimizer,
-    expert: Sequence[th.Tensor],
-    gen: Sequence[th.Tensor],
-    alpha: th.Tensor,
-    grad_penalty: float,
-) -> dict[str, float]:
-    """One GAIL discriminator step: binary cross-entropy on the logits ``d(s, a)`` of expert rows (label 1) and as many
-    rollout rows (label 0), plus ``grad_penalty`` times the penalty at ``alpha x_E + (1 - alpha) x_G`` of their input
-    vectors (normalized state, one-hot discrete actions).
-
-    :param disc: the discriminator
-    :param optimizer: its optimizer
-    :param expert: expert ``(obs, acts, ...)`` tensors (only the first two are read)
-    :param gen: rollout ``(obs, acts, ...)`` tensors, as many rows
-    :param alpha: mixing weights ``[B]`` in ``[0, 1]``
-    :param grad_penalty: the penalty's weight (0: none)
-    :return: the cross-entropy (``loss``), the penalty and the accuracies (overall, expert rows, rollout rows)
-    """
-    n = expert[0].shape[0]
-    logits = disc(th.cat([expert[0], gen[0]]), th.cat([expert[1], gen[1]]))  # in training mode: input statistics updated
-    labels = th.cat([th.ones(n, device=logits.device), th.zeros(gen[0].shape[0], device=logits.device)])
-    bce = F.binary_cross_entropy_with_logits(logits, labels)
-    if grad_penalty > 0:
-        penalty = gradient_penalty(disc.logits_from_inputs, disc.input_vectors(expert[0], expert[1]),
-                                   disc.input_vectors(gen[0], gen[1]), alpha, grad_penalty)
-    else:
-        penalty = th.zeros((), device=logits.device)
-    optimizer.zero_grad()
-    (bce + penalty).backward()
-    optimizer.step()
-    with th.no_grad():
-        correct = (logits > 0).float() == labels
-        return {
-            "loss": float(bce),
-            "grad_penalty": float(penalty),
-            "acc": float(correct.float().mean()),
-            "acc_expert": float(correct[:n].float().mean()),
-            "acc_gen": float(correct[n:].float().mean()),
-        }
 
 
 class DecGAIL(DecAIRL):
@@ -163,25 +128,11 @@ class DecGAIL(DecAIRL):
             raise TypeError(f"DecGAIL's reward_net must be a DecGAILDiscriminator, got {type(reward_net).__name__}")
 
     # ------------------------------------------------------------------ the round: no log pi, GAIL's loss and reward
-    def _log_policy(self, obs: th.Tensor, acts: th.Tensor, masks: np.ndarray | None) -> th.Tensor:
-        """GAIL's logit has no ``log pi`` term: zeros (the policy is not evaluated)."""
-        return th.zeros(obs.shape[0], device=obs.device)
-
-    def _combine_log_probs(self, agent_log_probs: th.Tensor) -> th.Tensor:
-        return th.zeros(agent_log_probs.shape[0], device=agent_log_probs.device)
-
-    def _disc_step(
-        self, expert: list[th.Tensor], expert_log_pi: th.Tensor, gen: list[th.Tensor], gen_log_pi: th.Tensor
-    ) -> None:
-        """One GAIL discriminator step (:func:`gail_discriminator_step`), the mixing weights drawn from the trainer's
-        demo-sampling stream (saved with it)."""
-        alpha = th.as_tensor(self._rng.uniform(size=expert[0].shape[0]), dtype=th.float32, device=self.device)
-        self._disc_stats = gail_discriminator_step(self.reward_net, self.disc_optimizer, expert, gen, alpha,
-                                                   self.grad_penalty)
-
-    def generator_reward(self, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
-        """GAIL's generator reward ``-log(1 - D(s, a)) = softplus(d(s, a))`` from the logit ``f = d(s, a)``."""
-        return F.softplus(f)
+    def _build_discriminator(self, reward_net: nn.Module, optimizer: th.optim.Optimizer,
+                             gen_reward: str) -> PenalizedGAILDiscriminator:
+        """GAIL's discriminator part: no ``log pi`` in the logit, the gradient penalty (its mixing weights drawn from the
+        trainer's demo-sampling stream, saved with it), the generator reward ``softplus(d(s, a))``."""
+        return PenalizedGAILDiscriminator(reward_net, optimizer, self.grad_penalty, self._rng)
 
     def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
         """The learned state-action score ``d(s, a)`` (the discriminator's logit) for raw global observations and joint

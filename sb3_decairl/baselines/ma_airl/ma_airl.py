@@ -19,11 +19,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
+from torch import nn
 
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.baselines.ma_airl.policies import PerAgentCriticPPO
 from sb3_decairl.baselines.ma_airl.reward_nets import PerAgentRewardNets, build_per_agent_reward_nets
 from sb3_decairl.dec_airl.dec_airl import DecAIRL
+from sb3_decairl.dec_airl.discriminator import AIRLDiscriminator
 from sb3_decairl.dec_ppo import DecPPO
 
 
@@ -55,9 +57,9 @@ class MAAIRL(DecAIRL):
         if not isinstance(reward_net, PerAgentRewardNets):
             raise TypeError(f"MA-AIRL's reward_net must be a PerAgentRewardNets, got {type(reward_net).__name__}")
 
-    def _combine_log_probs(self, agent_log_probs: th.Tensor) -> th.Tensor:
-        """Each agent's discriminator uses its own ``log pi_k``: the per-agent log-probs, ``[B, n_agents]``."""
-        return agent_log_probs
+    def _build_discriminator(self, reward_net: nn.Module, optimizer: th.optim.Optimizer, gen_reward: str) -> AIRLDiscriminator:
+        """AIRL's discriminator with each agent's own ``log pi_k``: agent k's logit is ``f_k - log pi_k``."""
+        return AIRLDiscriminator(reward_net, optimizer, gen_reward, per_agent=True)
 
     def reward(self, obs: np.ndarray, acts: np.ndarray) -> np.ndarray:
         """The agents' learned rewards ``g_k(s, a)``, ``[B, n_agents]`` (``[n_agents]`` for one state)."""

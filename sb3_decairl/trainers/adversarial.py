@@ -1,0 +1,174 @@
+"""The adversarial round written out: the trainer base of Dec-AIRL, MA-AIRL, DecGAIL and SuperSuitPPO, and the
+discriminator part each of them takes (docs/design.md, 3.1).
+
+A round is the paper's Algorithm 1 once (:meth:`AdversarialTrainer._round`):
+
+1. the generator collects a rollout with its current policies (SB3's ``collect_rollouts``, inside its own ``learn``);
+2. the discriminator is updated ``n_disc_updates_per_round`` times, each on a batch of expert rows and as many rollout
+   rows (:meth:`Discriminator.update`);
+3. the rollout is relabelled with the learned reward (:meth:`Discriminator.relabel`);
+4. the generator updates on the relabelled rollout (SB3's ``train``), with the trainer's behaviour-cloning term, where
+   set, in every minibatch loss (a :class:`~sb3_decairl.trainers.bc_loss.BCLoss` the trainer hands it).
+
+Steps 2 and 3 run where SB3 lets a round run between a rollout and its update without taking ``learn`` apart: DecPPO's
+reward hook (``reward_fn``) calls the trainer's :meth:`~AdversarialTrainer._relabel`, which reads the rollout as a
+:class:`Batch` and returns :meth:`~AdversarialTrainer._round`'s rewards (SuperSuitPPO's rollout-end callback does the
+same for SB3's PPO). So callbacks, progress bars, tensorboard, ``VecNormalize`` and bit-identical resumes behave as in
+SB3.
+
+The discriminators are parts, not trainer internals: AIRL's ``D = sigmoid(f - log pi)``
+(:class:`~sb3_decairl.dec_airl.discriminator.AIRLDiscriminator`, with ``log pi`` per agent for MA-AIRL) and GAIL's
+``D = sigmoid(d(s, a))`` with a gradient penalty (:class:`~sb3_decairl.baselines.gail.PenalizedGAILDiscriminator`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch as th
+from torch import nn
+
+from sb3_decairl.trainers.base import DemoTrainer
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Rows a discriminator reads: the reward net's inputs and the policy's ``log pi`` term of each row.
+
+    :param inputs: ``(obs, acts, next_obs, terminated)`` tensors (the true joint states, the joint actions)
+    :param log_pi: the ``log pi`` the discriminator's logit subtracts (joint ``[B]``, per agent ``[B, n_agents]``, or
+        zeros for a discriminator that reads none)
+    """
+
+    inputs: tuple[th.Tensor, ...]
+    log_pi: th.Tensor
+
+    def __len__(self) -> int:
+        return int(self.inputs[0].shape[0])
+
+    def rows(self, index: Any) -> Batch:
+        """The batch of the rows ``index`` selects (an index tensor or array, or a slice)."""
+        return Batch(tuple(x[index] for x in self.inputs), self.log_pi[index])
+
+
+class Discriminator:
+    """The round's discriminator: a net, its optimizer, one update step and the relabelling of a rollout.
+
+    Subclasses give :meth:`update` and :meth:`generator_reward` (and, where the logit has no ``log pi`` term,
+    ``reads_log_pi = False``).
+
+    :param net: the discriminator's network, ``forward_parts(obs, acts, next_obs, terminated) -> (f, g)``: the logit's
+        reward part ``f`` and the learned reward ``g`` reported
+    :param optimizer: its optimizer
+    """
+
+    #: whether the logit subtracts the policy's ``log pi`` (AIRL's does, GAIL's does not)
+    reads_log_pi = True
+
+    def __init__(self, net: nn.Module, optimizer: th.optim.Optimizer) -> None:
+        self.net = net
+        self.optimizer = optimizer
+        #: the last update's loss and accuracies
+        self.stats: dict[str, float] = {}
+        #: what the last relabelling reported (the learned reward's mean)
+        self.relabel_stats: dict[str, float] = {}
+
+    def log_pi(self, agent_log_probs: th.Tensor) -> th.Tensor:
+        """The logit's ``log pi`` from per-agent log-probs ``[B, n_agents]``: the joint one, their sum."""
+        return agent_log_probs.sum(dim=1)
+
+    def update(self, expert: Batch, generated: Batch) -> dict[str, float]:
+        """One gradient step on ``expert`` rows (label 1) and as many ``generated`` rows (label 0).
+
+        :return: the step's loss and accuracies (also kept in :attr:`stats`)
+        """
+        raise NotImplementedError
+
+    def generator_reward(self, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
+        """The generator's reward from the logit's reward part ``f`` and the rows' ``log pi``."""
+        raise NotImplementedError
+
+    def relabel(self, rollout: Batch) -> th.Tensor:
+        """The generator's reward of every rollout row under the current discriminator (eval mode: its input
+        statistics untouched; no gradient)."""
+        with th.no_grad():
+            self.net.eval()
+            f, g = self.net.forward_parts(*rollout.inputs)
+            self.net.train()
+        self.relabel_stats = {"learned_reward_mean": float(g.mean())}
+        return self.generator_reward(f, rollout.log_pi)
+
+
+class AdversarialTrainer(DemoTrainer):
+    """A trainer whose round is the paper's Algorithm 1 (:meth:`_round`) around an SB3 generator.
+
+    Subclasses build :attr:`discriminator`, set :attr:`demo_batch_size` and :attr:`n_disc_updates_per_round`, read a
+    rollout as a :class:`Batch` in their generator's hook (:meth:`_relabel`) and give the expert rows
+    (:meth:`_expert_batch`).
+    """
+
+    #: the round's discriminator part
+    discriminator: Discriminator
+    #: expert rows (and as many rollout rows) per discriminator update
+    demo_batch_size: int
+    #: discriminator updates per round (Algorithm 1's k)
+    n_disc_updates_per_round: int
+
+    # ------------------------------------------------------------------ the round
+    def _round(self, rollout: Batch) -> th.Tensor:
+        """One round of Algorithm 1 between the generator's rollout and its update (the module docstring's steps).
+
+        The generator has collected ``rollout`` with its current policies (step 1, SB3's ``collect_rollouts``); here
+        the discriminator is updated ``n_disc_updates_per_round`` times on expert and rollout batches (step 2) and the
+        rollout is relabelled with the learned reward (step 3). The rewards go back to the generator, which updates on
+        them with its loss terms (step 4, SB3's ``train``; the behaviour-cloning term is :meth:`bc_loss`).
+
+        :param rollout: the whole rollout, as the discriminator reads it
+        :return: the generator's reward of every rollout row
+        """
+        for expert, generated in self._discriminator_batches(rollout):
+            self.discriminator.update(expert, generated)
+        return self.discriminator.relabel(rollout)
+
+    def _discriminator_batches(self, rollout: Batch) -> list[tuple[Batch, Batch]]:
+        """The round's ``n_disc_updates_per_round`` (expert, rollout) batch pairs of ``demo_batch_size`` rows each
+        (fewer where the rollout is smaller), drawn from the demo-sampling stream before any update. The policy does
+        not change during the updates, so the expert rows' ``log pi`` of all of them is computed in one pass."""
+        k = self.n_disc_updates_per_round
+        if k == 0:
+            return []
+        n = min(self.demo_batch_size, len(rollout))
+        rows = self._disc_expert_rows()
+        draws = []
+        for _ in range(k):
+            gen_idx = th.as_tensor(self._rng.integers(0, len(rollout), size=n), device=self.device)
+            draws.append((gen_idx, rows[self._rng.choice(len(rows), size=n, replace=n > len(rows))]))
+        expert = self._expert_batch(np.concatenate([idx for _, idx in draws]))
+        return [(expert.rows(slice(i * n, (i + 1) * n)), rollout.rows(gen_idx)) for i, (gen_idx, _) in enumerate(draws)]
+
+    def _disc_expert_rows(self) -> np.ndarray:
+        """The demonstration rows the discriminator's expert batches are drawn from (those usable under the masks)."""
+        return self._expert_rows
+
+    def _expert_batch(self, idx: np.ndarray) -> Batch:
+        """Demonstration rows ``idx`` as the discriminator reads them, with the current policy's ``log pi``."""
+        raise NotImplementedError
+
+    @property
+    def _disc_stats(self) -> dict[str, float]:
+        """The last discriminator update's loss and accuracies."""
+        return self.discriminator.stats
+
+    # ------------------------------------------------------------------ the discriminator's net and optimizer
+    @property
+    def reward_net(self) -> nn.Module:
+        """The discriminator's network (the learned reward is its ``base``)."""
+        return self.discriminator.net
+
+    @property
+    def disc_optimizer(self) -> th.optim.Optimizer:
+        """The discriminator's optimizer."""
+        return self.discriminator.optimizer
+
