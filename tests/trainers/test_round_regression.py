@@ -3,11 +3,11 @@ the round was written out in :mod:`sb3_decairl.trainers.adversarial`.
 
 Each case trains a trainer for a few rounds on a tiny budget and hashes every parameter tensor of its generator policy
 and its discriminator (names, dtypes, shapes and bytes, in name order; SHA-256). The hashes below were recorded by
-running this file as a script (``PYTHONPATH=. OMP_NUM_THREADS=1 python tests/trainers/test_round_regression.py``) on
-commit 128c312, before the refactoring, with torch 2.13.0+cpu and stable-baselines3 2.9.2, one torch thread, on CPU.
-They are expected to change only when training itself is meant to change (a new default, a new draw); then record them
-again the same way and say why in the commit. A different torch build may round differently: the test is skipped
-outside the recorded versions.
+running this file as a script (``PYTHONPATH=<dir> OMP_NUM_THREADS=1 python tests/trainers/test_round_regression.py``)
+against the package of commit 128c312, before the refactoring (``git archive 128c312 sb3_decairl | tar -x -C <dir>``),
+with torch 2.13.0+cpu and stable-baselines3 2.9.2, one torch thread, on CPU. They are expected to change only when
+training itself is meant to change (a new default, a new draw); then record them again the same way and say why in the
+commit. A different torch build may round differently: the test is skipped outside the recorded versions.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ RECORDED: dict[str, str] = {
     'dec_airl_options': 'ae12125a7eb15391d89b2b1fef0daac2b453cdb200e24b5321939b72f1ece68d',
     'dec_gail': '6381f2ea4f74ac7280401d281fbb0bf59fbfabe79f9fc2651df653630cfbfa93',
     'feeding_dec_airl': 'b857b4358fa705407e5eacdda574f09ba5a205f418bf26eca93d671cf10f10e7',
+    'feeding_supersuit_ppo': '75403d4da0122c007172ec15bb140084f9d6344fcb67ae5a36b59ca4bddf5465',
     'ma_airl': '914b69b5deb06a8553d92ec21e5d88c4f61ff66e91c7c96dbabad7adf28c13ce',
     'supersuit_ppo': '267f2e98f1c0de0dfcff0520a0c9cd82188f17740056cb4d0f1ad5343fe5f744',
 }
@@ -95,23 +96,39 @@ def _co_gail(demos: Any) -> Any:
                   policy_kwargs={"net_arch": {"pi": [16], "vf": [16]}})
 
 
-def _feeding(_: Any) -> Any:
-    """Box agents, a perception model (true states judged, perceived ones behaviour-cloned) and ``VecNormalize``."""
+def _feeding_demos(env_kwargs: dict[str, Any] | None = None) -> Any:
     from sb3_decairl.common.joint_env import make_joint_vec_env
-    from sb3_decairl.dec_airl import DecAIRL
     from sb3_decairl.demos import JointDemos
     from sb3_decairl.envs.feeding import FeedingEnv
     from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
-    env_kwargs = {"perception_episode_offset": 0.1, "perception_noise": 0.01}
     venv = make_joint_vec_env(FeedingEnv, n_envs=2, seed=0, env_kwargs=env_kwargs)
-    demos = JointDemos.record(venv, FeedingScriptedExpert(venv.envs), n_pairs=200, seed=0)
+    return JointDemos.record(venv, FeedingScriptedExpert(venv.envs), n_pairs=200, seed=0)
+
+
+def _feeding(_: Any) -> Any:
+    """Box agents, a perception model (true states judged, perceived ones behaviour-cloned) and ``VecNormalize``."""
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from sb3_decairl.common.joint_env import make_joint_vec_env
+    from sb3_decairl.dec_airl import DecAIRL
+    from sb3_decairl.envs.feeding import FeedingEnv
+
+    env_kwargs = {"perception_episode_offset": 0.1, "perception_noise": 0.01}
+    demos = _feeding_demos(env_kwargs)
     venv = VecNormalize(make_joint_vec_env(FeedingEnv, n_envs=2, seed=0, env_kwargs=env_kwargs), norm_reward=False)
     return DecAIRL(venv, demos, seed=0, n_steps=16, batch_size=32, n_epochs=1, demo_batch_size=32, bc_epochs=1,
                    bc_batch_size=32, normalize_gen_reward=True, reward_hid_sizes=(16,),
                    policy_kwargs={"net_arch": {"pi": [16], "vf": [16]}})
+
+
+def _feeding_supersuit_ppo(_: Any) -> Any:
+    """SB3's PPO over SuperSuit on Box agents of different widths (the joint log-prob recomputed for the rollout)."""
+    from sb3_decairl.baselines import SuperSuitPPO
+    from sb3_decairl.envs.feeding import FeedingEnv
+
+    return SuperSuitPPO(FeedingEnv, _feeding_demos(), seed=0, n_envs=2, n_steps=16, batch_size=32, n_epochs=1,
+                        demo_batch_size=32, reward_hid_sizes=(16,), policy_kwargs={"net_arch": {"pi": [16], "vf": [16]}})
 
 
 #: case -> (build the trainer from the onion demonstrations, joint env steps of one round)
@@ -127,6 +144,7 @@ CASES: dict[str, tuple[Callable[[Any], Any], int]] = {
     "supersuit_ppo": (_supersuit_ppo, 4 * 32),
     "co_gail": (_co_gail, 4 * 32),
     "feeding_dec_airl": (_feeding, 2 * 16),
+    "feeding_supersuit_ppo": (_feeding_supersuit_ppo, 2 * 16),
 }
 
 
