@@ -7,11 +7,12 @@ as an independent learner: decentralized execution, but no centralized critic. A
 or action widths are padded with SuperSuit's ``pad_observations_v0`` / ``pad_action_space_v0``.
 
 The AIRL parts are Dec-AIRL's: the shaped reward net ``f = g(s, a) + gamma (1 - d) h(s') - h(s)`` on the global
-state and joint action, the discriminator step (:func:`~sb3_decairl.dec_airl.airl.airl_discriminator_step`)
-with ``log pi`` the joint log-prob of the shared network (the sum of the agents' entries), and the generator reward
-``f - log pi`` given to every agent of the team. After each PPO rollout the discriminator is trained on it, the
-rollout is relabelled and its returns and advantages recomputed, before PPO updates (as DecAIRL does in DecPPO's
-reward hook). What SB3's PPO cannot do here, and the comparison therefore includes: no action masks (PPO has none;
+state and joint action, AIRL's discriminator (:class:`~sb3_decairl.dec_airl.discriminator.AIRLDiscriminator`) with
+``log pi`` the joint log-prob of the shared network (the sum of the agents' entries), and the generator reward
+``f - log pi`` given to every agent of the team. The round is DecAIRL's
+(:meth:`~sb3_decairl.trainers.adversarial.AdversarialTrainer._round`), with SB3's PPO as the generator: after each
+PPO rollout (read as joint transitions) the discriminator is trained on it, the rollout is relabelled and its returns
+and advantages recomputed, before PPO updates; SB3's PPO has no reward hook, so a rollout-end callback runs it. What SB3's PPO cannot do here, and the comparison therefore includes: no action masks (PPO has none;
 on the onion line the env treats a forbidden action as it does), and SuperSuit's SB3 conversion merges
 truncation into ``done``, so episode ends are all treated as terminal.
 """
@@ -34,17 +35,13 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.deprecation import renamed_attribute
 from sb3_decairl.common.joint_env import layout_of_parallel_env
-from sb3_decairl.dec_airl.airl import (
-    GEN_REWARDS,
-    airl_discriminator_step,
-    airl_generator_reward,
-    learned_reward,
-    reward_net_inputs,
-)
+from sb3_decairl.dec_airl.airl import GEN_REWARDS, learned_reward, reward_net_inputs
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS
+from sb3_decairl.dec_airl.discriminator import AIRLDiscriminator
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, build_reward_net
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
-from sb3_decairl.trainers.base import DemoTrainer, check_members_hold, generator_kwargs
+from sb3_decairl.trainers.adversarial import AdversarialTrainer, Batch
+from sb3_decairl.trainers.base import check_members_hold, generator_kwargs
 
 _FORMAT = "sb3_decairl.SuperSuitPPO/1"
 
@@ -124,7 +121,8 @@ class _TeamTransitions(VecEnvWrapper):
 
 
 class _RelabelCallback(BaseCallback):
-    """At each rollout's end: discriminator steps on it, then the AIRL reward and fresh returns and advantages."""
+    """At each rollout's end, the round (:meth:`SuperSuitPPO._relabel`): discriminator steps on the rollout, then the
+    AIRL reward and fresh returns and advantages."""
 
     def __init__(self, trainer: SuperSuitPPO) -> None:
         super().__init__()
@@ -140,7 +138,7 @@ class _RelabelCallback(BaseCallback):
         self.trainer._relabel(self.model.rollout_buffer, self.locals["values"], self.locals["dones"])
 
 
-class SuperSuitPPO(DemoTrainer):
+class SuperSuitPPO(AdversarialTrainer):
     """SB3 PPO, one network shared by the agents over SuperSuit's conversion, on the AIRL reward.
 
     Same face as :class:`~sb3_decairl.DecAIRL`: ``SuperSuitPPO(env, demos).learn(T)``, ``predict`` (joint observations
@@ -215,11 +213,9 @@ class SuperSuitPPO(DemoTrainer):
         self.demo_batch_size = int(demo_batch_size)
         self.n_disc_updates_per_round = int(n_disc_updates_per_round)
         self.disc_lr = float(disc_lr)
-        self.gen_reward = gen_reward
         self.reward_hid_sizes = tuple(int(h) for h in reward_hid_sizes)
         self.seed = seed
         self._rng = np.random.default_rng(seed)
-        self._disc_stats: dict[str, float] = {}
 
         venv = self._supersuit_venv(template)
         if _saved_ppo is not None:  # from load: JSON settings, weights-only tensors and the replacements asked for
@@ -231,8 +227,8 @@ class SuperSuitPPO(DemoTrainer):
             kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * venv.num_envs)
             gen_algo = PPO(policy, venv, policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
                            seed=seed, verbose=verbose, tensorboard_log=tensorboard_log, device=device, **kwargs)
-        self.reward_net = build_reward_net(self.agent_layout, hid_sizes=self.reward_hid_sizes, gamma=float(gen_algo.gamma)).to(gen_algo.device)
-        self.disc_optimizer = th.optim.Adam(self.reward_net.parameters(), lr=self.disc_lr)
+        reward_net = build_reward_net(self.agent_layout, hid_sizes=self.reward_hid_sizes, gamma=float(gen_algo.gamma)).to(gen_algo.device)
+        self.discriminator = AIRLDiscriminator(reward_net, th.optim.Adam(reward_net.parameters(), lr=self.disc_lr), gen_reward)
         self._attach(gen_algo, self.agent_layout, demos)
 
     def _supersuit_venv(self, template: ParallelEnv) -> VecEnv:
@@ -319,37 +315,35 @@ class SuperSuitPPO(DemoTrainer):
         }
 
     def _relabel(self, buffer: Any, last_values: th.Tensor, last_dones: np.ndarray) -> None:
-        """Discriminator steps on the rollout, then its AIRL rewards, returns and advantages."""
+        """The round on PPO's rollout (:meth:`~sb3_decairl.trainers.adversarial.AdversarialTrainer._round`), read as
+        joint transitions; its AIRL rewards, given to every agent's entry, replace the env's, then fresh returns and
+        advantages."""
         team = self._team_rollout()
-        gen = reward_net_inputs(self.agent_layout, self.device, team["obs"], team["acts"], team["next_obs"], team["dones"])
-        log_probs = th.as_tensor(buffer.log_probs, device=self.device).reshape(-1, self.agent_layout.n_agents)
-        if self.agent_layout.is_discrete:
-            gen_log_pi = log_probs.sum(dim=1)  # the behaviour policy's, as the rollout computed it
+        inputs = reward_net_inputs(self.agent_layout, self.device, team["obs"], team["acts"], team["next_obs"], team["dones"])
+        if self.agent_layout.is_discrete:  # the behaviour policy's, as the rollout computed it
+            log_pi = th.as_tensor(buffer.log_probs, device=self.device).reshape(-1, self.agent_layout.n_agents).sum(dim=1)
         else:
-            gen_log_pi = self._joint_log_pi(team["obs"], team["acts"])
-        for _ in range(self.n_disc_updates_per_round):
-            n = min(self.demo_batch_size, len(team["dones"]))
-            gen_idx = self._rng.integers(0, len(team["dones"]), size=n)
-            demo_idx = self._rng.choice(len(self.demos), size=n, replace=n > len(self.demos))
-            d = self.demos
-            expert = reward_net_inputs(self.agent_layout, self.device, d.obs[demo_idx], d.acts[demo_idx], d.next_obs[demo_idx], d.terminals[demo_idx])
-            expert_log_pi = self._joint_log_pi(d.obs[demo_idx], d.acts[demo_idx])
-            self._disc_stats = airl_discriminator_step(self.reward_net, self.disc_optimizer, expert, expert_log_pi,
-                                                       [x[gen_idx] for x in gen], gen_log_pi[gen_idx])
-        with th.no_grad():
-            self.reward_net.eval()
-            f = self.reward_net(*gen)
-            self.reward_net.train()
-        rewards = airl_generator_reward(self.gen_reward, f, gen_log_pi)
+            log_pi = self._joint_log_pi(team["obs"], team["acts"])
+        rewards = self._round(Batch(inputs, log_pi))
         team_rewards = rewards.cpu().numpy().reshape(buffer.buffer_size, self.n_envs, 1)
         entry_rewards = np.repeat(team_rewards, self.agent_layout.n_agents, axis=2).reshape(buffer.buffer_size, -1)
         bootstraps = buffer.rewards - team["env_rewards"]  # PPO's timeout bootstraps, if any
         buffer.rewards = (entry_rewards + bootstraps).astype(np.float32)
         buffer.compute_returns_and_advantage(last_values=last_values, dones=last_dones)
-        for key, value in self._disc_stats.items():
+        for key, value in self.discriminator.stats.items():
             self.gen_algo.logger.record(f"disc/{key}", value)
         self.gen_algo.logger.record("disc/gen_reward_mean", float(rewards.mean()))
         self.gen_algo.logger.record("rollout/true_reward_mean", float(team["env_rewards"].mean()))
+
+    def _disc_expert_rows(self) -> np.ndarray:
+        """Every demonstration row: SB3's PPO has no masks, so no row is unusable under them."""
+        return np.arange(len(self.demos))
+
+    def _expert_batch(self, idx: np.ndarray) -> Batch:
+        """Demonstration rows ``idx`` as the discriminator reads them, with the shared network's joint ``log pi``."""
+        d = self.demos
+        inputs = reward_net_inputs(self.agent_layout, self.device, d.obs[idx], d.acts[idx], d.next_obs[idx], d.terminals[idx])
+        return Batch(inputs, self._joint_log_pi(d.obs[idx], d.acts[idx]))
 
     def _generator_steps(self, total_timesteps: int) -> int:
         """PPO counts ``n_agents`` entries per joint env step."""

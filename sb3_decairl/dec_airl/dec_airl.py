@@ -325,15 +325,6 @@ class DecAIRL(AdversarialTrainer):
         """The round's discriminator part: AIRL's ``D = sigmoid(f - log pi)`` with the joint ``log pi``."""
         return AIRLDiscriminator(reward_net, optimizer, gen_reward)
 
-    @property
-    def gen_reward(self) -> str:
-        """The generator's reward (see the ``gen_reward`` argument); the discriminator's."""
-        return self.discriminator.gen_reward
-
-    @gen_reward.setter
-    def gen_reward(self, kind: str) -> None:
-        self.discriminator.gen_reward = kind
-
     @classmethod
     def _build_reward_net(cls, agent_layout: AgentLayout, **config: Any) -> nn.Module:
         """The discriminator's reward net from its configuration (:meth:`ShapedRewardNet.config`'s keys)."""

@@ -66,6 +66,8 @@ class Discriminator:
 
     #: whether the logit subtracts the policy's ``log pi`` (AIRL's does, GAIL's does not)
     reads_log_pi = True
+    #: the generator's reward the part gives (its name, as the trainers' ``gen_reward`` argument takes it)
+    gen_reward: str
 
     def __init__(self, net: nn.Module, optimizer: th.optim.Optimizer) -> None:
         self.net = net
@@ -161,7 +163,16 @@ class AdversarialTrainer(DemoTrainer):
         """The last discriminator update's loss and accuracies."""
         return self.discriminator.stats
 
-    # ------------------------------------------------------------------ the discriminator's net and optimizer
+    # ------------------------------------------------------------------ the discriminator's settings, net and optimizer
+    @property
+    def gen_reward(self) -> str:
+        """The generator's reward (the trainer's ``gen_reward`` argument), the discriminator's."""
+        return self.discriminator.gen_reward
+
+    @gen_reward.setter
+    def gen_reward(self, kind: str) -> None:
+        self.discriminator.gen_reward = kind
+
     @property
     def reward_net(self) -> nn.Module:
         """The discriminator's network (the learned reward is its ``base``)."""
