@@ -120,12 +120,15 @@ class AdversarialTrainer(DemoTrainer):
 
     # ------------------------------------------------------------------ the round
     def _round(self, rollout: Batch) -> th.Tensor:
-        """One round of Algorithm 1 between the generator's rollout and its update (the module docstring's steps).
+        """One round of the paper's Algorithm 1, between the generator's rollout and its update:
 
-        The generator has collected ``rollout`` with its current policies (step 1, SB3's ``collect_rollouts``); here
-        the discriminator is updated ``n_disc_updates_per_round`` times on expert and rollout batches (step 2) and the
-        rollout is relabelled with the learned reward (step 3). The rewards go back to the generator, which updates on
-        them with its loss terms (step 4, SB3's ``train``; the behaviour-cloning term is :meth:`bc_loss`).
+        1. the generator has collected ``rollout`` with its current policies (SB3's ``collect_rollouts``, which hands
+           it to the trainer's reward hook, :meth:`_relabel`, which reads it as a :class:`Batch` and calls this);
+        2. the discriminator is updated ``n_disc_updates_per_round`` times, each on ``demo_batch_size`` expert rows
+           (label 1) and as many rollout rows (label 0);
+        3. the rollout is relabelled with the learned reward (the rewards returned);
+        4. the generator then updates on them (SB3's ``train``), with the behaviour-cloning term :meth:`bc_loss`
+           in every minibatch loss where ``bc_coef > 0``.
 
         :param rollout: the whole rollout, as the discriminator reads it
         :return: the generator's reward of every rollout row

@@ -9,14 +9,17 @@ for :class:`~sb3_decairl.baselines.SuperSuitPPO`). The base holds:
 - the env's rules (its action masks as a function of the state, and for envs with a perception model the true
   state behind an observation and what an agent perceives of a state);
 - ``learn``, which runs the generator's own ``learn`` with the trainer's round in the generator's reward hook
-  (:meth:`DemoTrainer._relabel`), so callbacks (which see the trainer), progress bars, loggers and ``VecNormalize``
+  (:meth:`DemoTrainer._relabel`) and the behaviour-cloning term, where set, handed to the generator as a loss term
+  (:meth:`DemoTrainer.bc_loss`), so callbacks (which see the trainer), progress bars, loggers and ``VecNormalize``
   behave as in SB3;
 - the SB3 face (``predict``, ``policy``, ``agent_policy``, ``num_timesteps``, ``logger``, ``env``, ``set_env``);
 - the behaviour-cloning warm start of DecPPO's actors;
 - ``save``/``load`` through :mod:`sb3_decairl.common.model_io` (one reader, one writer, one path rule).
 
 A subclass builds its generator and its discriminator, gives its round (:meth:`_relabel`) and what its file holds
-(:meth:`_file_contents`, :meth:`_from_file`).
+(:meth:`_file_contents`, :meth:`_from_file`). The adversarial trainers (DecAIRL, MA-AIRL, DecGAIL, SuperSuitPPO) are
+:class:`~sb3_decairl.trainers.adversarial.AdversarialTrainer` subclasses, whose round is written out there as the
+paper's Algorithm 1.
 """
 
 from __future__ import annotations
@@ -311,7 +314,8 @@ class DemoTrainer(WrapsSB3Algorithm):
         progress_bar: bool = False,
     ) -> DemoTrainer:
         """Train for ``total_timesteps`` joint env steps: the BC warm start once when asked for, then rounds of one
-        generator rollout each, the trainer's round (:meth:`_relabel`) between the rollout and the update.
+        generator rollout each, the trainer's round (:meth:`_relabel`) between the rollout and the update, and the
+        behaviour-cloning term (:meth:`bc_loss`, with ``bc_coef > 0``) in every minibatch loss of the update.
 
         :param total_timesteps: joint env steps to collect in total
         :param callback: SB3 callback(s), called by the generator as in any SB3 ``learn``, with this trainer as
@@ -353,7 +357,8 @@ class DemoTrainer(WrapsSB3Algorithm):
 
     def _relabel(self, *args: Any, **kwargs: Any) -> Any:
         """The trainer's round, in the generator's reward hook: discriminator updates on the rollout, then the
-        generator's rewards for it. Every trainer that collects rollouts gives its own."""
+        generator's rewards for it. Every trainer that collects rollouts gives its own (the adversarial trainers'
+        reads the rollout and runs :meth:`~sb3_decairl.trainers.adversarial.AdversarialTrainer._round`)."""
         raise NotImplementedError(f"{type(self).__name__} has no round of its own")
 
     # ------------------------------------------------------------------ behaviour cloning
