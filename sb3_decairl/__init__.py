@@ -1,5 +1,10 @@
 """sb3-decairl: decentralized adversarial inverse reinforcement learning (Dec-AIRL) for Stable-Baselines3."""
 
+# first: when this process is the command line, Ctrl-C or SIGTERM while the package loads ends it with one line
+from sb3_decairl.common.signals import install_start_up_handlers as _install_start_up_handlers
+
+_install_start_up_handlers()
+
 from sb3_decairl import envs as _envs  # noqa: F401  (registers the gymnasium ids)
 from sb3_decairl.version import __version__
 

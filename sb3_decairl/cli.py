@@ -13,12 +13,14 @@ import pathlib
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Sequence
-from typing import Any, NoReturn
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any, NoReturn, TypeVar
 
 import numpy as np
 
 from sb3_decairl.algorithms import ALGORITHMS
+from sb3_decairl.common import signals as _signals
 from sb3_decairl.common.files import special_file_kind, system_path_on_the_way
 
 #: the package's own domain by its short name; any other registered gymnasium id of a joint env is taken as it is
@@ -72,6 +74,8 @@ SEED = _number(int, 0, 2**32 - 1, what="must be an integer in [0, 2**32 - 1] (nu
 VERBOSE = _number(int, 0, 2, what="must be 0, 1 or 2")
 #: exit status after Ctrl-C (128 + SIGINT), as a shell reports it
 INTERRUPTED = 130
+#: exit status after SIGTERM (128 + SIGTERM: ``timeout``, ``docker stop``, a batch scheduler), as a shell reports it
+TERMINATED = 143
 PROBABILITY = _number(float, 0.0, 1.0, what="must be in [0, 1]")
 FRACTION = _number(float, 0.0, 1.0, low_open=True, what="must be in (0, 1]")
 #: the quickstart's model selection holds out whole episodes and trains on the others (JointDemos.split_episodes):
@@ -231,28 +235,73 @@ def _write_to_a_recovery_folder(
     return None, failures
 
 
+# ---------------------------------------------------------------------- signals
+#: this run's SIGINT and SIGTERM: raised as KeyboardInterrupt during the work, held while a result is written
+#: (:func:`main` installs a fresh one)
+_SIGNALS = _signals.SignalGuard()
+_T = TypeVar("_T")
+
+
+def _exit_on_signal(signum: int) -> NoReturn:
+    """Say in one line that the run was stopped by ``signum`` and what it saved so far; exit ``128 + signum``."""
+    saved = [f"{what} to {path!r}" for what, path in _SIGNALS.saved]
+    said = "; saved " + " and ".join([", ".join(saved[:-1]), saved[-1]] if len(saved) > 1 else saved) if saved else ""
+    print(f"{_SIGNALS.name}: {_signals.stop_reason(signum)}{said}", file=sys.stderr)
+    raise SystemExit(_signals.exit_status(signum))
+
+
+def _then_hold_signals(work: Callable[[], _T]) -> _T:
+    """``work()``; from the moment it returns, SIGINT and SIGTERM wait until its result is written (:func:`_writing`):
+    a signal that arrives as the work ends does not lose it."""
+    done = False
+    try:
+        result = work()
+        done = True
+        _SIGNALS.defer()
+    except KeyboardInterrupt as error:
+        if not done:
+            raise
+        _SIGNALS.keep(error)
+    return result
+
+
+@contextmanager
+def _writing(what: str, path: str | os.PathLike[str]) -> Iterator[None]:
+    """Write ``what`` to ``path`` in the block with SIGINT and SIGTERM held: a signal that arrives meanwhile (or since
+    the work ended, :func:`_then_hold_signals`) is acted on once the file is complete, with one line and exit
+    ``128 + signal``."""
+    with _SIGNALS.deferred():
+        yield
+    _SIGNALS.saved.append((what, str(path)))
+    signum = _SIGNALS.release()
+    if signum is not None:
+        _exit_on_signal(signum)
+
+
 def _write_or_recover(write: Callable[[pathlib.Path], None], path: pathlib.Path, what: str) -> pathlib.Path:
     """``write(path)``; when that fails, ``write`` to a recovery path (the current folder, then the temporary
     folder), say on stderr in one line which path was written and raise ``SystemExit(1)``, the caller's work kept.
+    SIGINT and SIGTERM wait for the write (:func:`_writing`).
 
     :param write: writes the result to the path it is given
     :param path: where the result is asked for
     :param what: the result, for the message
     :return: ``path``, when it was written
     """
-    try:
-        write(path)
-        return path
-    except OSError as error:
-        fallback, failures = _write_to_a_recovery_folder(write, path)
-        reason = error.strerror or str(error)
-        if fallback is None:
-            print(f"sb3-decairl: error: could not write {what} to {str(path)!r} ({reason}), nor to the current or "
-                  f"the temporary folder ({'; '.join(failures)}); it is lost", file=sys.stderr)
-        else:
-            print(f"sb3-decairl: error: could not write {what} to {str(path)!r} ({reason}); it was saved to "
-                  f"{str(fallback)!r} instead", file=sys.stderr)
-        raise SystemExit(OUTPUT_ERROR) from None
+    with _writing(what, path):
+        try:
+            write(path)
+        except OSError as error:
+            fallback, failures = _write_to_a_recovery_folder(write, path)
+            reason = error.strerror or str(error)
+            if fallback is None:
+                print(f"sb3-decairl: error: could not write {what} to {str(path)!r} ({reason}), nor to the current or "
+                      f"the temporary folder ({'; '.join(failures)}); it is lost", file=sys.stderr)
+            else:
+                print(f"sb3-decairl: error: could not write {what} to {str(path)!r} ({reason}); it was saved to "
+                      f"{str(fallback)!r} instead", file=sys.stderr)
+            raise SystemExit(OUTPUT_ERROR) from None
+    return path
 
 
 def _write_json(path: pathlib.Path, data: Any) -> None:
@@ -320,7 +369,7 @@ def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
     if name != DOMAINS["onion"]:
         return _record_other_env(name, args)
     start = time.perf_counter()
-    demos = record_onion_demos(n_episodes=args.episodes, n_pairs=args.pairs, seed=args.seed)
+    demos = _then_hold_signals(lambda: record_onion_demos(n_episodes=args.episodes, n_pairs=args.pairs, seed=args.seed))
     _write_or_recover(lambda p: demos.save(p), pathlib.Path(args.output), "the demonstrations")
     expert_row = evaluate_team(OnionSortingVecEnv(16, seed=args.seed), OnionSortingExpert(), n_episodes=100, seed=args.seed)
     print(f"recorded {len(demos)} joint state-action pairs in {demos.n_episodes} episodes -> {args.output} "
@@ -337,8 +386,8 @@ def _record_other_env(name: str, args: argparse.Namespace) -> dict[str, Any]:
     start = time.perf_counter()
     venv = make_joint_vec_env(name, n_envs=1, seed=args.seed)
     expert = _expert_of(args.expert, venv)
-    demos = JointDemos.record(venv, expert, n_pairs=args.pairs, n_episodes=None if args.pairs else args.episodes,
-                              seed=args.seed)
+    demos = _then_hold_signals(lambda: JointDemos.record(
+        venv, expert, n_pairs=args.pairs, n_episodes=None if args.pairs else args.episodes, seed=args.seed))
     _write_or_recover(lambda p: demos.save(p), pathlib.Path(args.output), "the demonstrations")
     returns = [float(demos.rewards[demos.episode_index == k].sum()) for k in np.unique(demos.episode_index)]
     print(f"recorded {len(demos)} joint state-action pairs in {demos.n_episodes} episodes of {name} -> {args.output} "
@@ -385,15 +434,21 @@ def _train(demos_path: str, args: argparse.Namespace, callback: Any = None) -> A
     if "gen_reward" in _ALGO_OPTIONS[algo]:
         kwargs["gen_reward"] = args.gen_reward or "airl"
     trainer = algorithm_class(algo)(env_id(args), demos_path, **kwargs)
+    done = False
     try:
         trainer.learn(args.timesteps, callback=callback, progress_bar=not args.no_progress)
-    except KeyboardInterrupt:
-        raise TrainingInterrupted(trainer) from None
+        done = True
+        _SIGNALS.defer()  # until the model is written (_write_or_recover), a signal waits for the write
+    except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM (signals.Terminated)
+        if not done:
+            _SIGNALS.defer()
+            raise TrainingInterrupted(trainer) from None
+        _SIGNALS.keep(error)  # training had ended: the model is written where asked, then the run stops
     return trainer
 
 
 class TrainingInterrupted(Exception):
-    """Ctrl-C during training; holds the trainer so that the work so far is saved."""
+    """Ctrl-C or SIGTERM during training; holds the trainer so that the work so far is saved."""
 
     def __init__(self, trainer: Any) -> None:
         super().__init__("interrupted")
@@ -402,20 +457,22 @@ class TrainingInterrupted(Exception):
 
 def _save_interrupted(trainer: Any, path: pathlib.Path, command: str) -> NoReturn:
     """Save an interrupted run's trainer beside ``path`` (``<stem>.interrupted<suffix>``, or the recovery folders when
-    that cannot be written), say where in one line and exit with status 130."""
+    that cannot be written), say where in one line and exit with status 130 (143 after SIGTERM). Further signals
+    wait for the save."""
+    _SIGNALS.defer()
+    signum = _SIGNALS.stopping_signal()
+    stopped = f"sb3-decairl {command}: {_signals.stop_reason(signum)} after {trainer.num_timesteps} steps"
     target: pathlib.Path | None = path.with_name(f"{path.stem}.interrupted{path.suffix}")
     try:
         trainer.save(target)
     except OSError:
         target, failures = _write_to_a_recovery_folder(trainer.save, target)
         if target is None:
-            print(f"sb3-decairl {command}: interrupted after {trainer.num_timesteps} steps; the model so far could "
-                  f"not be saved beside {str(path)!r} nor in the current or the temporary folder "
-                  f"({'; '.join(failures)})", file=sys.stderr)
-            raise SystemExit(INTERRUPTED) from None
-    print(f"sb3-decairl {command}: interrupted after {trainer.num_timesteps} steps; the model so far was saved to "
-          f"{str(target)!r}", file=sys.stderr)
-    raise SystemExit(INTERRUPTED)
+            print(f"{stopped}; the model so far could not be saved beside {str(path)!r} nor in the current or the "
+                  f"temporary folder ({'; '.join(failures)})", file=sys.stderr)
+            raise SystemExit(_signals.exit_status(signum)) from None
+    print(f"{stopped}; the model so far was saved to {str(target)!r}", file=sys.stderr)
+    raise SystemExit(_signals.exit_status(signum))
 
 
 def cmd_train(args: argparse.Namespace) -> dict[str, Any]:
@@ -503,12 +560,13 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     out = pathlib.Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
-    demos = record_onion_demos(n_pairs=args.pairs, seed=args.seed)
+    demos = _then_hold_signals(lambda: record_onion_demos(n_pairs=args.pairs, seed=args.seed))
     demos_path = out / "onion_demos.npz"
-    demos.save(demos_path)
-    train_demos, selection_demos = demos.split_episodes(args.held_out, seed=args.seed)
     train_path = out / "onion_demos_train.npz"
-    train_demos.save(train_path)
+    with _writing("the demonstrations", demos_path):
+        demos.save(demos_path)
+        train_demos, selection_demos = demos.split_episodes(args.held_out, seed=args.seed)
+        train_demos.save(train_path)
     print(f"[1/3] recorded {len(demos)} expert pairs ({demos.n_episodes} episodes) -> {demos_path}; "
           f"{selection_demos.n_episodes} episodes held out for model selection")
     selector = HeldOutDemoCallback(selection_demos)
@@ -529,10 +587,12 @@ def cmd_quickstart(args: argparse.Namespace) -> dict[str, Any]:
     _print_evaluation(results)
     summary = {"results": results, "selected_timesteps": selector.best_timesteps, "held_out_lba_history": selector.history,
                "reachable_lba_history": reachable_tracker.history, "train_seconds": train_time}
-    _write_json(out / "quickstart.json", summary)
+    with _writing("the table", out / "quickstart.json"):
+        _write_json(out / "quickstart.json", summary)
     curves = {"held-out demonstration episodes (selection)": selector.history,
               "expert-reachable states (reported only)": reachable_tracker.history}
-    _plot_lba(curves, demos.agent_layout.agents, out / "lba_curve.png", selected=selector.best_timesteps)
+    with _writing("the plot", out / "lba_curve.png"):
+        _plot_lba(curves, demos.agent_layout.agents, out / "lba_curve.png", selected=selector.best_timesteps)
     print(f"table -> {out / 'quickstart.json'}, plot -> {out / 'lba_curve.png'} "
           f"(total {time.perf_counter() - start:.1f} s)")
     return summary
@@ -646,19 +706,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     demonstrations). A result that cannot be written after the work (training, evaluation) is written to a
     fallback path printed on stderr, with ``SystemExit(1)``.
 
-    :param argv: the arguments (default: ``sys.argv[1:]``)
+    Ctrl-C (SIGINT) and SIGTERM end the run with one line on stderr and ``SystemExit(130)`` (``143``), the work kept:
+    during training the model so far is saved to ``<name>.interrupted<suffix>``; while a result is written the
+    signal waits for the write to complete. A second signal while the run saves waits too.
+
+    :param argv: the arguments (default: ``sys.argv[1:]``; the process is the command line then, and a signal after
+        the work is only recorded)
     :return: 0 on success
     """
-    args = build_parser().parse_args(argv)
+    global _SIGNALS
+    _SIGNALS = _signals.SignalGuard()
+    _SIGNALS.install()
     try:
+        args = build_parser().parse_args(argv)
+        _SIGNALS.name = f"sb3-decairl {args.command}"
         args.func(args)
-    except KeyboardInterrupt:  # outside training (recording, evaluating): nothing to keep
-        print(f"sb3-decairl {args.command}: interrupted", file=sys.stderr)
-        raise SystemExit(INTERRUPTED) from None
+    except KeyboardInterrupt as error:  # outside training (start-up, recording, evaluating): the line says what was saved
+        _SIGNALS.defer()
+        _exit_on_signal(_signals.signal_of(error))
     except (UsageError, ValueError, OSError) as error:
         message = " ".join(str(error).split())
-        print(f"sb3-decairl {args.command}: error: {message}", file=sys.stderr)
+        print(f"{_SIGNALS.name}: error: {message}", file=sys.stderr)
         raise SystemExit(USAGE_ERROR) from None
+    finally:
+        if argv is None:
+            _SIGNALS.ignore_from_now()  # the process ends: a signal now changes nothing (nor its exit status)
+        else:
+            _SIGNALS.restore()
     return 0
 
 
