@@ -20,7 +20,7 @@ from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_suppo
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
-from sb3_decairl.common.env_checks import FaultyEnvError
+from sb3_decairl.common.env_checks import REAL_KINDS, FaultyEnvError, flag_error, is_flag, kind_name, mask_error, shown
 
 from sb3_decairl.common.agents import AgentLayout
 
@@ -63,6 +63,9 @@ class JointEnv(gym.Env):
         self.render_mode = getattr(parallel_env, "render_mode", None)
         self._last_obs: dict[str, np.ndarray] = {}
         self._last_infos: dict[str, dict[str, Any]] = {}
+        #: the shape of each Box agent's observation, checked at every step (:meth:`_check_parts`)
+        self._box_shapes = {a: space.shape for a in self.agents
+                            if isinstance(space := parallel_env.observation_space(a), spaces.Box)}
 
     @property
     def agents(self) -> list[str]:
@@ -73,6 +76,7 @@ class JointEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         obs, infos = self.parallel_env.reset(seed=seed, options=options)
+        self._check_parts(obs)
         self._last_obs = {a: obs[a] for a in self.agents}
         self._last_infos = {a: dict(infos.get(a, {})) for a in self.agents}
         return self._global_obs(), self._info()
@@ -92,6 +96,7 @@ class JointEnv(gym.Env):
             if a in live
         }
         obs, rewards, terminations, truncations, infos = self.parallel_env.step(actions)
+        self._check_parts(obs, terminations, truncations)
         for a in self.agents:
             if a in obs:
                 self._last_obs[a] = obs[a]
@@ -121,6 +126,9 @@ class JointEnv(gym.Env):
                 mask = self._last_infos[agent]["action_mask"]
             else:
                 mask = np.ones(n, dtype=bool)
+            error = mask_error(mask, n, f"the action mask of agent {agent!r}")
+            if error is not None:
+                raise FaultyEnvError(error)
             masks.append(np.asarray(mask, dtype=bool).reshape(n))
         return np.concatenate(masks)
 
@@ -158,6 +166,28 @@ class JointEnv(gym.Env):
         self.parallel_env.close()
 
     # ------------------------------------------------------------------ helpers
+    def _check_parts(self, obs: dict[str, Any], terminations: dict[str, Any] | None = None,
+                     truncations: dict[str, Any] | None = None) -> None:
+        """Raise :class:`FaultyEnvError` for an agent's observation of the wrong shape or kind (complex, object,
+        string: ``spaces.flatten`` would cast, fail without a name or, for a scalar, make a short joint observation)
+        or an agent's termination or truncation flag that is not a bool (``NaN``, a string: ``bool()`` of either is
+        ``True``). The env copy and step are added by :class:`~sb3_decairl.common.env_checks.EnvCopyChecks`."""
+        for agent, part in obs.items():
+            shape = self._box_shapes.get(agent)
+            if shape is None:
+                continue
+            arr = part if isinstance(part, np.ndarray) else np.asarray(part)
+            if arr.dtype.kind not in REAL_KINDS:
+                raise FaultyEnvError(f"the observation of agent {agent!r} holds {kind_name(arr.dtype)}, not real "
+                                     f"numbers: {shown(part)}")
+            if arr.shape != shape:
+                raise FaultyEnvError(f"the observation of agent {agent!r} has shape {arr.shape}, its observation "
+                                     f"space's is {shape}: {shown(arr)}")
+        for field, flags in (("termination", terminations), ("truncation", truncations)):
+            for agent, flag in (flags or {}).items():
+                if type(flag) is not bool and not is_flag(flag):
+                    raise FaultyEnvError(flag_error(flag, f"the {field} flag of agent {agent!r}"))
+
     def _info(self) -> dict[str, Any]:
         """A fresh info dict per step (callers may keep or mutate it)."""
         return {"agents": {a: dict(info) for a, info in self._last_infos.items()}}
@@ -300,19 +330,25 @@ def action_mask_rule(env: Any) -> Callable[[np.ndarray], np.ndarray] | None:
     return env_rule(env, "action_mask_rule")
 
 
-def vec_env_mask_getter(env: VecEnv, agent_layout: AgentLayout) -> Callable[[], np.ndarray] | None:
+def vec_env_mask_getter(
+    env: VecEnv, agent_layout: AgentLayout, as_bool: bool = True
+) -> Callable[[], np.ndarray] | None:
     """How to read the joint action masks of all envs of ``env`` (``[n_envs, sum_i n_i]`` bool), or ``None``.
 
     A VecEnv's own ``action_masks()`` method first (a batched env), else the envs' ``action_masks`` as
     sb3-contrib's ``get_action_masks`` reads them. Box agents have no masks.
+
+    :param as_bool: convert to bool; ``False`` gives the env's own values (a check can then see a ``NaN``, which bool
+        makes ``True``)
     """
     if not agent_layout.is_discrete:
         return None
+    convert = (lambda masks: np.asarray(masks, dtype=bool)) if as_bool else np.asarray
     direct = getattr(env, "action_masks", None)
     if callable(direct):
-        return lambda: np.asarray(direct(), dtype=bool)
+        return lambda: convert(direct())
     if is_masking_supported(env):
-        return lambda: np.asarray(get_action_masks(env), dtype=bool)
+        return lambda: convert(get_action_masks(env))
     return None
 
 

@@ -22,7 +22,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from torch.nn import functional as F
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.env_checks import EnvStepChecker
+from sb3_decairl.common.env_checks import EnvStepChecker, install_copy_checks
 from sb3_decairl.evaluation.masks import evaluate_callbacks_with_masks, match_eval_normalization
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env, vec_env_mask_getter
@@ -316,7 +316,26 @@ class DecPPO(PPO):
         return callback
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "reward_fn", "aux_loss_fn", "last_rollout_true_rewards"]
+        return [*super()._excluded_save_params(), "reward_fn", "aux_loss_fn", "last_rollout_true_rewards",
+                "_env_step_checks"]
+
+    def _setup_learn(self, *args: Any, **kwargs: Any) -> tuple[int, BaseCallback]:
+        """SB3's, with the env's checks set up first (:meth:`_env_checks`), so that the observation the env's reset
+        returns is checked too."""
+        if self.env is not None:
+            self._env_checks(self.env)
+        return super()._setup_learn(*args, **kwargs)
+
+    def _env_checks(self, env: VecEnv) -> EnvStepChecker:
+        """The checks of ``env``'s steps (:mod:`sb3_decairl.common.env_checks`), made once per env: its copies
+        wrapped where it is a ``DummyVecEnv``, and one step count that goes on across rollouts and ``learn`` calls
+        (each copy's own step, the one every message names)."""
+        checks = getattr(self, "_env_step_checks", None)
+        if checks is None or checks[0] is not env:
+            checker = EnvStepChecker(self.agent_layout, self.observation_space)
+            checker.steps = install_copy_checks(env, self.agent_layout)
+            checks = self._env_step_checks = (env, checker)
+        return checks[1]
 
     # ------------------------------------------------------------------ rollout
     def _env_actions(self, actions: np.ndarray) -> np.ndarray:
@@ -385,11 +404,11 @@ class DecPPO(PPO):
         rollout_buffer.reset()
         if self.use_sde:
             self.policy.reset_noise(env.num_envs)
-        get_masks = vec_env_mask_getter(env, self.agent_layout)
+        get_masks = vec_env_mask_getter(env, self.agent_layout, as_bool=False)  # checked before they become bool
         vec_normalize = self.get_vec_normalize_env()
         if vec_normalize is not None:
             keep_raw_terminal_observations(vec_normalize)
-        check = EnvStepChecker(self.agent_layout, self.observation_space)
+        check = self._env_checks(env)
 
         callback.on_rollout_start()
 
@@ -399,8 +418,13 @@ class DecPPO(PPO):
 
             action_masks = get_masks() if get_masks is not None else None
             raw_obs = None if vec_normalize is None else vec_normalize.get_original_obs()
-            check.observations(self._last_obs if raw_obs is None else raw_obs, self.num_timesteps)
-            check.action_masks(action_masks, self.num_timesteps)
+            # the observations and masks after each copy's step `check.steps` (0: after the reset); the observations
+            # of later steps are checked as soon as env.step returns them
+            if n_steps == 0:
+                check.observations(self._last_obs if raw_obs is None else raw_obs, check.steps)
+            check.action_masks(action_masks, check.steps)
+            if action_masks is not None and action_masks.dtype != bool:
+                action_masks = action_masks.astype(bool)
             with th.no_grad():
                 obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
                 actions, values, agent_log_probs = self.policy.forward_per_agent(obs_tensor, action_masks=action_masks)
@@ -408,7 +432,10 @@ class DecPPO(PPO):
             env_actions = self._env_actions(actions)
 
             new_obs, rewards, dones, infos = env.step(env_actions)
-            check.rewards(rewards if vec_normalize is None else vec_normalize.get_original_reward(), self.num_timesteps)
+            check.steps += 1
+            check.observations(new_obs if vec_normalize is None else vec_normalize.get_original_obs(), check.steps)
+            check.rewards(rewards if vec_normalize is None else vec_normalize.get_original_reward(), check.steps)
+            check.dones(dones, check.steps)
             self.num_timesteps += env.num_envs
 
             callback.update_locals(locals())
@@ -420,7 +447,8 @@ class DecPPO(PPO):
 
             next_obs, raw_next_obs, bootstraps, truncations = self._step_extras(new_obs, dones, infos, vec_normalize)
             if dones.any():
-                check.observations(raw_next_obs[dones], self.num_timesteps, "terminal observation")
+                ended = np.flatnonzero(dones)
+                check.observations(raw_next_obs[ended], check.steps, "terminal observation", copies=ended)
             rollout_buffer.add(
                 self._last_obs,  # type: ignore[arg-type]
                 actions,

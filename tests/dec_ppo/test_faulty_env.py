@@ -64,7 +64,7 @@ def test_a_faulty_env_stops_training_at_its_first_bad_step(fault, match):
     model = DecPPO("DecMlpPolicy", env, n_steps=32, batch_size=32, seed=0)
     with pytest.raises(FaultyEnvError, match=match) as info:
         model.learn(64)
-    assert f"env step {BAD_STEP}" in str(info.value) or f"env step {BAD_STEP - 1}" in str(info.value)
+    assert str(info.value).startswith(f"env copy 0, its step {BAD_STEP}: ")  # the copy's own step, for every check
     assert model.num_timesteps <= BAD_STEP + 1  # stopped there, not rounds later
 
 
