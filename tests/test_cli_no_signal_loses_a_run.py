@@ -72,9 +72,34 @@ def exists(pattern: str) -> Moment:
     return lambda run: any(run.folder.glob(pattern))
 
 
+def loading(then_s: float = 0.0) -> Moment:
+    """``then_s`` after the process began to catch SIGTERM: the package's first line installed its start-up handlers
+    and is loading (torch, Stable-Baselines3). Before that the interpreter itself starts (a few tens of milliseconds,
+    longer on a loaded machine), and a signal then has Python's own effect: nothing of the package runs yet."""
+
+    def moment(run: Run) -> bool:
+        if run.seen.get("loading") is None:
+            try:
+                status = pathlib.Path(f"/proc/{run.proc.pid}/status").read_text()
+            except OSError:
+                return False
+            caught = int(next(line.split()[1] for line in status.splitlines() if line.startswith("SigCgt:")), 16)
+            if caught >> (signal.SIGTERM - 1) & 1:
+                run.seen["loading"] = time.monotonic()
+        return run.seen.get("loading") is not None and time.monotonic() - run.seen["loading"] >= then_s
+
+    return moment
+
+
 def writing(run: Run) -> bool:
     """While the file of ``Run.slow_write`` is being written (its write is made slow)."""
     return run.marker.exists()
+
+
+def writing_later(run: Run) -> bool:
+    """While that file is being written, 0.3 s after the previous signal: two signals that reach a process busy in
+    one C call (or waiting for a core) are handled in the order of their numbers, whatever order they came in."""
+    return writing(run) and time.monotonic() - run.last_sent >= 0.3
 
 
 @dataclass
@@ -90,6 +115,7 @@ class Run:
     out: str = ""
     err: str = ""
     seen: dict[str, float] = field(default_factory=dict)
+    last_sent: float = 0.0
 
     @property
     def signals(self) -> list[int]:
@@ -148,6 +174,7 @@ def run_side_by_side(runs: list[Run], tmp_path: pathlib.Path, timeout_s: float =
                 left.clear()
             elif left[0][1](run):
                 run.proc.send_signal(left.pop(0)[0])
+                run.last_sent = time.monotonic()
         time.sleep(0.002)
     for run in runs:
         run.finish(deadline)
@@ -192,8 +219,8 @@ INT, TERM = signal.SIGINT, signal.SIGTERM
 
 
 def test_a_signal_during_start_up_exits_with_one_line_and_no_traceback(tmp_path, demos):
-    runs = [Run(_folder(tmp_path, f"{signum}-{delay}", demos), TRAIN, [(signum, after(delay))])
-            for signum in (INT, TERM) for delay in (0.15, 0.5)]
+    runs = [Run(_folder(tmp_path, f"{signum}-{delay}", demos), TRAIN, [(signum, loading(delay))])
+            for signum in (INT, TERM) for delay in (0.0, 0.4)]
     run_side_by_side(runs, tmp_path)
     for run in runs:
         assert run.returncode == signals.exit_status(run.signals[0]), run.err[-3000:]
@@ -203,8 +230,9 @@ def test_a_signal_during_start_up_exits_with_one_line_and_no_traceback(tmp_path,
 
 def test_a_signal_during_the_final_write_keeps_the_requested_file(tmp_path, demos):
     cases = [[INT], [INT, INT], [TERM], [TERM, INT]]
-    runs = [Run(_folder(tmp_path, "-".join(map(str, signums)), demos), TRAIN, [(s, writing) for s in signums],
-                slow_write="f.zip") for signums in cases]
+    runs = [Run(_folder(tmp_path, "-".join(map(str, signums)), demos), TRAIN,
+                [(signums[0], writing)] + [(s, writing_later) for s in signums[1:]], slow_write="f.zip")
+            for signums in cases]
     run_side_by_side(runs, tmp_path)
     for run in runs:
         assert run.returncode == signals.exit_status(run.signals[0]), run.err[-3000:]
@@ -236,7 +264,7 @@ def test_a_signal_at_any_moment_of_a_run_loses_nothing(tmp_path, demos):
     run either completed (exit 0, the model) or stopped with one line naming what it saved, which is on disk and
     complete; once training has logged its round, something is always saved."""
     moments = {
-        "start-up": after(0.3),
+        "start-up": loading(0.1),
         "trainer made": printed("Using cpu device"),
         "trainer made + 0.3 s": printed("Using cpu device", 0.3),
         "round logged": printed(TRAINING),
@@ -297,7 +325,7 @@ def test_quickstart_keeps_its_files_through_a_signal(tmp_path):
                   "--no-progress", "--verbose", "1", "--output-dir", "out"]
     endless = [*quickstart, *ENDLESS]
     runs = {
-        "model written": Run(_folder(tmp_path, "write"), quickstart, [(INT, writing), (TERM, writing)],
+        "model written": Run(_folder(tmp_path, "write"), quickstart, [(INT, writing), (TERM, writing_later)],
                              slow_write="dec_airl_onion.zip"),
         "demonstrations written": Run(_folder(tmp_path, "demos"), endless, [(TERM, writing)],
                                       slow_write="onion_demos_train.npz"),
