@@ -27,13 +27,12 @@ def algorithm_class(name: str) -> type:
 
 def trainer_class_of(path: str | os.PathLike[str]) -> type:
     """The trainer class a file written by one of the trainers' ``save`` holds (read from its JSON member)."""
-    from sb3_decairl.common.model_io import model_load_path, read_json_member
-    from sb3_decairl.common.file_reading import open_regular_file
+    from sb3_decairl.common.model_io import model_load_path, open_model_archive, read_json_member
 
     path = model_load_path(path, "trainer")
     members = registry.config_members()
     try:
-        with open_regular_file(path, "trainer file") as stream, zipfile.ZipFile(stream) as archive:
+        with open_model_archive(path, "trainer file") as archive:
             names = set(archive.namelist())
             for member in members:
                 if member not in names:

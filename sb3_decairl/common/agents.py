@@ -15,18 +15,23 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 
+from sb3_decairl.common.limits import MAX_ACTIONS, MAX_AGENTS, MAX_OBS_DIM
 from sb3_decairl.common.validation import check_bounds, check_int, check_keys, check_names
 
 ArrayOrTensor = TypeVar("ArrayOrTensor", np.ndarray, th.Tensor)
 
 
-#: The largest number of actions of a Discrete agent a layout description may declare.
-MAX_DISCRETE_N = 2**31 - 1
+#: The largest number of actions of a Discrete agent a layout description may declare (the action heads and the reward
+#: nets' one-hot inputs are this wide; :data:`sb3_decairl.common.limits.MAX_ACTIONS`).
+MAX_DISCRETE_N = MAX_ACTIONS
 
 
 def _box_from_dict(data: Any, name: str) -> spaces.Box:
     """A float32 ``Box`` from ``{"low": [...], "high": [...]}``: same lengths, ``low <= high``, no NaN."""
     check_keys(name, data, ("low", "high"))
+    for key in ("low", "high"):
+        if isinstance(data[key], (list, tuple)) and len(data[key]) > MAX_OBS_DIM:
+            raise ValueError(f"{name}[{key!r}] has {len(data[key])} entries, more than the {MAX_OBS_DIM} a space may have")
     low = check_bounds(f"{name}['low']", data["low"])
     high = check_bounds(f"{name}['high']", data["high"])
     if low.shape != high.shape:
@@ -281,6 +286,8 @@ class AgentLayout:
         :raises TypeError, ValueError: naming the offending field, with what was expected and what was found
         """
         check_keys("agent layout", data, ("agents", "obs_spaces", "action_spaces"))
+        if isinstance(data["agents"], (list, tuple)) and len(data["agents"]) > MAX_AGENTS:
+            raise ValueError(f"agent layout['agents'] names {len(data['agents'])} agents, more than {MAX_AGENTS}")
         agents = check_names("agent layout['agents']", data["agents"])
         for key in ("obs_spaces", "action_spaces"):
             if not isinstance(data[key], list):
@@ -293,6 +300,14 @@ class AgentLayout:
         action_spaces = [
             _action_space_from_dict(a, f"agent layout['action_spaces'][{k}]") for k, a in enumerate(data["action_spaces"])
         ]
+        obs_width = sum(int(space.shape[0]) for space in obs_spaces)
+        if obs_width > MAX_OBS_DIM:
+            raise ValueError(f"agent layout['obs_spaces'] describe a global observation of {obs_width} numbers, more "
+                             f"than {MAX_OBS_DIM}")
+        action_width = sum(int(space.n) if isinstance(space, spaces.Discrete) else int(space.shape[0]) for space in action_spaces)
+        if action_width > MAX_ACTIONS:
+            raise ValueError(f"agent layout['action_spaces'] describe a joint action of width {action_width}, more than "
+                             f"{MAX_ACTIONS}")
         return cls(agents, obs_spaces, action_spaces)
 
     def difference(self, other: AgentLayout) -> str | None:

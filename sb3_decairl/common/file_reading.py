@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import os
 import stat
+import struct
 import zipfile
 import zlib
 from collections.abc import Callable, Iterator, Sequence
@@ -103,6 +104,45 @@ def open_regular_file(path: str | os.PathLike[str], what: str = "file", text: bo
         raise
     with f:
         yield f
+
+
+#: the end-of-central-directory record of a zip (its last 22 bytes before a comment of at most 65535)
+_ZIP_END = struct.Struct("<4s4H2LH")
+#: the zip64 end-of-central-directory locator (20 bytes just before the record) and the zip64 record it points to
+_ZIP64_LOCATOR = struct.Struct("<4sLQL")
+_ZIP64_END = struct.Struct("<4sQ2H2L4Q")
+
+
+def zip_entries_declared(stream: IO[bytes]) -> int | None:
+    """How many members the zip in ``stream`` says it holds (its end-of-central-directory record, zip64's when
+    there is one), read from the file's last bytes before ``zipfile`` reads its directory: a count to compare with a
+    bound before any member's entry is built. ``None`` when no such record is found (not a zip: ``zipfile`` says
+    so). The stream is left at its start.
+
+    The record can lie (``zipfile`` reads the directory's entries, whatever their declared number), so the entries
+    read are counted again after opening.
+
+    :param stream: a seekable binary file
+    """
+    size = stream.seek(0, os.SEEK_END)
+    tail_len = min(size, _ZIP_END.size + 0xFFFF)
+    stream.seek(size - tail_len)
+    tail = stream.read(tail_len)
+    stream.seek(0)
+    at = tail.rfind(b"PK\x05\x06")
+    if at < 0 or len(tail) - at < _ZIP_END.size:
+        return None
+    count = int(_ZIP_END.unpack_from(tail, at)[4])
+    locator_at = at - _ZIP64_LOCATOR.size
+    if locator_at >= 0 and tail[locator_at:locator_at + 4] == b"PK\x06\x07":
+        offset = int(_ZIP64_LOCATOR.unpack_from(tail, locator_at)[2])
+        if offset + _ZIP64_END.size <= size:
+            stream.seek(offset)
+            record = stream.read(_ZIP64_END.size)
+            stream.seek(0)
+            if len(record) == _ZIP64_END.size and record[:4] == b"PK\x06\x06":
+                count = max(count, int(_ZIP64_END.unpack(record)[7]))
+    return count
 
 
 def _read_npy_header(stream: IO[bytes], label: str) -> tuple[tuple[int, ...], bool, np.dtype]:
@@ -230,4 +270,5 @@ __all__ = [
     "check_regular_file",
     "open_regular_file",
     "read_npz",
+    "zip_entries_declared",
 ]

@@ -11,6 +11,7 @@ tables hold only what the package's trainers save. The settings of each format a
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import io
 import json
@@ -26,6 +27,7 @@ import torch as th
 from gymnasium import spaces
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.limits import MAX_MEMBER_BASE, MAX_MEMBER_RATIO, MAX_ZIP_MEMBERS
 
 _PICKLE_MAGIC = b"\x80"
 
@@ -204,6 +206,48 @@ def write_model_file(
     return target
 
 
+@contextlib.contextmanager
+def open_model_archive(path: str | os.PathLike[str], what: str) -> Iterator[zipfile.ZipFile]:
+    """The zip at ``path`` open for reading, once it is known to be a regular file (see
+    :func:`~sb3_decairl.common.file_reading.open_regular_file`) whose directory holds at most
+    :data:`~sb3_decairl.common.limits.MAX_ZIP_MEMBERS` members, each once: the count its end record declares is
+    compared before ``zipfile`` reads the directory, and the entries read are counted again (and their names compared,
+    in linear time) before any member is read. A refusal is a ``ValueError`` naming the file.
+
+    :param path: the zip
+    :param what: what it holds, for the messages (``"DecAIRL file"``)
+    :raises zipfile.BadZipFile: when it is not a zip
+    """
+    from sb3_decairl.common.file_reading import open_regular_file, zip_entries_declared
+
+    name = str(path)
+    with open_regular_file(path, what) as stream:
+        declared = zip_entries_declared(stream)
+        if declared is not None and declared > MAX_ZIP_MEMBERS:
+            raise ValueError(f"{name!r} declares {declared} members, more than the {MAX_ZIP_MEMBERS} a {what} may "
+                             "have (this package writes 2 or 3); refused before reading its directory")
+        with zipfile.ZipFile(stream) as archive:
+            check_archive_members(archive, name, what)
+            yield archive
+
+
+def check_archive_members(archive: zipfile.ZipFile, path: str, what: str = "model file") -> None:
+    """Refuse a zip of more than :data:`~sb3_decairl.common.limits.MAX_ZIP_MEMBERS` members or with a member name
+    twice (linear in the members).
+
+    :param archive: the open zip
+    :param path: its path, for the messages
+    :param what: what it holds, for the messages
+    """
+    names = archive.namelist()
+    if len(names) > MAX_ZIP_MEMBERS:
+        raise ValueError(f"{path!r} holds {len(names)} members, more than the {MAX_ZIP_MEMBERS} a {what} may have "
+                         "(this package writes 2 or 3); refused")
+    duplicated = sorted(n for n, times in collections.Counter(names).items() if times > 1)
+    if duplicated:
+        raise ValueError(f"{path!r} has the members {duplicated} more than once; a file this package writes never does")
+
+
 def read_model_file(
     path: str | os.PathLike[str],
     config_member: str,
@@ -227,16 +271,11 @@ def read_model_file(
         earlier format or another class with a message of its own)
     :return: the settings and ``{member: content}``
     """
-    from sb3_decairl.common.file_reading import open_regular_file
-
     target = model_load_path(path, kind)
     name = str(target)
     try:
-        with open_regular_file(target, f"{kind} file") as stream, zipfile.ZipFile(stream) as archive:
+        with open_model_archive(target, f"{kind} file") as archive:
             names = archive.namelist()
-            duplicated = sorted({n for n in names if names.count(n) > 1})
-            if duplicated:
-                raise ValueError(f"{name!r} has the members {duplicated} more than once; a file this package writes never does")
             if config_member not in names:
                 raise ValueError(f"{name!r} is not a {kind} file written by {kind}.save (no {config_member!r})")
             config = read_json_member(archive, config_member, name)
@@ -249,11 +288,6 @@ def read_model_file(
     except (zipfile.BadZipFile, OSError) as error:
         raise ValueError(f"{name!r} is not a {kind} file written by {kind}.save: {error}") from error
     return config, tensors
-
-
-#: the most a model file's member may expand to: this much plus ``MAX_MEMBER_RATIO`` times its compressed size
-MAX_MEMBER_BASE = 64 * 2**20
-MAX_MEMBER_RATIO = 200
 
 
 def _read_member(archive: zipfile.ZipFile, member: str, path: str) -> bytes:

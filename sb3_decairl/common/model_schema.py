@@ -25,6 +25,22 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from sb3_decairl.common.bc_row_weights import BC_STATE_WEIGHTS
+from sb3_decairl.common.limits import (
+    MAX_ACTIONS,
+    MAX_AGENTS,
+    MAX_BATCH_SIZE,
+    MAX_ENV_ENTRIES,
+    MAX_ENVS,
+    MAX_HIDDEN_LAYERS,
+    MAX_HIDDEN_SIZE,
+    MAX_N_STEPS,
+    MAX_NET_PARAMETERS,
+    MAX_OBS_DIM,
+    MAX_ROLLOUT_STEPS,
+    MAX_ROLLOUT_VALUES,
+    MAX_SPACE_DIMS,
+    mlp_parameters,
+)
 
 #: activation names the reward nets and discriminators write (``reward_nets.activation_name``)
 REWARD_NET_ACTIVATIONS = ("relu", "tanh", "elu", "leaky_relu", "silu")
@@ -34,10 +50,10 @@ GEN_REWARDS = ("airl", "softplus", "shaped")
 ACTOR_OBS = ("local", "global")
 #: seeds as numpy and SB3's ``set_random_seed`` take them
 MAX_SEED = 2**32 - 1
-#: the widest hidden layer a file may describe: the nets are built (and their weights initialised) before the tensors
-#: are compared with them, so a hand-edited width of 10**6 would allocate terabytes before any shape check; the
-#: package's nets are 64 to 256 wide
-MAX_HIDDEN_SIZE = 16384
+# The nets are built (and their weights initialised) and the rollout buffer allocated before the tensors are compared
+# with them, so every size that decides how much memory they take has an upper bound here, from
+# :mod:`sb3_decairl.common.limits` (MAX_HIDDEN_SIZE, the widest hidden layer, is imported from there and kept
+# under its name here): a hand-edited width of 10**6 or n_envs of 10**9 is refused before anything is allocated.
 
 
 class _Invalid(Exception):
@@ -344,7 +360,7 @@ class ClassName(Spec):
 
 
 def _hidden_sizes() -> ListOf:
-    return ListOf(Int(1, MAX_HIDDEN_SIZE))
+    return ListOf(Int(1, MAX_HIDDEN_SIZE), max_len=MAX_HIDDEN_LAYERS)
 
 
 def _schedule(minimum: float | None) -> Spec:
@@ -358,14 +374,15 @@ SEED = Nullable(Int(0, MAX_SEED))
 LAYOUT = Object()  # every field is checked by AgentLayout.from_dict, which names it
 LAYOUT_VALUE = Wrapped("__agent_layout__", LAYOUT)
 _NET_ARCH = OneOf(_hidden_sizes(), Record({}, {"pi": _hidden_sizes(), "vf": _hidden_sizes()}),
-                  expected=f"a list of ints in [1, {MAX_HIDDEN_SIZE}] or {{'pi': [...], 'vf': [...]}} of them")
+                  expected=f"a list of at most {MAX_HIDDEN_LAYERS} ints in [1, {MAX_HIDDEN_SIZE}] or "
+                           "{'pi': [...], 'vf': [...]} of them")
 _OPTIMIZER_KWARGS = Object(OneOf(Real(), Bool(), Wrapped("__tuple__", ListOf(Real())), Nullable(Bool()),
                                    expected="a finite number, true/false, null or a tuple of finite numbers"))
 SPACE = OneOf(
     Record({"type": Text(("Box",)), "low": RealArray(allow_inf=True), "high": RealArray(allow_inf=True),
-            "shape": ListOf(Int(0)), "dtype": Text()}),
-    Record({"type": Text(("Discrete",)), "n": Int(1)}, {"start": Int()}),
-    Record({"type": Text(("MultiDiscrete",)), "nvec": RealArray()}),
+            "shape": ListOf(Int(0, MAX_OBS_DIM), max_len=MAX_SPACE_DIMS), "dtype": Text()}),
+    Record({"type": Text(("Discrete",)), "n": Int(1, MAX_ACTIONS)}, {"start": Int()}),
+    Record({"type": Text(("MultiDiscrete",)), "nvec": ListOf(Int(1, MAX_ACTIONS), min_len=1, max_len=MAX_ACTIONS)}),
     expected="a Box, Discrete or MultiDiscrete space as model_io.space_to_json writes it",
 )
 
@@ -402,8 +419,8 @@ def generator_spec(learning_rate: Spec | None = None) -> Record:
     """
     hyperparameters = Record({}, {
         "learning_rate": learning_rate or _schedule(0.0),
-        "n_steps": Int(1),
-        "batch_size": Int(1),
+        "n_steps": Int(1, MAX_N_STEPS),
+        "batch_size": Int(1, MAX_BATCH_SIZE),
         "n_epochs": Int(1),
         "gamma": Real(0.0, 1.0),
         "gae_lambda": Real(0.0, 1.0),
@@ -430,7 +447,7 @@ def generator_spec(learning_rate: Spec | None = None) -> Record:
             "hyperparameters": hyperparameters,
             "observation_space": SPACE,
             "action_space": SPACE,
-            "n_envs": Int(1),
+            "n_envs": Int(1, MAX_ENV_ENTRIES),
             "counters": Record({
                 "num_timesteps": Int(0),
                 "_total_timesteps": Int(0),
@@ -464,7 +481,7 @@ _LEARNING_RATE = Real(0.0)
 DEC_AIRL = Record(
     {
         "format": Text(),
-        "demo_batch_size": Int(1),
+        "demo_batch_size": Int(1, MAX_BATCH_SIZE),
         "n_disc_updates_per_round": Int(0),  # BC has none
         "disc_lr": _LEARNING_RATE,
         "gen_reward": Text(GEN_REWARDS),
@@ -479,7 +496,7 @@ DEC_AIRL = Record(
         # a trainer class of the DecAIRL family (the loaders compare it with their own class's name)
         "algorithm": Text(),
         "bc_epochs": Int(0),
-        "bc_batch_size": Int(1),
+        "bc_batch_size": Int(1, MAX_BATCH_SIZE),
         "bc_lr": _LEARNING_RATE,
         "bc_done": Bool(),
         "bc_coef": Real(0.0),
@@ -509,10 +526,10 @@ DEC_GAIL = Record({
 CO_GAIL = Record(
     {
         "format": Text(),
-        "latent": Record({"layout": LAYOUT, "code_size": Int(1), "code_agent": Text()}),
+        "latent": Record({"layout": LAYOUT, "code_size": Int(1, MAX_OBS_DIM), "code_agent": Text()}),
         "discriminator": Record({"hid_sizes": _hidden_sizes(), "activation": Text(REWARD_NET_ACTIVATIONS),
                                  "normalize_input": Bool()}),
-        "demo_batch_size": Int(1),
+        "demo_batch_size": Int(1, MAX_BATCH_SIZE),
         "disc_epochs": Int(0),
         "disc_warmup_rounds": Int(0),
         "disc_warmup_epochs": Int(0),
@@ -520,7 +537,7 @@ CO_GAIL = Record(
         "grad_penalty": Real(0.0),
         "seed": SEED,
         "bc_epochs": Int(0),
-        "bc_batch_size": Int(1),
+        "bc_batch_size": Int(1, MAX_BATCH_SIZE),
         "bc_lr": _LEARNING_RATE,
         "bc_done": Bool(),
         "n_rounds": Int(0),
@@ -537,7 +554,7 @@ BC = Record(
     {"format": Text(), "seed": SEED, "layout": LAYOUT, "generator": generator_spec()},
     {
         "algorithm": Text(),
-        "bc_batch_size": Int(1),
+        "bc_batch_size": Int(1, MAX_BATCH_SIZE),
         "bc_lr": _LEARNING_RATE,
         "bc_done": Bool(),
         "obs_normalization": _OBS_NORMALIZATION,
@@ -547,7 +564,7 @@ BC = Record(
 SUPERSUIT_PPO = Record(
     {
         "format": Text(),
-        "demo_batch_size": Int(1),
+        "demo_batch_size": Int(1, MAX_BATCH_SIZE),
         "n_disc_updates_per_round": Int(0),
         "disc_lr": _LEARNING_RATE,
         "gen_reward": Text(GEN_REWARDS),
@@ -561,8 +578,8 @@ SUPERSUIT_PPO = Record(
         "env_id": Spec(),
         # the joint env copies: n_envs, named n_copies in files written before the rename (one of them, see
         # check_env_copies)
-        "n_envs": Int(1),
-        "n_copies": Int(1),
+        "n_envs": Int(1, MAX_ENVS),
+        "n_copies": Int(1, MAX_ENVS),
     },
 )
 
@@ -579,13 +596,16 @@ LOCAL_POLICY = Record({
     "config": Record(
         {
             "agent": Text(),
-            "input_dim": Int(1),
+            "input_dim": Int(1, MAX_OBS_DIM),
             "actor_obs": Text(ACTOR_OBS),
-            "agent_id": Nullable(ListOf(Int(0), min_len=2, max_len=2)),  # [position in its group, group size]
+            # [position in its group, group size]
+            "agent_id": Nullable(ListOf(Int(0, MAX_AGENTS), min_len=2, max_len=2)),
             "pi_arch": _hidden_sizes(),
             "activation_fn": Text(_local_policy_activations()),
-            "action_space": OneOf(Record({"n": Int(1)}), Record({"low": ListOf(Real()), "high": ListOf(Real())}),
-                                  expected="{'n': int >= 1} or {'low': [...], 'high': [...]} of finite numbers"),
+            "action_space": OneOf(Record({"n": Int(1, MAX_ACTIONS)}),
+                                  Record({"low": ListOf(Real(), 1, MAX_ACTIONS), "high": ListOf(Real(), 1, MAX_ACTIONS)}),
+                                  expected=f"{{'n': int in [1, {MAX_ACTIONS}]}} or {{'low': [...], 'high': [...]}} of 1 "
+                                           f"to {MAX_ACTIONS} finite numbers"),
             "use_sde": Bool(),
             "dist_kwargs": Object(OneOf(Bool(), Real(), expected="true/false or a finite number")),
         },
@@ -624,18 +644,186 @@ def check_env_copies(config: dict[str, Any]) -> None:
         raise _Invalid("n_copies", "is the earlier name of n_envs; a file holds one of them, not both")
 
 
+# ---------------------------------------------------------------------- sizes across fields
+# Each field's own bound is in its spec above; these checks bound what several fields make together (a rollout's
+# rows, a net's weights) before the loaders build anything, with the limits of sb3_decairl.common.limits.
+
+#: a team as the sizes checks see it: per agent, the width of its observation and of its action (the number of a
+#: Discrete agent's actions, a Box agent's numbers)
+_Team = list[tuple[int, int]]
+
+
+def _team_of(layout: Any, field: str) -> _Team | None:
+    """Per agent (observation width, action width) of a layout as ``AgentLayout.to_dict`` writes it, after checking
+    that the team has at most :data:`MAX_AGENTS` agents and its global observation and joint action at most
+    :data:`MAX_OBS_DIM` and :data:`MAX_ACTIONS` numbers; ``None`` for a layout of another shape (``AgentLayout.from_dict``
+    refuses it, field by field, before anything is built on it)."""
+    if not isinstance(layout, dict):
+        return None
+    agents, obs_spaces, action_spaces = (layout.get(key) for key in ("agents", "obs_spaces", "action_spaces"))
+    if not all(isinstance(part, list) for part in (agents, obs_spaces, action_spaces)):
+        return None
+    if max(len(agents), len(obs_spaces), len(action_spaces)) > MAX_AGENTS:
+        raise _Invalid(_join(field, "agents"), f"must name at most {MAX_AGENTS} agents, got {len(agents)}")
+    team: _Team = []
+    for obs, act in zip(obs_spaces, action_spaces):
+        low = obs.get("low") if isinstance(obs, dict) else None
+        if not isinstance(low, list) or not isinstance(act, dict):
+            return None
+        n = act.get("n")
+        if n is not None and not (isinstance(n, int) and not isinstance(n, bool)):
+            return None
+        width = n if n is not None else len(act["low"]) if isinstance(act.get("low"), list) else None
+        if width is None:
+            return None
+        team.append((len(low), width))
+    if sum(o for o, _ in team) > MAX_OBS_DIM:
+        raise _Invalid(_join(field, "obs_spaces"), f"add up to a global observation of "
+                                                   f"{sum(o for o, _ in team)} numbers, more than {MAX_OBS_DIM}")
+    if sum(a for _, a in team) > MAX_ACTIONS:
+        raise _Invalid(_join(field, "action_spaces"), f"add up to a joint action of width "
+                                                      f"{sum(a for _, a in team)}, more than {MAX_ACTIONS}")
+    return team
+
+
+def _space_width(space: dict[str, Any]) -> int:
+    """The numbers a space (as ``space_to_json`` writes it, its schema checked) takes in a flat observation or action
+    head: a Box's size, a Discrete's ``n``, a MultiDiscrete's actions together."""
+    if space["type"] == "Box":
+        return math.prod(space["shape"])
+    if space["type"] == "Discrete":
+        return int(space["n"])
+    return sum(space["nvec"])
+
+
+def _check_parameters(field: str, parameters: int, what: str) -> None:
+    if parameters > MAX_NET_PARAMETERS:
+        raise _Invalid(field, f"makes {what} of {parameters:,} weights and biases, more than the {MAX_NET_PARAMETERS:,} "
+                              "a net of this package may have (its nets have 10**4 to 10**5); refused before building it")
+
+
+def _arch(net_arch: Any) -> tuple[list[int], list[int]]:
+    """(actor, critic) hidden sizes of a ``net_arch`` its spec checked (absent: the policies' 64 x 64)."""
+    if net_arch is None:
+        return [64, 64], [64, 64]
+    if isinstance(net_arch, dict):
+        return list(net_arch.get("pi", [])), list(net_arch.get("vf", []))
+    return list(net_arch), list(net_arch)
+
+
+def check_generator_sizes(generator_field: str, layout_field: str | None) -> Callable[[dict[str, Any]], None]:
+    """The rollout of a generator (``n_envs * n_steps`` rows of observations and actions) and its policy's nets (the
+    actors and the critic, their weights counted from the spaces, the layout and ``net_arch``) within the limits
+    of :mod:`sb3_decairl.common.limits`; each field's own bound is its spec's.
+
+    :param generator_field: the generator's key (``"generator"``, ``"ppo"``)
+    :param layout_field: the dotted key of the team's layout (``None``: none)
+    """
+    def check(config: dict[str, Any]) -> None:
+        generator = config[generator_field]
+        hyper = generator["hyperparameters"]
+        where = f"{generator_field}.hyperparameters"
+        obs_width = _space_width(generator["observation_space"])
+        act_width = _space_width(generator["action_space"])
+        for key, width, maximum in (("observation_space", obs_width, MAX_OBS_DIM),
+                                    ("action_space", act_width, MAX_ACTIONS)):
+            if width > maximum:
+                raise _Invalid(f"{generator_field}.{key}", f"describes a space of {width} numbers, more than {maximum}")
+        rows = hyper.get("n_steps", 2048) * generator["n_envs"]
+        if rows > MAX_ROLLOUT_STEPS:
+            raise _Invalid(f"{where}.n_steps", f"times n_envs ({generator['n_envs']}) makes rollouts of {rows} rows, "
+                                               f"more than {MAX_ROLLOUT_STEPS}")
+        if rows * (obs_width + act_width) > MAX_ROLLOUT_VALUES:
+            raise _Invalid(f"{where}.n_steps", f"times n_envs ({generator['n_envs']}) makes rollouts of {rows} rows of "
+                                               f"{obs_width + act_width} numbers, more than {MAX_ROLLOUT_VALUES} in all")
+        kwargs = hyper.get("policy_kwargs") or {}
+        pi, vf = _arch(kwargs.get("net_arch"))
+        layout = config
+        for key in (layout_field or "").split(".") if layout_field else ():
+            layout = layout.get(key) if isinstance(layout, dict) else None
+        team = _team_of(layout, layout_field) if layout_field else None
+        policy = generator["policy_class"]["__class__"]
+        if team is None or policy == "stable_baselines3.common.policies.ActorCriticPolicy":
+            parameters = mlp_parameters(obs_width, pi, act_width) + mlp_parameters(obs_width, vf, 1)
+        else:
+            extra = max(0, obs_width - sum(o for o, _ in team))  # a latent code appended to the observation
+            local = kwargs.get("actor_obs", "local") == "local"
+            actors = sum(mlp_parameters((o if local else obs_width) + extra + len(team), pi, a) for o, a in team)
+            critics = len(team) if policy == "sb3_decairl.PerAgentCriticPolicy" else 1
+            parameters = actors + critics * mlp_parameters(obs_width, vf, 1)
+            recognition = kwargs.get("recognition_hidden")
+            if recognition is not None:  # CoGAIL's recognition net
+                parameters += mlp_parameters(obs_width + act_width, [recognition], max(1, extra))
+        _check_parameters(f"{where}.policy_kwargs.net_arch", parameters, "a policy (actors and critic)")
+    return check
+
+
+def check_reward_net_sizes(field: str, layout_field: str, parts: Sequence[str], code_field: str | None = None
+                           ) -> Callable[[dict[str, Any]], None]:
+    """A discriminator's or reward net's weights within :data:`MAX_NET_PARAMETERS`: each part an MLP on the global
+    observation and the joint action's one-hot (the potential on the observation alone), one per agent for MA-AIRL.
+
+    :param field: the dotted key of the net's settings, or of its hidden sizes when ``parts`` is empty
+    :param layout_field: the dotted key of the team's layout
+    :param parts: the keys of the hidden sizes in the settings (``"hid_sizes"``, ``"potential_hid_sizes"``: null
+        takes ``hid_sizes``); empty: ``field`` is the hidden sizes of a base and a potential
+    :param code_field: the dotted key of a latent code's size the discriminator also reads (CoGAIL)
+    """
+    def value(config: dict[str, Any], dotted: str) -> Any:
+        for key in dotted.split("."):
+            config = config.get(key) if isinstance(config, dict) else None
+        return config
+
+    def check(config: dict[str, Any]) -> None:
+        team = _team_of(value(config, layout_field), layout_field)
+        if team is None:
+            return
+        obs, acts = sum(o for o, _ in team), sum(a for _, a in team)
+        code = value(config, code_field) if code_field else 0
+        settings = value(config, field)
+        if parts:
+            hidden = [settings.get(part) for part in parts]
+            base = mlp_parameters(obs + acts + code, hidden[0], 1)
+            potential = 0 if len(hidden) < 2 else mlp_parameters(obs, hidden[1] if hidden[1] is not None else hidden[0], 1)
+            # the field of the larger part is named
+            named = f"{field}.{parts[1] if len(parts) > 1 and hidden[1] is not None and potential > base else parts[0]}"
+        else:
+            base, potential, named = mlp_parameters(obs + acts, settings, 1), mlp_parameters(obs, settings, 1), field
+        nets = len(team) if config.get("algorithm") == "MAAIRL" else 1  # one reward net per agent
+        _check_parameters(named, nets * (base + potential), "a reward net" if nets == 1 else f"{nets} reward nets")
+    return check
+
+
+def check_local_policy_sizes(config: dict[str, Any]) -> None:
+    """A LocalPolicy's net (``input_dim``, the agent id, ``pi_arch``, the action head) within :data:`MAX_NET_PARAMETERS`."""
+    settings = config["config"]
+    space = settings["action_space"]
+    width = space["n"] if "n" in space else len(space["low"])
+    group = settings["agent_id"][1] if settings.get("agent_id") else 0
+    _check_parameters("config.pi_arch", mlp_parameters(settings["input_dim"] + group, settings["pi_arch"], width),
+                      "an actor")
+
+
 #: a file format's schema: the member's record and the checks across fields run after it
 FileSchema = tuple[Record, tuple[Callable[[dict[str, Any]], None], ...]]
 
 _GENERATOR_ROLLOUT = check_rollout_size("generator")
+_GENERATOR_SIZES = check_generator_sizes("generator", "layout")
 #: the schemas of the trainers' files, one per format; :mod:`sb3_decairl.registry` names each algorithm's and
 #: registers it (:func:`register_schema`)
-DEC_AIRL_FILE: FileSchema = (DEC_AIRL, (_GENERATOR_ROLLOUT,))
-DEC_GAIL_FILE: FileSchema = (DEC_GAIL, (_GENERATOR_ROLLOUT,))
-BC_FILE: FileSchema = (BC, (_GENERATOR_ROLLOUT,))
-CO_GAIL_FILE: FileSchema = (CO_GAIL, (_GENERATOR_ROLLOUT, check_co_gail_learning_rate))
-SUPERSUIT_PPO_FILE: FileSchema = (SUPERSUIT_PPO, (check_rollout_size("ppo"), check_env_copies))
-LOCAL_POLICY_FILE: FileSchema = (LOCAL_POLICY, ())
+DEC_AIRL_FILE: FileSchema = (DEC_AIRL, (_GENERATOR_ROLLOUT, _GENERATOR_SIZES,
+                                        check_reward_net_sizes("reward_net", "layout", ("hid_sizes", "potential_hid_sizes"))))
+DEC_GAIL_FILE: FileSchema = (DEC_GAIL, (_GENERATOR_ROLLOUT, _GENERATOR_SIZES,
+                                        check_reward_net_sizes("reward_net", "layout", ("hid_sizes",))))
+BC_FILE: FileSchema = (BC, (_GENERATOR_ROLLOUT, _GENERATOR_SIZES))
+CO_GAIL_FILE: FileSchema = (CO_GAIL, (_GENERATOR_ROLLOUT, check_co_gail_learning_rate,
+                                      check_generator_sizes("generator", "latent.layout"),
+                                      check_reward_net_sizes("discriminator", "latent.layout", ("hid_sizes",),
+                                                             code_field="latent.code_size")))
+SUPERSUIT_PPO_FILE: FileSchema = (SUPERSUIT_PPO, (check_rollout_size("ppo"), check_env_copies,
+                                                  check_generator_sizes("ppo", "layout"),
+                                                  check_reward_net_sizes("reward_hid_sizes", "layout", ())))
+LOCAL_POLICY_FILE: FileSchema = (LOCAL_POLICY, (check_local_policy_sizes,))
 
 #: format -> its schema: LocalPolicy's (not an algorithm's: it is here from the start) and the trainers' formats,
 #: which :mod:`sb3_decairl.registry` registers from its table when the package is imported (a view of the registry;

@@ -28,6 +28,7 @@ from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env, vec_env_mask_getter
 from sb3_decairl.common.model_io import model_save_path
 from sb3_decairl.common.obs_normalization import ObsNormalization
+from sb3_decairl.common.limits import MAX_BATCH_SIZE, MAX_N_STEPS, MAX_ROLLOUT_STEPS
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.common.raw_terminal_obs import RAW_TERMINAL_KEY, keep_raw_terminal_observations
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer, DecRolloutBufferSamples
@@ -63,7 +64,9 @@ def check_ppo_arguments(env: Any, args: tuple[Any, ...], kwargs: dict[str, Any])
     ``TypeError`` naming the argument: ``n_steps``, ``batch_size``, ``n_epochs`` integers ``>= 1`` (not floats or
     bools), ``learning_rate`` and ``clip_range`` ``>= 0`` or schedules, ``gamma`` and ``gae_lambda`` in ``[0, 1]``,
     ``vf_coef`` ``>= 0``, ``max_grad_norm`` and ``target_kl`` ``> 0``, ``ent_coef`` finite, and, with advantage
-    normalization, ``batch_size > 1`` and ``n_steps * n_envs > 1``.
+    normalization, ``batch_size > 1`` and ``n_steps * n_envs > 1``; ``n_steps``, ``batch_size`` and the rollout
+    ``n_steps * n_envs`` at most :data:`~sb3_decairl.common.limits.MAX_N_STEPS`,
+    :data:`~sb3_decairl.common.limits.MAX_BATCH_SIZE` and :data:`~sb3_decairl.common.limits.MAX_ROLLOUT_STEPS`.
 
     :param env: the env argument (its ``num_envs`` when it is a VecEnv)
     :param args: PPO's positional arguments after ``policy`` and ``env``
@@ -76,9 +79,14 @@ def check_ppo_arguments(env: Any, args: tuple[Any, ...], kwargs: dict[str, Any])
     if twice:
         raise TypeError(f"DecPPO got the arguments {twice} both by position and by keyword")
     given.update(kwargs)
-    for name in ("n_steps", "batch_size", "n_epochs"):
+    maxima = {"n_steps": MAX_N_STEPS, "batch_size": MAX_BATCH_SIZE, "n_epochs": None}
+    for name, maximum in maxima.items():
         if name in given:
-            check_int(name, given[name], minimum=1)
+            check_int(name, given[name], minimum=1, maximum=maximum)
+    n_envs = env.num_envs if isinstance(env, VecEnv) else 1
+    if int(given.get("n_steps", 2048)) * n_envs > MAX_ROLLOUT_STEPS:
+        raise ValueError(f"n_steps * n_envs must be <= {MAX_ROLLOUT_STEPS} (the rows of one rollout), got "
+                         f"n_steps={given.get('n_steps', 2048)} and {n_envs} env(s)")
     for name in ("learning_rate", "clip_range"):
         if name in given:
             _is_schedule_or_non_negative(name, given[name])
@@ -106,7 +114,6 @@ def check_ppo_arguments(env: Any, args: tuple[Any, ...], kwargs: dict[str, Any])
     if given.get("normalize_advantage", True):
         if given.get("batch_size", 64) < 2:
             raise ValueError("batch_size must be >= 2 with normalize_advantage=True (a batch of 1 has no spread)")
-        n_envs = env.num_envs if isinstance(env, VecEnv) else 1
         if int(given.get("n_steps", 2048)) * n_envs < 2:
             raise ValueError(
                 f"n_steps * n_envs must be >= 2 with normalize_advantage=True, got n_steps={given.get('n_steps')} "

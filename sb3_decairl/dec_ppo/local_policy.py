@@ -22,12 +22,12 @@ from torch import nn
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.model_io import (
     model_load_path,
+    open_model_archive,
     read_json_member,
     read_tensor_member,
     tensors_do_not_fit,
     write_model_file,
 )
-from sb3_decairl.common.file_reading import open_regular_file
 from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution, apply_action_mask
 
 MaybeMasks = th.Tensor | np.ndarray | None
@@ -247,7 +247,7 @@ class LocalPolicy(nn.Module):
         """
         name = str(model_load_path(path, "LocalPolicy"))
         try:
-            with open_regular_file(name, "LocalPolicy file") as stream, zipfile.ZipFile(stream) as z:
+            with open_model_archive(name, "LocalPolicy file") as z:
                 members = set(z.namelist())
                 if _CONFIG_MEMBER not in members:
                     return cls._load_single_torch_file(name, device)

@@ -62,7 +62,7 @@ def generator_kwargs(defaults: dict[str, Any], given: dict[str, Any], n_envs: in
     given, and the batch no larger than a rollout (SB3 warns about a batch larger than the rollout otherwise)."""
     kwargs = {**defaults, **given}
     kwargs.setdefault("n_steps", -(-DEFAULT_ROLLOUT_SIZE // n_envs))
-    kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * n_envs)
+    kwargs["batch_size"] = min(check_int("batch_size", kwargs["batch_size"], 1), check_int("n_steps", kwargs["n_steps"], 1) * n_envs)
     return kwargs
 
 
