@@ -34,6 +34,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.deprecation import renamed_attribute
 from sb3_decairl.common.joint_env import layout_of_parallel_env
+from sb3_decairl.common.model_io import load_optimizer_state
 from sb3_decairl.dec_airl.airl import (
     GEN_REWARDS,
     airl_discriminator_step,
@@ -449,7 +450,7 @@ class SuperSuitPPO(DemoTrainer):
                     seed=config["seed"], device=device, _saved_ppo=(config["ppo"], members["ppo.pth"], overrides))
         saved_layout = AgentLayout.from_dict(config["layout"])
         model.reward_net.load_state_dict(members["reward_net.pth"]["reward_net"])
-        model.disc_optimizer.load_state_dict(members["reward_net.pth"]["disc_optimizer"])
+        load_optimizer_state(model.disc_optimizer, members["reward_net.pth"]["disc_optimizer"])
         if model.agent_layout != saved_layout:
             raise ValueError(f"{str(path)!r} was trained on agents {saved_layout.agents}, not on this env's layout")
         return model

@@ -51,6 +51,9 @@ MAX_ZIP_MEMBERS = 256
 #: compressed size (checked against the zip's directory before the member is read: no zip bombs)
 MAX_MEMBER_BASE = 64 * 2**20
 MAX_MEMBER_RATIO = 200
+#: records of one tensor member (a torch file is a zip of one record per storage: the package's largest hold a few
+#: hundred), counted from its end record before torch reads it
+MAX_MEMBER_RECORDS = 2**16
 
 
 def mlp_parameters(in_dim: int, widths: Sequence[int], out_dim: int = 0) -> int:
@@ -75,6 +78,7 @@ __all__ = [
     "MAX_HIDDEN_SIZE",
     "MAX_MEMBER_BASE",
     "MAX_MEMBER_RATIO",
+    "MAX_MEMBER_RECORDS",
     "MAX_NET_PARAMETERS",
     "MAX_N_STEPS",
     "MAX_OBS_DIM",

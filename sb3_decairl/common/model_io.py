@@ -27,7 +27,7 @@ import torch as th
 from gymnasium import spaces
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.limits import MAX_MEMBER_BASE, MAX_MEMBER_RATIO, MAX_ZIP_MEMBERS
+from sb3_decairl.common.limits import MAX_MEMBER_BASE, MAX_MEMBER_RATIO, MAX_MEMBER_RECORDS, MAX_ZIP_MEMBERS
 
 _PICKLE_MAGIC = b"\x80"
 
@@ -105,13 +105,24 @@ def _parse_json_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
 
 
 def read_tensor_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
-    """``member`` of ``archive`` read with ``torch.load(weights_only=True)`` on the CPU.
+    """``member`` of ``archive`` read with ``torch.load(weights_only=True)`` on the CPU, its tensors and optimizer
+    states checked (:func:`~sb3_decairl.common.model_schema.check_model_tensors`: dense, contiguous, float32/float64
+    where the model has floats, finite, variances and second moments >= 0, Adam's settings as the package writes
+    them) before anything reads them; the storages of the member (its own zip's records) are counted before torch
+    reads them.
 
     :param archive: the open zip
     :param member: the member's name
     :param path: the zip's path, for the messages
     """
+    from sb3_decairl.common.file_reading import zip_entries_declared
+    from sb3_decairl.common.model_schema import check_model_tensors
+
     raw = _read_member(archive, member, path)
+    records = zip_entries_declared(io.BytesIO(raw))
+    if records is not None and records > MAX_MEMBER_RECORDS:
+        raise ValueError(f"{path!r}: member {member!r} declares {records} records, more than the {MAX_MEMBER_RECORDS} "
+                         "a tensor member of this package may have; refused before reading it")
     try:
         content = th.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
     except Exception as error:  # noqa: BLE001 - torch raises UnpicklingError, RuntimeError, ... for unsafe content
@@ -120,10 +131,7 @@ def read_tensor_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
             f"{path!r}: member {member!r} must hold only tensors and plain containers (torch.load with "
             f"weights_only=True); refused, nothing was unpickled ({type(error).__name__}: {first_line})"
         ) from error
-    bad = _first_non_finite_tensor(content, "")
-    if bad is not None:
-        raise ValueError(f"{path!r}: member {member!r} holds non-finite values (NaN or inf) in {bad or 'its tensor'}; "
-                         "a file this package writes never does")
+    check_model_tensors(content, path, member)
     return content
 
 
@@ -138,6 +146,44 @@ def tensors_do_not_fit(path: str | os.PathLike[str], members: Sequence[str], err
     first_line = str(error).splitlines()[0] if str(error) else type(error).__name__
     return ValueError(f"{str(path)!r}: the tensors of member(s) {list(members)} do not fit the model its settings "
                       f"describe ({first_line})")
+
+
+def check_optimizer_fits(optimizer: th.optim.Optimizer, state: Any) -> None:
+    """Raise ``RuntimeError`` (which :func:`loading_from` turns into the ``ValueError`` naming the file and its tensor
+    members) unless ``state``, an optimizer state dict its member's check passed, fits ``optimizer``: as many parameter
+    groups and parameters, and each parameter's moments of its shape. ``Optimizer.load_state_dict`` compares only
+    the numbers of parameters, and a moment of another shape fails, or broadcasts, at the first step.
+
+    :param optimizer: the optimizer built for the model
+    :param state: the saved state dict
+    """
+    if not isinstance(state, dict) or set(state) != {"state", "param_groups"}:
+        raise RuntimeError(f"expected an optimizer state dict (the keys 'state' and 'param_groups'), got "
+                           f"{sorted(state) if isinstance(state, dict) else type(state).__name__}")
+    mine = [list(group["params"]) for group in optimizer.param_groups]
+    saved = [list(group.get("params", [])) for group in state["param_groups"]]
+    if [len(g) for g in mine] != [len(g) for g in saved]:
+        raise RuntimeError(f"the optimizer state has parameter groups of {[len(g) for g in saved]} parameters, the "
+                           f"model's optimizer {[len(g) for g in mine]}")
+    params = {index: param for indices, group in zip(saved, mine) for index, param in zip(indices, group)}
+    for index, entry in state["state"].items():
+        param = params.get(index)
+        if param is None:
+            raise RuntimeError(f"the optimizer state holds parameter {index!r}, which none of its groups has")
+        for key in ("exp_avg", "exp_avg_sq", "max_exp_avg_sq"):
+            if key in entry and tuple(entry[key].shape) != tuple(param.shape):
+                raise RuntimeError(f"the optimizer state of parameter {index} has {key} of shape {tuple(entry[key].shape)}, "
+                                   f"its parameter {tuple(param.shape)}")
+
+
+def load_optimizer_state(optimizer: th.optim.Optimizer, state: Any) -> None:
+    """``optimizer.load_state_dict(state)`` after :func:`check_optimizer_fits`.
+
+    :param optimizer: the optimizer built for the model
+    :param state: the saved state dict (checked by :func:`read_tensor_member`)
+    """
+    check_optimizer_fits(optimizer, state)
+    optimizer.load_state_dict(state)
 
 
 @contextlib.contextmanager
@@ -164,18 +210,6 @@ def loading_from(path: str | os.PathLike[str], config_member: str, kind: str, te
         # a member edited by hand, or of another version: its settings are not those save() writes
         raise ValueError(f"{name!r}: member {config_member!r} does not hold the settings {kind}.save writes "
                          f"({type(error).__name__}: {error})") from error
-
-
-def _first_non_finite_tensor(value: Any, where: str) -> str | None:
-    """The key path of the first floating tensor in ``value`` with a NaN or inf (``None`` when there is none)."""
-    if isinstance(value, th.Tensor):
-        return where if value.is_floating_point() and not bool(th.isfinite(value).all()) else None
-    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, (list, tuple)) else ()
-    for key, item in items:
-        found = _first_non_finite_tensor(item, f"{where}[{key!r}]")
-        if found is not None:
-            return found
-    return None
 
 
 def write_model_file(

@@ -28,7 +28,7 @@ from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.interop.imitation import make_imitation_reward_net
 from sb3_decairl.common.joint_env import as_vec_env
-from sb3_decairl.common.model_io import model_load_path, read_json_member, read_tensor_member
+from sb3_decairl.common.model_io import load_optimizer_state, model_load_path, read_json_member, read_tensor_member
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.common.file_reading import check_regular_file
 from sb3_decairl.dec_airl.airl import (
@@ -681,7 +681,7 @@ class DecAIRL(DemoTrainer):
             trainer._gen_reward_rms.count = float(stats["count"])
         trainer.bc_done = bool(config.get("bc_done", False))
         trainer.restore_reached_demo_states(_reached_states_of(nets, agent_layout))
-        trainer.disc_optimizer.load_state_dict(nets["disc_optimizer"])
+        load_optimizer_state(trainer.disc_optimizer, nets["disc_optimizer"])
         return trainer
 
     @classmethod

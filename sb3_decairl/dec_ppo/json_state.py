@@ -15,7 +15,14 @@ import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_decairl.common.model_io import schedule_to_json, space_from_json, space_to_json, value_from_json, value_to_json
+from sb3_decairl.common.model_io import (
+    check_optimizer_fits,
+    schedule_to_json,
+    space_from_json,
+    space_to_json,
+    value_from_json,
+    value_to_json,
+)
 from sb3_decairl.dec_ppo.dec_ppo import DecPPO
 
 #: PPO constructor arguments that are not hyperparameters of the saved model
@@ -129,6 +136,8 @@ def dec_ppo_from_json(
     for name, value in attributes.items():
         setattr(model, name, value)
     model._setup_model()
+    if "policy.optimizer" in tensors:  # torch compares only the number of parameters, not the moments' shapes
+        check_optimizer_fits(model.policy.optimizer, tensors["policy.optimizer"])
     model.set_parameters(tensors, exact_match=True, device=device)
     model.ep_info_buffer = deque(data.get("ep_info_buffer", []), maxlen=model._stats_window_size)
     model.ep_success_buffer = deque(maxlen=model._stats_window_size)

@@ -28,6 +28,7 @@ from sb3_decairl.common.model_io import (
     tensors_do_not_fit,
     write_model_file,
 )
+from sb3_decairl.common.model_schema import check_model_config, check_model_tensors
 from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution, apply_action_mask
 
 MaybeMasks = th.Tensor | np.ndarray | None
@@ -276,6 +277,9 @@ class LocalPolicy(nn.Module):
             ) from error
         if not isinstance(data, dict) or "config" not in data or "state_dict" not in data:
             raise ValueError(f"{path!r} is not a LocalPolicy file (expected the keys 'config' and 'state_dict')")
+        # the same config and tensors as the current format's members, checked by the same schema
+        check_model_config({"format": _FORMAT, "config": data["config"]}, path, "config")
+        check_model_tensors(data["state_dict"], path, "state_dict")
         policy = cls(data["config"])
         policy.load_state_dict(data["state_dict"])
         return policy.to(device)

@@ -817,7 +817,7 @@ def test_bc_state_weights_visited_refuses_a_malformed_reached_states_tensor(demo
                     th.save(nets, buffer)
                     data = buffer.getvalue()
                 dst.writestr(item, data)
-        with pytest.raises(ValueError, match=rf"bc_reached_states.*shape \[n, {width}\]"):
+        with pytest.raises(ValueError, match=rf"bc_reached_states.*(shape \[n, {width}\]|has dtype (bfloat16|int64))"):
             DecAIRL.load(tmp_path / "bad.zip", env=OnionSortingVecEnv(4, seed=0), demos=demos)
 
 

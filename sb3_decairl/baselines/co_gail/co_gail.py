@@ -38,6 +38,7 @@ from sb3_decairl.baselines.latent import DEFAULT_CODE_SIZE, LatentCodeLayout, La
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import as_vec_env
+from sb3_decairl.common.model_io import load_optimizer_state
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.dec_airl.airl import check_state_actions
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
@@ -516,7 +517,7 @@ class CoGAIL(DemoTrainer):
             bc_lr=config["bc_lr"],
         )
         trainer.discriminator.load_state_dict(tensors["discriminator"])
-        trainer.disc_optimizer.load_state_dict(tensors["disc_optimizer"])
+        load_optimizer_state(trainer.disc_optimizer, tensors["disc_optimizer"])
         trainer.normalizer.load_state_dict(tensors["return_normalizer"])
         trainer.bc_done = bool(config["bc_done"])
         trainer.n_rounds = int(config["n_rounds"])
