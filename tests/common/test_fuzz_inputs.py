@@ -30,6 +30,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sb3_decairl import DecAIRL
+from sb3_decairl.common import limits
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos, Trajectory
 from sb3_decairl.dec_ppo import DecPPO
@@ -50,6 +51,8 @@ EXAMPLES = {
     "dec_airl_construct": 12,
     "dec_airl_reward": 40,
     "dec_ppo": 45,
+    "trainer_sizes": 30,
+    "layout_sizes": 30,
 }
 #: cases actually run, per fuzz test
 _RAN: dict[str, int] = {}
@@ -837,6 +840,56 @@ def test_fuzz_dec_ppo_constructor(onion, ints, floats, layout_kind):
     if result is not None:
         assert result.agent_layout == agent_layout
         assert (result.n_steps, result.batch_size, result.n_epochs) == (kwargs["n_steps"], kwargs["batch_size"], kwargs["n_epochs"])
+
+
+# ---------------------------------------------------------------------- sizes: huge counts, products, floats
+#: a size argument as a hostile caller gives it: beyond its bound, a float (integral or not), a bool, a string
+HOSTILE_SIZES = st.one_of(st.integers(limits.MAX_ROLLOUT_STEPS + 1, 10**18), st.floats(1.0, 1e6), st.booleans(),
+                          st.integers(1, 64).map(str))
+
+
+@fuzz_settings("trainer_sizes")
+@given(name=st.sampled_from(["n_steps", "batch_size"]), value=HOSTILE_SIZES, trainer=st.sampled_from(["DecAIRL", "DecPPO"]),
+       rollout=st.integers(limits.MAX_ROLLOUT_STEPS // 8 + 1, limits.MAX_N_STEPS))
+def test_fuzz_trainer_sizes(onion, name, value, trainer, rollout):
+    """A trainer refuses a size that is not an int within its bound, and a rollout (``n_steps * n_envs``) beyond
+    its bound though ``n_steps`` is within its own, before allocating anything."""
+    count("trainer_sizes")
+    env8 = onion.setdefault("env8", OnionSortingVecEnv(8, seed=0))
+    kwargs = {"n_steps": 8, "batch_size": 16, "n_epochs": 1, name: value}
+    if trainer == "DecAIRL":
+        # a batch larger than the rollout is cut to the rollout (SB3 would warn), so a huge int batch is no harm
+        clipped = name == "batch_size" and isinstance(value, int) and not isinstance(value, bool)
+        result = outcome(lambda: DecAIRL(onion["env"], onion["demos"], **kwargs), [name], must_fail=not clipped)
+        assert (result is not None) == clipped
+        if result is not None:
+            assert result.gen_algo.batch_size == 16  # 8 steps of 2 envs
+    else:
+        outcome(lambda: DecPPO("DecMlpPolicy", onion["env"], policy_kwargs={"net_arch": [8]}, **kwargs), [name],
+                must_fail=True)
+        # n_steps within its bound, times 8 envs beyond the rollout's
+        outcome(lambda: DecPPO("DecMlpPolicy", env8, n_steps=rollout, batch_size=16), ["n_steps * n_envs"], must_fail=True)
+
+
+@fuzz_settings("layout_sizes")
+@given(n_agents=st.integers(1, 2 * limits.MAX_AGENTS), obs=st.integers(1, 2 * limits.MAX_OBS_DIM),
+       n=st.integers(1, 10**15), big=st.sampled_from(["agents", "obs", "n", "none"]))
+def test_fuzz_layout_sizes(n_agents, obs, n, big):
+    """A layout description (a file's, a demonstrations archive's) within the bounds is built, one beyond them
+    (too many agents, too wide an observation or joint action) is refused naming the field, before any array of
+    that size exists."""
+    count("layout_sizes")
+    agents = n_agents if big == "agents" else min(n_agents, 3)
+    width = obs if big == "obs" else min(obs, 16)
+    actions = n if big == "n" else min(n, 6)
+    data = {"agents": [f"a{i}" for i in range(agents)],
+            "obs_spaces": [{"low": [0.0] * width, "high": [1.0] * width}] * agents,
+            "action_spaces": [{"n": actions}] * agents}
+    too_big = (agents > limits.MAX_AGENTS or width > limits.MAX_OBS_DIM or agents * width > limits.MAX_OBS_DIM
+               or actions > limits.MAX_ACTIONS or agents * actions > limits.MAX_ACTIONS)
+    result = outcome(lambda: AgentLayout.from_dict(data), ["agent layout"], must_fail=too_big)
+    if result is not None:
+        assert result.n_agents == agents and result.global_obs_dim == agents * width
 
 
 # ---------------------------------------------------------------------- the budget
