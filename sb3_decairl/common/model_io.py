@@ -11,6 +11,7 @@ tables hold only what the package's trainers save. The settings of each format a
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import io
 import json
@@ -26,6 +27,7 @@ import torch as th
 from gymnasium import spaces
 
 from sb3_decairl.common.agents import AgentLayout
+from sb3_decairl.common.limits import MAX_MEMBER_BASE, MAX_MEMBER_RATIO, MAX_MEMBER_RECORDS, MAX_ZIP_MEMBERS
 
 _PICKLE_MAGIC = b"\x80"
 
@@ -103,13 +105,24 @@ def _parse_json_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
 
 
 def read_tensor_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
-    """``member`` of ``archive`` read with ``torch.load(weights_only=True)`` on the CPU.
+    """``member`` of ``archive`` read with ``torch.load(weights_only=True)`` on the CPU, its tensors and optimizer
+    states checked (:func:`~sb3_decairl.common.model_schema.check_model_tensors`: dense, contiguous, float32/float64
+    where the model has floats, finite, variances and second moments >= 0, Adam's settings as the package writes
+    them) before anything reads them; the storages of the member (its own zip's records) are counted before torch
+    reads them.
 
     :param archive: the open zip
     :param member: the member's name
     :param path: the zip's path, for the messages
     """
+    from sb3_decairl.common.file_reading import zip_entries_declared
+    from sb3_decairl.common.model_schema import check_model_tensors
+
     raw = _read_member(archive, member, path)
+    records = zip_entries_declared(io.BytesIO(raw))
+    if records is not None and records > MAX_MEMBER_RECORDS:
+        raise ValueError(f"{path!r}: member {member!r} declares {records} records, more than the {MAX_MEMBER_RECORDS} "
+                         "a tensor member of this package may have; refused before reading it")
     try:
         content = th.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
     except Exception as error:  # noqa: BLE001 - torch raises UnpicklingError, RuntimeError, ... for unsafe content
@@ -118,10 +131,7 @@ def read_tensor_member(archive: zipfile.ZipFile, member: str, path: str) -> Any:
             f"{path!r}: member {member!r} must hold only tensors and plain containers (torch.load with "
             f"weights_only=True); refused, nothing was unpickled ({type(error).__name__}: {first_line})"
         ) from error
-    bad = _first_non_finite_tensor(content, "")
-    if bad is not None:
-        raise ValueError(f"{path!r}: member {member!r} holds non-finite values (NaN or inf) in {bad or 'its tensor'}; "
-                         "a file this package writes never does")
+    check_model_tensors(content, path, member)
     return content
 
 
@@ -136,6 +146,44 @@ def tensors_do_not_fit(path: str | os.PathLike[str], members: Sequence[str], err
     first_line = str(error).splitlines()[0] if str(error) else type(error).__name__
     return ValueError(f"{str(path)!r}: the tensors of member(s) {list(members)} do not fit the model its settings "
                       f"describe ({first_line})")
+
+
+def check_optimizer_fits(optimizer: th.optim.Optimizer, state: Any) -> None:
+    """Raise ``RuntimeError`` (which :func:`loading_from` turns into the ``ValueError`` naming the file and its tensor
+    members) unless ``state``, an optimizer state dict its member's check passed, fits ``optimizer``: as many parameter
+    groups and parameters, and each parameter's moments of its shape. ``Optimizer.load_state_dict`` compares only
+    the numbers of parameters, and a moment of another shape fails, or broadcasts, at the first step.
+
+    :param optimizer: the optimizer built for the model
+    :param state: the saved state dict
+    """
+    if not isinstance(state, dict) or set(state) != {"state", "param_groups"}:
+        raise RuntimeError(f"expected an optimizer state dict (the keys 'state' and 'param_groups'), got "
+                           f"{sorted(state) if isinstance(state, dict) else type(state).__name__}")
+    mine = [list(group["params"]) for group in optimizer.param_groups]
+    saved = [list(group.get("params", [])) for group in state["param_groups"]]
+    if [len(g) for g in mine] != [len(g) for g in saved]:
+        raise RuntimeError(f"the optimizer state has parameter groups of {[len(g) for g in saved]} parameters, the "
+                           f"model's optimizer {[len(g) for g in mine]}")
+    params = {index: param for indices, group in zip(saved, mine) for index, param in zip(indices, group)}
+    for index, entry in state["state"].items():
+        param = params.get(index)
+        if param is None:
+            raise RuntimeError(f"the optimizer state holds parameter {index!r}, which none of its groups has")
+        for key in ("exp_avg", "exp_avg_sq", "max_exp_avg_sq"):
+            if key in entry and tuple(entry[key].shape) != tuple(param.shape):
+                raise RuntimeError(f"the optimizer state of parameter {index} has {key} of shape {tuple(entry[key].shape)}, "
+                                   f"its parameter {tuple(param.shape)}")
+
+
+def load_optimizer_state(optimizer: th.optim.Optimizer, state: Any) -> None:
+    """``optimizer.load_state_dict(state)`` after :func:`check_optimizer_fits`.
+
+    :param optimizer: the optimizer built for the model
+    :param state: the saved state dict (checked by :func:`read_tensor_member`)
+    """
+    check_optimizer_fits(optimizer, state)
+    optimizer.load_state_dict(state)
 
 
 @contextlib.contextmanager
@@ -162,18 +210,6 @@ def loading_from(path: str | os.PathLike[str], config_member: str, kind: str, te
         # a member edited by hand, or of another version: its settings are not those save() writes
         raise ValueError(f"{name!r}: member {config_member!r} does not hold the settings {kind}.save writes "
                          f"({type(error).__name__}: {error})") from error
-
-
-def _first_non_finite_tensor(value: Any, where: str) -> str | None:
-    """The key path of the first floating tensor in ``value`` with a NaN or inf (``None`` when there is none)."""
-    if isinstance(value, th.Tensor):
-        return where if value.is_floating_point() and not bool(th.isfinite(value).all()) else None
-    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, (list, tuple)) else ()
-    for key, item in items:
-        found = _first_non_finite_tensor(item, f"{where}[{key!r}]")
-        if found is not None:
-            return found
-    return None
 
 
 def write_model_file(
@@ -204,6 +240,48 @@ def write_model_file(
     return target
 
 
+@contextlib.contextmanager
+def open_model_archive(path: str | os.PathLike[str], what: str) -> Iterator[zipfile.ZipFile]:
+    """The zip at ``path`` open for reading, once it is known to be a regular file (see
+    :func:`~sb3_decairl.common.file_reading.open_regular_file`) whose directory holds at most
+    :data:`~sb3_decairl.common.limits.MAX_ZIP_MEMBERS` members, each once: the count its end record declares is
+    compared before ``zipfile`` reads the directory, and the entries read are counted again (and their names compared,
+    in linear time) before any member is read. A refusal is a ``ValueError`` naming the file.
+
+    :param path: the zip
+    :param what: what it holds, for the messages (``"DecAIRL file"``)
+    :raises zipfile.BadZipFile: when it is not a zip
+    """
+    from sb3_decairl.common.file_reading import open_regular_file, zip_entries_declared
+
+    name = str(path)
+    with open_regular_file(path, what) as stream:
+        declared = zip_entries_declared(stream)
+        if declared is not None and declared > MAX_ZIP_MEMBERS:
+            raise ValueError(f"{name!r} declares {declared} members, more than the {MAX_ZIP_MEMBERS} a {what} may "
+                             "have (this package writes 2 or 3); refused before reading its directory")
+        with zipfile.ZipFile(stream) as archive:
+            check_archive_members(archive, name, what)
+            yield archive
+
+
+def check_archive_members(archive: zipfile.ZipFile, path: str, what: str = "model file") -> None:
+    """Refuse a zip of more than :data:`~sb3_decairl.common.limits.MAX_ZIP_MEMBERS` members or with a member name
+    twice (linear in the members).
+
+    :param archive: the open zip
+    :param path: its path, for the messages
+    :param what: what it holds, for the messages
+    """
+    names = archive.namelist()
+    if len(names) > MAX_ZIP_MEMBERS:
+        raise ValueError(f"{path!r} holds {len(names)} members, more than the {MAX_ZIP_MEMBERS} a {what} may have "
+                         "(this package writes 2 or 3); refused")
+    duplicated = sorted(n for n, times in collections.Counter(names).items() if times > 1)
+    if duplicated:
+        raise ValueError(f"{path!r} has the members {duplicated} more than once; a file this package writes never does")
+
+
 def read_model_file(
     path: str | os.PathLike[str],
     config_member: str,
@@ -227,16 +305,11 @@ def read_model_file(
         earlier format or another class with a message of its own)
     :return: the settings and ``{member: content}``
     """
-    from sb3_decairl.common.file_reading import open_regular_file
-
     target = model_load_path(path, kind)
     name = str(target)
     try:
-        with open_regular_file(target, f"{kind} file") as stream, zipfile.ZipFile(stream) as archive:
+        with open_model_archive(target, f"{kind} file") as archive:
             names = archive.namelist()
-            duplicated = sorted({n for n in names if names.count(n) > 1})
-            if duplicated:
-                raise ValueError(f"{name!r} has the members {duplicated} more than once; a file this package writes never does")
             if config_member not in names:
                 raise ValueError(f"{name!r} is not a {kind} file written by {kind}.save (no {config_member!r})")
             config = read_json_member(archive, config_member, name)
@@ -249,11 +322,6 @@ def read_model_file(
     except (zipfile.BadZipFile, OSError) as error:
         raise ValueError(f"{name!r} is not a {kind} file written by {kind}.save: {error}") from error
     return config, tensors
-
-
-#: the most a model file's member may expand to: this much plus ``MAX_MEMBER_RATIO`` times its compressed size
-MAX_MEMBER_BASE = 64 * 2**20
-MAX_MEMBER_RATIO = 200
 
 
 def _read_member(archive: zipfile.ZipFile, member: str, path: str) -> bytes:

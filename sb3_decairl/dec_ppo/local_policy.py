@@ -22,12 +22,13 @@ from torch import nn
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.model_io import (
     model_load_path,
+    open_model_archive,
     read_json_member,
     read_tensor_member,
     tensors_do_not_fit,
     write_model_file,
 )
-from sb3_decairl.common.file_reading import open_regular_file
+from sb3_decairl.common.model_schema import check_model_config, check_model_tensors
 from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution, apply_action_mask
 
 MaybeMasks = th.Tensor | np.ndarray | None
@@ -247,7 +248,7 @@ class LocalPolicy(nn.Module):
         """
         name = str(model_load_path(path, "LocalPolicy"))
         try:
-            with open_regular_file(name, "LocalPolicy file") as stream, zipfile.ZipFile(stream) as z:
+            with open_model_archive(name, "LocalPolicy file") as z:
                 members = set(z.namelist())
                 if _CONFIG_MEMBER not in members:
                     return cls._load_single_torch_file(name, device)
@@ -276,6 +277,9 @@ class LocalPolicy(nn.Module):
             ) from error
         if not isinstance(data, dict) or "config" not in data or "state_dict" not in data:
             raise ValueError(f"{path!r} is not a LocalPolicy file (expected the keys 'config' and 'state_dict')")
+        # the same config and tensors as the current format's members, checked by the same schema
+        check_model_config({"format": _FORMAT, "config": data["config"]}, path, "config")
+        check_model_tensors(data["state_dict"], path, "state_dict")
         policy = cls(data["config"])
         policy.load_state_dict(data["state_dict"])
         return policy.to(device)
