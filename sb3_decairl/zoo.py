@@ -6,7 +6,7 @@ rl-zoo3 keeps its algorithms in the module dict ``rl_zoo3.ALGOS`` shared by its 
 ``train()`` parses ``--algo`` is the documented plug-in route (as SBX does). Use::
 
     python -m sb3_decairl.zoo train --algo dec_ppo --env sb3_decairl/Feeding-v0 \
-        --conf-file zoo_configs/dec_ppo.yml
+        --conf-file dec_ppo
     python -m sb3_decairl.zoo train --algo dec_ppo --env sb3_decairl/OnionSorting-v0 \
         --conf-file zoo_configs/dec_ppo.yml -optimize --n-trials 20 \
         --storage sqlite:///dec_ppo_onion.db --study-name dec_ppo_onion
@@ -14,7 +14,10 @@ rl-zoo3 keeps its algorithms in the module dict ``rl_zoo3.ALGOS`` shared by its 
     python -m sb3_decairl.zoo record-video --algo dec_ppo --env sb3_decairl/OnionSorting-v0 -f logs/ -n 200
 
 ``--gym-packages sb3_decairl`` (added for ``train`` and ``enjoy`` when missing) registers the joint
-envs in every (sub)process. ``train`` also takes ``--search-space name:value ...`` (our option, not
+envs in every (sub)process. ``--conf-file NAME`` (``-conf NAME``), with NAME the name of a config the package
+ships (``dec_ppo``, ``dec_airl``, ...: :func:`config_names`), is that file, :func:`config_path` (``NAME``); a path
+(``zoo_configs/dec_ppo.yml`` in a clone, whose ``zoo_configs/`` holds the same files) or a Python module name is
+rl-zoo3's as before. ``train`` also takes ``--search-space name:value ...`` (our option, not
 the zoo's) to narrow the ``-optimize`` search space (:mod:`sb3_decairl.zoo_samplers`).
 
 Invalid-action masks: DecPPO reads the training env's masks itself, but the zoo's evaluation
@@ -28,6 +31,8 @@ the loaded model the masks of the env it is run on.
 from __future__ import annotations
 
 import contextlib
+import importlib.util
+import pathlib
 import runpy
 import sys
 from collections.abc import Callable, Iterator
@@ -54,7 +59,63 @@ ZOO_ALGOS: dict[str, str] = {a.key: a.class_name for a in registry.zoo_algorithm
 ZOO_SAMPLERS: dict[str, Callable[..., dict[str, Any]]] = {"dec_ppo": sample_dec_ppo_params, "dec_airl": sample_dec_airl_params}
 ZOO_CONVERTERS: dict[str, Callable[..., dict[str, Any]]] = {"dec_ppo": convert_dec_ppo_params, "dec_airl": convert_dec_airl_params}
 COMMANDS = ("train", "enjoy", "record-video")
+#: the rl-zoo3 configs the package ships, one ``<algo>.yml`` each (package data, in the wheel; a clone holds equal
+#: copies under ``zoo_configs/`` at its root for the README's ``--conf-file zoo_configs/<algo>.yml``)
+CONFIG_DIR = pathlib.Path(__file__).resolve().parent / "zoo_configs"
 _ZOO_MODULES = ("rl_zoo3", "rl_zoo3.utils", "rl_zoo3.hyperparams_opt", "rl_zoo3.exp_manager", "rl_zoo3.train", "rl_zoo3.enjoy")
+
+
+def config_names() -> list[str]:
+    """The names of the shipped zoo configs (``["bc", "co_gail", "dec_airl", ...]``), each an ``--algo`` key."""
+    return sorted(path.stem for path in CONFIG_DIR.glob("*.yml"))
+
+
+def config_path(algo: str) -> pathlib.Path:
+    """The shipped rl-zoo3 config of ``algo``, what ``--conf-file ALGO`` names.
+
+    :param algo: a zoo key with a shipped config (:func:`config_names`), e.g. ``"dec_airl"``
+    :return: the absolute path of ``sb3_decairl/zoo_configs/<algo>.yml`` in the installed package
+    :raises ValueError: when the package ships no config of that name
+    """
+    if algo not in config_names():
+        raise ValueError(f"no shipped zoo config {algo!r}; the package ships {', '.join(config_names())}")
+    return CONFIG_DIR / f"{algo}.yml"
+
+
+_CONF_OPTIONS = ("--conf-file", "-conf")
+
+
+def resolve_conf_file(args: list[str]) -> list[str]:
+    """``args`` with the value of ``--conf-file``/``-conf`` (also ``--conf-file=VALUE``) replaced by the shipped file's
+    path when it is a shipped config's name (:func:`config_names`); any other value is left as it is, for rl-zoo3 (a
+    ``.yml``/``.py`` path or a Python module with ``hyperparams``).
+
+    :raises SystemExit: when the value is a bare name that is neither a shipped config nor an importable module
+    """
+    out = list(args)
+    for i, arg in enumerate(out):
+        option, sep, value = arg.partition("=")
+        if option not in _CONF_OPTIONS or (not sep and i + 1 >= len(out)):
+            continue
+        value = value if sep else out[i + 1]
+        if value in config_names():
+            resolved = str(config_path(value))
+            if sep:
+                out[i] = f"{option}={resolved}"
+            else:
+                out[i + 1] = resolved
+        elif value.isidentifier() and not _module_exists(value):
+            raise SystemExit(f"{option} {value}: no shipped zoo config of that name (the package ships "
+                             f"{', '.join(config_names())}), no file and no Python module; give a .yml path or one of "
+                             "those names")
+    return out
+
+
+def _module_exists(name: str) -> bool:
+    try:
+        return importlib.util.find_spec(name) is not None
+    except (ImportError, ValueError):
+        return False
 
 
 def _import_zoo() -> dict[str, ModuleType]:
@@ -310,6 +371,8 @@ def main(argv: list[str] | None = None) -> None:
         _check_enjoy_rendering(rest)
     if command == "record-video":
         rest = _pop_num_threads(rest)
+    if command == "train":
+        rest = resolve_conf_file(rest)
     if command in ("train", "enjoy") and "--gym-packages" not in rest:
         rest += ["--gym-packages", "sb3_decairl"]
     saved_argv = sys.argv

@@ -1,0 +1,62 @@
+# rl-zoo3 hyperparameters for DecAIRL (``python -m sb3_decairl.zoo train --algo dec_airl ...``).
+#
+# ``demos`` is the path of a JointDemos ``.npz`` (relative to the working directory), e.g. recorded
+# from the scripted expert:
+#
+#   python -c "import sb3_decairl; from stable_baselines3.common.vec_env import DummyVecEnv; \
+#   from sb3_decairl.common.joint_env import make_joint_vec_env; from sb3_decairl.envs.feeding import FeedingEnv; \
+#   from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert; from sb3_decairl.demos import JointDemos; \
+#   v = make_joint_vec_env(FeedingEnv, n_envs=4, seed=0); \
+#   JointDemos.record(v, FeedingScriptedExpert(v.envs), n_pairs=100000, seed=0).save('feeding_demos.npz')"
+#
+# normalize must stay false: the zoo's VecNormalize would scale the rewards DecAIRL relabels and put its
+# statistics in a pickle; DecAIRL normalizes the observations itself (normalize_obs) and keeps the statistics in
+# its own file. The feeding entry is the package's feeding run, sb3_decairl.envs.feeding.training's
+# FEEDING_TRAINING_ENV_KWARGS (the robot's perception model, in env_kwargs) and FEEDING_DEC_AIRL_CONFIG (the tests
+# check that they agree): a BC warm start, then adversarial fine-tuning that keeps it (docs/design.md, 3.1).
+# The 20-trial Optuna study of 200k-step trials (benchmarks/results/zoo_sweep_dec_airl_feeding.*) did not replace
+# it: its best trial won at 200k steps, but in the deployment condition this entry at its own budget has the
+# better median and worst seed (zoo_entry_check_dec_airl_feeding_deployed_*.json, README).
+sb3_decairl/Feeding-v0:
+  normalize: false
+  n_timesteps: 746672
+  policy: 'DecMlpPolicy'
+  demos: feeding_demos.npz
+  env_kwargs:
+    perception_episode_offset: 0.15
+    perception_noise: 0.01
+  n_envs: 8
+  bc_epochs: 20
+  bc_lr: !!float 1e-3
+  bc_coef: 1.0
+  normalize_obs: true
+  freeze_obs_stats: true
+  normalize_gen_reward: true
+  gen_reward: shaped
+  actor_warmup_steps: 60000
+  warmup_learning_rate: !!float 3e-4
+  learning_rate: !!float 3e-5
+  target_kl: 0.02
+  demo_batch_size: 1024
+  n_disc_updates_per_round: 4
+  disc_lr: !!float 3e-4
+  reward_hid_sizes: [256, 256]
+  n_steps: 256
+  batch_size: 512
+  n_epochs: 5
+  gamma: 0.95
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  use_sde: true
+  sde_sample_freq: 16
+  policy_kwargs: "dict(net_arch=dict(pi=[128, 128], vf=[128, 128]), activation_fn=nn.ReLU, log_std_init=-3.2)"
+
+# The onion line with the package defaults (record demos with `sb3-decairl record --pairs 10000 --output onion_demos.npz`).
+sb3_decairl/OnionSorting-v0:
+  normalize: false
+  n_envs: 32
+  policy: 'DecMlpPolicy'
+  n_timesteps: !!float 3e5
+  demos: onion_demos.npz
