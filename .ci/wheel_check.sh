@@ -14,20 +14,27 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 SECONDS=0
 
-python -m build --outdir "$work/dist" "$repo" >"$work/build.log" 2>&1 || { tail -n 40 "$work/build.log"; exit 1; }
+# built from a copy of the files git knows (tracked, and untracked but not ignored): an earlier build's or editable
+# install's sb3_decairl.egg-info/SOURCES.txt in the clone would otherwise put files in the sdist that the
+# configuration leaves out, and hide that
+src="$work/src"
+mkdir "$src"
+git -C "$repo" ls-files -z --cached --others --exclude-standard \
+    | tar -C "$repo" --null -T - --ignore-failed-read -cf - 2>/dev/null | tar -C "$src" -xf -
+python -m build --outdir "$work/dist" "$src" >"$work/build.log" 2>&1 || { tail -n 40 "$work/build.log"; exit 1; }
 python -m twine check --strict "$work"/dist/*
 wheel=$(ls "$work"/dist/*.whl)
-python - "$repo" "$wheel" "$work"/dist/*.tar.gz <<'EOF'
+python - "$src" "$wheel" "$work"/dist/*.tar.gz <<'EOF'
 import pathlib
 import sys
 import tarfile
 import zipfile
 
-repo, wheel, sdist = pathlib.Path(sys.argv[1]), sys.argv[2], sys.argv[3]
+src, wheel, sdist = pathlib.Path(sys.argv[1]), sys.argv[2], sys.argv[3]
 names = set(zipfile.ZipFile(wheel).namelist())
-package = repo / "sb3_decairl"
-modules = {p.relative_to(repo).as_posix() for p in package.rglob("*.py") if "__pycache__" not in p.parts}
-configs = {p.relative_to(repo).as_posix() for p in (package / "zoo_configs").glob("*.yml")}
+package = src / "sb3_decairl"
+modules = {p.relative_to(src).as_posix() for p in package.rglob("*.py") if "__pycache__" not in p.parts}
+configs = {p.relative_to(src).as_posix() for p in (package / "zoo_configs").glob("*.yml")}
 assert configs, "no zoo configs under sb3_decairl/zoo_configs/"
 expected = modules | configs | {"sb3_decairl/py.typed"}
 missing = sorted(expected - names)
@@ -36,7 +43,7 @@ dist_info = {n for n in names if n.split("/")[0].endswith(".dist-info")}
 extra = sorted(names - expected - dist_info)
 assert not extra, f"the wheel holds files that are not the package's: {extra}"
 with zipfile.ZipFile(wheel) as z:
-    differ = [c for c in sorted(configs) if z.read(c) != (repo / c).read_bytes()]
+    differ = [c for c in sorted(configs) if z.read(c) != (src / c).read_bytes()]
     entry_points = z.read(next(n for n in dist_info if n.endswith("/entry_points.txt"))).decode()
     metadata = z.read(next(n for n in dist_info if n.endswith("/METADATA"))).decode()
 assert not differ, f"the wheel's {differ} differ from the source's"
@@ -97,6 +104,7 @@ from sb3_decairl import DecAIRL
 saved = glob.glob('logs/dec_airl/*/*.zip')
 assert saved, 'the zoo saved no model'
 assert DecAIRL.load(saved[0]).num_timesteps >= 2048"
+echo "wheel_check: the quickstart, record / train / evaluate and the zoo train ran from the wheel after ${SECONDS}s"
 cd /
 rm -rf "$work"
 trap - EXIT
