@@ -10,7 +10,13 @@
 #    minutes on 2 cores, most of it the venv's install.
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
-work=$(mktemp -d)
+# the throwaway venv (about 2 GB: torch, pybullet, the zoo's extra) lives in memory where there is room: on this
+# machine's disk, deleting it took 2 minutes, more than installing it
+base=/tmp
+if [ -d /dev/shm ] && [ -w /dev/shm ] && [ "$(df -Pk /dev/shm | awk 'NR == 2 {print $4}')" -gt 6000000 ]; then
+    base=/dev/shm
+fi
+work=$(mktemp -d -p "$base")
 trap 'rm -rf "$work"' EXIT
 SECONDS=0
 
