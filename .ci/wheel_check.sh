@@ -6,8 +6,8 @@
 #    equal to the source's, and nothing else but its dist-info; the sdist holds py.typed and the configs too;
 # 3. the wheel (not editable, with the zoo extra) goes into a fresh venv, and from a folder outside the clone (so the
 #    source tree cannot be imported) it runs the quickstart at a small budget, the command line's record / train /
-#    evaluate and one zoo train with a shipped config by name (--conf-file dec_airl). Small budgets: about 3-4
-#    minutes on 2 cores, most of it the venv's install.
+#    evaluate and one zoo train with a shipped config by name (--conf-file dec_airl). Small budgets: about 2
+#    minutes on 2 cores (125 s on a loaded machine), most of it the venv's install.
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 # the throwaway venv (about 2 GB: torch, pybullet, the zoo's extra) lives in memory where there is room: on this
