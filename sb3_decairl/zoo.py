@@ -14,10 +14,10 @@ rl-zoo3 keeps its algorithms in the module dict ``rl_zoo3.ALGOS`` shared by its 
     python -m sb3_decairl.zoo record-video --algo dec_ppo --env sb3_decairl/OnionSorting-v0 -f logs/ -n 200
 
 ``--gym-packages sb3_decairl`` (added for ``train`` and ``enjoy`` when missing) registers the joint
-envs in every (sub)process. ``--conf-file NAME`` (``-conf NAME``), with NAME the name of a config the package
-ships (``dec_ppo``, ``dec_airl``, ...: :func:`config_names`), is that file, :func:`config_path` (``NAME``); a path
-(``zoo_configs/dec_ppo.yml`` in a clone, whose ``zoo_configs/`` holds the same files) or a Python module name is
-rl-zoo3's as before. ``train`` also takes ``--search-space name:value ...`` (our option, not
+envs in every (sub)process. ``train --conf-file NAME`` (``-conf NAME``), NAME the name of a config the package
+ships (``dec_ppo``, ``dec_airl``, ...: :func:`config_names`), reads that file (:func:`config_path`); a path
+(``zoo_configs/dec_ppo.yml`` in a clone, whose ``zoo_configs/`` holds the same files) or a Python module name goes
+to rl-zoo3 as before. ``train`` also takes ``--search-space name:value ...`` (our option, not
 the zoo's) to narrow the ``-optimize`` search space (:mod:`sb3_decairl.zoo_samplers`).
 
 Invalid-action masks: DecPPO reads the training env's masks itself, but the zoo's evaluation
@@ -106,8 +106,8 @@ def resolve_conf_file(args: list[str]) -> list[str]:
                 out[i + 1] = resolved
         elif value.isidentifier() and not _module_exists(value):
             raise SystemExit(f"{option} {value}: no shipped zoo config of that name (the package ships "
-                             f"{', '.join(config_names())}), no file and no Python module; give a .yml path or one of "
-                             "those names")
+                             f"{', '.join(config_names())}) and no Python module; give a .yml path or one of those "
+                             "names")
     return out
 
 
