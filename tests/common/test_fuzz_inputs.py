@@ -17,11 +17,9 @@ import io
 import json
 import os
 import pathlib
-import signal
 import struct
 import zipfile
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -35,6 +33,7 @@ from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos, Trajectory
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
+from time_limits import time_limit
 
 #: seconds one case may take before it counts as a hang
 CASE_SECONDS = 5
@@ -59,26 +58,6 @@ _RAN: dict[str, int] = {}
 ALLOWED = (ValueError, TypeError, FileNotFoundError)
 
 
-class Hang(BaseException):
-    """Raised by the SIGALRM guard: a case ran past :data:`CASE_SECONDS`."""
-
-
-@contextmanager
-def time_limit(seconds: float = CASE_SECONDS) -> Iterator[None]:
-    """Fail the case with :class:`Hang` when it runs longer than ``seconds`` (also interrupts a blocking open)."""
-
-    def on_alarm(signum: int, frame: Any) -> None:
-        raise Hang(f"the case ran longer than {seconds} s")
-
-    previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
-
-
 def outcome(fn: Callable[[], Any], names: Sequence[str], must_fail: bool = False) -> Any:
     """Run one case under :func:`time_limit`: its result, or ``None`` after an allowed error naming one of ``names``.
 
@@ -86,7 +65,7 @@ def outcome(fn: Callable[[], Any], names: Sequence[str], must_fail: bool = False
     :param must_fail: the input is invalid by construction, so success is a bug
     """
     try:
-        with time_limit():
+        with time_limit(CASE_SECONDS):
             result = fn()
     except ALLOWED as exc:
         message = str(exc)
@@ -464,7 +443,7 @@ def test_decompression_bomb_is_refused_before_decompressing(saved, workdir):
     np.savez_compressed(buffer, **arrays)
     bomb.write_bytes(buffer.getvalue())
     with pytest.raises(ValueError, match="bomb.npz.*uncompressed bytes"):
-        with time_limit():
+        with time_limit(CASE_SECONDS):
             JointDemos.load(bomb)
 
 

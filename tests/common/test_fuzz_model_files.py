@@ -10,9 +10,7 @@ from __future__ import annotations
 import io
 import json
 import math
-import signal
 import zipfile
-from contextlib import contextmanager
 
 import pytest
 import torch as th
@@ -23,6 +21,7 @@ from sb3_decairl.algorithms import load_trainer
 from sb3_decairl.common import limits
 from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 from sb3_decairl.tasks import record_onion_demos
+from time_limits import time_limit
 
 #: examples of the default run, and of the full run behind the ``slow`` marker (``python -m pytest -m slow``)
 EXAMPLES, FULL_EXAMPLES = 25, 300
@@ -103,20 +102,6 @@ HOSTILE_EXAMPLES, HOSTILE_FULL_EXAMPLES = 15, 200
 CASE_SECONDS = 10
 
 
-@contextmanager
-def _time_limit(seconds=CASE_SECONDS):
-    def on_alarm(signum, frame):
-        raise TimeoutError(f"the case ran longer than {seconds} s")
-
-    previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
-
-
 def _write(saved, config, tensor_edits=None):
     """The saved file with ``config`` as its JSON member and ``tensor_edits`` (member -> content) replacing members."""
     target = saved["folder"] / "hostile.zip"
@@ -132,7 +117,7 @@ def _write(saved, config, tensor_edits=None):
 
 def _refused(target, member=None):
     """Load ``target``: it must be a ValueError naming the file (and ``member``), within :data:`CASE_SECONDS`."""
-    with _time_limit(), pytest.raises(ValueError) as info:
+    with time_limit(CASE_SECONDS), pytest.raises(ValueError) as info:
         load_trainer(target)
     assert str(target) in str(info.value), info.value
     assert member is None or repr(member) in str(info.value), info.value
@@ -332,7 +317,7 @@ def _check_optimizer(saved, data, edit):
     th.save(content, buffer)
     target = _write(saved, saved["config"], {member: buffer.getvalue()})
     if _valid(key, value, name == "policy.optimizer"):
-        with _time_limit():
+        with time_limit(CASE_SECONDS):
             load_trainer(target)
     else:
         _refused(target, member)

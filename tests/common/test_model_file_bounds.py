@@ -8,11 +8,9 @@ from __future__ import annotations
 
 import copy
 import json
-import signal
 import struct
 import time
 import zipfile
-from contextlib import contextmanager
 
 import pytest
 
@@ -22,23 +20,10 @@ from sb3_decairl.common import limits
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.dec_ppo import DecPPO, LocalPolicy
 from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
+from time_limits import time_limit
 
 #: seconds a refusal may take (the hostile files used to hang, or to allocate for minutes)
 SECONDS = 10
-
-
-@contextmanager
-def time_limit(seconds: float = SECONDS):
-    def on_alarm(signum, frame):
-        raise TimeoutError(f"ran longer than {seconds} s")
-
-    previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 @pytest.fixture(scope="module")
@@ -127,7 +112,7 @@ def test_a_huge_size_in_a_file_is_refused_before_anything_is_allocated(kind, fie
     path, member = _edited(saved[kind], tmp_path / "m.zip", field, value)
     named = field.rsplit(".", 1)[0] if field.endswith((".nvec", ".shape")) else field
     named = "layout.action_spaces" if named.startswith("layout.action_spaces") else named
-    with time_limit(), pytest.raises(ValueError) as info:
+    with time_limit(SECONDS), pytest.raises(ValueError) as info:
         _load(kind, path)
     message = str(info.value)
     assert message.startswith(f"{str(path)!r}: member {member!r}: field "), message
@@ -137,7 +122,7 @@ def test_a_huge_size_in_a_file_is_refused_before_anything_is_allocated(kind, fie
 def test_a_rollout_of_bounded_factors_is_bounded_as_a_product(saved, tmp_path):
     path, _ = _edited(saved["dec_airl"], tmp_path / "a.zip", "generator.n_envs", 10**5)
     path, _ = _edited(path, tmp_path / "m.zip", "generator.hyperparameters.n_steps", 10**5)
-    with time_limit(), pytest.raises(ValueError, match=r"field 'generator.hyperparameters.n_steps' times n_envs "
+    with time_limit(SECONDS), pytest.raises(ValueError, match=r"field 'generator.hyperparameters.n_steps' times n_envs "
                                                        r"\(100000\) makes rollouts of 10000000000 rows"):
         load_trainer(path)
 
@@ -160,7 +145,7 @@ def _many_members(path, n):
 def test_a_zip_of_100000_members_is_refused_at_once(load, tmp_path):
     path = _many_members(tmp_path / "many.zip", 100_000)
     started = time.perf_counter()
-    with time_limit(), pytest.raises(ValueError, match=r"declares 100000 members, more than the 256") as info:
+    with time_limit(SECONDS), pytest.raises(ValueError, match=r"declares 100000 members, more than the 256") as info:
         load(path)
     assert str(path) in str(info.value) and time.perf_counter() - started < 2
 
@@ -172,7 +157,7 @@ def test_a_zip_that_understates_its_members_is_counted_as_it_is_read(saved, tmp_
     end = data.rfind(b"PK\x05\x06")
     struct.pack_into("<HH", data, end + 8, 1, 1)  # entries on this disk, entries in all
     path.write_bytes(bytes(data))
-    with time_limit(), pytest.raises(ValueError, match=r"holds 300 members, more than the 256"):
+    with time_limit(SECONDS), pytest.raises(ValueError, match=r"holds 300 members, more than the 256"):
         DecAIRL.load(path)
 
 
@@ -186,7 +171,7 @@ def test_duplicate_members_are_named(saved, tmp_path):
         for i in range(100):
             archive.writestr(f"x{i}", b"")
             archive.writestr(f"x{i}", b"")
-    with time_limit(), pytest.raises(ValueError, match=r"has the members \['x0', 'x1', 'x10', .* more than once"):
+    with time_limit(SECONDS), pytest.raises(ValueError, match=r"has the members \['x0', 'x1', 'x10', .* more than once"):
         DecAIRL.load(path)
 
 
