@@ -30,6 +30,7 @@ from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.interop.imitation import make_imitation_reward_net
 from sb3_decairl.common.joint_env import as_vec_env
+from sb3_decairl.common.limits import MAX_BATCH_SIZE
 from sb3_decairl.common.model_io import load_optimizer_state, model_load_path, read_json_member, read_tensor_member
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.common.file_reading import check_regular_file
@@ -259,7 +260,7 @@ class DecAIRL(AdversarialTrainer):
     ) -> None:
         if gen_reward not in GEN_REWARDS:
             raise ValueError(f"gen_reward must be one of {GEN_REWARDS}, got {gen_reward!r}")
-        check_int("demo_batch_size", demo_batch_size, minimum=1)
+        check_int("demo_batch_size", demo_batch_size, minimum=1, maximum=MAX_BATCH_SIZE)
         check_int("n_disc_updates_per_round", n_disc_updates_per_round, minimum=0)
         if bc_balance_states is not None:
             warnings.warn('DecAIRL\'s bc_balance_states is deprecated: bc_balance_states=True is bc_state_weights="balanced"',

@@ -43,6 +43,7 @@ from sb3_decairl.demos.sources import as_joint_demos
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.env_rules import PerceptionRule, TrueStateRule
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env, env_rule, vec_env_mask_getter
+from sb3_decairl.common.limits import MAX_BATCH_SIZE
 from sb3_decairl.common.model_io import loading_from, model_load_path, read_model_file, write_model_file
 from sb3_decairl.common.obs_normalization import ObsNormalization
 from sb3_decairl.common.validation import check_float, check_int
@@ -167,7 +168,7 @@ class DemoTrainer(WrapsSB3Algorithm):
             :data:`~sb3_decairl.common.bc_row_weights.BC_STATE_WEIGHTS` (see :meth:`bc_row_probabilities`)
         """
         check_int("bc_epochs", bc_epochs, minimum=0)
-        check_int("bc_batch_size", bc_batch_size, minimum=1)
+        check_int("bc_batch_size", bc_batch_size, minimum=1, maximum=MAX_BATCH_SIZE)
         check_float("bc_lr", bc_lr, minimum=0.0, strict_minimum=True)
         check_float("bc_coef", bc_coef, minimum=0.0)
         if not isinstance(bc_state_weights, str) or bc_state_weights not in BC_STATE_WEIGHTS:

@@ -207,3 +207,12 @@ def test_dec_airl_refuses_a_float_rollout_or_batch(kwargs, onion_demos):
 def test_dec_ppo_bounds_its_rollout_and_batch(kwargs, words):
     with pytest.raises(ValueError, match=words.replace("*", r"\*")):
         DecPPO("DecMlpPolicy", OnionSortingVecEnv(n_envs=8, seed=0), **kwargs)
+
+
+@pytest.mark.parametrize("name", ["demo_batch_size", "bc_batch_size"])
+def test_dec_airl_bounds_its_demonstration_batches(name, onion_demos):
+    """A huge demonstration batch is refused when the trainer is built, not at the first draw (a MemoryError)."""
+    with pytest.raises(ValueError, match=name):
+        DecAIRL(OnionSortingVecEnv(n_envs=2, seed=0), onion_demos(200), **{name: limits.MAX_BATCH_SIZE + 1})
+    trainer = DecAIRL(OnionSortingVecEnv(n_envs=2, seed=0), onion_demos(200), **{name: limits.MAX_BATCH_SIZE})
+    assert getattr(trainer, name) == limits.MAX_BATCH_SIZE
