@@ -17,6 +17,9 @@ reward, steps, adverse contacts and failed episodes, median and worst seed, the 
 the expert (reward >= 0.964x, steps <= 1.43x, adverse contacts <= expert + 3, failed <= 2%), and the Wilcoxon
 rank-sum test of Dec-AIRL's episode rewards (seeds pooled) against each other method's.
 
+``--include JSON`` adds the policies of an earlier run of this script (the same episodes, seed and offset, so the
+same start poses) to the table and the figure without running them again.
+
 Writes ``benchmarks/results/<output-name>.json`` and a figure ``<output-name>.png`` (reward against each start
 coordinate; failed episodes in red).
 """
@@ -24,6 +27,7 @@ coordinate; failed episodes in red).
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -174,13 +178,25 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--seed", type=int, default=1000)
     parser.add_argument("--offset", type=float, default=0.1)
     parser.add_argument("--output-name", default="feeding_failures")
+    parser.add_argument("--include", action="append", default=[], metavar="JSON",
+                        help="an earlier output of this script (same episodes, seed and offset): its policies join the "
+                             "table and the figure without being run again")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     t = time.perf_counter()
     policies = {"scripted expert": run_episodes(lambda venv: FeedingScriptedExpert(venv.envs), args.episodes,
                                                 args.seed, args.offset)}
+    models: dict[str, str] = {}
+    for earlier in args.include:
+        data = json.loads(Path(earlier).read_text())
+        if (data["episodes"], data["seed"], data["offset"]) != (args.episodes, args.seed, args.offset):
+            parser.error(f"{earlier} ran {data['episodes']} episodes from seed {data['seed']} with offset "
+                         f"{data['offset']}, not {args.episodes} from {args.seed} with {args.offset}")
+        policies.update({k: v for k, v in data["policies"].items() if k != "scripted expert"})
+        models.update(data.get("models", {}))
     for item in args.model:
         name, model_path = item.split("=", 1)
+        models[name] = model_path
         model = load_for_evaluation(model_path)
         policies[name] = run_episodes(lambda venv, m=model: deployed_team(m, venv), args.episodes, args.seed,
                                       args.offset)
@@ -189,7 +205,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
               f"{res['failed_episodes']:3d}/{res['n_episodes']}, steps {res['mean_steps']:5.1f}, adverse "
               f"{res['mean_adverse']:4.1f}", flush=True)
     result = {"what": __doc__.splitlines()[0], "episodes": args.episodes, "seed": args.seed, "offset": args.offset,
-              "models": dict(item.split("=", 1) for item in args.model), "table": table(policies),
+              "models": models, "table": table(policies),
               "policies": policies, "seconds": time.perf_counter() - t}
     for method, row in result["table"]["methods"].items():
         med = row["median"]
