@@ -42,3 +42,24 @@ def benchmark_script():
         return module
 
     return load
+
+
+@pytest.fixture(scope="module")
+def saved(onion_demos, tmp_path_factory):
+    """One tiny saved file of every registered trainer and one LocalPolicy, ``kind -> path`` (written once per test
+    module, so a test that edits a copy cannot change another module's files)."""
+    from sb3_decairl.algorithms import ALGORITHMS, algorithm_class
+    from sb3_decairl.envs import OnionSortingVecEnv
+
+    demos = onion_demos(300)
+    folder = tmp_path_factory.mktemp("saved")
+    paths = {}
+    for algo in sorted(ALGORITHMS):
+        env = "sb3_decairl/OnionSorting-v0" if algo == "supersuit_ppo" else OnionSortingVecEnv(n_envs=2, seed=0)
+        trainer = algorithm_class(algo)(env, demos, seed=0, n_steps=16, batch_size=16)
+        trainer.save(folder / f"{algo}.zip")
+        paths[algo] = folder / f"{algo}.zip"
+        if algo == "dec_airl":
+            trainer.agent_policy("robot").save(folder / "local_policy.zip")
+            paths["local_policy"] = folder / "local_policy.zip"
+    return paths

@@ -35,23 +35,6 @@ def _member(path: pathlib.Path) -> str:
         return next(n for n in archive.namelist() if n.endswith(".json"))
 
 
-@pytest.fixture(scope="module")
-def saved(onion_demos, tmp_path_factory):
-    """One tiny saved file of every trainer and one LocalPolicy: kind -> path."""
-    demos = onion_demos(300)
-    folder = tmp_path_factory.mktemp("schema")
-    paths = {}
-    for algo in sorted(ALGORITHMS):
-        env = "sb3_decairl/OnionSorting-v0" if algo == "supersuit_ppo" else OnionSortingVecEnv(n_envs=2, seed=0)
-        trainer = algorithm_class(algo)(env, demos, seed=0, n_steps=16, batch_size=16)
-        trainer.save(folder / f"{algo}.zip")
-        paths[algo] = folder / f"{algo}.zip"
-        if algo == "dec_airl":
-            trainer.agent_policy("robot").save(folder / "local_policy.zip")
-            paths["local_policy"] = folder / "local_policy.zip"
-    return paths
-
-
 def _config(path: pathlib.Path, member: str) -> dict:
     with zipfile.ZipFile(path) as archive:
         return json.loads(archive.read(member))

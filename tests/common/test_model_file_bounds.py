@@ -15,7 +15,7 @@ import zipfile
 import pytest
 
 from sb3_decairl import DecAIRL
-from sb3_decairl.algorithms import algorithm_class, load_trainer
+from sb3_decairl.algorithms import load_trainer
 from sb3_decairl.common import limits
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.dec_ppo import DecPPO, LocalPolicy
@@ -24,23 +24,6 @@ from time_limits import time_limit
 
 #: seconds a refusal may take (the hostile files used to hang, or to allocate for minutes)
 SECONDS = 10
-
-
-@pytest.fixture(scope="module")
-def saved(onion_demos, tmp_path_factory):
-    """kind -> a tiny saved file (the trainers of several formats and a LocalPolicy)."""
-    demos = onion_demos(300)
-    folder = tmp_path_factory.mktemp("bounds")
-    paths = {}
-    for algo in ("dec_airl", "ma_airl", "dec_gail", "co_gail", "supersuit_ppo", "bc"):
-        env = "sb3_decairl/OnionSorting-v0" if algo == "supersuit_ppo" else OnionSortingVecEnv(n_envs=2, seed=0)
-        trainer = algorithm_class(algo)(env, demos, seed=0, n_steps=16, batch_size=16)
-        trainer.save(folder / f"{algo}.zip")
-        paths[algo] = folder / f"{algo}.zip"
-        if algo == "dec_airl":
-            trainer.agent_policy("robot").save(folder / "local_policy.zip")
-            paths["local_policy"] = folder / "local_policy.zip"
-    return paths
 
 
 def _members(path):
