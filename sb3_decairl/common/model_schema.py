@@ -507,6 +507,7 @@ DEC_AIRL = Record(
         "gen_reward_stats": Nullable(Record({"mean": Real(), "var": Real(0.0), "count": Real(0.0)})),
         "actor_warmup_steps": Int(0),
         "warmup_learning_rate": Nullable(_LEARNING_RATE),
+        "uniform_negatives": Real(0.0, 1.0),
         "obs_normalization": _OBS_NORMALIZATION,
     },
 )

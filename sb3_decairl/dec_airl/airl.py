@@ -4,6 +4,7 @@ reward ``f`` and ``log pi``, one discriminator step, and the learned reward ``g(
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -51,6 +52,17 @@ def reward_net_inputs(
         th.as_tensor(np.asarray(next_obs), dtype=th.float32, device=device),
         th.as_tensor(np.asarray(terminated), dtype=th.float32, device=device),
     )
+
+
+def mixture_log_density(log_pi: th.Tensor, log_u: th.Tensor, share: float) -> th.Tensor:
+    """``log((1 - share) pi + share u)`` from ``log pi`` and ``log u`` (the density of drawing from ``pi`` but, with
+    probability ``share``, from ``u``), computed without leaving log space.
+
+    :param share: in ``[0, 1)``; ``0`` returns ``log_pi``
+    """
+    if share == 0.0:
+        return log_pi
+    return th.logaddexp(log_pi + math.log1p(-share), log_u + math.log(share))
 
 
 def airl_discriminator_step(

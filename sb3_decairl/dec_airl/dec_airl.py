@@ -32,9 +32,10 @@ from sb3_decairl.interop.imitation import make_imitation_reward_net
 from sb3_decairl.common.joint_env import as_vec_env
 from sb3_decairl.common.limits import MAX_BATCH_SIZE
 from sb3_decairl.common.model_io import load_optimizer_state, model_load_path, read_json_member, read_tensor_member
+from sb3_decairl.common.uniform_actions import uniform_joint_actions, uniform_log_density
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.common.file_reading import check_regular_file
-from sb3_decairl.dec_airl.airl import GEN_REWARDS, learned_reward, reward_net_inputs
+from sb3_decairl.dec_airl.airl import GEN_REWARDS, learned_reward, mixture_log_density, reward_net_inputs
 from sb3_decairl.dec_airl.discriminator import AIRLDiscriminator
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
@@ -207,6 +208,12 @@ class DecAIRL(AdversarialTrainer):
         PPO steps on its noise walk the narrow warm-started policies away from the demonstrations
     :param warmup_learning_rate: the generator's learning rate during the actor warm-up (the critic's only);
         ``None``: unchanged
+    :param uniform_negatives: the share, in ``[0, 1)``, of each discriminator update's rollout rows whose joint action
+        is replaced by one drawn uniformly (over the valid actions under the rows' masks, or in the action box); the
+        logit then subtracts the log-density of that mixture, ``log((1 - share) pi(a|s) + share u(a|s))``, on the
+        expert and the rollout rows alike, so the discriminator's optimum is AIRL's (``f`` tends to the expert's log
+        policy) while ``f`` is trained on actions the policy no longer takes. ``0``: AIRL's discriminator unchanged.
+        With a joint ``log pi`` only (not MA-AIRL's per-agent one, nor a GAIL discriminator).
     :param gen_kwargs: further DecPPO arguments (``n_steps``, ``learning_rate``, ``use_sde``, ...); they
         override ``DEFAULT_GEN_KWARGS`` (which differ from the paper's settings, see there for why).
         ``n_steps`` defaults to ``ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``. rl-zoo3 passes them as keyword arguments.
@@ -220,6 +227,7 @@ class DecAIRL(AdversarialTrainer):
     normalize_gen_reward = False
     actor_warmup_steps = 0
     warmup_learning_rate: float | None = None
+    uniform_negatives = 0.0
 
     def __init__(
         self,
@@ -255,6 +263,7 @@ class DecAIRL(AdversarialTrainer):
         normalize_gen_reward: bool = False,
         actor_warmup_steps: int = 0,
         warmup_learning_rate: float | None = None,
+        uniform_negatives: float = 0.0,
         _init_setup_model: bool = True,
         **gen_kwargs: Any,
     ) -> None:
@@ -288,6 +297,10 @@ class DecAIRL(AdversarialTrainer):
         self.normalize_gen_reward = bool(normalize_gen_reward)
         self.actor_warmup_steps = int(actor_warmup_steps)
         self.warmup_learning_rate = None if warmup_learning_rate is None else float(warmup_learning_rate)
+        check_float("uniform_negatives", uniform_negatives, minimum=0.0, maximum=1.0)
+        if uniform_negatives >= 1.0:
+            raise ValueError(f"uniform_negatives must be below 1 (some rollout rows kept), got {uniform_negatives!r}")
+        self.uniform_negatives = float(uniform_negatives)
         self._gen_reward_rms = RunningMeanStd(shape=())
         if disc_gamma is not None:
             check_float("disc_gamma", disc_gamma, minimum=0.0, maximum=1.0)
@@ -320,6 +333,9 @@ class DecAIRL(AdversarialTrainer):
         reward_net = reward_net.to(gen_algo.device if device == "auto" else device)
         self.discriminator = self._build_discriminator(reward_net, th.optim.Adam(reward_net.parameters(), lr=self.disc_lr),
                                                        gen_reward)
+        if self.uniform_negatives and (not self.discriminator.reads_log_pi or getattr(self.discriminator, "per_agent", False)):
+            raise ValueError(f"{type(self).__name__} takes no uniform_negatives: its discriminator's logit has no joint "
+                             "log pi for the mixture's density")
         self._attach(gen_algo, agent_layout, demos, device, action_mask_fn)
 
     def _build_discriminator(self, reward_net: nn.Module, optimizer: th.optim.Optimizer, gen_reward: str) -> Discriminator:
@@ -412,12 +428,13 @@ class DecAIRL(AdversarialTrainer):
         states = self._true_states(obs)
         self.note_reached_states(states)
         inputs = reward_net_inputs(self.agent_layout, self.device, states, acts, self._true_states(next_obs), terminated)
+        seen = inputs[0] if self._env_state_rule is None else th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
+        masks = self._generator_masks(obs, action_masks)
         if self.action_mask_fn is not None or agent_log_probs is None:
-            seen = inputs[0] if self._env_state_rule is None else th.as_tensor(np.asarray(obs), dtype=th.float32, device=self.device)
-            log_pi = self._log_policy(seen, inputs[1], self._generator_masks(obs, action_masks))
+            log_pi = self._log_policy(seen, inputs[1], masks)
         else:
             log_pi = self._combine_log_probs(th.as_tensor(np.asarray(agent_log_probs), dtype=th.float32, device=self.device))
-        return Batch(inputs, log_pi)
+        return Batch(inputs, log_pi, seen, masks)
 
     def _expert_batch(self, idx: np.ndarray) -> Batch:
         """Demonstration rows ``idx`` as the discriminator reads them, with the current policy's ``log pi`` under the
@@ -426,7 +443,42 @@ class DecAIRL(AdversarialTrainer):
         inputs = reward_net_inputs(self.agent_layout, self.device, demos.obs[idx], demos.acts[idx], demos.next_obs[idx],
                                    demos.terminals[idx])
         masks = None if self._expert_masks is None else self._expert_masks[idx]
-        return Batch(inputs, self._log_policy(inputs[0], inputs[1], masks))
+        return Batch(inputs, self._log_policy(inputs[0], inputs[1], masks), masks=masks)
+
+    def _discriminator_batches(self, rollout: Batch) -> list[tuple[Batch, Batch]]:
+        """The round's batch pairs; with ``uniform_negatives``, a share of each rollout batch's actions drawn uniformly
+        and every row's ``log pi`` the log-density of that mixture (:func:`~sb3_decairl.dec_airl.airl.
+        mixture_log_density`), drawn after the rows, from the same stream."""
+        pairs = super()._discriminator_batches(rollout)
+        if self.uniform_negatives == 0.0:
+            return pairs
+        return [(self._against_mixture(expert), self._against_mixture(self._with_uniform_actions(generated)))
+                for expert, generated in pairs]
+
+    def _with_uniform_actions(self, batch: Batch) -> Batch:
+        """``batch`` with each row's joint action, with probability ``uniform_negatives``, replaced by a uniform draw
+        under its masks, and ``log pi`` of the replaced rows under the current policies."""
+        n = len(batch)
+        replace = self._rng.random(n) < self.uniform_negatives
+        draws = uniform_joint_actions(self.agent_layout, batch.masks, n, 1, self._rng)[:, 0]
+        if not replace.any():
+            return batch
+        obs, acts, next_obs, terminated = batch.inputs
+        acts = acts.clone()
+        log_pi = batch.log_pi.clone()
+        rows = th.as_tensor(np.flatnonzero(replace), device=acts.device)
+        acts[rows] = th.as_tensor(draws[replace], dtype=acts.dtype, device=acts.device)
+        policy_obs = obs if batch.policy_obs is None else batch.policy_obs
+        masks = None if batch.masks is None else batch.masks[replace]
+        log_pi[rows] = self._log_policy(policy_obs[rows], acts[rows], masks)
+        return Batch((obs, acts, next_obs, terminated), log_pi, batch.policy_obs, batch.masks)
+
+    def _against_mixture(self, batch: Batch) -> Batch:
+        """``batch`` with ``log pi`` replaced by the log-density of the rollout rows' sampler with ``uniform_negatives``."""
+        log_u = th.as_tensor(uniform_log_density(self.agent_layout, batch.masks, len(batch)), dtype=batch.log_pi.dtype,
+                             device=batch.log_pi.device)
+        return Batch(batch.inputs, mixture_log_density(batch.log_pi, log_u, self.uniform_negatives), batch.policy_obs,
+                     batch.masks)
 
     def reward_ranking(self, n_states: int = RANKING_STATES, n_random: int = 10) -> dict[str, float]:
         """How the learned reward ranks the expert's actions now (:func:`~sb3_decairl.evaluation.learned_reward.
@@ -524,6 +576,7 @@ class DecAIRL(AdversarialTrainer):
                                  "count": float(self._gen_reward_rms.count)},
             "actor_warmup_steps": self.actor_warmup_steps,
             "warmup_learning_rate": self.warmup_learning_rate,
+            "uniform_negatives": self.uniform_negatives,
             "reward_net": self.reward_net.config(),
             "layout": self.agent_layout.to_dict(),
         }
@@ -671,6 +724,7 @@ class DecAIRL(AdversarialTrainer):
             normalize_gen_reward=config.get("normalize_gen_reward", False),
             actor_warmup_steps=config.get("actor_warmup_steps", 0),
             warmup_learning_rate=config.get("warmup_learning_rate"),
+            uniform_negatives=config.get("uniform_negatives", 0.0),
             **cls._init_kwargs_of_file(config),
         )
         stats = config.get("gen_reward_stats")

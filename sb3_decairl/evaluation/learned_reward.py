@@ -26,6 +26,7 @@ from scipy.stats import spearmanr
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_decairl.common.joint_env import as_vec_env
+from sb3_decairl.common.uniform_actions import uniform_joint_actions, valid_actions
 from sb3_decairl.demos import JointDemos
 
 __all__ = ["alternative_actions", "discriminator_accuracy", "expert_ranking", "reward_quality"]
@@ -47,14 +48,11 @@ def alternative_actions(
     """
     n = len(acts)
     if not agent_layout.is_discrete:
-        lows = np.concatenate([np.broadcast_to(s.low, s.shape).reshape(-1) for s in agent_layout.action_spaces])
-        highs = np.concatenate([np.broadcast_to(s.high, s.shape).reshape(-1) for s in agent_layout.action_spaces])
-        lows, highs = np.clip(lows, -1e3, 1e3), np.clip(highs, -1e3, 1e3)
-        return rng.uniform(lows, highs, size=(n, n_random, len(lows))).astype(np.float32)
+        return uniform_joint_actions(agent_layout, None, n, n_random, rng)
     dims = list(agent_layout.action_dims)
-    offsets = np.cumsum([0, *dims[:-1]])
-    valid = np.ones((n, sum(dims)), dtype=bool) if masks is None else np.asarray(masks, dtype=bool)
     if int(np.prod(dims)) <= MAX_DISCRETE_ALTERNATIVES:
+        offsets = np.cumsum([0, *dims[:-1]])
+        valid = valid_actions(agent_layout, masks, n)
         joint = np.array(list(itertools.product(*[range(d) for d in dims])), dtype=np.int64)  # [J, n_agents]
         ok = np.all(valid[:, offsets[None, :] + joint], axis=-1)  # [B, J]
         ok &= ~np.all(joint[None, :, :] == acts[:, None, :], axis=-1)
@@ -66,14 +64,7 @@ def alternative_actions(
                 out[i, : len(choices)] = choices
                 out[i, len(choices):] = choices[0]
         return out
-    out = np.empty((n, MAX_DISCRETE_ALTERNATIVES, len(dims)), dtype=np.int64)
-    for j, (d, off) in enumerate(zip(dims, offsets)):
-        p = valid[:, off : off + d].astype(np.float64)
-        p /= np.maximum(p.sum(axis=1, keepdims=True), 1.0)
-        cum = np.cumsum(p, axis=1)
-        u = rng.random((n, MAX_DISCRETE_ALTERNATIVES, 1))
-        out[:, :, j] = np.minimum((u > cum[:, None, :]).sum(axis=-1), d - 1)
-    return out
+    return uniform_joint_actions(agent_layout, masks, n, MAX_DISCRETE_ALTERNATIVES, rng)
 
 
 def expert_ranking(

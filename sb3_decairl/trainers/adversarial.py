@@ -40,17 +40,25 @@ class Batch:
     :param inputs: ``(obs, acts, next_obs, terminated)`` tensors (the true joint states, the joint actions)
     :param log_pi: the ``log pi`` the discriminator's logit subtracts (joint ``[B]``, per agent ``[B, n_agents]``, or
         zeros for a discriminator that reads none)
+    :param policy_obs: the observations the policy acted on (where they differ from the true states of ``inputs``),
+        for ``log pi`` of other actions; ``None``: the states of ``inputs``
+    :param masks: the joint action masks of the rows (``[B, sum_i n_i]``), or ``None``
     """
 
     inputs: tuple[th.Tensor, ...]
     log_pi: th.Tensor
+    policy_obs: th.Tensor | None = None
+    masks: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.inputs[0].shape[0])
 
     def rows(self, index: Any) -> Batch:
         """The batch of the rows ``index`` selects (an index tensor or array, or a slice)."""
-        return Batch(tuple(x[index] for x in self.inputs), self.log_pi[index])
+        mask_index = index.cpu().numpy() if isinstance(index, th.Tensor) else index
+        return Batch(tuple(x[index] for x in self.inputs), self.log_pi[index],
+                     None if self.policy_obs is None else self.policy_obs[index],
+                     None if self.masks is None else self.masks[mask_index])
 
 
 class Discriminator:
