@@ -26,7 +26,9 @@ from sb3_decairl.common.joint_env import register_batched_vec_env
 from sb3_decairl.envs.onion.env import OnionSortingEnv, OnionSortingExpert
 from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
+#: the gymnasium id of the onion-sorting joint env (registered by ``import sb3_decairl``)
 ONION_SORTING_ID = "sb3_decairl/OnionSorting-v0"
+#: the gymnasium id of the feeding joint env (registered by ``import sb3_decairl``)
 FEEDING_ID = "sb3_decairl/Feeding-v0"
 
 _JOINT_ENVS = {

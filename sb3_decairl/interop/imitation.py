@@ -37,7 +37,9 @@ from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.predict_signature import accepts_action_masks
 from sb3_decairl.common.validation import field_array
 
+#: the info key that marks an episode end as a time limit (imitation has no truncation flag)
 TIME_LIMIT_KEY = "TimeLimit.truncated"
+#: the info key under which action masks travel in imitation's trajectories and transitions
 MASK_KEY = "action_mask"
 
 

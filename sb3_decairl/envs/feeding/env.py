@@ -24,27 +24,44 @@ from sb3_decairl.common.env_rules import AgentViewRules, PerceptionRule, TrueSta
 from sb3_decairl.common.joint_env import JointEnv
 from sb3_decairl.envs.feeding import scene as fs
 
+#: the agents, in the joint env's order
 AGENTS = ("robot", "human")
+#: pybullet substeps per env step
 N_SUBSTEPS = 5
+#: the largest joint-target change per env step (rad, at ``|action| = 1``)
 MAX_DELTA = 0.25  # rad per env step at |action| = 1
+#: the robot's position-control gain and joint force limit (N m)
 ROBOT_GAIN, ROBOT_FORCE = 0.05, 200.0
+#: the human's position-control gain and joint force limit (N m)
 HUMAN_GAIN, HUMAN_FORCE = 0.05, 50.0
+#: pybullet substeps run at reset, before the first observation, for the scene to settle
 SETTLE_SUBSTEPS = 15
+#: a spoon contact with the head counts as at the mouth within this distance of it (m)
 MOUTH_CONTACT_RADIUS = 0.05
+#: food closer than this to the mouth is eaten (m)
 FOOD_MOUTH_RADIUS = 0.03
+#: food farther than this from the spoon is spilled (m)
 SPILL_DISTANCE = 0.1
+#: a spoon force on the human at or above this (N) is penalized as high pressure
 HIGH_PRESSURE = 10.0
+#: the head's start angles are drawn uniformly from ``[-HEAD_START_RANGE, HEAD_START_RANGE]`` (rad)
 HEAD_START_RANGE = np.deg2rad(30.0)
 #: nominal start of the spoon: the mouth at zero head angles plus this offset (m), jittered at reset
 SPOON_START_OFFSET = (0.2, 0.25, 0.0)
+#: the spoon's start position is jittered by up to this much per axis (m)
 SPOON_START_JITTER = 0.03
+#: the spoon's start yaw is jittered by up to this much (rad)
 SPOON_START_YAW_JITTER = 0.1
+#: the mouth's position at zero head angles (m, world frame)
 NOMINAL_MOUTH = (0.10, 0.0, 1.135)
 
-# reward weights (assistive-gym feeding)
+#: reward weights (assistive-gym feeding): spoon-to-mouth distance, action size, end-effector speed, contact force,
+#: high pressure
 W_DISTANCE, W_ACTION, W_EE_SPEED, W_FORCE, W_HIGH_PRESSURE = 1.0, 0.01, 0.25, 0.01, 0.05
+#: reward per food particle eaten, penalties per particle spilled and per particle that hit the human's body
 FOOD_EATEN_REWARD, FOOD_SPILLED_PENALTY, FOOD_HIT_PENALTY = 20.0, 5.0, 1.0
 
+#: a food particle's states: on the spoon, eaten, spilled, hit the human's body
 ACTIVE, EATEN, SPILLED, HIT = 0, 1, 2, 3
 
 #: render cameras: (target, distance, yaw, pitch); a target of None follows the mouth
@@ -54,6 +71,7 @@ CAMERAS = {"scene": ((0.45, 0.15, 0.95), 1.6, 50, -20), "close": (None, 0.7, 150
 ROBOT_PERCEIVED_HUMAN = slice(17, 25)
 #: where the human's own observation holds the same quantities (head position and orientation, spoon force)
 HUMAN_OWN_HEAD, HUMAN_OWN_SPOON_FORCE = slice(14, 21), 22
+#: the length of the robot's local observation
 ROBOT_OBS_DIM = 25
 
 

@@ -30,6 +30,7 @@ from sb3_decairl.envs.onion.env import (
 )
 
 PolicyLike = Any
+#: the onion line's agents, in the joint env's order
 ONION_AGENTS = ("robot", "human")
 
 
