@@ -2,7 +2,7 @@
 
 ``DecAIRL("sb3_decairl/Feeding-v0", demos, env_kwargs=FEEDING_TRAINING_ENV_KWARGS, **FEEDING_DEC_AIRL_CONFIG)`` is the
 package's feeding run (``zoo_configs/dec_airl.yml`` holds the same; ``benchmarks/train_feeding_dec_airl.py`` calls
-this path). Measured results and what was tried are in the README's Measurements and
+this path). Measured results and what was tried are in the docs (docs/benchmarks.md, docs/notes/measurement_history.md) and
 ``benchmarks/results/feeding_deployed*.json``.
 """
 
