@@ -1,4 +1,5 @@
-"""The README's Python example runs as written (with a smaller training budget; the benchmark measures the real one)."""
+"""The README's Python example runs as written (with a smaller training budget; the benchmark measures the real one),
+and so do the examples that moved from the README into the guides (docs/guides/baselines.md, docs/guides/own_task.md)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,9 @@ import re
 import pytest
 
 README = pathlib.Path(__file__).resolve().parents[1] / "README.md"
+#: the guides that hold the README's earlier "Baselines" and "Your own task" examples
+BASELINES_GUIDE = README.parent / "docs" / "guides" / "baselines.md"
+OWN_TASK_GUIDE = README.parent / "docs" / "guides" / "own_task.md"
 
 
 def _python_example() -> str:
@@ -77,15 +81,15 @@ def test_the_previous_readme_imports_still_work_with_a_warning_naming_the_new_pa
 
 
 def test_readme_baselines_example_runs(tmp_path, monkeypatch):
-    """The Baselines section's example, on a small budget and small demonstrations."""
+    """The baselines guide's example, on a small budget and small demonstrations."""
     from sb3_decairl.tasks import record_onion_demos
 
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    blocks = re.findall(r"```python\n(.*?)```", BASELINES_GUIDE.read_text(), flags=re.S)
     code = next(b for b in blocks if "sb3_decairl.baselines" in b)
     assert ".learn(300_000)" in code
     monkeypatch.chdir(tmp_path)
     record_onion_demos(n_pairs=500, seed=0).save(tmp_path / "onion_demos.npz")
-    exec(compile(code.replace(".learn(300_000)", ".learn(1_024)"), "README.md", "exec"), {})
+    exec(compile(code.replace(".learn(300_000)", ".learn(1_024)"), str(BASELINES_GUIDE), "exec"), {})
     from sb3_decairl.algorithms import load_trainer
     from sb3_decairl.baselines import MAAIRL
 
@@ -93,12 +97,12 @@ def test_readme_baselines_example_runs(tmp_path, monkeypatch):
 
 
 def test_readme_own_task_example_runs(tmp_path, monkeypatch, capsys):
-    """The "Your own task" example (its 150k-step budget is the claim; a short one here)."""
-    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    """The "Your own task" guide's example (its 150k-step budget is the claim; a short one here)."""
+    blocks = re.findall(r"```python\n(.*?)```", OWN_TASK_GUIDE.read_text(), flags=re.S)
     code = next(b for b in blocks if "class LampTeam" in b)
     assert "trainer.learn(150_000)" in code
     monkeypatch.chdir(tmp_path)
-    exec(compile(code.replace("trainer.learn(150_000)", "trainer.learn(4_096)"), "README.md", "exec"), {})
+    exec(compile(code.replace("trainer.learn(150_000)", "trainer.learn(4_096)"), str(OWN_TASK_GUIDE), "exec"), {})
     printed = capsys.readouterr().out.splitlines()
     assert printed[0].startswith("{'robot': ") and printed[1].startswith("reward ") and printed[2] in {"0", "1", "2", "3"}
     assert (tmp_path / "robot.onnx").stat().st_size > 0

@@ -1,4 +1,5 @@
-"""Every shell command in the README runs as written (in the README's order, in one working folder), with small
+"""Every shell command in the README and in the guides that took the README's earlier commands (docs/guides/own_task.md,
+then docs/guides/zoo.md) runs as written (in that order, in one working folder), with small
 training budgets appended: the command line's lines, and the rl-zoo3 lines for every algorithm the zoo section names
 (``train``, ``enjoy`` and ``record-video`` each). The budgets of the claims are measured by ``benchmarks/``.
 """
@@ -17,6 +18,10 @@ from sb3_decairl import registry
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
+OWN_TASK_GUIDE = ROOT / "docs" / "guides" / "own_task.md"
+#: the pages whose shell commands run here, in this order: the README (install, quickstart, tests, record / train /
+#: evaluate), then the guides that hold what moved out of it (the own task's commands, then the rl-zoo3 lines)
+DOCUMENTED = (README, OWN_TASK_GUIDE, ROOT / "docs" / "guides" / "zoo.md")
 ZOO_ALGOS = tuple(a.key for a in registry.zoo_algorithms())  # sb3_decairl.zoo.ZOO_ALGOS
 #: small generator settings per zoo algorithm (their own argument names)
 SMALL_PARAMS = {
@@ -31,9 +36,11 @@ SMALL_PARAMS = {
 
 
 def readme_commands() -> list[list[str]]:
-    """The README's shell commands, in order: continuation lines joined, comments dropped."""
+    """The shell commands of the README and the guides (:data:`DOCUMENTED`), in order: continuation lines joined,
+    comments dropped."""
     commands = []
-    for block in re.findall(r"```bash\n(.*?)```", README.read_text(), flags=re.S):
+    blocks = [b for page in DOCUMENTED for b in re.findall(r"```bash\n(.*?)```", page.read_text(), flags=re.S)]
+    for block in blocks:
         for line in block.replace("\\\n", " ").splitlines():
             line = line.split(" # ")[0].strip()
             if line and not line.startswith("#"):
@@ -95,9 +102,9 @@ def _runnable(args: list[str]) -> bool:
 
 
 def own_task_package(folder: pathlib.Path) -> None:
-    """``mytask``, the package the README's "Your own task" commands name: the section's env and expert, registered
-    as the section says."""
-    block = next(b for b in re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S) if "class LampTeam" in b)
+    """``mytask``, the package the "Your own task" guide's commands name: the guide's env and expert, registered
+    as the guide says."""
+    block = next(b for b in re.findall(r"```python\n(.*?)```", OWN_TASK_GUIDE.read_text(), flags=re.S) if "class LampTeam" in b)
     definitions = block[: block.index("demos = JointDemos.record")]
     (folder / "mytask").mkdir()
     (folder / "mytask" / "__init__.py").write_text(
