@@ -113,10 +113,8 @@ DEFAULT_BC_STATE_WEIGHTS = "visited"
 DEFAULT_POLICY_KWARGS: dict[str, Any] = {"net_arch": {"pi": [64, 64], "vf": [64, 64]}}
 #: Generator defaults (DecPPO arguments). They differ from the paper's (learning rate 3e-4, batch 128,
 #: gamma = lambda = 0.95, about 1e5 iterations): lr 1e-3 with batches of 512 and 5 epochs per round of 4,096
-#: transitions take larger, fewer steps, which fits a 300k-step budget on 2 CPU cores (with them Dec-AIRL ends
-#: at LBA 1.0 on every expert-reachable onion state in 10 of 10 seeds, benchmarks/onion_end_of_budget.py);
-#: gamma 0.99 is the discount of the onion expert (value iteration at 0.99) and of SB3's PPO. The paper's
-#: settings were not measured at this budget.
+#: transitions take larger, fewer steps, made for a 300k-step budget on a CPU (the figures they reach: the docs'
+#: benchmark results); gamma 0.99 is the discount of the onion expert (value iteration at 0.99) and of SB3's PPO.
 DEFAULT_GEN_KWARGS: dict[str, Any] = {
     "learning_rate": 1e-3,
     "batch_size": 512,
@@ -141,8 +139,7 @@ class DecAIRL(AdversarialTrainer):
     :param gen_algo: a ready :class:`DecPPO` generator; built with ``DEFAULT_GEN_KWARGS`` and ``gen_kwargs`` when ``None``
     :param reward_net: a :class:`ShapedRewardNet`; built with ``reward_hid_sizes``/``potential_hid_sizes`` when ``None``
     :param demo_batch_size: expert transitions (and as many generator transitions) per discriminator update
-    :param n_disc_updates_per_round: discriminator gradient steps after each rollout (2: with 4 the onion results
-        were the same, 10/10 seeds, at 0.71x of DecPPO's throughput instead of 0.84x)
+    :param n_disc_updates_per_round: discriminator gradient steps after each rollout
     :param disc_lr: Adam learning rate of the discriminator
     :param gen_reward: generator reward: ``"airl"`` = ``log D - log(1 - D)`` = ``f - log pi`` (paper eq. 2),
         ``"softplus"`` = ``-log(1 - D)`` (the authors' code), ``"shaped"`` = ``f`` (imitation's choice)
@@ -175,22 +172,17 @@ class DecAIRL(AdversarialTrainer):
     :param bc_coef: weight of the behaviour-cloning term: ``bc_coef`` times the behaviour-cloning loss of a fresh
         batch of demonstration rows is added to every minibatch loss of the generator (see :meth:`bc_term`), so
         that the actors keep the demonstrated actions while the learned reward shapes the rest (BC-regularized
-        adversarial imitation, as in DAPG and GAIL+BC). ``1.0`` (default): on the onion line it keeps the
-        10k-pair headline and lifts small-data runs (1,000 pairs: robot LBA 0.85-0.96 without it, 0.995-1.0
-        with it), and it is what makes the defaults meet their goals on the six small Dec-MDPs of the defaults
-        suite (docs/design.md, "The behaviour-cloning term"). ``0`` is the paper's method.
+        adversarial imitation, as in DAPG and GAIL+BC). ``1.0`` by default (why: docs/notes/bc_term.md); ``0`` is
+        the paper's method.
     :param bc_state_weights: how the behaviour-cloning term draws its rows (see :meth:`bc_row_probabilities` and
         :mod:`sb3_decairl.common.bc_row_weights`); ``None`` is :data:`DEFAULT_BC_STATE_WEIGHTS`. ``"visited"``
         (default): balanced over the demonstrated states
         the learner reaches in its rollouts (each reached state weighs alike, however often the expert repeats it),
         a row at a state it never reaches (a corrupted state the env does not produce) weighing as an average row.
-        On the onion line it lifts 1,000 clean pairs to 10/10 seeds at the goal (uniform draws 8/10) and 10k pairs
-        with 5% of states and of actions corrupted to 10/10 (uniform 8/10); on the defaults suite it meets every
-        goal in every seed, as uniform draws do (docs/design.md, "The behaviour-cloning term"). Where the learner
-        reaches too few demonstrated states to move the weights (continuous states, mostly), the draws are the
-        uniform ones. ``"uniform"``: every row alike (files from before the option draw so). ``"balanced"``: every
-        distinct demonstrated state alike, which weighs up recording errors too (the noisy onion demonstrations:
-        0/7).
+        Where the learner reaches too few demonstrated states to move the weights (continuous states, mostly), the
+        draws are the uniform ones. ``"uniform"``: every row alike (files from before the option draw so).
+        ``"balanced"``: every distinct demonstrated state alike, which weighs up recording errors too (docs/design.md,
+        3.1; the measurements: docs/notes/bc_term.md).
     :param bc_balance_states: deprecated: ``True`` is ``bc_state_weights="balanced"``, ``False``
         ``bc_state_weights="uniform"`` (what they drew; not with ``bc_state_weights``)
     :param normalize_obs: put the env under ``VecNormalize`` (observations only: the rewards are relabelled) when
