@@ -50,7 +50,7 @@ def test_onion_tutorial_at_its_own_budget_ends_at_the_headline(tmp_path, monkeyp
 
 @pytest.mark.slow
 def test_own_task_tutorial_at_its_own_budget_reaches_the_expert(tmp_path, monkeypatch):
-    monkeypatch.delenv("OWN_TASK_BUDGET", raising=False)  # its whole budget: the README's "Your own task" figures
+    monkeypatch.delenv("OWN_TASK_BUDGET", raising=False)  # its whole budget: the figures of docs/guides/own_task.md
     outputs = _run(NOTEBOOKS[0].with_name("own_task_tutorial.ipynb"), tmp_path)
     text = "".join(o.get("text", "") for o in outputs)
     assert "{'robot': 1.0, 'human': 1.0}" in text and "team reward 40.0" in text, text[-1000:]

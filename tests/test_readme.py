@@ -117,3 +117,14 @@ def test_readme_python_example_as_written_prints_what_the_readme_says(tmp_path, 
     monkeypatch.chdir(tmp_path)
     exec(compile(_python_example(), "README.md", "exec"), {})
     assert claimed.group(1) in capsys.readouterr().out
+
+
+def test_the_readme_is_a_landing_page_whose_sections_the_docs_include():
+    """At most about 200 lines; docs/getting_started.md includes its install, quickstart, Python and command-line
+    parts by their markers (the docs build fails on a missing one), and every docs page it links to exists."""
+    text = README.read_text()
+    assert len(text.splitlines()) <= 200
+    for part in ("install", "quickstart", "python", "cli"):
+        assert f"<!-- getting-started: {part} -->" in text and f"<!-- getting-started: {part} end -->" in text, part
+    for target in re.findall(r"\]\(((?:docs|notebooks)/[^)#]*)", text):
+        assert (README.parent / target).exists(), target

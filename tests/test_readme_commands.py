@@ -84,7 +84,7 @@ def _run(args: list[str]) -> None:
 
 
 def _zoo_has_trial_id() -> bool:
-    """Whether the installed rl-zoo3 has ``--trial-id`` (newer than the imitation lane's 2.2.1; the README says so)."""
+    """Whether the installed rl-zoo3 has ``--trial-id`` (newer than the imitation lane's 2.2.1; docs/guides/zoo.md says so)."""
     import inspect
 
     import rl_zoo3.train
@@ -174,14 +174,14 @@ def test_the_zoo_lines_run_for_every_algorithm(algo, workdir, capsys, monkeypatc
         _run(_with_small_budget(args))
     out = capsys.readouterr().out
     assert [line for line in out.splitlines() if line.startswith("Episode Length")], out[-800:]
-    # the loaded team acted with the env's masks in enjoy and record-video (SuperSuit's PPO has none: README Baselines)
+    # the loaded team acted with the env's masks in enjoy and record-video (SuperSuit's PPO has none: docs/guides/baselines.md)
     assert masked == [algo != "supersuit_ppo"] * 2
     assert sorted((workdir / "videos").glob("*.mp4"))
 
 
 def _zoo_takes_env_kwargs_from_configs() -> bool:
     """Whether the installed rl-zoo3 takes a config entry's ``env_kwargs`` for the env (newer than the imitation
-    lane's 2.2.1, which hands them to the algorithm; the README says so)."""
+    lane's 2.2.1, which hands them to the algorithm; docs/guides/zoo.md says so)."""
     import inspect
 
     import rl_zoo3.exp_manager
@@ -195,7 +195,7 @@ def test_the_postgresql_lines_run_where_a_server_is_named(workdir):
         pytest.skip("SB3_DECAIRL_TEST_POSTGRES_URL is not set (.ci/run starts a PostgreSQL server and sets it)")
     pytest.importorskip("rl_zoo3")
     if not _zoo_takes_env_kwargs_from_configs():
-        pytest.skip("this rl-zoo3 passes the feeding entry's env_kwargs to the algorithm (2.2.1; the README says so)")
+        pytest.skip("this rl-zoo3 passes the feeding entry's env_kwargs to the algorithm (2.2.1; docs/guides/zoo.md says so)")
     pytest.importorskip("psycopg")
     import uuid
 

@@ -1,4 +1,4 @@
-"""Evaluation with the env's action masks on the Python path (README "Evaluating a team"): the package's
+"""Evaluation with the env's action masks on the Python path (docs/guides/masks_and_evaluation.md): the package's
 ``evaluate_team``, sb3-contrib's ``evaluate_policy(..., use_masking=True)`` and ``MaskableEvalCallback``, and SB3's own
 ``EvalCallback`` passed to ``learn``, which evaluates with the masks where the env has them."""
 
