@@ -1,4 +1,5 @@
-"""Every shell command in the README runs as written (in the README's order, in one working folder), with small
+"""Every shell command in the README and in the guides that took the README's earlier commands (docs/guides/own_task.md,
+then docs/guides/zoo.md) runs as written (in that order, in one working folder), with small
 training budgets appended: the command line's lines, and the rl-zoo3 lines for every algorithm the zoo section names
 (``train``, ``enjoy`` and ``record-video`` each). The budgets of the claims are measured by ``benchmarks/``.
 """
@@ -17,6 +18,10 @@ from sb3_decairl import registry
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
+OWN_TASK_GUIDE = ROOT / "docs" / "guides" / "own_task.md"
+#: the pages whose shell commands run here, in this order: the README (install, quickstart, tests, record / train /
+#: evaluate), then the guides that hold what moved out of it (the own task's commands, then the rl-zoo3 lines)
+DOCUMENTED = (README, OWN_TASK_GUIDE, ROOT / "docs" / "guides" / "zoo.md")
 ZOO_ALGOS = tuple(a.key for a in registry.zoo_algorithms())  # sb3_decairl.zoo.ZOO_ALGOS
 #: small generator settings per zoo algorithm (their own argument names)
 SMALL_PARAMS = {
@@ -31,9 +36,11 @@ SMALL_PARAMS = {
 
 
 def readme_commands() -> list[list[str]]:
-    """The README's shell commands, in order: continuation lines joined, comments dropped."""
+    """The shell commands of the README and the guides (:data:`DOCUMENTED`), in order: continuation lines joined,
+    comments dropped."""
     commands = []
-    for block in re.findall(r"```bash\n(.*?)```", README.read_text(), flags=re.S):
+    blocks = [b for page in DOCUMENTED for b in re.findall(r"```bash\n(.*?)```", page.read_text(), flags=re.S)]
+    for block in blocks:
         for line in block.replace("\\\n", " ").splitlines():
             line = line.split(" # ")[0].strip()
             if line and not line.startswith("#"):
@@ -77,7 +84,7 @@ def _run(args: list[str]) -> None:
 
 
 def _zoo_has_trial_id() -> bool:
-    """Whether the installed rl-zoo3 has ``--trial-id`` (newer than the imitation lane's 2.2.1; the README says so)."""
+    """Whether the installed rl-zoo3 has ``--trial-id`` (newer than the imitation lane's 2.2.1; docs/guides/zoo.md says so)."""
     import inspect
 
     import rl_zoo3.train
@@ -95,9 +102,9 @@ def _runnable(args: list[str]) -> bool:
 
 
 def own_task_package(folder: pathlib.Path) -> None:
-    """``mytask``, the package the README's "Your own task" commands name: the section's env and expert, registered
-    as the section says."""
-    block = next(b for b in re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S) if "class LampTeam" in b)
+    """``mytask``, the package the "Your own task" guide's commands name: the guide's env and expert, registered
+    as the guide says."""
+    block = next(b for b in re.findall(r"```python\n(.*?)```", OWN_TASK_GUIDE.read_text(), flags=re.S) if "class LampTeam" in b)
     definitions = block[: block.index("demos = JointDemos.record")]
     (folder / "mytask").mkdir()
     (folder / "mytask" / "__init__.py").write_text(
@@ -167,14 +174,14 @@ def test_the_zoo_lines_run_for_every_algorithm(algo, workdir, capsys, monkeypatc
         _run(_with_small_budget(args))
     out = capsys.readouterr().out
     assert [line for line in out.splitlines() if line.startswith("Episode Length")], out[-800:]
-    # the loaded team acted with the env's masks in enjoy and record-video (SuperSuit's PPO has none: README Baselines)
+    # the loaded team acted with the env's masks in enjoy and record-video (SuperSuit's PPO has none: docs/guides/baselines.md)
     assert masked == [algo != "supersuit_ppo"] * 2
     assert sorted((workdir / "videos").glob("*.mp4"))
 
 
 def _zoo_takes_env_kwargs_from_configs() -> bool:
     """Whether the installed rl-zoo3 takes a config entry's ``env_kwargs`` for the env (newer than the imitation
-    lane's 2.2.1, which hands them to the algorithm; the README says so)."""
+    lane's 2.2.1, which hands them to the algorithm; docs/guides/zoo.md says so)."""
     import inspect
 
     import rl_zoo3.exp_manager
@@ -188,7 +195,7 @@ def test_the_postgresql_lines_run_where_a_server_is_named(workdir):
         pytest.skip("SB3_DECAIRL_TEST_POSTGRES_URL is not set (.ci/run starts a PostgreSQL server and sets it)")
     pytest.importorskip("rl_zoo3")
     if not _zoo_takes_env_kwargs_from_configs():
-        pytest.skip("this rl-zoo3 passes the feeding entry's env_kwargs to the algorithm (2.2.1; the README says so)")
+        pytest.skip("this rl-zoo3 passes the feeding entry's env_kwargs to the algorithm (2.2.1; docs/guides/zoo.md says so)")
     pytest.importorskip("psycopg")
     import uuid
 
