@@ -324,10 +324,24 @@ def _has_action_masks(env: gym.Env) -> bool:
         return False
 
 
+def wrap_env_copies(envs: list[gym.Env], agent_layout: AgentLayout, first_index: int = 0) -> int:
+    """Wrap each env of the list ``envs`` in :class:`EnvCopyChecks` in place (those not wrapped yet), copy ``i`` of
+    the list numbered ``first_index + i``.
+
+    :return: the copies' step count (0, or where copies wrapped earlier are)
+    """
+    for index, env in enumerate(envs):
+        if not isinstance(env, EnvCopyChecks):
+            cls = _MaskedEnvCopyChecks if agent_layout.is_discrete and _has_action_masks(env) else EnvCopyChecks
+            envs[index] = cls(env, first_index + index, agent_layout)
+    return max(env.steps for env in envs) if envs else 0
+
+
 def install_copy_checks(venv: VecEnv, agent_layout: AgentLayout) -> int:
     """Wrap each copy of ``venv`` (a ``DummyVecEnv``, through any ``VecEnvWrapper``) in :class:`EnvCopyChecks`, once;
-    other VecEnvs (a batched one, ``SubprocVecEnv``) are left as they are and checked by :class:`EnvStepChecker`
-    alone.
+    a :class:`~sb3_decairl.common.worker_vec_env.WorkerVecEnv` wraps its copies in its workers (its
+    ``install_copy_checks``); other VecEnvs (a batched one, ``SubprocVecEnv``) are left as they are and checked by
+    :class:`EnvStepChecker` alone.
 
     :param venv: the training VecEnv
     :param agent_layout: the agents' layout
@@ -336,10 +350,9 @@ def install_copy_checks(venv: VecEnv, agent_layout: AgentLayout) -> int:
     base = venv
     while isinstance(base, VecEnvWrapper):
         base = base.venv
+    own = getattr(type(base), "install_copy_checks", None)
+    if callable(own):
+        return int(own(base, agent_layout))
     if not isinstance(base, DummyVecEnv):
         return 0
-    for index, env in enumerate(base.envs):
-        if not isinstance(env, EnvCopyChecks):
-            cls = _MaskedEnvCopyChecks if agent_layout.is_discrete and _has_action_masks(env) else EnvCopyChecks
-            base.envs[index] = cls(env, index, agent_layout)
-    return max(env.steps for env in base.envs) if base.envs else 0
+    return wrap_env_copies(base.envs, agent_layout)

@@ -284,7 +284,8 @@ def agent_layout_of(obj: Any) -> AgentLayout:
     return found
 
 
-def as_vec_env(env: Any, n_envs: int = 1, seed: int | None = None, env_kwargs: dict[str, Any] | None = None) -> VecEnv:
+def as_vec_env(env: Any, n_envs: int = 1, seed: int | None = None, env_kwargs: dict[str, Any] | None = None,
+               vec_env: str | None = None, n_workers: int | None = None) -> VecEnv:
     """An SB3 ``VecEnv`` of joint envs from what a user hands over.
 
     :param env: a ``VecEnv`` (returned as is), a registered gymnasium id (:func:`make_joint_vec_env` with
@@ -294,13 +295,22 @@ def as_vec_env(env: Any, n_envs: int = 1, seed: int | None = None, env_kwargs: d
     :param n_envs: copies when ``env`` is an id
     :param seed: seed of the copies when ``env`` is an id
     :param env_kwargs: the env's constructor arguments when ``env`` is an id (refused otherwise)
+    :param vec_env: where the copies run when ``env`` is an id: ``None`` (the id's batched VecEnv, else in this
+        process), ``"dummy"`` or ``"subproc"`` (worker processes, see :func:`make_joint_vec_env`); ignored otherwise
+        (as ``n_envs``)
+    :param n_workers: worker processes with ``vec_env="subproc"``
     """
     if env_kwargs and not isinstance(env, str):
         raise TypeError("env_kwargs apply when env is an id; pass a built env without them")
+    if vec_env is not None and vec_env not in VEC_ENV_NAMES:
+        raise ValueError(f"vec_env must be one of {VEC_ENV_NAMES} or None, got {vec_env!r}")
+    if n_workers is not None and vec_env != "subproc":
+        raise ValueError(f'n_workers applies to vec_env="subproc" (worker processes), got vec_env={vec_env!r}')
     if isinstance(env, VecEnv):
         return env
     if isinstance(env, str):
-        return make_joint_vec_env(env, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs)
+        return make_joint_vec_env(env, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs, vec_env_cls=vec_env,
+                                  n_workers=n_workers)
     if isinstance(env, ParallelEnv):
         env = JointEnv(env)
     if isinstance(env, gym.Env):
@@ -378,11 +388,12 @@ def make_joint_vec_env(
     env_id_or_factory: str | Callable[..., ParallelEnv | gym.Env],
     n_envs: int = 1,
     seed: int | None = None,
-    vec_env_cls: type[DummyVecEnv] | type[SubprocVecEnv] | None = None,
+    vec_env_cls: type[VecEnv] | str | None = None,
     env_kwargs: dict[str, Any] | None = None,
     vec_env_kwargs: dict[str, Any] | None = None,
     monitor_dir: str | None = None,
     reward_reduction: RewardReduction = None,
+    n_workers: int | None = None,
 ) -> VecEnv:
     """Build a monitored SB3 ``VecEnv`` of joint envs, as ``stable_baselines3.common.env_util.make_vec_env`` does.
 
@@ -392,15 +403,22 @@ def make_joint_vec_env(
         monitor folder are asked for.
     :param n_envs: number of copies
     :param seed: seed of the first copy (copy ``i`` gets ``seed + i``)
-    :param vec_env_cls: ``DummyVecEnv`` (default) or ``SubprocVecEnv``
+    :param vec_env_cls: where the copies run: ``None`` (default: the id's batched VecEnv where it has one, else a
+        ``DummyVecEnv``), ``"dummy"`` (a ``DummyVecEnv``: every copy in this process), ``"subproc"`` (a
+        :class:`~sb3_decairl.common.worker_vec_env.WorkerVecEnv`: the copies spread over ``n_workers`` worker
+        processes, each stepping its block of copies in turn; same transitions as ``"dummy"`` for the same seed, whatever
+        the number of workers) or a VecEnv class (``DummyVecEnv``, SB3's ``SubprocVecEnv``: one process per copy)
     :param env_kwargs: keyword arguments for the env constructor
-    :param vec_env_kwargs: keyword arguments for the VecEnv constructor
+    :param vec_env_kwargs: keyword arguments for the VecEnv constructor (for ``"subproc"``: ``start_method``)
     :param monitor_dir: where ``Monitor`` writes its CSV files (none when ``None``)
     :param reward_reduction: passed to :class:`JointEnv` for factories returning parallel envs
+    :param n_workers: worker processes of ``vec_env_cls="subproc"`` (default: the machine's cores, at most
+        ``n_envs``); refused with another ``vec_env_cls``
     """
     if n_envs < 1:
         raise ValueError(f"n_envs must be at least 1, got {n_envs}")
     env_kwargs = dict(env_kwargs or {})
+    vec_env_cls, vec_env_kwargs = resolve_vec_env_cls(vec_env_cls, n_workers, vec_env_kwargs)
 
     batched = _BATCHED_VEC_ENVS.get(env_id_or_factory) if isinstance(env_id_or_factory, str) else None
     if batched is not None and vec_env_cls is None and not vec_env_kwargs and monitor_dir is None:
@@ -421,6 +439,33 @@ def make_joint_vec_env(
         vec_env_kwargs=vec_env_kwargs,
         monitor_dir=monitor_dir,
     )
+
+
+#: the names :func:`make_joint_vec_env` takes for where the copies run
+VEC_ENV_NAMES = ("dummy", "subproc")
+
+
+def resolve_vec_env_cls(vec_env_cls: type[VecEnv] | str | None, n_workers: int | None = None,
+                        vec_env_kwargs: dict[str, Any] | None = None) -> tuple[type[VecEnv] | None, dict[str, Any] | None]:
+    """The VecEnv class and its arguments of :func:`make_joint_vec_env`'s ``vec_env_cls`` and ``n_workers``.
+
+    :raises ValueError: for an unknown name, or ``n_workers`` without ``"subproc"``
+    """
+    if isinstance(vec_env_cls, str):
+        if vec_env_cls not in VEC_ENV_NAMES:
+            raise ValueError(f"vec_env_cls must be one of {VEC_ENV_NAMES}, a VecEnv class or None, got {vec_env_cls!r}")
+        if vec_env_cls == "dummy":
+            vec_env_cls = DummyVecEnv
+        else:
+            from sb3_decairl.common.worker_vec_env import WorkerVecEnv
+
+            vec_env_cls = WorkerVecEnv
+            vec_env_kwargs = {**(vec_env_kwargs or {}), **({} if n_workers is None else {"n_workers": n_workers})}
+            return vec_env_cls, vec_env_kwargs
+    if n_workers is not None:
+        raise ValueError('n_workers applies to vec_env_cls="subproc" (worker processes), got '
+                         f"vec_env_cls={getattr(vec_env_cls, '__name__', vec_env_cls)!r}")
+    return vec_env_cls, vec_env_kwargs
 
 
 class _RegisteredEnvFactory:
