@@ -17,6 +17,8 @@
 # The 20-trial Optuna study of 200k-step trials (benchmarks/results/zoo_sweep_dec_airl_feeding.*) did not replace
 # it: its best trial won at 200k steps, but in the deployment condition this entry at its own budget has the
 # better median and worst seed (zoo_entry_check_dec_airl_feeding_deployed_*.json, README).
+# vec_env and n_workers (2 worker processes of 4 env copies) apply where DecAIRL builds the env from the id; under
+# rl-zoo3, which builds the VecEnv itself, DecAIRL takes that one (the zoo's --vec-env) and they are ignored.
 sb3_decairl/Feeding-v0:
   normalize: false
   n_timesteps: 746672
@@ -26,6 +28,8 @@ sb3_decairl/Feeding-v0:
     perception_episode_offset: 0.15
     perception_noise: 0.01
   n_envs: 8
+  vec_env: subproc
+  n_workers: 2
   bc_epochs: 20
   bc_lr: !!float 1e-3
   bc_coef: 1.0

@@ -108,15 +108,17 @@ def _error_report(error: BaseException, call: str, env_index: int | None) -> dic
 class _WorkerEnvs:
     """The worker side: its block of envs, stepped as a ``DummyVecEnv`` steps them."""
 
-    def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], first_index: int) -> None:
-        from stable_baselines3.common.vec_env.patch_gym import _patch_env
-
+    def __init__(self, first_index: int) -> None:
         self.first_index = first_index
         self.envs: list[gym.Env] = []
         #: (the call, the env's index in the VecEnv) at work, for an error report
         self.at: tuple[str, int | None] = ("the env's constructor", first_index)
+
+    def build(self, env_fns: Sequence[Callable[[], gym.Env]]) -> None:
+        from stable_baselines3.common.vec_env.patch_gym import _patch_env
+
         for i, fn in enumerate(env_fns):
-            self.at = ("the env's constructor", first_index + i)
+            self.at = ("the env's constructor", self.first_index + i)
             self.envs.append(_patch_env(fn()))
         env = self.envs[0]
         self.observation_space = env.observation_space
@@ -185,10 +187,11 @@ class _WorkerEnvs:
             return True
         if cmd == "set_attr":
             name, value, indices = data
+            out = []
             for i, env in self._each(indices):
                 self._start(f"set_attr({name!r})", i)
-                setattr(env, name, value)
-            return None
+                out.append(setattr(env, name, value))
+            return out
         if cmd == "env_method":
             name, args, kwargs, indices = data
             out = []
@@ -220,11 +223,16 @@ def _worker(remote: Any, parent_remote: Any, env_fns: CloudpickleWrapper, first_
     Every answer is ``("ok", result)`` or ``("error", report)``; an exception does not end the worker, so the parent
     can go on talking to it (to close it)."""
     parent_remote.close()
+    worker = _WorkerEnvs(first_index)
     try:
-        worker = _WorkerEnvs(env_fns.var, first_index)
+        worker.build(env_fns.var)
     except BaseException as error:  # noqa: BLE001 - reported to the parent
         try:
-            remote.send(("error", _error_report(error, "the env's constructor", None)))
+            remote.send(("error", _error_report(error, *worker.at)))
+            for env in worker.envs:  # those built before
+                env.close()
+        except BaseException:  # noqa: BLE001 - the first error is the one to report
+            pass
         finally:
             remote.close()
         return

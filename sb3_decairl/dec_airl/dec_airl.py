@@ -158,6 +158,12 @@ class DecAIRL(AdversarialTrainer):
     :param n_envs: copies when ``env`` is an id (an id with a batched VecEnv, such as the onion line, gets it)
     :param env_kwargs: the env's constructor arguments when ``env`` is an id (e.g. the feeding robot's perception
         model, ``sb3_decairl.envs.feeding.training.FEEDING_TRAINING_ENV_KWARGS``)
+    :param vec_env: where the copies run when ``env`` is an id: ``None`` (default: the id's batched VecEnv where it
+        has one, else a ``DummyVecEnv`` in this process), ``"dummy"``, or ``"subproc"``: the copies spread over
+        ``n_workers`` worker processes (:class:`~sb3_decairl.common.worker_vec_env.WorkerVecEnv`; the same
+        transitions for the same seed, whatever the number of workers). Ignored, as ``n_envs``, for an env that is
+        not an id; not saved (pass it to :meth:`load`'s env as you build it)
+    :param n_workers: worker processes with ``vec_env="subproc"`` (default: the machine's cores, at most ``n_envs``)
     :param policy_kwargs: DecPPO policy kwargs, merged over ``DEFAULT_POLICY_KWARGS``
         (``net_arch=dict(pi=[64, 64], vf=[64, 64])``)
     :param seed: seed of the generator, the discriminator and the demo sampling
@@ -239,6 +245,8 @@ class DecAIRL(AdversarialTrainer):
         action_mask_fn: Callable[[np.ndarray], np.ndarray] | None = None,
         n_envs: int = 32,
         env_kwargs: dict[str, Any] | None = None,
+        vec_env: str | None = None,
+        n_workers: int | None = None,
         policy_kwargs: dict[str, Any] | None = None,
         seed: int | None = None,
         verbose: int = 0,
@@ -300,6 +308,7 @@ class DecAIRL(AdversarialTrainer):
 
         gen_algo = dec_ppo_generator(
             self.generator_class, gen_algo, policy, env, n_envs=n_envs, env_kwargs=env_kwargs, seed=seed,
+            vec_env=vec_env, n_workers=n_workers,
             normalize_obs=normalize_obs, policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
             gen_kwargs=gen_kwargs, default_gen_kwargs=DEFAULT_GEN_KWARGS, verbose=verbose,
             tensorboard_log=tensorboard_log, device=device,

@@ -72,7 +72,8 @@ def generator_kwargs(defaults: dict[str, Any], given: dict[str, Any], n_envs: in
 
 
 def build_vec_env(
-    env: Any, n_envs: int, seed: int | None, env_kwargs: dict[str, Any] | None = None, normalize_obs: bool = False
+    env: Any, n_envs: int, seed: int | None, env_kwargs: dict[str, Any] | None = None, normalize_obs: bool = False,
+    vec_env: str | None = None, n_workers: int | None = None,
 ) -> VecEnv:
     """The generator's VecEnv from what a user hands a trainer (seeding everything first when ``seed`` is given).
 
@@ -81,12 +82,16 @@ def build_vec_env(
     :param seed: global seed, set before the env is built
     :param env_kwargs: the env's constructor arguments when ``env`` is an id
     :param normalize_obs: wrap in ``VecNormalize`` (observations only: the trainers relabel the rewards)
+    :param vec_env: where the copies run when ``env`` is an id: ``None`` (the id's batched VecEnv, else this
+        process), ``"dummy"`` (this process) or ``"subproc"`` (``n_workers`` worker processes, see
+        :func:`~sb3_decairl.common.joint_env.make_joint_vec_env`)
+    :param n_workers: worker processes with ``vec_env="subproc"``
     """
     if env is None:
         raise ValueError("an env is needed when no generator is given")
     if seed is not None:
         set_random_seed(seed)
-    venv = as_vec_env(env, n_envs, seed, env_kwargs)
+    venv = as_vec_env(env, n_envs, seed, env_kwargs, vec_env=vec_env, n_workers=n_workers)
     if normalize_obs and not isinstance(venv, VecNormalize):
         venv = VecNormalize(venv, norm_obs=True, norm_reward=False)
     return venv
@@ -108,21 +113,25 @@ def dec_ppo_generator(
     verbose: int,
     tensorboard_log: str | None,
     device: th.device | str,
+    vec_env: str | None = None,
+    n_workers: int | None = None,
 ) -> Any:
     """The generator a trainer was handed (``gen_algo``, checked to be an ``algo_class``), or a new ``algo_class`` on
     :func:`build_vec_env`'s env with ``policy_kwargs`` and the user's ``gen_kwargs`` over ``default_gen_kwargs``
-    (``n_steps`` and the batch size from :func:`generator_kwargs`).
+    (``n_steps`` and the batch size from :func:`generator_kwargs`); ``vec_env`` and ``n_workers`` as for
+    :func:`build_vec_env`.
 
     :raises TypeError: for generator arguments given with a ready ``gen_algo``, or a ``gen_algo`` of another class
     """
     if gen_algo is None:
-        venv = build_vec_env(env, n_envs, seed, env_kwargs, normalize_obs)
+        venv = build_vec_env(env, n_envs, seed, env_kwargs, normalize_obs, vec_env=vec_env, n_workers=n_workers)
         gen_algo = algo_class(policy, venv, policy_kwargs=policy_kwargs, seed=seed, verbose=verbose,
                               tensorboard_log=tensorboard_log, device=device,
                               **generator_kwargs(default_gen_kwargs, gen_kwargs, venv.num_envs))
-    elif gen_kwargs or env_kwargs:
-        raise TypeError(f"{sorted(gen_kwargs) + (['env_kwargs'] if env_kwargs else [])} are for building a "
-                        "generator; gen_algo was given")
+    elif gen_kwargs or env_kwargs or vec_env is not None or n_workers is not None:
+        building = sorted(gen_kwargs) + [name for name, value in (("env_kwargs", env_kwargs), ("vec_env", vec_env),
+                                                                  ("n_workers", n_workers)) if value]
+        raise TypeError(f"{building} are for building a generator; gen_algo was given")
     if not isinstance(gen_algo, algo_class):
         raise TypeError(f"gen_algo must be a {algo_class.__name__}, got {type(gen_algo).__name__}")
     return gen_algo

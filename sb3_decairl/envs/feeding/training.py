@@ -21,9 +21,13 @@ FEEDING_TRAINING_ENV_KWARGS: dict[str, Any] = {"perception_episode_offset": 0.15
 #: discounts (4.1), then what keeps the BC warm start through the adversarial rounds: observation statistics fitted to the demonstrations and fixed, standardized
 #: generator rewards (the shaped reward f), an actor warm-up of 60k steps while the critic fits at 3e-4, then small
 #: PPO steps (3e-5, target KL 0.02). Without the warm-up and the reward standardization the adversarial rounds wreck
-#: the narrow warm-started policies within a few rounds.
+#: the narrow warm-started policies within a few rounds. The 8 env copies run in 2 worker processes of 4 copies each
+#: (``vec_env="subproc"``, :class:`~sb3_decairl.common.worker_vec_env.WorkerVecEnv`): the same transitions as in one
+#: process for the same seed, the physics of one worker stepping while the other's runs on the second core.
 FEEDING_DEC_AIRL_CONFIG: dict[str, Any] = {
     "n_envs": 8,
+    "vec_env": "subproc",
+    "n_workers": 2,
     "bc_epochs": 20,
     "bc_lr": 1e-3,
     "bc_coef": 1.0,  # the behaviour-cloning term through the adversarial rounds (it keeps the BC start)
