@@ -1,13 +1,17 @@
 """Throughput on the cooperative feeding domain: env alone, DecPPO and DecAIRL, side by side in one run.
 
-Run ``python benchmarks/feeding_throughput.py [--n-envs 8] [--steps 8192] [--repeats 2]``.
+Run ``python benchmarks/feeding_throughput.py [--n-envs 8] [--steps 8192] [--repeats 2] [--workers 0,2]``.
 
-All three run in this one process on the same ``DummyVecEnv`` of ``--n-envs`` joint feeding envs, with
-``torch.set_num_threads(1)``:
+Every measurement uses ``--n-envs`` joint feeding envs and ``torch.set_num_threads(1)``; the learners run once per
+entry of ``--workers``: ``0`` is the envs in this process (a ``DummyVecEnv``, the names below), ``k >= 1`` the envs
+in ``k`` worker processes (:class:`~sb3_decairl.common.worker_vec_env.WorkerVecEnv`, each stepping its block of
+envs; the names get ``_workers<k>``):
 
-- ``env_alone``: the VecEnv stepped with uniform random joint actions (no learning), and
-  ``env_alone_food_held`` with actions in ``[-0.1, 0.1]`` (the food stays in the spoon: about twice the
-  physics per step, the regime a policy that carries the food runs in);
+- ``env_alone``: a ``DummyVecEnv`` in this process stepped with uniform random joint actions (no learning): the
+  baseline every ratio is taken to, and ``env_alone_food_held`` with actions in ``[-0.1, 0.1]`` (the food stays in
+  the spoon: about twice the physics per step, the regime a policy that carries the food runs in);
+  ``env_alone_workers<k>`` the same random actions on ``k`` workers, and ``env_alone_sb3_subproc`` on SB3's
+  ``SubprocVecEnv`` (one process per env, ``forkserver``), the other way to use several cores;
 - ``dec_ppo``: ``DecPPO.learn`` with the feeding settings of ``zoo_configs/dec_ppo.yml`` (the env under
   ``VecNormalize`` as there), with ``n_envs`` replaced by ``--n-envs``; ``dec_ppo_zoo_original_update`` the
   same with rl-baselines3-zoo's original update (n_steps 512, batch 128, 20 epochs, lr 3e-5);
@@ -17,7 +21,8 @@ All three run in this one process on the same ``DummyVecEnv`` of ``--n-envs`` jo
 
 The measurements are interleaved (env, DecPPO, DecAIRL, repeated ``--repeats`` times) so that a change of
 load on a shared machine hits all of them alike; each reports the median steps/s over its repeats and
-the ratio to the env alone. DecAIRL's round is split into rollout (env + inference), discriminator
+the ratio to the env alone (in this process). The worker processes need free cores: on a machine where other work
+holds a core the ``_workers`` figures say nothing about their speed-up. DecAIRL's round is split into rollout (env + inference), discriminator
 (updates + relabelling) and policy update. Writes ``benchmarks/results/feeding_throughput.json``.
 """
 
@@ -50,15 +55,29 @@ from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def env_alone(n_envs: int, steps: int, seed: int, scale: float = 1.0) -> float:
-    """Steps/s of a ``DummyVecEnv`` of ``n_envs`` feeding envs under uniform random joint actions in ``[-scale, scale]``.
+def feeding_vec_env(n_envs: int, seed: int, workers: int | str = 0) -> Any:
+    """``n_envs`` joint feeding envs: in this process (``workers=0``), in ``workers`` worker processes
+    (``WorkerVecEnv``), or ``"sb3"``: SB3's ``SubprocVecEnv`` (one process per env)."""
+    if workers == "sb3":
+        from stable_baselines3.common.vec_env import SubprocVecEnv
+
+        return make_joint_vec_env(FeedingEnv, n_envs=n_envs, seed=seed, vec_env_cls=SubprocVecEnv,
+                                  vec_env_kwargs={"start_method": "forkserver"})
+    if workers == 0:
+        return make_joint_vec_env(FeedingEnv, n_envs=n_envs, seed=seed)
+    return make_joint_vec_env(FeedingEnv, n_envs=n_envs, seed=seed, vec_env_cls="subproc", n_workers=int(workers))
+
+
+def env_alone(n_envs: int, steps: int, seed: int, scale: float = 1.0, workers: int | str = 0) -> float:
+    """Steps/s of ``n_envs`` feeding envs (:func:`feeding_vec_env`) under uniform random joint actions in
+    ``[-scale, scale]`` (the processes' start is not timed).
 
     With ``scale=1`` the food spills within a few steps and the rest of the episode simulates an empty spoon;
     with ``scale=0.1`` the spoon barely moves and the 8 food spheres stay in it (their contacts cost about
     twice the physics per step), as under a policy that carries the food (an expert, a warm-started or a
     small-noise gSDE policy).
     """
-    venv = make_joint_vec_env(FeedingEnv, n_envs=n_envs, seed=seed)
+    venv = feeding_vec_env(n_envs, seed, workers)
     venv.reset()
     rng = np.random.default_rng(seed)
     n_batches = max(steps // n_envs, 1)
@@ -93,9 +112,10 @@ class _Timer:
 ZOO_ORIGINAL_UPDATE = {"n_steps": 512, "batch_size": 128, "n_epochs": 20, "learning_rate": 3e-5}
 
 
-def dec_ppo(n_envs: int, steps: int, seed: int, **overrides: Any) -> tuple[float, dict[str, float]]:
+def dec_ppo(n_envs: int, steps: int, seed: int, workers: int = 0, **overrides: Any) -> tuple[float, dict[str, float]]:
     """Steps/s of ``DecPPO.learn`` with the ``zoo_configs/dec_ppo.yml`` feeding settings (after one warm-up round).
 
+    :param workers: worker processes of the envs (0: in this process)
     :param overrides: replace settings of the YAML (e.g. :data:`ZOO_ORIGINAL_UPDATE`)
     """
     from stable_baselines3.common.vec_env import VecNormalize
@@ -104,7 +124,7 @@ def dec_ppo(n_envs: int, steps: int, seed: int, **overrides: Any) -> tuple[float
 
     config = load_config()
     kwargs = model_kwargs(config, **overrides)
-    venv = make_joint_vec_env(FeedingEnv, n_envs=n_envs, seed=seed)
+    venv = feeding_vec_env(n_envs, seed, workers)
     if config.get("normalize", False):
         venv = VecNormalize(venv, gamma=float(config.get("gamma", 0.99)))
     kwargs["batch_size"] = min(int(kwargs["batch_size"]), int(kwargs["n_steps"]) * n_envs)
@@ -112,11 +132,12 @@ def dec_ppo(n_envs: int, steps: int, seed: int, **overrides: Any) -> tuple[float
     return _timed_learn(model, model, steps)
 
 
-def dec_airl(n_envs: int, steps: int, seed: int, demos: JointDemos) -> tuple[float, dict[str, float]]:
-    """Steps/s of ``DecAIRL.learn`` with the settings of ``train_feeding_dec_airl.py`` (after one warm-up round)."""
+def dec_airl(n_envs: int, steps: int, seed: int, demos: JointDemos, workers: int = 0) -> tuple[float, dict[str, float]]:
+    """Steps/s of ``DecAIRL.learn`` with the settings of ``train_feeding_dec_airl.py`` (after one warm-up round) on
+    envs in ``workers`` worker processes (0: in this process)."""
     from sb3_decairl.dec_airl import DecAIRL
 
-    venv = make_joint_vec_env(FeedingEnv, n_envs=n_envs, seed=seed)
+    venv = feeding_vec_env(n_envs, seed, workers)
     trainer = DecAIRL(venv, demos, seed=seed, policy_kwargs={"net_arch": {"pi": [256, 256], "vf": [256, 256]}},
                       **FEEDING_DEC_AIRL_KWARGS)
     return _timed_learn(trainer, trainer.gen_algo, steps)
@@ -150,41 +171,65 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-original", action="store_true", help="skip DecPPO with the zoo's original update")
+    parser.add_argument("--workers", default="0,2",
+                        help="comma-separated worker-process counts of the learners' envs (0: in this process)")
+    parser.add_argument("--no-sb3-subproc", action="store_true", help="skip the env alone on SB3's SubprocVecEnv")
     parser.add_argument("--output", default=str(RESULTS / "feeding_throughput.json"))
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     venv = make_joint_vec_env(FeedingEnv, n_envs=2, seed=args.seed + 1)
     demos = JointDemos.record(venv, FeedingScriptedExpert(venv.envs), n_pairs=2048, seed=args.seed + 1)
     venv.close()
+    workers = [int(w) for w in args.workers.split(",")]
+    if any(w < 0 for w in workers):
+        parser.error("--workers takes counts >= 0")
     load_start = list(os.getloadavg())
-    runs: dict[str, list[float]] = {"env_alone": [], "env_alone_food_held": [], "dec_ppo": [], "dec_airl": []}
-    splits: dict[str, list[dict[str, float]]] = {"dec_ppo": [], "dec_airl": []}
-    if not args.no_original:
-        runs["dec_ppo_zoo_original_update"] = []
-        splits["dec_ppo_zoo_original_update"] = []
+
+    def named(name: str, w: int) -> str:
+        return name if w == 0 else f"{name}_workers{w}"
+
+    runs: dict[str, list[float]] = {"env_alone": [], "env_alone_food_held": []}
+    runs.update({named("env_alone", w): [] for w in workers if w})
+    if not args.no_sb3_subproc:
+        runs["env_alone_sb3_subproc"] = []
+    learners = [("dec_ppo", {}), *([] if args.no_original else [("dec_ppo_zoo_original_update", ZOO_ORIGINAL_UPDATE)]),
+                ("dec_airl", None)]
+    splits: dict[str, list[dict[str, float]]] = {}
+    for w in workers:
+        for name, _ in learners:
+            runs[named(name, w)] = []
+            splits[named(name, w)] = []
     for r in range(args.repeats):
-        runs["env_alone"].append(env_alone(args.n_envs, args.steps, args.seed + r))
-        runs["env_alone_food_held"].append(env_alone(args.n_envs, args.steps, args.seed + r, scale=0.1))
-        for name, overrides in (("dec_ppo", {}), ("dec_ppo_zoo_original_update", ZOO_ORIGINAL_UPDATE)):
-            if name in runs:
-                sps, split = dec_ppo(args.n_envs, args.steps, args.seed + r, **overrides)
-                runs[name].append(sps)
-                splits[name].append(split)
-        sps, split = dec_airl(args.n_envs, args.steps, args.seed + r, demos)
-        runs["dec_airl"].append(sps)
-        splits["dec_airl"].append(split)
+        seed = args.seed + r
+        runs["env_alone"].append(env_alone(args.n_envs, args.steps, seed))
+        runs["env_alone_food_held"].append(env_alone(args.n_envs, args.steps, seed, scale=0.1))
+        for w in workers:
+            if w:
+                runs[named("env_alone", w)].append(env_alone(args.n_envs, args.steps, seed, workers=w))
+        if not args.no_sb3_subproc:
+            runs["env_alone_sb3_subproc"].append(env_alone(args.n_envs, args.steps, seed, workers="sb3"))
+        for w in workers:
+            for name, overrides in learners:
+                if overrides is None:
+                    sps, split = dec_airl(args.n_envs, args.steps, seed, demos, workers=w)
+                else:
+                    sps, split = dec_ppo(args.n_envs, args.steps, seed, workers=w, **overrides)
+                runs[named(name, w)].append(sps)
+                splits[named(name, w)].append(split)
         print({k: round(v[-1], 1) for k, v in runs.items()}, flush=True)
     median = {k: float(np.median(v)) for k, v in runs.items()}
-    learners = [k for k in runs if not k.startswith("env_alone")]
+    measured = [k for k in runs if k not in ("env_alone", "env_alone_food_held")]
+    learner_names = [k for k in runs if not k.startswith("env_alone")]
     result: dict[str, Any] = {
         "n_envs": args.n_envs,
+        "workers": workers,
         "steps_per_measurement": args.steps,
         "repeats": args.repeats,
         "steps_per_s": median,
         "steps_per_s_all": runs,
-        "ratio_to_env_alone": {k: median[k] / median["env_alone"] for k in learners},
-        "ratio_to_env_alone_food_held": {k: median[k] / median["env_alone_food_held"] for k in learners},
-        "goals": {"dec_ppo": 0.5, "dec_airl": 0.4},
+        "ratio_to_env_alone": {k: median[k] / median["env_alone"] for k in measured},
+        "ratio_to_env_alone_food_held": {k: median[k] / median["env_alone_food_held"] for k in learner_names},
+        "goals": {k: g for k, g in {"dec_ppo": 0.5, "dec_airl": 0.4}.items() if k in median},
         "time_fractions": {k: {n: float(np.mean([s[n] for s in v])) for n in v[0]} for k, v in splits.items()},
         "dec_ppo_settings": {k: (str(v) if not isinstance(v, (int, float, str, bool, list, dict)) else v)
                              for k, v in model_kwargs(load_config()).items() if k != "policy_kwargs"},
@@ -196,6 +241,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "which doubles the physics per step. DecPPO's gSDE policy (log_std_init -2) and DecAIRL's generator keep "
             "the food in the spoon for much longer than random actions, so their rollouts run mostly in the second "
             "regime: the ratio to env_alone mixes the learner's overhead with this difference in physics.",
+            "names ending in _workers<k>: the envs in k worker processes (WorkerVecEnv, each stepping its block of "
+            "envs), the learner in this process; env_alone_sb3_subproc: SB3's SubprocVecEnv, one process per env. "
+            "Their ratios to env_alone (one process) are the speed-up the extra cores give, and mean nothing where "
+            "other work held a core during the run (see loadavg).",
         ],
         "machine": {"python": platform.python_version(), "cpu_count": os.cpu_count(), "torch_threads": 1,
                     "torch": torch.__version__, "loadavg_at_start": load_start, "loadavg_at_end": list(os.getloadavg())},
