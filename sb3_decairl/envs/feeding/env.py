@@ -241,16 +241,6 @@ class FeedingEnv(ParallelEnv, TrueStateRule, PerceptionRule, AgentViewRules):
         self._robot_q = np.zeros(7)
         self._human_q = np.zeros(4)
 
-    def __getstate__(self) -> dict[str, Any]:
-        """A pickled env is detached from the physics: its copy has no pybullet client (``close()`` on it does
-        nothing, ``step``/``reset`` fail) but its settings and rules work. This is what crosses the pipe when the
-        parent of a :class:`~sb3_decairl.common.worker_vec_env.WorkerVecEnv` reads the env's ``perception_rule`` (a
-        method of the env): the copy must not hold the worker's client id, which in the parent may name another
-        client of its own."""
-        state = dict(self.__dict__)
-        state["_client"] = None
-        return state
-
     # ------------------------------------------------------------------ spaces
     @functools.lru_cache(maxsize=None)
     def observation_space(self, agent: str) -> spaces.Box:
