@@ -18,7 +18,7 @@ from gymnasium import spaces
 from pettingzoo.utils.env import ParallelEnv
 from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported
 from stable_baselines3.common.env_util import make_vec_env
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from sb3_decairl.common.env_checks import REAL_KINDS, FaultyEnvError, flag_error, is_flag, kind_name, mask_error, shown
 
@@ -407,7 +407,10 @@ def make_joint_vec_env(
         ``DummyVecEnv``), ``"dummy"`` (a ``DummyVecEnv``: every copy in this process), ``"subproc"`` (a
         :class:`~sb3_decairl.common.worker_vec_env.WorkerVecEnv`: the copies spread over ``n_workers`` worker
         processes, each stepping its block of copies in turn; same transitions as ``"dummy"`` for the same seed, whatever
-        the number of workers) or a VecEnv class (``DummyVecEnv``, SB3's ``SubprocVecEnv``: one process per copy)
+        the number of workers) or a VecEnv class (``DummyVecEnv``, SB3's ``SubprocVecEnv``: one process per copy).
+        No id gets worker processes by default (they cost a start of a few seconds, and code such as the feeding
+        scripted expert reads the copies in this process, ``venv.envs``); the feeding recipe asks for them
+        (``sb3_decairl.envs.feeding.training.FEEDING_DEC_AIRL_CONFIG``)
     :param env_kwargs: keyword arguments for the env constructor
     :param vec_env_kwargs: keyword arguments for the VecEnv constructor (for ``"subproc"``: ``start_method``)
     :param monitor_dir: where ``Monitor`` writes its CSV files (none when ``None``)

@@ -49,15 +49,18 @@ class CountingEnv(gym.Env):
     action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
 
     def __init__(self, raise_at: int | None = None, crash_at: int | None = None, short_at: int | None = None,
-                 raise_in_init: bool = False, episode: int = 4) -> None:
+                 raise_in_init: bool = False, raise_in_reset: bool = False, episode: int = 4) -> None:
         if raise_in_init:
             raise KeyError("no such scene")
+        self.raise_in_reset = raise_in_reset
         self.raise_at, self.crash_at, self.short_at, self.episode = raise_at, crash_at, short_at, episode
         self.steps, self.t, self.start = 0, 0, 0.0
         self.render_mode = None
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
+        if self.raise_in_reset:
+            raise OSError("the scene file is gone")
         self.t = 0
         self.start = float(self.np_random.uniform())
         return np.array([self.start, 0.0], np.float32), {"start": self.start}
@@ -200,6 +203,12 @@ def test_errors_of_reset_of_env_method_and_of_the_constructor():
         venv.reset()
         with pytest.raises(EnvWorkerError, match=r"raised TypeError in env_method\('double'\) of env 1"):
             venv.env_method("double", indices=[1])
+        venv.close()
+        assert_all_ended(venv)
+        venv = counting_vec_env(raise_in_reset=True)
+        with pytest.raises(EnvWorkerError, match=r"env worker 1 \(envs 2-3\) raised OSError in reset\(\) of env 3: "
+                                                 r"the scene file is gone"):
+            venv.reset()
         venv.close()
         assert_all_ended(venv)
         fns = [(lambda i=i: CountingEnv(raise_in_init=i == 2)) for i in range(3)]
