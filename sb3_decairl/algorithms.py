@@ -27,7 +27,7 @@ def algorithm_class(name: str) -> type:
 
 def trainer_class_of(path: str | os.PathLike[str]) -> type:
     """The trainer class a file written by one of the trainers' ``save`` holds (read from its JSON member)."""
-    from sb3_decairl.common.model_io import model_load_path, open_model_archive, read_json_member
+    from sb3_decairl.persistence.archive import model_load_path, open_model_archive, read_json_member
 
     path = model_load_path(path, "trainer")
     members = registry.config_members()

@@ -474,7 +474,7 @@ def cmd_train(args: argparse.Namespace) -> dict[str, Any]:
     _check_algo_options(args)
     check_input_file(args.demos, "demonstrations")
     check_output_file(args.output, "--output")
-    from sb3_decairl.common.model_io import model_save_path
+    from sb3_decairl.persistence.archive import model_save_path
 
     output = model_save_path(args.output)
     check_output_file(output, "--output")

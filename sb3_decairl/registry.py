@@ -5,13 +5,14 @@ the class table of the persistence layer, the tests) reads it here.
 Each entry (:class:`Algorithm`) names its class by dotted path (imported when first asked for, so that importing the
 registry stays light), the JSON member and format of the file its ``save`` writes and the schema of that format, the
 options of ``sb3-decairl train`` it takes, and whether the zoo offers it. Adding an algorithm is one entry here (and
-its schema in :mod:`sb3_decairl.common.model_schema` when its file has a format of its own).
+its record in :mod:`sb3_decairl.persistence.records` when its file has a format of its own).
 
 The package imports this module first (``sb3_decairl/__init__.py``), and on import it hands the ground floor what it
 needs from above (:func:`install`): the schemas of the trainers' formats to
-:func:`~sb3_decairl.common.model_schema.register_schema`, and a function that imports every registered algorithm (so
+:func:`~sb3_decairl.persistence.schema.register_schema`, and a function that imports every registered algorithm (so
 that their policies and buffers are in the class table) to
-:func:`~sb3_decairl.common.model_io.add_model_class_source`. ``common/`` itself imports nothing above it.
+:func:`~sb3_decairl.persistence.classes.add_model_class_source`. Neither ``common/`` nor ``persistence/`` imports an
+algorithm: the dependency goes from here down.
 """
 
 from __future__ import annotations
@@ -19,8 +20,8 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass
 
-from sb3_decairl.common import model_io, model_schema
-from sb3_decairl.common.model_schema import FileSchema
+from sb3_decairl.persistence import classes, schema as model_schema
+from sb3_decairl.persistence.schema import FileSchema
 
 __all__ = [
     "ALGORITHM_TABLE",
@@ -52,7 +53,7 @@ class Algorithm:
         own files, DecPPO, whose ``save`` is SB3's); trainers that share a member (the DecAIRL family's
         ``dec_airl.json``) are told apart by the file's ``algorithm`` field
     :param file_format: the ``format`` that member names
-    :param schema: that format's schema (:mod:`sb3_decairl.common.model_schema`), checked before anything is built
+    :param schema: that format's schema (:mod:`sb3_decairl.persistence.schema`), checked before anything is built
     :param cli_options: the options of :data:`CLI_OPTIONS` that ``sb3-decairl train --algo KEY`` takes (``None``: not
         offered by the command line)
     :param zoo: offered by the rl-zoo3 plug-in (``python -m sb3_decairl.zoo train --algo KEY``)
@@ -173,7 +174,7 @@ _classes_imported = False
 def import_model_classes() -> None:
     """Import every registered algorithm's class, so that the policies and buffers their modules register are in the
     persistence layer's class table (a file may name any of them). Handed to
-    :func:`~sb3_decairl.common.model_io.add_model_class_source` by :func:`install`; cheap after its first call."""
+    :func:`~sb3_decairl.persistence.classes.add_model_class_source` by :func:`install`; cheap after its first call."""
     global _classes_imported
     if _classes_imported:
         return
@@ -188,12 +189,12 @@ def import_model_classes() -> None:
 
 def install() -> None:
     """Hand the ground floor what it needs from the table (idempotent): each trainer format's schema to
-    :func:`~sb3_decairl.common.model_schema.register_schema`, :func:`import_model_classes` to
-    :func:`~sb3_decairl.common.model_io.add_model_class_source`."""
+    :func:`~sb3_decairl.persistence.schema.register_schema`, :func:`import_model_classes` to
+    :func:`~sb3_decairl.persistence.classes.add_model_class_source`."""
     for algorithm in trainers():
         assert algorithm.file_format is not None and algorithm.schema is not None
         model_schema.register_schema(algorithm.file_format, algorithm.schema)
-    model_io.add_model_class_source(import_model_classes)
+    classes.add_model_class_source(import_model_classes)
 
 
 install()

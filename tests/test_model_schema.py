@@ -15,12 +15,9 @@ import torch as th
 
 import sb3_decairl.baselines  # noqa: F401  (registers the baselines' classes)
 from sb3_decairl.algorithms import ALGORITHMS, algorithm_class, load_trainer
-from sb3_decairl.common.model_io import (
-    allowed_class_names,
-    value_from_json,
-    value_to_json,
-)
-from sb3_decairl.common.model_schema import SCHEMAS, check_model_config
+from sb3_decairl.persistence.classes import allowed_class_names
+from sb3_decairl.persistence.values import value_from_json, value_to_json
+from sb3_decairl.persistence.schema import SCHEMAS, check_model_config
 from sb3_decairl.dec_ppo import LocalPolicy
 from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 

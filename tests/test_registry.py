@@ -16,7 +16,7 @@ import yaml
 from sb3_decairl import registry
 from sb3_decairl.algorithms import ALGORITHMS, algorithm_class, load_trainer, trainer_class_of
 from sb3_decairl.cli import UsageError, _ALGO_OPTIONS, _check_algo_options, build_parser
-from sb3_decairl.common.model_schema import SCHEMAS, register_schema
+from sb3_decairl.persistence.schema import SCHEMAS, register_schema
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 ONION = "sb3_decairl/OnionSorting-v0"
@@ -118,8 +118,8 @@ def test_the_ground_floor_gets_schemas_and_classes_from_the_registry_alone():
     the baselines (``common/`` imports nothing above it, tests/test_package_layout.py)."""
     code = (
         "import sys\n"
-        "from sb3_decairl.common.model_io import allowed_class_names\n"
-        "from sb3_decairl.common.model_schema import SCHEMAS\n"
+        "from sb3_decairl.persistence.classes import allowed_class_names\n"
+        "from sb3_decairl.persistence.schema import SCHEMAS\n"
         "assert 'sb3_decairl.baselines' not in sys.modules\n"
         "assert {'sb3_decairl.DecAIRL/2', 'sb3_decairl.DecGAIL/1', 'sb3_decairl.CoGAIL/1'} <= set(SCHEMAS), SCHEMAS\n"
         "names = allowed_class_names('policy')\n"

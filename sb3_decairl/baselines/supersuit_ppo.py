@@ -35,7 +35,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, VecMonitor
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.deprecation import renamed_attribute
 from sb3_decairl.common.joint_env import layout_of_parallel_env
-from sb3_decairl.common.model_io import load_optimizer_state
+from sb3_decairl.persistence.archive import load_optimizer_state
 from sb3_decairl.dec_airl.airl import GEN_REWARDS, learned_reward, reward_net_inputs
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS
 from sb3_decairl.dec_airl.discriminator import AIRLDiscriminator

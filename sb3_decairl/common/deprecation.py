@@ -7,14 +7,15 @@ SuperSuitPPO's ``n_copies`` -> ``n_envs``.
 
 Moved modules (:func:`moved_module`): the domains' flat modules ``sb3_decairl.envs.onion_*`` and
 ``sb3_decairl.envs.feeding_*`` (now ``sb3_decairl.envs.onion.*`` and ``sb3_decairl.envs.feeding.*``, see
-:data:`MOVED_MODULES`) and ``sb3_decairl.common.demos`` (now :mod:`sb3_decairl.demos`).
+:data:`MOVED_MODULES`), ``sb3_decairl.common.demos`` (now :mod:`sb3_decairl.demos`) and the model files' modules
+``sb3_decairl.common.model_io``, ``model_schema`` and ``file_reading`` (now :mod:`sb3_decairl.persistence`).
 """
 
 from __future__ import annotations
 
 import importlib
 import warnings
-from collections.abc import Mapping, MutableMapping
+from collections.abc import Mapping, MutableMapping, Sequence
 from typing import Any
 
 #: earlier module path -> the module that holds its names now (each earlier path is a module of its own that
@@ -29,6 +30,9 @@ MOVED_MODULES: dict[str, str] = {
     "sb3_decairl.envs.feeding_expert": "sb3_decairl.envs.feeding.expert",
     "sb3_decairl.envs.feeding_scene": "sb3_decairl.envs.feeding.scene",
     "sb3_decairl.envs.feeding_training": "sb3_decairl.envs.feeding.training",
+    "sb3_decairl.common.model_io": "sb3_decairl.persistence.archive",
+    "sb3_decairl.common.model_schema": "sb3_decairl.persistence.schema",
+    "sb3_decairl.common.file_reading": "sb3_decairl.persistence.reading",
 }
 
 
@@ -66,7 +70,8 @@ def renamed_argument(owner: str, old: str, new: str, old_value: Any, new_value: 
     return old_value
 
 
-def moved_module(namespace: MutableMapping[str, Any], extra: Mapping[str, str] | None = None) -> None:
+def moved_module(namespace: MutableMapping[str, Any], extra: Mapping[str, str] | None = None,
+                 also: Sequence[str] = ()) -> None:
     """Fill the module left at an earlier path with the names of the module that replaced it, with a
     ``DeprecationWarning`` naming the new path (call it as the module's only statement: ``moved_module(globals())``).
 
@@ -77,23 +82,26 @@ def moved_module(namespace: MutableMapping[str, Any], extra: Mapping[str, str] |
 
     :param namespace: the earlier module's ``globals()``; its ``__name__`` must be a key of :data:`MOVED_MODULES`
     :param extra: further names the earlier module gave, ``name -> "module:attribute"`` of where each lives now
+    :param also: further modules that hold the earlier module's other names now (all their names are copied too)
     """
     old = namespace["__name__"]
     new = MOVED_MODULES[old]
     elsewhere: dict[str, list[str]] = {}
     for name, where in (extra or {}).items():
         elsewhere.setdefault(where.split(":")[0], []).append(name)
-    also = "".join(f" ({', '.join(names)}: {module_name})" for module_name, names in elsewhere.items())
-    warnings.warn(f"{old} moved to {new}{also}; import from there ({old} will be removed in a later release)",
+    where = "".join(f" ({', '.join(names)}: {module_name})" for module_name, names in elsewhere.items())
+    where += f" (and {', '.join(also)})" if also else ""
+    warnings.warn(f"{old} moved to {new}{where}; import from there ({old} will be removed in a later release)",
                   DeprecationWarning, stacklevel=3)
-    module = importlib.import_module(new)
-    namespace.update({k: v for k, v in vars(module).items() if not (k.startswith("__") and k.endswith("__"))})
-    names = list(getattr(module, "__all__", [k for k in vars(module) if not k.startswith("_")]))
+    names: list[str] = []
+    for module in [importlib.import_module(name) for name in (*reversed(also), new)]:  # new's names last: they win
+        namespace.update({k: v for k, v in vars(module).items() if not (k.startswith("__") and k.endswith("__"))})
+        names += getattr(module, "__all__", [k for k in vars(module) if not k.startswith("_")])
     for name, where in (extra or {}).items():
         module_name, attribute = where.split(":")
         namespace[name] = getattr(importlib.import_module(module_name), attribute)
         names.append(name)
-    namespace["__all__"] = names
+    namespace["__all__"] = list(dict.fromkeys(names))
 
 
 __all__ = ["MOVED_MODULES", "moved_module", "renamed_argument", "renamed_attribute"]

@@ -3,7 +3,7 @@ allocate: environments, rollouts, batches, observation and action widths, agents
 a zip.
 
 A size read from a file is compared with its bound before anything is built from it (the schemas of
-:mod:`sb3_decairl.common.model_schema`, the zip checks of :mod:`sb3_decairl.common.model_io`, ``AgentLayout.from_dict``),
+:mod:`sb3_decairl.persistence.schema`, the zip checks of :mod:`sb3_decairl.persistence.archive`, ``AgentLayout.from_dict``),
 so a hand-edited ``n_envs = 10**9`` or ``net_arch = [16384, 16384]`` is a ``ValueError`` naming the file and the field,
 never a ``MemoryError``, a ``RuntimeError`` from torch's allocator or a hang. The bounds are far above what the
 package's trainers and recipes use (the rollouts of ``zoo_configs/`` are at most 32 x 512 steps, the nets 64 to 256

@@ -1,7 +1,7 @@
 """Argument checks shared by every input path: scalars, names, JSON objects, bounds, arrays.
 
 Every function here raises ``ValueError`` or ``TypeError`` with a message that names the field, what was expected
-and what was found. Reading files safely is :mod:`sb3_decairl.common.file_reading`'s.
+and what was found. Reading files safely is :mod:`sb3_decairl.persistence.reading`'s.
 """
 
 from __future__ import annotations

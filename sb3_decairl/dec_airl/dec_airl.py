@@ -31,9 +31,9 @@ from sb3_decairl.demos import JointDemos
 from sb3_decairl.interop.imitation import make_imitation_reward_net
 from sb3_decairl.common.joint_env import as_vec_env
 from sb3_decairl.common.limits import MAX_BATCH_SIZE
-from sb3_decairl.common.model_io import load_optimizer_state, model_load_path, read_json_member, read_tensor_member
+from sb3_decairl.persistence.archive import load_optimizer_state, model_load_path, read_json_member, read_tensor_member
 from sb3_decairl.common.validation import check_float, check_int
-from sb3_decairl.common.file_reading import check_regular_file
+from sb3_decairl.persistence.reading import check_regular_file
 from sb3_decairl.dec_airl.airl import GEN_REWARDS, learned_reward, reward_net_inputs
 from sb3_decairl.dec_airl.discriminator import AIRLDiscriminator
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net

@@ -12,7 +12,7 @@ from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.model_io import register_model_class
+from sb3_decairl.persistence.classes import register_model_class
 
 
 class DecRolloutBufferSamples(NamedTuple):

@@ -26,7 +26,7 @@ from sb3_decairl.common.env_checks import EnvStepChecker, install_copy_checks
 from sb3_decairl.evaluation.masks import evaluate_callbacks_with_masks, match_eval_normalization
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env, vec_env_mask_getter
-from sb3_decairl.common.model_io import model_save_path
+from sb3_decairl.persistence.archive import model_save_path
 from sb3_decairl.common.obs_normalization import ObsNormalization
 from sb3_decairl.common.limits import MAX_BATCH_SIZE, MAX_N_STEPS, MAX_ROLLOUT_STEPS
 from sb3_decairl.common.validation import check_float, check_int

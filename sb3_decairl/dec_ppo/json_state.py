@@ -15,21 +15,16 @@ import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_decairl.common.model_io import (
-    check_optimizer_fits,
-    schedule_to_json,
-    space_from_json,
-    space_to_json,
-    value_from_json,
-    value_to_json,
-)
+from sb3_decairl.persistence.archive import check_optimizer_fits
+
+from sb3_decairl.persistence.values import schedule_to_json, space_from_json, space_to_json, value_from_json, value_to_json
 from sb3_decairl.dec_ppo.dec_ppo import DecPPO
 
 #: PPO constructor arguments that are not hyperparameters of the saved model
 _NOT_SAVED = ("self", "policy", "env", "device", "_init_setup_model")
 #: constructor arguments stored under another attribute name
 _ATTRIBUTE_OF = {"stats_window_size": "_stats_window_size"}
-#: schedules (a float, or a callable): stored by their values (model_io.schedule_to_json), restored as schedules
+#: schedules (a float, or a callable): stored by their values (persistence.values.schedule_to_json), restored as schedules
 _SCHEDULES = ("learning_rate", "clip_range", "clip_range_vf")
 #: training counters kept so that training goes on from where it stopped
 COUNTERS = ("num_timesteps", "_total_timesteps", "_num_timesteps_at_start", "_n_updates", "_episode_num",
@@ -44,7 +39,7 @@ def dec_ppo_to_json(model: DecPPO) -> tuple[dict[str, Any], dict[str, Any]]:
     """The generator's state as JSON and as tensors (state dicts).
 
     Learning-rate and clip-range schedules are stored by their values over training
-    (:func:`~sb3_decairl.common.model_io.schedule_to_json`) and come back as schedules; one that is not linear between
+    (:func:`~sb3_decairl.persistence.values.schedule_to_json`) and come back as schedules; one that is not linear between
     the stored points comes back approximated, with a warning (pass it again through ``custom_objects`` to keep it
     exactly).
 

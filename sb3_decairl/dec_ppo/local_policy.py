@@ -20,15 +20,9 @@ from stable_baselines3.common.torch_layers import create_mlp
 from torch import nn
 
 from sb3_decairl.common.files import atomic_write
-from sb3_decairl.common.model_io import (
-    model_load_path,
-    open_model_archive,
-    read_json_member,
-    read_tensor_member,
-    tensors_do_not_fit,
-    write_model_file,
-)
-from sb3_decairl.common.model_schema import check_model_config, check_model_tensors
+from sb3_decairl.persistence.archive import model_load_path, open_model_archive, read_json_member, read_tensor_member, tensors_do_not_fit, write_model_file
+from sb3_decairl.persistence.schema import check_model_config
+from sb3_decairl.persistence.tensors import check_model_tensors
 from sb3_decairl.dec_ppo.distributions import MaskedCategoricalDistribution, apply_action_mask
 
 MaybeMasks = th.Tensor | np.ndarray | None
@@ -60,7 +54,7 @@ class LocalPolicy(nn.Module):
             self._build_from_config()
 
     def _build_from_config(self) -> None:
-        from sb3_decairl.common.model_io import ACTIVATION_CLASSES
+        from sb3_decairl.persistence.classes import ACTIVATION_CLASSES
 
         # only the activations the package writes (a config is data: it must not pick any torch module)
         allowed = {cls.__name__: cls for cls in ACTIVATION_CLASSES}

@@ -33,7 +33,7 @@ from torch import nn
 
 from sb3_decairl.common import compat
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.model_io import register_model_class
+from sb3_decairl.persistence.classes import register_model_class
 from sb3_decairl.dec_ppo.distributions import GroupedMaskedCategorical, MaskedCategoricalDistribution, joint_masks_tensor
 from sb3_decairl.dec_ppo.local_policy import LocalPolicy
 

@@ -17,7 +17,7 @@ from sb3_decairl.common import compat
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.validation import field_array
-from sb3_decairl.common.file_reading import check_regular_file, open_regular_file, read_npz
+from sb3_decairl.persistence.reading import check_regular_file, open_regular_file, read_npz
 from sb3_decairl.demos.arrays import FORMAT_NAME, FORMAT_VERSION, REQUIRED_KEYS, Trajectory, episode_ends
 
 if TYPE_CHECKING:
@@ -106,7 +106,7 @@ def _parse_layout(text: str) -> AgentLayout:
 def load_npz(cls: type[JointDemos], path: str | os.PathLike[str], agent_layout: AgentLayout | None = None) -> JointDemos:
     """Read demonstrations written by :meth:`save` and validate them.
 
-    The file is checked before it is read (:func:`~sb3_decairl.common.file_reading.read_npz`: a regular file, a zip of
+    The file is checked before it is read (:func:`~sb3_decairl.persistence.reading.read_npz`: a regular file, a zip of
     ``.npy`` members with plain dtypes and honest sizes, never unpickled), every array's header against the
     file's layout before the array is read, and the content as :meth:`JointDemos.validate` does.
 

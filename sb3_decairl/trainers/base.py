@@ -14,7 +14,7 @@ for :class:`~sb3_decairl.baselines.SuperSuitPPO`). The base holds:
   behave as in SB3;
 - the SB3 face (``predict``, ``policy``, ``agent_policy``, ``num_timesteps``, ``logger``, ``env``, ``set_env``);
 - the behaviour-cloning warm start of DecPPO's actors;
-- ``save``/``load`` through :mod:`sb3_decairl.common.model_io` (one reader, one writer, one path rule).
+- ``save``/``load`` through :mod:`sb3_decairl.persistence` (one reader, one writer, one path rule).
 
 A subclass builds its generator and its discriminator, gives its round (:meth:`_relabel`) and what its file holds
 (:meth:`_file_contents`, :meth:`_from_file`). The adversarial trainers (DecAIRL, MA-AIRL, DecGAIL, SuperSuitPPO) are
@@ -44,10 +44,10 @@ from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.env_rules import PerceptionRule, TrueStateRule
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env, env_rule, vec_env_mask_getter
 from sb3_decairl.common.limits import MAX_BATCH_SIZE
-from sb3_decairl.common.model_io import loading_from, model_load_path, read_model_file, write_model_file
+from sb3_decairl.persistence.archive import loading_from, model_load_path, read_model_file, write_model_file
 from sb3_decairl.common.obs_normalization import ObsNormalization
 from sb3_decairl.common.validation import check_float, check_int
-from sb3_decairl.common.file_reading import open_regular_file
+from sb3_decairl.persistence.reading import open_regular_file
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json
 from sb3_decairl.common.bc_row_weights import BC_STATE_WEIGHTS, BCRowWeights
 from sb3_decairl.trainers.bc_loss import BCLoss

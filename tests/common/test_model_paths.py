@@ -9,7 +9,7 @@ import pytest
 from sb3_decairl import DecAIRL, DecPPO
 from sb3_decairl.algorithms import ALGORITHMS, algorithm_class, load_trainer
 from sb3_decairl.cli import main
-from sb3_decairl.common.model_io import model_load_path, model_save_path
+from sb3_decairl.persistence.archive import model_load_path, model_save_path
 from sb3_decairl.dec_ppo import LocalPolicy
 from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 from sb3_decairl.tasks import record_onion_demos

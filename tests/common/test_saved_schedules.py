@@ -8,7 +8,7 @@ import pytest
 
 from sb3_decairl.algorithms import ALGORITHMS, algorithm_class, load_trainer
 from sb3_decairl.cli import main
-from sb3_decairl.common.model_io import SampledSchedule, schedule_to_json, value_from_json
+from sb3_decairl.persistence.values import SampledSchedule, schedule_to_json, value_from_json
 from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 
 ONION = "sb3_decairl/OnionSorting-v0"

@@ -10,7 +10,8 @@ import pytest
 
 import sb3_decairl.baselines  # noqa: F401  (registers the baselines' classes, as loading their files does)
 from sb3_decairl.algorithms import load_trainer
-from sb3_decairl.common.model_io import CLASS_NAME_ALIASES, register_model_class, value_from_json, value_to_json
+from sb3_decairl.persistence.classes import CLASS_NAME_ALIASES, register_model_class
+from sb3_decairl.persistence.values import value_from_json, value_to_json
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer
 from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy
 

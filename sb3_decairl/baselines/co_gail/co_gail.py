@@ -38,7 +38,7 @@ from sb3_decairl.baselines.latent import DEFAULT_CODE_SIZE, LatentCodeLayout, La
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import as_vec_env
-from sb3_decairl.common.model_io import load_optimizer_state
+from sb3_decairl.persistence.archive import load_optimizer_state
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.dec_airl.airl import check_state_actions
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json

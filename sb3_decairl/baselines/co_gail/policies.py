@@ -13,7 +13,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.type_aliases import Schedule
 
 from sb3_decairl.baselines.latent import LatentCodeLayout
-from sb3_decairl.common.model_io import register_model_class
+from sb3_decairl.persistence.classes import register_model_class
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.buffers import DecRolloutBufferSamples
 from sb3_decairl.dec_ppo.local_policy import LocalPolicy

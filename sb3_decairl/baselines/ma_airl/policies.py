@@ -20,7 +20,7 @@ from stable_baselines3.common.type_aliases import Schedule
 from torch import nn
 
 from sb3_decairl.dec_ppo.buffers import DecRolloutBuffer, DecRolloutBufferSamples
-from sb3_decairl.common.model_io import register_model_class
+from sb3_decairl.persistence.classes import register_model_class
 from sb3_decairl.dec_ppo.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.policies import DecActorCriticPolicy, _split_arch
 
