@@ -49,14 +49,14 @@ class Algorithm:
 
     :param key: its name on the command line (``train --algo``), in the zoo and in :data:`~sb3_decairl.algorithms.ALGORITHMS`
     :param class_path: ``"module:ClassName"`` of its class, imported on first use (:meth:`load_class`)
-    :param config_member: the JSON member of the file its ``save`` writes (``None``: not a trainer of the package's
-        own files, DecPPO, whose ``save`` is SB3's); trainers that share a member (the DecAIRL family's
-        ``dec_airl.json``) are told apart by the file's ``algorithm`` field
+    :param config_member: the JSON member of the file its ``save`` writes; trainers that share a member (the DecAIRL
+        family's ``dec_airl.json``) are told apart by the file's ``algorithm`` field
     :param file_format: the ``format`` that member names
     :param schema: that format's schema (:mod:`sb3_decairl.persistence.schema`), checked before anything is built
     :param cli_options: the options of :data:`CLI_OPTIONS` that ``sb3-decairl train --algo KEY`` takes (``None``: not
         offered by the command line)
     :param zoo: offered by the rl-zoo3 plug-in (``python -m sb3_decairl.zoo train --algo KEY``)
+    :param from_demos: a trainer from demonstrations (DecPPO is not: it learns from the env's reward)
     """
 
     key: str
@@ -66,6 +66,7 @@ class Algorithm:
     schema: FileSchema | None = None
     cli_options: frozenset[str] | None = frozenset()
     zoo: bool = True
+    from_demos: bool = True
 
     def __post_init__(self) -> None:
         module, _, name = self.class_path.partition(":")
@@ -75,7 +76,7 @@ class Algorithm:
             raise ValueError(f"{self.key}: a trainer names its file's member, format and schema together")
         if self.cli_options is not None and not set(self.cli_options) <= set(CLI_OPTIONS):
             raise ValueError(f"{self.key}: unknown command-line options {sorted(set(self.cli_options) - set(CLI_OPTIONS))}")
-        if self.cli_options is not None and self.config_member is None:
+        if self.cli_options is not None and not self.is_trainer:
             raise ValueError(f"{self.key}: the command line trains and saves trainers only")
 
     @property
@@ -85,8 +86,8 @@ class Algorithm:
 
     @property
     def is_trainer(self) -> bool:
-        """A trainer from demonstrations with a file of the package's own (saved and loaded without pickles)."""
-        return self.config_member is not None
+        """A trainer from demonstrations (every entry's file is the package's own, saved and loaded without pickles)."""
+        return self.config_member is not None and self.from_demos
 
     def load_class(self) -> type:
         """The class (its module imported now if it was not), checked against the entry: a trainer's ``file_layout``
@@ -94,7 +95,7 @@ class Algorithm:
         module, _, name = self.class_path.partition(":")
         cls = getattr(importlib.import_module(module), name)
         layout = getattr(cls, "file_layout", None)
-        if self.is_trainer and (layout is None or tuple(layout[:2]) != (self.config_member, self.file_format)):
+        if self.config_member is not None and (layout is None or tuple(layout[:2]) != (self.config_member, self.file_format)):
             raise RuntimeError(f"the registry's entry {self.key!r} names the file ({self.config_member!r}, "
                                f"{self.file_format!r}) but {name}.file_layout is {layout!r}")
         return cls
@@ -105,7 +106,8 @@ _FAMILY = "dec_airl.json"  # the DecAIRL family's member: which trainer a file h
 
 #: every algorithm, in the order the command line and the zoo list them
 ALGORITHM_TABLE: tuple[Algorithm, ...] = (
-    Algorithm("dec_ppo", "sb3_decairl.dec_ppo.dec_ppo:DecPPO", cli_options=None),
+    Algorithm("dec_ppo", "sb3_decairl.dec_ppo.dec_ppo:DecPPO", "dec_ppo.json", "sb3_decairl.DecPPO/1", _S.DEC_PPO_FILE,
+              cli_options=None, from_demos=False),
     Algorithm("dec_airl", "sb3_decairl.dec_airl.dec_airl:DecAIRL", _FAMILY, "sb3_decairl.DecAIRL/2", _S.DEC_AIRL_FILE,
               frozenset({"actor_obs", "gen_reward"})),
     Algorithm("ma_airl", "sb3_decairl.baselines.ma_airl.ma_airl:MAAIRL", _FAMILY, "sb3_decairl.DecAIRL/2",
@@ -188,10 +190,10 @@ def import_model_classes() -> None:
 
 
 def install() -> None:
-    """Hand the ground floor what it needs from the table (idempotent): each trainer format's schema to
+    """Hand the persistence layer what it needs from the table (idempotent): each format's schema to
     :func:`~sb3_decairl.persistence.schema.register_schema`, :func:`import_model_classes` to
     :func:`~sb3_decairl.persistence.classes.add_model_class_source`."""
-    for algorithm in trainers():
+    for algorithm in ALGORITHM_TABLE:
         assert algorithm.file_format is not None and algorithm.schema is not None
         model_schema.register_schema(algorithm.file_format, algorithm.schema)
     classes.add_model_class_source(import_model_classes)

@@ -64,7 +64,8 @@ def test_the_old_tables_are_views_of_the_registry():
     assert _ALGO_OPTIONS == {a.key: set(a.cli_options) for a in registry.ALGORITHM_TABLE if a.cli_options is not None}
     assert sorted(_algo_choices()) == sorted(_ALGO_OPTIONS)
     assert set(ZOO_SAMPLERS) <= set(ZOO_ALGOS) and set(ZOO_CONVERTERS) <= set(ZOO_ALGOS)
-    assert {a.file_format for a in registry.trainers()} | {"sb3_decairl.LocalPolicy/2"} == set(SCHEMAS)
+    # every entry's format (DecPPO's too, since it has a file of the package's own) and LocalPolicy's
+    assert {a.file_format for a in registry.ALGORITHM_TABLE} | {"sb3_decairl.LocalPolicy/2"} == set(SCHEMAS)
     for entry in registry.ALGORITHM_TABLE:
         assert entry.load_class().__name__ == entry.class_name
     for entry in registry.trainers():

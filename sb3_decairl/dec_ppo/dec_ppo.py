@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import io
 import os
+import zipfile
 from collections.abc import Callable, Iterable
 from typing import Any, ClassVar
 
@@ -26,7 +28,8 @@ from sb3_decairl.common.env_checks import EnvStepChecker, install_copy_checks
 from sb3_decairl.evaluation.masks import evaluate_callbacks_with_masks, match_eval_normalization
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env, vec_env_mask_getter
-from sb3_decairl.persistence.archive import model_save_path
+from sb3_decairl.persistence.archive import (loading_from, model_load_path, model_save_path, open_model_archive,
+                                             read_model_file, write_model_file)
 from sb3_decairl.common.obs_normalization import ObsNormalization
 from sb3_decairl.common.limits import MAX_BATCH_SIZE, MAX_N_STEPS, MAX_ROLLOUT_STEPS
 from sb3_decairl.common.validation import check_float, check_int
@@ -183,6 +186,8 @@ class DecPPO(PPO):
     }
     policy: DecActorCriticPolicy
     rollout_buffer: DecRolloutBuffer
+    #: the file :meth:`save` writes: its JSON member, its format and its tensor member (:mod:`sb3_decairl.persistence`)
+    file_layout: ClassVar[tuple[str, str, tuple[str, ...]]] = ("dec_ppo.json", "sb3_decairl.DecPPO/1", ("generator.pth",))
 
     def __init__(
         self,
@@ -256,23 +261,69 @@ class DecPPO(PPO):
         params = load_path_or_dict
         if not isinstance(params, dict):
             _, params, _ = load_from_zip_file(params, device=device, load_data=False)
+        self.match_saved_actors(params)
+        super().set_parameters(params, exact_match=exact_match, device=device)
+
+    def match_saved_actors(self, params: dict[str, Any]) -> None:
+        """Rebuild the policy with ``group_actors=False`` when ``params`` (``policy`` and ``policy.optimizer``
+        state dicts) hold per-agent actor weights."""
         if self.policy.group_actors and has_per_agent_actor_weights(params.get("policy", {})):
             self.policy_kwargs = {**self.policy_kwargs, "group_actors": False}
             self._setup_model()
-        super().set_parameters(params, exact_match=exact_match, device=device)
 
-    def save(
-        self,
-        path: str | os.PathLike[str] | io.BufferedIOBase,
-        exclude: Iterable[str] | None = None,
-        include: Iterable[str] | None = None,
-    ) -> None:
-        """SB3's ``save``, written atomically to a path: serialized in memory, then written through
-        :func:`~sb3_decairl.common.files.atomic_write` (a temporary file beside ``path``, ``fsync``, rename), so a
-        crash (or a ``CheckpointCallback`` killed mid-save) never leaves a half-written model and the previous file
-        stays loadable. As SB3, a path without suffix gets ``.zip``; a file object is written to directly.
+    def save(self, path: str | os.PathLike[str], exclude: Iterable[str] | None = None,
+             include: Iterable[str] | None = None) -> None:
+        """Write the model in the package's format, the one of every trainer (:mod:`sb3_decairl.persistence`): a zip
+        of its settings as JSON and its weights and optimizer state as tensors, nothing pickled, written atomically
+        (:func:`~sb3_decairl.common.files.atomic_write`). As SB3, a path without suffix gets ``.zip``. Hooks
+        (``reward_fn``, ``aux_loss_fn``) are not saved; SB3's pickled zip is :meth:`save_sb3_zip`'s.
 
-        The file is SB3's format; loading it (:meth:`load`) unpickles, see there.
+        :param path: the file
+        :param exclude: unused (SB3's argument: the file holds the settings, the weights and the counters only)
+        :param include: unused (SB3's argument)
+        """
+        from sb3_decairl.dec_ppo.json_state import dec_ppo_to_json
+
+        member, file_format, (tensor_member,) = self.file_layout
+        data, tensors = dec_ppo_to_json(self)
+        write_model_file(path, member, {"format": file_format, "generator": data}, {tensor_member: tensors})
+
+    @classmethod
+    def load(  # type: ignore[override]
+        cls, path: str | os.PathLike[str], env: GymEnv | None = None, device: th.device | str = "auto",
+        custom_objects: dict[str, Any] | None = None, print_system_info: bool = False, force_reset: bool = True,
+        **kwargs: Any,
+    ) -> DecPPO:
+        """Read a file written by :meth:`save`, without unpickling anything (JSON, and tensors read with
+        ``torch.load(weights_only=True)``, checked against the format's schema first). SB3's pickled zips (from
+        :meth:`save_sb3_zip`, or ``DecPPO.save`` up to 0.1.0) are refused, naming :meth:`load_sb3_zip`.
+
+        :param path: the zip written by :meth:`save`
+        :param env: env to continue training on (``None``: prediction only)
+        :param device: torch device
+        :param custom_objects: values replacing saved ones (SB3's argument)
+        :param print_system_info: unused (SB3's argument)
+        :param force_reset: unused: a loaded model always resets its env before the next ``learn``
+        :param kwargs: further values replacing saved ones, as ``custom_objects``
+        """
+        from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json
+
+        member, file_format, tensor_members = cls.file_layout
+        target = model_load_path(path, cls.__name__)
+        with contextlib.suppress(zipfile.BadZipFile), open_model_archive(target, f"{cls.__name__} file") as archive:
+            if member not in archive.namelist() and "data" in archive.namelist():
+                raise ValueError(f"{str(target)!r} is SB3's pickled format (DecPPO.save_sb3_zip, or DecPPO.save up to "
+                                 f"0.1.0), which {cls.__name__}.load never unpickles; if you trust the file, read it with "
+                                 f"{cls.__name__}.load_sb3_zip")
+        config, tensors = read_model_file(target, member, file_format, cls.__name__, tensor_members)
+        with loading_from(target, member, cls.__name__, tensor_members):
+            return dec_ppo_from_json(config["generator"], tensors[tensor_members[0]], env, device,
+                                     {**(custom_objects or {}), **kwargs}, cls)
+
+    def save_sb3_zip(self, path: str | os.PathLike[str] | io.BufferedIOBase, exclude: Iterable[str] | None = None,
+                     include: Iterable[str] | None = None) -> None:
+        """SB3's own ``save`` (a zip whose ``data`` entry is cloudpickled), written atomically to a path: for tools
+        that read SB3's format. Such a file is read back only by :meth:`load_sb3_zip`, which unpickles.
 
         :param path: the file (or a file object)
         :param exclude: attributes not to save (SB3's argument)
@@ -281,29 +332,21 @@ class DecPPO(PPO):
         if not isinstance(path, (str, os.PathLike)):
             super().save(path, exclude=exclude, include=include)
             return
-        target = model_save_path(path)
         buffer = io.BytesIO()
         super().save(buffer, exclude=exclude, include=include)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write(target, buffer.getvalue())
+        model_save_path(path).parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(model_save_path(path), buffer.getvalue())
 
     @classmethod
-    def load(  # type: ignore[override]
-        cls,
-        path: str | os.PathLike[str] | io.BufferedIOBase,
-        env: GymEnv | None = None,
-        device: th.device | str = "auto",
-        custom_objects: dict[str, Any] | None = None,
-        print_system_info: bool = False,
-        force_reset: bool = True,
-        **kwargs: Any,
-    ) -> DecPPO:
+    def load_sb3_zip(cls, path: str | os.PathLike[str] | io.BufferedIOBase, env: GymEnv | None = None,
+                     device: th.device | str = "auto", custom_objects: dict[str, Any] | None = None,
+                     print_system_info: bool = False, force_reset: bool = True, **kwargs: Any) -> DecPPO:
         """SB3's ``load``, unchanged: **it unpickles**. SB3 reads the ``data`` entry of its zip with cloudpickle
-        (classes, schedules, spaces), so a crafted file runs code when loaded: load only files you made yourself
-        or got from someone you trust. :class:`~sb3_decairl.dec_airl.DecAIRL` files (and :class:`LocalPolicy`
-        files) do not have this problem: they are JSON and tensors, read without unpickling.
+        (classes, schedules, spaces), so a crafted file runs code when loaded: use it only for files you made
+        yourself or got from someone you trust (:meth:`save_sb3_zip`'s, ``DecPPO.save``'s up to 0.1.0).
+        :meth:`load` reads the package's own format, without unpickling.
 
-        :param path: the zip written by :meth:`save` (or a file object)
+        :param path: the zip written by :meth:`save_sb3_zip` (or a file object)
         :param env: env to continue training on
         :param device: torch device
         :param custom_objects: values replacing saved ones (SB3's argument)

@@ -131,6 +131,8 @@ def dec_ppo_from_json(
     for name, value in attributes.items():
         setattr(model, name, value)
     model._setup_model()
+    if hasattr(model, "match_saved_actors"):  # SuperSuitPPO's generator is SB3's PPO
+        model.match_saved_actors(tensors)
     if "policy.optimizer" in tensors:  # torch compares only the number of parameters, not the moments' shapes
         check_optimizer_fits(model.policy.optimizer, tensors["policy.optimizer"])
     model.set_parameters(tensors, exact_match=True, device=device)

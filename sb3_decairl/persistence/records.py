@@ -226,6 +226,9 @@ BC = Record(
     },
 )
 
+#: DecPPO's own file (``sb3_decairl.DecPPO/1``): the generator of the trainers' files, alone
+DEC_PPO = Record({"format": Text(), "generator": generator_spec()})
+
 SUPERSUIT_PPO = Record(
     {
         "format": Text(),
