@@ -10,6 +10,7 @@ import pathlib
 import textwrap
 
 import sb3_decairl
+from sb3_decairl.common.deprecation import MOVED_MODULES
 
 PACKAGE_DIR = pathlib.Path(sb3_decairl.__file__).resolve().parent
 
@@ -175,3 +176,102 @@ def test_the_reader_sees_imports() -> None:
     assert "sb3_decairl.common.agents" in graph["sb3_decairl.common.joint_env"]
     assert "sb3_decairl.interop.imitation" in graph["sb3_decairl.demos.sources"]
     assert "sb3_decairl.demos.joint_demos" in graph["sb3_decairl.demos"]
+
+
+# ---------------------------------------------------------------------- packages
+#: the algorithm packages and what sits above them: neither ``common/`` nor ``persistence/`` may import any of them
+ALGORITHM_PACKAGES = ("dec_ppo", "dec_airl", "baselines", "trainers", "algorithms", "registry", "cli", "zoo")
+#: the floors that import no algorithm
+LOWER_FLOORS = ("common", "persistence")
+
+
+def _package_of(module: str) -> str:
+    """The package right under ``sb3_decairl`` a module belongs to (``"persistence"``, ``"zoo"`` for ``zoo.py``)."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else ""
+
+
+def _all_imports(source: str, name: str, is_package: bool) -> set[str]:
+    """Every module of the package ``source`` names in an import, anywhere (inside functions too): ``import``,
+    ``from ... import`` (relative ones resolved) and string literals handed to ``importlib.import_module`` /
+    ``__import__`` / ``find_spec``."""
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = name.split(".") if is_package else name.split(".")[:-1]
+                base = ".".join(anchor[: len(anchor) - node.level + 1] + ([base] if base else []))
+            found |= {base} | {f"{base}.{a.name}" for a in node.names}
+        elif isinstance(node, ast.Call) and _called_name(node.func) in _DYNAMIC_IMPORTS and node.args:
+            first = node.args[0]
+            if isinstance(first, ast.Constant) and isinstance(first.value, str):
+                found.add(first.value)
+    return {m for m in found if m.startswith("sb3_decairl.")}
+
+
+def _package_edges() -> dict[str, dict[str, set[str]]]:
+    """package -> package it imports -> the modules whose imports make that edge (deprecation shims left out)."""
+    edges: dict[str, dict[str, set[str]]] = {}
+    for name, path in _modules().items():
+        if name in MOVED_PATH_SHIMS or name in MOVED_MODULES:
+            continue
+        here = _package_of(name)
+        for imported in _all_imports(path.read_text(encoding="utf-8"), name, path.name == "__init__.py"):
+            there = _package_of(imported)
+            if there and there != here:
+                edges.setdefault(here, {}).setdefault(there, set()).add(name)
+    return edges
+
+
+def test_no_upward_import_from_common_or_persistence():
+    edges = _package_edges()
+    upward = {(low, high): sorted(edges[low][high]) for low in LOWER_FLOORS for high in edges.get(low, {})
+              if high in ALGORITHM_PACKAGES or (low == "common" and high == "persistence")}
+    assert upward == {}
+
+
+def _package_cycle(edges: dict[str, set[str]]) -> list[str] | None:
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        stack.append(node)
+        for dep in sorted(edges.get(node, ())):
+            if state.get(dep) == 1:
+                return stack[stack.index(dep):] + [dep]
+            if dep not in state and (found := visit(dep)) is not None:
+                return found
+        stack.pop()
+        state[node] = 2
+        return None
+
+    return next((c for p in sorted(edges) if p not in state and (c := visit(p)) is not None), None)
+
+
+#: imports between packages that close a cycle today, each known and left to untangle (a new one fails):
+#: ``demos.sources`` <-> ``interop.imitation`` (the imitation converters), ``evaluation.predictions`` -> ``dec_ppo``
+#: (lazily, against ``dec_ppo.dec_ppo`` -> ``evaluation.masks``) and the deprecated ``common.imitation_interop`` shim
+KNOWN_PACKAGE_CYCLES = {("interop", "demos"), ("evaluation", "dec_ppo"), ("common", "interop")}
+
+
+def test_no_import_cycle_between_packages():
+    edges = {p: set(d) - {q for (a, q) in KNOWN_PACKAGE_CYCLES if a == p} for p, d in _package_edges().items()}
+    assert _package_cycle(edges) is None
+    assert edges.get("persistence", set()) == {"common"} and "persistence" not in edges.get("common", set())
+    for low, high in KNOWN_PACKAGE_CYCLES:  # still there: when one is untangled, drop it from the list
+        assert high in _package_edges().get(low, {}), (low, high)
+
+
+def test_the_package_reader_sees_upward_imports_and_cycles():
+    lazy = "def f():\n    from sb3_decairl.dec_ppo.dec_ppo import DecPPO\n    import importlib\n" \
+           "    importlib.import_module('sb3_decairl.baselines.bc')\n"
+    assert _all_imports(lazy, "sb3_decairl.persistence.x", False) == {
+        "sb3_decairl.dec_ppo.dec_ppo", "sb3_decairl.dec_ppo.dec_ppo.DecPPO", "sb3_decairl.baselines.bc"}
+    assert _all_imports("from ..dec_ppo import policies\n", "sb3_decairl.persistence.x", False) >= {"sb3_decairl.dec_ppo"}
+    assert _package_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert _package_cycle({"a": {"b"}, "b": {"c"}}) is None
+    assert "common" in _package_edges()["persistence"]

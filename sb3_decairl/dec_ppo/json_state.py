@@ -1,7 +1,6 @@
 """A :class:`DecPPO` as JSON (constructor hyperparameters, spaces, counters) plus tensors, without SB3's pickles.
 
-:class:`~sb3_decairl.dec_airl.DecAIRL` saves its generator this way, so that loading a DecAIRL file never runs
-code from the file. ``DecPPO.save``/``DecPPO.load`` keep SB3's own format (which unpickles on load).
+``DecPPO.save`` and every trainer save their generator this way, so that loading a file never runs code from it.
 """
 
 from __future__ import annotations
