@@ -260,15 +260,3 @@ def _read_npz_members(
                     raise ValueError(f"the member {members[name].filename!r} of {label} has data after its array")
             out[name] = arr
         return out
-
-
-__all__ = [
-    "CORRUPT_ARCHIVE_ERRORS",
-    "NPZ_DTYPE_KINDS",
-    "NPZ_MAX_EXPANSION",
-    "NPZ_MIN_BUDGET",
-    "check_regular_file",
-    "open_regular_file",
-    "read_npz",
-    "zip_entries_declared",
-]
