@@ -30,7 +30,11 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from sb3_decairl.algorithms import algorithm_class  # noqa: E402
 from sb3_decairl.demos import JointDemos  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
-from sb3_decairl.envs.feeding.training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS  # noqa: E402
+from sb3_decairl.envs.feeding.training import (  # noqa: E402
+    FEEDING_DEC_AIRL_CONFIG,
+    FEEDING_TIMESTEPS,
+    FEEDING_TRAINING_ENV_KWARGS,
+)
 
 FEEDING = "sb3_decairl/Feeding-v0"
 #: method -> trainer (the MMDP ablation is DecAIRL with actors on the global state)
@@ -67,7 +71,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--demos", default=str(ROOT / "runs" / "feeding_demos.npz"))
     parser.add_argument("--methods", nargs="+", default=["dec_airl", "ablation", "ma_airl", "co_gail"])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--timesteps", type=int, default=746_672)
+    parser.add_argument("--timesteps", type=int, default=FEEDING_TIMESTEPS)
     parser.add_argument("--minutes", type=float, default=60.0, help="training wall-clock per run (this call)")
     parser.add_argument("--checkpoint-freq", type=int, default=50_000)
     parser.add_argument("--out", default=str(ROOT / "runs" / "table1"))

@@ -1,4 +1,4 @@
-"""The package's feeding run: its settings in Python and in the zoo's YAML agree, and the public path
+"""The package's feeding run: the zoo's YAML entry is generated from its settings in Python, and the public path
 ``DecAIRL("sb3_decairl/Feeding-v0", demos, env_kwargs=..., **FEEDING_DEC_AIRL_CONFIG)`` trains as deployed and leaves
 one file that acts on raw observations."""
 
@@ -19,17 +19,24 @@ from sb3_decairl.demos import JointDemos  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
 from sb3_decairl.envs.feeding import FeedingEnv, feeding_true_state  # noqa: E402
 from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
-from sb3_decairl.envs.feeding.training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS  # noqa: E402
+from sb3_decairl import zoo_presets  # noqa: E402
+from sb3_decairl.envs.feeding.training import (  # noqa: E402
+    FEEDING_DEC_AIRL_CONFIG,
+    FEEDING_TIMESTEPS,
+    FEEDING_TRAINING_ENV_KWARGS,
+)
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 FEEDING = "sb3_decairl/Feeding-v0"
 
 
-def test_the_zoo_entry_is_the_packages_feeding_run():
-    entry = dict(yaml.safe_load((ROOT / "zoo_configs" / "dec_airl.yml").read_text())[FEEDING])
+@pytest.mark.parametrize("folder", [ROOT / "zoo_configs", ROOT / "sb3_decairl" / "zoo_configs"])
+def test_the_zoo_entry_is_generated_from_the_packages_feeding_run(folder):
+    assert zoo_presets.stale_blocks() == []  # the committed block is what the recipe generates now
+    entry = dict(yaml.safe_load((folder / "dec_airl.yml").read_text())[FEEDING])
     assert entry.pop("env_kwargs") == FEEDING_TRAINING_ENV_KWARGS
-    for zoo_only in ("normalize", "n_timesteps", "policy", "demos"):
-        entry.pop(zoo_only)
+    assert entry.pop("n_timesteps") == FEEDING_TIMESTEPS
+    assert (entry.pop("normalize"), entry.pop("policy"), entry.pop("demos")) == (False, "DecMlpPolicy", "feeding_demos.npz")
     # rl-zoo3 evaluates this string itself (our own file, as the zoo reads it)
     entry["policy_kwargs"] = eval(entry["policy_kwargs"], {"__builtins__": {}, "dict": dict, "nn": th.nn})
     expected = {k: list(v) if isinstance(v, tuple) else v for k, v in FEEDING_DEC_AIRL_CONFIG.items()}

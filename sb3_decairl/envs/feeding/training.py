@@ -1,8 +1,8 @@
 """The feeding domain's training settings: the robot's perception model in training, and DecAIRL's settings.
 
-``DecAIRL("sb3_decairl/Feeding-v0", demos, env_kwargs=FEEDING_TRAINING_ENV_KWARGS, **FEEDING_DEC_AIRL_CONFIG)`` is the
-package's feeding run (``zoo_configs/dec_airl.yml`` holds the same; ``benchmarks/train_feeding_dec_airl.py`` calls
-this path). Measured results and what was tried are in the docs (docs/benchmarks.md, docs/notes/measurement_history.md) and
+``DecAIRL("sb3_decairl/Feeding-v0", demos, env_kwargs=FEEDING_TRAINING_ENV_KWARGS, **FEEDING_DEC_AIRL_CONFIG)
+.learn(FEEDING_TIMESTEPS)`` is the package's feeding run. This module is its one copy: the benchmarks read it, and the
+zoo entry of ``zoo_configs/dec_airl.yml`` is generated from it (:mod:`sb3_decairl.zoo_presets`). Measured results and what was tried are in the docs (docs/benchmarks.md, docs/notes/measurement_history.md) and
 ``benchmarks/results/feeding_deployed*.json``.
 """
 
@@ -11,6 +11,11 @@ from __future__ import annotations
 from typing import Any
 
 from torch import nn
+
+#: the feeding run's budget in env steps (the paper's, 4.1)
+FEEDING_TIMESTEPS = 746_672
+#: the demonstrations' file the zoo entry names (``benchmarks/train_feeding_dec_airl.py --record-only`` records it)
+FEEDING_DEMOS_FILE = "feeding_demos.npz"
 
 #: the robot's perception model in training (docs/design.md, 5.2): an offset per episode, uniform in +-0.15 on what
 #: the robot perceives of the human (the paper's deployment offset of 0.1 lies inside it), and per-step noise
