@@ -32,6 +32,7 @@ PUBLIC_MODULES = (
     "sb3_decairl.interop.imitation",
     "sb3_decairl.registry",
     "sb3_decairl.zoo_samplers",
+    "sb3_decairl.zoo_presets",
 )
 
 
