@@ -15,7 +15,7 @@ Methods (``--methods``): ``dec_airl`` (:class:`sb3_decairl.DecAIRL`), ``ma_airl`
 ``co_gail`` (:class:`CoGAIL`), ``bc`` (:class:`BC`), ``supersuit_ppo`` (SB3 PPO over SuperSuit on the AIRL
 reward), each run only if the package has it.
 
-    python benchmarks/baselines.py --seeds 10
+    python -m benchmarks.baselines --seeds 10
 
 ``--noisy-demos`` corrupts 5% of the demonstrations' state labels and 5% of their action labels (seeded), as
 ``onion_end_of_budget.py --noisy`` does.
@@ -31,14 +31,12 @@ import argparse
 import json
 import multiprocessing as mp
 import pathlib
-import sys
 import time
 from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from onion_end_of_budget import _demos  # noqa: E402 - the headline rows' demonstrations, one definition
+from benchmarks.onion_end_of_budget import _demos  # the headline rows' demonstrations, one definition
 
 RESULTS = pathlib.Path(__file__).resolve().parent / "results"
 METHODS = ("dec_airl", "ma_airl", "co_gail", "bc", "supersuit_ppo")

@@ -6,7 +6,7 @@ other package defaults; the modes alternate within each round of runs, each run 
 env steps (construction excluded), one torch thread. Reported: each run's steps/s and, per mode, the median over the
 rounds of its ratio to the ``"uniform"`` run of the same round.
 
-    python benchmarks/bc_state_weights_cost.py [--rounds 5] [--steps 65536]
+    python -m benchmarks.bc_state_weights_cost [--rounds 5] [--steps 65536]
 
 Writes ``benchmarks/results/bc_state_weights_cost.json``.
 """
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import torch as th
 
-from bc_term_cost import steps_per_second
+from benchmarks.bc_term_cost import steps_per_second
 from sb3_decairl.tasks import record_onion_demos
 
 RESULTS = Path(__file__).resolve().parent / "results"

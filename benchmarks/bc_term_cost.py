@@ -5,7 +5,7 @@
 (``bc_coef=0``, ``bc_coef=1``, ...), each timing one ``learn()`` of ``--steps`` env steps (construction excluded),
 one torch thread. Reported: each run's steps/s and the median of the per-pair ratios (with / without).
 
-    python benchmarks/bc_term_cost.py [--pairs 5] [--steps 65536]
+    python -m benchmarks.bc_term_cost [--pairs 5] [--steps 65536]
 
 Writes ``benchmarks/results/bc_term_cost.json``.
 """

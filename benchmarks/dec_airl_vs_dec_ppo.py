@@ -7,7 +7,7 @@ env reward. Runs alternate (DecPPO, DecAIRL, DecPPO, ...); each times one ``lear
 DecAIRL/DecPPO (goal >= 0.8), and one DecAIRL round's time split (rollout, discriminator and relabel, policy
 update) from cProfile.
 
-    python benchmarks/dec_airl_vs_dec_ppo.py [--pairs 7] [--steps 65536]
+    python -m benchmarks.dec_airl_vs_dec_ppo [--pairs 7] [--steps 65536]
 
 Writes ``benchmarks/results/dec_airl_vs_dec_ppo.json``.
 """

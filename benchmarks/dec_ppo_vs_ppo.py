@@ -1,6 +1,6 @@
 """DecPPO vs SB3 PPO on the joint onion-sorting env: training throughput and DecPPO's learning curve.
 
-Run ``python benchmarks/dec_ppo_vs_ppo.py [--quick]``.
+Run ``python -m benchmarks.dec_ppo_vs_ppo [--quick]``.
 
 (a) Throughput. SB3 ``PPO("MlpPolicy")`` with ``net_arch=dict(pi=[64, 64], vf=[64, 64])`` and
 ``DecPPO("MlpPolicy")`` with the same ``net_arch`` (so *each* of its two actors is pi=[64, 64] on its local

@@ -21,10 +21,10 @@ Resumable: each finished (task, seed) run is appended as one JSON line to ``resu
 (``defaults_suite_<variant>_runs.jsonl`` with ``--variant``) and skipped on restart. ``--report`` writes
 ``defaults_suite.json`` and ``defaults_suite.png`` from the runs file.
 
-    python benchmarks/defaults_suite.py                       # every task, seeds 0 1 2, 150k steps
-    python benchmarks/defaults_suite.py --tasks point_reach --seeds 0 --timesteps 20000
-    python benchmarks/defaults_suite.py --report
-    python benchmarks/defaults_suite.py --tasks handover_wait --variant n_steps512 --gen-kwargs '{"n_steps": 512}'
+    python -m benchmarks.defaults_suite                       # every task, seeds 0 1 2, 150k steps
+    python -m benchmarks.defaults_suite --tasks point_reach --seeds 0 --timesteps 20000
+    python -m benchmarks.defaults_suite --report
+    python -m benchmarks.defaults_suite --tasks handover_wait --variant n_steps512 --gen-kwargs '{"n_steps": 512}'
 """
 
 from __future__ import annotations
@@ -33,7 +33,6 @@ import argparse
 import json
 import platform
 import subprocess
-import sys
 import textwrap
 import time
 from pathlib import Path
@@ -44,9 +43,7 @@ import torch
 
 torch.set_num_threads(1)
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from small_dec_mdps import SUITE, Task  # noqa: E402
+from benchmarks.small_dec_mdps import SUITE, Task  # noqa: E402 - after the thread count
 
 from sb3_decairl import DecAIRL  # noqa: E402
 from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402

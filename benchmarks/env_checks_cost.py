@@ -3,7 +3,7 @@ batched onion line (32 envs) with the checks on and off, alternating runs, media
 
 Run::
 
-    python benchmarks/env_checks_cost.py [--pairs 7] [--timesteps 65536] [--vec-env batched|dummy]
+    python -m benchmarks.env_checks_cost [--pairs 7] [--timesteps 65536] [--vec-env batched|dummy]
 
 ``--vec-env dummy`` trains on a ``DummyVecEnv`` of 32 joint env copies of the onion line's PettingZoo env instead:
 the checks there include each copy's (``EnvCopyChecks``) and each agent's (``JointEnv``), off in the unchecked runs.

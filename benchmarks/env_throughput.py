@@ -1,6 +1,6 @@
 """Env steps per second of onion sorting: PettingZoo env, joint env in a DummyVecEnv, batched VecEnv.
 
-Run ``python benchmarks/env_throughput.py``. Actions are uniformly random valid actions (drawn from the
+Run ``python -m benchmarks.env_throughput``. Actions are uniformly random valid actions (drawn from the
 masks outside the timed region); only ``step`` calls are timed. Every configuration is measured
 ``--repeats`` times, interleaved, and the median is reported. Writes
 ``benchmarks/results/env_throughput.json``.

@@ -1,7 +1,7 @@
 """Cooperative feeding benchmark (the paper's Table 1): scripted expert, DecAIRL and its MMDP ablation.
 
-Run ``python benchmarks/feeding.py`` (full: 100 evaluation episodes, 1e5 demonstration pairs) or
-``python benchmarks/feeding.py --quick``; every budget has its own flag. Measured side by side in one run:
+Run ``python -m benchmarks.feeding`` (full: 100 evaluation episodes, 1e5 demonstration pairs) or
+``python -m benchmarks.feeding --quick``; every budget has its own flag. Measured side by side in one run:
 
 (a) env steps per second with random actions: one joint env, and a ``SubprocVecEnv`` of 2;
 (b) the scripted expert's episode reward, steps, adverse contacts (steps with a robot/spoon contact on
@@ -28,7 +28,6 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -44,11 +43,9 @@ from sb3_decairl.evaluation import evaluate_team, wilcoxon_rank_sum
 from sb3_decairl.envs.feeding import FeedingEnv, make_joint_feeding_env
 from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from figures import save_figure  # noqa: E402
-from repo_paths import display_path  # noqa: E402
-from train_feeding_dec_airl import load_for_evaluation  # noqa: E402
+from benchmarks.figures import save_figure
+from benchmarks.repo_paths import display_path
+from benchmarks.train_feeding_dec_airl import load_for_evaluation
 
 RESULTS = Path(__file__).parent / "results"
 OFFSETS = {"no_offset": 0.0, "offset_0.1": 0.1}

@@ -12,7 +12,7 @@ log standard deviation (0, -3.2) and gSDE (off, on), named ``<net>_std<log_std_i
 
 Run::
 
-    python benchmarks/feeding_bc_start.py [--demos runs/feeding_demos.npz] [--seeds 0 1 2] [--episodes 100] \
+    python -m benchmarks.feeding_bc_start [--demos runs/feeding_demos.npz] [--seeds 0 1 2] [--episodes 100] \
         [--variants NAME ...] [--out runs/feeding_bc_start] [--replot]
 
 Each finished (variant, seed) is one line of ``benchmarks/results/feeding_bc_start_runs.jsonl``; a restarted run
@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -32,21 +31,20 @@ import numpy as np
 import torch
 from torch import nn
 
+from benchmarks.figures import save_figure
+from benchmarks.repo_paths import display_path
+from benchmarks.train_feeding_dec_airl import load_for_evaluation
+
+from sb3_decairl.common.files import write_json
+from sb3_decairl.common.joint_env import make_joint_vec_env
+from sb3_decairl.dec_airl import DecAIRL
+from sb3_decairl.demos import JointDemos
+from sb3_decairl.envs.feeding import FeedingEnv
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
+from sb3_decairl.envs.feeding.training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS
+from sb3_decairl.evaluation import evaluate_team
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "benchmarks"))
-
-from figures import save_figure  # noqa: E402
-from repo_paths import display_path  # noqa: E402
-from train_feeding_dec_airl import load_for_evaluation  # noqa: E402
-
-from sb3_decairl.common.files import write_json  # noqa: E402
-from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
-from sb3_decairl.dec_airl import DecAIRL  # noqa: E402
-from sb3_decairl.demos import JointDemos  # noqa: E402
-from sb3_decairl.envs.feeding import FeedingEnv  # noqa: E402
-from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
-from sb3_decairl.envs.feeding.training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS  # noqa: E402
-from sb3_decairl.evaluation import evaluate_team  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
 FEEDING = "sb3_decairl/Feeding-v0"

@@ -3,7 +3,7 @@ does the adversarial phase keep what the BC warm start gives?
 
 Run::
 
-    python benchmarks/feeding_checkpoints.py --bc runs/feeding_deployed_bc.zip \
+    python -m benchmarks.feeding_checkpoints --bc runs/feeding_deployed_bc.zip \
         --checkpoints 'runs/feeding_deployed_dec_airl_checkpoint_*.zip' [--episodes 20] \
         [--output benchmarks/results/feeding_checkpoints.json]
 
@@ -15,17 +15,15 @@ from __future__ import annotations
 
 import argparse
 import glob
-import sys
 from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from feeding import OFFSETS, evaluate  # noqa: E402
+from benchmarks.feeding import OFFSETS, evaluate
 
-from sb3_decairl.algorithms import load_trainer  # noqa: E402
-from sb3_decairl.common.files import atomic_write, write_json  # noqa: E402
-from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
+from sb3_decairl.algorithms import load_trainer
+from sb3_decairl.common.files import atomic_write, write_json
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

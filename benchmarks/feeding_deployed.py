@@ -3,7 +3,7 @@ what the robot perceives of the human, 100 episodes each, beside the scripted ex
 
 Run::
 
-    python benchmarks/feeding_deployed.py --model NAME=PATH [--model NAME=PATH ...] [--episodes 100] \
+    python -m benchmarks.feeding_deployed --model NAME=PATH [--model NAME=PATH ...] [--episodes 100] \
         [--output benchmarks/results/feeding_deployed.json]
 
 Each model is loaded with ``train_feeding_dec_airl.load_for_evaluation`` (its observation statistics applied) and run
@@ -15,7 +15,6 @@ cannot change it.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -23,12 +22,11 @@ from typing import Any
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from feeding import OFFSETS, deployed_team, evaluate, summary, tests  # noqa: E402
-from train_feeding_dec_airl import load_for_evaluation  # noqa: E402
+from benchmarks.feeding import OFFSETS, deployed_team, evaluate, summary, tests
+from benchmarks.train_feeding_dec_airl import load_for_evaluation
 
-from sb3_decairl.common.files import write_json  # noqa: E402
-from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
+from sb3_decairl.common.files import write_json
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

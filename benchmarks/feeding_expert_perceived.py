@@ -13,7 +13,7 @@ failed episodes beside the perceived-view expert's.
 
 Run::
 
-    python benchmarks/feeding_expert_perceived.py [--episodes 100] [--offset 0.1] \
+    python -m benchmarks.feeding_expert_perceived [--episodes 100] [--offset 0.1] \
         [--compare benchmarks/results/feeding_table1.json]
 
 Writes ``benchmarks/results/feeding_expert_perceived.json``.
@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -32,14 +31,13 @@ import numpy as np
 import pybullet as p
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from feeding_failures import run_episodes  # noqa: E402
+from benchmarks.feeding_failures import run_episodes
 
-from sb3_decairl.common.files import write_json  # noqa: E402
-from sb3_decairl.envs.feeding import FeedingEnv  # noqa: E402
-from sb3_decairl.envs.feeding.env import ROBOT_PERCEIVED_HUMAN  # noqa: E402
-from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
-from sb3_decairl.envs.feeding.scene import MOUTH_OFFSET  # noqa: E402
+from sb3_decairl.common.files import write_json
+from sb3_decairl.envs.feeding import FeedingEnv
+from sb3_decairl.envs.feeding.env import ROBOT_PERCEIVED_HUMAN
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
+from sb3_decairl.envs.feeding.scene import MOUTH_OFFSET
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

@@ -9,7 +9,7 @@ pose (the head's three start angles, drawn in ``+-HEAD_START_RANGE``, and the sp
 
 Run::
 
-    python benchmarks/feeding_failures.py --model dec_airl_seed0=runs/table1_bc/dec_airl_0.zip [--model ...] \
+    python -m benchmarks.feeding_failures --model dec_airl_seed0=runs/table1_bc/dec_airl_0.zip [--model ...] \
         [--episodes 100] [--offset 0.1] [--output-name feeding_failures]
 
 Models named ``<method>_seed<k>`` are grouped into Table 1 rows (``table`` in the JSON): per method, each seed's
@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -36,16 +35,15 @@ from typing import Any
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from feeding import deployed_team  # noqa: E402
-from figures import save_figure  # noqa: E402
-from train_feeding_dec_airl import load_for_evaluation  # noqa: E402
+from benchmarks.feeding import deployed_team
+from benchmarks.figures import save_figure
+from benchmarks.train_feeding_dec_airl import load_for_evaluation
 
-from sb3_decairl.common.files import write_json  # noqa: E402
-from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
-from sb3_decairl.envs.feeding import ROBOT_OBS_DIM, FeedingEnv  # noqa: E402
-from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
-from sb3_decairl.evaluation import count_adverse, wilcoxon_rank_sum  # noqa: E402
+from sb3_decairl.common.files import write_json
+from sb3_decairl.common.joint_env import make_joint_vec_env
+from sb3_decairl.envs.feeding import ROBOT_OBS_DIM, FeedingEnv
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
+from sb3_decairl.evaluation import count_adverse, wilcoxon_rank_sum
 
 RESULTS = Path(__file__).resolve().parent / "results"
 #: the human's joint angles in its observation (after the 10 shared entries); entries 1-3 are the head's start draw

@@ -3,7 +3,7 @@ robot's view of the human), seen by a close camera on the head and the spoon.
 
 Run::
 
-    python benchmarks/feeding_pictures.py --model NAME=PATH [--model NAME=PATH ...] [--seed 7] [--frames 6]
+    python -m benchmarks.feeding_pictures --model NAME=PATH [--model NAME=PATH ...] [--seed 7] [--frames 6]
 
 Writes ``benchmarks/results/feeding_deployed_strip.png`` (one row per method, titled with its method and episode
 reward) and an MP4 of each episode, ``feeding_deployed_<name>.mp4`` (10 frames per second, the env's rate).
@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.median_of < 0:
         raise ValueError(f"--median-of must be >= 0, got {args.median_of}")
     torch.set_num_threads(1)
-    from train_feeding_dec_airl import load_for_evaluation
+    from benchmarks.train_feeding_dec_airl import load_for_evaluation
     import imageio_ffmpeg
     import matplotlib
 

@@ -7,28 +7,26 @@ learner's own transitions (``sb3_decairl.evaluation.reward_quality``).
 
 Run::
 
-    python benchmarks/feeding_reward_quality.py --model NAME=PATH [--model ...] [--demos runs/feeding_demos.npz] \
+    python -m benchmarks.feeding_reward_quality --model NAME=PATH [--model ...] [--demos runs/feeding_demos.npz] \
         [--output-name feeding_reward_quality]
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import Any
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from repo_paths import display_path  # noqa: E402
+from benchmarks.repo_paths import display_path
 
-from sb3_decairl.algorithms import load_trainer  # noqa: E402
-from sb3_decairl.common.files import write_json  # noqa: E402
-from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
-from sb3_decairl.demos import JointDemos  # noqa: E402
-from sb3_decairl.envs.feeding.training import FEEDING_TRAINING_ENV_KWARGS  # noqa: E402
-from sb3_decairl.evaluation import reward_quality  # noqa: E402
+from sb3_decairl.algorithms import load_trainer
+from sb3_decairl.common.files import write_json
+from sb3_decairl.common.joint_env import make_joint_vec_env
+from sb3_decairl.demos import JointDemos
+from sb3_decairl.envs.feeding.training import FEEDING_TRAINING_ENV_KWARGS
+from sb3_decairl.evaluation import reward_quality
 
 ROOT = Path(__file__).resolve().parent.parent
 

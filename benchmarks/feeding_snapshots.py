@@ -1,6 +1,6 @@
 """Learning curve of a feeding DecAIRL run from its snapshots, and model selection on held-out demonstrations.
 
-Run ``python benchmarks/feeding_snapshots.py runs/feeding_dec_airl_checkpoint_*.zip [--episodes 12]``.
+Run ``python -m benchmarks.feeding_snapshots runs/feeding_dec_airl_checkpoint_*.zip [--episodes 12]``.
 
 For every snapshot (written by ``train_feeding_dec_airl.py`` every ``--checkpoint-freq`` steps, with its
 ``_vecnormalize.pkl``):
@@ -21,22 +21,19 @@ import argparse
 import json
 import os
 import re
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch as th
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from benchmarks.train_feeding_dec_airl import load_for_evaluation
 
-from train_feeding_dec_airl import load_for_evaluation  # noqa: E402
-
-from sb3_decairl.demos import JointDemos  # noqa: E402
-from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
-from sb3_decairl.evaluation import evaluate_team  # noqa: E402
-from sb3_decairl.envs.feeding import FeedingEnv  # noqa: E402
-from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
+from sb3_decairl.demos import JointDemos
+from sb3_decairl.common.joint_env import make_joint_vec_env
+from sb3_decairl.evaluation import evaluate_team
+from sb3_decairl.envs.feeding import FeedingEnv
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
 
 def held_out_fit(model: Any, demos: JointDemos) -> dict[str, float]:

@@ -9,7 +9,7 @@ training per run. Then ``benchmarks/feeding_deployed.py`` evaluates every model,
 
 Run::
 
-    python benchmarks/feeding_table1.py --methods dec_airl --seeds 0 [--timesteps 746672] [--minutes 40] \
+    python -m benchmarks.feeding_table1 --methods dec_airl --seeds 0 [--timesteps 746672] [--minutes 40] \
         [--set bc_coef=1.0] [--out runs/table1]
 """
 
@@ -17,20 +17,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import torch
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "benchmarks"))
+from sb3_decairl.algorithms import algorithm_class
+from sb3_decairl.demos import JointDemos
+from sb3_decairl.common.joint_env import make_joint_vec_env
+from sb3_decairl.envs.feeding.training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS
 
-from sb3_decairl.algorithms import algorithm_class  # noqa: E402
-from sb3_decairl.demos import JointDemos  # noqa: E402
-from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
-from sb3_decairl.envs.feeding.training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 FEEDING = "sb3_decairl/Feeding-v0"
 #: method -> trainer (the MMDP ablation is DecAIRL with actors on the global state)

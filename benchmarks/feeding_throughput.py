@@ -1,6 +1,6 @@
 """Throughput on the cooperative feeding domain: env alone, DecPPO and DecAIRL, side by side in one run.
 
-Run ``python benchmarks/feeding_throughput.py [--n-envs 8] [--steps 8192] [--repeats 2] [--workers 0,2]``.
+Run ``python -m benchmarks.feeding_throughput [--n-envs 8] [--steps 8192] [--repeats 2] [--workers 0,2]``.
 
 Every measurement uses ``--n-envs`` joint feeding envs and ``torch.set_num_threads(1)``; the learners run once per
 entry of ``--workers``: ``0`` is the envs in this process (a ``DummyVecEnv``, the names below), ``k >= 1`` the envs
@@ -33,7 +33,6 @@ import functools
 import json
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -41,16 +40,14 @@ from typing import Any
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from train_feeding_dec_airl import FEEDING_DEC_AIRL_KWARGS  # noqa: E402
-from train_feeding_expert import load_config, model_kwargs  # noqa: E402
+from benchmarks.train_feeding_dec_airl import FEEDING_DEC_AIRL_KWARGS
+from benchmarks.train_feeding_expert import load_config, model_kwargs
 
 from sb3_decairl.common.files import write_json
-from sb3_decairl.demos import JointDemos  # noqa: E402
-from sb3_decairl.common.joint_env import make_joint_vec_env  # noqa: E402
-from sb3_decairl.envs.feeding import FeedingEnv  # noqa: E402
-from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert  # noqa: E402
+from sb3_decairl.demos import JointDemos
+from sb3_decairl.common.joint_env import make_joint_vec_env
+from sb3_decairl.envs.feeding import FeedingEnv
+from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
 
 RESULTS = Path(__file__).resolve().parent / "results"
 

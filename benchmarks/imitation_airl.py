@@ -22,7 +22,7 @@ Reported at the end of the budget: LBA of each agent on every expert-reachable s
 the generator's mean training episode length, the true return over 100 masked deterministic episodes (expert:
 86.44) and the wall-clock time.
 
-    python benchmarks/imitation_airl.py --seeds 0
+    python -m benchmarks.imitation_airl --seeds 0
 
 Writes ``benchmarks/results/imitation_airl.json`` (``--output`` to change). Needs imitation
 (``pip install -e ".[imitation]"``).

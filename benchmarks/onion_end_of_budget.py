@@ -18,7 +18,7 @@ return is 86.44) and Wilcoxon rank-sum tests of Dec-AIRL (``snippet``) against t
 ``--set key=value`` passes extra DecAIRL arguments (for experiments; the headline rows use none).
 ``--noisy`` trains on demonstrations with 5% of state labels and 5% of action labels corrupted.
 
-    python benchmarks/onion_end_of_budget.py --entry snippet id cli --seeds 10
+    python -m benchmarks.onion_end_of_budget --entry snippet id cli --seeds 10
 
 Writes ``benchmarks/results/onion_end_of_budget.json`` (``--output`` to change) and a PNG of the
 per-seed robot LBA and adverse counts; ``--replot results.json [--note TEXT]`` redraws that PNG from the JSON alone.

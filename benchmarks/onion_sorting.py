@@ -14,8 +14,8 @@ Best-moment figures (the highest reachable-state LBA seen during training, and w
 reached) need the optimal policy, which no user has: they are reported apart, under ``best_moment``, and
 never used to stop or select.
 
-    python benchmarks/onion_sorting.py            # full run (resumes from the runs already recorded)
-    python benchmarks/onion_sorting.py --quick    # small smoke version
+    python -m benchmarks.onion_sorting            # full run (resumes from the runs already recorded)
+    python -m benchmarks.onion_sorting --quick    # small smoke version
 
 Each finished run is appended to ``benchmarks/results/onion_sorting_runs.jsonl`` at once, and a restarted sweep skips
 the runs found there, so a cut sweep resumes. Writes ``benchmarks/results/onion_sorting.json`` and ``.png``.
@@ -27,16 +27,14 @@ import argparse
 import json
 import multiprocessing as mp
 import pathlib
-import sys
 import time
 from typing import Any
 
 import numpy as np
 
-RESULTS = pathlib.Path(__file__).resolve().parent / "results"
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from benchmarks.repo_paths import display_path
 
-from repo_paths import display_path  # noqa: E402
+RESULTS = pathlib.Path(__file__).resolve().parent / "results"
 
 
 def _settings(args: Any) -> dict[str, Any]:

@@ -17,7 +17,7 @@ went and reads the caption's action names; the first and last frame of every epi
 between episodes is visible. Episodes last up to 100 steps; the video shows the first ``--steps`` of each
 (default 30, 0 for all) and the last frame says how the whole episode ended (its length and return).
 
-    python benchmarks/onion_video.py
+    python -m benchmarks.onion_video
 
 Writes ``benchmarks/results/onion_episode.mp4`` (a ``.gif`` when no mp4 writer, imageio with imageio-ffmpeg, is
 installed), ``onion_episode_strip.png`` (the first 8 frames of the first episode, titled with what was run) and

@@ -24,16 +24,15 @@ Goals (the reward issue): expert ranked first on >= 0.95 of states, transfer >= 
 Resumable: each finished (task, seed, variant) is one JSON line of ``results/reward_suite_runs.jsonl``; the summary is
 ``reward_suite.json`` and the figure ``reward_suite.png`` (``--report`` rewrites them from the runs file).
 
-    python benchmarks/reward_suite.py                                  # the package defaults, seeds 0 1 2
-    python benchmarks/reward_suite.py --variant disc8x256 --set n_disc_updates_per_round=8 --set demo_batch_size=256
-    python benchmarks/reward_suite.py --report
+    python -m benchmarks.reward_suite                                  # the package defaults, seeds 0 1 2
+    python -m benchmarks.reward_suite --variant disc8x256 --set n_disc_updates_per_round=8 --set demo_batch_size=256
+    python -m benchmarks.reward_suite --report
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -42,11 +41,10 @@ import numpy as np
 import torch
 
 torch.set_num_threads(1)
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import defaults_suite as suite  # noqa: E402
-from figures import save_figure  # noqa: E402
-from small_dec_mdps import SUITE  # noqa: E402
+from benchmarks import defaults_suite as suite  # noqa: E402 - after the thread count
+from benchmarks.figures import save_figure  # noqa: E402
+from benchmarks.small_dec_mdps import SUITE  # noqa: E402
 
 from sb3_decairl import DecAIRL, DecPPO  # noqa: E402
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS, DEFAULT_ROLLOUT_SIZE  # noqa: E402

@@ -25,7 +25,7 @@ Per seed ``s``:
 VecEnv entry on its local observation; no action masks), trained on ``g`` of the pair's joint state and action
 (``g_maxent``: minus the learner's joint log-prob, the two entries' summed; ``env``: the control on the env's reward).
 
-    python benchmarks/reward_transfer.py --seeds 0 1 2
+    python -m benchmarks.reward_transfer --seeds 0 1 2
 
 Writes ``benchmarks/results/reward_transfer.json`` (``--output`` to change).
 """

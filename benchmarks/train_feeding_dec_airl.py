@@ -3,7 +3,7 @@ from scripted-expert demonstrations.
 
 Run::
 
-    python benchmarks/train_feeding_dec_airl.py [--demos runs/feeding_demos.npz] [--demo-pairs 100000] \
+    python -m benchmarks.train_feeding_dec_airl [--demos runs/feeding_demos.npz] [--demo-pairs 100000] \
         [--bc-epochs 0] [--timesteps 1000000] [--minutes 60] [--actor-obs local] \
         [--output runs/feeding_dec_airl] [--resume]
 

@@ -2,7 +2,7 @@
 
 Run::
 
-    python benchmarks/train_feeding_expert.py [--timesteps N] [--n-envs K] \
+    python -m benchmarks.train_feeding_expert [--timesteps N] [--n-envs K] \
         [--output benchmarks/results/feeding_expert]
 
 It writes ``<output>.zip`` (the DecPPO model), ``<output>_vecnormalize.pkl`` (SB3's VecNormalize
@@ -22,7 +22,6 @@ import argparse
 import ast
 import json
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -32,10 +31,9 @@ import yaml
 from stable_baselines3.common.callbacks import CheckpointCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecNormalize
 
-ENV_ID = "sb3_decairl/Feeding-v0"
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+from benchmarks.repo_paths import ROOT, display_path
 
-from repo_paths import ROOT, display_path  # noqa: E402
+ENV_ID = "sb3_decairl/Feeding-v0"
 
 DEFAULT_CONF = ROOT / "zoo_configs" / "dec_ppo.yml"
 DEFAULT_OUTPUT = ROOT / "benchmarks" / "results" / "feeding_expert"

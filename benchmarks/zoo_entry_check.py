@@ -9,7 +9,7 @@ for the study's own budget, and evaluates each with the zoo's evaluation callbac
 The figure compared is the **last** evaluation, at the end of the budget (no best-moment selection): median and worst
 seed per arm.
 
-    python benchmarks/zoo_entry_check.py --algo dec_ppo --domain feeding --seeds 1 2 3 --workers 2
+    python -m benchmarks.zoo_entry_check --algo dec_ppo --domain feeding --seeds 1 2 3 --workers 2
 
 The entry's YAML (``--conf-file``, default ``zoo_configs/ALGO.yml``) is read once and copied into the log folder, and
 every run trains from that copy, so editing the file in the repository mid-check changes nothing. A runs file holds
@@ -40,11 +40,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from figures import finish_reward_curves  # noqa: E402
-from repo_paths import ROOT, display_path  # noqa: E402
-from zoo_sweep import DOMAINS, RESULTS, parse_args as sweep_args  # noqa: E402
+from benchmarks.figures import finish_reward_curves
+from benchmarks.repo_paths import ROOT, display_path
+from benchmarks.zoo_sweep import DOMAINS, RESULTS, parse_args as sweep_args
 
 
 def _study(algo: str, domain: str, results: Path) -> tuple[str, str, Any]:
@@ -53,7 +51,7 @@ def _study(algo: str, domain: str, results: Path) -> tuple[str, str, Any]:
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     db = results / f"zoo_sweep_{algo}_{domain}.db"
     if not db.exists():  # loading a missing SQLite study would create an empty database
-        raise ValueError(f"no study database {display_path(db)}: run benchmarks/zoo_sweep.py --algo {algo} "
+        raise ValueError(f"no study database {display_path(db)}: run python -m benchmarks.zoo_sweep --algo {algo} "
                          f"--domain {domain} first")
     storage = f"sqlite:///{os.path.relpath(db)}"
     name = f"{algo}_{domain}"

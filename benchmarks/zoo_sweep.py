@@ -2,8 +2,8 @@
 
 Run, for example (20 trials of 200k env steps on the feeding scene)::
 
-    python benchmarks/zoo_sweep.py --algo dec_airl --domain feeding --n-trials 20 --timesteps 200000
-    python benchmarks/zoo_sweep.py --algo dec_ppo --domain onion --n-trials 20 --timesteps 100000
+    python -m benchmarks.zoo_sweep --algo dec_airl --domain feeding --n-trials 20 --timesteps 200000
+    python -m benchmarks.zoo_sweep --algo dec_ppo --domain onion --n-trials 20 --timesteps 100000
 
 It runs ``python -m sb3_decairl.zoo train --algo ALGO --env ENV --conf-file zoo_configs/ALGO.yml
 -optimize ...`` in this process against an Optuna RDB storage (SQLite by default,
@@ -38,17 +38,14 @@ import argparse
 import json
 import os
 import platform
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from figures import finish_reward_curves  # noqa: E402
-from repo_paths import ROOT, display_path  # noqa: E402
+from benchmarks.figures import finish_reward_curves
+from benchmarks.repo_paths import ROOT, display_path
 
 RESULTS = ROOT / "benchmarks" / "results"
 DOMAINS = {"onion": "sb3_decairl/OnionSorting-v0", "feeding": "sb3_decairl/Feeding-v0"}

@@ -26,24 +26,6 @@ def onion_demos():
     return get
 
 
-@pytest.fixture(scope="session")
-def benchmark_script():
-    """``benchmark_script(name)``: the module of ``benchmarks/<name>.py``, imported from its file (``benchmarks/`` is
-    a folder of scripts, not a package); each call imports it afresh."""
-    import importlib.util
-    import pathlib
-
-    folder = pathlib.Path(__file__).resolve().parents[1] / "benchmarks"
-
-    def load(name: str):
-        spec = importlib.util.spec_from_file_location(name, folder / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        return module
-
-    return load
-
-
 @pytest.fixture(scope="module")
 def saved(onion_demos, tmp_path_factory):
     """One tiny saved file of every registered trainer and one LocalPolicy, ``kind -> path`` (written once per test

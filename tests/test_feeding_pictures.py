@@ -6,8 +6,10 @@ pytest.importorskip("pybullet")
 
 
 @pytest.fixture()
-def feeding_pictures(benchmark_script):
-    return benchmark_script("feeding_pictures")
+def feeding_pictures():
+    import benchmarks.feeding_pictures
+
+    return benchmarks.feeding_pictures
 
 
 @pytest.mark.parametrize(

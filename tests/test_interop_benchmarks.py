@@ -3,27 +3,16 @@ in ``benchmarks/results/`` come from the full ones)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
-from types import ModuleType
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _script(name: str) -> ModuleType:
-    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from benchmarks import imitation_airl, reward_transfer
 
 
 def test_reward_transfer_script(tmp_path):
     out = tmp_path / "transfer.json"
-    results = _script("reward_transfer").main([
+    results = reward_transfer.main([
         "--seeds", "0", "--pairs", "500", "--timesteps", "2048", "--transfer-steps", "2048", "--episodes", "4",
         "--rewards", "g_maxent", "env", "--sb3-ppo", "g_maxent", "--output", str(out),
     ])
@@ -37,7 +26,7 @@ def test_reward_transfer_script(tmp_path):
 def test_imitation_airl_script(tmp_path):
     pytest.importorskip("imitation")
     out = tmp_path / "airl.json"
-    results = _script("imitation_airl").main([
+    results = imitation_airl.main([
         "--seeds", "0", "--pairs", "1100", "--timesteps", "4096", "--variants", "masked_logit", "--output", str(out),
     ])
     (run,) = results["runs"]

@@ -3,31 +3,15 @@ experts' returns, seeded resets, and a very short Dec-AIRL run on each (the full
 
 from __future__ import annotations
 
-import importlib.util
 import json
-import sys
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
 from gymnasium import spaces
 
-ROOT = Path(__file__).resolve().parents[1]
+from benchmarks import small_dec_mdps as mdps
 
-
-def _load(name: str):
-    if name in sys.modules:
-        return sys.modules[name]
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    spec = importlib.util.spec_from_file_location(name, ROOT / "benchmarks" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-mdps = _load("small_dec_mdps")
 TASKS = list(mdps.SUITE)
 
 
@@ -147,7 +131,7 @@ def test_dec_airl_runs_briefly(name):
 
 def test_benchmark_report(tmp_path, monkeypatch):
     """``defaults_suite.py --report`` on made-up runs: the summary's median and worst seed, pass/fail, the plot."""
-    suite = _load("defaults_suite")
+    from benchmarks import defaults_suite as suite
     monkeypatch.setattr(suite, "RESULTS", tmp_path)
     rows = []
     for name, task in mdps.SUITE.items():

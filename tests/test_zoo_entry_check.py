@@ -12,8 +12,11 @@ from sb3_decairl.zoo_samplers import reset_search_space  # noqa: E402
 
 
 @pytest.fixture()
-def scripts(benchmark_script):
-    yield benchmark_script("zoo_sweep"), benchmark_script("zoo_entry_check")
+def scripts():
+    import benchmarks.zoo_entry_check
+    import benchmarks.zoo_sweep
+
+    yield benchmarks.zoo_sweep, benchmarks.zoo_entry_check
     reset_search_space()
 
 

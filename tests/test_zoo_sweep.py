@@ -14,8 +14,10 @@ from sb3_decairl.zoo_samplers import reset_search_space  # noqa: E402
 
 
 @pytest.fixture()
-def zoo_sweep(benchmark_script):
-    yield benchmark_script("zoo_sweep")
+def zoo_sweep():
+    import benchmarks.zoo_sweep
+
+    yield benchmarks.zoo_sweep
     reset_search_space()
 
 

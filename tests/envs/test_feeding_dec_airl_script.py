@@ -1,26 +1,17 @@
 """``benchmarks/train_feeding_dec_airl.py``: demos, BC warm start, checkpoints, resume and evaluation loading."""
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch as th
 
-ROOT = Path(__file__).resolve().parents[2]
-SCRIPT = ROOT / "benchmarks" / "train_feeding_dec_airl.py"
-
 
 @pytest.fixture(scope="module")
 def script():
-    sys.path.insert(0, str(SCRIPT.parent))
-    spec = importlib.util.spec_from_file_location("train_feeding_dec_airl", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    yield module
-    sys.path.remove(str(SCRIPT.parent))
+    import benchmarks.train_feeding_dec_airl
+
+    return benchmarks.train_feeding_dec_airl
 
 
 def test_record_bc_checkpoint_resume_and_evaluation_loading(script, tmp_path):

@@ -39,8 +39,10 @@ EXPECTED_POLICY_KWARGS = {
 
 
 @pytest.fixture(scope="module")
-def script(benchmark_script):
-    return benchmark_script("train_feeding_expert")
+def script():
+    import benchmarks.train_feeding_expert
+
+    return benchmarks.train_feeding_expert
 
 
 def test_yaml_is_the_study_trial_that_beat_the_old_entry_side_by_side(script):
