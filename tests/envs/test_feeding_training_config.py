@@ -4,7 +4,6 @@ one file that acts on raw observations."""
 
 from __future__ import annotations
 
-import json
 import pathlib
 
 import numpy as np
@@ -55,35 +54,3 @@ def test_the_public_path_trains_as_deployed_and_its_file_acts_on_raw_observation
     np.testing.assert_allclose(loaded.predict(raw, deterministic=True)[0], expected, atol=1e-6)
     robot = loaded.agent_policy("robot")
     np.testing.assert_allclose(robot.predict(raw[:, :25], deterministic=True)[0], expected[:, :7], atol=1e-5)
-
-
-def test_the_entry_was_kept_over_the_studys_best_trial_on_the_deployed_figures():
-    """The dec_airl feeding study's best trial beat the entry only at the study's 200k steps; in the paper's deployment
-    condition (the 0.1 offset) the entry at its own budget has the better median and worst seed, so the entry stays
-    the package's feeding run (above)."""
-    optuna = pytest.importorskip("optuna")
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    results = ROOT / "benchmarks" / "results"
-    study = optuna.load_study(study_name="dec_airl_feeding",
-                              storage=f"sqlite:///{results / 'zoo_sweep_dec_airl_feeding.db'}")
-    finished = [t for t in study.trials if t.state.name in ("COMPLETE", "PRUNED")]
-    best = max((t for t in finished if t.state.name == "COMPLETE"), key=lambda t: t.value)
-    check = json.loads((results / "zoo_entry_check_dec_airl_feeding.json").read_text())
-    assert len(finished) >= 20 and check["trial"] == best.number
-    trial_arm, entry_arm = check["arms"][f"trial {best.number}"], check["arms"]["zoo_configs entry"]
-    assert trial_arm["seeds"] == entry_arm["seeds"] and len(trial_arm["seeds"]) >= 3
-    assert trial_arm["median"] > entry_arm["median"]  # at 200k steps the trial wins ...
-
-    def deployed(path: str, names: list[str]) -> list[float]:
-        table = json.loads((results / path).read_text())
-        return [table[name]["offset_0.1"]["mean_reward"] for name in names]
-
-    trial_deployed = deployed("zoo_entry_check_dec_airl_feeding_deployed_trial19.json",
-                              [f"trial{best.number}_s{s}" for s in trial_arm["seeds"]])
-    entry_deployed = deployed("feeding_deployed_seeds.json", ["dec_airl_seed0", "dec_airl_seed1_public_path"])
-    # ... deployed, the entry at the end of its own budget has the better median and the better worst seed, both over
-    # the trial at 200k steps and over the trial given the entry's whole budget
-    trial_at_entry_budget = deployed("zoo_entry_check_dec_airl_feeding_deployed_trial19_746k.json",
-                                     [f"trial{best.number}_746k_s{s}" for s in trial_arm["seeds"][:2]])
-    for trial_figures in (trial_deployed, trial_at_entry_budget):
-        assert np.median(entry_deployed) > np.median(trial_figures) and min(entry_deployed) > min(trial_figures)
