@@ -2,7 +2,8 @@
 
 Run from the repository's root::
 
-    python -m benchmarks.index            # rewrites benchmarks/results/INDEX.md and docs/results_index.md
+    python -m benchmarks.index            # rewrites benchmarks/results/INDEX.md, docs/results_index.md and
+                                          # docs/notes/benchmark_layout.md (the planned per-study folders)
     python -m benchmarks.index --check    # exits 1 when either file differs from what would be written
 
 A *group* is the files of one result: ``<name>.json``, ``<name>.png``, ``<name>_runs.jsonl`` (a resumable run log),
@@ -34,6 +35,7 @@ BENCHMARKS = ROOT / "benchmarks"
 RESULTS = BENCHMARKS / "results"
 INDEX = RESULTS / "INDEX.md"
 DOCS_PAGE = ROOT / "docs" / "results_index.md"
+LAYOUT_PAGE = ROOT / "docs" / "notes" / "benchmark_layout.md"
 
 #: modules of ``benchmarks/`` that write no results (helpers, this index, the results check)
 NOT_STUDIES = frozenset({"__init__", "figures", "repo_paths", "small_dec_mdps", "index", "check_results"})
@@ -339,10 +341,41 @@ def render(folder: Path = RESULTS) -> str:
     return "\n".join(lines)
 
 
+LAYOUT_HEADER = """\
+The planned layout of issue 37's "experiments as data": one folder per study, `benchmarks/<study>/`, holding its
+configuration, its entry point (`python -m benchmarks.<study>` then runs `benchmarks/<study>/__main__.py`, the
+script of today) and a README stating the study's question and its answer; its results under
+`benchmarks/results/<study>/<variant>/` (`default/` for the script's own output). Nothing has moved yet: this page
+is the mapping from today's flat `benchmarks/results/`, generated with the index (`python -m benchmarks.index`) from
+the same grouping, so it follows every new result file. Studies named `other` have no writing script to move with.
+Helpers that are no study (`figures`, `repo_paths`, `small_dec_mdps`) stay modules of `benchmarks/`; a study other
+studies import from (`feeding`, `train_feeding_dec_airl`, `defaults_suite`, ...) keeps its name as a package, so
+`from benchmarks.feeding import deployed_team` stands.
+"""
+
+
+def render_layout(folder: Path = RESULTS) -> str:
+    """The planned per-study layout (the mapping from the flat results folder) as Markdown."""
+    all_groups = groups(folder)
+    docs = scripts()
+    lines = ["# Planned benchmark layout", "", LAYOUT_HEADER]
+    for study in sorted({g.study for g in all_groups}):
+        lines += [f"## {study}", ""]
+        if study in docs:
+            lines += [f"- question (from the script's docstring): {docs[study]}",
+                      f"- `benchmarks/{study}.py` -> `benchmarks/{study}/__main__.py`, README `benchmarks/{study}/README.md`"]
+        for g in (g for g in all_groups if g.study == study):
+            target = f"benchmarks/results/{study}/{g.variant or 'default'}/"
+            names = ", ".join(p.relative_to(folder).as_posix() for p in g.files)
+            lines.append(f"- {names} -> `{target}`")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def outputs(folder: Path = RESULTS) -> dict[Path, str]:
-    """What :func:`main` writes: the index beside the results and the same page in the docs."""
+    """What :func:`main` writes: the index beside the results, the same page in the docs, the planned layout."""
     text = render(folder)
-    return {INDEX: text, DOCS_PAGE: text}
+    return {INDEX: text, DOCS_PAGE: text, LAYOUT_PAGE: render_layout(folder)}
 
 
 def main(argv: list[str] | None = None) -> int:
