@@ -3,7 +3,7 @@ from scripted-expert demonstrations.
 
 Run::
 
-    python benchmarks/train_feeding_dec_airl.py [--demos runs/feeding_demos.npz] [--demo-pairs 100000] \
+    python -m benchmarks.train_feeding_dec_airl [--demos runs/feeding_demos.npz] [--demo-pairs 100000] \
         [--bc-epochs 0] [--timesteps 1000000] [--minutes 60] [--actor-obs local] \
         [--output runs/feeding_dec_airl] [--resume]
 
@@ -27,8 +27,8 @@ Stages, each skipped when its output exists:
    ``<output>.json`` records the budget reached, wall-clock and steps/s.
 
 The generator's observations are normalized by ``VecNormalize`` (observations only; the warm start feeds
-the demonstration states into its statistics first); the statistics are saved beside every trainer as
-``<name>_vecnormalize.pkl`` (see :func:`load_for_evaluation`). The generator runs its envs in one process (``DummyVecEnv``): on 2 cores, subprocess workers cost more
+the demonstration states into its statistics first); the statistics are saved in every trainer's file, and a
+trainer loaded from one (resume, warm start) wraps the env in them. The generator runs its envs in one process (``DummyVecEnv``): on 2 cores, subprocess workers cost more
 in IPC and context switches than they gain (see ``benchmarks/feeding_throughput.py``).
 """
 
@@ -41,7 +41,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
@@ -81,57 +80,28 @@ def record_demos(path: Path, n_pairs: int, n_envs: int, seed: int) -> JointDemos
     return demos
 
 
-def vec_normalize_path(model_path: str | os.PathLike) -> Path:
-    """Where the ``VecNormalize`` statistics of a saved trainer ``<name>.zip`` live: ``<name>_vecnormalize.pkl``."""
-    path = Path(model_path)
-    return path.with_name(path.name.removesuffix(".zip") + "_vecnormalize.pkl")
-
-
 def save_trainer(trainer: Any, path: Path) -> None:
-    """``trainer.save(path)`` and, under ``VecNormalize``, its statistics beside it (both written atomically)."""
+    """``trainer.save(path)``: the trainer's file holds its observation statistics (``normalize_obs``), nothing beside
+    it (earlier runs pickled ``VecNormalize`` next to the model; the package reads no pickle)."""
     trainer.save(path)
-    vec_normalize = trainer.get_vec_normalize_env()
-    if vec_normalize is not None:
-        target = vec_normalize_path(path)
-        tmp = target.with_name(target.name + ".tmp")
-        vec_normalize.save(str(tmp))
-        os.replace(tmp, target)
-
-
-class NormalizedTrainer:
-    """``predict`` on raw observations for a trainer that acted under ``VecNormalize`` (for evaluation).
-
-    :param trainer: a DecAIRL (or any model with SB3's ``predict``)
-    :param vec_normalize: its ``VecNormalize`` (statistics frozen here)
-    """
-
-    def __init__(self, trainer: Any, vec_normalize: VecNormalize) -> None:
-        self.trainer = trainer
-        self.vec_normalize = vec_normalize
-        self.vec_normalize.training = False
-
-    def __getattr__(self, name: str) -> Any:  # policy, num_timesteps, ... of the trainer
-        if name in ("trainer", "vec_normalize"):
-            raise AttributeError(name)
-        return getattr(self.trainer, name)
-
-    def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
-                deterministic: bool = True) -> tuple[np.ndarray, Any]:
-        obs = self.vec_normalize.normalize_obs(np.asarray(observation, dtype=np.float32))
-        return self.trainer.predict(obs, state, episode_start, deterministic)
 
 
 def load_for_evaluation(path: str | os.PathLike) -> Any:
-    """A saved trainer ready to act on raw observations (normalizing them when it trained under VecNormalize)."""
+    """A saved feeding trainer ready to act on raw observations.
+
+    :raises ValueError: for a DecAIRL-family file without its observation statistics (``feeding_dec_airl.zip``,
+        ``feeding_dec_airl_bc.zip``, ``feeding_ma_airl.zip``: trained under ``VecNormalize`` whose statistics were
+        pickled beside them, files the package no longer keeps): acting on raw observations it would be wrong silently
+    """
+    from sb3_decairl import DecAIRL
     from sb3_decairl.algorithms import load_trainer
 
     trainer = load_trainer(path)
-    stats = vec_normalize_path(path)
-    algo = getattr(trainer, "gen_algo", None)
-    if not stats.exists() or getattr(algo, "file_obs_normalization", None) is not None:
-        return trainer  # a file with its observation statistics in it acts on raw observations by itself
-    dummy = make_joint_vec_env(FeedingEnv, n_envs=1, seed=0)
-    return NormalizedTrainer(trainer, VecNormalize.load(str(stats), dummy))
+    if isinstance(trainer, DecAIRL) and trainer.gen_algo.file_obs_normalization is None:
+        raise ValueError(f"{os.fspath(path)!r} holds no observation statistics: the feeding runs of this version keep "
+                         "them in the file (normalize_obs), earlier ones pickled them beside it, which the package "
+                         "does not read; evaluate a model that holds them (benchmarks/results/*_seed<k>.zip)")
+    return trainer
 
 
 class SaveAndStopCallback(BaseCallback):
@@ -235,14 +205,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     train_env = make_joint_vec_env(FeedingEnv, n_envs=args.n_envs, seed=args.seed + 10, env_kwargs=perception)
     resume = args.resume and checkpoint.exists()
     source = checkpoint if resume else (Path(args.warm_start) if args.warm_start else None)
-    if not args.no_normalize:
-        stats = None if source is None else vec_normalize_path(source)
-        if stats is not None and stats.exists():
-            train_env = VecNormalize.load(str(stats), train_env)
-            train_env.training = not args.freeze_obs_stats
-        else:
-            # observations only: DecAIRL relabels the rewards (the discriminator reads raw observations)
-            train_env = VecNormalize(train_env, norm_obs=True, norm_reward=False)
+    if not args.no_normalize and source is None:
+        # observations only: DecAIRL relabels the rewards (the discriminator reads raw observations); a trainer loaded
+        # from a file wraps the raw env in the statistics its file holds
+        train_env = VecNormalize(train_env, norm_obs=True, norm_reward=False)
     overrides: dict[str, Any] = {}
     if args.learning_rate is not None:
         overrides["learning_rate"] = args.learning_rate

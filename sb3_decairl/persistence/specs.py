@@ -4,6 +4,7 @@ fields, ...), whose ``check`` raises :class:`_Invalid` naming the field."""
 from __future__ import annotations
 
 import math
+import reprlib
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -17,9 +18,17 @@ class _Invalid(Exception):
         self.message = message
 
 
+#: how a value is shown in a message: a few items of a container, in time that does not grow with its size
+_SHOWN = reprlib.Repr()
+_SHOWN.maxlist = _SHOWN.maxtuple = _SHOWN.maxdict = 8
+_SHOWN.maxstring = _SHOWN.maxother = 80
+_SHOWN.maxlevel = 3
+
+
 def _shown(value: Any) -> str:
-    """``value`` for a message, cut short (a hand-edited file can hold a huge list where a number belongs)."""
-    text = repr(value)
+    """``value`` for a message, cut short (a hand-edited file can hold a huge list where a number belongs: only the
+    part shown is turned into text)."""
+    text = _SHOWN.repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
 
 

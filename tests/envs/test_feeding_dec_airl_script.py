@@ -1,26 +1,17 @@
 """``benchmarks/train_feeding_dec_airl.py``: demos, BC warm start, checkpoints, resume and evaluation loading."""
 
-import importlib.util
 import json
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch as th
 
-ROOT = Path(__file__).resolve().parents[2]
-SCRIPT = ROOT / "benchmarks" / "train_feeding_dec_airl.py"
-
 
 @pytest.fixture(scope="module")
 def script():
-    sys.path.insert(0, str(SCRIPT.parent))
-    spec = importlib.util.spec_from_file_location("train_feeding_dec_airl", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    yield module
-    sys.path.remove(str(SCRIPT.parent))
+    import benchmarks.train_feeding_dec_airl
+
+    return benchmarks.train_feeding_dec_airl
 
 
 def test_record_bc_checkpoint_resume_and_evaluation_loading(script, tmp_path):
@@ -29,9 +20,9 @@ def test_record_bc_checkpoint_resume_and_evaluation_loading(script, tmp_path):
               "--n-envs", "2", "--checkpoint-freq", "256", "--output", str(out), "--minutes", "0"]
     info = script.main([*common, "--timesteps", "512", "--actor-warmup-steps", "512", "--freeze-obs-stats"])
     assert info["timesteps_reached"] == 512 and len(info["bc_losses"]) == 2
-    for name in ("run.zip", "run_vecnormalize.pkl", "run_bc.zip", "run_checkpoint.zip", "run_checkpoint_512.zip"):
+    for name in ("run.zip", "run_bc.zip", "run_checkpoint.zip", "run_checkpoint_512.zip"):
         assert (tmp_path / name).is_file(), name
-    assert not list(tmp_path.glob("*.tmp*"))
+    assert not list(tmp_path.glob("*.tmp*")) and not list(tmp_path.glob("*.pkl"))  # nothing pickled beside them
     # the actors were frozen for the whole (warm-up) run: they are still the behaviour-cloned ones
     bc = script.load_for_evaluation(tmp_path / "run_bc.zip")
     final = script.load_for_evaluation(tmp_path / "run.zip")
@@ -47,3 +38,10 @@ def test_record_bc_checkpoint_resume_and_evaluation_loading(script, tmp_path):
     info = script.main([*common, "--timesteps", "1024", "--resume"])
     assert info["timesteps_reached"] == 1024
     assert json.loads((tmp_path / "run.json").read_text())["timesteps_reached"] == 1024
+
+
+def test_a_file_without_its_observation_statistics_is_refused_for_evaluation(script):
+    from benchmarks.repo_paths import ROOT
+
+    with pytest.raises(ValueError, match="holds no observation statistics"):
+        script.load_for_evaluation(ROOT / "benchmarks" / "results" / "feeding_dec_airl.zip")
