@@ -92,6 +92,37 @@ def _concat(parts: Sequence[VecEnvObs], space: spaces.Space) -> VecEnvObs:
     return parts[0] if len(parts) == 1 else np.concatenate(parts)
 
 
+def _check_obs(obs: Any, space: spaces.Space) -> None:
+    """Refuse an observation whose shape is not its ``Box`` space's (``DummyVecEnv`` fails on it when it copies it
+    into its buffer; stacked here, it would fail with numpy's message, or pass with the wrong shape)."""
+    if isinstance(space, spaces.Box):
+        shape = np.shape(obs)
+        if shape != space.shape:
+            raise ValueError(f"the env returned an observation of shape {shape}, its observation space {space} has "
+                             f"shape {space.shape}")
+    elif isinstance(space, spaces.Dict) and isinstance(obs, dict):
+        for key, sub in space.spaces.items():
+            if key in obs:
+                _check_obs(obs[key], sub)
+    elif isinstance(space, spaces.Tuple) and isinstance(obs, tuple) and len(obs) == len(space.spaces):
+        for item, sub in zip(obs, space.spaces):
+            _check_obs(item, sub)
+
+
+def _same_shape(a: spaces.Space, b: spaces.Space) -> bool:
+    """Whether two spaces give batches of one layout: of one type, ``Box`` of one shape and dtype (their bounds may
+    differ, as in a ``DummyVecEnv``, which takes the first env's), others equal."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, spaces.Box):
+        return a.shape == b.shape and a.dtype == b.dtype
+    if isinstance(a, spaces.Dict):
+        return list(a.spaces) == list(b.spaces) and all(_same_shape(a[k], b[k]) for k in a.spaces)
+    if isinstance(a, spaces.Tuple):
+        return len(a.spaces) == len(b.spaces) and all(_same_shape(x, y) for x, y in zip(a.spaces, b.spaces))
+    return a == b
+
+
 def _error_report(error: BaseException, call: str, env_index: int | None) -> dict[str, Any]:
     """What a worker sends of an exception: its type, message, the call and env, the traceback and, where it can be
     sent, the exception itself."""
@@ -142,6 +173,7 @@ class _WorkerEnvs:
                 info["terminal_observation"] = obs
                 self._start("reset() after the episode's end", i)
                 obs, reset_info = env.reset()
+            _check_obs(obs, self.observation_space)
             obs_list.append(obs)
             rewards.append(reward)
             dones.append(done)
@@ -156,6 +188,7 @@ class _WorkerEnvs:
             self._start("reset()", i)
             maybe_options = {"options": options[i]} if options[i] else {}
             obs, info = env.reset(seed=seeds[i], **maybe_options)
+            _check_obs(obs, self.observation_space)
             obs_list.append(obs)
             reset_infos.append(info)
         return _stack(obs_list, self.observation_space), reset_infos
@@ -306,6 +339,8 @@ class WorkerVecEnv(VecEnv):
         n_workers = min(int(n_workers), len(env_fns))
         if start_method is None:
             start_method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
+        if start_method not in mp.get_all_start_methods():
+            raise ValueError(f"start_method must be one of {mp.get_all_start_methods()} (or None), got {start_method!r}")
         ctx = mp.get_context(start_method)
         self.start_method = start_method
         self.n_workers = n_workers
@@ -316,22 +351,39 @@ class WorkerVecEnv(VecEnv):
         self.remotes: list[Any] = []
         self.processes: list[Any] = []
         self._ended: set[int] = set()
+        self._actions_sent: list[int] = []
         for w, block in enumerate(self.blocks):
             remote, work_remote = ctx.Pipe()
             fns = CloudpickleWrapper([env_fns[i] for i in block])
             # daemon: a parent that crashes does not leave its workers behind
             process = ctx.Process(target=_worker, args=(work_remote, remote, fns, block.start), daemon=True,
                                   name=f"env-worker-{w}")
-            process.start()
+            try:
+                process.start()  # "spawn" and "forkserver" pickle the factories here
+            except BaseException as error:
+                work_remote.close()
+                remote.close()
+                self.close()  # the workers started before
+                if isinstance(error, Exception):
+                    envs = f"env {block.start}" if len(block) == 1 else f"envs {block.start}-{block.stop - 1}"
+                    raise TypeError(f"the env factories of {envs} cannot be sent to worker {w} (start_method "
+                                    f"{start_method!r} pickles them with cloudpickle): {type(error).__name__}: {error}; "
+                                    "make them importable functions or closures of picklable values, or use "
+                                    "start_method='fork'") from error
+                raise
             work_remote.close()
             self.remotes.append(remote)
             self.processes.append(process)
         try:
             answers = self._gather(range(n_workers), "start")
+            observation_space, action_space = answers[0]
+            for w, (obs_space, act_space) in enumerate(answers[1:], start=1):
+                if not (_same_shape(obs_space, observation_space) and _same_shape(act_space, action_space)):
+                    raise ValueError(f"{self._describe(w)} has the spaces {obs_space} and {act_space}, {self._describe(0)} "
+                                     f"{observation_space} and {action_space}; the envs of one VecEnv share their spaces")
         except BaseException:
             self.close()
             raise
-        observation_space, action_space = answers[0]
         super().__init__(len(env_fns), observation_space, action_space)
 
     # ------------------------------------------------------------------ talking to the workers
@@ -351,6 +403,8 @@ class WorkerVecEnv(VecEnv):
                               call=call)
 
     def _send(self, w: int, cmd: str, data: Any, call: str) -> None:
+        if self.closed:
+            raise EnvWorkerError(f"the WorkerVecEnv is closed (its workers have ended); {call} cannot run", w, call=call)
         if w in self._ended:
             raise EnvWorkerError(f"{self._describe(w)} has ended; {call} cannot run (close the VecEnv)", w, call=call)
         try:
@@ -466,6 +520,8 @@ class WorkerVecEnv(VecEnv):
         self.waiting = False
 
     def step_wait(self) -> VecEnvStepReturn:
+        if not self.waiting:
+            raise RuntimeError("step_wait() without step_async(): no step is under way")
         try:
             results = self._gather(self._actions_sent, "step()")
         finally:

@@ -28,8 +28,9 @@ from sb3_decairl.common.env_checks import EnvStepChecker, install_copy_checks
 from sb3_decairl.evaluation.masks import evaluate_callbacks_with_masks, match_eval_normalization
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.joint_env import agent_layout_of, as_vec_env, vec_env_mask_getter
-from sb3_decairl.persistence.archive import (loading_from, model_load_path, model_save_path, open_model_archive,
-                                             read_model_file, write_model_file)
+from sb3_decairl.persistence.archive import (loading_from, make_parent_folder, model_load_path, model_save_path,
+                                             open_model_archive, read_model_file, write_model_file)
+from sb3_decairl.persistence.tensors import check_state_dicts
 from sb3_decairl.common.obs_normalization import ObsNormalization
 from sb3_decairl.common.limits import MAX_BATCH_SIZE, MAX_N_STEPS, MAX_ROLLOUT_STEPS
 from sb3_decairl.common.validation import check_float, check_int
@@ -316,6 +317,8 @@ class DecPPO(PPO):
                                  f"0.1.0), which {cls.__name__}.load never unpickles; if you trust the file, read it with "
                                  f"{cls.__name__}.load_sb3_zip")
         config, tensors = read_model_file(target, member, file_format, cls.__name__, tensor_members)
+        check_state_dicts(tensors[tensor_members[0]], str(target), tensor_members[0], ("policy", "policy.optimizer"),
+                          exact=True)
         with loading_from(target, member, cls.__name__, tensor_members):
             return dec_ppo_from_json(config["generator"], tensors[tensor_members[0]], env, device,
                                      {**(custom_objects or {}), **kwargs}, cls)
@@ -334,7 +337,7 @@ class DecPPO(PPO):
             return
         buffer = io.BytesIO()
         super().save(buffer, exclude=exclude, include=include)
-        model_save_path(path).parent.mkdir(parents=True, exist_ok=True)
+        make_parent_folder(model_save_path(path))
         atomic_write(model_save_path(path), buffer.getvalue())
 
     @classmethod
@@ -354,8 +357,30 @@ class DecPPO(PPO):
         :param force_reset: reset the env before the next ``learn``
         :param kwargs: further attributes to set (SB3's argument)
         """
+        if isinstance(path, (str, os.PathLike)):
+            path = cls._sb3_zip_path(path)
         return super().load(path, env=env, device=device, custom_objects=custom_objects,
                             print_system_info=print_system_info, force_reset=force_reset, **kwargs)
+
+    @classmethod
+    def _sb3_zip_path(cls, path: str | os.PathLike[str]) -> str:
+        """The file :meth:`load_sb3_zip` reads at ``path`` (``.zip`` appended as SB3 does), once it is known to be a
+        regular file (a FIFO would block SB3's open, a directory fail with ``IsADirectoryError``) and not a file of
+        the package's format (SB3 would fail with a bare ``AssertionError``)."""
+        member = cls.file_layout[0]
+        target = model_load_path(path, f"{cls.__name__} (SB3 zip)")
+        name = str(target)
+        try:
+            with open_model_archive(target, f"{cls.__name__} (SB3 zip) file") as archive:
+                names = archive.namelist()
+        except zipfile.BadZipFile as error:
+            raise ValueError(f"{name!r} is not an SB3 zip (written by {cls.__name__}.save_sb3_zip): {error}") from error
+        if "data" not in names:
+            hint = (f"it is the package's own format: read it with {cls.__name__}.load" if member in names else
+                    f"its members are {sorted(names)[:10]}")
+            raise ValueError(f"{name!r} is not an SB3 zip (written by {cls.__name__}.save_sb3_zip): it has no 'data' "
+                             f"member; {hint}")
+        return name
 
     def _init_callback(self, callback: MaybeCallback, progress_bar: bool = False) -> BaseCallback:
         """SB3's, then SB3's ``EvalCallback`` on an env with action masks evaluates with them (as the team acts in

@@ -245,6 +245,7 @@ class LocalPolicy(nn.Module):
             with open_model_archive(name, "LocalPolicy file") as z:
                 members = set(z.namelist())
                 if _CONFIG_MEMBER not in members:
+                    _refuse_other_zips(name, members)
                     return cls._load_single_torch_file(name, device)
                 config = read_json_member(z, _CONFIG_MEMBER, name)
                 state = read_tensor_member(z, _WEIGHTS_MEMBER, name)
@@ -317,6 +318,19 @@ class LocalPolicy(nn.Module):
             dynamo=False,
         )
         atomic_write(path, graph.getvalue())
+
+
+def _refuse_other_zips(path: str, members: set[str]) -> None:
+    """Refuse a zip without ``local_policy.json`` that is not a torch file either (torch's zips keep every record in
+    one folder), naming what it looks like: a model file of another class, SB3's pickled zip, or another zip."""
+    top_level = sorted(m for m in members if "/" not in m.rstrip("/"))
+    if not top_level:
+        return  # a torch file: the earlier format
+    configs = [m for m in top_level if m.endswith(".json")]
+    what = (f"the model file of another class (its settings are in {configs[0]!r}; load it with that class's load or "
+            "load_trainer)" if configs else "SB3's pickled zip" if "data" in members else
+            f"a zip of the members {top_level[:10]}")
+    raise ValueError(f"{path!r} is not a LocalPolicy file (no {_CONFIG_MEMBER!r}): it is {what}")
 
 
 def require_onnx_exporter() -> None:

@@ -27,6 +27,7 @@ import torch as th
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.common.limits import MAX_MEMBER_BASE, MAX_MEMBER_RATIO, MAX_MEMBER_RECORDS, MAX_ZIP_MEMBERS
 from sb3_decairl.persistence.reading import open_regular_file, zip_entries_declared
+from sb3_decairl.persistence.tensors import check_model_tensors
 
 _PICKLE_MAGIC = b"\x80"
 
@@ -141,9 +142,20 @@ def tensors_do_not_fit(path: str | os.PathLike[str], members: Sequence[str], err
     :param members: the tensor members read into the model
     :param error: torch's error
     """
-    first_line = str(error).splitlines()[0] if str(error) else type(error).__name__
     return ValueError(f"{str(path)!r}: the tensors of member(s) {list(members)} do not fit the model its settings "
-                      f"describe ({first_line})")
+                      f"describe ({_torch_error_text(error)})")
+
+
+#: the most characters of torch's message :func:`tensors_do_not_fit` quotes
+_ERROR_TEXT_LIMIT = 600
+
+
+def _torch_error_text(error: Exception) -> str:
+    """torch's message in one line: ``load_state_dict`` puts a header on its first line ("Error(s) in loading
+    state_dict for ...:") and what is wrong (the missing, unexpected or mis-shaped keys) on the next ones."""
+    lines = [line.strip() for line in str(error).splitlines() if line.strip()]
+    text = " ".join(lines) if lines else type(error).__name__
+    return text if len(text) <= _ERROR_TEXT_LIMIT else text[:_ERROR_TEXT_LIMIT] + " ..."
 
 
 def check_optimizer_fits(optimizer: th.optim.Optimizer, state: Any) -> None:
@@ -224,6 +236,14 @@ def write_model_file(
     :return: the path written
     """
     target = model_save_path(path)
+    for member, data in tensors.items():
+        # what load would refuse (NaN weights after a diverged update, an optimizer setting load never takes) is not
+        # written over a file load reads
+        try:
+            check_model_tensors(data, str(target), member, any_device=True)
+        except ValueError as error:
+            raise ValueError(f"not saved (the file at {str(target)!r}, if any, is kept): {error}; load would refuse "
+                             "the file") from None
     archive = io.BytesIO()
     with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         zf.writestr(config_member, json.dumps(config, indent=2))
@@ -231,9 +251,20 @@ def write_model_file(
             buffer = io.BytesIO()
             th.save(data, buffer)
             zf.writestr(member, buffer.getvalue())
-    target.parent.mkdir(parents=True, exist_ok=True)
+    make_parent_folder(target)
     atomic_write(target, archive.getvalue())
     return target
+
+
+def make_parent_folder(target: pathlib.Path) -> None:
+    """Create the folder of ``target`` (as SB3's ``save`` does), or raise ``NotADirectoryError`` naming the part of
+    the path that is a file (``mkdir``'s ``FileExistsError`` names only that part)."""
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError) as error:
+        blocking = next((str(p) for p in (target.parent, *target.parent.parents) if p.exists() and not p.is_dir()),
+                        str(target.parent))
+        raise NotADirectoryError(f"cannot write {str(target)!r}: {blocking!r} is a file, not a folder") from error
 
 
 @contextlib.contextmanager
@@ -306,12 +337,23 @@ def read_model_file(
             names = archive.namelist()
             if config_member not in names:
                 raise ValueError(f"{name!r} is not a {kind} file written by {kind}.save (no {config_member!r})")
+            if check_config is None:
+                # the format first: a file of another trainer's format gets this message, not its schema's
+                raw_config = _parse_json_member(archive, config_member, name)
+                if not isinstance(raw_config, dict) or raw_config.get("format") != expected_format:
+                    found = raw_config.get("format") if isinstance(raw_config, dict) else type(raw_config).__name__
+                    raise ValueError(f"{name!r} has format {found!r}, expected {expected_format!r} (a {kind} file)")
             config = read_json_member(archive, config_member, name)
             if check_config is not None and isinstance(config, dict):
                 check_config(config, name)
             if not isinstance(config, dict) or config.get("format") != expected_format:
                 found = config.get("format") if isinstance(config, dict) else type(config).__name__
                 raise ValueError(f"{name!r} has format {found!r}, expected {expected_format!r} (a {kind} file)")
+            # (after the format: an earlier format's members get check_config's message)
+            extra = sorted(set(names) - {config_member, *tensor_members})
+            if extra:
+                raise ValueError(f"{name!r} holds the member(s) {extra[:10]}{' ...' if len(extra) > 10 else ''}, which "
+                                 f"a {kind} file never has (only {[config_member, *tensor_members]}); refused")
             tensors = {member: read_tensor_member(archive, member, name) for member in tensor_members}
     except (zipfile.BadZipFile, OSError) as error:
         raise ValueError(f"{name!r} is not a {kind} file written by {kind}.save: {error}") from error

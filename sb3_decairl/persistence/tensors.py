@@ -33,11 +33,13 @@ ADAM_FLAGS: dict[str, tuple[Any, ...]] = {
 }
 
 
-def _tensor_problem(tensor: Any, where: str) -> str | None:
-    """What is wrong with one tensor of a member, or ``None``."""
+def _tensor_problem(tensor: Any, where: str, any_device: bool = False) -> str | None:
+    """What is wrong with one tensor of a member, or ``None`` (``any_device``: a tensor about to be saved, on any
+    device: ``torch.load`` maps it to the CPU)."""
     import torch as th
 
-    if tensor.layout is not th.strided or getattr(tensor, "is_nested", False) or tensor.device.type != "cpu":
+    if tensor.layout is not th.strided or getattr(tensor, "is_nested", False) or \
+            (tensor.device.type != "cpu" and not (any_device and tensor.device.type != "meta")):
         return f"is a {tensor.layout} tensor on {tensor.device}; a file this package writes holds dense CPU tensors"
     # (an empty tensor's strides mean nothing: torch gives (0, 0) to an empty array of shape (0, d))
     if tensor.numel() > 0 and any(stride == 0 for size, stride in zip(tensor.shape, tensor.stride()) if size > 1):
@@ -136,7 +138,7 @@ def _adam_problems(state: dict[str, Any], where: str, lr_minimum: float | None) 
 GENERATOR_OPTIMIZER = "['policy.optimizer']"
 
 
-def check_model_tensors(content: Any, path: str, member: str) -> None:
+def check_model_tensors(content: Any, path: str, member: str, any_device: bool = False) -> None:
     """Refuse a tensor member whose tensors or optimizer states are not what the package writes (see the comment
     above :data:`TENSOR_FLOAT_DTYPES`), naming the file, the member and where in it; called by
     :func:`~sb3_decairl.persistence.archive.read_tensor_member` before anything reads a value of the member.
@@ -144,6 +146,7 @@ def check_model_tensors(content: Any, path: str, member: str) -> None:
     :param content: what ``torch.load(weights_only=True)`` read
     :param path: the file, for the messages
     :param member: the member, for the messages
+    :param any_device: tensors on any device pass (the tensors ``save`` is about to write)
     :raises ValueError: naming ``path``, ``member`` and the key path of the first problem
     """
     import torch as th
@@ -153,7 +156,7 @@ def check_model_tensors(content: Any, path: str, member: str) -> None:
         value, where = todo.pop()
         problem: tuple[str, str] | None = None
         if isinstance(value, th.Tensor):
-            what = _tensor_problem(value, where)
+            what = _tensor_problem(value, where, any_device)
             problem = None if what is None else (where, what)
         elif isinstance(value, dict):
             if set(value) == {"state", "param_groups"}:
@@ -167,3 +170,34 @@ def check_model_tensors(content: Any, path: str, member: str) -> None:
         if problem is not None:
             at, what = problem
             raise ValueError(f"{path!r}: member {member!r}: {at or 'its tensor'} {what}")
+
+
+def check_state_dicts(content: Any, path: str, member: str, keys: tuple[str, ...], exact: bool = False) -> None:
+    """Refuse a tensor member that is not a dict holding ``keys`` (``exact``: those keys only), each a module's state
+    dict (names -> tensors) or, for a key ending in ``optimizer``, an optimizer's state dict (``state`` and
+    ``param_groups``), naming the file, the member and the key; so that a member of another shape is refused here,
+    not by whatever first reads it (with a message naming neither).
+
+    :param content: the member as :func:`~sb3_decairl.persistence.archive.read_tensor_member` read it
+    :param path: the file, for the messages
+    :param member: the member, for the messages
+    :param keys: the keys ``save`` writes
+    :param exact: refuse other keys too
+    """
+    import torch as th
+
+    found = sorted(map(str, content)) if isinstance(content, dict) else type(content).__name__
+    if not isinstance(content, dict) or any(key not in content for key in keys) or (exact and set(content) != set(keys)):
+        raise ValueError(f"{path!r}: member {member!r} must be a dict with the keys {list(keys)}"
+                         f"{' only' if exact else ''} (as save writes it), got {found}")
+    for key in keys:
+        value = content[key]
+        if key.endswith("optimizer"):
+            if not isinstance(value, dict) or set(value) != {"state", "param_groups"}:
+                raise ValueError(f"{path!r}: member {member!r}: [{key!r}] must be an optimizer's state dict (the keys "
+                                 f"'state' and 'param_groups'), got "
+                                 f"{sorted(map(str, value)) if isinstance(value, dict) else type(value).__name__}")
+        elif not isinstance(value, dict) or not all(isinstance(k, str) and isinstance(t, th.Tensor)
+                                                    for k, t in value.items()):
+            raise ValueError(f"{path!r}: member {member!r}: [{key!r}] must be a module's state dict (names -> "
+                             f"tensors), got {type(value).__name__}")
