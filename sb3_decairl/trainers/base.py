@@ -48,6 +48,7 @@ from sb3_decairl.persistence.archive import loading_from, model_load_path, read_
 from sb3_decairl.common.obs_normalization import ObsNormalization
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.persistence.reading import open_regular_file
+from sb3_decairl.persistence.tensors import check_state_dicts
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json
 from sb3_decairl.common.bc_row_weights import BC_STATE_WEIGHTS, BCRowWeights
 from sb3_decairl.trainers.bc_loss import BCLoss
@@ -707,12 +708,19 @@ class DemoTrainer(WrapsSB3Algorithm):
         raise NotImplementedError
 
 
+#: the keys of a tensor member that hold a module's or an optimizer's state dict (checked as such before use)
+STATE_DICT_KEYS = ("policy", "reward_net", "discriminator")
+
+
 def check_members_hold(path: os.PathLike[str], members: dict[str, Any], keys: dict[str, tuple[str, ...]]) -> None:
-    """Refuse a tensor member that is not a dict with the keys ``save`` writes, naming the file and the member."""
+    """Refuse a tensor member that is not a dict with the keys ``save`` writes, or whose networks' and optimizers'
+    entries are not state dicts, naming the file, the member and the key."""
     for member, wanted in keys.items():
         data = members[member]
         if not isinstance(data, dict) or any(k not in data for k in wanted):
             raise ValueError(f"{str(path)!r}: member {member!r} must be a dict with the keys {list(wanted)}")
+        check_state_dicts(data, str(path), member,
+                          tuple(k for k in wanted if k in STATE_DICT_KEYS or k.endswith("optimizer")))
 
 
 def generator_from_file(

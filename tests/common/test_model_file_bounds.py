@@ -7,12 +7,15 @@ the trainers' constructors refuse floats for ``n_steps`` / ``batch_size`` and ro
 from __future__ import annotations
 
 import copy
+import io
 import json
+import re
 import struct
 import time
 import zipfile
 
 import pytest
+import torch as th
 
 from sb3_decairl import DecAIRL
 from sb3_decairl.algorithms import load_trainer
@@ -199,3 +202,20 @@ def test_dec_airl_bounds_its_demonstration_batches(name, onion_demos):
         DecAIRL(OnionSortingVecEnv(n_envs=2, seed=0), onion_demos(200), **{name: limits.MAX_BATCH_SIZE + 1})
     trainer = DecAIRL(OnionSortingVecEnv(n_envs=2, seed=0), onion_demos(200), **{name: limits.MAX_BATCH_SIZE})
     assert getattr(trainer, name) == limits.MAX_BATCH_SIZE
+
+
+@pytest.mark.parametrize("kind", ["dec_airl", "ma_airl", "dec_gail", "bc", "co_gail"])
+@pytest.mark.parametrize("entry", ["policy", "policy.optimizer"])
+def test_a_generator_member_whose_networks_are_not_state_dicts_is_refused_naming_the_key(kind, entry, saved, tmp_path):
+    members = _members(saved[kind])
+    tensors = th.load(io.BytesIO(members["generator.pth"]), weights_only=True)
+    tensors[entry] = [1, 2]
+    buffer = io.BytesIO()
+    th.save(tensors, buffer)
+    members["generator.pth"] = buffer.getvalue()
+    target = tmp_path / "m.zip"
+    with zipfile.ZipFile(target, "w") as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+    with pytest.raises(ValueError, match=rf"member 'generator.pth': \['{re.escape(entry)}'\] must be an? "):
+        load_trainer(target)
