@@ -15,9 +15,9 @@ envs; the names get ``_workers<k>``):
 - ``dec_ppo``: ``DecPPO.learn`` with the feeding settings of ``zoo_configs/dec_ppo.yml`` (the env under
   ``VecNormalize`` as there), with ``n_envs`` replaced by ``--n-envs``; ``dec_ppo_zoo_original_update`` the
   same with rl-baselines3-zoo's original update (n_steps 512, batch 128, 20 epochs, lr 3e-5);
-- ``dec_airl``: ``DecAIRL.learn`` with the settings of ``benchmarks/train_feeding_dec_airl.py``
-  (discriminator updates and relabelling included), on a small set of scripted-expert demonstrations
-  (their number does not change the cost of a round).
+- ``dec_airl``: ``DecAIRL.learn`` with the package's feeding recipe (``sb3_decairl.envs.feeding.training``:
+  discriminator updates and relabelling included, past the BC warm start and the actor warm-up), on a small set of
+  scripted-expert demonstrations (their number does not change the cost of a round).
 
 The measurements are interleaved (env, DecPPO, DecAIRL, repeated ``--repeats`` times) so that a change of
 load on a shared machine hits all of them alike; each reports the median steps/s over its repeats and
@@ -40,7 +40,6 @@ from typing import Any
 import numpy as np
 import torch
 
-from benchmarks.train_feeding_dec_airl import FEEDING_DEC_AIRL_KWARGS
 from benchmarks.train_feeding_expert import load_config, model_kwargs
 
 from sb3_decairl.common.files import write_json
@@ -48,6 +47,7 @@ from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import make_joint_vec_env
 from sb3_decairl.envs.feeding import FeedingEnv
 from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
+from sb3_decairl.envs.feeding.training import FEEDING_DEC_AIRL_CONFIG
 
 RESULTS = Path(__file__).resolve().parent / "results"
 
@@ -129,14 +129,19 @@ def dec_ppo(n_envs: int, steps: int, seed: int, workers: int = 0, **overrides: A
     return _timed_learn(model, model, steps)
 
 
+#: the recipe's settings that say where the envs run or that only the first rounds have (this script sets the former
+#: itself; the BC warm start and the actor warm-up are not the steady round measured here)
+_NOT_A_ROUND_SETTING = ("n_envs", "vec_env", "n_workers", "bc_epochs", "actor_warmup_steps", "warmup_learning_rate")
+
+
 def dec_airl(n_envs: int, steps: int, seed: int, demos: JointDemos, workers: int = 0) -> tuple[float, dict[str, float]]:
-    """Steps/s of ``DecAIRL.learn`` with the settings of ``train_feeding_dec_airl.py`` (after one warm-up round) on
-    envs in ``workers`` worker processes (0: in this process)."""
+    """Steps/s of ``DecAIRL.learn`` with the package's feeding recipe (``FEEDING_DEC_AIRL_CONFIG``, after one warm-up
+    round, past its actor warm-up) on envs in ``workers`` worker processes (0: in this process)."""
     from sb3_decairl.dec_airl import DecAIRL
 
     venv = feeding_vec_env(n_envs, seed, workers)
-    trainer = DecAIRL(venv, demos, seed=seed, policy_kwargs={"net_arch": {"pi": [256, 256], "vf": [256, 256]}},
-                      **FEEDING_DEC_AIRL_KWARGS)
+    config = {k: v for k, v in FEEDING_DEC_AIRL_CONFIG.items() if k not in _NOT_A_ROUND_SETTING}
+    trainer = DecAIRL(venv, demos, seed=seed, **config)
     return _timed_learn(trainer, trainer.gen_algo, steps)
 
 
@@ -231,7 +236,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "dec_ppo_settings": {k: (str(v) if not isinstance(v, (int, float, str, bool, list, dict)) else v)
                              for k, v in model_kwargs(load_config()).items() if k != "policy_kwargs"},
         "dec_ppo_zoo_original_update": ZOO_ORIGINAL_UPDATE,
-        "dec_airl_settings": {k: list(v) if isinstance(v, tuple) else v for k, v in FEEDING_DEC_AIRL_KWARGS.items()},
+        "dec_airl_settings": {k: (list(v) if isinstance(v, tuple) else v) for k, v in FEEDING_DEC_AIRL_CONFIG.items()
+                              if k not in _NOT_A_ROUND_SETTING and k != "policy_kwargs"},
         "notes": [
             "env_alone: uniform random actions in [-1, 1] (the food spills within a few steps, later steps simulate "
             "an empty spoon); env_alone_food_held: actions in [-0.1, 0.1], the 8 food spheres stay in the spoon, "
