@@ -2,6 +2,14 @@
 
 from sb3_decairl.dec_airl.dec_airl import DecAIRL
 from sb3_decairl.dec_airl.discriminator import AIRLDiscriminator
+from sb3_decairl.dec_airl.presets import REWARD_LEARNING_CONFIG
 from sb3_decairl.dec_airl.reward_nets import ShapedRewardNet, StateActionRewardNet, build_reward_net
 
-__all__ = ["AIRLDiscriminator", "DecAIRL", "ShapedRewardNet", "StateActionRewardNet", "build_reward_net"]
+__all__ = [
+    "AIRLDiscriminator",
+    "DecAIRL",
+    "REWARD_LEARNING_CONFIG",
+    "ShapedRewardNet",
+    "StateActionRewardNet",
+    "build_reward_net",
+]
