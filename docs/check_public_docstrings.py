@@ -31,6 +31,7 @@ PUBLIC_MODULES = (
     "sb3_decairl.tasks",
     "sb3_decairl.interop.imitation",
     "sb3_decairl.registry",
+    "sb3_decairl.configs",
     "sb3_decairl.zoo_samplers",
 )
 

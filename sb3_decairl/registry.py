@@ -20,6 +20,7 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass
 
+from sb3_decairl import configs
 from sb3_decairl.persistence import classes, schema as model_schema
 from sb3_decairl.persistence.schema import FileSchema
 
@@ -108,12 +109,12 @@ _FAMILY = "dec_airl.json"  # the DecAIRL family's member: which trainer a file h
 ALGORITHM_TABLE: tuple[Algorithm, ...] = (
     Algorithm("dec_ppo", "sb3_decairl.dec_ppo.dec_ppo:DecPPO", "dec_ppo.json", "sb3_decairl.DecPPO/1", _S.DEC_PPO_FILE,
               cli_options=None, from_demos=False),
-    Algorithm("dec_airl", "sb3_decairl.dec_airl.dec_airl:DecAIRL", _FAMILY, "sb3_decairl.DecAIRL/2", _S.DEC_AIRL_FILE,
+    Algorithm("dec_airl", "sb3_decairl.dec_airl.dec_airl:DecAIRL", _FAMILY, "sb3_decairl.DecAIRL/2", configs.DEC_AIRL_FILE,
               frozenset({"actor_obs", "gen_reward"})),
     Algorithm("ma_airl", "sb3_decairl.baselines.ma_airl.ma_airl:MAAIRL", _FAMILY, "sb3_decairl.DecAIRL/2",
-              _S.DEC_AIRL_FILE, frozenset({"gen_reward"})),
+              configs.DEC_AIRL_FILE, frozenset({"gen_reward"})),
     Algorithm("dec_gail", "sb3_decairl.baselines.dec_gail.dec_gail:DecGAIL", _FAMILY, "sb3_decairl.DecGAIL/1",
-              _S.DEC_GAIL_FILE, frozenset({"actor_obs"})),
+              configs.DEC_GAIL_FILE, frozenset({"actor_obs"})),
     Algorithm("co_gail", "sb3_decairl.baselines.co_gail.co_gail:CoGAIL", "co_gail.json", "sb3_decairl.CoGAIL/1",
               _S.CO_GAIL_FILE),
     Algorithm("bc", "sb3_decairl.baselines.bc.bc:BC", "bc.json", "sb3_decairl.BC/1", _S.BC_FILE),

@@ -30,12 +30,12 @@ from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.interop.imitation import make_imitation_reward_net
 from sb3_decairl.common.joint_env import as_vec_env
-from sb3_decairl.common.limits import MAX_BATCH_SIZE
 from sb3_decairl.persistence.archive import load_optimizer_state, model_load_path, read_json_member, read_tensor_member
 from sb3_decairl.common.uniform_actions import uniform_joint_actions, uniform_log_density
 from sb3_decairl.common.validation import check_float, check_int
+from sb3_decairl.configs.dec_airl import DEFAULT_BC_STATE_WEIGHTS, DecAIRLConfig
 from sb3_decairl.persistence.reading import check_regular_file
-from sb3_decairl.dec_airl.airl import GEN_REWARDS, learned_reward, mixture_log_density, reward_net_inputs
+from sb3_decairl.dec_airl.airl import learned_reward, mixture_log_density, reward_net_inputs
 from sb3_decairl.dec_airl.discriminator import AIRLDiscriminator
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
 from sb3_decairl.dec_ppo import DecPPO
@@ -67,14 +67,6 @@ def _family_formats() -> tuple[str, ...]:
     return tuple(a.file_format for a in registry.owners_of_member(_CONFIG_MEMBER) if a.file_format is not None)
 
 
-def _bc_state_weights_of(config: dict[str, Any]) -> str:
-    """A file's ``bc_state_weights``: files of the option's earlier form say ``bc_balance_states``, files from before
-    either drew uniformly."""
-    if "bc_state_weights" in config:
-        return config["bc_state_weights"]
-    return "balanced" if config.get("bc_balance_states", False) else "uniform"
-
-
 def _reached_states_of(nets: dict[str, Any], agent_layout: AgentLayout) -> np.ndarray | None:
     """The reached demonstration states a file keeps (``bc_state_weights="visited"``), checked: a float32 or float64
     tensor of global states, ``[n, global_obs_dim]``, without gradient."""
@@ -102,13 +94,11 @@ __all__ = [
     "DEFAULT_ROLLOUT_SIZE",
     "ActorWarmup",
     "DecAIRL",
+    "DecAIRLConfig",
 ]
 
 #: demonstration states on which the learned reward's ranking of the expert's actions is logged every round
 RANKING_STATES = 256
-
-#: How the behaviour-cloning term draws its rows by default (``bc_state_weights``).
-DEFAULT_BC_STATE_WEIGHTS = "visited"
 
 #: Default DecPPO policy arguments of the generator (merged under the user's ``policy_kwargs``).
 DEFAULT_POLICY_KWARGS: dict[str, Any] = {"net_arch": {"pi": [64, 64], "vf": [64, 64]}}
@@ -131,6 +121,11 @@ DEFAULT_GEN_KWARGS: dict[str, Any] = {
 
 class DecAIRL(AdversarialTrainer):
     """Decentralized adversarial inverse RL: a common reward and one local policy per agent from team demos.
+
+    The settings its file stores (``demo_batch_size`` ... ``uniform_negatives``) are the fields of
+    :class:`~sb3_decairl.configs.DecAIRLConfig` (:attr:`config_class`), which checks them, gives their defaults and
+    their values in files that predate them, and the file schema's entries of them; the arguments below of the same
+    names take the config's defaults (``tests/test_configs.py`` checks it).
 
     :param env: the joint env (an SB3 ``VecEnv``, a gymnasium env, a registered id such as
         ``"sb3_decairl/OnionSorting-v0"``, or a PettingZoo ``ParallelEnv``, wrapped in ``JointEnv``)
@@ -220,6 +215,9 @@ class DecAIRL(AdversarialTrainer):
     file_layout = (_CONFIG_MEMBER, _FORMAT, (_GENERATOR_MEMBER, _NETS_MEMBER))
     #: the generator's algorithm (baselines swap in their own DecPPO subclass)
     generator_class: ClassVar[type[DecPPO]] = DecPPO
+    #: the settings the file stores (a subclass with settings of its own names its config, a subclass of
+    #: :class:`DecAIRLConfig`; the constructor checks DecAIRL's part, the subclass its own)
+    config_class: ClassVar[type[DecAIRLConfig]] = DecAIRLConfig
     #: the fine-tuning options' defaults (constructor arguments; see there)
     freeze_obs_stats = False
     normalize_gen_reward = False
@@ -267,10 +265,6 @@ class DecAIRL(AdversarialTrainer):
         _init_setup_model: bool = True,
         **gen_kwargs: Any,
     ) -> None:
-        if gen_reward not in GEN_REWARDS:
-            raise ValueError(f"gen_reward must be one of {GEN_REWARDS}, got {gen_reward!r}")
-        check_int("demo_batch_size", demo_batch_size, minimum=1, maximum=MAX_BATCH_SIZE)
-        check_int("n_disc_updates_per_round", n_disc_updates_per_round, minimum=0)
         if bc_balance_states is not None:
             warnings.warn('DecAIRL\'s bc_balance_states is deprecated: bc_balance_states=True is bc_state_weights="balanced"',
                           DeprecationWarning, stacklevel=2)
@@ -279,34 +273,18 @@ class DecAIRL(AdversarialTrainer):
             if not isinstance(bc_balance_states, (bool, np.bool_)):
                 raise TypeError(f"bc_balance_states must be a bool, got {type(bc_balance_states).__name__}")
             bc_state_weights = "balanced" if bc_balance_states else "uniform"
-        if bc_state_weights is None:
-            bc_state_weights = DEFAULT_BC_STATE_WEIGHTS
-        self._set_bc_options(bc_epochs, bc_batch_size, bc_lr, bc_coef, bc_state_weights)
-        check_float("disc_lr", disc_lr, minimum=0.0, strict_minimum=True)
+        # the settings the file stores, checked by their config (DecAIRL's: a subclass checks its own before this)
+        settings = DecAIRLConfig.from_kwargs(locals())
+        settings.apply_to(self)
+        self._start_bc()
         check_int("n_envs", n_envs, minimum=1)
-        check_int("actor_warmup_steps", actor_warmup_steps, minimum=0)
-        if warmup_learning_rate is not None:
-            check_float("warmup_learning_rate", warmup_learning_rate, minimum=0.0)
-        for name, flag in (("normalize_obs", normalize_obs), ("freeze_obs_stats", freeze_obs_stats),
-                           ("normalize_gen_reward", normalize_gen_reward)):
-            if not isinstance(flag, (bool, np.bool_)):
-                raise TypeError(f"{name} must be a bool, got {flag!r}")
+        if not isinstance(normalize_obs, (bool, np.bool_)):
+            raise TypeError(f"normalize_obs must be a bool, got {normalize_obs!r}")
         if normalize_obs and gen_algo is not None:
             raise TypeError("normalize_obs applies when DecAIRL builds the generator; wrap gen_algo's env in VecNormalize")
-        self.freeze_obs_stats = bool(freeze_obs_stats)
-        self.normalize_gen_reward = bool(normalize_gen_reward)
-        self.actor_warmup_steps = int(actor_warmup_steps)
-        self.warmup_learning_rate = None if warmup_learning_rate is None else float(warmup_learning_rate)
-        check_float("uniform_negatives", uniform_negatives, minimum=0.0, maximum=1.0)
-        if uniform_negatives >= 1.0:
-            raise ValueError(f"uniform_negatives must be below 1 (some rollout rows kept), got {uniform_negatives!r}")
-        self.uniform_negatives = float(uniform_negatives)
         self._gen_reward_rms = RunningMeanStd(shape=())
         if disc_gamma is not None:
             check_float("disc_gamma", disc_gamma, minimum=0.0, maximum=1.0)
-        self.demo_batch_size = int(demo_batch_size)
-        self.n_disc_updates_per_round = int(n_disc_updates_per_round)
-        self.disc_lr = float(disc_lr)
         self.seed = seed
         self.verbose = verbose
         self._rng = np.random.default_rng(seed)
@@ -333,7 +311,7 @@ class DecAIRL(AdversarialTrainer):
             raise ValueError(f"reward_net layout {reward_net.agent_layout} differs from the env layout {agent_layout}")
         reward_net = reward_net.to(gen_algo.device if device == "auto" else device)
         self.discriminator = self._build_discriminator(reward_net, th.optim.Adam(reward_net.parameters(), lr=self.disc_lr),
-                                                       gen_reward)
+                                                       settings.gen_reward)
         if self.uniform_negatives and (not self.discriminator.reads_log_pi or getattr(self.discriminator, "per_agent", False)):
             raise ValueError(f"{type(self).__name__} takes no uniform_negatives: its discriminator's logit has no joint "
                              "log pi for the mixture's density")
@@ -557,27 +535,16 @@ class DecAIRL(AdversarialTrainer):
 
     # ------------------------------------------------------------------ persistence
     def _config(self) -> dict[str, Any]:
+        """The file's settings: the format, the class, the settings of :attr:`config_class` and the trainer's state
+        (seed, warm start done, reward statistics, reward net, agent layout)."""
         return {
-            "format": _FORMAT,
+            "format": self.file_layout[1],
             "algorithm": type(self).__name__,
-            "demo_batch_size": self.demo_batch_size,
-            "n_disc_updates_per_round": self.n_disc_updates_per_round,
-            "disc_lr": self.disc_lr,
-            "gen_reward": self.gen_reward,
+            **self.config_class.json_of(self),
             "seed": self.seed,
-            "bc_epochs": self.bc_epochs,
-            "bc_batch_size": self.bc_batch_size,
-            "bc_lr": self.bc_lr,
             "bc_done": self.bc_done,
-            "bc_coef": self.bc_coef,
-            "bc_state_weights": self.bc_state_weights,
-            "freeze_obs_stats": self.freeze_obs_stats,
-            "normalize_gen_reward": self.normalize_gen_reward,
             "gen_reward_stats": {"mean": float(self._gen_reward_rms.mean), "var": float(self._gen_reward_rms.var),
                                  "count": float(self._gen_reward_rms.count)},
-            "actor_warmup_steps": self.actor_warmup_steps,
-            "warmup_learning_rate": self.warmup_learning_rate,
-            "uniform_negatives": self.uniform_negatives,
             "reward_net": self.reward_net.config(),
             "layout": self.agent_layout.to_dict(),
         }
@@ -709,24 +676,10 @@ class DecAIRL(AdversarialTrainer):
             demos,
             gen_algo=gen_algo,
             reward_net=reward_net,
-            demo_batch_size=config["demo_batch_size"],
-            n_disc_updates_per_round=config["n_disc_updates_per_round"],
-            disc_lr=config["disc_lr"],
-            gen_reward=config["gen_reward"],
             seed=config["seed"],
             action_mask_fn=action_mask_fn,
             device=device,
-            bc_epochs=config.get("bc_epochs", 0),
-            bc_batch_size=config.get("bc_batch_size", 256),
-            bc_lr=config.get("bc_lr", 1e-3),
-            bc_coef=config.get("bc_coef", 0.0),  # files from before the term trained without it
-            bc_state_weights=_bc_state_weights_of(config),
-            freeze_obs_stats=config.get("freeze_obs_stats", False),
-            normalize_gen_reward=config.get("normalize_gen_reward", False),
-            actor_warmup_steps=config.get("actor_warmup_steps", 0),
-            warmup_learning_rate=config.get("warmup_learning_rate"),
-            uniform_negatives=config.get("uniform_negatives", 0.0),
-            **cls._init_kwargs_of_file(config),
+            **cls.config_class.kwargs_of_file(config),  # with the defaults of files that predate a setting
         )
         stats = config.get("gen_reward_stats")
         if stats is not None:
@@ -737,11 +690,6 @@ class DecAIRL(AdversarialTrainer):
         trainer.restore_reached_demo_states(_reached_states_of(nets, agent_layout))
         load_optimizer_state(trainer.disc_optimizer, nets["disc_optimizer"])
         return trainer
-
-    @classmethod
-    def _init_kwargs_of_file(cls, config: dict[str, Any]) -> dict[str, Any]:
-        """Constructor arguments of a subclass's own that its file holds (none for DecAIRL)."""
-        return {}
 
     @classmethod
     def load_legacy_format(

@@ -3,7 +3,6 @@ each field's type and range, its size bounded by :mod:`sb3_decairl.common.limits
 
 from __future__ import annotations
 
-from sb3_decairl.common.bc_row_weights import BC_STATE_WEIGHTS
 from sb3_decairl.common.limits import (MAX_ACTIONS, MAX_AGENTS, MAX_BATCH_SIZE, MAX_ENV_ENTRIES, MAX_ENVS,
                                        MAX_HIDDEN_LAYERS, MAX_HIDDEN_SIZE, MAX_N_STEPS, MAX_OBS_DIM, MAX_SPACE_DIMS)
 from sb3_decairl.persistence.specs import (Bool, ClassName, Int, ListOf, Nullable, Object, OneOf, Real, RealArray, Record,
@@ -143,13 +142,12 @@ _OBS_NORMALIZATION = Nullable(Record({
 }))
 _LEARNING_RATE = Real(0.0)
 
-DEC_AIRL = Record(
+#: DecAIRL's file (``sb3_decairl.DecAIRL/2``, DecAIRL's and MAAIRL's) without the trainer's settings, which
+#: ``sb3_decairl.configs.DecAIRLConfig`` adds (their types, ranges and defaults are its fields'):
+#: ``sb3_decairl.configs.DEC_AIRL_FILE`` is the whole schema
+DEC_AIRL_FIELDS = Record(
     {
         "format": Text(),
-        "demo_batch_size": Int(1, MAX_BATCH_SIZE),
-        "n_disc_updates_per_round": Int(0),  # BC has none
-        "disc_lr": _LEARNING_RATE,
-        "gen_reward": Text(GEN_REWARDS),
         "seed": SEED,
         "reward_net": _reward_net_spec(),
         "layout": LAYOUT,
@@ -160,33 +158,21 @@ DEC_AIRL = Record(
     {
         # a trainer class of the DecAIRL family (the loaders compare it with their own class's name)
         "algorithm": Text(),
-        "bc_epochs": Int(0),
-        "bc_batch_size": Int(1, MAX_BATCH_SIZE),
-        "bc_lr": _LEARNING_RATE,
         "bc_done": Bool(),
-        "bc_coef": Real(0.0),
         "bc_balance_states": Bool(),  # the earlier form of bc_state_weights
-        "bc_state_weights": Text(BC_STATE_WEIGHTS),
-        "freeze_obs_stats": Bool(),
-        "normalize_gen_reward": Bool(),
         "gen_reward_stats": Nullable(Record({"mean": Real(), "var": Real(0.0), "count": Real(0.0)})),
-        "actor_warmup_steps": Int(0),
-        "warmup_learning_rate": Nullable(_LEARNING_RATE),
-        "uniform_negatives": Real(0.0, 1.0),
         "obs_normalization": _OBS_NORMALIZATION,
     },
 )
 
-#: DecGAIL's file (``sb3_decairl.DecGAIL/1``): DecAIRL's settings, every field of them written (a format of its own has no
-#: earlier files), with the GAIL discriminator in place of the shaped reward net, its gradient penalty, and the GAIL
-#: generator reward
-DEC_GAIL = Record({
-    **DEC_AIRL.required,
-    **{key: spec for key, spec in DEC_AIRL.optional.items() if key != "bc_balance_states"},
-    "gen_reward": Text(("softplus",)),
+#: DecGAIL's file (``sb3_decairl.DecGAIL/1``) without its settings (``sb3_decairl.configs.DecGAILConfig``'s): DecAIRL's
+#: fields, every one of them written (a format of its own has no earlier files), with the GAIL discriminator in place
+#: of the shaped reward net
+DEC_GAIL_FIELDS = Record({
+    **DEC_AIRL_FIELDS.required,
+    **{key: spec for key, spec in DEC_AIRL_FIELDS.optional.items() if key != "bc_balance_states"},
     "reward_net": Record({"hid_sizes": _hidden_sizes(), "activation": Text(REWARD_NET_ACTIVATIONS),
                           "normalize_input": Bool()}),
-    "grad_penalty": Real(0.0),
 })
 
 CO_GAIL = Record(

@@ -25,7 +25,7 @@ from typing import Any
 
 from sb3_decairl.persistence.bounds import (check_co_gail_learning_rate, check_env_copies, check_generator_sizes,
                                             check_local_policy_sizes, check_reward_net_sizes, check_rollout_size)
-from sb3_decairl.persistence.records import BC, CO_GAIL, DEC_AIRL, DEC_GAIL, DEC_PPO, LOCAL_POLICY, SUPERSUIT_PPO
+from sb3_decairl.persistence.records import BC, CO_GAIL, DEC_PPO, LOCAL_POLICY, SUPERSUIT_PPO
 from sb3_decairl.persistence.specs import Record, _Invalid
 
 #: a file format's schema: the member's record and the checks across fields run after it
@@ -35,10 +35,12 @@ _GENERATOR_ROLLOUT = check_rollout_size("generator")
 _GENERATOR_SIZES = check_generator_sizes("generator", "layout")
 #: the schemas of the trainers' files, one per format; :mod:`sb3_decairl.registry` names each algorithm's and
 #: registers it (:func:`register_schema`)
-DEC_AIRL_FILE: FileSchema = (DEC_AIRL, (_GENERATOR_ROLLOUT, _GENERATOR_SIZES,
-                                        check_reward_net_sizes("reward_net", "layout", ("hid_sizes", "potential_hid_sizes"))))
-DEC_GAIL_FILE: FileSchema = (DEC_GAIL, (_GENERATOR_ROLLOUT, _GENERATOR_SIZES,
-                                        check_reward_net_sizes("reward_net", "layout", ("hid_sizes",))))
+#: the checks across the fields of DecAIRL's and DecGAIL's files, whose records hold the trainers' settings too: the
+#: whole schemas are ``sb3_decairl.configs.DEC_AIRL_FILE`` and ``DEC_GAIL_FILE`` (the records of
+#: :data:`~sb3_decairl.persistence.records.DEC_AIRL_FIELDS` and the configs' fields)
+DEC_AIRL_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES,
+                   check_reward_net_sizes("reward_net", "layout", ("hid_sizes", "potential_hid_sizes")))
+DEC_GAIL_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES, check_reward_net_sizes("reward_net", "layout", ("hid_sizes",)))
 BC_FILE: FileSchema = (BC, (_GENERATOR_ROLLOUT, _GENERATOR_SIZES))
 DEC_PPO_FILE: FileSchema = (DEC_PPO, (_GENERATOR_ROLLOUT, check_generator_sizes(
     "generator", "generator.hyperparameters.policy_kwargs.agent_layout.__agent_layout__")))

@@ -185,6 +185,10 @@ class DemoTrainer(WrapsSB3Algorithm):
         self.bc_epochs, self.bc_batch_size, self.bc_lr = int(bc_epochs), int(bc_batch_size), float(bc_lr)
         self.bc_coef = float(bc_coef)
         self.bc_state_weights = bc_state_weights
+        self._start_bc()
+
+    def _start_bc(self) -> None:
+        """The behaviour-cloning state of a new trainer (a trainer whose config set its settings calls it)."""
         #: whether the behaviour-cloning warm start has run (it runs once, before the first round)
         self.bc_done = False
         #: mean behaviour-cloning loss (negative joint log-likelihood per row) of each epoch of the last warm start

@@ -34,13 +34,11 @@ from sb3_decairl.baselines.gail import (  # noqa: F401  (gail_discriminator_step
     gail_discriminator_step,
 )
 from sb3_decairl.common.agents import AgentLayout
-from sb3_decairl.common.validation import check_float
+from sb3_decairl.configs.dec_airl import DEFAULT_GRAD_PENALTY, DecGAILConfig
 from sb3_decairl.dec_airl.dec_airl import DecAIRL
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, StateActionRewardNet
 
 _FORMAT = "sb3_decairl.DecGAIL/1"
-#: weight of the gradient penalty by default (WGAN-GP's and Co-GAIL's 10)
-DEFAULT_GRAD_PENALTY = 10.0
 
 
 class DecGAILDiscriminator(GAILDiscriminator):
@@ -95,6 +93,7 @@ class DecGAIL(DecAIRL):
     """
 
     file_layout = ("dec_airl.json", _FORMAT, ("generator.pth", "reward_net.pth"))
+    config_class = DecGAILConfig
 
     def __init__(
         self,
@@ -108,12 +107,11 @@ class DecGAIL(DecAIRL):
         disc_gamma: float | None = None,
         **kwargs: Any,
     ) -> None:
-        if gen_reward != "softplus":
-            raise ValueError(f"DecGAIL's generator reward is GAIL's -log(1 - D), gen_reward='softplus'; got {gen_reward!r}")
+        own = DecGAILConfig.check_settings(gen_reward=gen_reward, grad_penalty=grad_penalty)  # DecAIRL checks the rest
         if potential_hid_sizes is not None or disc_gamma is not None:
             raise TypeError("DecGAIL's discriminator D(s, a) has no shaping potential: potential_hid_sizes and "
                             "disc_gamma do not apply")
-        self.grad_penalty = check_float("grad_penalty", grad_penalty, minimum=0.0)
+        self.grad_penalty = own["grad_penalty"]
         super().__init__(env, demos, policy, gen_reward="softplus", **kwargs)
 
     @classmethod
@@ -142,11 +140,3 @@ class DecGAIL(DecAIRL):
     def imitation_reward_net(self, shaped: bool = False) -> Any:
         """Not for DecGAIL: imitation's bridge takes AIRL's shaped reward nets; :meth:`reward` is its score."""
         raise TypeError("DecGAIL's discriminator is GAIL's D(s, a), not a shaped reward net; use DecGAIL.reward")
-
-    # ------------------------------------------------------------------ persistence
-    def _config(self) -> dict[str, Any]:
-        return {**super()._config(), "format": _FORMAT, "grad_penalty": self.grad_penalty}
-
-    @classmethod
-    def _init_kwargs_of_file(cls, config: dict[str, Any]) -> dict[str, Any]:
-        return {"grad_penalty": config["grad_penalty"]}
