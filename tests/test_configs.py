@@ -26,6 +26,7 @@ CONVERTED = {
                                         "layout", "generator", "obs_normalization", "random_state"}),
     "dec_gail": (configs.DecGAILConfig, {"format", "algorithm", "seed", "bc_done", "gen_reward_stats", "reward_net",
                                          "layout", "generator", "obs_normalization", "random_state"}),
+    "bc": (configs.BCConfig, {"format", "algorithm", "seed", "bc_done", "layout", "generator", "obs_normalization"}),
 }
 
 #: the schema entries of the settings as the records wrote them by hand before the configs, kind -> name ->
@@ -49,6 +50,7 @@ HAND_WRITTEN = {
     },
 }
 HAND_WRITTEN["ma_airl"] = HAND_WRITTEN["dec_airl"]
+HAND_WRITTEN["bc"] = {"bc_batch_size": (False, "an int in [1, 4194304]"), "bc_lr": (False, "a finite number >= 0")}
 HAND_WRITTEN["dec_gail"] = {**{name: (True, expected) for name, (_, expected) in HAND_WRITTEN["dec_airl"].items()},
                             "gen_reward": (True, "one of ['softplus']"), "grad_penalty": (True, "a finite number >= 0")}
 
@@ -159,7 +161,15 @@ def test_values_are_normalized_and_none_is_the_default_weighting():
 
 
 def test_the_configs_are_where_users_look():
+    from sb3_decairl.baselines.bc import BCConfig
     from sb3_decairl.baselines.dec_gail import DecGAILConfig
     from sb3_decairl.dec_airl import DecAIRLConfig
 
     assert DecAIRLConfig is configs.DecAIRLConfig and DecGAILConfig is configs.DecGAILConfig
+    assert BCConfig is configs.BCConfig
+
+
+def test_a_bc_file_that_predates_its_settings_reads_as_before():
+    assert configs.BCConfig.kwargs_of_file({}) == {"bc_batch_size": 256, "bc_lr": 1e-3}
+    with pytest.raises(ValueError, match="bc_lr must be > 0.0, got 0.0"):
+        configs.BCConfig(bc_lr=0.0)

@@ -202,12 +202,12 @@ CO_GAIL = Record(
     {"learning_rate_decay_from": Nullable(_LEARNING_RATE)},  # files written before schedules were saved as such
 )
 
-BC = Record(
+#: BC's file (``sb3_decairl.BC/1``) without its settings, which ``sb3_decairl.configs.BCConfig`` adds
+#: (``sb3_decairl.configs.BC_FILE`` is the whole schema)
+BC_FIELDS = Record(
     {"format": Text(), "seed": SEED, "layout": LAYOUT, "generator": generator_spec()},
     {
         "algorithm": Text(),
-        "bc_batch_size": Int(1, MAX_BATCH_SIZE),
-        "bc_lr": _LEARNING_RATE,
         "bc_done": Bool(),
         "obs_normalization": _OBS_NORMALIZATION,
     },

@@ -25,7 +25,7 @@ from typing import Any
 
 from sb3_decairl.persistence.bounds import (check_co_gail_learning_rate, check_env_copies, check_generator_sizes,
                                             check_local_policy_sizes, check_reward_net_sizes, check_rollout_size)
-from sb3_decairl.persistence.records import BC, CO_GAIL, DEC_PPO, LOCAL_POLICY, SUPERSUIT_PPO
+from sb3_decairl.persistence.records import CO_GAIL, DEC_PPO, LOCAL_POLICY, SUPERSUIT_PPO
 from sb3_decairl.persistence.specs import Record, _Invalid
 
 #: a file format's schema: the member's record and the checks across fields run after it
@@ -41,7 +41,7 @@ _GENERATOR_SIZES = check_generator_sizes("generator", "layout")
 DEC_AIRL_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES,
                    check_reward_net_sizes("reward_net", "layout", ("hid_sizes", "potential_hid_sizes")))
 DEC_GAIL_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES, check_reward_net_sizes("reward_net", "layout", ("hid_sizes",)))
-BC_FILE: FileSchema = (BC, (_GENERATOR_ROLLOUT, _GENERATOR_SIZES))
+BC_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES)  # BC's record: sb3_decairl.configs.BC_FILE
 DEC_PPO_FILE: FileSchema = (DEC_PPO, (_GENERATOR_ROLLOUT, check_generator_sizes(
     "generator", "generator.hyperparameters.policy_kwargs.agent_layout.__agent_layout__")))
 CO_GAIL_FILE: FileSchema = (CO_GAIL, (_GENERATOR_ROLLOUT, check_co_gail_learning_rate,

@@ -19,6 +19,7 @@ from stable_baselines3.common.type_aliases import MaybeCallback
 from stable_baselines3.common.vec_env import VecEnv
 from tqdm.auto import tqdm
 
+from sb3_decairl.configs.baselines import BCConfig
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS
 from sb3_decairl.dec_ppo import DecPPO
 from sb3_decairl.dec_ppo.json_state import dec_ppo_to_json
@@ -58,6 +59,9 @@ class BC(DemoTrainer):
     """
 
     file_layout = ("bc.json", _FORMAT, ("generator.pth",))
+    #: the settings the file stores (:class:`~sb3_decairl.configs.BCConfig`: their checks, schema entries and values
+    #: in earlier files)
+    config_class = BCConfig
     earlier_file_layouts = (_DEC_AIRL_LAYOUT,)
 
     def __init__(
@@ -82,7 +86,8 @@ class BC(DemoTrainer):
         actor_obs = (policy_kwargs or {}).get("actor_obs", "local")
         if actor_obs != "local":
             raise ValueError(f"BC fits each agent on its own local observation; got policy_kwargs['actor_obs']={actor_obs!r}")
-        self._set_bc_options(0, bc_batch_size, bc_lr)
+        BCConfig.from_kwargs(locals()).apply_to(self)
+        self._start_bc()
         self.seed = seed
         self.verbose = verbose
         gen_algo = dec_ppo_generator(
@@ -153,8 +158,7 @@ class BC(DemoTrainer):
             "format": _FORMAT,
             "algorithm": "BC",
             "seed": self.seed,
-            "bc_batch_size": self.bc_batch_size,
-            "bc_lr": self.bc_lr,
+            **BCConfig.json_of(self),
             "bc_done": self.bc_done,
             "layout": self.agent_layout.to_dict(),
             "generator": generator,
@@ -186,6 +190,6 @@ class BC(DemoTrainer):
         member = _DEC_AIRL_LAYOUT[0] if config.get("format") == _DEC_AIRL_LAYOUT[1] else cls.file_layout[0]  # for messages
         gen_algo = generator_from_file(config, members["generator.pth"], env, path, member, device, overrides, DecPPO)
         trainer = cls(None, demos, gen_algo=gen_algo, action_mask_fn=action_mask_fn, seed=config["seed"], device=device,
-                      bc_batch_size=config.get("bc_batch_size", 256), bc_lr=config.get("bc_lr", 1e-3))
+                      **BCConfig.kwargs_of_file(config))
         trainer.bc_done = bool(config.get("bc_done", False))
         return trainer
