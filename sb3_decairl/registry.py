@@ -116,7 +116,7 @@ ALGORITHM_TABLE: tuple[Algorithm, ...] = (
     Algorithm("dec_gail", "sb3_decairl.baselines.dec_gail.dec_gail:DecGAIL", _FAMILY, "sb3_decairl.DecGAIL/1",
               configs.DEC_GAIL_FILE, frozenset({"actor_obs"})),
     Algorithm("co_gail", "sb3_decairl.baselines.co_gail.co_gail:CoGAIL", "co_gail.json", "sb3_decairl.CoGAIL/1",
-              _S.CO_GAIL_FILE),
+              configs.CO_GAIL_FILE),
     Algorithm("bc", "sb3_decairl.baselines.bc.bc:BC", "bc.json", "sb3_decairl.BC/1", configs.BC_FILE),
     Algorithm("supersuit_ppo", "sb3_decairl.baselines.supersuit_ppo:SuperSuitPPO", "supersuit_ppo.json",
               "sb3_decairl.SuperSuitPPO/1", _S.SUPERSUIT_PPO_FILE, frozenset({"gen_reward"})),

@@ -26,6 +26,8 @@ CONVERTED = {
                                         "layout", "generator", "obs_normalization", "random_state"}),
     "dec_gail": (configs.DecGAILConfig, {"format", "algorithm", "seed", "bc_done", "gen_reward_stats", "reward_net",
                                          "layout", "generator", "obs_normalization", "random_state"}),
+    "co_gail": (configs.CoGAILConfig, {"format", "latent", "discriminator", "seed", "bc_done", "n_rounds", "generator",
+                                       "code_coef", "inv_coef", "learning_rate_decay_from"}),
     "bc": (configs.BCConfig, {"format", "algorithm", "seed", "bc_done", "layout", "generator", "obs_normalization"}),
 }
 
@@ -50,6 +52,12 @@ HAND_WRITTEN = {
     },
 }
 HAND_WRITTEN["ma_airl"] = HAND_WRITTEN["dec_airl"]
+HAND_WRITTEN["co_gail"] = {
+    "demo_batch_size": (True, "an int in [1, 4194304]"), "disc_epochs": (True, "an int >= 0"),
+    "disc_warmup_rounds": (True, "an int >= 0"), "disc_warmup_epochs": (True, "an int >= 0"),
+    "disc_lr": (True, "a finite number >= 0"), "grad_penalty": (True, "a finite number >= 0"),
+    "bc_epochs": (True, "an int >= 0"), "bc_batch_size": (True, "an int in [1, 4194304]"),
+    "bc_lr": (True, "a finite number >= 0")}
 HAND_WRITTEN["bc"] = {"bc_batch_size": (False, "an int in [1, 4194304]"), "bc_lr": (False, "a finite number >= 0")}
 HAND_WRITTEN["dec_gail"] = {**{name: (True, expected) for name, (_, expected) in HAND_WRITTEN["dec_airl"].items()},
                             "gen_reward": (True, "one of ['softplus']"), "grad_penalty": (True, "a finite number >= 0")}
@@ -87,6 +95,7 @@ def test_the_file_holds_the_fields_and_the_state_only(kind, saved):
     with zipfile.ZipFile(saved[kind]) as archive:
         written = json.loads(archive.read(registry.get(kind).config_member))
     assert set(written) - state == set(config_class.field_names())
+    assert set(written) >= state - {"obs_normalization", "learning_rate_decay_from", "algorithm"}
     # the fixture's trainers keep every setting's default
     assert {name: written[name] for name in config_class.field_names()} == config_class().to_dict()
 
@@ -162,11 +171,27 @@ def test_values_are_normalized_and_none_is_the_default_weighting():
 
 def test_the_configs_are_where_users_look():
     from sb3_decairl.baselines.bc import BCConfig
+    from sb3_decairl.baselines.co_gail import CoGAILConfig
     from sb3_decairl.baselines.dec_gail import DecGAILConfig
     from sb3_decairl.dec_airl import DecAIRLConfig
 
     assert DecAIRLConfig is configs.DecAIRLConfig and DecGAILConfig is configs.DecGAILConfig
-    assert BCConfig is configs.BCConfig
+    assert BCConfig is configs.BCConfig and CoGAILConfig is configs.CoGAILConfig
+
+
+def test_co_gail_checks_its_settings_as_the_file_schema_does():
+    """The constructor's checks were looser than the schema's (a file they allowed could not be loaded): a batch
+    above the schema's bound, a string or an infinite gradient penalty are refused now when the trainer is built."""
+    with pytest.raises(ValueError, match="demo_batch_size must be an integer <= 4194304"):
+        configs.CoGAILConfig(demo_batch_size=4194305)
+    with pytest.raises(TypeError, match="grad_penalty must be a number"):
+        configs.CoGAILConfig(grad_penalty="10")
+    with pytest.raises(ValueError, match="grad_penalty must be finite"):
+        configs.CoGAILConfig(grad_penalty=float("inf"))
+    with pytest.raises(ValueError, match="grad_penalty must be >= 0.0, got -1.0"):
+        configs.CoGAILConfig(grad_penalty=-1.0)
+    with pytest.raises(ValueError, match="disc_lr must be > 0"):
+        configs.CoGAILConfig(disc_lr=0.0)
 
 
 def test_a_bc_file_that_predates_its_settings_reads_as_before():

@@ -7,10 +7,10 @@ import dataclasses
 
 from sb3_decairl.configs.dec_airl import (bc_batch_size_setting, bc_lr_setting, demo_batch_size_setting,
                                           disc_lr_setting, file_schema)
-from sb3_decairl.configs.settings import TrainerConfig
+from sb3_decairl.configs.settings import TrainerConfig, float_setting, int_setting
 from sb3_decairl.persistence import records, schema
 
-__all__ = ["BC_FILE", "BCConfig"]
+__all__ = ["BC_FILE", "CO_GAIL_FILE", "BCConfig", "CoGAILConfig"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -26,5 +26,36 @@ class BCConfig(TrainerConfig):
     bc_lr: float = bc_lr_setting(file_default=1e-3)
 
 
+@dataclasses.dataclass(frozen=True)
+class CoGAILConfig(TrainerConfig):
+    """The settings of :class:`~sb3_decairl.baselines.CoGAIL` that its file stores, every one in every file (the
+    contract: :mod:`sb3_decairl.configs.settings`; the arguments are documented at
+    :class:`~sb3_decairl.baselines.CoGAIL`). The code and inverse losses' weights are the generator's
+    (``CoGAILPPO``'s arguments), the discriminator's widths its net's configuration.
+
+    :param demo_batch_size: rows per discriminator step, in ``[1, MAX_BATCH_SIZE]``
+    :param disc_epochs: discriminator passes over each rollout, ``>= 0``
+    :param disc_warmup_rounds: the first rounds, ``>= 0``, that take ``disc_warmup_epochs`` passes
+    :param disc_warmup_epochs: passes of those rounds, ``>= 0``
+    :param disc_lr: the discriminator's Adam learning rate, ``> 0``
+    :param grad_penalty: weight of the gradient penalty, ``>= 0``
+    :param bc_epochs: behaviour-cloning epochs before the first round, ``>= 0``
+    :param bc_batch_size: rows per behaviour-cloning step
+    :param bc_lr: behaviour cloning's Adam learning rate, ``> 0``
+    """
+
+    demo_batch_size: int = demo_batch_size_setting(128)
+    disc_epochs: int = int_setting(5, minimum=0)
+    disc_warmup_rounds: int = int_setting(1, minimum=0)
+    disc_warmup_epochs: int = int_setting(50, minimum=0)
+    disc_lr: float = disc_lr_setting()
+    grad_penalty: float = float_setting(10.0, minimum=0.0)
+    bc_epochs: int = int_setting(30, minimum=0)
+    bc_batch_size: int = bc_batch_size_setting(128)
+    bc_lr: float = bc_lr_setting(3e-4)
+
+
 #: the schema of ``sb3_decairl.BC/1`` files
 BC_FILE = file_schema(BCConfig, records.BC_FIELDS, schema.BC_CHECKS)
+#: the schema of ``sb3_decairl.CoGAIL/1`` files
+CO_GAIL_FILE = file_schema(CoGAILConfig, records.CO_GAIL_FIELDS, schema.CO_GAIL_CHECKS)

@@ -175,22 +175,15 @@ DEC_GAIL_FIELDS = Record({
                           "normalize_input": Bool()}),
 })
 
-CO_GAIL = Record(
+#: Co-GAIL's file (``sb3_decairl.CoGAIL/1``) without its settings, which ``sb3_decairl.configs.CoGAILConfig`` adds
+#: (``sb3_decairl.configs.CO_GAIL_FILE`` is the whole schema)
+CO_GAIL_FIELDS = Record(
     {
         "format": Text(),
         "latent": Record({"layout": LAYOUT, "code_size": Int(1, MAX_OBS_DIM), "code_agent": Text()}),
         "discriminator": Record({"hid_sizes": _hidden_sizes(), "activation": Text(REWARD_NET_ACTIVATIONS),
                                  "normalize_input": Bool()}),
-        "demo_batch_size": Int(1, MAX_BATCH_SIZE),
-        "disc_epochs": Int(0),
-        "disc_warmup_rounds": Int(0),
-        "disc_warmup_epochs": Int(0),
-        "disc_lr": _LEARNING_RATE,
-        "grad_penalty": Real(0.0),
         "seed": SEED,
-        "bc_epochs": Int(0),
-        "bc_batch_size": Int(1, MAX_BATCH_SIZE),
-        "bc_lr": _LEARNING_RATE,
         "bc_done": Bool(),
         "n_rounds": Int(0),
         # the learning rate is checked by check_co_gail_learning_rate, which knows learning_rate_decay_from

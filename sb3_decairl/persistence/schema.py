@@ -25,7 +25,7 @@ from typing import Any
 
 from sb3_decairl.persistence.bounds import (check_co_gail_learning_rate, check_env_copies, check_generator_sizes,
                                             check_local_policy_sizes, check_reward_net_sizes, check_rollout_size)
-from sb3_decairl.persistence.records import CO_GAIL, DEC_PPO, LOCAL_POLICY, SUPERSUIT_PPO
+from sb3_decairl.persistence.records import DEC_PPO, LOCAL_POLICY, SUPERSUIT_PPO
 from sb3_decairl.persistence.specs import Record, _Invalid
 
 #: a file format's schema: the member's record and the checks across fields run after it
@@ -44,10 +44,9 @@ DEC_GAIL_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES, check_reward_net_sizes(
 BC_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES)  # BC's record: sb3_decairl.configs.BC_FILE
 DEC_PPO_FILE: FileSchema = (DEC_PPO, (_GENERATOR_ROLLOUT, check_generator_sizes(
     "generator", "generator.hyperparameters.policy_kwargs.agent_layout.__agent_layout__")))
-CO_GAIL_FILE: FileSchema = (CO_GAIL, (_GENERATOR_ROLLOUT, check_co_gail_learning_rate,
-                                      check_generator_sizes("generator", "latent.layout"),
-                                      check_reward_net_sizes("discriminator", "latent.layout", ("hid_sizes",),
-                                                             code_field="latent.code_size")))
+CO_GAIL_CHECKS = (_GENERATOR_ROLLOUT, check_co_gail_learning_rate,  # its record: sb3_decairl.configs.CO_GAIL_FILE
+                  check_generator_sizes("generator", "latent.layout"),
+                  check_reward_net_sizes("discriminator", "latent.layout", ("hid_sizes",), code_field="latent.code_size"))
 SUPERSUIT_PPO_FILE: FileSchema = (SUPERSUIT_PPO, (check_rollout_size("ppo"), check_env_copies,
                                                   check_generator_sizes("ppo", "layout"),
                                                   check_reward_net_sizes("reward_hid_sizes", "layout", ())))

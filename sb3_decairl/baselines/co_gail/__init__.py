@@ -11,12 +11,14 @@ from sb3_decairl.baselines.co_gail.nets import (
     gradient_penalty,
 )
 from sb3_decairl.baselines.co_gail.policies import CoGAILAgentPolicy, CoGAILPolicy, CoGAILPPO
+from sb3_decairl.configs.baselines import CoGAILConfig
 
 __all__ = [
     "DEFAULT_GEN_KWARGS",
     "DEFAULT_POLICY_KWARGS",
     "CoGAIL",
     "CoGAILAgentPolicy",
+    "CoGAILConfig",
     "CoGAILPPO",
     "CoGAILPolicy",
     "GAILDiscriminator",

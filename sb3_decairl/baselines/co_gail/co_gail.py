@@ -39,7 +39,8 @@ from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import as_vec_env
 from sb3_decairl.persistence.archive import load_optimizer_state
-from sb3_decairl.common.validation import check_float, check_int
+from sb3_decairl.common.validation import check_int
+from sb3_decairl.configs.baselines import CoGAILConfig
 from sb3_decairl.dec_airl.airl import check_state_actions
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
 from sb3_decairl.trainers.base import DemoTrainer, build_vec_env, check_members_hold, generator_kwargs
@@ -150,6 +151,8 @@ class CoGAIL(DemoTrainer):
     """
 
     file_layout = ("co_gail.json", _FORMAT, ("generator.pth", "tensors.pth"))
+    #: the settings the file stores (:class:`~sb3_decairl.configs.CoGAILConfig`: their checks and schema entries)
+    config_class = CoGAILConfig
 
     def __init__(  # noqa: PLR0913 - the trainer's options
         self,
@@ -181,23 +184,12 @@ class CoGAIL(DemoTrainer):
         bc_lr: float = 3e-4,
         **gen_kwargs: Any,
     ) -> None:
-        for name, value, low in (("demo_batch_size", demo_batch_size, 1), ("disc_epochs", disc_epochs, 0),
-                                 ("disc_warmup_epochs", disc_warmup_epochs, 0), ("disc_warmup_rounds", disc_warmup_rounds, 0),
-                                 ("n_envs", n_envs, 1)):
-            check_int(name, value, minimum=low)
-        check_float("disc_lr", disc_lr, minimum=0.0, strict_minimum=True)
-        self._set_bc_options(bc_epochs, bc_batch_size, bc_lr)
+        CoGAILConfig.from_kwargs(locals()).apply_to(self)  # the settings the file stores, checked
+        self._start_bc()
+        check_int("n_envs", n_envs, minimum=1)
         for name in ("gen_reward", "reward_net", "reward_hid_sizes", "n_disc_updates_per_round", "gen_algo_reward"):
             if name in gen_kwargs:
                 raise TypeError(f"{name} is an argument of the AIRL trainers; Co-GAIL's discriminator is GAIL's (see disc_*)")
-        if not float(grad_penalty) >= 0:
-            raise ValueError(f"grad_penalty must be >= 0, got {grad_penalty}")
-        self.demo_batch_size = int(demo_batch_size)
-        self.disc_epochs = int(disc_epochs)
-        self.disc_warmup_rounds = int(disc_warmup_rounds)
-        self.disc_warmup_epochs = int(disc_warmup_epochs)
-        self.disc_lr = float(disc_lr)
-        self.grad_penalty = float(grad_penalty)
         self.seed = seed
         self.verbose = verbose
         #: rounds (rollout + discriminator update) run so far
@@ -450,16 +442,8 @@ class CoGAIL(DemoTrainer):
             "format": _FORMAT,
             "latent": self.latent.to_dict(),
             "discriminator": self.discriminator.config(),
-            "demo_batch_size": self.demo_batch_size,
-            "disc_epochs": self.disc_epochs,
-            "disc_warmup_rounds": self.disc_warmup_rounds,
-            "disc_warmup_epochs": self.disc_warmup_epochs,
-            "disc_lr": self.disc_lr,
-            "grad_penalty": self.grad_penalty,
+            **CoGAILConfig.json_of(self),
             "seed": self.seed,
-            "bc_epochs": self.bc_epochs,
-            "bc_batch_size": self.bc_batch_size,
-            "bc_lr": self.bc_lr,
             "bc_done": self.bc_done,
             "n_rounds": self.n_rounds,
             "generator": generator,
@@ -501,20 +485,12 @@ class CoGAIL(DemoTrainer):
             None,
             demos,
             gen_algo=gen_algo,
-            demo_batch_size=config["demo_batch_size"],
-            disc_epochs=config["disc_epochs"],
-            disc_warmup_rounds=config["disc_warmup_rounds"],
-            disc_warmup_epochs=config["disc_warmup_epochs"],
-            disc_lr=config["disc_lr"],
             disc_hid_sizes=disc["hid_sizes"],
             disc_activation=disc["activation"],
-            grad_penalty=config["grad_penalty"],
             action_mask_fn=action_mask_fn,
             seed=config["seed"],
             device=device,
-            bc_epochs=config["bc_epochs"],
-            bc_batch_size=config["bc_batch_size"],
-            bc_lr=config["bc_lr"],
+            **CoGAILConfig.kwargs_of_file(config),
         )
         trainer.discriminator.load_state_dict(tensors["discriminator"])
         load_optimizer_state(trainer.disc_optimizer, tensors["disc_optimizer"])
