@@ -119,7 +119,7 @@ ALGORITHM_TABLE: tuple[Algorithm, ...] = (
               configs.CO_GAIL_FILE),
     Algorithm("bc", "sb3_decairl.baselines.bc.bc:BC", "bc.json", "sb3_decairl.BC/1", configs.BC_FILE),
     Algorithm("supersuit_ppo", "sb3_decairl.baselines.supersuit_ppo:SuperSuitPPO", "supersuit_ppo.json",
-              "sb3_decairl.SuperSuitPPO/1", _S.SUPERSUIT_PPO_FILE, frozenset({"gen_reward"})),
+              "sb3_decairl.SuperSuitPPO/1", configs.SUPERSUIT_PPO_FILE, frozenset({"gen_reward"})),
 )
 _BY_KEY = {a.key: a for a in ALGORITHM_TABLE}
 _BY_CLASS_NAME = {a.class_name: a for a in ALGORITHM_TABLE}

@@ -28,6 +28,8 @@ CONVERTED = {
                                          "layout", "generator", "obs_normalization", "random_state"}),
     "co_gail": (configs.CoGAILConfig, {"format", "latent", "discriminator", "seed", "bc_done", "n_rounds", "generator",
                                        "code_coef", "inv_coef", "learning_rate_decay_from"}),
+    "supersuit_ppo": (configs.SuperSuitPPOConfig, {"format", "n_envs", "reward_hid_sizes", "seed", "layout", "env_id",
+                                                   "ppo", "n_copies"}),
     "bc": (configs.BCConfig, {"format", "algorithm", "seed", "bc_done", "layout", "generator", "obs_normalization"}),
 }
 
@@ -58,6 +60,9 @@ HAND_WRITTEN["co_gail"] = {
     "disc_lr": (True, "a finite number >= 0"), "grad_penalty": (True, "a finite number >= 0"),
     "bc_epochs": (True, "an int >= 0"), "bc_batch_size": (True, "an int in [1, 4194304]"),
     "bc_lr": (True, "a finite number >= 0")}
+HAND_WRITTEN["supersuit_ppo"] = {
+    "demo_batch_size": (True, "an int in [1, 4194304]"), "n_disc_updates_per_round": (True, "an int >= 0"),
+    "disc_lr": (True, "a finite number >= 0"), "gen_reward": (True, "one of ['airl', 'softplus', 'shaped']")}
 HAND_WRITTEN["bc"] = {"bc_batch_size": (False, "an int in [1, 4194304]"), "bc_lr": (False, "a finite number >= 0")}
 HAND_WRITTEN["dec_gail"] = {**{name: (True, expected) for name, (_, expected) in HAND_WRITTEN["dec_airl"].items()},
                             "gen_reward": (True, "one of ['softplus']"), "grad_penalty": (True, "a finite number >= 0")}
@@ -95,7 +100,7 @@ def test_the_file_holds_the_fields_and_the_state_only(kind, saved):
     with zipfile.ZipFile(saved[kind]) as archive:
         written = json.loads(archive.read(registry.get(kind).config_member))
     assert set(written) - state == set(config_class.field_names())
-    assert set(written) >= state - {"obs_normalization", "learning_rate_decay_from", "algorithm"}
+    assert set(written) >= state - {"obs_normalization", "learning_rate_decay_from", "algorithm", "n_copies"}
     # the fixture's trainers keep every setting's default
     assert {name: written[name] for name in config_class.field_names()} == config_class().to_dict()
 
@@ -172,11 +177,28 @@ def test_values_are_normalized_and_none_is_the_default_weighting():
 def test_the_configs_are_where_users_look():
     from sb3_decairl.baselines.bc import BCConfig
     from sb3_decairl.baselines.co_gail import CoGAILConfig
+    from sb3_decairl.baselines.supersuit_ppo import SuperSuitPPOConfig
     from sb3_decairl.baselines.dec_gail import DecGAILConfig
     from sb3_decairl.dec_airl import DecAIRLConfig
 
     assert DecAIRLConfig is configs.DecAIRLConfig and DecGAILConfig is configs.DecGAILConfig
     assert BCConfig is configs.BCConfig and CoGAILConfig is configs.CoGAILConfig
+    assert SuperSuitPPOConfig is configs.SuperSuitPPOConfig
+
+
+def test_supersuit_ppo_checks_its_settings_as_the_other_trainers_do():
+    """Its own integer check (a ValueError for any refusal) is the shared one now: an integer out of range is the same
+    ValueError and message, a value that is not an integer a TypeError, as for every trainer; ``disc_lr`` is checked
+    (it was not) within the bound its files always had, so every file it wrote still loads."""
+    with pytest.raises(ValueError, match="demo_batch_size must be an integer >= 1, got 0"):
+        configs.SuperSuitPPOConfig(demo_batch_size=0)
+    with pytest.raises(TypeError, match="n_disc_updates_per_round must be an integer"):
+        configs.SuperSuitPPOConfig(n_disc_updates_per_round=1.5)
+    with pytest.raises(ValueError, match="disc_lr must be >= 0.0"):
+        configs.SuperSuitPPOConfig(disc_lr=-1.0)
+    assert configs.SuperSuitPPOConfig(disc_lr=0).disc_lr == 0.0
+    with pytest.raises(ValueError, match="gen_reward must be one of"):
+        configs.SuperSuitPPOConfig(gen_reward="gail")
 
 
 def test_co_gail_checks_its_settings_as_the_file_schema_does():

@@ -36,7 +36,8 @@ from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.common.deprecation import renamed_attribute
 from sb3_decairl.common.joint_env import layout_of_parallel_env
 from sb3_decairl.persistence.archive import load_optimizer_state
-from sb3_decairl.dec_airl.airl import GEN_REWARDS, learned_reward, reward_net_inputs
+from sb3_decairl.configs.baselines import SuperSuitPPOConfig
+from sb3_decairl.dec_airl.airl import learned_reward, reward_net_inputs
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS
 from sb3_decairl.dec_airl.discriminator import AIRLDiscriminator
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, build_reward_net
@@ -168,6 +169,8 @@ class SuperSuitPPO(AdversarialTrainer):
     """
 
     file_layout = ("supersuit_ppo.json", _FORMAT, ("ppo.pth", "reward_net.pth"))
+    #: the settings the file stores (:class:`~sb3_decairl.configs.SuperSuitPPOConfig`: their checks and schema entries)
+    config_class = SuperSuitPPOConfig
 
     def __init__(
         self,
@@ -188,8 +191,7 @@ class SuperSuitPPO(AdversarialTrainer):
         _saved_ppo: tuple[dict[str, Any], dict[str, Any], dict[str, Any]] | None = None,
         **ppo_kwargs: Any,
     ) -> None:
-        if gen_reward not in GEN_REWARDS:
-            raise ValueError(f"gen_reward must be one of {GEN_REWARDS}, got {gen_reward!r}")
+        settings = SuperSuitPPOConfig.from_kwargs(locals())  # the settings the file stores, checked
         if "n_copies" in ppo_kwargs:  # the earlier name of n_envs
             warnings.warn("SuperSuitPPO's n_copies is now called n_envs, as DecAIRL's and SB3's; n_copies will be removed",
                           DeprecationWarning, stacklevel=2)
@@ -198,10 +200,8 @@ class SuperSuitPPO(AdversarialTrainer):
             n_envs = ppo_kwargs.pop("n_copies")
         if n_envs is None:
             n_envs = env.num_envs if isinstance(env, VecEnv) else 32
-        for name, value, low in (("n_envs", n_envs, 1), ("demo_batch_size", demo_batch_size, 1),
-                                 ("n_disc_updates_per_round", n_disc_updates_per_round, 0)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-                raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
+        if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
+            raise ValueError(f"n_envs must be an integer >= 1, got {n_envs!r}")
         #: the joint env id the model was built from (saved, so that :meth:`load` needs no env), if any
         self.env_id = env if isinstance(env, str) else _spec_id(env)
         self.env_factory = parallel_env_factory(env)
@@ -211,9 +211,7 @@ class SuperSuitPPO(AdversarialTrainer):
             raise ValueError(f"one shared network needs equal discrete action counts, got {self.agent_layout.action_dims}")
         #: joint env copies (PPO runs ``n_envs * n_agents`` entries: ``gen_algo.n_envs``)
         self.n_envs = int(n_envs)
-        self.demo_batch_size = int(demo_batch_size)
-        self.n_disc_updates_per_round = int(n_disc_updates_per_round)
-        self.disc_lr = float(disc_lr)
+        settings.apply_to(self)
         self.reward_hid_sizes = tuple(int(h) for h in reward_hid_sizes)
         self.seed = seed
         self._rng = np.random.default_rng(seed)
@@ -229,7 +227,7 @@ class SuperSuitPPO(AdversarialTrainer):
             gen_algo = PPO(policy, venv, policy_kwargs={**DEFAULT_POLICY_KWARGS, **(policy_kwargs or {})},
                            seed=seed, verbose=verbose, tensorboard_log=tensorboard_log, device=device, **kwargs)
         reward_net = build_reward_net(self.agent_layout, hid_sizes=self.reward_hid_sizes, gamma=float(gen_algo.gamma)).to(gen_algo.device)
-        self.discriminator = AIRLDiscriminator(reward_net, th.optim.Adam(reward_net.parameters(), lr=self.disc_lr), gen_reward)
+        self.discriminator = AIRLDiscriminator(reward_net, th.optim.Adam(reward_net.parameters(), lr=self.disc_lr), settings.gen_reward)
         self._attach(gen_algo, self.agent_layout, demos)
 
     def _supersuit_venv(self, template: ParallelEnv) -> VecEnv:
@@ -403,9 +401,8 @@ class SuperSuitPPO(AdversarialTrainer):
         ``ppo.pth`` (PPO's policy and optimizer) and ``reward_net.pth`` (discriminator and its optimizer). The env's
         state and the random generators are not in the file: a loaded model trains on from a reset env."""
         generator, ppo_tensors = dec_ppo_to_json(self.gen_algo)
-        config = {"format": _FORMAT, "n_envs": self.n_envs, "demo_batch_size": self.demo_batch_size,
-                  "n_disc_updates_per_round": self.n_disc_updates_per_round, "disc_lr": self.disc_lr,
-                  "gen_reward": self.gen_reward, "reward_hid_sizes": list(self.reward_hid_sizes), "seed": self.seed,
+        config = {"format": _FORMAT, "n_envs": self.n_envs, **SuperSuitPPOConfig.json_of(self),
+                  "reward_hid_sizes": list(self.reward_hid_sizes), "seed": self.seed,
                   "layout": self.agent_layout.to_dict(), "env_id": self.env_id, "ppo": generator}
         nets = {"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict()}
         return config, {"ppo.pth": ppo_tensors, "reward_net.pth": nets}
@@ -438,9 +435,8 @@ class SuperSuitPPO(AdversarialTrainer):
             raise ValueError(f"{path} was built from a parallel env, not an id: pass env= (the env it trained on)")
         # files written before the rename name the copies n_copies
         n_envs = config["n_envs"] if "n_envs" in config else config["n_copies"]
-        model = cls(env, demos, n_envs=n_envs, demo_batch_size=config["demo_batch_size"],
-                    n_disc_updates_per_round=config["n_disc_updates_per_round"], disc_lr=config["disc_lr"],
-                    gen_reward=config["gen_reward"], reward_hid_sizes=tuple(config["reward_hid_sizes"]),
+        model = cls(env, demos, n_envs=n_envs, **SuperSuitPPOConfig.kwargs_of_file(config),
+                    reward_hid_sizes=tuple(config["reward_hid_sizes"]),
                     seed=config["seed"], device=device, _saved_ppo=(config["ppo"], members["ppo.pth"], overrides))
         saved_layout = AgentLayout.from_dict(config["layout"])
         model.reward_net.load_state_dict(members["reward_net.pth"]["reward_net"])

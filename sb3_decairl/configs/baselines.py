@@ -1,5 +1,5 @@
 """The settings of the baselines with files of their own: :class:`BCConfig` (``sb3_decairl.BC/1``),
-:class:`CoGAILConfig` (``sb3_decairl.CoGAIL/1``), and the file schemas they make with the files' other fields."""
+:class:`CoGAILConfig` (``sb3_decairl.CoGAIL/1``), :class:`SuperSuitPPOConfig` (``sb3_decairl.SuperSuitPPO/1``), and the file schemas they make with the files' other fields."""
 
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ import dataclasses
 
 from sb3_decairl.configs.dec_airl import (bc_batch_size_setting, bc_lr_setting, demo_batch_size_setting,
                                           disc_lr_setting, file_schema)
-from sb3_decairl.configs.settings import TrainerConfig, float_setting, int_setting
+from sb3_decairl.configs.settings import TrainerConfig, choice_setting, float_setting, int_setting
 from sb3_decairl.persistence import records, schema
 
-__all__ = ["BC_FILE", "CO_GAIL_FILE", "BCConfig", "CoGAILConfig"]
+__all__ = ["BC_FILE", "CO_GAIL_FILE", "SUPERSUIT_PPO_FILE", "BCConfig", "CoGAILConfig", "SuperSuitPPOConfig"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,7 +55,29 @@ class CoGAILConfig(TrainerConfig):
     bc_lr: float = bc_lr_setting(3e-4)
 
 
+@dataclasses.dataclass(frozen=True)
+class SuperSuitPPOConfig(TrainerConfig):
+    """The settings of :class:`~sb3_decairl.baselines.SuperSuitPPO` that its file stores, every one in every file (the
+    contract: :mod:`sb3_decairl.configs.settings`; the arguments are documented at
+    :class:`~sb3_decairl.baselines.SuperSuitPPO`). The env copies (``n_envs``, ``n_copies`` in earlier files) and the
+    reward net's widths (``reward_hid_sizes``) are the file's other fields.
+
+    :param demo_batch_size: expert transitions per discriminator update, in ``[1, MAX_BATCH_SIZE]``
+    :param n_disc_updates_per_round: discriminator gradient steps per round, ``>= 0``
+    :param disc_lr: the discriminator's Adam learning rate, ``>= 0`` (the bound its files always had: a file of a
+        trainer built with ``0`` still loads)
+    :param gen_reward: ``"airl"``, ``"softplus"`` or ``"shaped"`` (kept by the discriminator)
+    """
+
+    demo_batch_size: int = demo_batch_size_setting()
+    n_disc_updates_per_round: int = int_setting(2, minimum=0)
+    disc_lr: float = float_setting(1e-3, minimum=0.0)
+    gen_reward: str = choice_setting("airl", records.GEN_REWARDS, attribute=False)
+
+
 #: the schema of ``sb3_decairl.BC/1`` files
 BC_FILE = file_schema(BCConfig, records.BC_FIELDS, schema.BC_CHECKS)
 #: the schema of ``sb3_decairl.CoGAIL/1`` files
 CO_GAIL_FILE = file_schema(CoGAILConfig, records.CO_GAIL_FIELDS, schema.CO_GAIL_CHECKS)
+#: the schema of ``sb3_decairl.SuperSuitPPO/1`` files
+SUPERSUIT_PPO_FILE = file_schema(SuperSuitPPOConfig, records.SUPERSUIT_PPO_FIELDS, schema.SUPERSUIT_PPO_CHECKS)

@@ -209,13 +209,11 @@ BC_FIELDS = Record(
 #: DecPPO's own file (``sb3_decairl.DecPPO/1``): the generator of the trainers' files, alone
 DEC_PPO = Record({"format": Text(), "generator": generator_spec()})
 
-SUPERSUIT_PPO = Record(
+#: SuperSuitPPO's file (``sb3_decairl.SuperSuitPPO/1``) without its settings, which
+#: ``sb3_decairl.configs.SuperSuitPPOConfig`` adds (``sb3_decairl.configs.SUPERSUIT_PPO_FILE`` is the whole schema)
+SUPERSUIT_PPO_FIELDS = Record(
     {
         "format": Text(),
-        "demo_batch_size": Int(1, MAX_BATCH_SIZE),
-        "n_disc_updates_per_round": Int(0),
-        "disc_lr": _LEARNING_RATE,
-        "gen_reward": Text(GEN_REWARDS),
         "reward_hid_sizes": _hidden_sizes(),
         "seed": SEED,
         "layout": LAYOUT,

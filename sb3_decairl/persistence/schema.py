@@ -25,7 +25,7 @@ from typing import Any
 
 from sb3_decairl.persistence.bounds import (check_co_gail_learning_rate, check_env_copies, check_generator_sizes,
                                             check_local_policy_sizes, check_reward_net_sizes, check_rollout_size)
-from sb3_decairl.persistence.records import DEC_PPO, LOCAL_POLICY, SUPERSUIT_PPO
+from sb3_decairl.persistence.records import DEC_PPO, LOCAL_POLICY
 from sb3_decairl.persistence.specs import Record, _Invalid
 
 #: a file format's schema: the member's record and the checks across fields run after it
@@ -47,9 +47,8 @@ DEC_PPO_FILE: FileSchema = (DEC_PPO, (_GENERATOR_ROLLOUT, check_generator_sizes(
 CO_GAIL_CHECKS = (_GENERATOR_ROLLOUT, check_co_gail_learning_rate,  # its record: sb3_decairl.configs.CO_GAIL_FILE
                   check_generator_sizes("generator", "latent.layout"),
                   check_reward_net_sizes("discriminator", "latent.layout", ("hid_sizes",), code_field="latent.code_size"))
-SUPERSUIT_PPO_FILE: FileSchema = (SUPERSUIT_PPO, (check_rollout_size("ppo"), check_env_copies,
-                                                  check_generator_sizes("ppo", "layout"),
-                                                  check_reward_net_sizes("reward_hid_sizes", "layout", ())))
+SUPERSUIT_PPO_CHECKS = (check_rollout_size("ppo"), check_env_copies,  # its record: sb3_decairl.configs.SUPERSUIT_PPO_FILE
+                        check_generator_sizes("ppo", "layout"), check_reward_net_sizes("reward_hid_sizes", "layout", ()))
 LOCAL_POLICY_FILE: FileSchema = (LOCAL_POLICY, (check_local_policy_sizes,))
 
 #: format -> its schema: LocalPolicy's (not an algorithm's: it is here from the start) and the trainers' formats,
