@@ -1,5 +1,7 @@
 """The records of the model files' JSON members, one per format (what :mod:`~sb3_decairl.persistence.schema` checks):
-each field's type and range, its size bounded by :mod:`sb3_decairl.common.limits`."""
+each field's type and range, its size bounded by :mod:`sb3_decairl.common.limits`. A trainer's settings are not here:
+its config (:mod:`sb3_decairl.configs`) gives their entries, and the ``*_FIELDS`` records below hold the other fields
+of those files."""
 
 from __future__ import annotations
 

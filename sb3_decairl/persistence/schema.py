@@ -33,22 +33,22 @@ FileSchema = tuple[Record, tuple[Callable[[dict[str, Any]], None], ...]]
 
 _GENERATOR_ROLLOUT = check_rollout_size("generator")
 _GENERATOR_SIZES = check_generator_sizes("generator", "layout")
-#: the schemas of the trainers' files, one per format; :mod:`sb3_decairl.registry` names each algorithm's and
-#: registers it (:func:`register_schema`)
-#: the checks across the fields of DecAIRL's and DecGAIL's files, whose records hold the trainers' settings too: the
-#: whole schemas are ``sb3_decairl.configs.DEC_AIRL_FILE`` and ``DEC_GAIL_FILE`` (the records of
-#: :data:`~sb3_decairl.persistence.records.DEC_AIRL_FIELDS` and the configs' fields)
+#: the checks across fields of each trainer's format (sizes against :mod:`sb3_decairl.common.limits`). The whole schemas
+#: of the trainers with a config, record and checks, are made above this floor, where the configs are:
+#: ``sb3_decairl.configs.DEC_AIRL_FILE`` (the record of :data:`~sb3_decairl.persistence.records.DEC_AIRL_FIELDS`
+#: with ``DecAIRLConfig``'s settings, and :data:`DEC_AIRL_CHECKS`), ``DEC_GAIL_FILE``, ``BC_FILE``, ``CO_GAIL_FILE``
+#: and ``SUPERSUIT_PPO_FILE``; :mod:`sb3_decairl.registry` registers each (:func:`register_schema`)
 DEC_AIRL_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES,
                    check_reward_net_sizes("reward_net", "layout", ("hid_sizes", "potential_hid_sizes")))
 DEC_GAIL_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES, check_reward_net_sizes("reward_net", "layout", ("hid_sizes",)))
-BC_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES)  # BC's record: sb3_decairl.configs.BC_FILE
+BC_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES)
+CO_GAIL_CHECKS = (_GENERATOR_ROLLOUT, check_co_gail_learning_rate, check_generator_sizes("generator", "latent.layout"),
+                  check_reward_net_sizes("discriminator", "latent.layout", ("hid_sizes",), code_field="latent.code_size"))
+SUPERSUIT_PPO_CHECKS = (check_rollout_size("ppo"), check_env_copies, check_generator_sizes("ppo", "layout"),
+                        check_reward_net_sizes("reward_hid_sizes", "layout", ()))
+#: DecPPO's file (no trainer settings: its generator's hyperparameters are checked by ``generator_spec``)
 DEC_PPO_FILE: FileSchema = (DEC_PPO, (_GENERATOR_ROLLOUT, check_generator_sizes(
     "generator", "generator.hyperparameters.policy_kwargs.agent_layout.__agent_layout__")))
-CO_GAIL_CHECKS = (_GENERATOR_ROLLOUT, check_co_gail_learning_rate,  # its record: sb3_decairl.configs.CO_GAIL_FILE
-                  check_generator_sizes("generator", "latent.layout"),
-                  check_reward_net_sizes("discriminator", "latent.layout", ("hid_sizes",), code_field="latent.code_size"))
-SUPERSUIT_PPO_CHECKS = (check_rollout_size("ppo"), check_env_copies,  # its record: sb3_decairl.configs.SUPERSUIT_PPO_FILE
-                        check_generator_sizes("ppo", "layout"), check_reward_net_sizes("reward_hid_sizes", "layout", ()))
 LOCAL_POLICY_FILE: FileSchema = (LOCAL_POLICY, (check_local_policy_sizes,))
 
 #: format -> its schema: LocalPolicy's (not an algorithm's: it is here from the start) and the trainers' formats,

@@ -43,13 +43,12 @@ from sb3_decairl.demos.sources import as_joint_demos
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.env_rules import PerceptionRule, TrueStateRule
 from sb3_decairl.common.joint_env import action_mask_rule, as_vec_env, env_rule, vec_env_mask_getter
-from sb3_decairl.common.limits import MAX_BATCH_SIZE
 from sb3_decairl.persistence.archive import loading_from, model_load_path, read_model_file, write_model_file
 from sb3_decairl.common.obs_normalization import ObsNormalization
-from sb3_decairl.common.validation import check_float, check_int
+from sb3_decairl.common.validation import check_int
 from sb3_decairl.persistence.reading import open_regular_file
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json
-from sb3_decairl.common.bc_row_weights import BC_STATE_WEIGHTS, BCRowWeights
+from sb3_decairl.common.bc_row_weights import BCRowWeights
 from sb3_decairl.trainers.bc_loss import BCLoss
 from sb3_decairl.trainers.callbacks import for_trainer
 from sb3_decairl.trainers.sb3_face import WrapsSB3Algorithm
@@ -154,7 +153,7 @@ class DemoTrainer(WrapsSB3Algorithm):
     #: the earlier name of :attr:`agent_layout` (deprecated, read-only)
     layout = renamed_attribute("layout", "agent_layout")
     seed: int | None
-    #: behaviour-cloning warm start settings (see :meth:`_set_bc_options`)
+    #: behaviour-cloning settings, where a trainer has none of its own (its config sets them, see :meth:`_start_bc`)
     bc_epochs = 0
     bc_batch_size = 256
     bc_lr = 1e-3
@@ -164,31 +163,11 @@ class DemoTrainer(WrapsSB3Algorithm):
     _bc_reached_pending: np.ndarray | None = None
 
     # ------------------------------------------------------------------ construction
-    def _set_bc_options(
-        self, bc_epochs: int, bc_batch_size: int, bc_lr: float, bc_coef: float = 0.0, bc_state_weights: str = "uniform"
-    ) -> None:
-        """Check and keep the behaviour-cloning settings (the warm start's and the term's).
-
-        :param bc_epochs: passes over the demonstrations before the first round (``0``: none)
-        :param bc_batch_size: rows per gradient step of the warm start, and per draw of :meth:`bc_term`
-        :param bc_lr: Adam learning rate of the actors' fit
-        :param bc_coef: weight of :meth:`bc_term` in every generator minibatch loss (``0``: none)
-        :param bc_state_weights: how :meth:`bc_term` draws its rows, one of
-            :data:`~sb3_decairl.common.bc_row_weights.BC_STATE_WEIGHTS` (see :meth:`bc_row_probabilities`)
-        """
-        check_int("bc_epochs", bc_epochs, minimum=0)
-        check_int("bc_batch_size", bc_batch_size, minimum=1, maximum=MAX_BATCH_SIZE)
-        check_float("bc_lr", bc_lr, minimum=0.0, strict_minimum=True)
-        check_float("bc_coef", bc_coef, minimum=0.0)
-        if not isinstance(bc_state_weights, str) or bc_state_weights not in BC_STATE_WEIGHTS:
-            raise ValueError(f"bc_state_weights must be one of {BC_STATE_WEIGHTS}, got {bc_state_weights!r}")
-        self.bc_epochs, self.bc_batch_size, self.bc_lr = int(bc_epochs), int(bc_batch_size), float(bc_lr)
-        self.bc_coef = float(bc_coef)
-        self.bc_state_weights = bc_state_weights
-        self._start_bc()
-
     def _start_bc(self) -> None:
-        """The behaviour-cloning state of a new trainer (a trainer whose config set its settings calls it)."""
+        """The behaviour-cloning state of a new trainer, whose config has checked and set its settings (``bc_epochs``:
+        passes over the demonstrations before the first round; ``bc_batch_size``: rows per step of the warm start and
+        per draw of :meth:`bc_term`; ``bc_lr``: the actors' Adam learning rate; ``bc_coef``: the weight of
+        :meth:`bc_term`; ``bc_state_weights``: how it draws its rows, see :meth:`bc_row_probabilities`)."""
         #: whether the behaviour-cloning warm start has run (it runs once, before the first round)
         self.bc_done = False
         #: mean behaviour-cloning loss (negative joint log-likelihood per row) of each epoch of the last warm start
