@@ -220,3 +220,37 @@ def test_a_bc_file_that_predates_its_settings_reads_as_before():
     assert configs.BCConfig.kwargs_of_file({}) == {"bc_batch_size": 256, "bc_lr": 1e-3}
     with pytest.raises(ValueError, match="bc_lr must be > 0.0, got 0.0"):
         configs.BCConfig(bc_lr=0.0)
+
+
+#: a value other than the default for every setting of each converted kind (what a round trip through a file keeps)
+NOT_DEFAULT = {
+    "dec_airl": {"demo_batch_size": 64, "n_disc_updates_per_round": 3, "disc_lr": 5e-4, "gen_reward": "softplus",
+                 "bc_epochs": 1, "bc_batch_size": 32, "bc_lr": 2e-3, "bc_coef": 0.5, "bc_state_weights": "balanced",
+                 "freeze_obs_stats": True, "normalize_gen_reward": True, "actor_warmup_steps": 100,
+                 "warmup_learning_rate": 1e-4, "uniform_negatives": 0.25},
+    "bc": {"bc_batch_size": 32, "bc_lr": 2e-3},
+    "co_gail": {"demo_batch_size": 64, "disc_epochs": 1, "disc_warmup_rounds": 2, "disc_warmup_epochs": 3,
+                "disc_lr": 5e-4, "grad_penalty": 3.0, "bc_epochs": 1, "bc_batch_size": 32, "bc_lr": 2e-3},
+    "supersuit_ppo": {"demo_batch_size": 64, "n_disc_updates_per_round": 3, "disc_lr": 5e-4, "gen_reward": "shaped"},
+}
+NOT_DEFAULT["ma_airl"] = {**NOT_DEFAULT["dec_airl"], "uniform_negatives": 0.0}  # no joint log pi for the mixture
+NOT_DEFAULT["dec_gail"] = {**NOT_DEFAULT["dec_airl"], "gen_reward": "softplus", "uniform_negatives": 0.0,
+                           "grad_penalty": 3.0}
+
+
+@pytest.mark.parametrize("kind", sorted(NOT_DEFAULT))
+def test_a_config_builds_its_trainer_and_a_file_keeps_every_setting(kind, onion_demos, tmp_path):
+    from sb3_decairl.envs import OnionSortingVecEnv
+
+    config_class, _ = CONVERTED[kind]
+    config = config_class(**NOT_DEFAULT[kind])
+    same = {name for name, value in config.to_dict().items() if value == getattr(config_class(), name)}
+    assert same == ({"uniform_negatives"} | ({"gen_reward"} if kind == "dec_gail" else set())
+                    if kind in ("ma_airl", "dec_gail") else set())  # each a setting the model does not take
+    cls = algorithm_class(kind)
+    env = "sb3_decairl/OnionSorting-v0" if kind == "supersuit_ppo" else OnionSortingVecEnv(n_envs=2, seed=0)
+    trainer = cls(env, onion_demos(300), seed=0, n_steps=16, batch_size=16, **config.to_dict())
+    assert config_class.json_of(trainer) == config.to_dict()
+    trainer.save(tmp_path / "m.zip")
+    loaded = cls.load(tmp_path / "m.zip")
+    assert config_class.json_of(loaded) == config.to_dict()

@@ -57,7 +57,8 @@ class DecAIRLConfig(TrainerConfig):
     """The settings of :class:`~sb3_decairl.DecAIRL` (and :class:`~sb3_decairl.baselines.MAAIRL`) that its file
     stores, each with its default, its check, its schema entry and its value in files that predate it (the contract:
     :mod:`sb3_decairl.configs.settings`). The constructor's arguments of the same names are documented at
-    :class:`~sb3_decairl.DecAIRL`; ``DecAIRLConfig(...)`` checks values as the constructor does.
+    :class:`~sb3_decairl.DecAIRL`; ``DecAIRLConfig(...)`` checks values as the constructor does, and
+    ``DecAIRL(env, demos, **config.to_dict())`` builds a trainer of a config's settings.
 
     :param demo_batch_size: expert transitions per discriminator update, in ``[1, MAX_BATCH_SIZE]``
     :param n_disc_updates_per_round: discriminator gradient steps per round, ``>= 0``
