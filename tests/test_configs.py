@@ -254,3 +254,14 @@ def test_a_config_builds_its_trainer_and_a_file_keeps_every_setting(kind, onion_
     trainer.save(tmp_path / "m.zip")
     loaded = cls.load(tmp_path / "m.zip")
     assert config_class.json_of(loaded) == config.to_dict()
+
+
+def test_a_setting_cannot_also_be_a_field_of_the_files_record():
+    from sb3_decairl.configs.settings import file_schema
+    from sb3_decairl.persistence import records
+
+    with pytest.raises(RuntimeError, match=r"BCConfig's settings \['bc_batch_size'\] are fields of the file's record"):
+        file_schema(configs.BCConfig, records.Record({**records.BC_FIELDS.required, "bc_batch_size": records.Int(1)}),
+                    ())
+    record, checks = file_schema(configs.BCConfig, records.BC_FIELDS, ("check",))
+    assert checks == ("check",) and list(record.required)[0] == "format" and "bc_lr" in record.optional

@@ -5,9 +5,8 @@ from __future__ import annotations
 
 import dataclasses
 
-from sb3_decairl.configs.dec_airl import (bc_batch_size_setting, bc_lr_setting, demo_batch_size_setting,
-                                          disc_lr_setting, file_schema)
-from sb3_decairl.configs.settings import TrainerConfig, choice_setting, float_setting, int_setting
+from sb3_decairl.configs.dec_airl import bc_batch_size_setting, bc_lr_setting, demo_batch_size_setting, disc_lr_setting
+from sb3_decairl.configs.settings import TrainerConfig, choice_setting, file_schema, float_setting, int_setting
 from sb3_decairl.persistence import records, schema
 
 __all__ = ["BC_FILE", "CO_GAIL_FILE", "SUPERSUIT_PPO_FILE", "BCConfig", "CoGAILConfig", "SuperSuitPPOConfig"]

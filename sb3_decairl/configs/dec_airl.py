@@ -10,14 +10,12 @@ from typing import Any
 
 from sb3_decairl.common.bc_row_weights import BC_STATE_WEIGHTS
 from sb3_decairl.common.limits import MAX_BATCH_SIZE
-from sb3_decairl.configs.settings import (REQUIRED, TrainerConfig, bool_setting, choice_setting, float_setting,
-                                          int_setting)
+from sb3_decairl.configs.settings import (REQUIRED, TrainerConfig, bool_setting, choice_setting, file_schema,
+                                          float_setting, int_setting)
 from sb3_decairl.persistence import records, schema
-from sb3_decairl.persistence.specs import Record
 
 __all__ = ["DEC_AIRL_FILE", "DEC_GAIL_FILE", "DEFAULT_BC_STATE_WEIGHTS", "DEFAULT_GRAD_PENALTY", "DecAIRLConfig",
-           "DecGAILConfig", "bc_batch_size_setting", "bc_lr_setting", "demo_batch_size_setting", "disc_lr_setting",
-           "file_schema"]
+           "DecGAILConfig", "bc_batch_size_setting", "bc_lr_setting", "demo_batch_size_setting", "disc_lr_setting"]
 
 #: How the behaviour-cloning term draws its rows by default (``bc_state_weights``).
 DEFAULT_BC_STATE_WEIGHTS = "visited"
@@ -113,19 +111,6 @@ class DecGAILConfig(DecAIRLConfig):
         "softplus", ("softplus",), attribute=False,
         refusal="DecGAIL's generator reward is GAIL's -log(1 - D), gen_reward='softplus'; got {value!r}")
     grad_penalty: float = float_setting(DEFAULT_GRAD_PENALTY, minimum=0.0)
-
-
-def file_schema(config_class: type[TrainerConfig], fields: Record,
-                checks: tuple[Any, ...]) -> schema.FileSchema:
-    """A format's schema: the record of the file's other ``fields`` with the settings' entries of ``config_class``
-    (:meth:`~sb3_decairl.configs.settings.TrainerConfig.schema_fields`), and the checks across fields."""
-    required, optional = config_class.schema_fields()
-    shared = (set(required) | set(optional)) & (set(fields.required) | set(fields.optional))
-    if shared:
-        raise RuntimeError(f"{config_class.__name__}'s settings {sorted(shared)} are fields of the file's record too")
-    # the format first, then the settings (a file missing several is told the first setting it lacks, as before)
-    first = {key: spec for key, spec in fields.required.items() if key == "format"}
-    return Record({**first, **required, **fields.required}, {**fields.optional, **optional}, extra=fields.extra), checks
 
 
 #: the schema of ``sb3_decairl.DecAIRL/2`` files (DecAIRL's, MAAIRL's)

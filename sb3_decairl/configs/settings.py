@@ -28,10 +28,11 @@ from typing import Any, ClassVar, TypeVar
 import numpy as np
 
 from sb3_decairl.common.validation import check_float, check_int
-from sb3_decairl.persistence.specs import Bool, Int, Nullable, Real, Spec, Text
+from sb3_decairl.persistence.schema import FileSchema
+from sb3_decairl.persistence.specs import Bool, Int, Nullable, Real, Record, Spec, Text
 
-__all__ = ["REQUIRED", "Setting", "TrainerConfig", "bool_setting", "choice_setting", "float_setting", "int_setting",
-           "setting"]
+__all__ = ["REQUIRED", "Setting", "TrainerConfig", "bool_setting", "choice_setting", "file_schema", "float_setting",
+           "int_setting", "setting"]
 
 
 class _Required:
@@ -221,3 +222,16 @@ class TrainerConfig:
             every_file = cls.every_file_has_every_field or spec.file_default is REQUIRED
             (required if every_file else optional)[name] = spec.spec
         return required, optional
+
+
+def file_schema(config_class: type[TrainerConfig], fields: Record,
+                checks: tuple[Any, ...]) -> FileSchema:
+    """A format's schema: the record of the file's other ``fields`` with the settings' entries of ``config_class``
+    (:meth:`~sb3_decairl.configs.settings.TrainerConfig.schema_fields`), and the checks across fields."""
+    required, optional = config_class.schema_fields()
+    shared = (set(required) | set(optional)) & (set(fields.required) | set(fields.optional))
+    if shared:
+        raise RuntimeError(f"{config_class.__name__}'s settings {sorted(shared)} are fields of the file's record too")
+    # the format first, then the settings (a file missing several is told the first setting it lacks, as before)
+    first = {key: spec for key, spec in fields.required.items() if key == "format"}
+    return Record({**first, **required, **fields.required}, {**fields.optional, **optional}, extra=fields.extra), checks
