@@ -1,6 +1,6 @@
 """Dec-AIRL: the adversarial trainer and its reward networks."""
 
-from sb3_decairl.dec_airl.dec_airl import DecAIRL
+from sb3_decairl.dec_airl.dec_airl import DecAIRL, DecAIRLConfig
 from sb3_decairl.dec_airl.discriminator import AIRLDiscriminator
 from sb3_decairl.dec_airl.presets import REWARD_LEARNING_CONFIG
 from sb3_decairl.dec_airl.reward_nets import ShapedRewardNet, StateActionRewardNet, build_reward_net
@@ -8,6 +8,7 @@ from sb3_decairl.dec_airl.reward_nets import ShapedRewardNet, StateActionRewardN
 __all__ = [
     "AIRLDiscriminator",
     "DecAIRL",
+    "DecAIRLConfig",
     "REWARD_LEARNING_CONFIG",
     "ShapedRewardNet",
     "StateActionRewardNet",

@@ -25,7 +25,7 @@ from typing import Any
 
 from sb3_decairl.persistence.bounds import (check_co_gail_learning_rate, check_env_copies, check_generator_sizes,
                                             check_local_policy_sizes, check_reward_net_sizes, check_rollout_size)
-from sb3_decairl.persistence.records import BC, CO_GAIL, DEC_AIRL, DEC_GAIL, DEC_PPO, LOCAL_POLICY, SUPERSUIT_PPO
+from sb3_decairl.persistence.records import DEC_PPO, LOCAL_POLICY
 from sb3_decairl.persistence.specs import Record, _Invalid
 
 #: a file format's schema: the member's record and the checks across fields run after it
@@ -33,22 +33,22 @@ FileSchema = tuple[Record, tuple[Callable[[dict[str, Any]], None], ...]]
 
 _GENERATOR_ROLLOUT = check_rollout_size("generator")
 _GENERATOR_SIZES = check_generator_sizes("generator", "layout")
-#: the schemas of the trainers' files, one per format; :mod:`sb3_decairl.registry` names each algorithm's and
-#: registers it (:func:`register_schema`)
-DEC_AIRL_FILE: FileSchema = (DEC_AIRL, (_GENERATOR_ROLLOUT, _GENERATOR_SIZES,
-                                        check_reward_net_sizes("reward_net", "layout", ("hid_sizes", "potential_hid_sizes"))))
-DEC_GAIL_FILE: FileSchema = (DEC_GAIL, (_GENERATOR_ROLLOUT, _GENERATOR_SIZES,
-                                        check_reward_net_sizes("reward_net", "layout", ("hid_sizes",))))
-BC_FILE: FileSchema = (BC, (_GENERATOR_ROLLOUT, _GENERATOR_SIZES))
+#: the checks across fields of each trainer's format (sizes against :mod:`sb3_decairl.common.limits`). The whole schemas
+#: of the trainers with a config, record and checks, are made above this floor, where the configs are:
+#: ``sb3_decairl.configs.DEC_AIRL_FILE`` (the record of :data:`~sb3_decairl.persistence.records.DEC_AIRL_FIELDS`
+#: with ``DecAIRLConfig``'s settings, and :data:`DEC_AIRL_CHECKS`), ``DEC_GAIL_FILE``, ``BC_FILE``, ``CO_GAIL_FILE``
+#: and ``SUPERSUIT_PPO_FILE``; :mod:`sb3_decairl.registry` registers each (:func:`register_schema`)
+DEC_AIRL_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES,
+                   check_reward_net_sizes("reward_net", "layout", ("hid_sizes", "potential_hid_sizes")))
+DEC_GAIL_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES, check_reward_net_sizes("reward_net", "layout", ("hid_sizes",)))
+BC_CHECKS = (_GENERATOR_ROLLOUT, _GENERATOR_SIZES)
+CO_GAIL_CHECKS = (_GENERATOR_ROLLOUT, check_co_gail_learning_rate, check_generator_sizes("generator", "latent.layout"),
+                  check_reward_net_sizes("discriminator", "latent.layout", ("hid_sizes",), code_field="latent.code_size"))
+SUPERSUIT_PPO_CHECKS = (check_rollout_size("ppo"), check_env_copies, check_generator_sizes("ppo", "layout"),
+                        check_reward_net_sizes("reward_hid_sizes", "layout", ()))
+#: DecPPO's file (no trainer settings: its generator's hyperparameters are checked by ``generator_spec``)
 DEC_PPO_FILE: FileSchema = (DEC_PPO, (_GENERATOR_ROLLOUT, check_generator_sizes(
     "generator", "generator.hyperparameters.policy_kwargs.agent_layout.__agent_layout__")))
-CO_GAIL_FILE: FileSchema = (CO_GAIL, (_GENERATOR_ROLLOUT, check_co_gail_learning_rate,
-                                      check_generator_sizes("generator", "latent.layout"),
-                                      check_reward_net_sizes("discriminator", "latent.layout", ("hid_sizes",),
-                                                             code_field="latent.code_size")))
-SUPERSUIT_PPO_FILE: FileSchema = (SUPERSUIT_PPO, (check_rollout_size("ppo"), check_env_copies,
-                                                  check_generator_sizes("ppo", "layout"),
-                                                  check_reward_net_sizes("reward_hid_sizes", "layout", ())))
 LOCAL_POLICY_FILE: FileSchema = (LOCAL_POLICY, (check_local_policy_sizes,))
 
 #: format -> its schema: LocalPolicy's (not an algorithm's: it is here from the start) and the trainers' formats,
