@@ -24,7 +24,7 @@ from typing import Any
 
 import torch as th
 
-from sb3_decairl.common.files import atomic_write
+from sb3_decairl.common import files
 from sb3_decairl.common.limits import MAX_MEMBER_BASE, MAX_MEMBER_RATIO, MAX_MEMBER_RECORDS, MAX_ZIP_MEMBERS
 from sb3_decairl.persistence.reading import open_regular_file, zip_entries_declared
 from sb3_decairl.persistence.tensors import check_model_tensors
@@ -252,7 +252,7 @@ def write_model_file(
             th.save(data, buffer)
             zf.writestr(member, buffer.getvalue())
     make_parent_folder(target)
-    atomic_write(target, archive.getvalue())
+    files.atomic_write(target, archive.getvalue())  # looked up at the call: a test's fault injection reaches it
     return target
 
 
