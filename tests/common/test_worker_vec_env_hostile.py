@@ -7,37 +7,19 @@ from __future__ import annotations
 
 import functools
 import multiprocessing as mp
-import signal
 import threading
 import time
 import warnings
-from contextlib import contextmanager
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from time_limits import Hang, time_limit
 from gymnasium import spaces
 
 import sb3_decairl.common.worker_vec_env as worker_vec_env
 from sb3_decairl.common.worker_vec_env import EnvWorkerError, WorkerVecEnv
 
-
-class Hang(BaseException):
-    """A case ran past its time limit (a ``BaseException``: the code under test cannot swallow it)."""
-
-
-@contextmanager
-def time_limit(seconds: float):
-    def on_alarm(*_):
-        raise Hang(f"ran longer than {seconds} s")
-
-    previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 class OddEnv(gym.Env):

@@ -8,20 +8,18 @@ file, and where it is one, the member and the field; nothing hangs; a failed sav
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import importlib
 import io
 import json
 import os
 import re
-import signal
 import sys
 import warnings
 import zipfile
-from contextlib import contextmanager
 
 import pytest
+from time_limits import time_limit
 import torch as th
 
 from sb3_decairl.algorithms import load_trainer
@@ -31,23 +29,6 @@ from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 CONFIG, TENSORS = "dec_ppo.json", "generator.pth"
 SMALL_NET = {"net_arch": {"pi": [8], "vf": [8]}}
 
-
-class Hang(BaseException):
-    """A case ran past its time limit (a ``BaseException``: the code under test cannot swallow it)."""
-
-
-@contextmanager
-def time_limit(seconds: float):
-    def on_alarm(*_):
-        raise Hang(f"ran longer than {seconds} s")
-
-    previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 @pytest.fixture(scope="module")
@@ -450,6 +431,12 @@ def test_the_earlier_paths_give_every_name_they_gave_the_same_objects_with_a_dep
     assert [n for n in names if not hasattr(module, n)] == []
     homes = [importlib.import_module(f"sb3_decairl.persistence.{m}") for m in
              ("archive", "classes", "values", "schema", "specs", "records", "bounds", "tensors", "reading")]
+    configs = importlib.import_module("sb3_decairl.configs")  # the trainers' schemas are built from their configs
+    homes.append(configs)
     for name in names:  # the very objects, so that isinstance and identity checks keep working
+        record_of = getattr(configs, f"{name}_FILE", None)
+        if record_of is not None:  # a trainer's record: the one its schema holds
+            assert getattr(module, name) is record_of[0], name
+            continue
         assert any(getattr(home, name, object()) is getattr(module, name) for home in homes), name
     assert persistence is not None
