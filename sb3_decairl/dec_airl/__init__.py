@@ -2,14 +2,12 @@
 
 from sb3_decairl.dec_airl.dec_airl import DecAIRL, DecAIRLConfig
 from sb3_decairl.dec_airl.discriminator import AIRLDiscriminator
-from sb3_decairl.dec_airl.presets import REWARD_LEARNING_CONFIG
 from sb3_decairl.dec_airl.reward_nets import ShapedRewardNet, StateActionRewardNet, build_reward_net
 
 __all__ = [
     "AIRLDiscriminator",
     "DecAIRL",
     "DecAIRLConfig",
-    "REWARD_LEARNING_CONFIG",
     "ShapedRewardNet",
     "StateActionRewardNet",
     "build_reward_net",
