@@ -45,6 +45,22 @@ if _name:
         _fsync(fd)
 
     os.fsync = fsync
+
+_interrupt_in = os.environ.get("INTERRUPT_IN_EXEC")
+if _interrupt_in:  # "module:Class.method": its first call is Ctrl-C'd inside code run by exec of a string
+    import importlib
+
+    _module, _, _qualname = _interrupt_in.partition(":")
+    _class_name, _, _method_name = _qualname.partition(".")
+    _owner = getattr(importlib.import_module(_module), _class_name)
+    _method = getattr(_owner, _method_name)
+
+    def _interrupted_first(*args, **kwargs):
+        if os.environ.pop("INTERRUPT_IN_EXEC", None) is not None:
+            exec("import os, signal\\nos.kill(os.getpid(), signal.SIGINT)\\nfor _ in range(10 ** 8): pass")
+        return _method(*args, **kwargs)
+
+    setattr(_owner, _method_name, _interrupted_first)
 '''
 
 
@@ -110,6 +126,7 @@ class Run:
     args: list[str]
     schedule: list[tuple[int, Moment]] = field(default_factory=list)
     slow_write: str | None = None  # the name of a file whose write takes 1.5 s more (see SLOW_WRITE_HOOK)
+    interrupt_in_exec: str | None = None  # "module:Class.method" whose first call is Ctrl-C'd inside exec'd code
     proc: subprocess.Popen | None = None
     returncode: int | None = None
     out: str = ""
@@ -128,6 +145,8 @@ class Run:
     def start(self, hooks: pathlib.Path) -> None:
         env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONUNBUFFERED": "1",
                "PYTHONPATH": os.pathsep.join([str(hooks), str(ROOT), os.environ.get("PYTHONPATH", "")])}
+        if self.interrupt_in_exec:
+            env["INTERRUPT_IN_EXEC"] = self.interrupt_in_exec
         if self.slow_write:
             env.update(SLOW_WRITE=self.slow_write, SLOW_WRITE_MARKER=str(self.marker), SLOW_WRITE_S="1.5")
         # a shell without job control starts background jobs with SIGINT ignored (CI may run so): a terminal's
@@ -300,6 +319,21 @@ def test_a_signal_at_any_moment_of_a_run_loses_nothing(tmp_path, demos):
     print(outcomes)
     assert outcomes["start-up"] == "nothing"
     assert outcomes["writing"] in ("f.zip", "completed")
+
+
+@pytest.mark.parametrize("where", ["argparse:ArgumentParser.parse_args",
+                                   "sb3_decairl.dec_ppo.dec_ppo:DecPPO.collect_rollouts"])
+def test_a_ctrl_c_inside_code_run_by_exec_still_exits_130(tmp_path, demos, where):
+    """CPython records a KeyboardInterrupt that left an ``exec`` of a string (dataclasses and named tuples build their
+    methods so, as torch's lazy imports do while a trainer is made) as unhandled, and a ``python -m`` run then kills
+    itself with SIGINT at exit whatever the status it exits with: the command line clears that record."""
+    run = Run(_folder(tmp_path, "run", demos), TRAIN, interrupt_in_exec=where)
+    run_side_by_side([run], tmp_path)
+    assert run.returncode == 130, (run.returncode, run.err[-3000:])
+    line = assert_one_line(run, "interrupted")
+    assert not any(file.endswith(".tmp") for file in files(run.folder)), files(run.folder)
+    saved = {file for file in ("f.zip", "f.interrupted.zip") if f" to '{file}'" in line}
+    assert files(run.folder) == saved, (line, files(run.folder))
 
 
 def test_record_keeps_its_demonstrations_through_a_signal(tmp_path):

@@ -99,6 +99,20 @@ def install_start_up_handlers() -> None:
             signal.signal(signum, _leave_during_start_up)
 
 
+def forget_caught_interrupts() -> None:
+    """Clear CPython's record that a ``KeyboardInterrupt`` left code run by ``exec`` or ``eval`` of a string.
+
+    CPython notes such an interrupt as unhandled even when code further up caught it, and an interpreter started as
+    ``python -m`` or as a script then ends by killing itself with SIGINT once it has finalized, whatever exit status
+    ``SystemExit`` gave: a parent sees "killed by SIGINT" (-2 in :mod:`subprocess`) instead of 130 or 143. Dataclasses
+    and named tuples build their methods with ``exec``, and torch imports modules lazily, so a Ctrl-C while a trainer is
+    made lands in such code now and then. Each run of a string resets the record and sets it only when an interrupt
+    leaves it: running an empty one clears it. Call it once every interrupt was handled and no more can be raised
+    (:meth:`SignalGuard.ignore_from_now`).
+    """
+    exec("")  # noqa: S102 - a constant empty string: the run itself is the point
+
+
 class SignalGuard:
     """SIGINT and SIGTERM of one command-line run: raised as ``KeyboardInterrupt`` / :class:`Terminated` during the
     work, recorded while a result is written (:meth:`deferred`) or while the run stops (:data:`GRACE_S` after a
@@ -147,6 +161,7 @@ class SignalGuard:
             return
         for signum in self._previous:
             signal.signal(signum, signal.SIG_IGN)
+        forget_caught_interrupts()
 
     def _handle(self, signum: int, frame: FrameType | None) -> None:
         self.received.append(signum)
