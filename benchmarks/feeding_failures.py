@@ -30,7 +30,7 @@ import argparse
 import json
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 import torch
@@ -60,11 +60,19 @@ def start_pose(global_obs: np.ndarray) -> list[float]:
 
 def run_episodes(policy_factory: Any, episodes: int, seed: int, offset: float) -> dict[str, Any]:
     """``episodes`` deployed episodes, episode ``i`` from env seed ``seed + i``; per-episode lists."""
-    venv = make_joint_vec_env(FeedingEnv, n_envs=1, seed=seed, env_kwargs={"perception_offset": offset})
+    return run_seeded_episodes(policy_factory, range(seed, seed + episodes), offset)
+
+
+def run_seeded_episodes(policy_factory: Any, env_seeds: Sequence[int], offset: float) -> dict[str, Any]:
+    """One deployed episode per env seed of ``env_seeds``, in order; per-episode lists and their means."""
+    env_seeds = list(env_seeds)
+    episodes = len(env_seeds)
+    venv = make_joint_vec_env(FeedingEnv, n_envs=1, seed=env_seeds[0] if env_seeds else 0,
+                              env_kwargs={"perception_offset": offset})
     policy = policy_factory(venv)
     out: dict[str, list] = {"rewards": [], "steps": [], "adverse": [], "food_eaten": [], "start_pose": []}
-    for i in range(episodes):
-        venv.seed(seed + i)
+    for env_seed in env_seeds:
+        venv.seed(env_seed)
         obs = venv.reset()
         out["start_pose"].append(start_pose(np.asarray(obs[0])))
         total, steps, adverse, done, info = 0.0, 0, 0, False, {}

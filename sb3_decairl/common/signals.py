@@ -102,7 +102,8 @@ def install_start_up_handlers() -> None:
 def forget_caught_interrupts() -> None:
     """Clear CPython's record that a ``KeyboardInterrupt`` left code run by ``exec`` or ``eval`` of a string.
 
-    CPython notes such an interrupt as unhandled even when code further up caught it, and an interpreter started as
+    CPython up to 3.13 notes such an interrupt as unhandled even when code further up caught it (3.14 notes only one
+    that reaches the top level, and this is harmless there), and an interpreter started as
     ``python -m`` or as a script then ends by killing itself with SIGINT once it has finalized, whatever exit status
     ``SystemExit`` gave: a parent sees "killed by SIGINT" (-2 in :mod:`subprocess`) instead of 130 or 143. Dataclasses
     and named tuples build their methods with ``exec``, and torch imports modules lazily, so a Ctrl-C while a trainer is
