@@ -21,7 +21,8 @@ from sb3_decairl.configs.settings import REQUIRED
 #: kind -> its config class and the keys of its file that are not settings (format, class, the trainer's state)
 CONVERTED = {
     "dec_airl": (configs.DecAIRLConfig, {"format", "algorithm", "seed", "bc_done", "gen_reward_stats", "reward_net",
-                                         "layout", "generator", "obs_normalization", "random_state"}),
+                                         "layout", "generator", "obs_normalization", "random_state",
+                                         "separate_reward_net"}),
     "ma_airl": (configs.DecAIRLConfig, {"format", "algorithm", "seed", "bc_done", "gen_reward_stats", "reward_net",
                                         "layout", "generator", "obs_normalization", "random_state"}),
     "dec_gail": (configs.DecGAILConfig, {"format", "algorithm", "seed", "bc_done", "gen_reward_stats", "reward_net",
@@ -100,7 +101,8 @@ def test_the_file_holds_the_fields_and_the_state_only(kind, saved):
     with zipfile.ZipFile(saved[kind]) as archive:
         written = json.loads(archive.read(registry.get(kind).config_member))
     assert set(written) - state == set(config_class.field_names())
-    assert set(written) >= state - {"obs_normalization", "learning_rate_decay_from", "algorithm", "n_copies"}
+    assert set(written) >= state - {"obs_normalization", "learning_rate_decay_from", "algorithm", "n_copies",
+                                    "separate_reward_net"}
     # the fixture's trainers keep every setting's default
     assert {name: written[name] for name in config_class.field_names()} == config_class().to_dict()
 

@@ -11,6 +11,7 @@ progress bars, logging and ``VecNormalize`` behave exactly as in SB3.
 
 from __future__ import annotations
 
+import copy
 import io
 import os
 import warnings
@@ -48,7 +49,7 @@ from sb3_decairl.trainers.base import (
     dec_ppo_generator,
     generator_from_file,
 )
-from sb3_decairl.trainers.rng_state import random_states_to_json, restore_random_states
+from sb3_decairl.trainers.rng_state import json_ready, random_states_to_json, restore_random_states
 
 _FORMAT = "sb3_decairl.DecAIRL/2"
 _LEGACY_FORMAT = "sb3_decairl.DecAIRL/1"
@@ -99,6 +100,13 @@ __all__ = [
 
 #: demonstration states on which the learned reward's ranking of the expert's actions is logged every round
 RANKING_STATES = 256
+#: the separate reward net's training each round (``separate_reward_net``): AIRL steps, expert rows per step (and as
+#: many rollout rows), and the share of those rollout rows whose joint action is drawn uniformly
+REWARD_NET_UPDATES = 8
+REWARD_NET_BATCH_SIZE = 256
+REWARD_NET_UNIFORM_SHARE = 0.5
+#: the separate reward net's draws: a stream of their own, seeded by the trainer's seed and this
+_REWARD_NET_STREAM = 7_927
 
 #: Default DecPPO policy arguments of the generator (merged under the user's ``policy_kwargs``).
 DEFAULT_POLICY_KWARGS: dict[str, Any] = {"net_arch": {"pi": [64, 64], "vf": [64, 64]}}
@@ -207,6 +215,16 @@ class DecAIRL(AdversarialTrainer):
         expert and the rollout rows alike, so the discriminator's optimum is AIRL's (``f`` tends to the expert's log
         policy) while ``f`` is trained on actions the policy no longer takes. ``0``: AIRL's discriminator unchanged.
         With a joint ``log pi`` only (not MA-AIRL's per-agent one, nor a GAIL discriminator).
+    :param separate_reward_net: the learned reward (:meth:`reward`, :attr:`reward_net`, :func:`~sb3_decairl.interop.
+        imitation.reward_fn_of`) is a reward net of its own, trained beside the discriminator that gives the
+        generator its rewards: each round, :data:`REWARD_NET_UPDATES` AIRL steps on :data:`REWARD_NET_BATCH_SIZE`
+        expert rows and as many rows of the same rollout, :data:`REWARD_NET_UNIFORM_SHARE` of those with a uniformly
+        drawn joint action (the mixture's density in the logit, as ``uniform_negatives`` does). It starts from the
+        discriminator's initial weights and draws from a stream of its own, so the policies are those of
+        ``separate_reward_net=False``, bit for bit; only the reward differs (docs/benchmarks.md, "The learned reward"). ``False``: the reward is the
+        discriminator's own ``g`` (files before the option). ``None`` (default): ``True`` where the discriminator's
+        logit has AIRL's joint ``log pi`` (DecAIRL), ``False`` otherwise (MAAIRL's per-agent logits, DecGAIL's GAIL
+        one), which take ``False`` only
     :param gen_kwargs: further DecPPO arguments (``n_steps``, ``learning_rate``, ``use_sde``, ...); they
         override ``DEFAULT_GEN_KWARGS`` (which differ from the paper's settings, see there for why).
         ``n_steps`` defaults to ``ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``. rl-zoo3 passes them as keyword arguments.
@@ -262,6 +280,7 @@ class DecAIRL(AdversarialTrainer):
         actor_warmup_steps: int = 0,
         warmup_learning_rate: float | None = None,
         uniform_negatives: float = 0.0,
+        separate_reward_net: bool | None = None,
         _init_setup_model: bool = True,
         **gen_kwargs: Any,
     ) -> None:
@@ -312,9 +331,24 @@ class DecAIRL(AdversarialTrainer):
         reward_net = reward_net.to(gen_algo.device if device == "auto" else device)
         self.discriminator = self._build_discriminator(reward_net, th.optim.Adam(reward_net.parameters(), lr=self.disc_lr),
                                                        settings.gen_reward)
-        if self.uniform_negatives and (not self.discriminator.reads_log_pi or getattr(self.discriminator, "per_agent", False)):
+        joint_log_pi = self.discriminator.reads_log_pi and not getattr(self.discriminator, "per_agent", False)
+        if self.uniform_negatives and not joint_log_pi:
             raise ValueError(f"{type(self).__name__} takes no uniform_negatives: its discriminator's logit has no joint "
                              "log pi for the mixture's density")
+        if separate_reward_net is None:
+            separate_reward_net = joint_log_pi
+        if not isinstance(separate_reward_net, (bool, np.bool_)):
+            raise TypeError(f"separate_reward_net must be a bool or None, got {separate_reward_net!r}")
+        self.separate_reward_net = bool(separate_reward_net)
+        if self.separate_reward_net and not joint_log_pi:
+            raise ValueError(f"{type(self).__name__} takes separate_reward_net=False only: the separate reward net's "
+                             "uniform negatives need the joint log pi of AIRL's logit")
+        self.reward_discriminator: Discriminator | None = None
+        self._reward_net_rng = np.random.default_rng(None if seed is None else [int(seed), _REWARD_NET_STREAM])
+        if self.separate_reward_net:
+            net = copy.deepcopy(reward_net)  # the discriminator's initial weights: no draw from torch's stream
+            self.reward_discriminator = self._build_discriminator(net, th.optim.Adam(net.parameters(), lr=self.disc_lr),
+                                                                  settings.gen_reward)
         self._attach(gen_algo, agent_layout, demos, device, action_mask_fn)
 
     def _build_discriminator(self, reward_net: nn.Module, optimizer: th.optim.Optimizer, gen_reward: str) -> Discriminator:
@@ -378,6 +412,9 @@ class DecAIRL(AdversarialTrainer):
         logger = self.gen_algo.logger
         for key, value in self.discriminator.stats.items():
             logger.record(f"disc/{key}", value)
+        if self.reward_discriminator is not None:
+            for key, value in self.reward_discriminator.stats.items():
+                logger.record(f"reward_net/{key}", value)
         logger.record("disc/learned_reward_mean", self.discriminator.relabel_stats["learned_reward_mean"])
         logger.record("disc/gen_reward_mean", float(rewards.mean()))
         for key, value in self.reward_ranking().items():
@@ -424,22 +461,40 @@ class DecAIRL(AdversarialTrainer):
         masks = None if self._expert_masks is None else self._expert_masks[idx]
         return Batch(inputs, self._log_policy(inputs[0], inputs[1], masks), masks=masks)
 
+    def _learn_reward(self, rollout: Batch) -> None:
+        """With ``separate_reward_net``: :data:`REWARD_NET_UPDATES` AIRL steps of the separate reward net, each on
+        :data:`REWARD_NET_BATCH_SIZE` expert rows and as many ``rollout`` rows with :data:`REWARD_NET_UNIFORM_SHARE` of
+        their actions drawn uniformly, every draw from the reward net's own stream."""
+        if self.reward_discriminator is None:
+            return
+        rng = self._reward_net_rng
+        pairs = self._batch_pairs(rollout, REWARD_NET_UPDATES, REWARD_NET_BATCH_SIZE, rng)
+        for expert, generated in self._with_uniform_negatives(pairs, REWARD_NET_UNIFORM_SHARE, rng):
+            self.reward_discriminator.update(expert, generated)
+
     def _discriminator_batches(self, rollout: Batch) -> list[tuple[Batch, Batch]]:
         """The round's batch pairs; with ``uniform_negatives``, a share of each rollout batch's actions drawn uniformly
-        and every row's ``log pi`` the log-density of that mixture (:func:`~sb3_decairl.dec_airl.airl.
-        mixture_log_density`), drawn after the rows, from the same stream."""
+        and every row's ``log pi`` the log-density of that mixture (:meth:`_with_uniform_negatives`), drawn after the
+        rows, from the same stream."""
         pairs = super()._discriminator_batches(rollout)
-        if self.uniform_negatives == 0.0:
+        return self._with_uniform_negatives(pairs, self.uniform_negatives, self._rng)
+
+    def _with_uniform_negatives(self, pairs: list[tuple[Batch, Batch]], share: float,
+                                rng: np.random.Generator) -> list[tuple[Batch, Batch]]:
+        """``pairs`` with ``share`` of each rollout batch's actions drawn uniformly from ``rng`` and every row's
+        ``log pi`` the log-density of that mixture (:func:`~sb3_decairl.dec_airl.airl.mixture_log_density`);
+        ``pairs`` as they are for ``share`` 0."""
+        if share == 0.0:
             return pairs
-        return [(self._against_mixture(expert), self._against_mixture(self._with_uniform_actions(generated)))
+        return [(self._against_mixture(expert, share), self._against_mixture(self._with_uniform_actions(generated, share, rng), share))
                 for expert, generated in pairs]
 
-    def _with_uniform_actions(self, batch: Batch) -> Batch:
-        """``batch`` with each row's joint action, with probability ``uniform_negatives``, replaced by a uniform draw
-        under its masks, and ``log pi`` of the replaced rows under the current policies."""
+    def _with_uniform_actions(self, batch: Batch, share: float, rng: np.random.Generator) -> Batch:
+        """``batch`` with each row's joint action, with probability ``share``, replaced by a uniform draw under its
+        masks (both drawn from ``rng``), and ``log pi`` of the replaced rows under the current policies."""
         n = len(batch)
-        replace = self._rng.random(n) < self.uniform_negatives
-        draws = uniform_joint_actions(self.agent_layout, batch.masks, n, 1, self._rng)[:, 0]
+        replace = rng.random(n) < share
+        draws = uniform_joint_actions(self.agent_layout, batch.masks, n, 1, rng)[:, 0]
         if not replace.any():
             return batch
         obs, acts, next_obs, terminated = batch.inputs
@@ -452,11 +507,11 @@ class DecAIRL(AdversarialTrainer):
         log_pi[rows] = self._log_policy(policy_obs[rows], acts[rows], masks)
         return Batch((obs, acts, next_obs, terminated), log_pi, batch.policy_obs, batch.masks)
 
-    def _against_mixture(self, batch: Batch) -> Batch:
-        """``batch`` with ``log pi`` replaced by the log-density of the rollout rows' sampler with ``uniform_negatives``."""
+    def _against_mixture(self, batch: Batch, share: float) -> Batch:
+        """``batch`` with ``log pi`` replaced by the log-density of the rollout rows' sampler with a uniform ``share``."""
         log_u = th.as_tensor(uniform_log_density(self.agent_layout, batch.masks, len(batch)), dtype=batch.log_pi.dtype,
                              device=batch.log_pi.device)
-        return Batch(batch.inputs, mixture_log_density(batch.log_pi, log_u, self.uniform_negatives), batch.policy_obs,
+        return Batch(batch.inputs, mixture_log_density(batch.log_pi, log_u, share), batch.policy_obs,
                      batch.masks)
 
     def reward_ranking(self, n_states: int = RANKING_STATES, n_random: int = 10) -> dict[str, float]:
@@ -477,6 +532,13 @@ class DecAIRL(AdversarialTrainer):
         """:meth:`reward` as one score per row, ``[B]``: per-agent rewards (MAAIRL's ``[B, n_agents]``) summed."""
         return np.asarray(self.reward(obs, acts), dtype=np.float64).reshape(len(obs), -1).sum(axis=1)
 
+    @property
+    def reward_net(self) -> nn.Module:
+        """The learned reward's net (its ``base`` is ``g``): the separate reward net with ``separate_reward_net``,
+        else the discriminator's (the generator's rewards come from the discriminator's, :attr:`discriminator`)."""
+        separate = getattr(self, "reward_discriminator", None)
+        return (self.discriminator if separate is None else separate).net
+
     def generator_reward(self, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
         """The generator's reward from the shaped reward ``f`` and the joint log-prob, per ``gen_reward`` (the
         discriminator's)."""
@@ -490,7 +552,8 @@ class DecAIRL(AdversarialTrainer):
         terminated: th.Tensor,
         action_masks: np.ndarray | None = None,
     ) -> th.Tensor:
-        """Logit of ``D``: ``f(s, a, s', terminated) - sum_i log pi_i(a_i | s_i)`` (expert is high), with
+        """Logit of ``D``: ``f(s, a, s', terminated) - sum_i log pi_i(a_i | s_i)`` (expert is high), with ``f`` the
+        learned reward's shaped net (:attr:`reward_net`: the separate reward net with ``separate_reward_net``) and
         ``log pi`` under ``action_masks`` (joint, ``[B, sum_i n_i]``; ``None``: unmasked)."""
         return self.reward_net(obs, acts, next_obs, terminated) - self._log_policy(obs, acts, action_masks)
 
@@ -545,8 +608,9 @@ class DecAIRL(AdversarialTrainer):
             "bc_done": self.bc_done,
             "gen_reward_stats": {"mean": float(self._gen_reward_rms.mean), "var": float(self._gen_reward_rms.var),
                                  "count": float(self._gen_reward_rms.count)},
-            "reward_net": self.reward_net.config(),
+            "reward_net": self.discriminator.net.config(),
             "layout": self.agent_layout.to_dict(),
+            **({"separate_reward_net": True} if self.separate_reward_net else {}),
         }
 
     def _file_contents(self) -> tuple[dict[str, Any], dict[str, Any]]:
@@ -563,13 +627,22 @@ class DecAIRL(AdversarialTrainer):
             **self._config(),
             "generator": generator,
             "obs_normalization": None if stats is None else stats.to_json(),
-            "random_state": random_states_to_json(self._rng),
+            "random_state": {**random_states_to_json(self._rng),
+                             "reward_net_sampling": json_ready(self._reward_net_rng.bit_generator.state)},
         }
         return config, {
             _GENERATOR_MEMBER: {**gen_tensors, "torch_rng_state": th.get_rng_state()},
-            _NETS_MEMBER: {"reward_net": self.reward_net.state_dict(), "disc_optimizer": self.disc_optimizer.state_dict(),
-                           **self._reached_states_tensors()},
+            _NETS_MEMBER: {"reward_net": self.discriminator.net.state_dict(),
+                           "disc_optimizer": self.disc_optimizer.state_dict(),
+                           **self._separate_reward_net_tensors(), **self._reached_states_tensors()},
         }
+
+    def _separate_reward_net_tensors(self) -> dict[str, Any]:
+        """The separate reward net and its optimizer (``separate_reward_net``), keys of ``reward_net.pth``."""
+        if self.reward_discriminator is None:
+            return {}
+        return {"separate_reward_net": self.reward_discriminator.net.state_dict(),
+                "separate_reward_optimizer": self.reward_discriminator.optimizer.state_dict()}
 
     def _reached_states_tensors(self) -> dict[str, th.Tensor]:
         """The demonstrated states the learner has reached, where ``bc_state_weights="visited"`` draws by them."""
@@ -646,14 +719,17 @@ class DecAIRL(AdversarialTrainer):
         action_mask_fn: Callable[[np.ndarray], np.ndarray] | None,
         overrides: dict[str, Any],
     ) -> DecAIRL:
+        separate = ("separate_reward_net", "separate_reward_optimizer") if config.get("separate_reward_net") else ()
         check_members_hold(path, members, {_GENERATOR_MEMBER: ("policy", "policy.optimizer", "torch_rng_state"),
-                                           _NETS_MEMBER: ("reward_net", "disc_optimizer")})
+                                           _NETS_MEMBER: ("reward_net", "disc_optimizer", *separate)})
         gen_tensors = members[_GENERATOR_MEMBER]
         gen_algo = generator_from_file(config, gen_tensors, env, path, _CONFIG_MEMBER, device, overrides,
                                        cls.generator_class)
         trainer = cls._from_config(config, members[_NETS_MEMBER], gen_algo, demos, device, action_mask_fn)
         restore_random_states(trainer._rng, config["random_state"], gen_tensors["torch_rng_state"],
                               seeded=gen_algo.seed is not None)
+        if "reward_net_sampling" in config["random_state"]:
+            trainer._reward_net_rng.bit_generator.state = config["random_state"]["reward_net_sampling"]
         return trainer
 
     @classmethod
@@ -679,6 +755,7 @@ class DecAIRL(AdversarialTrainer):
             seed=config["seed"],
             action_mask_fn=action_mask_fn,
             device=device,
+            separate_reward_net=bool(config.get("separate_reward_net", False)),
             **cls.config_class.kwargs_of_file(config),  # with the defaults of files that predate a setting
         )
         stats = config.get("gen_reward_stats")
@@ -689,6 +766,9 @@ class DecAIRL(AdversarialTrainer):
         trainer.bc_done = bool(config.get("bc_done", False))
         trainer.restore_reached_demo_states(_reached_states_of(nets, agent_layout))
         load_optimizer_state(trainer.disc_optimizer, nets["disc_optimizer"])
+        if trainer.reward_discriminator is not None:  # the file's keys checked by _from_file
+            trainer.reward_discriminator.net.load_state_dict(nets["separate_reward_net"])
+            load_optimizer_state(trainer.reward_discriminator.optimizer, nets["separate_reward_optimizer"])
         return trainer
 
     @classmethod

@@ -158,7 +158,9 @@ def reward_quality(
     :param seed: seeds the draws of states and alternatives and the env
     :return: ``expert_ranked_first``, the share of states where ``g`` of the expert's action is above that of every
         alternative; ``expert_above_alternative``, the share of (state, alternative) pairs it is above;
-        ``disc_acc_expert`` (and ``disc_acc_gen`` with ``env``); ``spearman_true_reward`` (with ``true_reward``);
+        ``disc_acc_expert`` (and ``disc_acc_gen`` with ``env``), the accuracy of the learned reward's own
+        classifier ``sigmoid(f - log pi)`` (DecAIRL's separate reward net by default, the discriminator's otherwise);
+        ``spearman_true_reward`` (with ``true_reward``);
         ``n_states``, ``n_alternatives``
     :raises ValueError: for demonstrations of another agent layout, or none at all
     """

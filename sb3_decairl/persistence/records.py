@@ -155,7 +155,8 @@ DEC_AIRL_FIELDS = Record(
         "layout": LAYOUT,
         "generator": generator_spec(),
         # numpy's and Python's setstate check the states themselves
-        "random_state": Record({"demo_sampling": Object(), "numpy_global": ListOf(Spec()), "python_global": ListOf(Spec())}),
+        "random_state": Record({"demo_sampling": Object(), "numpy_global": ListOf(Spec()), "python_global": ListOf(Spec())},
+                               {"reward_net_sampling": Object()}),
     },
     {
         # a trainer class of the DecAIRL family (the loaders compare it with their own class's name)
@@ -164,6 +165,8 @@ DEC_AIRL_FIELDS = Record(
         "bc_balance_states": Bool(),  # the earlier form of bc_state_weights
         "gen_reward_stats": Nullable(Record({"mean": Real(), "var": Real(0.0), "count": Real(0.0)})),
         "obs_normalization": _OBS_NORMALIZATION,
+        # the learned reward is a net of its own (DecAIRL's separate_reward_net; files without it: False)
+        "separate_reward_net": Bool(),
     },
 )
 
@@ -172,7 +175,7 @@ DEC_AIRL_FIELDS = Record(
 #: of the shaped reward net
 DEC_GAIL_FIELDS = Record({
     **DEC_AIRL_FIELDS.required,
-    **{key: spec for key, spec in DEC_AIRL_FIELDS.optional.items() if key != "bc_balance_states"},
+    **{key: spec for key, spec in DEC_AIRL_FIELDS.optional.items() if key not in ("bc_balance_states", "separate_reward_net")},
     "reward_net": Record({"hid_sizes": _hidden_sizes(), "activation": Text(REWARD_NET_ACTIVATIONS),
                           "normalize_input": Bool()}),
 })

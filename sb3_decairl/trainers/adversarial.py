@@ -135,29 +135,41 @@ class AdversarialTrainer(DemoTrainer):
         2. the discriminator is updated ``n_disc_updates_per_round`` times, each on ``demo_batch_size`` expert rows
            (label 1) and as many rollout rows (label 0);
         3. the rollout is relabelled with the learned reward (the rewards returned);
-        4. the generator then updates on them (SB3's ``train``), with the behaviour-cloning term :meth:`bc_loss`
-           in every minibatch loss where ``bc_coef > 0``.
+        4. the trainer's reward learning of its own, if any, on the same rollout (:meth:`_learn_reward`: DecAIRL's
+           separate reward net), which changes nothing the generator gets;
+        5. the generator then updates on the rewards (SB3's ``train``), with the behaviour-cloning term
+           :meth:`bc_loss` in every minibatch loss where ``bc_coef > 0``.
 
         :param rollout: the whole rollout, as the discriminator reads it
         :return: the generator's reward of every rollout row
         """
         for expert, generated in self._discriminator_batches(rollout):
             self.discriminator.update(expert, generated)
-        return self.discriminator.relabel(rollout)
+        rewards = self.discriminator.relabel(rollout)
+        self._learn_reward(rollout)
+        return rewards
+
+    def _learn_reward(self, rollout: Batch) -> None:
+        """Step 4 of the round: reward learning beside the discriminator on the round's rollout; none here."""
 
     def _discriminator_batches(self, rollout: Batch) -> list[tuple[Batch, Batch]]:
         """The round's ``n_disc_updates_per_round`` (expert, rollout) batch pairs of ``demo_batch_size`` rows each
-        (fewer where the rollout is smaller), drawn from the demo-sampling stream before any update. The policy does
-        not change during the updates, so the expert rows' ``log pi`` of all of them is computed in one pass."""
-        k = self.n_disc_updates_per_round
+        (fewer where the rollout is smaller), drawn from the demo-sampling stream before any update
+        (:meth:`_batch_pairs`)."""
+        return self._batch_pairs(rollout, self.n_disc_updates_per_round, self.demo_batch_size, self._rng)
+
+    def _batch_pairs(self, rollout: Batch, k: int, batch_size: int, rng: np.random.Generator) -> list[tuple[Batch, Batch]]:
+        """``k`` (expert, rollout) batch pairs of ``batch_size`` rows each (fewer where the rollout is smaller), drawn
+        from ``rng``. The policy does not change during the updates, so the expert rows' ``log pi`` of all of them is
+        computed in one pass."""
         if k == 0:
             return []
-        n = min(self.demo_batch_size, len(rollout))
+        n = min(batch_size, len(rollout))
         rows = self._disc_expert_rows()
         draws = []
         for _ in range(k):
-            gen_idx = th.as_tensor(self._rng.integers(0, len(rollout), size=n), device=self.device)
-            draws.append((gen_idx, rows[self._rng.choice(len(rows), size=n, replace=n > len(rows))]))
+            gen_idx = th.as_tensor(rng.integers(0, len(rollout), size=n), device=self.device)
+            draws.append((gen_idx, rows[rng.choice(len(rows), size=n, replace=n > len(rows))]))
         expert = self._expert_batch(np.concatenate([idx for _, idx in draws]))
         return [(expert.rows(slice(i * n, (i + 1) * n)), rollout.rows(gen_idx)) for i, (gen_idx, _) in enumerate(draws)]
 

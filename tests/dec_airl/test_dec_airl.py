@@ -34,7 +34,9 @@ def demos(onion_demos) -> JointDemos:
 
 
 def small_trainer(demos, n_envs=4, seed=0, env=None, **kwargs) -> DecAIRL:
-    params = {**SMALL, **SMALL_NET, "demo_batch_size": 256, **kwargs}
+    """A small DecAIRL whose learned reward is its discriminator's (these tests are about the discriminator; the
+    separate reward net has its own, tests/dec_airl/test_separate_reward_net.py)."""
+    params = {**SMALL, **SMALL_NET, "demo_batch_size": 256, "separate_reward_net": False, **kwargs}
     return DecAIRL(env if env is not None else OnionSortingVecEnv(n_envs, seed=seed), demos, seed=seed, **params)
 
 
@@ -493,7 +495,7 @@ def test_time_limit_ends_keep_the_potential_on_both_sides(monkeypatch):
     expert_demos = JointDemos.record(OnionSortingVecEnv(4, seed=1, max_steps=5), OnionSortingExpert(), n_episodes=8, seed=1)
     assert expert_demos.truncated.sum() == 8 and not expert_demos.terminals.any(), "the expert never fails"
     trainer = DecAIRL(env, expert_demos, seed=0, n_steps=20, batch_size=80, n_epochs=1, demo_batch_size=40,
-                      n_disc_updates_per_round=1, **SMALL_NET)
+                      n_disc_updates_per_round=1, separate_reward_net=False, **SMALL_NET)
     seen = _record_reward_net_inputs(trainer, monkeypatch)
     hook_args = []
     original = trainer._relabel

@@ -52,8 +52,13 @@ def test_the_discriminators_are_parts_the_trainers_take(demos):
     assert type(supersuit.discriminator) is AIRLDiscriminator
     assert type(gail.discriminator) is PenalizedGAILDiscriminator and not gail.discriminator.reads_log_pi
     for trainer in (airl, ma_airl, gail, supersuit):  # the net and optimizer the file saves are the part's
-        assert trainer.reward_net is trainer.discriminator.net
         assert trainer.disc_optimizer is trainer.discriminator.optimizer
+    for trainer in (ma_airl, gail, supersuit):  # their learned reward is the discriminator's
+        assert trainer.reward_net is trainer.discriminator.net
+    # DecAIRL's is a reward net of its own, trained by a part of the same kind beside the discriminator
+    assert type(airl.reward_discriminator) is AIRLDiscriminator and airl.reward_net is airl.reward_discriminator.net
+    assert airl.reward_net is not airl.discriminator.net
+    assert _build(DecAIRL, demos, separate_reward_net=False).reward_net is not None
     airl.gen_reward = "softplus"  # the setting is the part's
     assert airl.discriminator.gen_reward == "softplus" and airl._config()["gen_reward"] == "softplus"
     with pytest.raises(ValueError, match="gen_reward"):

@@ -31,6 +31,8 @@ RECORDED: dict[str, str] = {
     'dec_airl_bc0': '0d3c409f119079b9a4699dea1879a5db331ebf2ff088b61dd928b0bcefa63269',
     'dec_airl_bc1': '850f2e3feaa6cd86ae9e827838171f6759aab1475011e0df5fb0b4ff5194867d',
     'dec_airl_options': 'ae12125a7eb15391d89b2b1fef0daac2b453cdb200e24b5321939b72f1ece68d',
+    # recorded when the separate reward net was added (its first two hashed modules are dec_airl_bc1's, unchanged)
+    'dec_airl_reward_net': 'c76fa945ef0dd173a6d0774823b1afeb90585c75c2e53b26e9bde0639ebf1fea',
     'dec_gail': '6381f2ea4f74ac7280401d281fbb0bf59fbfabe79f9fc2651df653630cfbfa93',
     'feeding_dec_airl': 'b857b4358fa705407e5eacdda574f09ba5a205f418bf26eca93d671cf10f10e7',
     'feeding_supersuit_ppo': '75403d4da0122c007172ec15bb140084f9d6344fcb67ae5a36b59ca4bddf5465',
@@ -139,6 +141,8 @@ CASES: dict[str, tuple[Callable[[Any], Any], int]] = {
                                              normalize_obs=True, freeze_obs_stats=True, normalize_gen_reward=True,
                                              actor_warmup_steps=4 * 32, warmup_learning_rate=1e-4, bc_epochs=1),
                          4 * 32),
+    # the same as dec_airl_bc1 (the defaults) with the separate reward net hashed too: the first two stay equal
+    "dec_airl_reward_net": (lambda d: _dec_airl(d, bc_coef=1.0), 4 * 32),
     "ma_airl": (_ma_airl, 4 * 32),
     "dec_gail": (_dec_gail, 4 * 32),
     "supersuit_ppo": (_supersuit_ppo, 4 * 32),
@@ -155,8 +159,13 @@ def trained_hash(case: str, demos: Any) -> str:
     trainer = build(copy.deepcopy(demos))
     trainer.learn(2 * round_steps)
     trainer.learn((ROUNDS - 2) * round_steps, reset_num_timesteps=False)
-    disc = getattr(trainer, "reward_net", None) or getattr(trainer, "discriminator")
-    return _parameter_hash({"generator": trainer.gen_algo.policy, "discriminator": disc})
+    # the generator's discriminator (DecAIRL's learned reward is a separate net, hashed in its own case)
+    separate = getattr(trainer, "reward_discriminator", None) is not None
+    disc = trainer.discriminator.net if separate else getattr(trainer, "reward_net", None) or getattr(trainer, "discriminator")
+    modules = {"generator": trainer.gen_algo.policy, "discriminator": disc}
+    if case.endswith("_reward_net"):
+        modules["reward_net"] = trainer.reward_net
+    return _parameter_hash(modules)
 
 
 def _versions_match() -> bool:
