@@ -23,6 +23,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import pickle
+import time
 import traceback
 import warnings
 from collections.abc import Callable, Sequence
@@ -321,6 +322,11 @@ class WorkerVecEnv(VecEnv):
         ``"spawn"``), ``"spawn"`` or ``"fork"``. ``"fork"`` starts fastest, but copies a parent whose threads
         (torch's) may hold locks; the workers of ``forkserver`` and ``spawn`` start from a fresh interpreter (as with
         SB3's ``SubprocVecEnv``, a script that builds one needs an ``if __name__ == "__main__":`` guard).
+    :param timeout_s: seconds a worker may take to answer one call (building its envs, a step of its block, a reset,
+        an attribute) before it is stopped (killed) and the call raises :class:`EnvWorkerError` naming the worker, the
+        call and the limit; the VecEnv is then unusable but still closes. ``None`` (default): wait as long as the
+        envs take, as ``DummyVecEnv`` does (an env that hangs in ``step`` then hangs the VecEnv; Ctrl-C and
+        ``close()`` still end every worker)
 
     The envs' attributes and methods are reached as with any ``VecEnv`` (``get_attr``, ``set_attr``, ``env_method``,
     ``has_attr``, ``env_is_wrapped``): the values cross the pipe, so they must be picklable (a bound method arrives
@@ -328,10 +334,15 @@ class WorkerVecEnv(VecEnv):
     """
 
     def __init__(self, env_fns: Sequence[Callable[[], gym.Env]], n_workers: int | None = None,
-                 start_method: str | None = None) -> None:
+                 start_method: str | None = None, timeout_s: float | None = None) -> None:
         env_fns = list(env_fns)
         if not env_fns:
             raise ValueError("WorkerVecEnv needs at least one env factory")
+        if timeout_s is not None and (isinstance(timeout_s, bool) or not isinstance(timeout_s, (int, float, np.number))
+                                      or not np.isfinite(timeout_s) or timeout_s <= 0):
+            raise ValueError(f"timeout_s must be a finite number of seconds > 0, or None; got {timeout_s!r}")
+        #: seconds a worker may take to answer one call (``None``: no limit)
+        self.timeout_s = None if timeout_s is None else float(timeout_s)
         if n_workers is None:
             n_workers = min(len(env_fns), os.cpu_count() or 1)
         if isinstance(n_workers, bool) or not isinstance(n_workers, (int, np.integer)) or n_workers < 1:
@@ -414,15 +425,29 @@ class WorkerVecEnv(VecEnv):
 
     def _recv(self, w: int, call: str) -> tuple[str, Any]:
         remote, process = self.remotes[w], self.processes[w]
+        deadline = None if self.timeout_s is None else time.monotonic() + self.timeout_s
         try:
-            while not remote.poll(_POLL_INTERVAL):
+            while not remote.poll(_POLL_INTERVAL if deadline is None else
+                                  min(_POLL_INTERVAL, max(0.0, deadline - time.monotonic()))):
                 if not process.is_alive():
                     if remote.poll(0):  # it answered just before it ended
                         break
                     raise EOFError
+                if deadline is not None and time.monotonic() >= deadline:
+                    raise self._timed_out_error(w, call)
             return remote.recv()
         except (EOFError, ConnectionResetError, BrokenPipeError, OSError):
             raise self._ended_error(w, call) from None
+
+    def _timed_out_error(self, w: int, call: str) -> EnvWorkerError:
+        """Stop worker ``w``, which has not answered ``call`` within ``timeout_s``, and say so."""
+        process = self.processes[w]
+        process.kill()
+        process.join(CLOSE_TIMEOUT)
+        self._ended.add(w)
+        return EnvWorkerError(f"{self._describe(w)} did not answer {call} within timeout_s={self.timeout_s:g} s and was "
+                              "stopped (an env that hangs, or one slower than the limit allows); close the VecEnv",
+                              w, call=call)
 
     def _worker_error(self, w: int, report: dict[str, Any]) -> EnvWorkerError:
         env = report["env"]

@@ -200,3 +200,49 @@ def test_a_hanging_step_interrupted_by_the_user_still_closes(monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         assert not any(p.is_alive() for p in env.processes)
+
+
+@pytest.mark.parametrize("stuck_in", ["step", "reset"])
+def test_a_worker_that_does_not_answer_within_timeout_s_is_stopped_and_named(stuck_in):
+    class Stuck(OddEnv):
+        calls = 0
+
+        def step(self, action):
+            time.sleep(1000)
+
+        def reset(self, *, seed=None, options=None):
+            Stuck.calls += 1
+            if stuck_in == "reset" and Stuck.calls > 1:  # the first reset (at the start) answers
+                time.sleep(1000)
+            return super().reset(seed=seed, options=options)
+
+    env = WorkerVecEnv([OddEnv, Stuck], n_workers=2, start_method="fork", timeout_s=0.5)
+    with time_limit(10):
+        if stuck_in == "reset":
+            env.reset()
+            with pytest.raises(EnvWorkerError, match=r"env worker 1 \(env 1\) did not answer reset\(\) within "
+                                                     r"timeout_s=0.5 s and was stopped"):
+                env.reset()
+        else:
+            env.reset()
+            with pytest.raises(EnvWorkerError, match=r"env worker 1 \(env 1\) did not answer .* within timeout_s=0.5 s"):
+                env.step(_actions(2))
+    assert not env.processes[1].is_alive()
+    with time_limit(15):
+        env.close()
+    assert _no_workers_left()
+
+
+@pytest.mark.parametrize("timeout_s", [0, -1.0, float("nan"), float("inf"), True, "10"])
+def test_a_timeout_that_is_not_a_positive_number_of_seconds_is_refused(timeout_s):
+    with pytest.raises(ValueError, match="timeout_s must be a finite number of seconds > 0"):
+        WorkerVecEnv(_fns({}), n_workers=1, start_method="fork", timeout_s=timeout_s)
+    assert _no_workers_left()
+
+
+def test_a_generous_timeout_changes_nothing():
+    env = WorkerVecEnv(_fns({}, {}), n_workers=2, start_method="fork", timeout_s=30)
+    env.reset()
+    obs, rewards, dones, infos = env.step(_actions(2))
+    assert obs.shape == (2, 2) and len(infos) == 2
+    env.close()
