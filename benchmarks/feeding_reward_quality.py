@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         env.close()
         result["models"][name] = {"path": path, **report}
         print(f"{name:>28s}: expert ranked first {report['expert_ranked_first']:.3f}, above an alternative "
-              f"{report['expert_above_alternative']:.3f}, discriminator on expert rows {report['disc_acc_expert']:.2f}, "
+              f"{report['expert_above_alternative']:.3f}, its classifier on expert rows {report['disc_acc_expert']:.2f}, "
               f"on the learner's {report['disc_acc_gen']:.2f}", flush=True)
     write_json(ROOT / "benchmarks" / "results" / f"{args.output_name}.json", result)
     return result

@@ -39,30 +39,30 @@ CONVERTED = {
 HAND_WRITTEN = {
     "dec_airl": {
         "demo_batch_size": (True, "an int in [1, 4194304]"),
-        "n_disc_updates_per_round": (True, "an int >= 0"),
+        "n_disc_updates_per_round": (True, "an int in [0, 1000000]"),  # bounded since (a time cost)
         "disc_lr": (True, "a finite number >= 0"),
         "gen_reward": (True, "one of ['airl', 'softplus', 'shaped']"),
-        "bc_epochs": (False, "an int >= 0"),
+        "bc_epochs": (False, "an int in [0, 1000000]"),
         "bc_batch_size": (False, "an int in [1, 4194304]"),
         "bc_lr": (False, "a finite number >= 0"),
         "bc_coef": (False, "a finite number >= 0"),
         "bc_state_weights": (False, "one of ['uniform', 'balanced', 'visited']"),
         "freeze_obs_stats": (False, "true or false"),
         "normalize_gen_reward": (False, "true or false"),
-        "actor_warmup_steps": (False, "an int >= 0"),
+        "actor_warmup_steps": (False, "an int in [0, 4611686018427387904]"),
         "warmup_learning_rate": (False, "null or a finite number >= 0"),
         "uniform_negatives": (False, "a finite number in [0, 1]"),
     },
 }
 HAND_WRITTEN["ma_airl"] = HAND_WRITTEN["dec_airl"]
 HAND_WRITTEN["co_gail"] = {
-    "demo_batch_size": (True, "an int in [1, 4194304]"), "disc_epochs": (True, "an int >= 0"),
-    "disc_warmup_rounds": (True, "an int >= 0"), "disc_warmup_epochs": (True, "an int >= 0"),
+    "demo_batch_size": (True, "an int in [1, 4194304]"), "disc_epochs": (True, "an int in [0, 1000000]"),
+    "disc_warmup_rounds": (True, "an int in [0, 1000000]"), "disc_warmup_epochs": (True, "an int in [0, 1000000]"),
     "disc_lr": (True, "a finite number >= 0"), "grad_penalty": (True, "a finite number >= 0"),
-    "bc_epochs": (True, "an int >= 0"), "bc_batch_size": (True, "an int in [1, 4194304]"),
+    "bc_epochs": (True, "an int in [0, 1000000]"), "bc_batch_size": (True, "an int in [1, 4194304]"),
     "bc_lr": (True, "a finite number >= 0")}
 HAND_WRITTEN["supersuit_ppo"] = {
-    "demo_batch_size": (True, "an int in [1, 4194304]"), "n_disc_updates_per_round": (True, "an int >= 0"),
+    "demo_batch_size": (True, "an int in [1, 4194304]"), "n_disc_updates_per_round": (True, "an int in [0, 1000000]"),
     "disc_lr": (True, "a finite number >= 0"), "gen_reward": (True, "one of ['airl', 'softplus', 'shaped']")}
 HAND_WRITTEN["bc"] = {"bc_batch_size": (False, "an int in [1, 4194304]"), "bc_lr": (False, "a finite number >= 0")}
 HAND_WRITTEN["dec_gail"] = {**{name: (True, expected) for name, (_, expected) in HAND_WRITTEN["dec_airl"].items()},

@@ -68,9 +68,14 @@ def test_what_each_trainer_writes_passes_its_schema(kind, saved):
 
 # kind, field, hostile value, words of the message: one line per class of field
 HOSTILE = [
-    ("dec_airl", "generator.counters.num_timesteps", -1000, "must be an int >= 0, got -1000"),
-    ("dec_airl", "generator.counters.num_timesteps", 1.5, "must be an int >= 0"),
-    ("dec_airl", "generator.counters._n_updates", True, "must be an int >= 0, got True"),
+    ("dec_airl", "generator.counters.num_timesteps", -1000, "must be an int in [0, 4611686018427387904], got -1000"),
+    ("dec_airl", "generator.counters.num_timesteps", 1.5, "must be an int in [0, 4611686018427387904]"),
+    ("dec_airl", "generator.counters._n_updates", True, "must be an int in [0, 4611686018427387904], got True"),
+    # counts that would cost time rather than memory are bounded too
+    ("dec_airl", "generator.counters.num_timesteps", 10**40, "must be an int in [0, 4611686018427387904], got 1"),
+    ("dec_airl", "generator.hyperparameters.n_epochs", 10**12, "must be an int in [1, 1000000], got 1000000000000"),
+    ("dec_airl", "n_disc_updates_per_round", 10**12, "must be an int in [0, 1000000], got 1000000000000"),
+    ("dec_airl", "bc_epochs", 10**12, "must be an int in [0, 1000000], got 1000000000000"),
     ("dec_airl", "generator.counters._current_progress_remaining", "half", "must be a finite number"),
     ("dec_airl", "bc_done", "no", "must be true or false, got 'no'"),
     ("co_gail", "bc_done", 1, "must be true or false"),

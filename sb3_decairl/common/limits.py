@@ -51,6 +51,11 @@ MAX_ZIP_MEMBERS = 256
 #: compressed size (checked against the zip's directory before the member is read: no zip bombs)
 MAX_MEMBER_BASE = 64 * 2**20
 MAX_MEMBER_RATIO = 200
+#: passes over a batch or a dataset in one call (PPO's ``n_epochs``, BC epochs, discriminator updates per round):
+#: the package's are 1 to 50; a count far beyond costs time rather than memory, so it is bounded too
+MAX_EPOCHS = 10**6
+#: env steps a file may count (the counters of a generator, a warm-up): int64's range halved, beyond any run
+MAX_TIMESTEPS = 2**62
 #: records of one tensor member (a torch file is a zip of one record per storage: the package's largest hold a few
 #: hundred), counted from its end record before torch reads it
 MAX_MEMBER_RECORDS = 2**16
@@ -74,6 +79,7 @@ __all__ = [
     "MAX_BATCH_SIZE",
     "MAX_ENVS",
     "MAX_ENV_ENTRIES",
+    "MAX_EPOCHS",
     "MAX_HIDDEN_LAYERS",
     "MAX_HIDDEN_SIZE",
     "MAX_MEMBER_BASE",
@@ -85,6 +91,7 @@ __all__ = [
     "MAX_ROLLOUT_STEPS",
     "MAX_ROLLOUT_VALUES",
     "MAX_SPACE_DIMS",
+    "MAX_TIMESTEPS",
     "MAX_ZIP_MEMBERS",
     "mlp_parameters",
 ]

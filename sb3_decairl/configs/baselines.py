@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from sb3_decairl.common.limits import MAX_EPOCHS
 from sb3_decairl.configs.dec_airl import bc_batch_size_setting, bc_lr_setting, demo_batch_size_setting, disc_lr_setting
 from sb3_decairl.configs.settings import TrainerConfig, choice_setting, file_schema, float_setting, int_setting
 from sb3_decairl.persistence import records, schema
@@ -44,12 +45,12 @@ class CoGAILConfig(TrainerConfig):
     """
 
     demo_batch_size: int = demo_batch_size_setting(128)
-    disc_epochs: int = int_setting(5, minimum=0)
-    disc_warmup_rounds: int = int_setting(1, minimum=0)
-    disc_warmup_epochs: int = int_setting(50, minimum=0)
+    disc_epochs: int = int_setting(5, minimum=0, maximum=MAX_EPOCHS)
+    disc_warmup_rounds: int = int_setting(1, minimum=0, maximum=MAX_EPOCHS)
+    disc_warmup_epochs: int = int_setting(50, minimum=0, maximum=MAX_EPOCHS)
     disc_lr: float = disc_lr_setting()
     grad_penalty: float = float_setting(10.0, minimum=0.0)
-    bc_epochs: int = int_setting(30, minimum=0)
+    bc_epochs: int = int_setting(30, minimum=0, maximum=MAX_EPOCHS)
     bc_batch_size: int = bc_batch_size_setting(128)
     bc_lr: float = bc_lr_setting(3e-4)
 
@@ -69,7 +70,7 @@ class SuperSuitPPOConfig(TrainerConfig):
     """
 
     demo_batch_size: int = demo_batch_size_setting()
-    n_disc_updates_per_round: int = int_setting(2, minimum=0)
+    n_disc_updates_per_round: int = int_setting(2, minimum=0, maximum=MAX_EPOCHS)
     disc_lr: float = float_setting(1e-3, minimum=0.0)
     gen_reward: str = choice_setting("airl", records.GEN_REWARDS, attribute=False)
 

@@ -9,7 +9,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from sb3_decairl.common.bc_row_weights import BC_STATE_WEIGHTS
-from sb3_decairl.common.limits import MAX_BATCH_SIZE
+from sb3_decairl.common.limits import MAX_BATCH_SIZE, MAX_EPOCHS, MAX_TIMESTEPS
 from sb3_decairl.configs.settings import (REQUIRED, TrainerConfig, bool_setting, choice_setting, file_schema,
                                           float_setting, int_setting)
 from sb3_decairl.persistence import records, schema
@@ -79,10 +79,10 @@ class DecAIRLConfig(TrainerConfig):
     """
 
     demo_batch_size: int = demo_batch_size_setting()
-    n_disc_updates_per_round: int = int_setting(2, minimum=0)  # BC has none
+    n_disc_updates_per_round: int = int_setting(2, minimum=0, maximum=MAX_EPOCHS)  # BC has none
     disc_lr: float = disc_lr_setting()
     gen_reward: str = choice_setting("airl", records.GEN_REWARDS, attribute=False)
-    bc_epochs: int = int_setting(0, minimum=0, file_default=0)
+    bc_epochs: int = int_setting(0, minimum=0, maximum=MAX_EPOCHS, file_default=0)
     bc_batch_size: int = bc_batch_size_setting(file_default=256)
     bc_lr: float = bc_lr_setting(file_default=1e-3)
     bc_coef: float = float_setting(1.0, minimum=0.0, file_default=0.0)  # files from before the term trained without it
@@ -90,7 +90,7 @@ class DecAIRLConfig(TrainerConfig):
                                                   file_default=_bc_state_weights_of)
     freeze_obs_stats: bool = bool_setting(False, file_default=False)
     normalize_gen_reward: bool = bool_setting(False, file_default=False)
-    actor_warmup_steps: int = int_setting(0, minimum=0, file_default=0)
+    actor_warmup_steps: int = int_setting(0, minimum=0, maximum=MAX_TIMESTEPS, file_default=0)
     warmup_learning_rate: float | None = float_setting(None, minimum=0.0, nullable=True, file_default=None)
     uniform_negatives: float = float_setting(0.0, minimum=0.0, maximum=1.0, below_maximum="some rollout rows kept",
                                              file_default=0.0)

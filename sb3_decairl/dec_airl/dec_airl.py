@@ -215,16 +215,18 @@ class DecAIRL(AdversarialTrainer):
         expert and the rollout rows alike, so the discriminator's optimum is AIRL's (``f`` tends to the expert's log
         policy) while ``f`` is trained on actions the policy no longer takes. ``0``: AIRL's discriminator unchanged.
         With a joint ``log pi`` only (not MA-AIRL's per-agent one, nor a GAIL discriminator).
-    :param separate_reward_net: the learned reward (:meth:`reward`, :attr:`reward_net`, :func:`~sb3_decairl.interop.
-        imitation.reward_fn_of`) is a reward net of its own, trained beside the discriminator that gives the
-        generator its rewards: each round, :data:`REWARD_NET_UPDATES` AIRL steps on :data:`REWARD_NET_BATCH_SIZE`
-        expert rows and as many rows of the same rollout, :data:`REWARD_NET_UNIFORM_SHARE` of those with a uniformly
-        drawn joint action (the mixture's density in the logit, as ``uniform_negatives`` does). It starts from the
-        discriminator's initial weights and draws from a stream of its own, so the policies are those of
-        ``separate_reward_net=False``, bit for bit; only the reward differs (docs/benchmarks.md, "The learned reward"). ``False``: the reward is the
-        discriminator's own ``g`` (files before the option). ``None`` (default): ``True`` where the discriminator's
-        logit has AIRL's joint ``log pi`` (DecAIRL), ``False`` otherwise (MAAIRL's per-agent logits, DecGAIL's GAIL
-        one), which take ``False`` only
+    :param separate_reward_net: the learned reward (:meth:`reward`, :attr:`reward_net`, :meth:`discriminator_logits`,
+        :func:`~sb3_decairl.interop.imitation.reward_fn_of`) is a reward net of its own, trained beside the
+        discriminator that gives the generator its rewards: each round, :data:`REWARD_NET_UPDATES` AIRL steps on
+        :data:`REWARD_NET_BATCH_SIZE` expert rows and as many rows of the same rollout, :data:`REWARD_NET_UNIFORM_SHARE`
+        of those with a uniformly drawn joint action (the mixture's density in the logit, as ``uniform_negatives``
+        does). It starts as a copy of the discriminator's initial net (``reward_net``, when given, is the
+        discriminator's) and draws from a stream of its own, so the policies are those of
+        ``separate_reward_net=False``, bit for bit; only the reward differs (docs/benchmarks.md, "The learned
+        reward"). ``False``: the reward is the discriminator's own ``g`` (as in files before the option). ``None``
+        (default): ``True`` where the discriminator's logit has AIRL's joint ``log pi`` (DecAIRL), ``False`` otherwise
+        (MAAIRL's per-agent logits, DecGAIL's GAIL one, which take ``False`` only). Not a config field: its default
+        depends on the class, and DecGAIL's format holds every field of its config
     :param gen_kwargs: further DecPPO arguments (``n_steps``, ``learning_rate``, ``use_sde``, ...); they
         override ``DEFAULT_GEN_KWARGS`` (which differ from the paper's settings, see there for why).
         ``n_steps`` defaults to ``ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``. rl-zoo3 passes them as keyword arguments.
@@ -344,8 +346,9 @@ class DecAIRL(AdversarialTrainer):
             raise ValueError(f"{type(self).__name__} takes separate_reward_net=False only: the separate reward net's "
                              "uniform negatives need the joint log pi of AIRL's logit")
         self.reward_discriminator: Discriminator | None = None
-        self._reward_net_rng = np.random.default_rng(None if seed is None else [int(seed), _REWARD_NET_STREAM])
+        self._reward_net_rng: np.random.Generator | None = None
         if self.separate_reward_net:
+            self._reward_net_rng = np.random.default_rng(None if seed is None else [int(seed), _REWARD_NET_STREAM])
             net = copy.deepcopy(reward_net)  # the discriminator's initial weights: no draw from torch's stream
             self.reward_discriminator = self._build_discriminator(net, th.optim.Adam(net.parameters(), lr=self.disc_lr),
                                                                   settings.gen_reward)
@@ -412,7 +415,7 @@ class DecAIRL(AdversarialTrainer):
         logger = self.gen_algo.logger
         for key, value in self.discriminator.stats.items():
             logger.record(f"disc/{key}", value)
-        if self.reward_discriminator is not None:
+        if self.reward_discriminator is not None:  # the learned reward's own steps (disc/*: the generator's)
             for key, value in self.reward_discriminator.stats.items():
                 logger.record(f"reward_net/{key}", value)
         logger.record("disc/learned_reward_mean", self.discriminator.relabel_stats["learned_reward_mean"])
@@ -618,7 +621,9 @@ class DecAIRL(AdversarialTrainer):
         net's config, the agent layout, the generator's constructor hyperparameters, spaces and training counters, the
         observation statistics under ``VecNormalize(norm_obs=True)``, and the random states: demo sampling, numpy's and
         Python's global generators), ``generator.pth`` (the generator's policy and optimizer state dicts and torch's CPU
-        random state) and ``reward_net.pth`` (the reward net and the discriminator optimizer state dicts). A schedule
+        random state) and ``reward_net.pth`` (the discriminator's reward net and optimizer state dicts; with
+        ``separate_reward_net`` the separate reward net's and its optimizer's too, and its stream's state in
+        ``dec_airl.json``). A schedule
         is stored by its values (see :func:`~sb3_decairl.dec_ppo.json_state.dec_ppo_to_json`). With the observation
         statistics in it, the file alone is a policy on raw observations (see :meth:`load`)."""
         generator, gen_tensors = dec_ppo_to_json(self.gen_algo)
@@ -627,8 +632,8 @@ class DecAIRL(AdversarialTrainer):
             **self._config(),
             "generator": generator,
             "obs_normalization": None if stats is None else stats.to_json(),
-            "random_state": {**random_states_to_json(self._rng),
-                             "reward_net_sampling": json_ready(self._reward_net_rng.bit_generator.state)},
+            "random_state": {**random_states_to_json(self._rng), **({} if self._reward_net_rng is None else
+                             {"reward_net_sampling": json_ready(self._reward_net_rng.bit_generator.state)})},
         }
         return config, {
             _GENERATOR_MEMBER: {**gen_tensors, "torch_rng_state": th.get_rng_state()},
@@ -720,6 +725,10 @@ class DecAIRL(AdversarialTrainer):
         overrides: dict[str, Any],
     ) -> DecAIRL:
         separate = ("separate_reward_net", "separate_reward_optimizer") if config.get("separate_reward_net") else ()
+        if separate and "reward_net_sampling" not in config["random_state"]:
+            raise ValueError(f"{os.fspath(path)!r}: member {_CONFIG_MEMBER!r}: field 'random_state' has no "
+                             "'reward_net_sampling' (the separate reward net's draws), which every file of a trainer "
+                             "with separate_reward_net holds")
         check_members_hold(path, members, {_GENERATOR_MEMBER: ("policy", "policy.optimizer", "torch_rng_state"),
                                            _NETS_MEMBER: ("reward_net", "disc_optimizer", *separate)})
         gen_tensors = members[_GENERATOR_MEMBER]
@@ -728,7 +737,7 @@ class DecAIRL(AdversarialTrainer):
         trainer = cls._from_config(config, members[_NETS_MEMBER], gen_algo, demos, device, action_mask_fn)
         restore_random_states(trainer._rng, config["random_state"], gen_tensors["torch_rng_state"],
                               seeded=gen_algo.seed is not None)
-        if "reward_net_sampling" in config["random_state"]:
+        if trainer._reward_net_rng is not None:
             trainer._reward_net_rng.bit_generator.state = config["random_state"]["reward_net_sampling"]
         return trainer
 

@@ -5,8 +5,9 @@
 * **ranking**: on demonstration states, does ``g`` score the expert's joint action above the alternatives (for
   Discrete agents every other valid joint action, or a uniform draw of them where there are many; for Box agents
   uniformly random joint actions in the action space);
-* **the discriminator**: the share of expert rows (the demonstrations' transitions) it labels expert, and, given an
-  env, the share of the learner's own transitions it labels generated;
+* **the learned reward's classifier** ``sigmoid(f - log pi)`` (DecAIRL's separate reward net by default, the
+  discriminator's where the learned reward is the discriminator's): the share of expert rows (the demonstrations'
+  transitions) it labels expert, and, given an env, the share of the learner's own transitions it labels generated;
 * **agreement with a true reward**, where the user has one: Spearman's rank correlation of ``g`` with it over the
   expert's and the alternative actions on the same states.
 
@@ -121,7 +122,7 @@ def _generator_transitions(trainer: Any, env: Any, n_steps: int, seed: int) -> t
 
 def discriminator_accuracy(trainer: Any, transitions: tuple[np.ndarray, ...], label: int) -> float:
     """The share of ``transitions`` (true states, joint actions, true next states, terminated) that the trainer's
-    discriminator labels ``label`` (1: expert, 0: generated)."""
+    learned reward's classifier (``trainer.discriminator_logits``) labels ``label`` (1: expert, 0: generated)."""
     obs, acts, next_obs, terminated = transitions
     masks = trainer._generator_masks(obs, None)
     act_dtype = th.long if trainer.agent_layout.is_discrete else th.float32

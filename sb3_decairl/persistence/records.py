@@ -5,8 +5,9 @@ of those files."""
 
 from __future__ import annotations
 
-from sb3_decairl.common.limits import (MAX_ACTIONS, MAX_AGENTS, MAX_BATCH_SIZE, MAX_ENV_ENTRIES, MAX_ENVS,
-                                       MAX_HIDDEN_LAYERS, MAX_HIDDEN_SIZE, MAX_N_STEPS, MAX_OBS_DIM, MAX_SPACE_DIMS)
+from sb3_decairl.common.limits import (MAX_ACTIONS, MAX_AGENTS, MAX_BATCH_SIZE, MAX_ENV_ENTRIES, MAX_ENVS, MAX_EPOCHS,
+                                       MAX_HIDDEN_LAYERS, MAX_HIDDEN_SIZE, MAX_N_STEPS, MAX_OBS_DIM, MAX_SPACE_DIMS,
+                                       MAX_TIMESTEPS)
 from sb3_decairl.persistence.specs import (Bool, ClassName, Int, ListOf, Nullable, Object, OneOf, Real, RealArray, Record,
                                            Spec, Text, Wrapped)
 
@@ -87,7 +88,7 @@ def generator_spec(learning_rate: Spec | None = None) -> Record:
         "learning_rate": learning_rate or _schedule(0.0),
         "n_steps": Int(1, MAX_N_STEPS),
         "batch_size": Int(1, MAX_BATCH_SIZE),
-        "n_epochs": Int(1),
+        "n_epochs": Int(1, MAX_EPOCHS),
         "gamma": Real(0.0, 1.0),
         "gae_lambda": Real(0.0, 1.0),
         "clip_range": _schedule(0.0),
@@ -115,11 +116,11 @@ def generator_spec(learning_rate: Spec | None = None) -> Record:
             "action_space": SPACE,
             "n_envs": Int(1, MAX_ENV_ENTRIES),
             "counters": Record({
-                "num_timesteps": Int(0),
-                "_total_timesteps": Int(0),
-                "_num_timesteps_at_start": Int(0),
-                "_n_updates": Int(0),
-                "_episode_num": Int(0),
+                "num_timesteps": Int(0, MAX_TIMESTEPS),
+                "_total_timesteps": Int(0, MAX_TIMESTEPS),
+                "_num_timesteps_at_start": Int(0, MAX_TIMESTEPS),
+                "_n_updates": Int(0, MAX_TIMESTEPS),
+                "_episode_num": Int(0, MAX_TIMESTEPS),
                 # below 0 once training ran past its planned total (the committed models have -0.001)
                 "_current_progress_remaining": Real(),
             }),

@@ -6,11 +6,13 @@ A round is the paper's Algorithm 1 once (:meth:`AdversarialTrainer._round`):
 1. the generator collects a rollout with its current policies (SB3's ``collect_rollouts``, inside its own ``learn``);
 2. the discriminator is updated ``n_disc_updates_per_round`` times, each on a batch of expert rows and as many rollout
    rows (:meth:`Discriminator.update`);
-3. the rollout is relabelled with the learned reward (:meth:`Discriminator.relabel`);
-4. the generator updates on the relabelled rollout (SB3's ``train``), with the trainer's behaviour-cloning term, where
+3. the rollout is relabelled with the discriminator's reward (:meth:`Discriminator.relabel`);
+4. the trainer's own reward learning on the same rollout, if any (:meth:`AdversarialTrainer._learn_reward`:
+   DecAIRL's separate reward net, which the generator's rewards do not read);
+5. the generator updates on the relabelled rollout (SB3's ``train``), with the trainer's behaviour-cloning term, where
    set, in every minibatch loss (a :class:`~sb3_decairl.trainers.bc_loss.BCLoss` the trainer hands it).
 
-Steps 2 and 3 run where SB3 lets a round run between a rollout and its update without taking ``learn`` apart: DecPPO's
+Steps 2 to 4 run where SB3 lets a round run between a rollout and its update without taking ``learn`` apart: DecPPO's
 reward hook (``reward_fn``) calls the trainer's :meth:`~AdversarialTrainer._relabel`, which reads the rollout as a
 :class:`Batch` and returns :meth:`~AdversarialTrainer._round`'s rewards (SuperSuitPPO's rollout-end callback does the
 same for SB3's PPO). So callbacks, progress bars, tensorboard, ``VecNormalize`` and bit-identical resumes behave as in

@@ -22,10 +22,16 @@ ROUND = 4 * 32
 
 
 def _everything(trainer: DecAIRL) -> dict[str, th.Tensor]:
-    """All parameters and optimizer moments of generator and discriminator, and the training counters."""
+    """All parameters and optimizer moments of generator, discriminator and (where there is one) the separate reward
+    net, and the training counters."""
     out = {f"gen.{k}": v.clone() for k, v in trainer.gen_algo.policy.state_dict().items()}
-    out.update({f"disc.{k}": v.clone() for k, v in trainer.reward_net.state_dict().items()})
-    for name, optimizer in (("gen_opt", trainer.gen_algo.policy.optimizer), ("disc_opt", trainer.disc_optimizer)):
+    out.update({f"disc.{k}": v.clone() for k, v in trainer.discriminator.net.state_dict().items()})
+    optimizers = [("gen_opt", trainer.gen_algo.policy.optimizer), ("disc_opt", trainer.disc_optimizer)]
+    separate = getattr(trainer, "reward_discriminator", None)
+    if separate is not None:
+        out.update({f"reward_net.{k}": v.clone() for k, v in separate.net.state_dict().items()})
+        optimizers.append(("reward_net_opt", separate.optimizer))
+    for name, optimizer in optimizers:
         for index, state in optimizer.state_dict()["state"].items():
             out.update({f"{name}.{index}.{k}": th.as_tensor(v).clone() for k, v in state.items()})
     out["num_timesteps"] = th.tensor(trainer.num_timesteps)

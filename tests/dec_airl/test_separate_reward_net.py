@@ -35,8 +35,15 @@ def _params(module: th.nn.Module) -> th.Tensor:
     return th.cat([p.detach().flatten() for p in module.parameters()])
 
 
-def test_the_policies_and_the_discriminator_are_those_without_it(demos):
-    with_net, without = _trainer(demos).learn(3 * ROUND), _trainer(demos, separate_reward_net=False).learn(3 * ROUND)
+@pytest.mark.parametrize("options", [
+    {},
+    {"normalize_obs": True, "freeze_obs_stats": True, "normalize_gen_reward": True, "bc_epochs": 1},
+    {"uniform_negatives": 0.5, "actor_warmup_steps": ROUND, "bc_state_weights": "balanced"},
+    {"n_disc_updates_per_round": 0},
+])
+def test_the_policies_and_the_discriminator_are_those_without_it(demos, options):
+    with_net = _trainer(demos, **options).learn(3 * ROUND)
+    without = _trainer(demos, separate_reward_net=False, **options).learn(3 * ROUND)
     assert with_net.separate_reward_net and not without.separate_reward_net
     assert th.equal(_params(with_net.gen_algo.policy), _params(without.gen_algo.policy))
     assert th.equal(_params(with_net.discriminator.net), _params(without.discriminator.net))
@@ -92,13 +99,29 @@ def test_a_file_without_it_reads_as_the_discriminators_reward(demos, tmp_path):
     np.testing.assert_array_equal(loaded.reward(demos.obs[:10], demos.acts[:10]), trainer.reward(demos.obs[:10], demos.acts[:10]))
 
 
+def test_a_file_of_the_net_without_its_streams_state_is_refused(demos, tmp_path):
+    _trainer(demos).learn(ROUND).save(tmp_path / "m.zip")
+    with zipfile.ZipFile(tmp_path / "m.zip") as src, zipfile.ZipFile(tmp_path / "bad.zip", "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "dec_airl.json":
+                config = json.loads(data)
+                del config["random_state"]["reward_net_sampling"]
+                data = json.dumps(config).encode()
+            dst.writestr(item, data)
+    with pytest.raises(ValueError, match="reward_net_sampling"):
+        DecAIRL.load(tmp_path / "bad.zip")
+
+
 def test_a_file_that_says_it_has_the_net_but_lacks_it_is_refused(demos, tmp_path):
     _trainer(demos, separate_reward_net=False).learn(ROUND).save(tmp_path / "m.zip")
     with zipfile.ZipFile(tmp_path / "m.zip") as src, zipfile.ZipFile(tmp_path / "bad.zip", "w") as dst:
         for item in src.infolist():
             data = src.read(item)
             if item.filename == "dec_airl.json":
-                data = json.dumps({**json.loads(data), "separate_reward_net": True}).encode()
+                config = json.loads(data)
+                config["random_state"]["reward_net_sampling"] = config["random_state"]["demo_sampling"]
+                data = json.dumps({**config, "separate_reward_net": True}).encode()
             dst.writestr(item, data)
     with pytest.raises(ValueError, match="separate_reward_net"):
         DecAIRL.load(tmp_path / "bad.zip")

@@ -31,7 +31,8 @@ RECORDED: dict[str, str] = {
     'dec_airl_bc0': '0d3c409f119079b9a4699dea1879a5db331ebf2ff088b61dd928b0bcefa63269',
     'dec_airl_bc1': '850f2e3feaa6cd86ae9e827838171f6759aab1475011e0df5fb0b4ff5194867d',
     'dec_airl_options': 'ae12125a7eb15391d89b2b1fef0daac2b453cdb200e24b5321939b72f1ece68d',
-    # recorded when the separate reward net was added (its first two hashed modules are dec_airl_bc1's, unchanged)
+    # recorded when the separate reward net was added: dec_airl_bc1's run (whose hash, of the generator and the
+    # discriminator, that change left as it was) with the separate reward net hashed too
     'dec_airl_reward_net': 'c76fa945ef0dd173a6d0774823b1afeb90585c75c2e53b26e9bde0639ebf1fea',
     'dec_gail': '6381f2ea4f74ac7280401d281fbb0bf59fbfabe79f9fc2651df653630cfbfa93',
     'feeding_dec_airl': 'b857b4358fa705407e5eacdda574f09ba5a205f418bf26eca93d671cf10f10e7',
