@@ -31,6 +31,18 @@ def _trainer(demos, cls=DecAIRL, **kwargs):
     return cls(OnionSortingVecEnv(4, seed=0), demos, seed=0, **{**SMALL, **kwargs})
 
 
+def _edited(path, out, edit) -> None:
+    """Copy the model file ``path`` to ``out`` with ``edit(config)`` applied to its ``dec_airl.json``."""
+    with zipfile.ZipFile(path) as src, zipfile.ZipFile(out, "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            if item.filename == "dec_airl.json":
+                config = json.loads(data)
+                edit(config)
+                data = json.dumps(config).encode()
+            dst.writestr(item, data)
+
+
 def _params(module: th.nn.Module) -> th.Tensor:
     return th.cat([p.detach().flatten() for p in module.parameters()])
 
@@ -101,28 +113,19 @@ def test_a_file_without_it_reads_as_the_discriminators_reward(demos, tmp_path):
 
 def test_a_file_of_the_net_without_its_streams_state_is_refused(demos, tmp_path):
     _trainer(demos).learn(ROUND).save(tmp_path / "m.zip")
-    with zipfile.ZipFile(tmp_path / "m.zip") as src, zipfile.ZipFile(tmp_path / "bad.zip", "w") as dst:
-        for item in src.infolist():
-            data = src.read(item)
-            if item.filename == "dec_airl.json":
-                config = json.loads(data)
-                del config["random_state"]["reward_net_sampling"]
-                data = json.dumps(config).encode()
-            dst.writestr(item, data)
+    _edited(tmp_path / "m.zip", tmp_path / "bad.zip", lambda config: config["random_state"].pop("reward_net_sampling"))
     with pytest.raises(ValueError, match="reward_net_sampling"):
         DecAIRL.load(tmp_path / "bad.zip")
 
 
 def test_a_file_that_says_it_has_the_net_but_lacks_it_is_refused(demos, tmp_path):
     _trainer(demos, separate_reward_net=False).learn(ROUND).save(tmp_path / "m.zip")
-    with zipfile.ZipFile(tmp_path / "m.zip") as src, zipfile.ZipFile(tmp_path / "bad.zip", "w") as dst:
-        for item in src.infolist():
-            data = src.read(item)
-            if item.filename == "dec_airl.json":
-                config = json.loads(data)
-                config["random_state"]["reward_net_sampling"] = config["random_state"]["demo_sampling"]
-                data = json.dumps({**config, "separate_reward_net": True}).encode()
-            dst.writestr(item, data)
+
+    def claim_the_net(config):
+        config["random_state"]["reward_net_sampling"] = config["random_state"]["demo_sampling"]
+        config["separate_reward_net"] = True
+
+    _edited(tmp_path / "m.zip", tmp_path / "bad.zip", claim_the_net)
     with pytest.raises(ValueError, match="separate_reward_net"):
         DecAIRL.load(tmp_path / "bad.zip")
 
