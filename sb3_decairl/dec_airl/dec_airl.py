@@ -489,7 +489,8 @@ class DecAIRL(AdversarialTrainer):
         ``pairs`` as they are for ``share`` 0."""
         if share == 0.0:
             return pairs
-        return [(self._against_mixture(expert, share), self._against_mixture(self._with_uniform_actions(generated, share, rng), share))
+        return [(self._against_mixture(expert, share),
+                 self._against_mixture(self._with_uniform_actions(generated, share, rng), share))
                 for expert, generated in pairs]
 
     def _with_uniform_actions(self, batch: Batch, share: float, rng: np.random.Generator) -> Batch:
