@@ -28,6 +28,7 @@ PUBLIC_MODULES = (
     "sb3_decairl.envs",
     "sb3_decairl.envs.onion",
     "sb3_decairl.envs.feeding",
+    "sb3_decairl.envs.domains",
     "sb3_decairl.tasks",
     "sb3_decairl.interop.imitation",
     "sb3_decairl.registry",

@@ -22,9 +22,11 @@ import numpy as np
 from sb3_decairl import registry
 from sb3_decairl.common import signals as _signals
 from sb3_decairl.common.files import special_file_kind, system_path_on_the_way
+from sb3_decairl.envs import domains as _domains
 
-#: the package's own domain by its short name; any other registered gymnasium id of a joint env is taken as it is
-DOMAINS = {"onion": "sb3_decairl/OnionSorting-v0"}
+#: the gymnasium id of each domain's short name (:data:`sb3_decairl.envs.domains.DOMAINS` has the domains, with
+#: their experts and evaluators); any other registered gymnasium id of a joint env is taken as it is
+DOMAINS = {name: domain.env_id for name, domain in _domains.DOMAINS.items()}
 #: exit status of a user error (bad option value, unusable path), as argparse uses for usage errors
 USAGE_ERROR = 2
 #: exit status of a run whose result could not be written where asked (it was written to a fallback path)
@@ -321,8 +323,9 @@ def _json_default(value: Any) -> Any:
 
 # ---------------------------------------------------------------------- environments
 def env_id(args: argparse.Namespace) -> str:
-    """The gymnasium id ``--env`` names: ``onion``, or any registered id of a joint env once ``--gym-packages`` (the
-    packages that register the user's envs when imported) are imported."""
+    """The gymnasium id ``--env`` names: a domain's short name (:data:`sb3_decairl.envs.domains.DOMAINS`: ``onion``,
+    ``feeding``, those a user's package registers) or any registered id of a joint env, once ``--gym-packages`` (the
+    packages that register the user's envs and domains when imported) are imported."""
     import importlib
 
     import gymnasium as gym
@@ -334,64 +337,57 @@ def env_id(args: argparse.Namespace) -> str:
             importlib.import_module(package)
         except ImportError as error:
             raise UsageError(f"--gym-packages {package!r} cannot be imported ({error})") from None
-    name = DOMAINS.get(getattr(args, "env", "onion"), getattr(args, "env", "onion"))  # quickstart: the onion line
+    given = getattr(args, "env", "onion")  # quickstart: the onion line
+    domain = _domains.find_domain(given)
+    name = given if domain is None else domain.env_id
     if name not in gym.registry:
-        raise UsageError(f"--env {name!r} is neither 'onion' nor a registered gymnasium id; register your joint "
-                         "env with gymnasium.register in a package of yours and name it with --gym-packages PACKAGE")
+        raise UsageError(f"--env {name!r} is neither a domain ({', '.join(sorted(_domains.DOMAINS))}) nor a registered "
+                         "gymnasium id; register your joint env with gymnasium.register in a package of yours and name "
+                         "it with --gym-packages PACKAGE")
     return name
 
 
-def _expert_of(spec: str | None, venv: Any) -> Any:
-    """The expert ``--expert module:factory`` names: ``factory(venv)`` returns it (an object with ``predict`` or a
-    callable ``obs -> actions``)."""
-    import importlib
-
-    if not spec or ":" not in spec:
-        raise UsageError("recording on another env than the onion line needs --expert MODULE:FACTORY, a function that "
-                         "takes the VecEnv and returns the expert")
-    module_name, _, attribute = spec.partition(":")
+def _domain_part(spec: str, option: str) -> Any:
+    """The part ``"module:attribute"`` names (an expert factory, an evaluator), for ``option``'s messages."""
     try:
-        factory = getattr(importlib.import_module(module_name), attribute)
-    except (ImportError, AttributeError) as error:
-        raise UsageError(f"--expert {spec!r} cannot be found ({error})") from None
-    return factory(venv)
+        return _domains.load_part(spec)
+    except ImportError as error:
+        raise UsageError(f"{option} {spec!r} cannot be found ({error})") from None
+
+
+def _expert_of(name: str, spec: str | None, venv: Any) -> Any:
+    """The expert of ``record``: ``factory(venv)`` of ``--expert module:factory``, else of the domain's expert."""
+    domain = _domains.find_domain(name)
+    if spec is None and domain is not None and domain.expert is not None:
+        return _domain_part(domain.expert, f"the {domain.name} domain's expert")(venv)
+    if not spec or ":" not in spec:
+        raise UsageError(f"recording on {name} needs --expert MODULE:FACTORY, a function that takes the VecEnv and "
+                         "returns the expert (or a domain of yours that names its expert: "
+                         "sb3_decairl.envs.domains.register_domain)")
+    return _domain_part(spec, "--expert")(venv)
 
 
 # ---------------------------------------------------------------------- commands
 def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
-    """Record expert demonstrations to ``.npz`` and print the expert's table."""
-    from sb3_decairl.evaluation import evaluate_team, format_table
-    from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
-    from sb3_decairl.tasks import record_onion_demos
-
-    check_output_file(args.output, "--output")
-    name = env_id(args)
-    if name != DOMAINS["onion"]:
-        return _record_other_env(name, args)
-    start = time.perf_counter()
-    demos = _then_hold_signals(lambda: record_onion_demos(n_episodes=args.episodes, n_pairs=args.pairs, seed=args.seed))
-    _write_or_recover(lambda p: demos.save(p), pathlib.Path(args.output), "the demonstrations")
-    expert_row = evaluate_team(OnionSortingVecEnv(16, seed=args.seed), OnionSortingExpert(), n_episodes=100, seed=args.seed)
-    print(f"recorded {len(demos)} joint state-action pairs in {demos.n_episodes} episodes -> {args.output} "
-          f"({time.perf_counter() - start:.1f} s)")
-    print(format_table({"expert": expert_row}, columns=["mean_reward", "mean_steps", "mean_adverse", "n_episodes"]))
-    return {"pairs": len(demos), "episodes": demos.n_episodes, "expert": expert_row}
-
-
-def _record_other_env(name: str, args: argparse.Namespace) -> dict[str, Any]:
-    """``record`` on a user's env: its ``--expert``, ``--pairs`` or ``--episodes``."""
+    """Record expert demonstrations to ``.npz`` (the domain's expert, or ``--expert``) and print the expert's mean
+    return over the recorded episodes."""
     from sb3_decairl.demos import JointDemos
     from sb3_decairl.common.joint_env import make_joint_vec_env
 
+    check_output_file(args.output, "--output")
+    name = env_id(args)
+    domain = _domains.find_domain(name)
     start = time.perf_counter()
-    venv = make_joint_vec_env(name, n_envs=1, seed=args.seed)
-    expert = _expert_of(args.expert, venv)
+    venv = make_joint_vec_env(name, n_envs=1 if domain is None else domain.record_envs, seed=args.seed)
+    expert = _expert_of(name, args.expert, venv)
     demos = _then_hold_signals(lambda: JointDemos.record(
         venv, expert, n_pairs=args.pairs, n_episodes=None if args.pairs else args.episodes, seed=args.seed))
+    venv.close()
     _write_or_recover(lambda p: demos.save(p), pathlib.Path(args.output), "the demonstrations")
     returns = [float(demos.rewards[demos.episode_index == k].sum()) for k in np.unique(demos.episode_index)]
+    cut = " (--pairs cuts the last ones short)" if args.pairs else ""
     print(f"recorded {len(demos)} joint state-action pairs in {demos.n_episodes} episodes of {name} -> {args.output} "
-          f"(expert's mean return {np.mean(returns):.2f}; {time.perf_counter() - start:.1f} s)")
+          f"(the expert's mean return over them {np.mean(returns):.2f}{cut}; {time.perf_counter() - start:.1f} s)")
     return {"pairs": len(demos), "episodes": demos.n_episodes, "expert_mean_return": float(np.mean(returns))}
 
 
@@ -489,15 +485,16 @@ def cmd_train(args: argparse.Namespace) -> dict[str, Any]:
     return {"timesteps": trainer.num_timesteps}
 
 
-def _evaluate_other_env(name: str, trainer: Any, args: argparse.Namespace) -> dict[str, dict[str, Any]]:
+def _evaluate_on_env(name: str, trainer: Any, args: argparse.Namespace) -> dict[str, dict[str, Any]]:
     """Episode reward, steps and adverse interactions (an info's ``"adverse"``, where the env reports it) of the
-    learned team on a user's env, with its action masks where it has them."""
+    learned team on any env, with its action masks where it has them: what a domain without an evaluator gets."""
     from sb3_decairl.evaluation.masks import env_has_masks
     from sb3_decairl.common.joint_env import make_joint_vec_env
     from sb3_decairl.evaluation import evaluate_team
 
     venv = make_joint_vec_env(name, n_envs=4, seed=args.seed)
     row = evaluate_team(venv, trainer, n_episodes=args.episodes, seed=args.seed, use_action_masks=env_has_masks(venv))
+    venv.close()
     return {"clean": {k: row[k] for k in ("mean_reward", "mean_steps", "mean_adverse") if k in row}}
 
 
@@ -517,7 +514,6 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
     without perception noise (on one torch thread, as ``train``)."""
     from sb3_decairl.algorithms import load_trainer
     from sb3_decairl.demos import JointDemos
-    from sb3_decairl.tasks import evaluate_onion
 
     check_input_file(_saved_model(args.model), "model")
     if args.demos:
@@ -527,11 +523,13 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
     name = env_id(args)
     _one_torch_thread()
     trainer = load_trainer(args.model)
-    if name != DOMAINS["onion"]:
-        results = _evaluate_other_env(name, trainer, args)
+    domain = _domains.find_domain(name)
+    if domain is None or domain.evaluator is None:
+        results = _evaluate_on_env(name, trainer, args)
     else:
         demos = JointDemos.load(args.demos) if args.demos else None
-        results = evaluate_onion(trainer, demos, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
+        evaluator = _domain_part(domain.evaluator, f"the {domain.name} domain's evaluator")
+        results = evaluator(trainer, demos, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
     _print_evaluation(results)
     if args.json:
         written = _write_or_recover(lambda p: _write_json(p, results), pathlib.Path(args.json), "the metrics")
@@ -647,9 +645,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     rec = sub.add_parser("record", help="record expert demonstrations to .npz", description=cmd_record.__doc__)
-    rec.add_argument("--env", default="onion", help="'onion' or a registered gymnasium id of a joint env (default: %(default)s)")
+    rec.add_argument("--env", default="onion", help="a domain (onion, feeding) or a registered gymnasium id of a joint env (default: %(default)s)")
     rec.add_argument("--gym-packages", nargs="+", default=[], help="packages to import first (they register your envs)")
-    rec.add_argument("--expert", default=None, help="MODULE:FACTORY, factory(vec_env) -> the expert (envs other than onion)")
+    rec.add_argument("--expert", default=None, help="MODULE:FACTORY, factory(vec_env) -> the expert (default: the domain's own expert)")
     rec.add_argument("--episodes", type=EPISODES, default=40, help="episodes to record (default: %(default)s)")
     rec.add_argument("--pairs", type=PAIRS, default=None, help="record this many state-action pairs instead")
     rec.add_argument("--seed", type=SEED, default=0, help="seed (default: %(default)s)")
@@ -660,7 +658,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("demos", help="demonstrations .npz (from `sb3-decairl record`)")
     tr.add_argument("--algo", choices=sorted(_ALGO_OPTIONS), default="dec_airl",
                     help="dec_airl (default) or a baseline: " + ", ".join(k for k in _ALGO_OPTIONS if k != "dec_airl"))
-    tr.add_argument("--env", default="onion", help="'onion' or a registered gymnasium id of a joint env (default: %(default)s)")
+    tr.add_argument("--env", default="onion", help="a domain (onion, feeding) or a registered gymnasium id of a joint env (default: %(default)s)")
     tr.add_argument("--gym-packages", nargs="+", default=[], help="packages to import first (they register your envs)")
     tr.add_argument("--seed", type=SEED, default=0, help="seed (default: %(default)s)")
     tr.add_argument("--output", default="dec_airl_onion.zip", help="model file (default: %(default)s)")
@@ -669,7 +667,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("evaluate", help="evaluate a trained model (table + JSON)", description=cmd_evaluate.__doc__)
     ev.add_argument("model", help="model .zip (from `sb3-decairl train`)")
-    ev.add_argument("--env", default="onion", help="'onion' or a registered gymnasium id of a joint env (default: %(default)s)")
+    ev.add_argument("--env", default="onion", help="a domain (onion, feeding) or a registered gymnasium id of a joint env (default: %(default)s)")
     ev.add_argument("--gym-packages", nargs="+", default=[], help="packages to import first (they register your envs)")
     ev.add_argument("--demos", default=None, help="demonstrations .npz for LBA on demonstration states")
     ev.add_argument("--episodes", type=EPISODES, default=100, help="rollout episodes (default: %(default)s)")

@@ -30,7 +30,8 @@ def no_work(monkeypatch):
     def stub(*args, **kwargs):
         raise Worked
 
-    monkeypatch.setattr(tasks, "record_onion_demos", stub)
+    monkeypatch.setattr(tasks, "record_onion_demos", stub)  # the quickstart's recording
+    monkeypatch.setattr("sb3_decairl.demos.JointDemos.record", stub)  # record's
     monkeypatch.setattr(cli, "_train", stub)
     monkeypatch.setattr("sb3_decairl.algorithms.load_trainer", stub)
 

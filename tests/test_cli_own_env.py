@@ -51,7 +51,7 @@ def test_record_train_evaluate_on_a_registered_env_of_ones_own(package, tmp_path
 
 
 def test_an_unknown_env_or_package_and_a_missing_expert_are_usage_errors(package, capsys):
-    for argv, message in ((["record", "--env", "nope/Nothing-v0"], "neither 'onion' nor a registered gymnasium id"),
+    for argv, message in ((["record", "--env", "nope/Nothing-v0"], "is neither a domain (feeding, onion) nor a registered gymnasium id"),
                           (["record", "--env", "x/Y-v0", "--gym-packages", "no_such_package"], "cannot be imported"),
                           (["record", *package, "--pairs", "10"], "needs --expert MODULE:FACTORY")):
         with pytest.raises(SystemExit) as info:

@@ -241,7 +241,8 @@ def stub_work(monkeypatch):
     def stub(*args, **kwargs):
         raise _Worked
 
-    monkeypatch.setattr("sb3_decairl.tasks.record_onion_demos", stub)
+    monkeypatch.setattr("sb3_decairl.tasks.record_onion_demos", stub)  # the quickstart's recording
+    monkeypatch.setattr("sb3_decairl.demos.JointDemos.record", stub)  # record's
     monkeypatch.setattr(cli, "_train", stub)
 
 

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 import sb3_decairl.algorithms
-import sb3_decairl.tasks
+import sb3_decairl.envs.onion.tasks
 from sb3_decairl.cli import main
 
 
@@ -34,7 +34,7 @@ def test_evaluate_loads_and_evaluates_on_one_torch_thread(env, two_threads, tmp_
         return {"clean": {"mean_reward": 1.0}}
 
     monkeypatch.setattr(sb3_decairl.algorithms, "load_trainer", load_trainer)
-    monkeypatch.setattr(sb3_decairl.tasks, "evaluate_onion", evaluate_onion)
+    monkeypatch.setattr(sb3_decairl.envs.onion.tasks, "evaluate_onion", evaluate_onion)  # the onion domain's evaluator
     assert torch.get_num_threads() == 2
     assert main(["evaluate", str(model), "--episodes", "1", *env]) == 0
     assert seen == {"load": 1, "evaluate": 1}
