@@ -15,7 +15,9 @@ defaults, or ``--set KEY=JSON`` settings over them):
 4. **transfer**: a fresh DecPPO (DecAIRL's generator defaults, new weights, seed ``1000 + s``) trained from scratch
    for the same budget on the learned reward alone with its own max-ent term (``reward_fn_of(trainer,
    entropy_bonus=True)``: the env's reward never reaches it); its true return as the fraction of the way from a random
-   team's return to the expert's. Beside it, the **control**: the same learner and budget on the env's own reward
+   team's return to the expert's (``--transfer-rewards g_maxent f_maxent`` trains one more fresh learner on the
+   shaped ``f`` with the same max-ent term, ``reward_fn_of(trainer, shaped=True, entropy_bonus=True)``). Beside it,
+   the **control**: the same learner and budget on the env's own reward
    (one per task and seed, shared by the variants).
 
 Goals (the reward issue): expert ranked first on >= 0.95 of states, transfer >= 0.9 of the way (the onion line
@@ -26,6 +28,7 @@ Resumable: each finished (task, seed, variant) is one JSON line of ``results/rew
 
     python -m benchmarks.reward_suite                                  # the package defaults, seeds 0 1 2
     python -m benchmarks.reward_suite --variant disc8x256 --set n_disc_updates_per_round=8 --set demo_batch_size=256
+    python -m benchmarks.reward_suite --variant defaults_g_and_f --transfer-rewards g_maxent f_maxent
     python -m benchmarks.reward_suite --report
 """
 
@@ -56,6 +59,8 @@ RESULTS = Path(__file__).resolve().parent / "results"
 TASKS = (*SUITE, "onion")
 ONION_TIMESTEPS, ONION_EXPERT_RETURN, ONION_ENVS = 300_000, 86.44, 32
 RANK_GOAL, TRANSFER_GOAL, ONION_TRANSFER_GOAL = 0.95, 0.9, 0.95
+#: the learned rewards a fresh learner can be trained on (``reward_fn_of(trainer, shaped=..., entropy_bonus=True)``)
+TRANSFER_REWARDS = ("g_maxent", "f_maxent")
 EVAL_EPISODES = 100
 
 
@@ -95,9 +100,11 @@ def _small_task_return(task: Any, policy: Any) -> float:
     return suite.team_eval(task, policy)["mean_reward"]
 
 
-def train_and_measure(name: str, seed: int, settings: dict[str, Any], control: bool) -> dict[str, Any]:
-    """One (task, seed, settings) run: the trainer's policy and reward figures, the transfer, and (with ``control``)
-    the env-reward control."""
+def train_and_measure(name: str, seed: int, settings: dict[str, Any], control: bool,
+                      transfer_rewards: tuple[str, ...] = ("g_maxent",)) -> dict[str, Any]:
+    """One (task, seed, settings) run: the trainer's policy and reward figures, the transfer on each of
+    ``transfer_rewards`` (the row's ``transfer_*`` figures are the first's, ``transfers`` has them all), and (with
+    ``control``) the env-reward control."""
     t0 = time.time()
     if name == "onion":
         demos, env, budget = _Onion.demos(seed), _Onion.env(ONION_ENVS, seed), ONION_TIMESTEPS
@@ -128,11 +135,19 @@ def train_and_measure(name: str, seed: int, settings: dict[str, Any], control: b
     else:
         policy = suite.policy_metrics(SUITE[name], trainer)
         row.update(policy=policy, policy_metric=policy["metric"], policy_passed=policy["passed"])
-    learner = fresh_learner(learner_env(), 1_000 + seed, reward_fn_of(trainer, entropy_bonus=True))
-    learner.learn(budget)
-    row["transfer_return"] = returns(learner)
-    row["transfer_fraction"] = fraction_of_expert(row["transfer_return"], random_return, expert_return)
-    row["transfer_of_expert_return"] = row["transfer_return"] / expert_return
+    row["transfers"] = {}
+    for reward in transfer_rewards:
+        learner = fresh_learner(learner_env(), 1_000 + seed,
+                                reward_fn_of(trainer, shaped=reward == "f_maxent", entropy_bonus=True))
+        learner.learn(budget)
+        learned_return = returns(learner)
+        row["transfers"][reward] = {"return": learned_return,
+                                    "fraction": fraction_of_expert(learned_return, random_return, expert_return),
+                                    "of_expert_return": learned_return / expert_return}
+    first = row["transfers"][transfer_rewards[0]]
+    row["transfer_reward"] = transfer_rewards[0]
+    row["transfer_return"], row["transfer_fraction"] = first["return"], first["fraction"]
+    row["transfer_of_expert_return"] = first["of_expert_return"]
     if control:
         env_learner = fresh_learner(learner_env(), 1_000 + seed, None)
         env_learner.learn(budget)
@@ -158,10 +173,12 @@ def describe(row: dict[str, Any]) -> str:
     q = row["reward"]
     control = f", control {row['control_fraction']:.3f}" if "control_fraction" in row else ""
     share = f" ({row['transfer_of_expert_return']:.3f} of the expert's return)" if row["task"] == "onion" else ""
+    others = "".join(f", on {reward} {t['fraction']:.3f}" for reward, t in row.get("transfers", {}).items()
+                     if reward != row.get("transfer_reward", "g_maxent"))
     return (f"{row['variant']:>12s} {row['task']:>18s} seed {row['seed']}: policy {row['policy_metric']:.3f} "
             f"({'pass' if row['policy_passed'] else 'FAIL'}), expert ranked first {q['expert_ranked_first']:.3f}, "
             f"disc acc expert {q['disc_acc_expert']:.2f} / gen {q['disc_acc_gen']:.2f}, transfer "
-            f"{row['transfer_fraction']:.3f} of the way{share}{control}  {row['seconds']:.0f} s")
+            f"{row['transfer_fraction']:.3f} of the way{share}{others}{control}  {row['seconds']:.0f} s")
 
 
 def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -184,6 +201,10 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
                 ("transfer_of_expert_return", [r["transfer_of_expert_return"] for r in runs]),
             ):
                 entry[key] = {"per_seed": values, "median": float(np.median(values)), "worst": float(np.min(values))}
+            for reward in sorted({key for r in runs for key in r.get("transfers", {})}):
+                values = [r["transfers"][reward]["fraction"] for r in runs if reward in r.get("transfers", {})]
+                entry[f"transfer_fraction_{reward}"] = {"per_seed": values, "median": float(np.median(values)),
+                                                        "worst": float(np.min(values))}
             seeds_control = [controls[(name, r["seed"])] for r in runs if (name, r["seed"]) in controls]
             if seeds_control:
                 entry["control_fraction"] = {"per_seed": seeds_control, "median": float(np.median(seeds_control))}
@@ -253,6 +274,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--variant", default="defaults")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=JSON")
+    parser.add_argument("--transfer-rewards", nargs="+", choices=TRANSFER_REWARDS, default=["g_maxent"],
+                        help="the learned rewards a fresh learner is trained on (the row's transfer figures are the "
+                             "first's): g_maxent, g with the learner's own -log pi; f_maxent, the shaped f with it")
     parser.add_argument("--report", action="store_true", help="only rewrite the summary and figure")
     args = parser.parse_args(argv)
     if not args.report:
@@ -265,7 +289,8 @@ def main(argv: list[str] | None = None) -> None:
                 if (name, seed, args.variant) in done:
                     continue
                 row = {"variant": args.variant,
-                       **train_and_measure(name, seed, settings, control=(name, seed) not in have_control)}
+                       **train_and_measure(name, seed, settings, control=(name, seed) not in have_control,
+                                           transfer_rewards=tuple(args.transfer_rewards))}
                 with open(runs_path(), "a") as f:
                     f.write(json.dumps(row) + "\n")
                 have_control.add((name, seed))
