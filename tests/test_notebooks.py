@@ -1,6 +1,7 @@
 """The tutorials run from top to bottom: every one at a small budget in the default run, the onion tutorial at its
 own (the headline run) under ``-m slow``, where it must end at the README's figures."""
 
+import hashlib
 import os
 import pathlib
 
@@ -8,7 +9,8 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
-NOTEBOOKS = sorted((pathlib.Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 
 
 def _run(path: pathlib.Path, folder: pathlib.Path) -> list[dict]:
@@ -54,3 +56,21 @@ def test_own_task_tutorial_at_its_own_budget_reaches_the_expert(tmp_path, monkey
     outputs = _run(NOTEBOOKS[0].with_name("own_task_tutorial.ipynb"), tmp_path)
     text = "".join(o.get("text", "") for o in outputs)
     assert "{'robot': 1.0, 'human': 1.0}" in text and "team reward 40.0" in text, text[-1000:]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_the_notebook_holds_the_outputs_of_its_current_cells(path):
+    """The docs show the notebooks with their stored outputs (``docs/store_notebook_outputs.py`` runs them at their
+    own budgets and stores them): each code cell keeps the digest of the source its outputs came from."""
+    notebook = nbformat.read(path, as_version=4)
+    code = [cell for cell in notebook.cells if cell.cell_type == "code"]
+    assert any(cell.outputs for cell in code), f"{path.name} holds no outputs: run docs/store_notebook_outputs.py"
+    for number, cell in enumerate(code, 1):
+        digest = cell.metadata.get("sb3_decairl", {}).get("source_sha256")
+        assert digest == hashlib.sha256(cell.source.encode("utf-8")).hexdigest(), (
+            f"{path.name}, code cell {number}: changed since its outputs were stored (docs/store_notebook_outputs.py)")
+        for output in cell.outputs:
+            assert output.get("output_type") != "error"
+            text = output.get("text", "") + "".join(v for k, v in output.get("data", {}).items() if k.startswith("text/"))
+            assert not any(p in text for p in (str(ROOT), "/tmp/", "site-packages")), (
+                f"{path.name}: a path of the machine it ran on")
