@@ -24,9 +24,17 @@ from sb3_decairl.common import signals as _signals
 from sb3_decairl.common.files import special_file_kind, system_path_on_the_way
 from sb3_decairl.envs import domains as _domains
 
-#: the gymnasium id of each domain's short name (:data:`sb3_decairl.envs.domains.DOMAINS` has the domains, with
-#: their experts and evaluators); any other registered gymnasium id of a joint env is taken as it is
-DOMAINS = {name: domain.env_id for name, domain in _domains.DOMAINS.items()}
+def __getattr__(name: str) -> Any:
+    """``DOMAINS``: the gymnasium id of each domain's short name, read from :data:`sb3_decairl.envs.domains.DOMAINS`
+    (which has the domains themselves) when asked for, so that it includes the domains registered since."""
+    if name == "DOMAINS":
+        return {short: domain.env_id for short, domain in _domains.DOMAINS.items()}
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+#: what ``--env`` takes (the help of ``record``, ``train`` and ``evaluate``)
+_ENV_HELP = ("a domain (onion, feeding, or one a --gym-packages package registers) or a registered gymnasium id of a "
+             "joint env (default: %(default)s)")
 #: exit status of a user error (bad option value, unusable path), as argparse uses for usage errors
 USAGE_ERROR = 2
 #: exit status of a run whose result could not be written where asked (it was written to a fallback path)
@@ -323,9 +331,15 @@ def _json_default(value: Any) -> Any:
 
 # ---------------------------------------------------------------------- environments
 def env_id(args: argparse.Namespace) -> str:
-    """The gymnasium id ``--env`` names: a domain's short name (:data:`sb3_decairl.envs.domains.DOMAINS`: ``onion``,
-    ``feeding``, those a user's package registers) or any registered id of a joint env, once ``--gym-packages`` (the
-    packages that register the user's envs and domains when imported) are imported."""
+    """The gymnasium id ``--env`` names (:func:`env_and_domain`)."""
+    return env_and_domain(args)[0]
+
+
+def env_and_domain(args: argparse.Namespace) -> tuple[str, _domains.Domain | None]:
+    """The gymnasium id ``--env`` names and its domain: a domain's short name (:data:`sb3_decairl.envs.domains.DOMAINS`:
+    ``onion``, ``feeding``, those a user's package registers) or any registered id of a joint env (its domain, if one
+    names it, else ``None``), once ``--gym-packages`` (the packages that register the user's envs and domains when
+    imported) are imported."""
     import importlib
 
     import gymnasium as gym
@@ -337,58 +351,91 @@ def env_id(args: argparse.Namespace) -> str:
             importlib.import_module(package)
         except ImportError as error:
             raise UsageError(f"--gym-packages {package!r} cannot be imported ({error})") from None
+        except Exception as error:  # a package's own code failed while it registered its envs or domains
+            raise UsageError(f"--gym-packages {package!r} failed on import ({type(error).__name__}: {error})") from None
     given = getattr(args, "env", "onion")  # quickstart: the onion line
     domain = _domains.find_domain(given)
     name = given if domain is None else domain.env_id
     if name not in gym.registry:
+        if domain is not None:
+            raise UsageError(f"the {domain.name} domain's env {name!r} is not a registered gymnasium id; "
+                             "gymnasium.register it in the package that registers the domain")
         raise UsageError(f"--env {name!r} is neither a domain ({', '.join(sorted(_domains.DOMAINS))}) nor a registered "
                          "gymnasium id; register your joint env with gymnasium.register in a package of yours and name "
                          "it with --gym-packages PACKAGE")
-    return name
+    return name, domain
 
 
-def _domain_part(spec: str, option: str) -> Any:
-    """The part ``"module:attribute"`` names (an expert factory, an evaluator), for ``option``'s messages."""
+def _part(spec: str, what: str) -> Callable[..., Any]:
+    """The function or class ``"module:attribute"`` names (an expert factory, an evaluator), for ``what``'s messages."""
     try:
-        return _domains.load_part(spec)
-    except ImportError as error:
-        raise UsageError(f"{option} {spec!r} cannot be found ({error})") from None
+        return _domains.import_attribute(spec)
+    except ValueError:
+        raise UsageError(f"{what} {spec!r} is not MODULE:ATTRIBUTE") from None
+    except Exception as error:  # ImportError, or the module's own code failing on import
+        raise UsageError(f"{what} {spec!r} cannot be found ({error})") from None
 
 
-def _expert_of(name: str, spec: str | None, venv: Any) -> Any:
-    """The expert of ``record``: ``factory(venv)`` of ``--expert module:factory``, else of the domain's expert."""
-    domain = _domains.find_domain(name)
-    if spec is None and domain is not None and domain.expert is not None:
-        return _domain_part(domain.expert, f"the {domain.name} domain's expert")(venv)
-    if not spec or ":" not in spec:
-        raise UsageError(f"recording on {name} needs --expert MODULE:FACTORY, a function that takes the VecEnv and "
-                         "returns the expert (or a domain of yours that names its expert: "
-                         "sb3_decairl.envs.domains.register_domain)")
-    return _domain_part(spec, "--expert")(venv)
+def _expert_factory(name: str, domain: _domains.Domain | None, spec: str | None) -> tuple[Callable[..., Any], str]:
+    """The expert factory of ``record`` and what names it: ``--expert module:factory``, else the domain's expert;
+    found before anything is built."""
+    if spec is not None:
+        return _part(spec, "--expert"), f"--expert {spec!r}"
+    if domain is not None and domain.expert is not None:
+        what = f"the {domain.name} domain's expert"
+        return _part(domain.expert, what), f"{what} {domain.expert!r}"
+    raise UsageError(f"recording on {name} needs --expert MODULE:FACTORY, a function that takes the VecEnv and "
+                     "returns the expert (or a domain of yours that names its expert: "
+                     "sb3_decairl.envs.domains.register_domain)")
 
 
 # ---------------------------------------------------------------------- commands
 def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
     """Record expert demonstrations to ``.npz`` (the domain's expert, or ``--expert``) and print the expert's mean
-    return over the recorded episodes."""
-    from sb3_decairl.demos import JointDemos
+    return over the recorded episodes that ended (not those ``--pairs`` cut short)."""
+    from sb3_decairl.common.expert_forms import as_expert
     from sb3_decairl.common.joint_env import make_joint_vec_env
+    from sb3_decairl.demos import JointDemos
 
     check_output_file(args.output, "--output")
-    name = env_id(args)
-    domain = _domains.find_domain(name)
+    name, domain = env_and_domain(args)
+    factory, what = _expert_factory(name, domain, args.expert)
     start = time.perf_counter()
     venv = make_joint_vec_env(name, n_envs=1 if domain is None else domain.record_envs, seed=args.seed)
-    expert = _expert_of(name, args.expert, venv)
-    demos = _then_hold_signals(lambda: JointDemos.record(
-        venv, expert, n_pairs=args.pairs, n_episodes=None if args.pairs else args.episodes, seed=args.seed))
-    venv.close()
+    try:
+        try:
+            expert = as_expert(factory(venv))
+        except Exception as error:
+            raise UsageError(f"{what} failed: {type(error).__name__}: {error}") from None
+        demos = _then_hold_signals(lambda: JointDemos.record(
+            venv, expert, n_pairs=args.pairs, n_episodes=None if args.pairs else args.episodes, seed=args.seed))
+    finally:
+        venv.close()
     _write_or_recover(lambda p: demos.save(p), pathlib.Path(args.output), "the demonstrations")
-    returns = [float(demos.rewards[demos.episode_index == k].sum()) for k in np.unique(demos.episode_index)]
-    cut = " (--pairs cuts the last ones short)" if args.pairs else ""
+    returns, cut = _ended_episode_returns(demos, venv.num_envs if args.pairs else 0)
+    cut_note = f", {cut} cut short by --pairs left out" if cut else ""
+    summary = (f"the expert's mean return {np.mean(returns):.2f} over the {len(returns)} episodes that ended{cut_note}"
+               if returns else "no recorded episode ended (raise --pairs, or record --episodes)")
     print(f"recorded {len(demos)} joint state-action pairs in {demos.n_episodes} episodes of {name} -> {args.output} "
-          f"(the expert's mean return over them {np.mean(returns):.2f}{cut}; {time.perf_counter() - start:.1f} s)")
-    return {"pairs": len(demos), "episodes": demos.n_episodes, "expert_mean_return": float(np.mean(returns))}
+          f"({summary}; {time.perf_counter() - start:.1f} s)")
+    return {"pairs": len(demos), "episodes": demos.n_episodes,
+            "expert_mean_return": float(np.mean(returns)) if returns else None}
+
+
+def _ended_episode_returns(demos: Any, copies: int) -> tuple[list[float], int]:
+    """The summed rewards of the recorded episodes that ended, and how many were cut short: with ``--pairs`` the
+    recording keeps the episodes in the order they end and then those still running, at most one per env copy
+    (``copies``), each with its last row marked truncated; those are left out."""
+    episodes = [demos.episode_index == k for k in np.unique(demos.episode_index)]
+    if demos.rewards is None:
+        return [], 0
+    cut = 0
+    for rows in reversed(episodes[-copies:] if copies else []):
+        if not demos.truncated[rows][-1]:
+            break
+        cut += 1
+    kept = episodes[: len(episodes) - cut]
+    return [float(demos.rewards[rows].sum()) for rows in kept], cut
 
 
 #: the options of ``train`` each algorithm takes (the others are refused before any work): the registry's
@@ -493,25 +540,43 @@ def _evaluate_on_env(name: str, trainer: Any, args: argparse.Namespace) -> dict[
     from sb3_decairl.evaluation import evaluate_team
 
     venv = make_joint_vec_env(name, n_envs=4, seed=args.seed)
-    row = evaluate_team(venv, trainer, n_episodes=args.episodes, seed=args.seed, use_action_masks=env_has_masks(venv))
-    venv.close()
+    try:
+        row = evaluate_team(venv, trainer, n_episodes=args.episodes, seed=args.seed, use_action_masks=env_has_masks(venv))
+    finally:
+        venv.close()
     return {"clean": {k: row[k] for k in ("mean_reward", "mean_steps", "mean_adverse") if k in row}}
+
+
+#: the onion line's metrics, in the order ``evaluate`` prints them (a domain's other metrics follow)
+_EVALUATION_COLUMNS = (
+    "lba_demo_robot", "lba_demo_human", "lba_reachable_robot", "lba_reachable_human",
+    "adverse_combinations", "adverse_reachable", "mean_reward", "mean_steps", "mean_adverse",
+    "team_precision", "team_recall",
+)
 
 
 def _print_evaluation(results: dict[str, dict[str, Any]]) -> None:
     from sb3_decairl.evaluation import format_table
 
-    columns = [
-        "lba_demo_robot", "lba_demo_human", "lba_reachable_robot", "lba_reachable_human",
-        "adverse_combinations", "adverse_reachable", "mean_reward", "mean_steps", "mean_adverse",
-        "team_precision", "team_recall",
-    ]
-    print(format_table(results, columns=[c for c in columns if any(c in row for row in results.values())]))
+    present = [c for c in _EVALUATION_COLUMNS if any(c in row for row in results.values())]
+    others = [c for row in results.values() for c in row if c not in _EVALUATION_COLUMNS]
+    print(format_table(results, columns=present + list(dict.fromkeys(others))))
+
+
+def _checked_evaluation(results: Any, what: str) -> dict[str, dict[str, Any]]:
+    """A domain evaluator's result, checked: ``{row name: {metric: value}}``."""
+    if not (isinstance(results, dict) and results
+            and all(isinstance(k, str) and isinstance(v, dict) for k, v in results.items())):
+        raise UsageError(f"{what} returned {type(results).__name__} {str(results)[:80]!r}, not "
+                         "{row name: {metric: value}}")
+    return results
 
 
 def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
-    """Evaluate a trained model (of any algorithm: the file says which) with the docs/design.md, 6 metrics, with and
-    without perception noise (on one torch thread, as ``train``)."""
+    """Evaluate a trained model (of any algorithm: the file says which), on one torch thread as ``train``: with the
+    domain's evaluator where it has one (the onion line's: the docs/design.md, 6 metrics, with and without perception
+    noise ``--eps``, LBA on ``--demos``), else the episode reward, steps and adverse interactions of any env (which
+    take no ``--demos`` nor ``--eps``)."""
     from sb3_decairl.algorithms import load_trainer
     from sb3_decairl.demos import JointDemos
 
@@ -520,16 +585,26 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
         check_input_file(args.demos, "--demos")
     if args.json:
         check_output_file(args.json, "--json")
-    name = env_id(args)
+    name, domain = env_and_domain(args)
+    evaluator = None
+    if domain is not None and domain.evaluator is not None:
+        what = f"the {domain.name} domain's evaluator {domain.evaluator!r}"
+        evaluator = _part(domain.evaluator, what)
+    elif args.demos:
+        raise UsageError(f"--demos is for a domain's own evaluator (the onion line's LBA); {name} has none")
     _one_torch_thread()
     trainer = load_trainer(args.model)
-    domain = _domains.find_domain(name)
-    if domain is None or domain.evaluator is None:
+    if evaluator is None:
         results = _evaluate_on_env(name, trainer, args)
     else:
         demos = JointDemos.load(args.demos) if args.demos else None
-        evaluator = _domain_part(domain.evaluator, f"the {domain.name} domain's evaluator")
-        results = evaluator(trainer, demos, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
+        try:
+            results = evaluator(trainer, demos, n_episodes=args.episodes, eps=args.eps, seed=args.seed)
+        except (UsageError, KeyboardInterrupt):
+            raise
+        except Exception as error:
+            raise UsageError(f"{what} failed: {type(error).__name__}: {error}") from None
+        results = _checked_evaluation(results, what)
     _print_evaluation(results)
     if args.json:
         written = _write_or_recover(lambda p: _write_json(p, results), pathlib.Path(args.json), "the metrics")
@@ -645,9 +720,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     rec = sub.add_parser("record", help="record expert demonstrations to .npz", description=cmd_record.__doc__)
-    rec.add_argument("--env", default="onion", help="a domain (onion, feeding) or a registered gymnasium id of a joint env (default: %(default)s)")
+    rec.add_argument("--env", default="onion", help=_ENV_HELP)
     rec.add_argument("--gym-packages", nargs="+", default=[], help="packages to import first (they register your envs)")
-    rec.add_argument("--expert", default=None, help="MODULE:FACTORY, factory(vec_env) -> the expert (default: the domain's own expert)")
+    rec.add_argument("--expert", default=None, help="MODULE:FACTORY, factory(vec_env) -> the expert (default: the domain's own)")
     rec.add_argument("--episodes", type=EPISODES, default=40, help="episodes to record (default: %(default)s)")
     rec.add_argument("--pairs", type=PAIRS, default=None, help="record this many state-action pairs instead")
     rec.add_argument("--seed", type=SEED, default=0, help="seed (default: %(default)s)")
@@ -658,7 +733,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("demos", help="demonstrations .npz (from `sb3-decairl record`)")
     tr.add_argument("--algo", choices=sorted(_ALGO_OPTIONS), default="dec_airl",
                     help="dec_airl (default) or a baseline: " + ", ".join(k for k in _ALGO_OPTIONS if k != "dec_airl"))
-    tr.add_argument("--env", default="onion", help="a domain (onion, feeding) or a registered gymnasium id of a joint env (default: %(default)s)")
+    tr.add_argument("--env", default="onion", help=_ENV_HELP[:-len(" (default: %(default)s)")] + "; train uses the "
+                    "package defaults on every env (the feeding recipe is sb3_decairl.envs.feeding.training's, in "
+                    "Python and the zoo) (default: %(default)s)")
     tr.add_argument("--gym-packages", nargs="+", default=[], help="packages to import first (they register your envs)")
     tr.add_argument("--seed", type=SEED, default=0, help="seed (default: %(default)s)")
     tr.add_argument("--output", default="dec_airl_onion.zip", help="model file (default: %(default)s)")
@@ -667,7 +744,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("evaluate", help="evaluate a trained model (table + JSON)", description=cmd_evaluate.__doc__)
     ev.add_argument("model", help="model .zip (from `sb3-decairl train`)")
-    ev.add_argument("--env", default="onion", help="a domain (onion, feeding) or a registered gymnasium id of a joint env (default: %(default)s)")
+    ev.add_argument("--env", default="onion", help=_ENV_HELP)
     ev.add_argument("--gym-packages", nargs="+", default=[], help="packages to import first (they register your envs)")
     ev.add_argument("--demos", default=None, help="demonstrations .npz for LBA on demonstration states")
     ev.add_argument("--episodes", type=EPISODES, default=100, help="rollout episodes (default: %(default)s)")

@@ -5,31 +5,44 @@ A :class:`Domain` names a registered gymnasium id of a joint env and, optionally
 an evaluator of its own (what ``sb3-decairl evaluate`` reports instead of the reward, steps and adverse interactions
 every env gets). The package's two domains are entries of :data:`DOMAINS` like any other; a user's package registers
 its own with :func:`register_domain` when it is imported (``--gym-packages``), and an id with no entry is taken as it
-is, with ``--expert`` naming its expert. Parts are named as ``"module:attribute"`` and imported when first used, so
-that naming a domain does not import its simulator.
+is, with ``--expert`` naming its expert. Parts are named as ``"module:attribute"`` and imported when first used
+(:func:`import_attribute`), so that naming a domain does not import its simulator.
 """
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
+import operator
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
-__all__ = ["DOMAINS", "Domain", "find_domain", "load_part", "register_domain"]
+__all__ = ["DOMAINS", "Domain", "find_domain", "import_attribute", "is_attribute_spec", "register_domain"]
+
+
+def is_attribute_spec(spec: Any) -> bool:
+    """Whether ``spec`` is a ``"module:attribute"`` string (dotted module of identifiers, an identifier after it)."""
+    if not isinstance(spec, str):
+        return False
+    module, _, attribute = spec.partition(":")
+    return bool(module) and all(part.isidentifier() for part in module.split(".")) and attribute.isidentifier()
 
 
 @dataclass(frozen=True)
 class Domain:
     """A task the command line knows by name.
 
-    :param name: its short name (``--env NAME``)
+    :param name: its short name (``--env NAME``): an identifier
     :param env_id: the registered gymnasium id of its joint env
     :param expert: ``"module:factory"``, ``factory(vec_env)`` returning the expert (an object with SB3's ``predict`` or
         a callable ``obs -> actions``) for that ``VecEnv``; ``None``: ``record`` needs ``--expert``
     :param record_envs: env copies the recording steps at once (``make_joint_vec_env(env_id, record_envs, seed)``)
     :param evaluator: ``"module:function"``, ``function(trainer, demos, n_episodes=, eps=, seed=)`` returning
-        ``{row name: {metric: value}}``; ``None``: the reward, steps and adverse interactions of any env
+        ``{row name: {metric: number}}`` (``demos``: the ``--demos`` file's, or ``None``; ``eps``: ``--eps``); ``None``:
+        the reward, steps and adverse interactions of any env
+    :raises TypeError: for a part that is not a string
+    :raises ValueError: for an empty or malformed value
     """
 
     name: str
@@ -39,70 +52,77 @@ class Domain:
     evaluator: str | None = None
 
     def __post_init__(self) -> None:
-        if not self.name or not self.name.isidentifier():
-            raise ValueError(f"a domain's name must be an identifier, got {self.name!r}")
-        for field in ("expert", "evaluator"):
-            spec = getattr(self, field)
-            if spec is not None and not _is_part(spec):
-                raise ValueError(f"{self.name}: {field} must be 'module:attribute', got {spec!r}")
-        if not isinstance(self.record_envs, int) or isinstance(self.record_envs, bool) or self.record_envs < 1:
+        if not isinstance(self.name, str) or not self.name.isidentifier():
+            raise ValueError(f"a domain's name must be an identifier (letters, digits, _), got {self.name!r}")
+        if not isinstance(self.env_id, str) or not self.env_id.strip():
+            raise ValueError(f"{self.name}: env_id must be a gymnasium id, got {self.env_id!r}")
+        for part in ("expert", "evaluator"):
+            spec = getattr(self, part)
+            if spec is not None and not isinstance(spec, str):
+                raise TypeError(f"{self.name}: {part} must be a 'module:attribute' string or None, got {spec!r}")
+            if spec is not None and not is_attribute_spec(spec):
+                raise ValueError(f"{self.name}: {part} must be 'module:attribute', got {spec!r}")
+        try:
+            record_envs = operator.index(self.record_envs) if not isinstance(self.record_envs, bool) else 0
+        except TypeError:
+            record_envs = 0
+        if record_envs < 1:
             raise ValueError(f"{self.name}: record_envs must be a positive integer, got {self.record_envs!r}")
+        object.__setattr__(self, "record_envs", int(record_envs))
 
 
-def _is_part(spec: str) -> bool:
-    module, _, attribute = spec.partition(":")
-    return bool(module) and all(p.isidentifier() for p in module.split(".")) and attribute.isidentifier()
+_DOMAINS: dict[str, Domain] = {}
+#: the domains by short name (read-only; :func:`register_domain` adds one): the package's two, and those a user's
+#: package registered
+DOMAINS: Mapping[str, Domain] = MappingProxyType(_DOMAINS)
 
 
-#: the domains by short name: the package's two, and those a user's package registered
-DOMAINS: dict[str, Domain] = {}
+def register_domain(domain: Domain, *, replace: bool = False) -> None:
+    """Add ``domain`` to :data:`DOMAINS`. The same entry again changes nothing.
 
-
-def register_domain(domain: Domain) -> None:
-    """Add ``domain`` to :data:`DOMAINS` (a name or an id already there is refused unless it is the same entry).
-
-    :raises ValueError: when another domain has the name or the id
+    :param replace: replace the entry of the same name (an edited domain in a notebook, say)
+    :raises TypeError: for anything but a :class:`Domain`
+    :raises ValueError: when another domain has the name (without ``replace``) or the id
     """
-    for known in DOMAINS.values():
-        if known != domain and (known.name == domain.name or known.env_id == domain.env_id):
-            raise ValueError(f"a domain {known.name!r} ({known.env_id}) is registered already")
-    DOMAINS[domain.name] = domain
+    if not isinstance(domain, Domain):
+        raise TypeError(f"register_domain takes a Domain, got {type(domain).__name__}")
+    for known in _DOMAINS.values():
+        if known == domain or (replace and known.name == domain.name):
+            continue
+        if known.name == domain.name or known.env_id == domain.env_id:
+            clash = "name" if known.name == domain.name else "id"
+            raise ValueError(f"cannot register {domain!r}: its {clash} is the {known.name} domain's "
+                             f"({known.name}, {known.env_id}; register_domain(..., replace=True) replaces a name)")
+    _DOMAINS[domain.name] = domain
 
 
 def find_domain(name_or_id: str) -> Domain | None:
-    """The domain of a short name or of a gymnasium id; ``None`` for an id no domain names."""
-    if name_or_id in DOMAINS:
-        return DOMAINS[name_or_id]
-    return next((d for d in DOMAINS.values() if d.env_id == name_or_id), None)
+    """The domain of a short name or of a gymnasium id; ``None`` for any other string."""
+    if name_or_id in _DOMAINS:
+        return _DOMAINS[name_or_id]
+    return next((d for d in _DOMAINS.values() if d.env_id == name_or_id), None)
 
 
-def load_part(spec: str) -> Callable[..., Any]:
-    """The attribute ``"module:attribute"`` names, imported.
+def import_attribute(spec: str) -> Callable[..., Any]:
+    """The callable ``"module:attribute"`` names, imported.
 
-    :raises ImportError: when the module cannot be imported or has no such attribute
+    :raises ValueError: when ``spec`` is not ``"module:attribute"``
+    :raises ImportError: when the module cannot be imported, has no such attribute, or the attribute is not callable
     """
+    if not is_attribute_spec(spec):
+        raise ValueError(f"{spec!r} is not 'module:attribute'")
     module_name, _, attribute = spec.partition(":")
     module = importlib.import_module(module_name)
     try:
-        return getattr(module, attribute)
+        found = getattr(module, attribute)
     except AttributeError:
         raise ImportError(f"module {module_name!r} has no attribute {attribute!r}") from None
+    if not callable(found):
+        raise ImportError(f"{spec} is a {type(found).__name__}, not a function or class")
+    return found
 
 
-def onion_expert(venv: Any) -> Any:
-    """The onion line's expert team (it reads the observations alone, whatever the ``VecEnv``)."""
-    from sb3_decairl.envs.onion.model import OnionSortingExpert
-
-    return OnionSortingExpert()
-
-
-def feeding_expert(venv: Any) -> Any:
-    """The feeding scene's scripted expert for the copies of ``venv`` (a ``DummyVecEnv``: it reads their simulators)."""
-    from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
-
-    return FeedingScriptedExpert(venv.envs)
-
-
-register_domain(Domain("onion", "sb3_decairl/OnionSorting-v0", expert="sb3_decairl.envs.domains:onion_expert",
+register_domain(Domain("onion", "sb3_decairl/OnionSorting-v0", expert="sb3_decairl.envs.onion.model:expert_for",
                        record_envs=8, evaluator="sb3_decairl.envs.onion.tasks:evaluate_onion"))
-register_domain(Domain("feeding", "sb3_decairl/Feeding-v0", expert="sb3_decairl.envs.domains:feeding_expert"))
+register_domain(Domain("feeding", "sb3_decairl/Feeding-v0", expert="sb3_decairl.envs.feeding.expert:expert_for",
+                       record_envs=4))

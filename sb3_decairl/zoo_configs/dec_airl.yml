@@ -1,13 +1,9 @@
 # rl-zoo3 hyperparameters for DecAIRL (``python -m sb3_decairl.zoo train --algo dec_airl ...``).
 #
 # ``demos`` is the path of a JointDemos ``.npz`` (relative to the working directory), e.g. recorded
-# from the scripted expert:
+# from the scripted expert (the feeding domain's, 4 env copies):
 #
-#   python -c "import sb3_decairl; from stable_baselines3.common.vec_env import DummyVecEnv; \
-#   from sb3_decairl.common.joint_env import make_joint_vec_env; from sb3_decairl.envs.feeding import FeedingEnv; \
-#   from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert; from sb3_decairl.demos import JointDemos; \
-#   v = make_joint_vec_env(FeedingEnv, n_envs=4, seed=0); \
-#   JointDemos.record(v, FeedingScriptedExpert(v.envs), n_pairs=100000, seed=0).save('feeding_demos.npz')"
+#   sb3-decairl record --env feeding --pairs 100000 --seed 0 --output feeding_demos.npz
 #
 # normalize must stay false: the zoo's VecNormalize would scale the rewards DecAIRL relabels and put its
 # statistics in a pickle; DecAIRL normalizes the observations itself (normalize_obs) and keeps the statistics in

@@ -136,3 +136,9 @@ class FeedingScriptedExpert:
         d = mouth[:2] - np.array(fs.ROBOT_BASE_POS[:2])
         d = d / max(float(np.linalg.norm(d)), 1e-9)
         return np.array([d[0], d[1], 0.0])
+
+
+def expert_for(venv: Any) -> FeedingScriptedExpert:
+    """The feeding domain's expert (``sb3_decairl.envs.domains``) for the copies of ``venv``, a ``DummyVecEnv`` (it
+    reads their simulators)."""
+    return FeedingScriptedExpert(venv.envs)

@@ -542,3 +542,9 @@ def counter_uniforms(streams: np.ndarray, steps: np.ndarray, draws: np.ndarray) 
     counters = np.asarray(steps, dtype=np.uint64)[:, None] * np.uint64(DRAWS_PER_STEP) + np.asarray(draws, dtype=np.uint64)[None, :]
     z = np.asarray(streams, dtype=np.uint64)[:, None] + (counters + np.uint64(1)) * _M_COUNTER
     return (_mix(z) >> _S11).astype(np.float64) * (1.0 / 9007199254740992.0)
+
+
+def expert_for(venv: Any) -> OnionSortingExpert:
+    """The onion domain's expert (``sb3_decairl.envs.domains``) for any ``VecEnv`` of the line: it reads the
+    observations alone."""
+    return OnionSortingExpert()
