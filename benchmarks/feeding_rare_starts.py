@@ -15,7 +15,12 @@ recorded, without the perception model), on the swing-start episodes' rows and o
 
 Variants (the recipe's settings with): ``recipe``; ``epochs100`` (100 BC epochs); ``pairs300k`` (300k
 demonstration pairs, ``--demos-large``); ``pairs300k_epochs100``; ``net256_epochs100`` (256x256 ReLU actor and
-critic, 100 epochs).
+critic, 100 epochs); ``swing_x10`` (the recorded demonstrations with each swing-start episode held 10 times,
+:func:`with_repeated_swing_episodes`: the rare mode weighed up by its label; the fit is measured on the recorded
+demonstrations). The same demonstrations for a full run::
+
+    python -c "from benchmarks.feeding_rare_starts import *; \
+        with_repeated_swing_episodes(JointDemos.load('runs/feeding_demos.npz')).save('runs/feeding_demos_swing_x10.npz')"
 
 Run::
 
@@ -71,7 +76,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "pairs300k_epochs100": {"demos": "large", "bc_epochs": 100},
     "net256_epochs100": {"bc_epochs": 100, "policy_kwargs": {"net_arch": {"pi": [256, 256], "vf": [256, 256]},
                                                                "activation_fn": nn.ReLU, "log_std_init": -3.2}},
+    "swing_x10": {"demos": "swing_x10"},
 }
+#: how many times the ``swing_x10`` variant's demonstrations hold each swing-start episode
+SWING_REPEATS = 10
 
 
 def episode_starts(episode_index: np.ndarray) -> np.ndarray:
@@ -85,6 +93,29 @@ def swing_episode_rows(demos: JointDemos) -> np.ndarray:
     starts = episode_starts(episode_index)
     swing_episodes = set(episode_index[starts][np.asarray(demos.acts)[starts, 0] <= SWING_JOINT0].tolist())
     return np.isin(episode_index, list(swing_episodes))
+
+
+def with_repeated_swing_episodes(demos: JointDemos, repeats: int = SWING_REPEATS) -> JointDemos:
+    """``demos`` with each swing-start episode held ``repeats`` times (the copies appended as episodes of their own,
+    after the original rows): the rare mode weighed up by its label, an upper bound on what drawing rows by weight
+    gives."""
+    episode_index = np.asarray(demos.episode_index)
+    swing = np.unique(episode_index[swing_episode_rows(demos)])
+    rows, episodes, next_id = [np.arange(len(demos))], [episode_index], int(episode_index.max()) + 1
+    for _ in range(repeats - 1):
+        for episode in swing:
+            copy = np.flatnonzero(episode_index == episode)
+            rows.append(copy)
+            episodes.append(np.full(len(copy), next_id))
+            next_id += 1
+    idx = np.concatenate(rows)
+
+    def take(values: Any) -> Any:
+        return None if values is None else np.asarray(values)[idx]
+
+    return JointDemos(take(demos.obs), take(demos.acts), take(demos.next_obs), take(demos.dones), np.concatenate(episodes),
+                      demos.agent_layout, rewards=take(demos.rewards), truncated=take(demos.truncated),
+                      action_masks=take(demos.action_masks))
 
 
 def swing_seeds(first_seed: int, pool: int) -> list[int]:
@@ -115,8 +146,10 @@ def episode_summary(res: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_variant(name: str, seed: int, demos: JointDemos, swing_rows: np.ndarray, table1_seeds: Sequence[int],
-                pool_swing_seeds: Sequence[int], out_dir: Path) -> dict[str, Any]:
-    """Train, save, reload and evaluate the BC start of variant ``name`` with ``seed``."""
+                pool_swing_seeds: Sequence[int], out_dir: Path, fit_demos: JointDemos | None = None,
+                fit_swing_rows: np.ndarray | None = None) -> dict[str, Any]:
+    """Train, save, reload and evaluate the BC start of variant ``name`` with ``seed`` (trained on ``demos``; its fit
+    measured on ``fit_demos``, the recorded demonstrations, default ``demos``)."""
     settings = {k: v for k, v in VARIANTS[name].items() if k != "demos"}
     config = {**FEEDING_DEC_AIRL_CONFIG, **settings}
     trainer = DecAIRL(FEEDING, demos, env_kwargs=FEEDING_TRAINING_ENV_KWARGS, seed=seed, **config)
@@ -130,7 +163,9 @@ def run_variant(name: str, seed: int, demos: JointDemos, swing_rows: np.ndarray,
     model = load_for_evaluation(path)
     policy = lambda venv: deployed_team(model, venv)  # noqa: E731
     return {"variant": name, "seed": seed, "bc_seconds": bc_seconds, "model": display_path(path),
-            "bc_final_loss": float(trainer.bc_losses[-1]), "fit_error": fit_error(model, demos, swing_rows),
+            "bc_final_loss": float(trainer.bc_losses[-1]),
+            "fit_error": fit_error(model, demos if fit_demos is None else fit_demos,
+                                   swing_rows if fit_swing_rows is None else fit_swing_rows),
             "table1": episode_summary(run_seeded_episodes(policy, table1_seeds, DEPLOYED_OFFSET)),
             "swing_starts": episode_summary(run_seeded_episodes(policy, pool_swing_seeds, DEPLOYED_OFFSET))}
 
@@ -205,11 +240,15 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if runs_path.exists() else set()
     demo_sets: dict[str, JointDemos] = {}
     swing_rows: dict[str, np.ndarray] = {}
+    keys = {VARIANTS[v].get("demos", "small") for v in args.variants}
     for key, file in (("small", args.demos), ("large", args.demos_large)):
-        if any(VARIANTS[v].get("demos", "small") == key for v in args.variants):
+        if key in keys or (key == "small" and "swing_x10" in keys):
             demo_sets[key] = JointDemos.load(file)
             swing_rows[key] = swing_episode_rows(demo_sets[key])
             print(f"{file}: {len(demo_sets[key])} pairs, swing-start rows {swing_rows[key].mean():.4f}", flush=True)
+    if "swing_x10" in keys:
+        demo_sets["swing_x10"] = with_repeated_swing_episodes(demo_sets["small"])
+        swing_rows["swing_x10"] = swing_episode_rows(demo_sets["swing_x10"])
     pool_swing = swing_seeds(args.eval_seed, args.pool)
     table1_seeds = list(range(args.eval_seed, args.eval_seed + TABLE1_EPISODES))
     print(f"swing starts among env seeds {args.eval_seed}..{args.eval_seed + args.pool - 1}: {len(pool_swing)}; "
@@ -223,7 +262,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         for seed in args.seeds:
             if (name, seed) in done:
                 continue
-            row = run_variant(name, seed, demo_sets[key], swing_rows[key], table1_seeds, pool_swing, Path(args.out))
+            row = run_variant(name, seed, demo_sets[key], swing_rows[key], table1_seeds, pool_swing, Path(args.out),
+                              fit_demos=demo_sets.get("small") if key == "swing_x10" else None,
+                              fit_swing_rows=swing_rows.get("small") if key == "swing_x10" else None)
             with runs_path.open("a") as f:
                 f.write(json.dumps(row) + "\n")
             print(f"{name} seed {seed}: Table-1 {row['table1']['mean_reward']:.1f} failed "
