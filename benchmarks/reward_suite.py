@@ -222,23 +222,26 @@ def plot(summary: dict[str, Any], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     variants = list(summary)
-    keys = (("policy_metric", "policy\n(LBA, fraction or\nshare of expert return)", 0.95),
+    keys = [("policy_metric", "policy\n(LBA, fraction or\nshare of expert return)", 0.95),
             ("expert_ranked_first", "expert ranked first\n(share of states)", RANK_GOAL),
-            ("transfer_fraction", "fresh learner on g alone\n(fraction random -> expert)", TRANSFER_GOAL))
-    fig, axes = plt.subplots(len(keys), 1, figsize=(12, 9.5), sharex=True)
+            ("transfer_fraction", "fresh learner on g alone\n(fraction random -> expert)", TRANSFER_GOAL)]
+    if any("transfer_fraction_f_maxent" in task for v in variants for task in summary[v]["tasks"].values()):
+        keys.append(("transfer_fraction_f_maxent", "fresh learner on f alone\n(fraction random -> expert)",
+                     TRANSFER_GOAL))
+    fig, axes = plt.subplots(len(keys), 1, figsize=(14, 3.2 * len(keys)), sharex=True)
     names = [n for n in TASKS if any(n in summary[v]["tasks"] for v in variants)]
     width = 0.8 / max(len(variants), 1)
     for ax, (key, label, goal) in zip(axes, keys):
         for k, variant in enumerate(variants):
             xs = np.arange(len(names)) + (k - (len(variants) - 1) / 2) * width
             tasks = summary[variant]["tasks"]
-            med = [tasks[n][key]["median"] if n in tasks else np.nan for n in names]
+            med = [tasks[n][key]["median"] if n in tasks and key in tasks[n] else np.nan for n in names]
             ax.bar(xs, np.clip(med, -0.2, 1.05), width, alpha=0.6, label=variant)
             for x, n in zip(xs, names):
-                if n in tasks:
+                if n in tasks and key in tasks[n]:
                     vals = np.clip(tasks[n][key]["per_seed"], -0.2, 1.05)
                     ax.scatter([x] * len(vals), vals, color="black", s=10, zorder=3)
-        if key == "transfer_fraction":
+        if key.startswith("transfer_fraction"):
             for i, n in enumerate(names):
                 ctrl = next((summary[v]["tasks"][n].get("control_fraction") for v in variants
                              if n in summary[v]["tasks"] and "control_fraction" in summary[v]["tasks"][n]), None)
@@ -248,7 +251,10 @@ def plot(summary: dict[str, Any], path: Path) -> None:
         ax.axhline(goal, color="black", ls="--", lw=1)
         ax.set_ylabel(label, fontsize=9)
         ax.set_ylim(-0.2, 1.08)
-        ax.legend(fontsize=7, loc="lower left")
+        if ax is axes[0] or key == "transfer_fraction":  # the variants once, the control once: beside the panels
+            handles, labels = ax.get_legend_handles_labels()
+            keep = [(h, lab) for h, lab in zip(handles, labels) if (ax is axes[0]) != lab.startswith("control")]
+            ax.legend(*zip(*keep), fontsize=7, loc="upper left", bbox_to_anchor=(1.005, 1.0))
     axes[-1].set_xticks(np.arange(len(names)), names, fontsize=8)
     fig.suptitle("Dec-AIRL at the end of its budget: policies, learned reward, transfer to a fresh learner "
                  "(bars: median seed; dots: seeds; dashed: goals; values clipped to [-0.2, 1.05])", fontsize=9)
