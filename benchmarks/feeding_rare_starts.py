@@ -1,7 +1,7 @@
 """Where the feeding failures come from: a rare start mode of the scripted expert, and what BC needs to learn it.
 
 In a few percent of episodes the scripted expert starts by swinging the arm's base joint fully negative (its first
-robot action has joint 0 at or below ``SWING_JOINT0``): a *swing start*. This script counts the swing starts among
+robot action has joint 0 at or below ``SWING_START_JOINT0``): a *swing start*. This script counts the swing starts among
 the demonstrations' episodes and among env seeds ``--eval-seed`` .. ``--eval-seed + --pool - 1``, then, for each
 behaviour-cloning variant and seed, trains the feeding recipe's BC warm start alone (``learn(0)``: no adversarial
 round; the recipe's training perception model), saves it, loads it back as a user would (``load_for_evaluation``)
@@ -57,14 +57,13 @@ from sb3_decairl.dec_airl import DecAIRL
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.envs.feeding import FeedingEnv
 from sb3_decairl.envs.feeding.expert import FeedingScriptedExpert
-from sb3_decairl.envs.feeding.training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TRAINING_ENV_KWARGS
+from sb3_decairl.envs.feeding.training import (FEEDING_DEC_AIRL_CONFIG, FEEDING_SWING_START_REPEATS,
+                                               FEEDING_TRAINING_ENV_KWARGS, SWING_START_JOINT0, swing_start_episodes)
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "benchmarks" / "results"
 FEEDING = "sb3_decairl/Feeding-v0"
 DEPLOYED_OFFSET = 0.1
-#: a swing start: the expert's first robot action has joint 0 at or below this
-SWING_JOINT0 = -0.9
 #: the robot's action entries in the joint action
 ROBOT_ACTION = slice(0, 7)
 TABLE1_EPISODES = 100
@@ -79,43 +78,18 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "swing_x10": {"demos": "swing_x10"},
 }
 #: how many times the ``swing_x10`` variant's demonstrations hold each swing-start episode
-SWING_REPEATS = 10
-
-
-def episode_starts(episode_index: np.ndarray) -> np.ndarray:
-    """Row indices where a demonstration episode begins."""
-    return np.r_[0, np.flatnonzero(np.diff(episode_index) != 0) + 1]
+SWING_REPEATS = FEEDING_SWING_START_REPEATS
 
 
 def swing_episode_rows(demos: JointDemos) -> np.ndarray:
     """Per demonstration row: whether its episode is a swing start (the episode's first robot action, joint 0)."""
-    episode_index = np.asarray(demos.episode_index)
-    starts = episode_starts(episode_index)
-    swing_episodes = set(episode_index[starts][np.asarray(demos.acts)[starts, 0] <= SWING_JOINT0].tolist())
-    return np.isin(episode_index, list(swing_episodes))
+    return np.isin(np.asarray(demos.episode_index), swing_start_episodes(demos))
 
 
 def with_repeated_swing_episodes(demos: JointDemos, repeats: int = SWING_REPEATS) -> JointDemos:
-    """``demos`` with each swing-start episode held ``repeats`` times (the copies appended as episodes of their own,
-    after the original rows): the rare mode weighed up by its label, an upper bound on what drawing rows by weight
-    gives."""
-    episode_index = np.asarray(demos.episode_index)
-    swing = np.unique(episode_index[swing_episode_rows(demos)])
-    rows, episodes, next_id = [np.arange(len(demos))], [episode_index], int(episode_index.max()) + 1
-    for _ in range(repeats - 1):
-        for episode in swing:
-            copy = np.flatnonzero(episode_index == episode)
-            rows.append(copy)
-            episodes.append(np.full(len(copy), next_id))
-            next_id += 1
-    idx = np.concatenate(rows)
-
-    def take(values: Any) -> Any:
-        return None if values is None else np.asarray(values)[idx]
-
-    return JointDemos(take(demos.obs), take(demos.acts), take(demos.next_obs), take(demos.dones), np.concatenate(episodes),
-                      demos.agent_layout, rewards=take(demos.rewards), truncated=take(demos.truncated),
-                      action_masks=take(demos.action_masks))
+    """``demos`` with each swing-start episode held ``repeats`` times (``JointDemos.repeat_episodes``): the rare mode
+    weighed up by its label, an upper bound on what drawing rows by weight gives."""
+    return demos.repeat_episodes(swing_start_episodes(demos), repeats)
 
 
 def swing_seeds(first_seed: int, pool: int) -> list[int]:
@@ -126,7 +100,7 @@ def swing_seeds(first_seed: int, pool: int) -> list[int]:
     for seed in range(first_seed, first_seed + pool):
         venv.seed(seed)
         action, _ = expert.predict(venv.reset())
-        if float(np.asarray(action).reshape(-1)[0]) <= SWING_JOINT0:
+        if float(np.asarray(action).reshape(-1)[0]) <= SWING_START_JOINT0:
             seeds.append(seed)
     venv.close()
     return seeds
@@ -272,7 +246,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                   f"{row['swing_starts']['n_episodes']}; fit error swing {row['fit_error']['swing_rows']:.3f} other "
                   f"{row['fit_error']['other_rows']:.3f}; BC {row['bc_seconds']:.0f} s", flush=True)
     runs = [json.loads(line) for line in runs_path.read_text().splitlines()]
-    summary = {"what": __doc__.splitlines()[0], "swing_joint0": SWING_JOINT0, "offset": DEPLOYED_OFFSET,
+    summary = {"what": __doc__.splitlines()[0], "swing_joint0": SWING_START_JOINT0, "offset": DEPLOYED_OFFSET,
                "eval_seed": args.eval_seed, "pool": args.pool, "pool_swing_seeds": pool_swing,
                "demo_swing_row_share": {k: float(v.mean()) for k, v in swing_rows.items()},
                "expert": {k: episode_summary(v) for k, v in expert.items()}, "variants": summarize(runs)}

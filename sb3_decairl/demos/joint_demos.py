@@ -151,13 +151,14 @@ class JointDemos:
             out["action_masks"] = self.action_masks
         return out
 
-    def _take(self, idx: np.ndarray) -> JointDemos:
+    def _take(self, idx: np.ndarray, episode_index: np.ndarray | None = None) -> JointDemos:
+        """Rows ``idx`` (their episode ids, or ``episode_index``)."""
         return JointDemos(
             self.obs[idx],
             self.acts[idx],
             self.next_obs[idx],
             self.dones[idx],
-            self.episode_index[idx],
+            self.episode_index[idx] if episode_index is None else episode_index,
             self.agent_layout,
             rewards=None if self.rewards is None else self.rewards[idx],
             truncated=self.truncated[idx],
@@ -403,6 +404,31 @@ class JointDemos:
             raise ValueError(f"k must be in [1, {len(ids)}] (number of episodes), got {k}")
         chosen = ids[:k] if seed is None else np.sort(np.random.default_rng(seed).choice(ids, size=k, replace=False))
         return self._take(np.flatnonzero(np.isin(self.episode_index, chosen)))
+
+    def repeat_episodes(self, episodes: Sequence[int] | np.ndarray, times: int) -> JointDemos:
+        """These demonstrations with each of ``episodes`` held ``times`` times: the rows as they are, then ``times - 1``
+        rounds of copies of those episodes (in the order of their ids), each copy an episode of its own with a new id
+        after the largest. A way to weigh up a mode the demonstrations hold rarely (a start the expert seldom takes),
+        for every consumer of the rows (the behaviour-cloning warm start and term, the discriminator) alike.
+
+        :param episodes: ids of ``episode_index`` (each must occur)
+        :param times: how many times each is held, >= 1 (1: the demonstrations as they are)
+        :raises ValueError: for an id that is not an episode of these demonstrations, or ``times < 1``
+        """
+        if isinstance(times, bool) or not isinstance(times, (int, np.integer)) or times < 1:
+            raise ValueError(f"times must be an integer >= 1, got {times!r}")
+        ids = np.unique(np.asarray(episodes, dtype=np.int64))
+        unknown = np.setdiff1d(ids, self.episode_index)
+        if len(unknown):
+            raise ValueError(f"episodes {unknown[:5].tolist()} are not episodes of these demonstrations")
+        rows, index, next_id = [np.arange(len(self))], [np.asarray(self.episode_index)], int(self.episode_index.max()) + 1
+        for _ in range(int(times) - 1):
+            for episode in ids:
+                copy = np.flatnonzero(self.episode_index == episode)
+                rows.append(copy)
+                index.append(np.full(len(copy), next_id, dtype=np.asarray(self.episode_index).dtype))
+                next_id += 1
+        return self._take(np.concatenate(rows), np.concatenate(index))
 
     def split_episodes(self, held_out_fraction: float, seed: int | None = None) -> tuple[JointDemos, JointDemos]:
         """Split by whole episodes into ``(train, held_out)``, ``held_out`` holding about ``held_out_fraction``

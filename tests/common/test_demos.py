@@ -760,3 +760,25 @@ def test_onion_vec_env_recording_and_one_hot_corruption(onion):
     valid_rows = np.all((demos.obs == 0) | (demos.obs == 1), axis=1) & (demos.obs.sum(axis=1) == 8)
     for row in changed[valid_rows[changed]]:
         assert out.obs[row].sum() == 8 and np.sum(out.obs[row] != demos.obs[row]) == 2
+
+
+def test_repeat_episodes_holds_the_chosen_episodes_that_many_times():
+    from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
+
+    demos = JointDemos.record(OnionSortingVecEnv(2, seed=0), OnionSortingExpert(), n_episodes=4, seed=0)
+    ids = np.unique(demos.episode_index)
+    chosen = ids[[1, 3]]
+    out = demos.repeat_episodes(chosen, 3)
+    sizes = {k: int((demos.episode_index == k).sum()) for k in chosen}
+    assert len(out) == len(demos) + 2 * sum(sizes.values())
+    assert out.n_episodes == demos.n_episodes + 2 * len(chosen)
+    assert np.array_equal(out.obs[: len(demos)], demos.obs)  # the rows as they were, then the copies
+    copy = out.episode_index == out.episode_index.max()  # the last copy: the second round's copy of ids[3]
+    assert np.array_equal(out.obs[copy], demos.obs[demos.episode_index == chosen[1]])
+    assert np.array_equal(out.acts[copy], demos.acts[demos.episode_index == chosen[1]])
+    assert demos.repeat_episodes(chosen, 1) == demos
+    with pytest.raises(ValueError, match="not episodes"):
+        demos.repeat_episodes([ids.max() + 1], 2)
+    for times in (0, 1.5, True):
+        with pytest.raises(ValueError, match="times"):
+            demos.repeat_episodes(chosen, times)

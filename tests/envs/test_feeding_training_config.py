@@ -61,3 +61,19 @@ def test_the_public_path_trains_as_deployed_and_its_file_acts_on_raw_observation
     np.testing.assert_allclose(loaded.predict(raw, deterministic=True)[0], expected, atol=1e-6)
     robot = loaded.agent_policy("robot")
     np.testing.assert_allclose(robot.predict(raw[:, :25], deterministic=True)[0], expected[:, :7], atol=1e-5)
+
+
+def test_swing_start_episodes_are_those_whose_first_robot_action_swings_the_base():
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from sb3_decairl.envs.feeding.training import SWING_START_JOINT0, swing_start_episodes
+
+    episode_index = np.array([0, 0, 1, 1, 1, 4, 4, 7])
+    acts = np.zeros((8, 11))
+    acts[[2, 5], 0] = SWING_START_JOINT0  # episodes 1 and 4 start with the swing (at the threshold itself)
+    acts[1, 0] = -1.0  # a later row of episode 0: not its start
+    acts[7, 0] = SWING_START_JOINT0 + 0.01
+    demos = SimpleNamespace(episode_index=episode_index, acts=acts)
+    assert swing_start_episodes(demos).tolist() == [1, 4]

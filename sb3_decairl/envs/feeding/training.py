@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from torch import nn
 
 #: the feeding run's budget in env steps (the paper's, 4.1)
@@ -61,3 +62,21 @@ FEEDING_DEC_AIRL_CONFIG: dict[str, Any] = {
     "policy_kwargs": {"net_arch": {"pi": [128, 128], "vf": [128, 128]}, "activation_fn": nn.ReLU,
                       "log_std_init": -3.2},
 }
+
+
+#: a *swing start*: the scripted expert's first robot action has joint 0 (the arm's base) at or below this, a start
+#: it takes in about 3% of episodes and that a policy fitted to the demonstrations as recorded fails in most
+SWING_START_JOINT0 = -0.9
+#: how many times :func:`swing_start_episodes` are held in the measured condition that weighs them up
+#: (``demos.repeat_episodes(swing_start_episodes(demos), FEEDING_SWING_START_REPEATS)``; docs/benchmarks.md, feeding)
+FEEDING_SWING_START_REPEATS = 10
+
+
+def swing_start_episodes(demos: Any) -> np.ndarray:
+    """The ids of the feeding demonstrations' episodes that begin with a swing start (:data:`SWING_START_JOINT0`).
+
+    :param demos: feeding demonstrations (a :class:`~sb3_decairl.demos.JointDemos`; read: ``episode_index``, ``acts``)
+    """
+    episode_index = np.asarray(demos.episode_index)
+    starts = np.r_[0, np.flatnonzero(np.diff(episode_index) != 0) + 1]
+    return np.unique(episode_index[starts][np.asarray(demos.acts)[starts, 0] <= SWING_START_JOINT0])
