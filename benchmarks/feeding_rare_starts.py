@@ -89,7 +89,10 @@ def swing_episode_rows(demos: JointDemos) -> np.ndarray:
 def with_repeated_swing_episodes(demos: JointDemos, repeats: int = SWING_REPEATS) -> JointDemos:
     """``demos`` with each swing-start episode held ``repeats`` times (``JointDemos.repeat_episodes``): the rare mode
     weighed up by its label, an upper bound on what drawing rows by weight gives."""
-    return demos.repeat_episodes(swing_start_episodes(demos), repeats)
+    swing = swing_start_episodes(demos)
+    if len(swing) == 0:
+        raise ValueError("the demonstrations hold no swing start: nothing to weigh up")
+    return demos.repeat_episodes(swing, repeats)
 
 
 def swing_seeds(first_seed: int, pool: int) -> list[int]:

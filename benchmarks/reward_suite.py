@@ -153,9 +153,7 @@ def train_and_measure(name: str, seed: int, settings: dict[str, Any], control: b
         env_learner.learn(budget)
         row["control_return"] = returns(env_learner)
         row["control_fraction"] = fraction_of_expert(row["control_return"], random_return, expert_return)
-    transfer_goal = (row["transfer_of_expert_return"] >= ONION_TRANSFER_GOAL if name == "onion"
-                     else row["transfer_fraction"] >= TRANSFER_GOAL)
-    row["reward_passed"] = bool(quality["expert_ranked_first"] >= RANK_GOAL and transfer_goal)
+    row["reward_passed"] = _reward_goal(row, first)
     row["seconds"] = round(time.time() - t0, 1)
     return row
 
@@ -181,6 +179,14 @@ def describe(row: dict[str, Any]) -> str:
             f"{row['transfer_fraction']:.3f} of the way{share}{others}{control}  {row['seconds']:.0f} s")
 
 
+def _reward_goal(row: dict[str, Any], transfer: dict[str, float]) -> bool:
+    """The reward issue's goal for one run and one transfer: the expert ranked first on >= 0.95 of states, and the
+    fresh learner at 0.9 of the way (the onion line: at 0.95 of the expert's return)."""
+    reached = (transfer["of_expert_return"] >= ONION_TRANSFER_GOAL if row["task"] == "onion"
+               else transfer["fraction"] >= TRANSFER_GOAL)
+    return bool(row["reward"]["expert_ranked_first"] >= RANK_GOAL and reached)
+
+
 def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Per variant and task: median and worst seed of each figure, and whether every seed met each goal."""
     out: dict[str, Any] = {}
@@ -202,9 +208,11 @@ def summarize(rows: list[dict[str, Any]]) -> dict[str, Any]:
             ):
                 entry[key] = {"per_seed": values, "median": float(np.median(values)), "worst": float(np.min(values))}
             for reward in sorted({key for r in runs for key in r.get("transfers", {})}):
-                values = [r["transfers"][reward]["fraction"] for r in runs if reward in r.get("transfers", {})]
+                with_it = [r for r in runs if reward in r.get("transfers", {})]
+                values = [r["transfers"][reward]["fraction"] for r in with_it]
                 entry[f"transfer_fraction_{reward}"] = {"per_seed": values, "median": float(np.median(values)),
                                                         "worst": float(np.min(values))}
+                entry[f"reward_goal_every_seed_{reward}"] = all(_reward_goal(r, r["transfers"][reward]) for r in with_it)
             seeds_control = [controls[(name, r["seed"])] for r in runs if (name, r["seed"]) in controls]
             if seeds_control:
                 entry["control_fraction"] = {"per_seed": seeds_control, "median": float(np.median(seeds_control))}

@@ -4,6 +4,7 @@ own (the headline run) under ``-m slow``, where it must end at the README's figu
 import hashlib
 import os
 import pathlib
+import re
 
 import nbformat
 import pytest
@@ -58,19 +59,32 @@ def test_own_task_tutorial_at_its_own_budget_reaches_the_expert(tmp_path, monkey
     assert "{'robot': 1.0, 'human': 1.0}" in text and "team reward 40.0" in text, text[-1000:]
 
 
+#: what a path of the machine a notebook ran on looks like in its outputs
+MACHINE_PATH = re.compile(r"/home/|/Users/|/root/|/var/folders/|/private/|/tmp/|[A-Za-z]:\\|site-packages|dist-packages")
+
+
+def _digest(text: str) -> str:
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_the_notebook_holds_the_outputs_of_its_current_cells(path):
     """The docs show the notebooks with their stored outputs (``docs/store_notebook_outputs.py`` runs them at their
-    own budgets and stores them): each code cell keeps the digest of the source its outputs came from."""
+    own budgets and stores them): each code cell keeps the digest of the source its outputs came from, and the
+    notebook the digest of all of them in order."""
     notebook = nbformat.read(path, as_version=4)
     code = [cell for cell in notebook.cells if cell.cell_type == "code"]
     assert any(cell.outputs for cell in code), f"{path.name} holds no outputs: run docs/store_notebook_outputs.py"
     for number, cell in enumerate(code, 1):
         digest = cell.metadata.get("sb3_decairl", {}).get("source_sha256")
-        assert digest == hashlib.sha256(cell.source.encode("utf-8")).hexdigest(), (
+        assert digest == _digest(cell.source), (
             f"{path.name}, code cell {number}: changed since its outputs were stored (docs/store_notebook_outputs.py)")
+    assert notebook.metadata.get("sb3_decairl", {}).get("sources_sha256") == hashlib.sha256(
+        " ".join(_digest(cell.source) for cell in code).encode("ascii")).hexdigest(), (
+        f"{path.name}: its code cells were added, removed or reordered since the outputs were stored")
+    for cell in code:
         for output in cell.outputs:
             assert output.get("output_type") != "error"
-            text = output.get("text", "") + "".join(v for k, v in output.get("data", {}).items() if k.startswith("text/"))
-            assert not any(p in text for p in (str(ROOT), "/tmp/", "site-packages")), (
-                f"{path.name}: a path of the machine it ran on")
+            data = output.get("data", {})
+            text = output.get("text", "") + "".join(v for k, v in data.items() if k.startswith("text/") or k == "image/svg+xml")
+            assert str(ROOT) not in text and not MACHINE_PATH.search(text), f"{path.name}: a path of the machine it ran on"

@@ -409,22 +409,27 @@ class JointDemos:
         """These demonstrations with each of ``episodes`` held ``times`` times: the rows as they are, then ``times - 1``
         rounds of copies of those episodes (in the order of their ids), each copy an episode of its own with a new id
         after the largest. A way to weigh up a mode the demonstrations hold rarely (a start the expert seldom takes),
-        for every consumer of the rows (the behaviour-cloning warm start and term, the discriminator) alike.
+        for every consumer of the rows (the behaviour-cloning warm start and term, the discriminator) alike. An id
+        given twice counts once; no ids give a copy of the demonstrations. Split by episodes (:meth:`split_episodes`)
+        before, not after: a copy is an episode of its own.
 
-        :param episodes: ids of ``episode_index`` (each must occur)
+        :param episodes: ids of ``episode_index`` (integers, each an episode of these demonstrations)
         :param times: how many times each is held, >= 1 (1: the demonstrations as they are)
-        :raises ValueError: for an id that is not an episode of these demonstrations, or ``times < 1``
+        :raises ValueError: for ids that are not integers or not episodes of these demonstrations, or ``times < 1``
         """
         if isinstance(times, bool) or not isinstance(times, (int, np.integer)) or times < 1:
             raise ValueError(f"times must be an integer >= 1, got {times!r}")
-        ids = np.unique(np.asarray(episodes, dtype=np.int64))
+        given = np.asarray(episodes)
+        if given.ndim != 1 or (len(given) and (given.dtype == bool or not np.issubdtype(given.dtype, np.integer))):
+            raise ValueError(f"episodes must be a flat sequence of integer episode ids, got {episodes!r}"[:200])
+        ids = np.unique(given.astype(np.int64))
         unknown = np.setdiff1d(ids, self.episode_index)
         if len(unknown):
             raise ValueError(f"episodes {unknown[:5].tolist()} are not episodes of these demonstrations")
+        copies = [np.flatnonzero(self.episode_index == episode) for episode in ids]
         rows, index, next_id = [np.arange(len(self))], [np.asarray(self.episode_index)], int(self.episode_index.max()) + 1
         for _ in range(int(times) - 1):
-            for episode in ids:
-                copy = np.flatnonzero(self.episode_index == episode)
+            for copy in copies:
                 rows.append(copy)
                 index.append(np.full(len(copy), next_id, dtype=np.asarray(self.episode_index).dtype))
                 next_id += 1

@@ -762,7 +762,7 @@ def test_onion_vec_env_recording_and_one_hot_corruption(onion):
         assert out.obs[row].sum() == 8 and np.sum(out.obs[row] != demos.obs[row]) == 2
 
 
-def test_repeat_episodes_holds_the_chosen_episodes_that_many_times():
+def test_repeat_episodes_holds_the_chosen_episodes_that_many_times(tmp_path):
     from sb3_decairl.envs import OnionSortingExpert, OnionSortingVecEnv
 
     demos = JointDemos.record(OnionSortingVecEnv(2, seed=0), OnionSortingExpert(), n_episodes=4, seed=0)
@@ -776,9 +776,21 @@ def test_repeat_episodes_holds_the_chosen_episodes_that_many_times():
     copy = out.episode_index == out.episode_index.max()  # the last copy: the second round's copy of ids[3]
     assert np.array_equal(out.obs[copy], demos.obs[demos.episode_index == chosen[1]])
     assert np.array_equal(out.acts[copy], demos.acts[demos.episode_index == chosen[1]])
-    assert demos.repeat_episodes(chosen, 1) == demos
+    new_ids = np.unique(out.episode_index)[len(ids):]
+    assert new_ids.tolist() == list(range(ids.max() + 1, ids.max() + 5)) and out.episode_index.dtype == demos.episode_index.dtype
+    for field in ("next_obs", "dones", "truncated", "rewards", "action_masks"):
+        original = getattr(demos, field)
+        assert np.array_equal(getattr(out, field)[copy], original[demos.episode_index == chosen[1]]), field
+    assert demos.repeat_episodes(chosen, 1) == demos == demos.repeat_episodes([], 3)
+    assert demos.repeat_episodes(np.asarray([chosen[0], chosen[0]], dtype=np.int32), 2) == demos.repeat_episodes(chosen[:1], 2)
+    saved = tmp_path / "repeated.npz"
+    out.save(saved)
+    assert JointDemos.load(saved) == out
     with pytest.raises(ValueError, match="not episodes"):
         demos.repeat_episodes([ids.max() + 1], 2)
+    for bad in ([1.7], [True], ["1"], [[int(ids[0])]]):
+        with pytest.raises(ValueError, match="integer episode ids"):
+            demos.repeat_episodes(bad, 2)
     for times in (0, 1.5, True):
         with pytest.raises(ValueError, match="times"):
             demos.repeat_episodes(chosen, times)

@@ -73,7 +73,8 @@ FEEDING_SWING_START_REPEATS = 10
 
 
 def swing_start_episodes(demos: Any) -> np.ndarray:
-    """The ids of the feeding demonstrations' episodes that begin with a swing start (:data:`SWING_START_JOINT0`).
+    """The ids of the feeding demonstrations' episodes that begin with a swing start (:data:`SWING_START_JOINT0`), read
+    from each episode's first row: demonstrations as recorded (a subsample's first kept row need not be its start).
 
     :param demos: feeding demonstrations (a :class:`~sb3_decairl.demos.JointDemos`; read: ``episode_index``, ``acts``)
     """
