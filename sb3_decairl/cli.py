@@ -547,7 +547,7 @@ def _evaluate_on_env(name: str, trainer: Any, args: argparse.Namespace) -> dict[
     return {"clean": {k: row[k] for k in ("mean_reward", "mean_steps", "mean_adverse") if k in row}}
 
 
-#: the onion line's metrics, in the order ``evaluate`` prints them (a domain's other metrics follow)
+#: the onion line's metrics (and any env's reward, steps, adverse interactions), in the order the tables print them
 _EVALUATION_COLUMNS = (
     "lba_demo_robot", "lba_demo_human", "lba_reachable_robot", "lba_reachable_human",
     "adverse_combinations", "adverse_reachable", "mean_reward", "mean_steps", "mean_adverse",
@@ -556,11 +556,12 @@ _EVALUATION_COLUMNS = (
 
 
 def _print_evaluation(results: dict[str, dict[str, Any]]) -> None:
+    """The metrics table: the onion line's columns where the results have them, else every scalar metric (a user
+    domain's evaluator's own)."""
     from sb3_decairl.evaluation import format_table
 
     present = [c for c in _EVALUATION_COLUMNS if any(c in row for row in results.values())]
-    others = [c for row in results.values() for c in row if c not in _EVALUATION_COLUMNS]
-    print(format_table(results, columns=present + list(dict.fromkeys(others))))
+    print(format_table(results, columns=present or None))
 
 
 def _checked_evaluation(results: Any, what: str) -> dict[str, dict[str, Any]]:

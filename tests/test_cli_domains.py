@@ -209,3 +209,12 @@ def test_a_domain_part_that_cannot_be_imported_is_a_usage_error(monkeypatch, tmp
         main(["record", "--pairs", "10", "--output", str(tmp_path / "d.npz")])
     assert info.value.code == 2 and "has no attribute 'absent'" in capsys.readouterr().err
     assert not (tmp_path / "d.npz").exists()  # the usage error came before any recording
+
+
+def test_the_onion_tables_keep_their_columns(tmp_path, capsys):
+    from sb3_decairl.cli import _print_evaluation
+
+    _print_evaluation({"clean": {"lba_reachable_robot": 1.0, "mean_reward": 86.2, "std_reward": 2.3, "n_episodes": 100,
+                                 "episode_rewards": [1.0, 2.0]}})
+    header = capsys.readouterr().out.splitlines()[0].split()
+    assert header == ["lba_reachable_robot", "mean_reward"]  # the evaluation's extras stay in the JSON
