@@ -7,6 +7,11 @@ steps (``runs/table1/<method>_<seed>_checkpoint.zip``; a restarted run resumes f
 training per run. Then ``benchmarks/feeding_deployed.py`` evaluates every model, 100 episodes with and without the
 0.1 perception offset.
 
+``--demos`` is the file every method trains on: the recipe's demonstrations, as ``sb3-decairl record --env feeding
+--pairs 100000 --seed 0 --output runs/feeding_demos.npz`` writes them (after the feeding domain's step on them,
+``weigh_swing_starts``); ``feeding_table1.json`` was trained on the pairs as recorded (``--as-recorded``), the
+``feeding_table1_swing_x10*`` results on the recipe's.
+
 Run::
 
     python -m benchmarks.feeding_table1 --methods dec_airl --seeds 0 [--timesteps 746672] [--minutes 40] \

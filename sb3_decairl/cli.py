@@ -391,8 +391,9 @@ def _expert_factory(name: str, domain: _domains.Domain | None, spec: str | None)
 
 # ---------------------------------------------------------------------- commands
 def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
-    """Record expert demonstrations to ``.npz`` (the domain's expert, or ``--expert``) and print the expert's mean
-    return over the recorded episodes that ended (not those ``--pairs`` cut short)."""
+    """Record expert demonstrations to ``.npz`` (the domain's expert, or ``--expert``), after the domain recipe's step
+    on them where it has one (the feeding domain's weighs up a rare start; ``--as-recorded`` skips it), and print the
+    expert's mean return over the recorded episodes that ended (not those ``--pairs`` cut short)."""
     from sb3_decairl.common.expert_forms import as_expert
     from sb3_decairl.common.joint_env import make_joint_vec_env
     from sb3_decairl.demos import JointDemos
@@ -400,6 +401,7 @@ def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
     check_output_file(args.output, "--output")
     name, domain = env_and_domain(args)
     factory, what = _expert_factory(name, domain, args.expert)
+    step = None if args.as_recorded else _demos_step(domain)
     start = time.perf_counter()
     venv = make_joint_vec_env(name, n_envs=1 if domain is None else domain.record_envs, seed=args.seed)
     try:
@@ -411,15 +413,42 @@ def cmd_record(args: argparse.Namespace) -> dict[str, Any]:
             venv, expert, n_pairs=args.pairs, n_episodes=None if args.pairs else args.episodes, seed=args.seed))
     finally:
         venv.close()
-    _write_or_recover(lambda p: demos.save(p), pathlib.Path(args.output), "the demonstrations")
     returns, cut = _ended_episode_returns(demos, venv.num_envs if args.pairs else 0)
+    recorded = len(demos)
+    written = demos if step is None else _recipe_demos(domain, step, demos)
+    _write_or_recover(lambda p: written.save(p), pathlib.Path(args.output), "the demonstrations")
     cut_note = f", {cut} cut short by --pairs left out" if cut else ""
     summary = (f"the expert's mean return {np.mean(returns):.2f} over the {len(returns)} episodes that ended{cut_note}"
                if returns else "no recorded episode ended (raise --pairs, or record --episodes)")
-    print(f"recorded {len(demos)} joint state-action pairs in {demos.n_episodes} episodes of {name} -> {args.output} "
-          f"({summary}; {time.perf_counter() - start:.1f} s)")
-    return {"pairs": len(demos), "episodes": demos.n_episodes,
+    step_note = "" if step is None else (
+        f"; the {domain.name} recipe's step on them ({domain.demos_step}) makes {len(written)} pairs in "
+        f"{written.n_episodes} episodes, written (--as-recorded writes them as recorded)")
+    print(f"recorded {recorded} joint state-action pairs in {demos.n_episodes} episodes of {name} -> {args.output} "
+          f"({summary}{step_note}; {time.perf_counter() - start:.1f} s)")
+    return {"pairs": recorded, "episodes": demos.n_episodes, "written_pairs": len(written),
             "expert_mean_return": float(np.mean(returns)) if returns else None}
+
+
+def _demos_step(domain: _domains.Domain | None) -> Callable[..., Any] | None:
+    """The domain recipe's step on recorded demonstrations (``None`` where it has none), found before any work."""
+    if domain is None or domain.demos_step is None:
+        return None
+    return _part(domain.demos_step, f"the {domain.name} domain's demos_step")
+
+
+def _recipe_demos(domain: _domains.Domain, step: Callable[..., Any], demos: Any) -> Any:
+    """``demos`` after the domain's ``demos_step``; a step that fails or gives anything but demonstrations of the same
+    layout is a usage error."""
+    from sb3_decairl.demos import JointDemos
+
+    what = f"the {domain.name} domain's demos_step {domain.demos_step!r}"
+    try:
+        out = step(demos)
+    except Exception as error:
+        raise UsageError(f"{what} failed: {type(error).__name__}: {error}") from None
+    if not isinstance(out, JointDemos) or out.agent_layout != demos.agent_layout:
+        raise UsageError(f"{what} returned {type(out).__name__}, not JointDemos of the recorded layout")
+    return out
 
 
 def _ended_episode_returns(demos: Any, copies: int) -> tuple[list[float], int]:
@@ -728,6 +757,9 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--pairs", type=PAIRS, default=None, help="record this many state-action pairs instead")
     rec.add_argument("--seed", type=SEED, default=0, help="seed (default: %(default)s)")
     rec.add_argument("--output", default="onion_demos.npz", help="output file (default: %(default)s)")
+    rec.add_argument("--as-recorded", action="store_true",
+                     help="write the demonstrations as recorded, without the domain recipe's step on them (feeding: "
+                          "each swing-start episode held 10 times)")
     rec.set_defaults(func=cmd_record)
 
     tr = sub.add_parser("train", help="train Dec-AIRL (or a baseline) from a demonstrations file", description=cmd_train.__doc__)

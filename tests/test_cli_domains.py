@@ -47,10 +47,22 @@ def odd_evaluate(trainer, demos, n_episodes, eps, seed):
 NOT_CALLABLE = 3
 
 
+def first_episode_twice(demos):
+    return demos.repeat_episodes([int(demos.episode_index[0])], 2)
+
+
+def failing_step(demos):
+    raise RuntimeError("the lab's labels are missing")
+
+
+def odd_step(demos):
+    return {"obs": demos.obs}
+
+
 if "lab/Line-v0" not in gym.registry:
     gym.register("lab/Line-v0", entry_point=make_env, max_episode_steps=100)
 register_domain(Domain("lab_line", "lab/Line-v0", expert="lab_domain:expert", record_envs=2,
-                       evaluator="lab_domain:evaluate"))
+                       evaluator="lab_domain:evaluate", demos_step="lab_domain:first_episode_twice"))
 '''
 
 
@@ -104,7 +116,7 @@ def test_feeding_records_by_its_name_with_its_own_expert(tmp_path, capsys):
 
 def test_a_users_domain_gives_its_expert_and_its_evaluator(user_domain, capsys):
     package = ["--env", "lab_line", "--gym-packages", "lab_domain"]
-    assert main(["record", *package, "--pairs", "200", "--output", "d.npz"]) == 0
+    assert main(["record", *package, "--pairs", "200", "--as-recorded", "--output", "d.npz"]) == 0
     demos = JointDemos.load(user_domain / "d.npz")
     assert len(demos) == 200 and demos.n_episodes >= 2  # two copies stepped at once
     assert main(["train", "d.npz", *package, "--timesteps", "256", "--n-envs", "2", "--output", "m.zip",
@@ -115,6 +127,23 @@ def test_a_users_domain_gives_its_expert_and_its_evaluator(user_domain, capsys):
     table = capsys.readouterr().out
     assert "episodes_asked" in table and "0.2" in table  # a domain's own metrics are printed too
     assert find_domain("lab/Line-v0").name == "lab_line"
+
+
+def test_record_writes_the_demonstrations_after_the_domains_step_unless_as_recorded(user_domain, capsys):
+    package = ["--env", "lab_line", "--gym-packages", "lab_domain"]
+    assert main(["record", *package, "--pairs", "200", "--seed", "3", "--as-recorded", "--output", "raw.npz"]) == 0
+    assert main(["record", *package, "--pairs", "200", "--seed", "3", "--output", "d.npz"]) == 0
+    raw, written = JointDemos.load(user_domain / "raw.npz"), JointDemos.load(user_domain / "d.npz")
+    first = raw.episode_index == raw.episode_index[0]
+    assert len(written) == 200 + first.sum() and written.n_episodes == raw.n_episodes + 1
+    np.testing.assert_array_equal(written.obs, np.concatenate([raw.obs, raw.obs[first]]))
+    out = capsys.readouterr().out
+    assert f"makes {len(written)} pairs in {written.n_episodes} episodes" in out and "lab_domain:first_episode_twice" in out
+    assert out.count("recorded 200 joint state-action pairs") == 2  # the recording's own count, then the step's
+
+
+def test_feeding_records_its_recipes_demonstrations():
+    assert domains.DOMAINS["feeding"].demos_step == "sb3_decairl.envs.feeding.training:weigh_swing_starts"
 
 
 def test_the_expert_line_gives_the_mean_return_of_the_recorded_episodes(tmp_path, capsys):
@@ -133,6 +162,12 @@ def test_the_expert_line_gives_the_mean_return_of_the_recorded_episodes(tmp_path
      "the lab_x domain's env 'lab/Unregistered-v0' is not a registered gymnasium id"),
     ('Domain("lab_line", "lab/Line-v0", evaluator="lab_domain:odd_evaluate")', ["evaluate", "m.zip"],
      "returned list '[1, 2]', not {row name: {metric: value}}"),
+    ('Domain("lab_line", "lab/Line-v0", expert="lab_domain:expert", demos_step="lab_domain:failing_step")', ["record"],
+     "demos_step 'lab_domain:failing_step' failed: RuntimeError: the lab's labels are missing"),
+    ('Domain("lab_line", "lab/Line-v0", expert="lab_domain:expert", demos_step="lab_domain:odd_step")', ["record"],
+     "returned dict, not JointDemos of the recorded layout"),
+    ('Domain("lab_line", "lab/Line-v0", expert="lab_domain:expert", demos_step="lab_domain:absent")', ["record"],
+     "has no attribute 'absent'"),
 ])
 def test_a_users_broken_domain_is_one_line_and_exit_2(domain, argv, message, user_domain, capsys):
     module = f"lab_broken_{abs(hash(domain)) % 10**8}"  # a module of its own per case (imports are cached)
@@ -179,6 +214,7 @@ def test_the_domain_table_is_read_only_and_an_entry_can_be_replaced(monkeypatch)
     ({"name": "two words", "env_id": "a/B-v0"}, "identifier"),
     ({"name": "x", "env_id": "a/B-v0", "expert": "no_colon"}, "module:attribute"),
     ({"name": "x", "env_id": "a/B-v0", "evaluator": "m:not an attribute"}, "module:attribute"),
+    ({"name": "x", "env_id": "a/B-v0", "demos_step": "m.:step"}, "module:attribute"),
     ({"name": "x", "env_id": "a/B-v0", "record_envs": 0}, "positive integer"),
     ({"name": "x", "env_id": "a/B-v0", "record_envs": True}, "positive integer"),
     ({"name": "x", "env_id": ""}, "gymnasium id"),

@@ -3,7 +3,8 @@
 A :class:`Domain` names a registered gymnasium id of a joint env and, optionally, its expert (what
 ``sb3-decairl record`` records when no ``--expert`` is given), how many env copies the recording steps at once, and
 an evaluator of its own (what ``sb3-decairl evaluate`` reports instead of the reward, steps and adverse interactions
-every env gets). The package's two domains are entries of :data:`DOMAINS` like any other; a user's package registers
+every env gets), and the step its recipe takes on recorded demonstrations (what ``record`` applies before it writes
+them). The package's two domains are entries of :data:`DOMAINS` like any other; a user's package registers
 its own with :func:`register_domain` when it is imported (``--gym-packages``), and an id with no entry is taken as it
 is, with ``--expert`` naming its expert. Parts are named as ``"module:attribute"`` and imported when first used
 (:func:`import_attribute`), so that naming a domain does not import its simulator.
@@ -41,6 +42,9 @@ class Domain:
     :param evaluator: ``"module:function"``, ``function(trainer, demos, n_episodes=, eps=, seed=)`` returning
         ``{row name: {metric: number}}`` (``demos``: the ``--demos`` file's, or ``None``; ``eps``: ``--eps``); ``None``:
         the reward, steps and adverse interactions of any env
+    :param demos_step: ``"module:function"``, ``function(demos) -> demos`` on :class:`~sb3_decairl.demos.JointDemos`:
+        the step the domain's training recipe takes on demonstrations as recorded (the feeding recipe weighs up a
+        rare start); ``record`` applies it unless ``--as-recorded``; ``None``: the demonstrations as recorded
     :raises TypeError: for a part that is not a string
     :raises ValueError: for an empty or malformed value
     """
@@ -50,13 +54,14 @@ class Domain:
     expert: str | None = None
     record_envs: int = 1
     evaluator: str | None = None
+    demos_step: str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.isidentifier():
             raise ValueError(f"a domain's name must be an identifier (letters, digits, _), got {self.name!r}")
         if not isinstance(self.env_id, str) or not self.env_id.strip():
             raise ValueError(f"{self.name}: env_id must be a gymnasium id, got {self.env_id!r}")
-        for part in ("expert", "evaluator"):
+        for part in ("expert", "evaluator", "demos_step"):
             spec = getattr(self, part)
             if spec is not None and not isinstance(spec, str):
                 raise TypeError(f"{self.name}: {part} must be a 'module:attribute' string or None, got {spec!r}")
@@ -125,4 +130,4 @@ def import_attribute(spec: str) -> Callable[..., Any]:
 register_domain(Domain("onion", "sb3_decairl/OnionSorting-v0", expert="sb3_decairl.envs.onion.model:expert_for",
                        record_envs=8, evaluator="sb3_decairl.envs.onion.tasks:evaluate_onion"))
 register_domain(Domain("feeding", "sb3_decairl/Feeding-v0", expert="sb3_decairl.envs.feeding.expert:expert_for",
-                       record_envs=4))
+                       record_envs=4, demos_step="sb3_decairl.envs.feeding.training:weigh_swing_starts"))

@@ -5,6 +5,9 @@
 #
 #   sb3-decairl record --env feeding --pairs 100000 --seed 0 --output feeding_demos.npz
 #
+# (written after the feeding recipe's step on them, sb3_decairl.envs.feeding.training.weigh_swing_starts, which holds
+# each episode of the expert's rare swing start 10 times; the feeding entry below is trained on those).
+#
 # normalize must stay false: the zoo's VecNormalize would scale the rewards DecAIRL relabels and put its
 # statistics in a pickle; DecAIRL normalizes the observations itself (normalize_obs) and keeps the statistics in
 # its own file. The feeding entry is the package's feeding run, sb3_decairl.envs.feeding.training's

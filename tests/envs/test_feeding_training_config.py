@@ -77,3 +77,24 @@ def test_swing_start_episodes_are_those_whose_first_robot_action_swings_the_base
     acts[7, 0] = SWING_START_JOINT0 + 0.01
     demos = SimpleNamespace(episode_index=episode_index, acts=acts)
     assert swing_start_episodes(demos).tolist() == [1, 4]
+
+
+def test_the_recipes_demonstrations_hold_each_swing_start_episode_ten_times():
+    import numpy as np
+
+    from sb3_decairl.common.agents import AgentLayout
+    from sb3_decairl.demos import JointDemos
+    from sb3_decairl.envs.feeding.training import (FEEDING_SWING_START_REPEATS, SWING_START_JOINT0,
+                                                   weigh_swing_starts)
+    from gymnasium import spaces
+
+    layout = AgentLayout(["robot", "human"], [spaces.Box(-50, 50, (1,))] * 2, [spaces.Box(-1, 1, (1,))] * 2)
+    episode_index = np.array([0, 0, 1, 1, 1, 2])
+    acts = np.zeros((6, 2), dtype=np.float32)
+    acts[2, 0] = SWING_START_JOINT0  # episode 1 starts with the swing
+    obs = np.arange(12, dtype=np.float32).reshape(6, 2)
+    demos = JointDemos(obs, acts, obs + 1, np.zeros(6, bool), episode_index, layout)
+    weighted = weigh_swing_starts(demos)
+    repeats = FEEDING_SWING_START_REPEATS - 1
+    assert len(weighted) == 6 + 3 * repeats and weighted.n_episodes == 3 + repeats and len(demos) == 6
+    np.testing.assert_array_equal(weighted.obs, np.concatenate([obs] + [obs[2:5]] * repeats))

@@ -67,8 +67,7 @@ FEEDING_DEC_AIRL_CONFIG: dict[str, Any] = {
 #: a *swing start*: the scripted expert's first robot action has joint 0 (the arm's base) at or below this, a start
 #: it takes in about 3% of episodes and that a policy fitted to the demonstrations as recorded fails in most
 SWING_START_JOINT0 = -0.9
-#: how many times :func:`swing_start_episodes` are held in the measured condition that weighs them up
-#: (``demos.repeat_episodes(swing_start_episodes(demos), FEEDING_SWING_START_REPEATS)``; docs/benchmarks.md, feeding)
+#: how many times :func:`weigh_swing_starts` holds each of the :func:`swing_start_episodes`
 FEEDING_SWING_START_REPEATS = 10
 
 
@@ -81,3 +80,15 @@ def swing_start_episodes(demos: Any) -> np.ndarray:
     episode_index = np.asarray(demos.episode_index)
     starts = np.r_[0, np.flatnonzero(np.diff(episode_index) != 0) + 1]
     return np.unique(episode_index[starts][np.asarray(demos.acts)[starts, 0] <= SWING_START_JOINT0])
+
+
+def weigh_swing_starts(demos: Any) -> Any:
+    """The feeding recipe's demonstrations: ``demos`` with each of its :func:`swing_start_episodes` held
+    :data:`FEEDING_SWING_START_REPEATS` times (:meth:`~sb3_decairl.demos.JointDemos.repeat_episodes`), the rows as
+    recorded first. The feeding domain's ``demos_step``: ``sb3-decairl record --env feeding`` applies it (unless
+    ``--as-recorded``). Apply it once, to demonstrations as recorded, and split held-out episodes before it.
+
+    :param demos: feeding demonstrations as recorded (:class:`~sb3_decairl.demos.JointDemos`)
+    :return: new demonstrations; ``demos`` is not changed
+    """
+    return demos.repeat_episodes(swing_start_episodes(demos), FEEDING_SWING_START_REPEATS)
