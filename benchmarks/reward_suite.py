@@ -29,6 +29,8 @@ Resumable: each finished (task, seed, variant) is one JSON line of ``results/rew
     python -m benchmarks.reward_suite                                  # the package defaults, seeds 0 1 2
     python -m benchmarks.reward_suite --variant disc8x256 --set n_disc_updates_per_round=8 --set demo_batch_size=256
     python -m benchmarks.reward_suite --variant defaults_g_and_f --transfer-rewards g_maxent f_maxent
+    python -m benchmarks.reward_suite --variant random_team_negatives --transfer-rewards g_maxent f_maxent \
+        --random-team-negatives 50000
     python -m benchmarks.reward_suite --report
 """
 
@@ -50,6 +52,7 @@ from benchmarks.figures import save_figure  # noqa: E402
 from benchmarks.small_dec_mdps import SUITE  # noqa: E402
 
 from sb3_decairl import DecAIRL, DecPPO  # noqa: E402
+from sb3_decairl.demos import JointDemos  # noqa: E402
 from sb3_decairl.dec_airl.dec_airl import DEFAULT_GEN_KWARGS, DEFAULT_POLICY_KWARGS, DEFAULT_ROLLOUT_SIZE  # noqa: E402
 from sb3_decairl.evaluation import RandomTeam, evaluate_team, fraction_of_expert  # noqa: E402
 from sb3_decairl.evaluation.learned_reward import reward_quality  # noqa: E402
@@ -101,10 +104,12 @@ def _small_task_return(task: Any, policy: Any) -> float:
 
 
 def train_and_measure(name: str, seed: int, settings: dict[str, Any], control: bool,
-                      transfer_rewards: tuple[str, ...] = ("g_maxent",)) -> dict[str, Any]:
+                      transfer_rewards: tuple[str, ...] = ("g_maxent",),
+                      random_team_pairs: int = 0) -> dict[str, Any]:
     """One (task, seed, settings) run: the trainer's policy and reward figures, the transfer on each of
     ``transfer_rewards`` (the row's ``transfer_*`` figures are the first's, ``transfers`` has them all), and (with
-    ``control``) the env-reward control."""
+    ``control``) the env-reward control. ``random_team_pairs``: the separate reward net's negatives are that many
+    transitions of a random team (``DecAIRL(..., reward_negatives=...)``) instead of the rollouts'."""
     t0 = time.time()
     if name == "onion":
         demos, env, budget = _Onion.demos(seed), _Onion.env(ONION_ENVS, seed), ONION_TIMESTEPS
@@ -120,7 +125,12 @@ def train_and_measure(name: str, seed: int, settings: dict[str, Any], control: b
         learner_env = lambda: suite.vec_env(task, max(task.n_envs, 1), 1_000 + seed)  # noqa: E731
         expert_return = returns(task.expert)
         random_return = returns(RandomTeam(task.make_env(), suite.EVAL_SEED))
-    trainer = DecAIRL(env, demos, seed=seed, **settings)
+    negatives = None
+    if random_team_pairs:  # a random team's transitions on 8 further copies of the env, seeded apart
+        pool_env = _Onion.env(8, 7_000 + seed) if name == "onion" else suite.vec_env(SUITE[name], 8, 7_000 + seed)
+        negatives = JointDemos.record(pool_env, RandomTeam(pool_env, seed=7_000 + seed), n_pairs=random_team_pairs,
+                                      seed=7_000 + seed)
+    trainer = DecAIRL(env, demos, seed=seed, reward_negatives=negatives, **settings)
     trainer.learn(budget)
     train_seconds = time.time() - t0
     quality_env = _Onion.env(4, 5_000 + seed) if name == "onion" else suite.vec_env(SUITE[name], 4, 5_000 + seed)
@@ -291,10 +301,14 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--transfer-rewards", nargs="+", choices=TRANSFER_REWARDS, default=["g_maxent"],
                         help="the learned rewards a fresh learner is trained on (the row's transfer figures are the "
                              "first's): g_maxent, g with the learner's own -log pi; f_maxent, the shaped f with it")
+    parser.add_argument("--random-team-negatives", type=int, metavar="PAIRS", default=0,
+                        help="train with reward_negatives: PAIRS transitions of a random team (0: the rollouts')")
     parser.add_argument("--report", action="store_true", help="only rewrite the summary and figure")
     args = parser.parse_args(argv)
     if not args.report:
         settings = {key: json.loads(value) for key, value in (item.split("=", 1) for item in args.set)}
+        recorded_settings = settings if not args.random_team_negatives else {
+            **settings, "reward_negatives": f"random team, {args.random_team_negatives} pairs"}
         rows = read_runs()
         done = {(r["task"], r["seed"], r["variant"]) for r in rows}
         have_control = {(r["task"], r["seed"]) for r in rows if "control_fraction" in r}
@@ -304,7 +318,9 @@ def main(argv: list[str] | None = None) -> None:
                     continue
                 row = {"variant": args.variant,
                        **train_and_measure(name, seed, settings, control=(name, seed) not in have_control,
-                                           transfer_rewards=tuple(args.transfer_rewards))}
+                                           transfer_rewards=tuple(args.transfer_rewards),
+                                           random_team_pairs=args.random_team_negatives),
+                       "settings": recorded_settings}
                 with open(runs_path(), "a") as f:
                     f.write(json.dumps(row) + "\n")
                 have_control.add((name, seed))

@@ -36,6 +36,7 @@ from sb3_decairl.common.uniform_actions import uniform_joint_actions, uniform_lo
 from sb3_decairl.common.validation import check_float, check_int
 from sb3_decairl.configs.dec_airl import DEFAULT_BC_STATE_WEIGHTS, DecAIRLConfig
 from sb3_decairl.persistence.reading import check_regular_file
+from sb3_decairl.demos.sources import as_joint_demos
 from sb3_decairl.dec_airl.airl import learned_reward, mixture_log_density, reward_net_inputs
 from sb3_decairl.dec_airl.discriminator import AIRLDiscriminator
 from sb3_decairl.dec_airl.reward_nets import DEFAULT_REWARD_HID_SIZES, ShapedRewardNet, build_reward_net
@@ -227,6 +228,10 @@ class DecAIRL(AdversarialTrainer):
         (default): ``True`` where the discriminator's logit has AIRL's joint ``log pi`` (DecAIRL), ``False`` otherwise
         (MAAIRL's per-agent logits, DecGAIL's GAIL one, which take ``False`` only). Not a config field: its default
         depends on the class, and DecGAIL's format holds every field of its config
+    :param reward_negatives: transitions the separate reward net takes its negatives from in place of the rollout's
+        (:attr:`reward_negatives`): states a learner from scratch visits, such as a random team's,
+        ``JointDemos.record(env, RandomTeam(env, seed=s), n_pairs=50_000)``; ``None`` (default): the rollout's. Not
+        saved; set it again after :meth:`load`
     :param gen_kwargs: further DecPPO arguments (``n_steps``, ``learning_rate``, ``use_sde``, ...); they
         override ``DEFAULT_GEN_KWARGS`` (which differ from the paper's settings, see there for why).
         ``n_steps`` defaults to ``ceil(DEFAULT_ROLLOUT_SIZE / n_envs)``. rl-zoo3 passes them as keyword arguments.
@@ -283,6 +288,7 @@ class DecAIRL(AdversarialTrainer):
         warmup_learning_rate: float | None = None,
         uniform_negatives: float = 0.0,
         separate_reward_net: bool | None = None,
+        reward_negatives: JointDemos | str | os.PathLike | Any | None = None,
         _init_setup_model: bool = True,
         **gen_kwargs: Any,
     ) -> None:
@@ -353,6 +359,7 @@ class DecAIRL(AdversarialTrainer):
             self.reward_discriminator = self._build_discriminator(net, th.optim.Adam(net.parameters(), lr=self.disc_lr),
                                                                   settings.gen_reward)
         self._attach(gen_algo, agent_layout, demos, device, action_mask_fn)
+        self.reward_negatives = reward_negatives
 
     def _build_discriminator(self, reward_net: nn.Module, optimizer: th.optim.Optimizer, gen_reward: str) -> Discriminator:
         """The round's discriminator part: AIRL's ``D = sigmoid(f - log pi)`` with the joint ``log pi``."""
@@ -466,14 +473,55 @@ class DecAIRL(AdversarialTrainer):
 
     def _learn_reward(self, rollout: Batch) -> None:
         """With ``separate_reward_net``: :data:`REWARD_NET_UPDATES` AIRL steps of the separate reward net, each on
-        :data:`REWARD_NET_BATCH_SIZE` expert rows and as many ``rollout`` rows with :data:`REWARD_NET_UNIFORM_SHARE` of
-        their actions drawn uniformly, every draw from the reward net's own stream."""
+        :data:`REWARD_NET_BATCH_SIZE` expert rows and as many ``rollout`` rows (with :attr:`reward_negatives`, rows
+        of those instead) with :data:`REWARD_NET_UNIFORM_SHARE` of their actions drawn uniformly, every draw from the
+        reward net's own stream."""
         if self.reward_discriminator is None:
             return
         rng = self._reward_net_rng
-        pairs = self._batch_pairs(rollout, REWARD_NET_UPDATES, REWARD_NET_BATCH_SIZE, rng)
+        negatives = rollout if self._reward_negatives is None else self._negatives_batch(
+            REWARD_NET_UPDATES * REWARD_NET_BATCH_SIZE, rng)
+        pairs = self._batch_pairs(negatives, REWARD_NET_UPDATES, REWARD_NET_BATCH_SIZE, rng)
         for expert, generated in self._with_uniform_negatives(pairs, REWARD_NET_UNIFORM_SHARE, rng):
             self.reward_discriminator.update(expert, generated)
+
+    @property
+    def reward_negatives(self) -> JointDemos | None:
+        """Transitions the separate reward net takes its negatives from in place of each rollout's, or ``None`` (the
+        rollout's). The generator starts from the behaviour-cloning warm start, so its rollouts lie near the
+        expert's states, and a reward learned against them alone has never seen where a learner from scratch goes
+        first; a random team's transitions (:class:`~sb3_decairl.evaluation.RandomTeam`) show it those states
+        (docs/benchmarks.md, "The learned reward"). Read as a rollout: the reward net judges their true states,
+        ``log pi`` is the current policies' under their masks. The policies do not read the separate reward net, so
+        they are unchanged. Any form :func:`~sb3_decairl.demos.sources.as_joint_demos` takes; not saved.
+
+        :raises ValueError: without the separate reward net, or for transitions of another layout
+        """
+        return self._reward_negatives
+
+    @reward_negatives.setter
+    def reward_negatives(self, transitions: Any) -> None:
+        if transitions is None:
+            self._reward_negatives, self._negative_masks, self._negative_rows = None, None, None
+            return
+        if self.reward_discriminator is None:
+            raise ValueError(f"reward_negatives are the separate reward net's: {type(self).__name__} with "
+                             "separate_reward_net=False has none")
+        transitions = as_joint_demos(transitions, self.agent_layout, source="reward_negatives")
+        masks = self._masks_of_demos(transitions)
+        self._negative_rows = self._usable_rows(transitions, masks)
+        self._reward_negatives, self._negative_masks = transitions, masks
+
+    def _negatives_batch(self, n: int, rng: np.random.Generator) -> Batch:
+        """``n`` rows drawn from :attr:`reward_negatives` (with replacement), as :meth:`_rollout` reads a rollout."""
+        idx = np.sort(self._negative_rows[rng.integers(0, len(self._negative_rows), size=n)])
+        pool = self._reward_negatives
+        obs = pool.obs[idx]
+        inputs = reward_net_inputs(self.agent_layout, self.device, self._true_states(obs), pool.acts[idx],
+                                   self._true_states(pool.next_obs[idx]), pool.terminals[idx])
+        seen = inputs[0] if self._env_state_rule is None else th.as_tensor(obs, dtype=th.float32, device=self.device)
+        masks = None if self._negative_masks is None else self._negative_masks[idx]
+        return Batch(inputs, self._log_policy(seen, inputs[1], masks), seen, masks)
 
     def _discriminator_batches(self, rollout: Batch) -> list[tuple[Batch, Batch]]:
         """The round's batch pairs; with ``uniform_negatives``, a share of each rollout batch's actions drawn uniformly
