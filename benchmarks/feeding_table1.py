@@ -15,7 +15,7 @@ training per run. Then ``benchmarks/feeding_deployed.py`` evaluates every model,
 Run::
 
     python -m benchmarks.feeding_table1 --methods dec_airl --seeds 0 [--timesteps 746672] [--minutes 40] \
-        [--set bc_coef=1.0] [--out runs/table1]
+        [--set bc_coef=1.0] [--random-team-negatives 50000] [--out runs/table1]
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 from sb3_decairl.algorithms import algorithm_class
 from sb3_decairl.demos import JointDemos
 from sb3_decairl.common.joint_env import make_joint_vec_env
+from sb3_decairl.evaluation import RandomTeam
 from sb3_decairl.envs.feeding.training import FEEDING_DEC_AIRL_CONFIG, FEEDING_TIMESTEPS, FEEDING_TRAINING_ENV_KWARGS
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -50,6 +51,15 @@ class TimeLimit(BaseCallback):
 
     def _on_step(self) -> bool:
         return time.perf_counter() - self.start < self.seconds
+
+
+def random_team_transitions(n_pairs: int, seed: int) -> JointDemos:
+    """``n_pairs`` transitions of a random team on 8 copies of the feeding env as trained (env seed ``7000 + seed``)."""
+    env = make_joint_vec_env(FEEDING, n_envs=8, seed=7_000 + seed, env_kwargs=FEEDING_TRAINING_ENV_KWARGS)
+    try:
+        return JointDemos.record(env, RandomTeam(env, seed=7_000 + seed), n_pairs=n_pairs, seed=7_000 + seed)
+    finally:
+        env.close()
 
 
 def trainer_for(method: str, demos: JointDemos, seed: int, overrides: dict | None = None):
@@ -76,6 +86,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--out", default=str(ROOT / "runs" / "table1"))
     parser.add_argument("--set", action="append", default=[], metavar="KEY=JSON",
                         help="a recipe setting to change for this run, e.g. --set bc_coef=1.0")
+    parser.add_argument("--random-team-negatives", type=int, default=0, metavar="PAIRS",
+                        help="DecAIRL's reward_negatives: PAIRS transitions of a random team (0: none)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     overrides = {key: json.loads(value) for key, value in (item.split("=", 1) for item in args.set)}
@@ -97,6 +109,8 @@ def main(argv: list[str] | None = None) -> None:
                 print(f"{method} seed {seed}: resumed at {trainer.num_timesteps} steps", flush=True)
             else:
                 trainer = trainer_for(method, demos, seed, overrides)
+            if args.random_team_negatives:
+                trainer.reward_negatives = random_team_transitions(args.random_team_negatives, seed)
             saver = CheckpointCallback(args.checkpoint_freq // 8, str(out), name_prefix=f"{method}_{seed}_ckpt")
             start = time.perf_counter()
             trainer.learn(max(args.timesteps - trainer.num_timesteps, 0),
