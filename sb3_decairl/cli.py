@@ -6,6 +6,7 @@ Run ``sb3-decairl COMMAND --help`` for the options of each command.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import io
 import math
 import os
@@ -175,6 +176,21 @@ def check_output_file(path: str | os.PathLike[str], what: str) -> None:
         raise UsageError(f"{what} {str(path)!r} exists and cannot be written")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise UsageError(f"the folder of {what} {str(path)!r} is not writable")
+
+
+def check_not_an_input(path: str | os.PathLike[str], what: str, inputs: Sequence[tuple[str, str]]) -> None:
+    """Raise :class:`UsageError` when the output ``path`` is one of the command's ``inputs`` (``(path, what)``
+    pairs): the same real path (symbolic links and ``..`` resolved) or the same file under another name (a hard link).
+    Writing there would replace the input."""
+    target = pathlib.Path(path)
+    for source, source_what in inputs:
+        same = os.path.realpath(target) == os.path.realpath(source)
+        if not same and target.exists() and pathlib.Path(source).exists():
+            with contextlib.suppress(OSError):
+                same = os.path.samefile(target, source)
+        if same:
+            raise UsageError(f"{what} {str(path)!r} is the {source_what} {str(source)!r}; writing it would replace "
+                             "them: give another path")
 
 
 def check_output_dir(path: str, what: str) -> None:
@@ -550,6 +566,7 @@ def cmd_train(args: argparse.Namespace) -> dict[str, Any]:
 
     output = model_save_path(args.output)
     check_output_file(output, "--output")
+    check_not_an_input(output, "--output", [(args.demos, "demonstrations")])
     start = time.perf_counter()
     try:
         trainer = _train(args.demos, args)
@@ -615,6 +632,8 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
         check_input_file(args.demos, "--demos")
     if args.json:
         check_output_file(args.json, "--json")
+        check_not_an_input(args.json, "--json", [(_saved_model(args.model), "model"),
+                                                 *([(args.demos, "--demos")] if args.demos else [])])
     name, domain = env_and_domain(args)
     evaluator = None
     if domain is not None and domain.evaluator is not None:

@@ -99,6 +99,25 @@ def test_user_errors_exit_2_with_one_line_before_any_work(argv, expected, paths,
     assert expected in err, err
 
 
+@pytest.mark.parametrize("link", ["same", "symlink", "hardlink", "dotdot"])
+def test_an_output_onto_the_commands_own_input_is_refused_and_the_input_kept(link, paths, no_work, capsys, tmp_path):
+    def onto(source: str) -> str:
+        target = tmp_path / f"other_{pathlib.Path(source).name}"
+        if link == "symlink":
+            target.symlink_to(source)
+        elif link == "hardlink":
+            os.link(source, target)
+        else:
+            return source if link == "same" else str(tmp_path / "folder" / ".." / pathlib.Path(source).name)
+        return str(target)
+
+    err = _refused(["train", paths["file"], "--output", onto(paths["file"])], capsys)
+    assert "is the demonstrations" in err and "replace" in err
+    err = _refused(["evaluate", paths["model"], "--json", onto(paths["model"])], capsys)
+    assert "is the model" in err
+    assert pathlib.Path(paths["file"]).read_bytes() == b"demos" and pathlib.Path(paths["model"]).read_bytes() == b"model"
+
+
 def test_unwritable_output_folder_is_refused_before_training(paths, no_work, capsys, tmp_path, monkeypatch):
     locked = tmp_path / "locked"
     locked.mkdir()

@@ -204,16 +204,47 @@ class LocalPolicy(nn.Module):
     ) -> tuple[np.ndarray, None]:
         """SB3-style ``predict`` on the agent's own observation (batched ``[B, d]`` or single ``[d]``).
 
-        :return: actions (int64 ``[B]`` / scalar for Discrete, float32 ``[B, a]`` / ``[a]`` for Box) and ``None``
+        :param action_mask: Discrete agents: the valid actions, bool ``[n]`` or ``[B, n]`` (at least one per row)
+        :return: actions (int64 ``[B]`` / scalar for Discrete, float32 ``[B, a]`` / ``[a]`` for Box) and ``None``; an
+            empty batch ``[0, d]`` gives no actions
+        :raises ValueError: for an observation that is not ``[d]`` or ``[B, d]``, or a mask of the wrong shape, with
+            NaN, or with no valid action in a row
         """
         obs = np.asarray(observation, dtype=np.float32)
+        if obs.ndim not in (1, 2) or obs.shape[-1] != self.obs_dim:
+            what = "global state" if self.input_is_global else f"local observation of agent {self.agent!r}"
+            raise ValueError(f"the input must be the {what} with last dimension {self.obs_dim}, [{self.obs_dim}] or "
+                             f"[B, {self.obs_dim}], got shape {obs.shape}")
         single = obs.ndim == 1
+        batch = obs.reshape(-1, self.obs_dim)
+        action_mask = self._checked_mask(action_mask, len(batch))
+        if len(batch) == 0:
+            shape = (0,) if self.is_discrete else (0, *self.action_space.shape)
+            return np.zeros(shape, dtype=np.int64 if self.is_discrete else np.float32), None
         device = next(self.parameters()).device
         with th.no_grad():
-            actions = self.forward(th.as_tensor(obs.reshape(-1, obs.shape[-1]), device=device), deterministic, action_mask)
+            actions = self.forward(th.as_tensor(batch, device=device), deterministic, action_mask)
         out = actions.cpu().numpy()
         out = out.astype(np.int64) if self.is_discrete else out.astype(np.float32)
         return (out[0] if single else out), None
+
+    def _checked_mask(self, action_mask: Any, rows: int) -> np.ndarray | None:
+        """``action_mask`` as bool ``[rows, n]``, or ``None``; a ``ValueError`` for one predict cannot act under."""
+        if action_mask is None:
+            return None
+        if not self.is_discrete:
+            raise ValueError("action_mask is for Discrete agents; this agent's actions are a Box")
+        n = int(self.action_space.n)  # type: ignore[attr-defined]
+        mask = np.asarray(action_mask)
+        if mask.dtype.kind not in "biuf" or mask.shape not in ((n,), (rows, n)) or (rows != 1 and mask.shape == (n,)):
+            raise ValueError(f"action_mask must be bool [{n}] for one observation or [B, {n}] for B of them (this "
+                             f"agent's {n} actions), got {mask.dtype} of shape {mask.shape}")
+        if mask.dtype.kind == "f" and not np.isin(mask, (0.0, 1.0)).all():
+            raise ValueError("action_mask must hold booleans (or 0 and 1); it holds other numbers or NaN")
+        mask = mask.astype(bool).reshape(rows, n)
+        if rows and not mask.any(axis=1).all():
+            raise ValueError(f"action_mask allows no action in row {int(np.flatnonzero(~mask.any(axis=1))[0])}")
+        return mask
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the policy to one file, atomically (see :func:`~sb3_decairl.common.files.atomic_write`).

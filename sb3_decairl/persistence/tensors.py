@@ -64,6 +64,14 @@ def _tensor_problem(tensor: Any, where: str, any_device: bool = False) -> str | 
     return None
 
 
+#: bounds of Adam's numeric settings in a file: wider than any a user sets through ``optimizer_kwargs`` (SB3's
+#: defaults: eps 1e-8 or 1e-5, no weight decay), narrow enough that a step cannot freeze (eps 1e30), shrink the weights
+#: to nothing (weight_decay 1e38) or overflow (lr 1e30)
+ADAM_EPS_RANGE = (1e-12, 1.0)
+ADAM_MAX_WEIGHT_DECAY = 1.0
+ADAM_MAX_LR = 10.0
+
+
 def _number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
@@ -77,6 +85,7 @@ def _adam_problems(state: dict[str, Any], where: str, lr_minimum: float | None) 
         yield where, "must be an optimizer state: a 'state' dict and a non-empty 'param_groups' list"
         return
     owned: set[Any] = set()
+    amsgrad_params: dict[Any, bool] = {}
     for g, group in enumerate(groups):
         at = f"{where}['param_groups'][{g}]"
         if not isinstance(group, dict):
@@ -91,18 +100,21 @@ def _adam_problems(state: dict[str, Any], where: str, lr_minimum: float | None) 
             yield f"{at}['params']", "must be a list of distinct parameter indices (ints >= 0)"
         else:
             owned |= set(params)
+            amsgrad_params.update({i: group.get("amsgrad") is True for i in params})
         for key, value in group.items():
             field = f"{at}[{key!r}]"
             if key == "lr":
                 low = lr_minimum
-                if not _number(value) or (low is not None and value < low):
-                    yield field, f"must be a finite number{'' if low is None else f' >= {low:g}'}, got {_shown(value)}"
+                if not _number(value) or (low is not None and value < low) or value > ADAM_MAX_LR:
+                    yield field, (f"must be a finite number{'' if low is None else f' >= {low:g}'} and <= "
+                                  f"{ADAM_MAX_LR:g}, got {_shown(value)}")
             elif key == "eps":
-                if not _number(value) or value <= 0:
-                    yield field, f"must be a finite number > 0, got {_shown(value)}"
+                if not _number(value) or not ADAM_EPS_RANGE[0] <= value <= ADAM_EPS_RANGE[1]:
+                    yield field, (f"must be a finite number in [{ADAM_EPS_RANGE[0]:g}, {ADAM_EPS_RANGE[1]:g}], got "
+                                  f"{_shown(value)}")
             elif key == "weight_decay":
-                if not _number(value) or value < 0:
-                    yield field, f"must be a finite number >= 0, got {_shown(value)}"
+                if not _number(value) or not 0 <= value <= ADAM_MAX_WEIGHT_DECAY:
+                    yield field, f"must be a finite number in [0, {ADAM_MAX_WEIGHT_DECAY:g}], got {_shown(value)}"
             elif key == "betas":
                 if not isinstance(value, (list, tuple)) or len(value) != 2 or \
                         not all(_number(b) and 0 <= b < 1 for b in value):
@@ -126,6 +138,9 @@ def _adam_problems(state: dict[str, Any], where: str, lr_minimum: float | None) 
             step = float(step) if step.numel() == 1 and step.dtype.is_floating_point else None
         if not _number(step) or step < 0:
             yield f"{at}['step']", f"must be a finite number >= 0, got {_shown(entry['step'])}"
+        if amsgrad_params.get(index, False) and "max_exp_avg_sq" not in entry:
+            yield at, "has no max_exp_avg_sq, which Adam with amsgrad=True reads at its next step"
+            continue
         moments = [entry[key] for key in ("exp_avg", "exp_avg_sq", "max_exp_avg_sq") if key in entry]
         if not all(isinstance(m, th.Tensor) for m in moments) or len({tuple(m.shape) for m in moments}) != 1:
             yield at, "must hold moments exp_avg and exp_avg_sq: tensors of one shape"

@@ -277,17 +277,17 @@ def _number(v):
 def _valid(key, value, generator):
     """Whether the package's Adam could have written ``value`` for ``key`` (the oracle)."""
     if key == "lr":
-        return _number(value) and (generator or value >= 0)
+        return _number(value) and (generator or value >= 0) and value <= 10
     if key == "eps":
-        return _number(value) and value > 0
+        return _number(value) and 1e-12 <= value <= 1
     if key == "weight_decay":
-        return _number(value) and value >= 0
+        return _number(value) and 0 <= value <= 1
     if key == "betas":
         return isinstance(value, tuple) and len(value) == 2 and all(_number(b) and 0 <= b < 1 for b in value)
     if key in ("maximize", "capturable", "differentiable"):
         return value is False
-    if key == "amsgrad":
-        return value is False or value is True
+    if key == "amsgrad":  # True needs max_exp_avg_sq in every state: a state this file's optimizer never had
+        return value is False
     if key == "fused":
         return value is None or value is False
     if key == "foreach":
@@ -301,8 +301,6 @@ def _valid(key, value, generator):
 def _check_optimizer(saved, data, edit):
     member, name = data.draw(st.sampled_from([("generator.pth", "policy.optimizer"), ("reward_net.pth", "disc_optimizer")]))
     key, value = edit
-    if key == "amsgrad" and value is True:
-        value = False  # amsgrad needs max_exp_avg_sq in every state: a state this file's optimizer never had
     content = th.load(io.BytesIO(saved["members"][member]), weights_only=True)
     state = content[name]
     entry = next(iter(state["state"].values()))

@@ -198,6 +198,31 @@ def test_local_policy_masks():
     mask = np.array([False, False, True, False])
     acts, _ = local.predict(np.zeros((5, 5), dtype=np.float32), action_mask=np.tile(mask, (5, 1)))
     assert np.all(acts == 2)
+    assert local.predict(np.zeros(5, dtype=np.float32), action_mask=mask)[0] == 2
+
+
+@pytest.mark.parametrize(("obs", "mask", "message"), [
+    (np.zeros(5), np.ones(7, bool), r"action_mask must be bool \[4\].*got bool of shape \(7,\)"),
+    (np.zeros((3, 5)), np.ones(4, bool), r"\[B, 4\] for B of them.*shape \(4,\)"),
+    (np.zeros(5), np.array([np.nan, 1, 1, 1]), "other numbers or NaN"),
+    (np.zeros((2, 5)), np.array([[True] * 4, [False] * 4]), "allows no action in row 1"),
+    (np.zeros((2, 2, 5)), None, r"last dimension 5, \[5\] or \[B, 5\], got shape \(2, 2, 5\)"),
+    (np.zeros(6), None, r"got shape \(6,\)"),
+])
+def test_local_policy_predict_refuses_what_it_cannot_act_on(obs, mask, message):
+    local = make_policy(discrete_layout()).local_policy("human")
+    with pytest.raises(ValueError, match=message):
+        local.predict(obs.astype(np.float32), action_mask=mask)
+
+
+def test_local_policy_predicts_nothing_for_an_empty_batch():
+    discrete = make_policy(discrete_layout()).local_policy("human")
+    assert discrete.predict(np.zeros((0, 5), np.float32))[0].shape == (0,)
+    box = make_policy(box_layout()).local_policy("robot")
+    empty = box.predict(np.zeros((0, box.obs_dim), np.float32))[0]
+    assert empty.shape == (0, *box.action_space.shape) and empty.dtype == np.float32
+    with pytest.raises(ValueError, match="for Discrete agents"):
+        box.predict(np.zeros(box.obs_dim, np.float32), action_mask=np.ones(2, bool))
 
 
 @pytest.mark.parametrize(

@@ -440,3 +440,26 @@ def test_the_earlier_paths_give_every_name_they_gave_the_same_objects_with_a_dep
             continue
         assert any(getattr(home, name, object()) is getattr(module, name) for home in homes), name
     assert persistence is not None
+
+
+def test_amsgrad_loads_with_its_moments_and_is_refused_without_them(tmp_path):
+    ppo = DecPPO("DecMlpPolicy", OnionSortingVecEnv(2, seed=0), n_steps=16, batch_size=32, seed=0,
+                 policy_kwargs={**SMALL_NET, "optimizer_kwargs": {"amsgrad": True}})
+    ppo.learn(32)
+    ppo.save(tmp_path / "amsgrad.zip")
+    DecPPO.load(tmp_path / "amsgrad.zip", env=OnionSortingVecEnv(2, seed=0)).learn(32)  # a user's optimizer_kwargs
+    with zipfile.ZipFile(tmp_path / "amsgrad.zip") as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    tensors = th.load(io.BytesIO(members[TENSORS]), weights_only=True)
+    for entry in tensors["policy.optimizer"]["state"].values():
+        del entry["max_exp_avg_sq"]
+    _refused(_write(tmp_path / "no_max.zip", {**members, TENSORS: _torch_bytes(tensors)}),
+             r"has no max_exp_avg_sq, which Adam with amsgrad=True reads")
+
+
+@pytest.mark.parametrize("key, value", [("eps", 1e30), ("eps", 1e-300), ("weight_decay", 0.5 * 3), ("lr", 1e30)])
+def test_adam_settings_no_user_sets_are_refused(key, value, model, tmp_path):
+    _, _, members = model
+    tensors = th.load(io.BytesIO(members[TENSORS]), weights_only=True)
+    tensors["policy.optimizer"]["param_groups"][0][key] = value
+    _refused(_write(tmp_path / "m.zip", {**members, TENSORS: _torch_bytes(tensors)}), rf"\['{key}'\] must be a finite")
