@@ -102,7 +102,11 @@ def _bounded_content(stream: Any, name: str) -> str | bytes:
         size = _regular_file_size(stream)
         if size is not None and size > MAX_FILE_BYTES:
             raise MalformedZooFile(_too_large(name, f"{size} bytes"))
-        content = stream.read(MAX_FILE_BYTES + 1)
+        try:
+            content = stream.read(MAX_FILE_BYTES + 1)
+        except UnicodeDecodeError as error:  # rl-zoo3 opens the files as text: UTF-16, binary, ...
+            raise MalformedZooFile(f"{name}: not UTF-8 text ({error.reason} at byte {error.start}); refused "
+                                   "(rl-zoo3 writes config.yml and args.yml as UTF-8 YAML)") from None
     if len(content) > MAX_FILE_BYTES:
         raise MalformedZooFile(_too_large(name, f"more than {MAX_FILE_BYTES} characters"))
     return content

@@ -243,3 +243,10 @@ def test_the_allowed_names_exist_and_the_committed_configs_name_only_allowed_cod
     for path in configs:
         for env, entries in yaml.safe_load(path.read_text()).items():
             check_code_entries(entries, f"{path.name}, {env}")  # raises for a name outside the allow-list
+
+
+@pytest.mark.parametrize("content", ["\ufeffn_envs: 1".encode("utf-16"), bytes(range(128, 256))])
+def test_a_log_file_that_is_not_utf8_is_refused_with_one_line(content, tmp_path):
+    logs, files, _ = _hand_made_run(tmp_path)
+    (files / "config.yml").write_bytes(content)
+    assert "not UTF-8 text" in _refusal("enjoy", logs)

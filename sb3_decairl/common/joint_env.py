@@ -81,8 +81,15 @@ class JointEnv(gym.Env):
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        obs, infos = self.parallel_env.reset(seed=seed, options=options)
+        result = self.parallel_env.reset(seed=seed, options=options)
+        if not (isinstance(result, tuple) and len(result) == 2 and all(isinstance(x, dict) for x in result)):
+            raise FaultyEnvError(f"reset must return (observations, infos), two dicts by agent (PettingZoo's parallel "
+                                 f"API), got {shown(result)}")
+        obs, infos = result
         self._check_parts(obs)
+        missing = [a for a in self.agents if a not in obs]
+        if missing:
+            raise FaultyEnvError(f"the observations of reset lack agent(s) {missing} (they hold {sorted(map(str, obs))})")
         self._last_obs = {a: obs[a] for a in self.agents}
         self._last_infos = {a: dict(infos.get(a, {})) for a in self.agents}
         return self._global_obs(), self._info()
@@ -101,7 +108,11 @@ class JointEnv(gym.Env):
             for a, part in zip(self.agents, parts)
             if a in live
         }
-        obs, rewards, terminations, truncations, infos = self.parallel_env.step(actions)
+        result = self.parallel_env.step(actions)
+        if not (isinstance(result, tuple) and len(result) == 5 and all(isinstance(x, dict) for x in result)):
+            raise FaultyEnvError("step must return (observations, rewards, terminations, truncations, infos), five "
+                                 f"dicts by agent (PettingZoo's parallel API), got {shown(result)}")
+        obs, rewards, terminations, truncations, infos = result
         self._check_parts(obs, terminations, truncations)
         for a in self.agents:
             if a in obs:
@@ -181,6 +192,10 @@ class JointEnv(gym.Env):
         string: ``spaces.flatten`` would cast, fail without a name or, for a scalar, make a short joint observation)
         or an agent's termination or truncation flag that is not a bool (``NaN``, a string: ``bool()`` of either is
         ``True``). The env copy and step are added by :class:`~sb3_decairl.common.env_checks.EnvCopyChecks`."""
+        unknown = [a for a in (*obs, *(terminations or {}), *(truncations or {})) if a not in self.agent_layout.agents]
+        if unknown:
+            raise FaultyEnvError(f"the env returned agent(s) {sorted(set(map(str, unknown)))} that are not its "
+                                 f"agents {self.agents}")
         for agent, part in obs.items():
             shape = self._box_shapes.get(agent)
             if shape is None:

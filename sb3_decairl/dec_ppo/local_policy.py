@@ -307,7 +307,10 @@ class LocalPolicy(nn.Module):
         check_model_config({"format": _FORMAT, "config": data["config"]}, path, "config")
         check_model_tensors(data["state_dict"], path, "state_dict")
         policy = cls(data["config"])
-        policy.load_state_dict(data["state_dict"])
+        try:
+            policy.load_state_dict(data["state_dict"])
+        except RuntimeError as error:  # a tensor of another shape, a missing or extra key
+            raise tensors_do_not_fit(path, ("state_dict",), error) from error
         return policy.to(device)
 
     def export_onnx(

@@ -167,14 +167,14 @@ TENSOR_CASES = {
     "negative running_var": ("reward_net.pth", lambda c: c["reward_net"]["base.obs_norm.running_var"].fill_(-1.0),
                              "holds a negative value (-1)"),
     "negative count": ("reward_net.pth", lambda c: c["reward_net"]["base.obs_norm.count"].fill_(-5.0), "negative value"),
-    "eps nan": ("reward_net.pth", _set_group("disc_optimizer", "eps", float("nan")), "['eps'] must be a finite number > 0"),
-    "eps 0": ("generator.pth", _set_group("policy.optimizer", "eps", 0.0), "['eps'] must be a finite number > 0"),
+    "eps nan": ("reward_net.pth", _set_group("disc_optimizer", "eps", float("nan")), "['eps'] must be a finite number in [1e-12, 1]"),
+    "eps 0": ("generator.pth", _set_group("policy.optimizer", "eps", 0.0), "['eps'] must be a finite number in [1e-12, 1]"),
     "maximize": ("reward_net.pth", _set_group("disc_optimizer", "maximize", True), "['maximize'] must be one of [False]"),
     "differentiable": ("generator.pth", _set_group("policy.optimizer", "differentiable", True), "['differentiable']"),
     "beta 1": ("reward_net.pth", _set_group("disc_optimizer", "betas", (0.9, 1.0)), "two finite numbers in [0, 1)"),
-    "lr negative": ("reward_net.pth", _set_group("disc_optimizer", "lr", -1e-3), "['lr'] must be a finite number >= 0"),
+    "lr negative": ("reward_net.pth", _set_group("disc_optimizer", "lr", -1e-3), "['lr'] must be a finite number >= 0 and <= 10"),
     "lr inf": ("generator.pth", _set_group("policy.optimizer", "lr", float("inf")), "['lr'] must be a finite number"),
-    "lr nan": ("reward_net.pth", _set_group("disc_optimizer", "lr", float("nan")), "['lr'] must be a finite number >= 0"),
+    "lr nan": ("reward_net.pth", _set_group("disc_optimizer", "lr", float("nan")), "['lr'] must be a finite number >= 0 and <= 10"),
     "weight decay negative": ("reward_net.pth", _set_group("disc_optimizer", "weight_decay", -1.0), "['weight_decay']"),
     "unknown setting": ("reward_net.pth", _set_group("disc_optimizer", "nesterov", True), "is not a setting"),
     "exp_avg_sq negative": ("generator.pth", _set_state("policy.optimizer", "exp_avg_sq", lambda t: t - 1.0),
@@ -281,3 +281,8 @@ def test_the_earlier_local_policy_format_is_checked_by_the_same_schema(demos, tm
     th.save({"config": robot.config, "state_dict": {**state, key: state[key].to(th.int8)}}, tmp_path / "int8.pt")
     with pytest.raises(ValueError, match="has dtype int8"):
         LocalPolicy.load(tmp_path / "int8.pt")
+    for name, tampered in (("shape", {**state, key: th.zeros(7, *state[key].shape[1:])}),
+                           ("missing", {k: v for k, v in state.items() if k != key})):
+        th.save({"config": robot.config, "state_dict": tampered}, tmp_path / f"{name}.pt")
+        with pytest.raises(ValueError, match=r"the tensors of member\(s\) \['state_dict'\] do not fit the model"):
+            LocalPolicy.load(tmp_path / f"{name}.pt")

@@ -57,6 +57,10 @@ class TinyLine(ParallelEnv):
                 "object_obs": np.array([0.5, None, 0.5], dtype=object),
                 "string_obs": "0.5 0.5 0.5",
             }.get(self.fault, obs["human"])
+            if self.fault == "missing_agent_obs":
+                del obs["human"]
+            elif self.fault == "extra_agent_obs":
+                obs["ghost"] = np.zeros(3, np.float32)
         return obs
 
     def reset(self, seed=None, options=None):
@@ -77,6 +81,8 @@ class TinyLine(ParallelEnv):
                 truncations["robot"] = "no"
             elif self.fault == "nan_reward":
                 rewards = {a: NAN for a in self.agents}
+            elif self.fault == "four_tuple":
+                return self._obs(), rewards, terminations, {a: {} for a in self.agents}
         return self._obs(), rewards, terminations, truncations, {a: {} for a in self.agents}
 
     def action_mask(self, agent):
@@ -114,6 +120,8 @@ PARALLEL_FAULTS = [
     ("nan_mask", r"entry 1 of the action mask of agent 'human' is nan, not a boolean or 0/1: \[ ?1\., +nan, +1\.\]"),
     ("wide_mask", r"the action mask of agent 'human' has 4 entries, not one for each of the 3 actions: \[1, 1, 1, 1\]"),
     ("nan_reward", r"the parallel env's reward of agent 'robot' is nan"),
+    ("extra_agent_obs", r"the env returned agent\(s\) \['ghost'\] that are not its agents \['robot', 'human'\]"),
+    ("four_tuple", r"step must return \(observations, rewards, terminations, truncations, infos\), five dicts"),
 ]
 
 
@@ -178,6 +186,16 @@ JOINT_FAULTS = [
 def test_a_gymnasium_joint_env_fault_is_named_at_its_step(fault, match):
     message = trains_until(copies(lambda bad: CorruptJoint(fault if bad else None)), match)
     assert message.startswith(f"env copy {BAD_COPY}, its step {BAD_STEP}: "), message
+
+
+@pytest.mark.parametrize(("reset", "match"), [
+    (lambda env: env._obs(), r"reset must return \(observations, infos\), two dicts by agent"),
+    (lambda env: ({"robot": np.full(4, 0.5, np.float32)}, {}), r"the observations of reset lack agent\(s\) \['human'\]"),
+])
+def test_a_reset_of_another_api_or_without_an_agent_is_named(reset, match, monkeypatch):
+    monkeypatch.setattr(TinyLine, "reset", lambda self, seed=None, options=None: reset(self))
+    with pytest.raises(FaultyEnvError, match=match):
+        DecPPO("DecMlpPolicy", copies(lambda bad: JointEnv(TinyLine())), n_steps=16, batch_size=16, seed=0).learn(48)
 
 
 def test_a_faulty_observation_at_reset_is_step_0():
