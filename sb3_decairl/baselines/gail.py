@@ -1,7 +1,8 @@
 """GAIL's discriminator, shared by decentralized GAIL and Co-GAIL: ``D(s, a) = sigmoid(d(s, a))`` on the joint state and
 action (:class:`GAILDiscriminator`), the WGAN-style gradient penalty at expert/rollout interpolates
 (:func:`gradient_penalty`), one discriminator step (:func:`gail_discriminator_step`) and the round's part
-(:class:`PenalizedGAILDiscriminator`, docs/design.md, 3.1) with GAIL's generator reward ``-log(1 - D)``.
+(:class:`PenalizedGAILDiscriminator`, docs/design.md, 3.1) with GAIL's generator reward ``-log(1 - D)`` (DecGAIL) or
+the logit ``log D - log(1 - D)`` (Co-GAIL, which also sums its two cross-entropy terms, as its official code does).
 """
 
 from __future__ import annotations
@@ -19,7 +20,17 @@ from sb3_decairl.common.deprecation import renamed_attribute
 from sb3_decairl.dec_airl.reward_nets import StateActionRewardNet, activation_name
 from sb3_decairl.trainers.adversarial import Batch, Discriminator
 
-__all__ = ["GAILDiscriminator", "PenalizedGAILDiscriminator", "gail_discriminator_step", "gradient_penalty"]
+__all__ = ["BCE_REDUCTIONS", "GAIL_GEN_REWARDS", "GAILDiscriminator", "PenalizedGAILDiscriminator",
+           "gail_discriminator_step", "gradient_penalty"]
+
+#: how :func:`gail_discriminator_step` combines the cross-entropy of the expert rows (label 1) and of the rollout rows
+#: (label 0): ``"mean"`` over all the rows of both (GAIL's, DecGAIL's); ``"sum"`` of the two means (the official
+#: Co-GAIL code's ``BCE(expert, 1) + BCE(gen, 0)``, twice ``"mean"`` on batches of equal size)
+BCE_REDUCTIONS = ("mean", "sum")
+#: the generator's rewards of :class:`PenalizedGAILDiscriminator`, from the logit ``d(s, a)``: ``"softplus"``, GAIL's
+#: ``-log(1 - D)`` (DecGAIL's); ``"logit"``, ``log D - log(1 - D) = d(s, a)`` itself (Co-GAIL's, which it then scales)
+GAIL_GEN_REWARDS = ("softplus", "logit")
+_GEN_REWARD_NAMES = {"softplus": "-log(1 - D)", "logit": "the logit log D - log(1 - D)"}
 
 
 def gradient_penalty(
@@ -88,6 +99,14 @@ class GAILDiscriminator(nn.Module):
         """The logit of input vectors (see :meth:`input_vectors`)."""
         return self.net.mlp(inputs).squeeze(-1)
 
+    def forward_parts(self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor | None = None,
+                      terminated: th.Tensor | None = None) -> tuple[th.Tensor, th.Tensor]:
+        """``(d, d)``: the logit in the places of AIRL's shaped ``f`` and learned ``g``, as the round's
+        :meth:`~sb3_decairl.trainers.adversarial.Discriminator.relabel` reads them (the next state and the end flag,
+        where given, are not read)."""
+        logits = self.net(obs, acts)
+        return logits, logits
+
     def config(self) -> dict[str, Any]:
         """Constructor arguments (JSON-compatible)."""
         return {
@@ -104,6 +123,7 @@ def gail_discriminator_step(
     gen: Sequence[th.Tensor],
     alpha: th.Tensor,
     grad_penalty: float,
+    bce: str = "mean",
 ) -> dict[str, float]:
     """One GAIL discriminator step: binary cross-entropy on the logits ``d(s, a)`` of expert rows (label 1) and as many
     rollout rows (label 0), plus ``grad_penalty`` times the penalty at ``alpha x_E + (1 - alpha) x_G`` of their input
@@ -115,24 +135,32 @@ def gail_discriminator_step(
     :param gen: rollout ``(obs, acts, ...)`` tensors, as many rows
     :param alpha: mixing weights ``[B]`` in ``[0, 1]``
     :param grad_penalty: the penalty's weight (0: none)
+    :param bce: how the two cross-entropy terms are combined, one of :data:`BCE_REDUCTIONS` (``"mean"`` over all rows;
+        ``"sum"`` of the expert rows' mean and the rollout rows' mean)
     :return: the cross-entropy (``loss``), the penalty and the accuracies (overall, expert rows, rollout rows)
     """
+    if bce not in BCE_REDUCTIONS:
+        raise ValueError(f"bce must be one of {BCE_REDUCTIONS}, got {bce!r}")
     n = expert[0].shape[0]
     logits = disc(th.cat([expert[0], gen[0]]), th.cat([expert[1], gen[1]]))  # in training mode: input statistics updated
     labels = th.cat([th.ones(n, device=logits.device), th.zeros(gen[0].shape[0], device=logits.device)])
-    bce = F.binary_cross_entropy_with_logits(logits, labels)
+    if bce == "mean":
+        cross_entropy = F.binary_cross_entropy_with_logits(logits, labels)
+    else:
+        cross_entropy = (F.binary_cross_entropy_with_logits(logits[:n], labels[:n])
+                         + F.binary_cross_entropy_with_logits(logits[n:], labels[n:]))
     if grad_penalty > 0:
         penalty = gradient_penalty(disc.logits_from_inputs, disc.input_vectors(expert[0], expert[1]),
                                    disc.input_vectors(gen[0], gen[1]), alpha, grad_penalty)
     else:
         penalty = th.zeros((), device=logits.device)
     optimizer.zero_grad()
-    (bce + penalty).backward()
+    (cross_entropy + penalty).backward()
     optimizer.step()
     with th.no_grad():
         correct = (logits > 0).float() == labels
         return {
-            "loss": float(bce),
+            "loss": float(cross_entropy),
             "grad_penalty": float(penalty),
             "acc": float(correct.float().mean()),
             "acc_expert": float(correct[:n].float().mean()),
@@ -142,46 +170,63 @@ def gail_discriminator_step(
 
 class PenalizedGAILDiscriminator(Discriminator):
     """GAIL's discriminator as the round's part: :func:`gail_discriminator_step` (binary cross-entropy on ``d(s, a)``
-    plus ``grad_penalty`` times the gradient penalty), no ``log pi`` in the logit, and GAIL's generator reward
-    ``-log(1 - D(s, a)) = softplus(d(s, a))``.
+    plus ``grad_penalty`` times the gradient penalty), no ``log pi`` in the logit, and the generator reward
+    ``gen_reward``: GAIL's ``-log(1 - D(s, a)) = softplus(d(s, a))`` by default.
 
-    :param net: the discriminator (a :class:`GAILDiscriminator` whose ``forward_parts`` gives ``(d, d)``, as
-        :class:`~sb3_decairl.baselines.dec_gail.DecGAILDiscriminator`)
+    DecGAIL takes the defaults; Co-GAIL its official loss and reward, ``bce="sum"`` and ``gen_reward="logit"``, with the
+    mixing weights drawn with its batches (:attr:`~sb3_decairl.trainers.adversarial.Batch.mix_weights`).
+
+    :param net: the discriminator (a :class:`GAILDiscriminator`, whose ``forward_parts`` gives ``(d, d)``)
     :param optimizer: its optimizer
     :param grad_penalty: the penalty's weight (0: none)
-    :param rng: the stream the mixing weights of the interpolates are drawn from (the trainer's demo-sampling one, saved
-        with it)
+    :param rng: the stream the mixing weights of the interpolates are drawn from at each update, where the expert batch
+        carries none (the trainer's demo-sampling one, saved with it)
+    :param bce: how the step combines its two cross-entropy terms, one of :data:`BCE_REDUCTIONS`
+    :param gen_reward: the generator's reward, one of :data:`GAIL_GEN_REWARDS` (fixed for the part's life)
     """
 
     reads_log_pi = False
 
     def __init__(self, net: GAILDiscriminator, optimizer: th.optim.Optimizer, grad_penalty: float,
-                 rng: np.random.Generator) -> None:
+                 rng: np.random.Generator, *, bce: str = "mean", gen_reward: str = "softplus") -> None:
         super().__init__(net, optimizer)
+        if bce not in BCE_REDUCTIONS:
+            raise ValueError(f"bce must be one of {BCE_REDUCTIONS}, got {bce!r}")
+        if gen_reward not in GAIL_GEN_REWARDS:
+            raise ValueError(f"gen_reward must be one of {GAIL_GEN_REWARDS}, got {gen_reward!r}")
         self.grad_penalty = float(grad_penalty)
         self.rng = rng
+        self.bce = bce
+        self._gen_reward = gen_reward
 
     @property
     def gen_reward(self) -> str:
-        """GAIL's generator reward ``-log(1 - D)``, ``"softplus"`` as DecAIRL's ``gen_reward`` names it."""
-        return "softplus"
+        """The generator's reward: ``"softplus"`` (GAIL's ``-log(1 - D)``, as DecAIRL's ``gen_reward`` names it) or
+        ``"logit"`` (``log D - log(1 - D)``)."""
+        return self._gen_reward
 
     @gen_reward.setter
     def gen_reward(self, kind: str) -> None:
-        if kind != "softplus":
-            raise ValueError(f"GAIL's generator reward is -log(1 - D), gen_reward='softplus'; got {kind!r}")
+        if kind != self._gen_reward:
+            raise ValueError(f"this GAIL discriminator's generator reward is {_GEN_REWARD_NAMES[self._gen_reward]}, "
+                             f"gen_reward={self._gen_reward!r}; got {kind!r}")
 
     def log_pi(self, agent_log_probs: th.Tensor) -> th.Tensor:
         """No ``log pi`` term: zeros."""
         return th.zeros(agent_log_probs.shape[0], device=agent_log_probs.device)
 
     def update(self, expert: Batch, generated: Batch) -> dict[str, float]:
+        """One :func:`gail_discriminator_step`, its mixing weights ``expert.mix_weights`` where the batch carries them,
+        else drawn from :attr:`rng`."""
         expert_obs = expert.inputs[0]
-        alpha = th.as_tensor(self.rng.uniform(size=expert_obs.shape[0]), dtype=th.float32, device=expert_obs.device)
+        alpha = expert.mix_weights
+        if alpha is None:
+            alpha = th.as_tensor(self.rng.uniform(size=expert_obs.shape[0]), dtype=th.float32, device=expert_obs.device)
         self.stats = gail_discriminator_step(self.net, self.optimizer, expert.inputs, generated.inputs, alpha,
-                                             self.grad_penalty)
+                                             self.grad_penalty, self.bce)
         return self.stats
 
     def generator_reward(self, f: th.Tensor, log_pi: th.Tensor) -> th.Tensor:
-        """GAIL's ``-log(1 - D(s, a)) = softplus(d(s, a))`` from the logit ``f = d(s, a)``."""
-        return F.softplus(f)
+        """From the logit ``f = d(s, a)``: GAIL's ``-log(1 - D(s, a)) = softplus(d(s, a))``, or with
+        ``gen_reward="logit"`` the logit itself."""
+        return F.softplus(f) if self._gen_reward == "softplus" else f

@@ -45,12 +45,15 @@ class Batch:
     :param policy_obs: the observations the policy acted on (where they differ from the true states of ``inputs``),
         for ``log pi`` of other actions; ``None``: the states of ``inputs``
     :param masks: the joint action masks of the rows (``[B, sum_i n_i]``), or ``None``
+    :param mix_weights: where drawn with the rows, the weights ``[B]`` in ``[0, 1]`` of the interpolates between these
+        expert rows and the pair's rollout rows (a gradient penalty's, GAIL's part); ``None``: the part draws its own
     """
 
     inputs: tuple[th.Tensor, ...]
     log_pi: th.Tensor
     policy_obs: th.Tensor | None = None
     masks: np.ndarray | None = None
+    mix_weights: th.Tensor | None = None
 
     def __len__(self) -> int:
         return int(self.inputs[0].shape[0])
@@ -60,7 +63,8 @@ class Batch:
         mask_index = index.cpu().numpy() if isinstance(index, th.Tensor) else index
         return Batch(tuple(x[index] for x in self.inputs), self.log_pi[index],
                      None if self.policy_obs is None else self.policy_obs[index],
-                     None if self.masks is None else self.masks[mask_index])
+                     None if self.masks is None else self.masks[mask_index],
+                     None if self.mix_weights is None else self.mix_weights[index])
 
 
 class Discriminator:

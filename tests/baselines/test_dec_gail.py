@@ -99,6 +99,16 @@ def test_logit_loss_and_gradient_penalty_by_hand():
     plain = gail_discriminator_step(disc, th.optim.SGD(disc.parameters(), lr=0.0), [t(obs_e), t(acts_e, th.long)],
                                     [t(obs_g), t(acts_g, th.long)], t(alpha), grad_penalty=0.0)
     assert plain["grad_penalty"] == 0.0
+    # Co-GAIL's official form: the sum of the two terms' means (twice the mean on batches of equal size)
+    _, logit_e = _by_hand(disc, obs_e, acts_e)
+    _, logit_g = _by_hand(disc, obs_g, acts_g)
+    summed = gail_discriminator_step(disc, th.optim.SGD(disc.parameters(), lr=0.0), [t(obs_e), t(acts_e, th.long)],
+                                     [t(obs_g), t(acts_g, th.long)], t(alpha), grad_penalty=0.0, bce="sum")
+    assert summed["loss"] == pytest.approx(np.mean(softplus(-logit_e)) + np.mean(softplus(logit_g)), rel=1e-5)
+    assert summed["loss"] == pytest.approx(2 * plain["loss"], rel=1e-5)
+    with pytest.raises(ValueError, match="bce must be one of"):
+        gail_discriminator_step(disc, th.optim.SGD(disc.parameters(), lr=0.0), [t(obs_e), t(acts_e, th.long)],
+                                [t(obs_g), t(acts_g, th.long)], t(alpha), grad_penalty=0.0, bce="max")
 
 
 def test_the_logit_has_no_log_pi_term_and_the_reward_is_minus_log_one_minus_d(demos):

@@ -70,12 +70,6 @@ class DecGAILDiscriminator(GAILDiscriminator):
         """The logit ``d(s, a)`` ``[B]`` (the next state and the end flag are not read)."""
         return self.net(obs, acts)
 
-    def forward_parts(self, obs: th.Tensor, acts: th.Tensor, next_obs: th.Tensor,
-                      terminated: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        """``(d, d)``: the logit in the places of AIRL's shaped ``f`` and learned ``g``."""
-        logits = self.net(obs, acts)
-        return logits, logits
-
 
 class DecGAIL(DecAIRL):
     """Decentralized GAIL: DecAIRL with GAIL's discriminator ``D(s, a)`` on the joint state and action.
