@@ -122,7 +122,8 @@ class AdversarialTrainer(DemoTrainer):
 
     Subclasses build :attr:`discriminator`, set :attr:`demo_batch_size` and :attr:`n_disc_updates_per_round`, read a
     rollout as a :class:`Batch` in their generator's hook (:meth:`_relabel`) and give the expert rows
-    (:meth:`_expert_batch`).
+    (:meth:`_expert_batch`). A subclass whose round draws its batch pairs otherwise overrides
+    :meth:`_discriminator_batches` (Co-GAIL: passes over the whole rollout) and needs no ``n_disc_updates_per_round``.
     """
 
     #: the round's discriminator part

@@ -16,6 +16,7 @@ from stable_baselines3.common.logger import KVWriter, Logger
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_decairl.baselines import CoGAIL
+from sb3_decairl.baselines.gail import PenalizedGAILDiscriminator
 from sb3_decairl.baselines.co_gail import (
     CoGAILAgentPolicy,
     GAILDiscriminator,
@@ -31,6 +32,7 @@ from sb3_decairl.evaluation import evaluate_team, lba
 from sb3_decairl.envs.onion.model import N_ACTIONS
 from sb3_decairl.envs.onion.vec_env import OnionSortingVecEnv
 from sb3_decairl.tasks import onion_action_masks, onion_static_metrics
+from sb3_decairl.trainers.adversarial import AdversarialTrainer, Batch
 
 #: a tiny budget: 4 envs x 32 steps per round, small nets, short warm-ups
 SMALL = {
@@ -76,10 +78,12 @@ def test_gradient_penalty_of_a_linear_discriminator_is_lambda_times_norm_minus_o
     assert gradient_penalty(lambda x: x @ unit, x_e, x_g, alpha, lam=10.0).item() == pytest.approx(0.0, abs=1e-10)
 
 
-def test_disc_step_loss_is_bce_plus_the_penalty_on_one_hot_inputs(demos):
-    """With a linear discriminator (no hidden layer) the step's loss is the two BCE terms plus 10 (||W|| - 1)^2."""
+@pytest.mark.parametrize("via", ["part", "disc_step"])
+def test_disc_step_loss_is_bce_plus_the_penalty_on_one_hot_inputs(demos, via):
+    """With a linear discriminator (no hidden layer) the step's loss is the two BCE terms (their sum, the official
+    loss) plus 10 (||W|| - 1)^2: the round's part's update, and the earlier ``disc_step`` (deprecated) alike."""
     trainer = small_trainer(demos, disc_hid_sizes=())
-    disc = trainer.discriminator
+    disc = trainer.reward_net
     assert isinstance(disc, GAILDiscriminator)
     linear = disc.net.mlp[0]
     assert isinstance(linear, th.nn.Linear) and len(disc.net.mlp) == 1
@@ -98,7 +102,14 @@ def test_disc_step_loss_is_bce_plus_the_penalty_on_one_hot_inputs(demos):
         logits = disc(th.cat([e_obs, g_obs]), th.cat([e_acts, g_acts]))
         disc.load_state_dict(stats)
     bce = F.binary_cross_entropy_with_logits(logits[:16], th.ones(16)) + F.binary_cross_entropy_with_logits(logits[16:], th.zeros(16))
-    loss = trainer.disc_step(e_obs, e_acts, g_obs, g_acts, th.rand(16))
+    if via == "part":
+        expert = Batch((e_obs, e_acts), th.zeros(16), mix_weights=th.rand(16))
+        stats = trainer.discriminator.update(expert, Batch((g_obs, g_acts), th.zeros(16)))
+        loss = stats["loss"] + stats["grad_penalty"]
+        assert stats["loss"] == pytest.approx(bce.item(), rel=1e-6)
+    else:
+        with pytest.warns(DeprecationWarning, match="disc_step is deprecated"):
+            loss = trainer.disc_step(e_obs, e_acts, g_obs, g_acts, th.rand(16))
     assert loss == pytest.approx(bce.item() + 10.0 * (w.norm().item() - 1.0) ** 2, rel=1e-5)
     assert not th.equal(linear.weight.detach(), w)
 
@@ -127,8 +138,8 @@ def test_reward_is_the_logit_and_the_round_scales_it(demos):
     obs, acts = demos.obs[:50], demos.acts[:50]
     reward = trainer.reward(obs, acts)
     with th.no_grad():
-        trainer.discriminator.eval()
-        logit = trainer.discriminator(th.as_tensor(obs), th.as_tensor(acts)).numpy()
+        trainer.reward_net.eval()
+        logit = trainer.reward_net(th.as_tensor(obs), th.as_tensor(acts)).numpy()
         d = th.sigmoid(th.as_tensor(logit, dtype=th.float64))
     np.testing.assert_allclose(reward, logit, rtol=1e-6)
     np.testing.assert_allclose(reward, (th.log(d) - th.log1p(-d)).numpy(), rtol=1e-4, atol=1e-6)
@@ -141,6 +152,80 @@ def test_reward_is_the_logit_and_the_round_scales_it(demos):
     got = trainer.gen_algo.reward_fn(aug, demos.acts[:n], aug, dones)
     np.testing.assert_allclose(got, expected, rtol=1e-5)
     assert trainer.n_rounds == 1
+
+
+# ---------------------------------------------------------------------- the round: the shared one, Co-GAIL's batches
+def test_the_round_is_the_shared_one_with_the_gail_part(demos, monkeypatch):
+    """The base's round (the part's update on every pair, then its relabelling), the shared GAIL part with the
+    official loss and reward, and Co-GAIL's passes: the warm-up round's 2 passes of 128 / 64 = 2 batches, then 1."""
+    trainer = small_trainer(demos)
+    assert isinstance(trainer, AdversarialTrainer) and type(trainer)._round is AdversarialTrainer._round
+    part = trainer.discriminator
+    assert isinstance(part, PenalizedGAILDiscriminator) and not part.reads_log_pi
+    assert part.bce == "sum" and part.gen_reward == trainer.gen_reward == "logit" and part.grad_penalty == 10.0
+    assert type(trainer.reward_net) is GAILDiscriminator and trainer.reward_net is part.net
+    assert trainer.disc_optimizer is part.optimizer and part.rng is trainer._rng
+    with pytest.raises(ValueError, match="logit"):
+        trainer.gen_reward = "softplus"
+    calls = []
+    update, relabel = part.update, part.relabel
+    monkeypatch.setattr(part, "update", lambda expert, generated: calls.append(("update", len(expert), len(generated)))
+                        or update(expert, generated))
+    monkeypatch.setattr(part, "relabel", lambda rollout: calls.append(("relabel", len(rollout))) or relabel(rollout))
+    trainer.learn(2 * 4 * 32)
+    assert calls == [("update", 64, 64)] * 4 + [("relabel", 128)] + [("update", 64, 64)] * 2 + [("relabel", 128)]
+    assert set(trainer._disc_stats) == {"loss", "grad_penalty", "acc", "acc_expert", "acc_gen"}
+
+
+@pytest.mark.parametrize(("n_rows", "batch_size", "n_rounds"), [(150, 64, 0), (150, 64, 1), (40, 64, 1)])
+def test_the_batches_are_drawn_ahead_in_the_order_of_the_epoch_loop(demos, n_rows, batch_size, n_rounds):
+    """The pre-drawn pairs are those of the earlier loop (per pass a permutation of the rollout cut into full batches,
+    per batch the expert rows and then the mixing weights, all from the trainer's stream), and leave the stream where
+    that loop left it: 150 rows in batches of 64 (2 a pass, 22 rows left out), and a rollout smaller than a batch."""
+    trainer = small_trainer(demos, demo_batch_size=batch_size, disc_warmup_epochs=3, disc_epochs=2)
+    trainer.n_rounds = n_rounds  # 0: the warm-up round's 3 passes; then 2
+    rng = np.random.default_rng(5)
+    obs = th.as_tensor(rng.random((n_rows, trainer.agent_layout.global_obs_dim)), dtype=th.float32)
+    acts = th.as_tensor(rng.integers(0, N_ACTIONS, (n_rows, 2)))
+    rollout = Batch((obs, acts), th.zeros(n_rows))
+    earlier = np.random.default_rng()
+    earlier.bit_generator.state = trainer._rng.bit_generator.state
+    pairs = trainer._discriminator_batches(rollout)
+
+    expert_obs, expert_acts = trainer._expert_tensors
+    n = min(batch_size, n_rows)
+    expected = []
+    for _ in range(3 if n_rounds == 0 else 2):  # the earlier _disc_epoch, draw by draw
+        order = earlier.permutation(n_rows)
+        for start in range(0, n_rows - n + 1, n):
+            exp_idx = th.as_tensor(earlier.choice(trainer._expert_rows, size=n, replace=n > len(trainer._expert_rows)))
+            alpha = th.as_tensor(earlier.uniform(size=n), dtype=th.float32)
+            expected.append((th.as_tensor(order[start : start + n]), exp_idx, alpha))
+    assert len(pairs) == len(expected) == (3 if n_rounds == 0 else 2) * (n_rows // n)
+    for (expert, generated), (gen_idx, exp_idx, alpha) in zip(pairs, expected):
+        assert th.equal(generated.inputs[0], obs[gen_idx]) and th.equal(generated.inputs[1], acts[gen_idx])
+        assert th.equal(expert.inputs[0], expert_obs[exp_idx]) and th.equal(expert.inputs[1], expert_acts[exp_idx])
+        assert th.equal(expert.mix_weights, alpha) and generated.mix_weights is None
+        assert th.equal(expert.log_pi, th.zeros(n)) and th.equal(generated.log_pi, th.zeros(n))
+    assert trainer._rng.bit_generator.state == earlier.bit_generator.state
+
+
+def test_the_discriminator_answers_for_its_net_for_a_release(demos):
+    """``CoGAIL.discriminator`` was the net; it is the round's part now, and the net's face (calling it, its state,
+    its modes) reaches the net, ``reward_net``, with a DeprecationWarning."""
+    trainer = small_trainer(demos)
+    obs, acts = th.as_tensor(demos.obs[:10]), th.as_tensor(demos.acts[:10])
+    with pytest.warns(DeprecationWarning, match="reward_net"):
+        state = trainer.discriminator.state_dict()
+    assert state.keys() == trainer.reward_net.state_dict().keys()
+    with pytest.warns(DeprecationWarning, match="reward_net"):
+        trainer.discriminator.eval()
+    assert not trainer.reward_net.training
+    with pytest.warns(DeprecationWarning, match="reward_net"):
+        logits = trainer.discriminator(obs, acts)
+    assert th.equal(logits, trainer.reward_net(obs, acts))
+    with pytest.raises(AttributeError, match="no_such_thing"):
+        trainer.discriminator.no_such_thing  # noqa: B018
 
 
 # ---------------------------------------------------------------------- latent code
@@ -340,7 +425,7 @@ def test_same_seed_same_parameters(demos):
     def run(seed):
         trainer = small_trainer(demos, seed=seed)
         trainer.learn(2 * 4 * 32)
-        return {**trainer.policy.state_dict(), **{f"d.{k}": v for k, v in trainer.discriminator.state_dict().items()}}
+        return {**trainer.policy.state_dict(), **{f"d.{k}": v for k, v in trainer.reward_net.state_dict().items()}}
 
     a, b, c = run(1), run(1), run(2)
     assert all(th.equal(a[k], b[k]) for k in a)

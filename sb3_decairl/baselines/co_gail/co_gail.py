@@ -11,9 +11,13 @@ The model, as in the official code (``j96w/cogail``):
   ``code_loss = code_coef * ||q(s, a_H^pi) - z||_2`` on rollout samples and
   ``inv_loss = inv_coef * rec(a_H^exp, pi_H(s, q(s, a_H^exp)))`` on expert batches;
 - one GAIL discriminator ``D(s, a_joint)`` on the raw global state (without ``z``) and the joint action, trained with
-  binary cross-entropy (expert = 1) plus a WGAN-style gradient penalty on expert/policy interpolates;
-- the generator reward ``log D - log(1 - D)`` (the logit) divided by the square root of a running variance of
-  discounted returns (:class:`ReturnNormalizer`);
+  binary cross-entropy (expert = 1, the sum of the expert rows' and the rollout rows' means) plus a WGAN-style
+  gradient penalty on expert/policy interpolates: the shared GAIL part
+  (:class:`~sb3_decairl.baselines.gail.PenalizedGAILDiscriminator`, ``bce="sum"``) in the shared round
+  (:meth:`~sb3_decairl.trainers.adversarial.AdversarialTrainer._round`), its batches Co-GAIL's passes over the
+  rollout (:meth:`CoGAIL._discriminator_batches`);
+- the generator reward ``log D - log(1 - D)`` (the logit, the part's ``gen_reward="logit"``) divided by the square root
+  of a running variance of discounted returns (:class:`ReturnNormalizer`);
 - a behaviour-cloning warm start with ``z`` uniform random per demonstration row.
 
 This is **not** a decentralized method: every actor reads the whole global state (and ``z``). At deployment the robot
@@ -23,17 +27,19 @@ needs ``z``; as in the official evaluation it is recovered from the human, ``z_h
 
 from __future__ import annotations
 
+import dataclasses
 import os
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 import torch as th
-import torch.nn.functional as F
 from stable_baselines3.common.utils import get_device
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize, unwrap_vec_wrapper
 
+from sb3_decairl.baselines.gail import PenalizedGAILDiscriminator
 from sb3_decairl.baselines.latent import DEFAULT_CODE_SIZE, LatentCodeLayout, LatentCodeVecEnv, sample_codes
 from sb3_decairl.common.agents import AgentLayout
 from sb3_decairl.demos import JointDemos
@@ -43,9 +49,10 @@ from sb3_decairl.common.validation import check_int
 from sb3_decairl.configs.baselines import CoGAILConfig
 from sb3_decairl.dec_airl.airl import check_state_actions
 from sb3_decairl.dec_ppo.json_state import dec_ppo_from_json, dec_ppo_to_json
-from sb3_decairl.trainers.base import DemoTrainer, build_vec_env, check_members_hold, generator_kwargs
+from sb3_decairl.trainers.adversarial import AdversarialTrainer, Batch
+from sb3_decairl.trainers.base import build_vec_env, check_members_hold, generator_kwargs
 
-from sb3_decairl.baselines.co_gail.nets import GAILDiscriminator, RecognitionNet, ReturnNormalizer, gradient_penalty
+from sb3_decairl.baselines.co_gail.nets import GAILDiscriminator, RecognitionNet, ReturnNormalizer
 from sb3_decairl.baselines.co_gail.policies import CoGAILAgentPolicy, CoGAILPPO
 
 _FORMAT = "sb3_decairl.CoGAIL/1"
@@ -101,15 +108,49 @@ DEFAULT_POLICY_KWARGS: dict[str, Any] = {
 
 # ---------------------------------------------------------------------- pieces
 
+#: what :attr:`CoGAIL.discriminator` answered for as the net it was before it became the round's part (taken from the
+#: part's net, :attr:`CoGAIL.reward_net`, with a ``DeprecationWarning``)
+_EARLIER_NET_FACE = frozenset({
+    "agent_layout", "buffers", "config", "eval", "forward", "input_vectors", "load_state_dict", "logits_from_inputs",
+    "modules", "named_parameters", "parameters", "requires_grad_", "state_dict", "to", "train", "training", "zero_grad",
+})
 
-class CoGAIL(DemoTrainer):
+
+class _CoGAILDiscriminator(PenalizedGAILDiscriminator):
+    """Co-GAIL's discriminator part, the shared GAIL one, which for a release also answers for the net
+    (:class:`GAILDiscriminator`) that ``CoGAIL.discriminator`` was before: calling it and the net's methods
+    (:data:`_EARLIER_NET_FACE`) reach :attr:`net` with a ``DeprecationWarning``. (``discriminator.net`` is the
+    ``GAILDiscriminator`` itself now, not its inner state-action net.)"""
+
+    def _earlier_face(self, name: str) -> None:
+        warnings.warn(f"CoGAIL.discriminator is the round's discriminator part now; its net is CoGAIL.reward_net "
+                      f"(discriminator.{name} on the part will be removed)", DeprecationWarning, stacklevel=3)
+
+    def __call__(self, *args: Any, **kwargs: Any) -> th.Tensor:
+        self._earlier_face("__call__")
+        return self.net(*args, **kwargs)
+
+    def __getattr__(self, name: str) -> Any:  # only for names the part does not have
+        if name not in _EARLIER_NET_FACE or "net" not in self.__dict__:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        self._earlier_face(name)
+        return getattr(self.__dict__["net"], name)
+
+
+class CoGAIL(AdversarialTrainer):
     """Co-GAIL with the trainers' face: ``CoGAIL(env, demos, **kw).learn(T)``, ``predict``, ``save``/``load``, ``agent_policy``.
 
     From the trainer base (:class:`~sb3_decairl.trainers.base.DemoTrainer`) it takes the demonstration handling
     (sources, masks, usable rows), the behaviour-cloning warm start, ``learn`` (callbacks, progress bar, tensorboard,
-    all through the generator's ``learn``), the SB3 face and the file's reader and writer; it builds its own parts
-    (the code wrapper, a :class:`CoGAILPPO` generator, the :class:`GAILDiscriminator`) and its own round (DecPPO's
-    reward hook).
+    all through the generator's ``learn``), the SB3 face and the file's reader and writer; from the adversarial base
+    (:class:`~sb3_decairl.trainers.adversarial.AdversarialTrainer`) the round
+    (:meth:`~sb3_decairl.trainers.adversarial.AdversarialTrainer._round`: the discriminator's updates on each
+    (expert, rollout) batch pair, then the relabelling), run from DecPPO's reward hook (:meth:`_relabel`), which strips
+    ``z`` from the rollout's observations first and scales the round's rewards with the return normalizer after. It
+    builds its own parts: the code wrapper, a :class:`CoGAILPPO` generator and the discriminator part, the shared
+    :class:`~sb3_decairl.baselines.gail.PenalizedGAILDiscriminator` with the official loss (``bce="sum"``) and reward
+    (``gen_reward="logit"``) on a :class:`GAILDiscriminator` net (:attr:`reward_net`); its batches are the official
+    passes over the rollout (:meth:`_discriminator_batches`).
 
     Defaults follow the official code (``configs/exp1_config.py``, ``algo/gail.py``), scaled to a 300k-step budget:
     see ``DEFAULT_GEN_KWARGS``; discriminator 2x64 Tanh, Adam lr 1e-3, batches of 128 (``gail_batch_size``), 5 epochs
@@ -194,7 +235,7 @@ class CoGAIL(DemoTrainer):
         self.verbose = verbose
         #: rounds (rollout + discriminator update) run so far
         self.n_rounds = 0
-        self._disc_stats: dict[str, float] = {}
+        # the stream of the discriminator's batches and their mixing weights
         self._rng = np.random.default_rng(seed)
         # the inverse loss's expert batches: a stream of its own (the prime keeps it apart from those seeded by `seed`)
         self._inv_rng = np.random.default_rng(None if seed is None else seed + 7_919)
@@ -228,13 +269,15 @@ class CoGAIL(DemoTrainer):
         self.latent: LatentCodeLayout = gen_algo.policy.latent
         #: the raw layout (demonstrations, metrics, the discriminator); the policy's is ``latent.augmented``
         agent_layout: AgentLayout = self.latent.raw
-        self.discriminator = GAILDiscriminator(agent_layout, disc_hid_sizes, disc_activation).to(
+        net = GAILDiscriminator(agent_layout, disc_hid_sizes, disc_activation).to(
             gen_algo.device if device == "auto" else get_device(device))
-        self.disc_optimizer = th.optim.Adam(self.discriminator.parameters(), lr=self.disc_lr)
+        #: the round's discriminator part (its net :attr:`reward_net`, its optimizer :attr:`disc_optimizer`)
+        self.discriminator = _CoGAILDiscriminator(net, th.optim.Adam(net.parameters(), lr=self.disc_lr), self.grad_penalty,
+                                                  self._rng, bce="sum", gen_reward="logit")
         self.normalizer = ReturnNormalizer(gen_algo.gamma, gen_algo.n_envs)
         self._expert_tensors: tuple[th.Tensor, th.Tensor] | None = None
         self._attach(gen_algo, agent_layout, demos, device, action_mask_fn)
-        self.gen_algo.expert_batch_fn = self._expert_batch
+        self.gen_algo.expert_batch_fn = self._inverse_loss_batch
 
     # ------------------------------------------------------------------ env and demonstrations
     @staticmethod
@@ -270,7 +313,7 @@ class CoGAIL(DemoTrainer):
         super().set_env(venv, force_reset=force_reset)
         self.normalizer = ReturnNormalizer(self.gen_algo.gamma, venv.num_envs)
 
-    def _expert_batch(self, n: int) -> tuple[th.Tensor, th.Tensor, np.ndarray | None]:
+    def _inverse_loss_batch(self, n: int) -> tuple[th.Tensor, th.Tensor, np.ndarray | None]:
         """``n`` usable expert rows for the inverse loss: raw states, the human's actions and the joint masks."""
         if self._expert_tensors is None or self._expert_rows is None:
             raise ValueError("the inverse loss needs demonstrations")
@@ -293,77 +336,83 @@ class CoGAIL(DemoTrainer):
     def _relabel(
         self, obs: np.ndarray, acts: np.ndarray, next_obs: np.ndarray, dones: np.ndarray, **_: Any
     ) -> np.ndarray:
-        """DecPPO's reward hook: discriminator epochs on this rollout, then the normalized logit as the reward."""
+        """DecPPO's reward hook: the rollout on the raw states (``z`` stripped), the round on it
+        (:meth:`~sb3_decairl.trainers.adversarial.AdversarialTrainer._round`: the discriminator's updates on
+        :meth:`_discriminator_batches`, then the logit of every row), the logits scaled by the return normalizer; the
+        discriminator's measures logged."""
         raw = self.latent.strip_code(np.asarray(obs, dtype=np.float32))
-        gen_obs, gen_acts = self._state_action_tensors(raw, acts)
-        epochs = self.disc_warmup_epochs if self.n_rounds < self.disc_warmup_rounds else self.disc_epochs
-        for _ in range(epochs):
-            self._disc_epoch(gen_obs, gen_acts)
-        logits = self.disc_logits(gen_obs, gen_acts)
+        logits = self._round(self._disc_batch(*self._state_action_tensors(raw, acts)))
         rewards = self.normalizer(logits.cpu().numpy(), dones)
         self.n_rounds += 1
         if getattr(self.gen_algo, "_logger", None) is not None:
             logger = self.gen_algo.logger
             for key, value in self._disc_stats.items():
                 logger.record(f"disc/{key}", value)
-            logger.record("disc/logit_mean", float(logits.mean()))
+            logger.record("disc/logit_mean", self.discriminator.relabel_stats["learned_reward_mean"])
             logger.record("disc/return_std", float(np.sqrt(self.normalizer.rms.var)))
         return rewards
 
-    def _disc_epoch(self, gen_obs: th.Tensor, gen_acts: th.Tensor) -> None:
-        """One pass over the rollout in batches of ``demo_batch_size`` (full batches), each against as many expert rows."""
-        n_gen = gen_obs.shape[0]
+    def _disc_batch(self, obs: th.Tensor, acts: th.Tensor) -> Batch:
+        """Rows as the discriminator reads them: raw states and joint actions (no ``log pi`` term: zeros)."""
+        return Batch((obs, acts), th.zeros(obs.shape[0], device=obs.device))
+
+    def _expert_batch(self, idx: np.ndarray) -> Batch:
+        """Demonstration rows ``idx`` as the discriminator reads them (raw states, joint actions)."""
+        obs, acts = self._expert_tensors  # type: ignore[misc]
+        idx_t = th.as_tensor(idx, device=self.device)
+        return self._disc_batch(obs[idx_t], acts[idx_t])
+
+    def _discriminator_batches(self, rollout: Batch) -> list[tuple[Batch, Batch]]:
+        """The round's (expert, rollout) batch pairs, Co-GAIL's passes over the rollout (the official ``update``):
+        ``disc_epochs`` passes (``disc_warmup_epochs`` in the first ``disc_warmup_rounds`` rounds), each a permutation
+        of the rollout's rows cut into full batches of ``demo_batch_size`` rows (all rows where the rollout is
+        smaller), each against as many usable expert rows (drawn with replacement where those are fewer) with the
+        mixing weights of its gradient penalty (:attr:`~sb3_decairl.trainers.adversarial.Batch.mix_weights`).
+
+        Every draw is made here, before any update, from the trainer's stream in the order of the passes: per pass the
+        permutation, then per batch the expert rows and the mixing weights. The draws do not depend on the updates, so
+        drawing them ahead gives the numbers of drawing them pass by pass between the updates."""
+        epochs = self.disc_warmup_epochs if self.n_rounds < self.disc_warmup_rounds else self.disc_epochs
+        n_gen = len(rollout)
         n = min(self.demo_batch_size, n_gen)
-        order = self._rng.permutation(n_gen)
-        rows = self._expert_rows
-        obs_e, acts_e = self._expert_tensors[0], self._expert_tensors[1]  # type: ignore[index]
-        for start in range(0, n_gen - n + 1, n):
-            gen_idx = th.as_tensor(order[start : start + n], device=self.device)
-            exp_idx = th.as_tensor(self._rng.choice(rows, size=n, replace=n > len(rows)), device=self.device)
-            alpha = th.as_tensor(self._rng.uniform(size=n), dtype=th.float32, device=self.device)
-            self.disc_step(obs_e[exp_idx], acts_e[exp_idx], gen_obs[gen_idx], gen_acts[gen_idx], alpha)
+        rows = self._disc_expert_rows()
+        draws = []
+        for _ in range(epochs):
+            order = self._rng.permutation(n_gen)
+            for start in range(0, n_gen - n + 1, n):
+                expert_rows = self._rng.choice(rows, size=n, replace=n > len(rows))
+                draws.append((order[start : start + n], expert_rows, self._rng.uniform(size=n)))
+        if not draws:
+            return []
+        expert = dataclasses.replace(
+            self._expert_batch(np.concatenate([e for _, e, _ in draws])),
+            mix_weights=th.as_tensor(np.concatenate([a for *_, a in draws]), dtype=th.float32, device=self.device),
+        )
+        return [(expert.rows(slice(i * n, (i + 1) * n)), rollout.rows(th.as_tensor(gen_idx, device=self.device)))
+                for i, (gen_idx, _, _) in enumerate(draws)]
 
     def disc_step(
         self, expert_obs: th.Tensor, expert_acts: th.Tensor, gen_obs: th.Tensor, gen_acts: th.Tensor, alpha: th.Tensor
     ) -> float:
-        """One discriminator step: ``BCE(expert, 1) + BCE(generator, 0) + gradient penalty`` (official ``update``).
+        """Deprecated: one discriminator step on these rows, ``BCE(expert, 1) + BCE(generator, 0) + gradient penalty``
+        (official ``update``) at the mixing weights ``alpha``; the round's step is the part's
+        ``discriminator.update(expert, generated)`` (the weights in ``expert.mix_weights``).
 
-        :return: the loss
+        :return: the loss (the cross-entropy and the penalty)
         """
-        disc = self.discriminator
-        disc.train()
-        n = expert_obs.shape[0]
-        logits = disc(th.cat([expert_obs, gen_obs]), th.cat([expert_acts, gen_acts]))
-        expert_logits, gen_logits = logits[:n], logits[n:]
-        bce = F.binary_cross_entropy_with_logits(expert_logits, th.ones_like(expert_logits)) + F.binary_cross_entropy_with_logits(
-            gen_logits, th.zeros_like(gen_logits)
-        )
-        penalty = gradient_penalty(
-            disc.logits_from_inputs,
-            disc.input_vectors(expert_obs, expert_acts),
-            disc.input_vectors(gen_obs, gen_acts),
-            alpha,
-            self.grad_penalty,
-        )
-        loss = bce + penalty
-        self.disc_optimizer.zero_grad()
-        loss.backward()
-        self.disc_optimizer.step()
-        with th.no_grad():
-            self._disc_stats = {
-                "loss": float(bce.detach()),
-                "grad_penalty": float(penalty.detach()),
-                "acc_expert": float((expert_logits > 0).float().mean()),
-                "acc_gen": float((gen_logits < 0).float().mean()),
-            }
-        return float(loss.detach())
+        warnings.warn("CoGAIL.disc_step is deprecated: the round's step is CoGAIL.discriminator.update(expert, "
+                      "generated), with the mixing weights in expert.mix_weights", DeprecationWarning, stacklevel=2)
+        expert = dataclasses.replace(self._disc_batch(expert_obs, expert_acts), mix_weights=alpha)
+        stats = self.discriminator.update(expert, self._disc_batch(gen_obs, gen_acts))
+        return stats["loss"] + stats["grad_penalty"]
 
     def disc_logits(self, obs: th.Tensor, acts: th.Tensor) -> th.Tensor:
         """``log D - log(1 - D)`` of raw states and joint actions (eval mode: statistics untouched, no gradient)."""
-        self.discriminator.eval()
+        net = self.reward_net
+        net.eval()
         with th.no_grad():
-            out = self.discriminator(obs, acts)
-        self.discriminator.train()
+            out = net(obs, acts)
+        net.train()
         return out
 
     # ------------------------------------------------------------------ what the user gets
@@ -441,7 +490,7 @@ class CoGAIL(DemoTrainer):
         config = {
             "format": _FORMAT,
             "latent": self.latent.to_dict(),
-            "discriminator": self.discriminator.config(),
+            "discriminator": self.reward_net.config(),
             **CoGAILConfig.json_of(self),
             "seed": self.seed,
             "bc_done": self.bc_done,
@@ -451,7 +500,7 @@ class CoGAIL(DemoTrainer):
             "inv_coef": self.gen_algo.inv_coef,
         }
         tensors = {
-            "discriminator": self.discriminator.state_dict(),
+            "discriminator": self.reward_net.state_dict(),
             "disc_optimizer": self.disc_optimizer.state_dict(),
             "return_normalizer": self.normalizer.state_dict(),
         }
@@ -492,7 +541,7 @@ class CoGAIL(DemoTrainer):
             device=device,
             **CoGAILConfig.kwargs_of_file(config),
         )
-        trainer.discriminator.load_state_dict(tensors["discriminator"])
+        trainer.reward_net.load_state_dict(tensors["discriminator"])
         load_optimizer_state(trainer.disc_optimizer, tensors["disc_optimizer"])
         trainer.normalizer.load_state_dict(tensors["return_normalizer"])
         trainer.bc_done = bool(config["bc_done"])
