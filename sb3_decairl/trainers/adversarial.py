@@ -39,7 +39,8 @@ from sb3_decairl.trainers.base import DemoTrainer
 class Batch:
     """Rows a discriminator reads: the reward net's inputs and the policy's ``log pi`` term of each row.
 
-    :param inputs: ``(obs, acts, next_obs, terminated)`` tensors (the true joint states, the joint actions)
+    :param inputs: ``(obs, acts, next_obs, terminated)`` tensors (the true joint states, the joint actions), or the
+        first of them that the discriminator's net reads (GAIL's ``d(s, a)`` in Co-GAIL: ``(obs, acts)``)
     :param log_pi: the ``log pi`` the discriminator's logit subtracts (joint ``[B]``, per agent ``[B, n_agents]``, or
         zeros for a discriminator that reads none)
     :param policy_obs: the observations the policy acted on (where they differ from the true states of ``inputs``),
