@@ -39,18 +39,22 @@ from sb3_decairl.trainers.base import DemoTrainer
 class Batch:
     """Rows a discriminator reads: the reward net's inputs and the policy's ``log pi`` term of each row.
 
-    :param inputs: ``(obs, acts, next_obs, terminated)`` tensors (the true joint states, the joint actions)
+    :param inputs: ``(obs, acts, next_obs, terminated)`` tensors (the true joint states, the joint actions), or the
+        first of them that the discriminator's net reads (GAIL's ``d(s, a)`` in Co-GAIL: ``(obs, acts)``)
     :param log_pi: the ``log pi`` the discriminator's logit subtracts (joint ``[B]``, per agent ``[B, n_agents]``, or
         zeros for a discriminator that reads none)
     :param policy_obs: the observations the policy acted on (where they differ from the true states of ``inputs``),
         for ``log pi`` of other actions; ``None``: the states of ``inputs``
     :param masks: the joint action masks of the rows (``[B, sum_i n_i]``), or ``None``
+    :param mix_weights: where drawn with the rows, the weights ``[B]`` in ``[0, 1]`` of the interpolates between these
+        expert rows and the pair's rollout rows (a gradient penalty's, GAIL's part); ``None``: the part draws its own
     """
 
     inputs: tuple[th.Tensor, ...]
     log_pi: th.Tensor
     policy_obs: th.Tensor | None = None
     masks: np.ndarray | None = None
+    mix_weights: th.Tensor | None = None
 
     def __len__(self) -> int:
         return int(self.inputs[0].shape[0])
@@ -60,7 +64,8 @@ class Batch:
         mask_index = index.cpu().numpy() if isinstance(index, th.Tensor) else index
         return Batch(tuple(x[index] for x in self.inputs), self.log_pi[index],
                      None if self.policy_obs is None else self.policy_obs[index],
-                     None if self.masks is None else self.masks[mask_index])
+                     None if self.masks is None else self.masks[mask_index],
+                     None if self.mix_weights is None else self.mix_weights[index])
 
 
 class Discriminator:
@@ -118,7 +123,8 @@ class AdversarialTrainer(DemoTrainer):
 
     Subclasses build :attr:`discriminator`, set :attr:`demo_batch_size` and :attr:`n_disc_updates_per_round`, read a
     rollout as a :class:`Batch` in their generator's hook (:meth:`_relabel`) and give the expert rows
-    (:meth:`_expert_batch`).
+    (:meth:`_expert_batch`). A subclass whose round draws its batch pairs otherwise overrides
+    :meth:`_discriminator_batches` (Co-GAIL: passes over the whole rollout) and needs no ``n_disc_updates_per_round``.
     """
 
     #: the round's discriminator part
