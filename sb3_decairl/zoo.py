@@ -243,14 +243,18 @@ def mask_aware_trial_eval_callback() -> type:
 class _MaskingLoader:
     """Stands for an algorithm class in the zoo's ``ALGOS`` during ``enjoy``/``record_video``: ``load``
     loads the model and gives it the masks of the test env (the ``env`` argument or the last env that
-    ``create_test_env`` made)."""
+    ``create_test_env`` made); a model file the package refuses (a ``ValueError`` naming the file, the member and the
+    field) ends the command with that one line (a :class:`~sb3_decairl.zoo_safety.RefusedZooFile`)."""
 
     def __init__(self, cls: type, test_envs: list[Any]) -> None:
         self.cls = cls
         self.test_envs = test_envs
 
     def load(self, path: Any, *args: Any, **kwargs: Any) -> Any:
-        model = self.cls.load(path, *args, **kwargs)
+        try:
+            model = self.cls.load(path, *args, **kwargs)
+        except (ValueError, FileNotFoundError) as error:
+            raise RefusedZooFile(" ".join(str(error).split())) from None
         env = kwargs.get("env") or (self.test_envs[-1] if self.test_envs else None)
         return with_env_action_masks(model, env)
 

@@ -307,9 +307,9 @@ def check_code_entries(data: dict[str, Any], name: str) -> None:
 # ---------------------------------------------------------------------- the hook into rl-zoo3
 @contextlib.contextmanager
 def safe_zoo_log_files() -> Iterator[None]:
-    """Within the block, rl-zoo3 reads YAML with :class:`ZooLogLoader` wherever it asks for the unsafe loader, and
-    its unpickling of ``VecNormalize`` statistics (``vecnormalize.pkl``, runs with ``normalize: true``) is refused
-    with an :class:`UnsafeZooFile` naming the file: a pickle can run code."""
+    """Within the block, rl-zoo3 reads YAML with :class:`ZooLogLoader` wherever it asks for the unsafe loader, its
+    unpickling of ``VecNormalize`` statistics (``vecnormalize.pkl``, runs with ``normalize: true``) is refused with an
+    :class:`UnsafeZooFile` naming the file (a pickle can run code)."""
     import rl_zoo3.utils
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -329,3 +329,4 @@ def safe_zoo_log_files() -> Iterator[None]:
         yield
     finally:
         yaml.UnsafeLoader, rl_zoo3.utils.VecNormalize = saved
+

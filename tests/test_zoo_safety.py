@@ -4,6 +4,7 @@ refused, and so is rl-zoo3's unpickling of ``vecnormalize.pkl``."""
 
 from __future__ import annotations
 
+import json
 import os
 import pathlib
 import sys
@@ -250,3 +251,23 @@ def test_a_log_file_that_is_not_utf8_is_refused_with_one_line(content, tmp_path)
     logs, files, _ = _hand_made_run(tmp_path)
     (files / "config.yml").write_bytes(content)
     assert "not UTF-8 text" in _refusal("enjoy", logs)
+
+
+def test_a_model_file_the_package_refuses_ends_enjoy_with_its_one_line(tmp_path):
+    import zipfile
+
+    folder = _train(tmp_path)
+    model = next(folder.parent.glob("*.zip"))
+    with zipfile.ZipFile(model) as archive:
+        members = {name: archive.read(name) for name in archive.namelist()}
+    config = json.loads(members["dec_ppo.json"])
+    config["generator"]["n_envs"] = 10**9
+    members["dec_ppo.json"] = json.dumps(config).encode()
+    with zipfile.ZipFile(model, "w") as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+    with pytest.raises(SystemExit) as info:
+        _enjoy(tmp_path)
+    message = str(info.value.code)
+    assert message.startswith("python -m sb3_decairl.zoo enjoy: ") and "\n" not in message
+    assert "n_envs" in message and str(model) in message
