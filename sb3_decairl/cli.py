@@ -389,6 +389,8 @@ def _part(spec: str, what: str) -> Callable[..., Any]:
     except ValueError:
         raise UsageError(f"{what} {spec!r} is not MODULE:ATTRIBUTE") from None
     except Exception as error:  # ImportError, or the module's own code failing on import
+        if _SIGNALS.raised is not None:  # Ctrl-C or SIGTERM inside the import (an extension's init then fails)
+            raise (_signals.Terminated() if _SIGNALS.raised == _signals.signal.SIGTERM else KeyboardInterrupt()) from None
         raise UsageError(f"{what} {spec!r} cannot be found ({error})") from None
 
 
@@ -638,7 +640,7 @@ def cmd_evaluate(args: argparse.Namespace) -> dict[str, Any]:
     evaluator = None
     if domain is not None and domain.evaluator is not None:
         what = f"the {domain.name} domain's evaluator {domain.evaluator!r}"
-        evaluator = _part(domain.evaluator, what)
+        evaluator = _part(domain.evaluator, f"the {domain.name} domain's evaluator")
     elif args.demos:
         raise UsageError(f"--demos is for a domain's own evaluator (the onion line's LBA); {name} has none")
     _one_torch_thread()

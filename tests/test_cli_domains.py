@@ -254,3 +254,25 @@ def test_the_onion_tables_keep_their_columns(tmp_path, capsys):
                                  "episode_rewards": [1.0, 2.0]}})
     header = capsys.readouterr().out.splitlines()[0].split()
     assert header == ["lba_reachable_robot", "mean_reward"]  # the evaluation's extras stay in the JSON
+
+
+def test_a_signal_inside_a_parts_import_stops_the_run_as_a_signal(monkeypatch):
+    import signal
+
+    import sb3_decairl.cli as cli
+
+    def interrupted_import(spec):
+        monkeypatch.setattr(cli._SIGNALS, "raised", signal.SIGINT)
+        raise ImportError("initialization failed")  # what an extension's init gives when Ctrl-C lands inside it
+
+    monkeypatch.setattr(domains, "import_attribute", interrupted_import)
+    try:  # (pytest.raises lets a KeyboardInterrupt through to stop the session)
+        cli._part("sb3_decairl.envs.onion.tasks:evaluate_onion", "the onion domain's evaluator")
+        stopped = None
+    except KeyboardInterrupt as error:
+        stopped = error
+    assert type(stopped) is KeyboardInterrupt
+    monkeypatch.setattr(cli._SIGNALS, "raised", None)
+    monkeypatch.setattr(domains, "import_attribute", lambda spec: (_ for _ in ()).throw(ImportError("initialization failed")))
+    with pytest.raises(cli.UsageError, match=r"the onion domain's evaluator 'x:y' cannot be found \(initialization"):
+        cli._part("x:y", "the onion domain's evaluator")
