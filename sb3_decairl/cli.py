@@ -390,7 +390,8 @@ def _part(spec: str, what: str) -> Callable[..., Any]:
         raise UsageError(f"{what} {spec!r} is not MODULE:ATTRIBUTE") from None
     except Exception as error:  # ImportError, or the module's own code failing on import
         if _SIGNALS.raised is not None:  # Ctrl-C or SIGTERM inside the import (an extension's init then fails)
-            raise (_signals.Terminated() if _SIGNALS.raised == _signals.signal.SIGTERM else KeyboardInterrupt()) from None
+            raise (KeyboardInterrupt() if _SIGNALS.raised == _signals.signal.SIGINT
+                   else _signals.Terminated(_SIGNALS.raised)) from None
         raise UsageError(f"{what} {spec!r} cannot be found ({error})") from None
 
 

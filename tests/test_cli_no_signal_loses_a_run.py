@@ -264,7 +264,7 @@ def test_a_signal_during_the_final_write_keeps_the_requested_file(tmp_path, demo
 def test_a_signal_during_training_saves_the_model_so_far_and_a_second_one_waits_for_the_save(tmp_path, demos):
     """The first signal stops training, a second lands while the model so far is written (made slow)."""
     args = [*TRAIN, *ENDLESS]
-    cases = {"int": [INT], "term": [TERM], "int-int": [INT, INT], "term-int": [TERM, INT]}
+    cases = {"int": [INT], "term": [TERM], "int-int": [INT, INT], "term-int": [TERM, INT], "hup": [signal.SIGHUP]}
     runs = [Run(_folder(tmp_path, name, demos), args, [(signums[0], printed(TRAINING))] +
                 [(signum, writing) for signum in signums[1:]], slow_write="f.interrupted.zip")
             for name, signums in cases.items()]
@@ -273,7 +273,7 @@ def test_a_signal_during_training_saves_the_model_so_far_and_a_second_one_waits_
         assert run.returncode == signals.exit_status(run.signals[0]), run.err[-3000:]
         line = assert_one_line(run, "after", "steps; the model so far was saved to 'f.interrupted.zip'")
         assert line.startswith("sb3-decairl train: interrupted after" if run.signals[0] == INT else
-                               "sb3-decairl train: terminated (SIGTERM) after")
+                               f"sb3-decairl train: terminated ({signal.Signals(run.signals[0]).name}) after")
         assert files(run.folder) == {"f.interrupted.zip"}
         assert 0 < load_trainer(run.folder / "f.interrupted.zip").num_timesteps < 100_000_000
 

@@ -1,7 +1,8 @@
-"""SIGINT (Ctrl-C) and SIGTERM (``timeout``, ``docker stop``, batch schedulers) in the ``sb3-decairl`` command line.
+"""SIGINT (Ctrl-C), SIGTERM (``timeout``, ``docker stop``, batch schedulers) and SIGHUP (the terminal closed) in the
+``sb3-decairl`` command line.
 
-No signal loses a run: during the work a signal raises ``KeyboardInterrupt`` (SIGTERM its subclass
-:class:`Terminated`), so that whatever saves on Ctrl-C saves on SIGTERM too; while a result is written, signals are
+No signal loses a run: during the work a signal raises ``KeyboardInterrupt`` (SIGTERM and SIGHUP its
+subclass :class:`Terminated`), so that whatever saves on Ctrl-C saves on SIGTERM too; while a result is written, signals are
 only recorded (:meth:`SignalGuard.deferred`) and acted on once the file is complete. The exit status is
 ``128 + signal`` (130, 143), as a shell reports it.
 
@@ -22,8 +23,8 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from types import FrameType
 
-#: the signals a command-line run stops on
-SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: the signals a command-line run stops on (SIGHUP: the terminal closed; not on Windows, which has none)
+SIGNALS = tuple(s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None)
 #: seconds after a signal raised ``KeyboardInterrupt`` during which further ones are only recorded: the run is on
 #: its way to saving (or leaving), and a second Ctrl-C must not cut that short
 GRACE_S = 2.0
@@ -35,8 +36,13 @@ _OPTIONS_WITH_VALUES = ("-X", "-W", "--check-hash-based-pycs")
 
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised where Ctrl-C raises ``KeyboardInterrupt``: everything that saves the work on Ctrl-C saves it on
-    SIGTERM too."""
+    """SIGTERM (or SIGHUP: :attr:`signum`), raised where Ctrl-C raises ``KeyboardInterrupt``: everything that saves the
+    work on Ctrl-C saves it on SIGTERM too."""
+
+    def __init__(self, signum: int = signal.SIGTERM) -> None:
+        super().__init__()
+        #: the signal raised
+        self.signum = int(signum)
 
 
 def exit_status(signum: int) -> int:
@@ -45,8 +51,8 @@ def exit_status(signum: int) -> int:
 
 
 def signal_of(error: BaseException) -> int:
-    """The signal a ``KeyboardInterrupt`` stands for: SIGTERM for :class:`Terminated`, else SIGINT."""
-    return signal.SIGTERM if isinstance(error, Terminated) else signal.SIGINT
+    """The signal a ``KeyboardInterrupt`` stands for: a :class:`Terminated`'s, else SIGINT."""
+    return error.signum if isinstance(error, Terminated) else signal.SIGINT
 
 
 def stop_reason(signum: int) -> str:
@@ -172,7 +178,7 @@ class SignalGuard:
             return
         self._raised_at = time.monotonic()
         self.raised = signum
-        raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
+        raise KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
 
     # ------------------------------------------------------------------ deferring
     def defer(self) -> None:
