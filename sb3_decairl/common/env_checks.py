@@ -44,6 +44,10 @@ def where(copy: int, step: int) -> str:
     return f"env copy {copy}, its step {step}"
 
 
+#: the largest float32: SB3's buffers keep rewards as float32
+_FLOAT32_MAX = float(np.finfo(np.float32).max)
+
+
 def shown(value: Any, limit: int = 8) -> str:
     """A value for a message: its repr, at most ``limit`` entries of an array, with the array's dtype."""
     if isinstance(value, np.generic):
@@ -274,6 +278,9 @@ class EnvCopyChecks(gym.Wrapper):
         number = isinstance(reward, (int, float, np.integer, np.floating)) and not isinstance(reward, (bool, np.bool_))
         if not number or not math.isfinite(reward):
             raise self._fault(f"the team reward is {shown(reward if arr is None else arr)}, not a finite number")
+        if abs(float(reward)) > _FLOAT32_MAX:
+            raise self._fault(f"the team reward is {float(reward):g}, beyond float32's range (SB3 keeps rewards as "
+                              "float32, where it would be inf)")
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         try:
@@ -290,7 +297,7 @@ class EnvCopyChecks(gym.Wrapper):
         except FaultyEnvError as error:
             raise self._fault(str(error)) from None
         self._check_obs(obs, "observation")
-        if type(reward) is not float or not math.isfinite(reward):
+        if type(reward) is not float or not -_FLOAT32_MAX <= reward <= _FLOAT32_MAX:  # (False for NaN too)
             self._check_reward(reward)
         if not (type(terminated) is bool or is_flag(terminated)):
             raise self._fault(flag_error(terminated, "the terminated flag"))

@@ -158,6 +158,8 @@ class CorruptJoint(gym.Wrapper):
                 truncated = NAN
             elif self.fault == "string_reward":
                 reward = "5"  # a DummyVecEnv would store 5.0
+            elif self.fault == "huge_reward":
+                reward = 1e300  # finite, but inf in SB3's float32 buffers
         return obs, reward, terminated, truncated, info
 
     def action_masks(self):
@@ -177,6 +179,7 @@ JOINT_FAULTS = [
     ("string_terminated", r"the terminated flag is 'False' \(str\), not a bool"),
     ("nan_truncated", r"the truncated flag is nan \(float\), not a bool"),
     ("string_reward", r"the team reward is '5' \(str\), not a finite number"),
+    ("huge_reward", r"the team reward is 1e\+300, beyond float32's range"),
     ("nan_mask", r"agent 'human' entry 1 of the joint action mask is nan, not a boolean or 0/1"),
     ("wide_mask", r"the joint action mask has 7 entries, not one for each of the 6 actions"),
 ]
