@@ -16,8 +16,7 @@ those files with :class:`ZooLogLoader` instead, which stops the command with a o
   anchor, nesting deeper than Python's recursion limit, invalid YAML, several YAML documents, or a top level that is
   not a mapping.
 
-Where rl-zoo3 would unpickle ``vecnormalize.pkl`` (a run with ``normalize: true``) the command stops with one line
-too: a pickle can run code.
+Where rl-zoo3 unpickles ``vecnormalize.pkl`` it warns first.
 """
 
 from __future__ import annotations
@@ -28,6 +27,7 @@ import contextlib
 import io
 import os
 import stat
+import warnings
 from collections.abc import Iterator
 from typing import Any
 
@@ -307,26 +307,26 @@ def check_code_entries(data: dict[str, Any], name: str) -> None:
 # ---------------------------------------------------------------------- the hook into rl-zoo3
 @contextlib.contextmanager
 def safe_zoo_log_files() -> Iterator[None]:
-    """Within the block, rl-zoo3 reads YAML with :class:`ZooLogLoader` wherever it asks for the unsafe loader, its
-    unpickling of ``VecNormalize`` statistics (``vecnormalize.pkl``, runs with ``normalize: true``) is refused with an
-    :class:`UnsafeZooFile` naming the file (a pickle can run code)."""
+    """Within the block, rl-zoo3 reads YAML with :class:`ZooLogLoader` wherever it asks for the unsafe loader, and
+    warns before it unpickles ``VecNormalize`` statistics."""
     import rl_zoo3.utils
     from stable_baselines3.common.vec_env import VecNormalize
 
-    class RefusingVecNormalize(VecNormalize):
+    class WarningVecNormalize(VecNormalize):
         @classmethod
         def load(cls, load_path: str, venv: Any) -> VecNormalize:  # type: ignore[override]
-            raise UnsafeZooFile(
-                f"{load_path}: rl-zoo3 would unpickle these VecNormalize statistics (a pickle can run code); refused "
-                "(train with normalize: false: DecAIRL's normalize_obs keeps the statistics in its own file, read "
-                "without a pickle; or run rl-zoo3's own enjoy on a folder you trust)"
+            warnings.warn(
+                f"rl-zoo3 unpickles {load_path} (VecNormalize.load): load only log folders you made yourself or trust. "
+                "DecAIRL files hold their observation statistics themselves (sb3_decairl.DecAIRL.load reads them "
+                "without a pickle)",
+                stacklevel=2,
             )
+            return VecNormalize.load(load_path, venv)
 
     saved = (yaml.UnsafeLoader, rl_zoo3.utils.VecNormalize)
     yaml.UnsafeLoader = ZooLogLoader  # rl-zoo3 looks the loader up at each call: yaml.load(f, Loader=yaml.UnsafeLoader)
-    rl_zoo3.utils.VecNormalize = RefusingVecNormalize
+    rl_zoo3.utils.VecNormalize = WarningVecNormalize
     try:
         yield
     finally:
         yaml.UnsafeLoader, rl_zoo3.utils.VecNormalize = saved
-

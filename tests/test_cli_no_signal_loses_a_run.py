@@ -153,7 +153,7 @@ class Run:
         # Ctrl-C reaches a process that has the default handler, so the child gets it back
         self.proc = subprocess.Popen([sys.executable, "-m", "sb3_decairl.cli", *self.args], cwd=self.folder, env=env,
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                     preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                                     preexec_fn=lambda: [signal.signal(s, signal.SIG_DFL) for s in (signal.SIGINT, signal.SIGHUP)])
         self.started = time.monotonic()
         self._readers = [threading.Thread(target=self._read, args=(stream, name), daemon=True)
                          for stream, name in ((self.proc.stdout, "out"), (self.proc.stderr, "err"))]

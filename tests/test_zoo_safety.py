@@ -1,6 +1,6 @@
 """The zoo entry point runs no code from a log folder: rl-zoo3's YAML files are read with a safe loader (a Python tag
 other than the OrderedDict / tuple rl-zoo3 writes is refused), a ``normalize`` string that rl-zoo3 would eval() is
-refused, and so is rl-zoo3's unpickling of ``vecnormalize.pkl``."""
+refused, and rl-zoo3's unpickling of ``vecnormalize.pkl`` is announced."""
 
 from __future__ import annotations
 
@@ -53,27 +53,11 @@ def test_a_normalize_string_that_would_be_evaluated_is_refused(tmp_path):
     assert not marker.exists()
 
 
-def test_the_files_rl_zoo_writes_load(tmp_path, capsys):
-    _train(tmp_path)
-    _enjoy(tmp_path)
-    assert "Atari" not in capsys.readouterr().err
-
-
-def test_vecnormalize_statistics_are_not_unpickled(tmp_path):
-    import pickle
-
-    folder = _train(tmp_path, "normalize:True")
-    marker = tmp_path / "ran"
-    stats = next(folder.parent.rglob("vecnormalize.pkl"))
-
-    class Payload:
-        def __reduce__(self):
-            return (os.system, (f"touch {marker}",))
-
-    stats.write_bytes(pickle.dumps(Payload()))
-    with pytest.raises(SystemExit, match="would unpickle these VecNormalize statistics"):
+def test_the_files_rl_zoo_writes_load_and_its_unpickling_is_announced(tmp_path, capsys):
+    _train(tmp_path, "normalize:True")
+    with pytest.warns(UserWarning, match="rl-zoo3 unpickles .*vecnormalize.pkl"):
         _enjoy(tmp_path)
-    assert not marker.exists()
+    assert "Atari" not in capsys.readouterr().err
 
 
 # ---------------------------------------------------------------------- entries that name code, bounded YAML
