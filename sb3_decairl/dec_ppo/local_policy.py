@@ -19,6 +19,7 @@ from stable_baselines3.common.distributions import (
 from stable_baselines3.common.torch_layers import create_mlp
 from torch import nn
 
+from sb3_decairl.common.env_checks import mask_error
 from sb3_decairl.common.files import atomic_write
 from sb3_decairl.persistence.archive import model_load_path, open_model_archive, read_json_member, read_tensor_member, tensors_do_not_fit, write_model_file
 from sb3_decairl.persistence.schema import check_model_config
@@ -239,8 +240,9 @@ class LocalPolicy(nn.Module):
         if mask.dtype.kind not in "biuf" or mask.shape not in ((n,), (rows, n)) or (rows != 1 and mask.shape == (n,)):
             raise ValueError(f"action_mask must be bool [{n}] for one observation or [B, {n}] for B of them (this "
                              f"agent's {n} actions), got {mask.dtype} of shape {mask.shape}")
-        if mask.dtype.kind == "f" and not np.isin(mask, (0.0, 1.0)).all():
-            raise ValueError("action_mask must hold booleans (or 0 and 1); it holds other numbers or NaN")
+        entries = mask_error(mask, mask.size, "action_mask")  # the env checks' rule for a mask's entries
+        if entries is not None:
+            raise ValueError(f"action_mask must hold booleans (or 0 and 1); it holds other numbers or NaN ({entries})")
         mask = mask.astype(bool).reshape(rows, n)
         if rows and not mask.any(axis=1).all():
             raise ValueError(f"action_mask allows no action in row {int(np.flatnonzero(~mask.any(axis=1))[0])}")
